@@ -1,0 +1,1 @@
+"""Blender-free helpers of the add-on (importable without bpy)."""

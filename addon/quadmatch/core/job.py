@@ -1,0 +1,43 @@
+"""A layout run on a worker thread: progress through a queue, cancellation through a token."""
+
+import queue
+import threading
+
+
+class LayoutJob:
+    def __init__(self, native, vertices, faces, sharp_edges, options):
+        self._native = native
+        self._args = (vertices, faces, sharp_edges, options)
+        self.cancel_token = native.CancelToken()
+        self.events = queue.Queue()
+        self.result = None
+        self.error = None
+        self._thread = threading.Thread(target=self._run, name="quadmatch-layout", daemon=True)
+
+    def start(self):
+        self._thread.start()
+        return self
+
+    def run_here(self):
+        """Synchronous run (background mode, scripts): same code path, no thread."""
+        self._run()
+        return self
+
+    def cancel(self):
+        self.cancel_token.cancel()
+
+    @property
+    def done(self):
+        return not self._thread.is_alive() and (self.result is not None or self.error is not None)
+
+    def _progress(self, stage, fraction):
+        self.events.put((stage, fraction))
+
+    def _run(self):
+        vertices, faces, sharp, options = self._args
+        try:
+            self.result = self._native.run_layout(
+                vertices, faces, sharp, options, progress=self._progress, cancel=self.cancel_token
+            )
+        except Exception as exc:  # reported on the main thread
+            self.error = exc

@@ -1,0 +1,155 @@
+// quadmatch command line: `info` prints intake statistics, `layout` runs the pipeline.
+// Exit codes: 0 success, 2 bad input (one line "error: ..." on stderr), 3 stage not implemented yet,
+// 4 internal/solver failure.
+#include <CLI/CLI.hpp>
+#include <chrono>
+#include <fstream>
+#include <iostream>
+#include <nlohmann/json.hpp>
+
+#include "quadmatch/debug_output.h"
+#include "quadmatch/errors.h"
+#include "quadmatch/intake.h"
+#include "quadmatch/pipeline.h"
+#include "quadmatch/shapes.h"
+
+namespace qm = quadmatch;
+
+namespace {
+
+void writeJson(const nlohmann::json& json, const std::string& path) {
+  std::ofstream out(path);
+  if (!out) throw qm::InputError("cannot write '" + path + "'");
+  out << json.dump(2) << "\n";
+}
+
+void printInfo(const qm::MeshInfo& info, bool asJson) {
+  if (asJson) {
+    std::cout << qm::infoJson(info).dump(2) << "\n";
+    return;
+  }
+  std::cout << "vertices:             " << info.vertices << "\n"
+            << "faces:                " << info.faces << " (" << qm::faceTypeName(info.faceType) << ")\n"
+            << "triangles:            " << info.triangles << "\n"
+            << "edges:                " << info.edges << "\n"
+            << "components:           " << info.components << "\n"
+            << "boundary loops:       " << info.boundaryLoops << "\n"
+            << "euler characteristic: " << info.eulerCharacteristic << "\n"
+            << "genus:                " << info.genus << "\n"
+            << "bbox diagonal:        " << info.bboxDiagonal << "\n";
+  for (const auto& w : info.warnings) std::cout << "warning: " << w << "\n";
+}
+
+struct LayoutArgs {
+  std::string mesh, output, stats, sharpEdgesFile, stopAfter = "layout", fieldOut;
+};
+
+int runLayoutCommand(const LayoutArgs& args, qm::LayoutOptions options) {
+  options.stopAfter = qm::parseStage(args.stopAfter);
+  options.validate();
+  auto start = std::chrono::steady_clock::now();
+  qm::SurfaceMesh surface = qm::intakeMesh(qm::readMeshFile(args.mesh));
+  std::vector<int> sharp;
+  if (!args.sharpEdgesFile.empty())
+    sharp = qm::sharpEdgesToMeshEdges(surface, qm::readSharpEdgeFile(args.sharpEdgesFile));
+  qm::LayoutResult result;
+  result.timings.emplace_back("read", std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
+  int code = 0;
+  std::string notImplemented;
+  try {
+    qm::runLayout(surface, sharp, options, qm::Context{}, result);
+  } catch (const qm::NotImplementedError& e) {
+    notImplemented = e.what();
+    code = 3;
+  }
+  const nlohmann::json stats = qm::layoutStats(surface, result);
+  if (!args.stats.empty()) writeJson(stats, args.stats);
+  if (!args.fieldOut.empty() && result.field) qm::writeFieldObj(surface.mesh, *result.field, args.fieldOut);
+  if (code == 3) {
+    std::cerr << "error: " << notImplemented << " (completed: " << qm::stageName(result.completed)
+              << "; use --stop-after " << qm::stageName(result.completed) << ")\n";
+    return code;
+  }
+  std::cout << "completed stage: " << qm::stageName(result.completed) << "\n";
+  if (result.field)
+    std::cout << "singularities: " << result.field->singularities.size()
+              << " (index sum x4 = " << result.field->indexSum4 << ")\n";
+  if (!args.output.empty()) std::cerr << "note: -o is written once the layout stage exists\n";
+  return code;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"QuadMatch: perfect-matching quad layouts for manifold meshes"};
+  app.require_subcommand(1);
+
+  std::string infoMesh;
+  bool infoAsJson = false;
+  auto* info = app.add_subcommand("info", "print intake statistics of a mesh");
+  info->add_option("mesh", infoMesh, "OBJ, OFF, PLY or STL file")->required();
+  info->add_flag("--json", infoAsJson, "print JSON");
+
+  LayoutArgs args;
+  qm::LayoutOptions options;
+  auto* layout = app.add_subcommand("layout", "compute a quad patch layout");
+  layout->add_option("mesh", args.mesh, "OBJ, OFF, PLY or STL file")->required();
+  layout->add_option("-o,--output", args.output, "split mesh with per-patch UVs (OBJ)");
+  layout->add_option("--stats", args.stats, "write the stats JSON here");
+  layout->add_option("--alpha", options.alpha, "weight of triangle height vs base (paper eq. 1)")->capture_default_str();
+  layout->add_option("--rho", options.rho, "spiral stop ratio")->capture_default_str();
+  layout->add_option("--sizing", options.sizing, "parametric unit as a fraction of the bounding diagonal")
+      ->capture_default_str();
+  layout->add_option("--lmax-factor", options.lmaxFactor, "Lmax = factor x diagonal / h")->capture_default_str();
+  layout->add_option("--sharp-angle", options.features.sharpAngleDeg, "mark edges above this dihedral angle (deg)")
+      ->capture_default_str();
+  layout->add_option("--sharp-edges", args.sharpEdgesFile, "file of sharp edges: two vertex indices per line");
+  layout->add_option("--curvature-alignment", options.field.curvatureAlignment, "field: curvature vs smoothness")
+      ->capture_default_str();
+  layout->add_option("--stop-after", args.stopAfter, "read|field|parameterization|graph|matching|layout")
+      ->capture_default_str();
+  layout->add_option("--time-limit", options.timeLimit, "seconds for the matching solve")->capture_default_str();
+  layout->add_option("--field-out", args.fieldOut, "write the cross field as OBJ line segments");
+
+  std::string shapeName, shapeOut, shapeSharpOut;
+  qm::ShapeOptions shapeOptions;
+  auto* generate = app.add_subcommand("generate", "write an analytic mesh (square, lshape, cube, frame, sphere, torus)");
+  generate->add_option("shape", shapeName, "shape name")->required();
+  generate->add_option("-o,--output", shapeOut, "OBJ file")->required();
+  generate->add_option("--sharp-out", shapeSharpOut, "write its crease edges (for --sharp-edges)");
+  generate->add_option("--resolution", shapeOptions.resolution, "cells per unit")->capture_default_str();
+  generate->add_flag("--quads", shapeOptions.quads, "keep quads");
+  generate->add_option("--jitter", shapeOptions.jitter, "move interior vertices (flat shapes)");
+  generate->add_flag("--random-diagonals", shapeOptions.randomDiagonals, "random quad diagonals");
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    if (e.get_exit_code() == 0) return app.exit(e);
+    std::cerr << "error: " << e.what() << " (see --help)\n";
+    return 2;
+  }
+
+  try {
+    if (*info) {
+      printInfo(qm::intakeMesh(qm::readMeshFile(infoMesh)).info, infoAsJson);
+      return 0;
+    }
+    if (*generate) {
+      qm::writeShape(qm::makeShape(shapeName, shapeOptions), shapeOut, shapeSharpOut);
+      return 0;
+    }
+    return runLayoutCommand(args, options);
+  } catch (const qm::InputError& e) {
+    std::cerr << "error: " << e.what() << "\n";
+    return 2;
+  } catch (const std::bad_alloc&) {
+    std::cerr << "error: out of memory\n";
+    return 4;
+  } catch (const std::exception& e) {
+    std::cerr << "error: internal: " << e.what() << "\n";
+    return 4;
+  }
+}

@@ -1,0 +1,50 @@
+// Stage 1: a smooth per-face cross field (power-4 complex representation), aligned to principal
+// curvature directions where they are reliable and hard-aligned to feature edges, with the exact
+// integer singularity index of every vertex.
+#pragma once
+#include <vector>
+
+#include "quadmatch/context.h"
+#include "quadmatch/features.h"
+#include "quadmatch/geometry.h"
+
+namespace quadmatch {
+
+struct CrossFieldOptions {
+  /// Weight of curvature alignment against smoothness (dimensionless; 0 = smoothest field).
+  double curvatureAlignment = 0.01;
+  /// Curvature anisotropy (|k1 - k2| times the bounding diagonal) below which directions count as unreliable.
+  double reliableAnisotropy = 1.0;
+  /// Connection weights 3|E|^2/(A_f + A_g) (better on irregular meshes) instead of 1.
+  bool harmonicWeights = true;
+};
+
+struct Singularity {
+  int vertex = -1;
+  int index4 = 0;   ///< index x 4: +1 is a cube corner (valence 3), -1 valence 5
+  int valence = 4;  ///< edges of the final quad layout at the vertex: 4 - index4 interior, 3 - index4 on the boundary
+  bool boundary = false;
+};
+
+struct CrossField {
+  std::vector<Complex> power;      ///< #F: unit z_f = u_f^4 in the face frame
+  std::vector<Complex> direction;  ///< #F: principal 4th root u_f (one arm of the cross)
+  std::vector<char> constrained;   ///< #F: fixed by a feature edge
+  std::vector<int> index4;         ///< #V: index x 4 (boundary vertices: 2 - quarter turns of their corner)
+  std::vector<Singularity> singularities;
+  int indexSum4 = 0;               ///< equals 4 x Euler characteristic (Poincare-Hopf)
+  double maxIndexResidual = 0.0;   ///< largest distance of an index argument from an integer (should be ~1e-12)
+  size_t conflictingConstraintFaces = 0;  ///< faces with two feature edges that disagree (left free)
+};
+
+/// Computes the field. `given` (optional, #F unit power-4 values in the face frames) replaces the
+/// solve: only the indices are computed. Throws InputError for a given field of the wrong size.
+CrossField computeCrossField(const TriMesh& mesh, const FaceFrames& frames, const Features& features,
+                             const CrossFieldOptions& options, const Context& context,
+                             const std::vector<Complex>* given = nullptr);
+
+/// Index x 4 of every vertex for a power-4 field (used by the solve and by tests).
+std::vector<int> computeIndices(const TriMesh& mesh, const FaceFrames& frames, const std::vector<Complex>& power,
+                                double* maxResidual = nullptr);
+
+}  // namespace quadmatch

@@ -1,0 +1,17 @@
+// Debug pictures as files (never a hand-off between stages).
+#pragma once
+#include <string>
+
+#include "quadmatch/cross_field.h"
+#include "quadmatch/shapes.h"
+
+namespace quadmatch {
+
+/// The cross field as OBJ line segments: two crossing segments per face centre, with singular
+/// vertices written as points ("p"). Open in Blender, MeshLab, or any OBJ viewer.
+void writeFieldObj(const TriMesh& mesh, const CrossField& field, const std::string& path);
+
+/// Polygon arrays as OBJ; the shape's sharp edges (if any) as two-index lines in `sharpPath`.
+void writeShape(const Shape& shape, const std::string& objPath, const std::string& sharpPath);
+
+}  // namespace quadmatch

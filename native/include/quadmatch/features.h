@@ -1,0 +1,26 @@
+// Feature edges: the hard constraints of the layout (user-marked sharp edges, edges above a
+// dihedral angle, boundary edges).
+#pragma once
+#include <vector>
+
+#include "quadmatch/mesh.h"
+
+namespace quadmatch {
+
+struct FeatureOptions {
+  double sharpAngleDeg = 0.0;  ///< mark edges whose dihedral angle exceeds this; 0 = off
+};
+
+struct Features {
+  std::vector<char> isFeatureEdge;  ///< #E: sharp or boundary
+  std::vector<char> isSharpEdge;    ///< #E: sharp (user or by angle), never boundary
+  size_t userSharp = 0, angleSharp = 0, boundary = 0, total = 0;
+};
+
+/// Combines the user's sharp edges (mesh edge indices), the angle threshold and the boundary.
+Features detectFeatures(const TriMesh& mesh, const std::vector<int>& userSharpEdges, const FeatureOptions& options);
+
+/// Signed dihedral angle of an interior edge (0 for a flat edge, > 0 convex), radians.
+double dihedralAngle(const TriMesh& mesh, OpenMesh::EdgeHandle edge);
+
+}  // namespace quadmatch

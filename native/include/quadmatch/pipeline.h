@@ -1,0 +1,56 @@
+// The pipeline map: options of every stage, the run function, and the stats JSON.
+// Stages: read -> field -> parameterization -> graph -> matching -> layout.
+#pragma once
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json_fwd.hpp>
+
+#include "quadmatch/context.h"
+#include "quadmatch/cross_field.h"
+#include "quadmatch/features.h"
+#include "quadmatch/intake.h"
+
+namespace quadmatch {
+
+enum class Stage { Read, Field, Parameterization, Graph, Matching, Layout };
+const char* stageName(Stage stage);
+/// Parses "read", "field", ...; throws InputError naming the valid stages.
+Stage parseStage(const std::string& name);
+
+struct LayoutOptions {
+  double alpha = 5.0;        ///< weight of the triangle height against its base (paper eq. 1)
+  double rho = 10.0;         ///< spiral stop ratio (paper eq. 2-3)
+  double sizing = 0.01;      ///< parametric unit h as a fraction of the bounding diagonal
+  double lmaxFactor = 3.0;   ///< Lmax = lmaxFactor x diagonal / h
+  double timeLimit = 60.0;   ///< seconds for the matching solve
+  FeatureOptions features;
+  CrossFieldOptions field;
+  Stage stopAfter = Stage::Layout;
+
+  /// Throws InputError for an option out of its range.
+  void validate() const;
+};
+
+struct LayoutResult {
+  std::optional<Features> features;
+  std::optional<CrossField> field;
+  Stage completed = Stage::Read;
+  /// Set when the run stopped because the next stage does not exist yet.
+  std::string notImplemented;
+  std::vector<std::pair<std::string, double>> timings;  ///< stage name, seconds
+};
+
+/// Runs the stages up to options.stopAfter. Throws NotImplementedError when a requested stage does
+/// not exist yet, after recording what was done in `result` (so the caller can still write stats).
+void runLayout(const SurfaceMesh& surface, const std::vector<int>& sharpEdges, const LayoutOptions& options,
+               const Context& context, LayoutResult& result);
+
+/// Stats JSON: {"input": ..., "field": ..., "timings_s": ..., "peak_memory_mb": ...}.
+nlohmann::json layoutStats(const SurfaceMesh& surface, const LayoutResult& result);
+nlohmann::json infoJson(const MeshInfo& info);
+/// Peak resident memory of this process in MB.
+double peakMemoryMb();
+
+}  // namespace quadmatch

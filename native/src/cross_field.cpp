@@ -1,0 +1,278 @@
+#include "quadmatch/cross_field.h"
+
+#include <Eigen/Sparse>
+#include <Eigen/SparseCholesky>
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+
+#include "quadmatch/errors.h"
+
+namespace quadmatch {
+namespace {
+
+using SparseC = Eigen::SparseMatrix<Complex>;
+using VectorC = Eigen::VectorXcd;
+
+Complex unit(Complex z) {
+  double a = std::abs(z);
+  return a > 0 ? z / a : Complex(1.0, 0.0);
+}
+
+Complex pow4(Complex z) {
+  Complex z2 = z * z;
+  return z2 * z2;
+}
+
+/// Direction of halfedge h's edge in face(h)'s frame, as a unit complex number.
+Complex edgeDirection(const TriMesh& mesh, const FaceFrames& frames, OpenMesh::HalfedgeHandle h) {
+  const Vec3 e = mesh.point(mesh.to_vertex_handle(h)) - mesh.point(mesh.from_vertex_handle(h));
+  return unit(frames.coordinate(mesh.face_handle(h).idx(), e));
+}
+
+/// Hard constraints: every face with a feature edge gets one cross arm along it. Faces whose feature
+/// edges disagree (not a multiple of 90 degrees apart) stay free.
+void constrainFeatureFaces(const TriMesh& mesh, const FaceFrames& frames, const Features& features, CrossField& field) {
+  const double tolerance = 20.0 * M_PI / 180.0;
+  for (auto f : mesh.faces()) {
+    Complex best{0, 0}, first{0, 0};
+    double bestLength = -1;
+    bool any = false, agree = true;
+    for (auto h : f.halfedges()) {
+      if (!features.isFeatureEdge[h.edge().idx()]) continue;
+      Complex z = pow4(edgeDirection(mesh, frames, h));
+      double length = mesh.calc_edge_length(h);
+      if (!any) first = z;
+      else if (std::abs(std::arg(z / first)) > tolerance) agree = false;
+      if (length > bestLength) {
+        bestLength = length;
+        best = z;
+      }
+      any = true;
+    }
+    if (!any) continue;
+    if (!agree) {
+      ++field.conflictingConstraintFaces;
+      continue;
+    }
+    field.constrained[f.idx()] = 1;
+    field.power[f.idx()] = best;
+  }
+}
+
+/// Curvature guidance: the face shape-operator line field l_f = -1/4 sum_e beta_e |E| zhat_e^2,
+/// squared into a 4-field, with a reliability weight from the anisotropy |k1 - k2| ~ 2|l_f|/A_f.
+void curvatureGuidance(const TriMesh& mesh, const FaceFrames& frames, const CrossFieldOptions& options,
+                       double diagonal, std::vector<Complex>& target, std::vector<double>& weight) {
+  const size_t nf = mesh.n_faces();
+  target.assign(nf, Complex(0, 0));
+  weight.assign(nf, 0.0);
+  for (auto f : mesh.faces()) {
+    Complex line(0, 0);
+    for (auto h : f.halfedges()) {
+      if (h.edge().is_boundary()) continue;
+      const int fi = f.idx(), gi = h.opp().face().idx();
+      const Vec3& nf_ = frames.normal[fi];
+      const Vec3& ng = frames.normal[gi];
+      const Vec3 e = mesh.point(h.to()) - mesh.point(h.from());
+      const double len = e.norm();
+      const double beta = std::atan2(dot(cross(nf_, ng), e / len), dot(nf_, ng));
+      const Complex zh = unit(frames.coordinate(fi, e));
+      line += -0.25 * beta * len * zh * zh;
+    }
+    const double anisotropy = 2.0 * std::abs(line) / std::max(frames.area[f.idx()], 1e-300) * diagonal;
+    const double t = std::max(options.reliableAnisotropy, 1e-12);
+    weight[f.idx()] = std::clamp(anisotropy / t - 1.0, 0.0, 1.0);
+    if (weight[f.idx()] > 0) target[f.idx()] = unit(line * line);
+  }
+}
+
+double edgeWeight(const TriMesh& mesh, const FaceFrames& frames, OpenMesh::HalfedgeHandle h, bool harmonic) {
+  if (!harmonic) return 1.0;
+  const double len2 = mesh.calc_edge_sqr_length(h);
+  return 3.0 * len2 / (frames.area[mesh.face_handle(h).idx()] + frames.area[mesh.opposite_face_handle(h).idx()]);
+}
+
+/// Solves the field on one connected component (faces listed in `faces`).
+void solveComponent(const TriMesh& mesh, const FaceFrames& frames, const CrossFieldOptions& options,
+                    const std::vector<int>& faces, const std::vector<Complex>& target,
+                    const std::vector<double>& weight, CrossField& field, const Context& context) {
+  std::vector<int> local(mesh.n_faces(), -1);
+  int nFree = 0;
+  bool anyConstrained = false;
+  double guidance = 0.0, meanArea = 0.0;
+  for (int f : faces) {
+    meanArea += frames.area[f];
+    if (field.constrained[f]) anyConstrained = true;
+    else local[f] = nFree++;
+    guidance += weight[f];
+  }
+  if (nFree == 0) return;
+  meanArea /= double(faces.size());
+  const double mu = options.curvatureAlignment / meanArea;
+  const bool useGuidance = options.curvatureAlignment > 0 && guidance > 0;
+
+  std::vector<Eigen::Triplet<Complex>> triplets;
+  triplets.reserve(size_t(nFree) * 7);
+  VectorC rhs = VectorC::Zero(nFree);
+  VectorC mass = VectorC::Zero(nFree);
+  double diagonalSum = 0.0;
+  for (int f : faces) {
+    for (auto h : mesh.fh_range(OpenMesh::FaceHandle(f))) {
+      if (mesh.is_boundary(mesh.edge_handle(h))) continue;
+      const int g = mesh.opposite_face_handle(h).idx();
+      const int lf = local[f], lg = local[g];
+      if (lf < 0) continue;  // rows only for free faces
+      const double w = edgeWeight(mesh, frames, h, options.harmonicWeights);
+      // Energy term w |z_g - rho z_f|^2 seen from row f: w z_f - w conj(rho) z_g.
+      const Complex rho = pow4(frames.transport[h.idx()]);
+      triplets.emplace_back(lf, lf, w);
+      diagonalSum += w;
+      if (lg >= 0) triplets.emplace_back(lf, lg, -w * std::conj(rho));
+      else rhs[lf] += w * std::conj(rho) * field.power[g];
+    }
+    if (local[f] >= 0) mass[local[f]] = frames.area[f];
+  }
+  const double eps = 1e-9 * std::max(diagonalSum / nFree, 1e-300);
+  for (int f : faces) {
+    const int lf = local[f];
+    if (lf < 0) continue;
+    double d = eps;
+    if (useGuidance) {
+      d += mu * weight[f] * frames.area[f];
+      rhs[lf] += mu * weight[f] * frames.area[f] * target[f];
+    }
+    triplets.emplace_back(lf, lf, d);
+  }
+  SparseC A(nFree, nFree);
+  A.setFromTriplets(triplets.begin(), triplets.end());
+  Eigen::SimplicialLDLT<SparseC> solver(A);
+  if (solver.info() != Eigen::Success) throw SolverError("cross field: factorization failed");
+  context.checkCancelled();
+
+  VectorC z;
+  if (anyConstrained || useGuidance) {
+    z = solver.solve(rhs);
+  } else {
+    // Nothing to align to: the smoothest field is the smallest eigenvector of (A, M) (inverse iteration).
+    z = VectorC(nFree);
+    for (int i = 0; i < nFree; ++i) z[i] = Complex(1.0 + 0.3 * std::sin(1.7 * i), 0.2 * std::cos(0.9 * i));
+    for (int it = 0; it < 40; ++it) {
+      VectorC next = solver.solve(mass.cwiseProduct(z));
+      const double norm = std::sqrt(std::abs(next.dot(mass.cwiseProduct(next))));
+      z = next / norm;
+    }
+  }
+  for (int f : faces)
+    if (local[f] >= 0) field.power[f] = unit(z[local[f]]);
+}
+
+}  // namespace
+
+std::vector<int> computeIndices(const TriMesh& mesh, const FaceFrames& frames, const std::vector<Complex>& power,
+                                double* maxResidual) {
+  // Boundary edges that are not exactly along a cross arm (a face whose two boundary edges disagree)
+  // are snapped to the nearest arm. The snap residual enters the two end vertices with opposite signs,
+  // so boundary indices stay integers and Poincare-Hopf holds exactly.
+  std::vector<double> boundaryShift(mesh.n_vertices(), 0.0);
+  for (auto e : mesh.edges()) {
+    if (!e.is_boundary()) continue;
+    auto h = e.h0().is_boundary() ? e.h1() : e.h0();  // interior side; the face is on its left
+    const Vec3 d = mesh.point(h.to()) - mesh.point(h.from());
+    const double psi = std::arg(frames.coordinate(h.face().idx(), d)) - std::arg(power[h.face().idx()]) / 4.0;
+    const double residual = psi - std::round(psi / (M_PI / 2)) * (M_PI / 2);
+    boundaryShift[h.from().idx()] += residual;  // first edge of from()'s fan
+    boundaryShift[h.to().idx()] -= residual;    // last edge of to()'s fan
+  }
+  std::vector<int> index4(mesh.n_vertices(), 0);
+  double worst = 0.0;
+  for (auto v : mesh.vertices()) {
+    double angleSum = 0.0, rotation = 0.0;
+    for (auto h : v.incoming_halfedges()) {
+      if (!h.is_boundary()) angleSum += cornerAngle(mesh, h);
+      if (h.edge().is_boundary()) continue;
+      // Crossing h from face(h) to face(opp h) turns counter-clockwise about v.
+      const Complex zf = power[h.face().idx()], zg = power[h.opp().face().idx()];
+      rotation += std::arg(zg / (pow4(frames.transport[h.idx()]) * zf));
+    }
+    double x;
+    if (v.is_boundary()) {
+      // Angle between the two boundary edges in the field's frame: k quarter turns; a straight
+      // boundary (k = 2) is regular.
+      const double quarterTurns = (angleSum - rotation / 4.0 + boundaryShift[v.idx()]) / (M_PI / 2.0);
+      x = 2.0 - quarterTurns;
+    } else {
+      const double defect = 2.0 * M_PI - angleSum;
+      x = (4.0 * defect + rotation) / (2.0 * M_PI);
+    }
+    index4[v.idx()] = int(std::lround(x));
+    worst = std::max(worst, std::abs(x - index4[v.idx()]));
+  }
+  if (maxResidual) *maxResidual = worst;
+  return index4;
+}
+
+CrossField computeCrossField(const TriMesh& mesh, const FaceFrames& frames, const Features& features,
+                             const CrossFieldOptions& options, const Context& context,
+                             const std::vector<Complex>* given) {
+  const size_t nf = mesh.n_faces();
+  if (options.curvatureAlignment < 0) throw InputError("curvature alignment must be >= 0");
+  CrossField field;
+  field.power.assign(nf, Complex(1.0, 0.0));
+  field.constrained.assign(nf, 0);
+  if (given) {
+    if (given->size() != nf)
+      throw InputError("the given cross field has " + std::to_string(given->size()) + " values but the mesh has " +
+                       std::to_string(nf) + " faces");
+    for (size_t f = 0; f < nf; ++f) {
+      if (!std::isfinite(std::abs((*given)[f])) || std::abs((*given)[f]) == 0)
+        throw InputError("the given cross field is zero or not finite at face " + std::to_string(f));
+      field.power[f] = unit((*given)[f]);
+    }
+  } else {
+    constrainFeatureFaces(mesh, frames, features, field);
+    // Bounding diagonal for the scale-free reliability test.
+    Vec3 lo = mesh.point(OpenMesh::VertexHandle(0)), hi = lo;
+    for (auto v : mesh.vertices()) {
+      lo.minimize(mesh.point(v));
+      hi.maximize(mesh.point(v));
+    }
+    std::vector<Complex> target;
+    std::vector<double> weight;
+    curvatureGuidance(mesh, frames, options, (hi - lo).norm(), target, weight);
+    // Components are solved one by one (each needs its own anchor or eigenvector).
+    std::vector<int> component(nf, -1);
+    int nComponents = 0;
+    for (size_t seed = 0; seed < nf; ++seed) {
+      if (component[seed] >= 0) continue;
+      std::vector<int> faces{int(seed)};
+      component[seed] = nComponents;
+      for (size_t k = 0; k < faces.size(); ++k)
+        for (auto g : mesh.ff_range(OpenMesh::FaceHandle(faces[k])))
+          if (component[g.idx()] < 0) {
+            component[g.idx()] = nComponents;
+            faces.push_back(g.idx());
+          }
+      solveComponent(mesh, frames, options, faces, target, weight, field, context);
+      ++nComponents;
+    }
+  }
+  field.direction.resize(nf);
+  for (size_t f = 0; f < nf; ++f) field.direction[f] = std::polar(1.0, std::arg(field.power[f]) / 4.0);
+
+  field.index4 = computeIndices(mesh, frames, field.power, &field.maxIndexResidual);
+  for (auto v : mesh.vertices()) {
+    const int k = field.index4[v.idx()];
+    field.indexSum4 += k;
+    if (k == 0) continue;
+    Singularity s;
+    s.vertex = v.idx();
+    s.index4 = k;
+    s.boundary = v.is_boundary();
+    s.valence = (s.boundary ? 3 : 4) - k;
+    field.singularities.push_back(s);
+  }
+  return field;
+}
+
+}  // namespace quadmatch

@@ -1,0 +1,51 @@
+#include "quadmatch/debug_output.h"
+
+#include <fstream>
+
+#include "quadmatch/errors.h"
+
+namespace quadmatch {
+
+void writeFieldObj(const TriMesh& mesh, const CrossField& field, const std::string& path) {
+  std::ofstream out(path);
+  if (!out) throw InputError("cannot write '" + path + "'");
+  const FaceFrames frames = computeFaceFrames(mesh);
+  double meanEdge = 0;
+  for (auto e : mesh.edges()) meanEdge += mesh.calc_edge_length(e);
+  meanEdge /= double(std::max<size_t>(1, mesh.n_edges()));
+  const double arm = 0.35 * meanEdge;
+  out << "# QuadMatch cross field: 2 segments per face; singular vertices as points\n";
+  size_t next = 1;
+  for (auto f : mesh.faces()) {
+    const Vec3 c = mesh.calc_face_centroid(f);
+    const Vec3 a = frames.vector(f.idx(), field.direction[f.idx()]) * arm;
+    const Vec3 b = frames.vector(f.idx(), field.direction[f.idx()] * Complex(0, 1)) * arm;
+    for (const Vec3& p : {c - a, c + a, c - b, c + b}) out << "v " << p[0] << " " << p[1] << " " << p[2] << "\n";
+    out << "l " << next << " " << next + 1 << "\nl " << next + 2 << " " << next + 3 << "\n";
+    next += 4;
+  }
+  for (const auto& s : field.singularities) {
+    const Vec3 p = mesh.point(OpenMesh::VertexHandle(s.vertex));
+    out << "v " << p[0] << " " << p[1] << " " << p[2] << "\np " << next++ << "\n";
+  }
+}
+
+void writeShape(const Shape& shape, const std::string& objPath, const std::string& sharpPath) {
+  std::ofstream out(objPath);
+  if (!out) throw InputError("cannot write '" + objPath + "'");
+  out.precision(17);
+  for (const auto& p : shape.arrays.vertices) out << "v " << p[0] << " " << p[1] << " " << p[2] << "\n";
+  size_t k = 0;
+  for (int32_t n : shape.arrays.faceSizes) {
+    out << "f";
+    for (int32_t i = 0; i < n; ++i) out << " " << shape.arrays.faceIndices[k++] + 1;
+    out << "\n";
+  }
+  if (sharpPath.empty()) return;
+  std::ofstream sharp(sharpPath);
+  if (!sharp) throw InputError("cannot write '" + sharpPath + "'");
+  sharp << "# sharp edges: two 0-based vertex indices per line\n";
+  for (const auto& e : shape.sharpEdges) sharp << e[0] << " " << e[1] << "\n";
+}
+
+}  // namespace quadmatch

@@ -1,0 +1,44 @@
+#include "quadmatch/geometry.h"
+
+#include <cmath>
+
+namespace quadmatch {
+
+FaceFrames computeFaceFrames(const TriMesh& mesh) {
+  FaceFrames frames;
+  const size_t nf = mesh.n_faces();
+  frames.e1.resize(nf);
+  frames.e2.resize(nf);
+  frames.normal.resize(nf);
+  frames.area.resize(nf);
+  for (auto f : mesh.faces()) {
+    auto h = f.halfedge();
+    const Vec3 p0 = mesh.point(h.from()), p1 = mesh.point(h.to()), p2 = mesh.point(h.next().to());
+    Vec3 n = cross(p1 - p0, p2 - p0);
+    frames.area[f.idx()] = 0.5 * n.norm();
+    n.normalize();
+    Vec3 e1 = (p1 - p0).normalized();
+    frames.normal[f.idx()] = n;
+    frames.e1[f.idx()] = e1;
+    frames.e2[f.idx()] = cross(n, e1);
+  }
+  frames.transport.assign(mesh.n_halfedges(), Complex(1.0, 0.0));
+  for (auto h : mesh.halfedges()) {
+    if (h.is_boundary() || h.opp().is_boundary()) continue;
+    const Vec3 edge = mesh.point(h.to()) - mesh.point(h.from());
+    const Complex inF = frames.coordinate(h.face().idx(), edge);
+    const Complex inG = frames.coordinate(h.opp().face().idx(), edge);
+    Complex r = inG / inF;
+    frames.transport[h.idx()] = r / std::abs(r);
+  }
+  return frames;
+}
+
+double cornerAngle(const TriMesh& mesh, OpenMesh::HalfedgeHandle h) {
+  const Vec3 p = mesh.point(mesh.to_vertex_handle(h));
+  const Vec3 a = mesh.point(mesh.from_vertex_handle(h)) - p;
+  const Vec3 b = mesh.point(mesh.to_vertex_handle(mesh.next_halfedge_handle(h))) - p;
+  return std::atan2(cross(a, b).norm(), dot(a, b));
+}
+
+}  // namespace quadmatch

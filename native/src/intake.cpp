@@ -1,0 +1,606 @@
+#include "quadmatch/intake.h"
+
+#include <OpenMesh/Core/IO/IOManager.hh>
+#include <OpenMesh/Core/IO/MeshIO.hh>
+#include <OpenMesh/Core/IO/importer/BaseImporter.hh>
+#include <OpenMesh/Core/System/omstream.hh>
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <map>
+#include <numeric>
+#include <sstream>
+#include <unordered_map>
+
+#include "quadmatch/errors.h"
+
+namespace quadmatch {
+
+const char* faceTypeName(FaceType type) {
+  switch (type) {
+    case FaceType::Triangle: return "tri";
+    case FaceType::Quad: return "quad";
+    default: return "mixed";
+  }
+}
+
+namespace {
+
+using OpenMesh::EdgeHandle;
+using OpenMesh::FaceHandle;
+using OpenMesh::HalfedgeHandle;
+using OpenMesh::VertexHandle;
+using OpenMesh::Vec2f;
+using OpenMesh::Vec3d;
+using OpenMesh::Vec3f;
+using OpenMesh::Vec3uc;
+using OpenMesh::Vec4f;
+using OpenMesh::Vec4uc;
+
+/// An OpenMesh importer that only records what the reader parsed: positions and polygons.
+/// The stock importer builds connectivity on the fly and silently duplicates vertices of faces
+/// it cannot add, which would hide exactly the defects intake has to report.
+class ArrayImporter : public OpenMesh::IO::BaseImporter {
+ public:
+  explicit ArrayImporter(MeshArrays& out) : out_(out) {}
+
+  VertexHandle add_vertex(const Vec3f& p) override { return add_vertex(Vec3d(p[0], p[1], p[2])); }
+  VertexHandle add_vertex(const Vec3d& p) override {
+    out_.vertices.push_back({p[0], p[1], p[2]});
+    return VertexHandle(static_cast<int>(out_.vertices.size()) - 1);
+  }
+  VertexHandle add_vertex() override { return add_vertex(Vec3d(0, 0, 0)); }
+  HalfedgeHandle add_edge(VertexHandle, VertexHandle) override { return HalfedgeHandle(); }
+  FaceHandle add_face(const VHandles& indices) override {
+    out_.faceSizes.push_back(static_cast<int32_t>(indices.size()));
+    for (auto vh : indices) out_.faceIndices.push_back(vh.idx());
+    return FaceHandle(static_cast<int>(out_.faceSizes.size()) - 1);
+  }
+  FaceHandle add_face(HalfedgeHandle) override { return FaceHandle(); }
+  void add_face_texcoords(FaceHandle, VertexHandle, const std::vector<Vec2f>&) override {}
+  void add_face_texcoords(FaceHandle, VertexHandle, const std::vector<Vec3f>&) override {}
+  void set_face_texindex(FaceHandle, int) override {}
+  void set_point(VertexHandle vh, const Vec3f& p) override {
+    if (vh.is_valid() && size_t(vh.idx()) < out_.vertices.size()) out_.vertices[vh.idx()] = {p[0], p[1], p[2]};
+  }
+  void set_halfedge(VertexHandle, HalfedgeHandle) override {}
+  void set_normal(VertexHandle, const Vec3f&) override {}
+  void set_normal(VertexHandle, const Vec3d&) override {}
+  void set_color(VertexHandle, const Vec3uc&) override {}
+  void set_color(VertexHandle, const Vec4uc&) override {}
+  void set_color(VertexHandle, const Vec3f&) override {}
+  void set_color(VertexHandle, const Vec4f&) override {}
+  void set_texcoord(VertexHandle, const Vec2f&) override {}
+  void set_status(VertexHandle, const OpenMesh::Attributes::StatusInfo&) override {}
+  void set_next(HalfedgeHandle, HalfedgeHandle) override {}
+  void set_face(HalfedgeHandle, FaceHandle) override {}
+  void request_face_texcoords2D() override {}
+  void set_texcoord(HalfedgeHandle, const Vec2f&) override {}
+  void set_texcoord(VertexHandle, const Vec3f&) override {}
+  void set_texcoord(HalfedgeHandle, const Vec3f&) override {}
+  void set_status(HalfedgeHandle, const OpenMesh::Attributes::StatusInfo&) override {}
+  void set_color(EdgeHandle, const Vec3uc&) override {}
+  void set_color(EdgeHandle, const Vec4uc&) override {}
+  void set_color(EdgeHandle, const Vec3f&) override {}
+  void set_color(EdgeHandle, const Vec4f&) override {}
+  void set_status(EdgeHandle, const OpenMesh::Attributes::StatusInfo&) override {}
+  void set_normal(FaceHandle, const Vec3f&) override {}
+  void set_normal(FaceHandle, const Vec3d&) override {}
+  void set_color(FaceHandle, const Vec3uc&) override {}
+  void set_color(FaceHandle, const Vec4uc&) override {}
+  void set_color(FaceHandle, const Vec3f&) override {}
+  void set_color(FaceHandle, const Vec4f&) override {}
+  void set_status(FaceHandle, const OpenMesh::Attributes::StatusInfo&) override {}
+  void add_texture_information(int, std::string) override {}
+  size_t n_vertices() const override { return out_.vertices.size(); }
+  size_t n_faces() const override { return out_.faceSizes.size(); }
+  size_t n_edges() const override { return 0; }
+
+ private:
+  MeshArrays& out_;
+};
+
+std::string lowerExtension(const std::string& path) {
+  auto dot = path.find_last_of('.');
+  if (dot == std::string::npos) return "";
+  std::string ext = path.substr(dot + 1);
+  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+  return ext;
+}
+
+using Vec3a = std::array<double, 3>;
+Vec3a sub(const Vec3a& a, const Vec3a& b) { return {a[0] - b[0], a[1] - b[1], a[2] - b[2]}; }
+Vec3a cross(const Vec3a& a, const Vec3a& b) {
+  return {a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]};
+}
+double norm(const Vec3a& a) { return std::sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2]); }
+
+uint64_t edgeKey(int32_t a, int32_t b) {
+  if (a > b) std::swap(a, b);
+  return (uint64_t(uint32_t(a)) << 32) | uint32_t(b);
+}
+
+std::string fmt(const Vec3a& p) {
+  std::ostringstream s;
+  s << "(" << p[0] << ", " << p[1] << ", " << p[2] << ")";
+  return s.str();
+}
+
+/// Disjoint-set forest for components and vertex fans.
+struct UnionFind {
+  std::vector<int> parent;
+  explicit UnionFind(size_t n) : parent(n) { std::iota(parent.begin(), parent.end(), 0); }
+  int find(int x) {
+    while (parent[x] != x) x = parent[x] = parent[parent[x]];
+    return x;
+  }
+  void unite(int a, int b) { parent[find(a)] = find(b); }
+};
+
+bool isNonFiniteToken(std::string token) {
+  std::transform(token.begin(), token.end(), token.begin(), [](unsigned char c) { return std::tolower(c); });
+  if (!token.empty() && (token[0] == '-' || token[0] == '+')) token.erase(0, 1);
+  return token.rfind("nan", 0) == 0 || token.rfind("inf", 0) == 0;
+}
+
+/// OpenMesh's text readers skip what they cannot parse (a "nan" coordinate, a truncated tail), which
+/// would make a defect look like a different one. A cheap scan of OBJ and OFF text names it exactly.
+void checkTextFile(const std::string& path, const std::string& ext, const MeshArrays& arrays) {
+  std::ifstream in(path);
+  if (ext == "obj") {
+    std::string line;
+    size_t vertexLines = 0, faceLines = 0, lineNo = 0;
+    while (std::getline(in, line)) {
+      ++lineNo;
+      std::istringstream s(line);
+      std::string key;
+      s >> key;
+      if (key == "v") {
+        std::string token;
+        for (int c = 0; c < 3 && (s >> token); ++c)
+          if (isNonFiniteToken(token))
+            throw InputError("vertex " + std::to_string(vertexLines) + " (line " + std::to_string(lineNo) + " of '" +
+                             path + "') has a non-finite coordinate '" + token + "': fix or delete it");
+        ++vertexLines;
+      } else if (key == "f") {
+        ++faceLines;
+      }
+    }
+    if (vertexLines != arrays.vertices.size() || faceLines != arrays.faceSizes.size())
+      throw InputError("'" + path + "' has " + std::to_string(vertexLines) + " vertex and " + std::to_string(faceLines) +
+                       " face lines but only " + std::to_string(arrays.vertices.size()) + " and " +
+                       std::to_string(arrays.faceSizes.size()) + " could be parsed: the file is malformed");
+  } else if (ext == "off") {
+    std::vector<std::string> tokens;
+    std::string line;
+    while (std::getline(in, line)) {
+      auto hash = line.find('#');
+      if (hash != std::string::npos) line.resize(hash);
+      std::istringstream s(line);
+      std::string token;
+      while (s >> token) tokens.push_back(token);
+    }
+    if (tokens.empty() || tokens[0] != "OFF") return;  // COFF, NOFF, binary...: trust the reader
+    if (tokens.size() < 4) throw InputError("'" + path + "' is truncated: its OFF header is incomplete");
+    const long nv = std::atol(tokens[1].c_str()), nf = std::atol(tokens[2].c_str());
+    size_t pos = 4;
+    for (long v = 0; v < nv; ++v, pos += 3) {
+      if (pos + 3 > tokens.size())
+        throw InputError("'" + path + "' is truncated: the header promises " + std::to_string(nv) +
+                         " vertices but the file ends at vertex " + std::to_string(v));
+      for (int c = 0; c < 3; ++c)
+        if (isNonFiniteToken(tokens[pos + c]))
+          throw InputError("vertex " + std::to_string(v) + " of '" + path + "' has a non-finite coordinate '" +
+                           tokens[pos + c] + "': fix or delete it");
+    }
+    for (long f = 0; f < nf; ++f) {
+      if (pos >= tokens.size())
+        throw InputError("'" + path + "' is truncated: the header promises " + std::to_string(nf) +
+                         " faces but the file ends at face " + std::to_string(f));
+      const long n = std::atol(tokens[pos].c_str());
+      if (n < 1 || pos + 1 + size_t(n) > tokens.size())
+        throw InputError("'" + path + "' is truncated or malformed at face " + std::to_string(f));
+      pos += 1 + size_t(n);
+      // Optional per-face colour values may follow; skip tokens that are not a plausible face size.
+      while (f + 1 < nf && pos < tokens.size() && tokens[pos].find('.') != std::string::npos) ++pos;
+    }
+  }
+}
+
+}  // namespace
+
+MeshArrays readMeshFile(const std::string& path) {
+  // OpenMesh reports its own parse warnings on std::cerr; our errors say what matters in one line.
+  omerr().disable();
+  omlog().disable();
+  omout().disable();
+  {
+    std::ifstream probe(path, std::ios::binary);
+    if (!probe) throw InputError("cannot open mesh file '" + path + "': no such file or no permission");
+  }
+  const std::string ext = lowerExtension(path);
+  if (ext != "obj" && ext != "off" && ext != "ply" && ext != "stl")
+    throw InputError("unsupported mesh format '." + ext + "' for '" + path + "': use .obj, .off, .ply or .stl");
+  MeshArrays arrays;
+  arrays.fromStl = (ext == "stl");
+  ArrayImporter importer(arrays);
+  OpenMesh::IO::Options opt;
+  bool ok = false;
+  try {
+    ok = OpenMesh::IO::IOManager().read(path, importer, opt);
+  } catch (const std::exception& e) {
+    throw InputError("cannot parse '" + path + "': " + e.what());
+  }
+  if (!ok) throw InputError("cannot parse '" + path + "' as ." + ext + ": the file is malformed or truncated");
+  checkTextFile(path, ext, arrays);
+  return arrays;
+}
+
+SurfaceMesh intakeMesh(const MeshArrays& in, const IntakeOptions& options) {
+  const size_t nv = in.vertices.size();
+  const size_t nf = in.faceSizes.size();
+  if (nv == 0) throw InputError("the mesh is empty: it has no vertices");
+  if (nf == 0) throw InputError("the mesh has " + std::to_string(nv) + " vertices but no faces");
+
+  // Coordinates must be finite.
+  for (size_t v = 0; v < nv; ++v)
+    for (double c : in.vertices[v])
+      if (!std::isfinite(c))
+        throw InputError("vertex " + std::to_string(v) + " has a non-finite coordinate " + fmt(in.vertices[v]) +
+                         ": fix or delete it");
+
+  // Face sizes and index ranges.
+  size_t total = 0;
+  for (size_t f = 0; f < nf; ++f) {
+    if (in.faceSizes[f] < 3)
+      throw InputError("face " + std::to_string(f) + " has " + std::to_string(in.faceSizes[f]) +
+                       " vertices; a face needs at least 3");
+    total += size_t(in.faceSizes[f]);
+  }
+  if (total != in.faceIndices.size())
+    throw InputError("face sizes add up to " + std::to_string(total) + " corners but " +
+                     std::to_string(in.faceIndices.size()) + " face indices were given");
+  std::vector<size_t> faceStart(nf + 1, 0);
+  for (size_t f = 0; f < nf; ++f) faceStart[f + 1] = faceStart[f] + size_t(in.faceSizes[f]);
+  for (size_t f = 0; f < nf; ++f)
+    for (size_t k = faceStart[f]; k < faceStart[f + 1]; ++k) {
+      int32_t v = in.faceIndices[k];
+      if (v < 0 || size_t(v) >= nv)
+        throw InputError("face " + std::to_string(f) + " refers to vertex " + std::to_string(v) + ", but the mesh has " +
+                         std::to_string(nv) + " vertices (valid indices 0.." + std::to_string(nv - 1) + ")");
+    }
+
+  std::vector<std::string> warnings;
+
+  // STL soups repeat every corner: merge vertices at exactly equal positions (a safe repair).
+  std::vector<int32_t> canonical(nv);
+  std::iota(canonical.begin(), canonical.end(), 0);
+  if (in.fromStl) {
+    std::map<Vec3a, int32_t> first;
+    size_t merged = 0;
+    for (size_t v = 0; v < nv; ++v) {
+      auto [it, inserted] = first.emplace(in.vertices[v], int32_t(v));
+      if (!inserted) {
+        canonical[v] = it->second;
+        ++merged;
+      }
+    }
+    if (merged) warnings.push_back("merged " + std::to_string(merged) + " STL vertices at equal positions");
+  }
+  std::vector<int32_t> idx(in.faceIndices.size());
+  for (size_t k = 0; k < idx.size(); ++k) idx[k] = canonical[in.faceIndices[k]];
+
+  // Repeated vertices inside a face.
+  for (size_t f = 0; f < nf; ++f) {
+    std::vector<int32_t> vs(idx.begin() + faceStart[f], idx.begin() + faceStart[f + 1]);
+    std::sort(vs.begin(), vs.end());
+    auto dup = std::adjacent_find(vs.begin(), vs.end());
+    if (dup != vs.end())
+      throw InputError("face " + std::to_string(f) + " uses vertex " + std::to_string(*dup) +
+                       " more than once: remove the degenerate face (Blender: Mesh > Clean Up > Merge by Distance)");
+  }
+
+  // Bounding box (used vertices only) for scale-relative tests.
+  std::vector<char> used(nv, 0);
+  for (int32_t v : idx) used[v] = 1;
+  Vec3a lo{1e300, 1e300, 1e300}, hi{-1e300, -1e300, -1e300};
+  for (size_t v = 0; v < nv; ++v)
+    if (used[v])
+      for (int c = 0; c < 3; ++c) {
+        lo[c] = std::min(lo[c], in.vertices[v][c]);
+        hi[c] = std::max(hi[c], in.vertices[v][c]);
+      }
+  const double diag = norm(sub(hi, lo));
+  if (!(diag > 0)) throw InputError("all " + std::to_string(nv) + " vertices are at one point: the mesh has no extent");
+
+  // Duplicate faces (same vertex set).
+  {
+    std::map<std::vector<int32_t>, size_t> seen;
+    for (size_t f = 0; f < nf; ++f) {
+      std::vector<int32_t> vs(idx.begin() + faceStart[f], idx.begin() + faceStart[f + 1]);
+      std::sort(vs.begin(), vs.end());
+      auto [it, inserted] = seen.emplace(vs, f);
+      if (!inserted)
+        throw InputError("faces " + std::to_string(it->second) + " and " + std::to_string(f) +
+                         " are duplicates (same vertices): delete one of them");
+    }
+  }
+
+  // Triangulate: quads along the shorter diagonal (pure-quad meshes along 0-2 so quads stay recoverable),
+  // other polygons as a fan from their first corner.
+  bool allTri = true, allQuad = true;
+  for (auto s : in.faceSizes) {
+    allTri = allTri && s == 3;
+    allQuad = allQuad && s == 4;
+  }
+  // A diagonal must not coincide with an existing edge (two quads sharing opposite corners would
+  // otherwise make it non-manifold), so every polygon edge and chosen diagonal is remembered.
+  std::unordered_map<uint64_t, char> knownEdges;
+  for (size_t f = 0; f < nf; ++f)
+    for (size_t k = faceStart[f]; k < faceStart[f + 1]; ++k) {
+      size_t next = k + 1 == faceStart[f + 1] ? faceStart[f] : k + 1;
+      knownEdges[edgeKey(idx[k], idx[next])] = 1;
+    }
+  std::vector<std::array<int32_t, 3>> tris;
+  std::vector<int32_t> triFace;
+  std::vector<char> quadRotated(nf, 0);
+  tris.reserve(total);
+  for (size_t f = 0; f < nf; ++f) {
+    const int32_t* c = &idx[faceStart[f]];
+    const int n = in.faceSizes[f];
+    if (n == 4) {
+      bool use13 = false;
+      if (!allQuad) {
+        use13 = norm(sub(in.vertices[c[1]], in.vertices[c[3]])) < norm(sub(in.vertices[c[0]], in.vertices[c[2]]));
+      }
+      if (knownEdges.count(edgeKey(c[use13 ? 1 : 0], c[use13 ? 3 : 2]))) use13 = !use13;
+      const int s0 = use13 ? 1 : 0;
+      knownEdges[edgeKey(c[s0], c[s0 + 2])] = 1;
+      quadRotated[f] = char(use13);
+      tris.push_back({c[s0], c[s0 + 1], c[s0 + 2]});
+      tris.push_back({c[s0], c[s0 + 2], c[(s0 + 3) % 4]});
+      triFace.push_back(int32_t(f));
+      triFace.push_back(int32_t(f));
+      continue;
+    }
+    for (int k = 1; k + 1 < n; ++k) {
+      tris.push_back({c[0], c[k], c[k + 1]});
+      triFace.push_back(int32_t(f));
+    }
+  }
+
+  // Zero-area faces (checked on the triangles, which also catches collinear polygon fans).
+  const double minArea = options.zeroAreaRelative * diag * diag;
+  for (size_t t = 0; t < tris.size(); ++t) {
+    const auto& p = in.vertices;
+    double area = 0.5 * norm(cross(sub(p[tris[t][1]], p[tris[t][0]]), sub(p[tris[t][2]], p[tris[t][0]])));
+    if (area <= minArea)
+      throw InputError("face " + std::to_string(triFace[t]) + " has zero area (its vertices " +
+                       std::to_string(tris[t][0]) + ", " + std::to_string(tris[t][1]) + ", " +
+                       std::to_string(tris[t][2]) +
+                       " are collinear or coincide): dissolve it (Blender: Mesh > Clean Up > Degenerate Dissolve)");
+  }
+
+  // Edge manifoldness and orientation: each undirected edge has at most two triangles, traversed in
+  // opposite directions.
+  struct EdgeUse {
+    int32_t tri[2] = {-1, -1};
+    int32_t from[2] = {-1, -1};
+    int count = 0;
+  };
+  std::unordered_map<uint64_t, EdgeUse> edgeUses;
+  edgeUses.reserve(tris.size() * 2);
+  for (size_t t = 0; t < tris.size(); ++t)
+    for (int k = 0; k < 3; ++k) {
+      int32_t a = tris[t][k], b = tris[t][(k + 1) % 3];
+      EdgeUse& use = edgeUses[edgeKey(a, b)];
+      if (use.count < 2) {
+        use.tri[use.count] = int32_t(t);
+        use.from[use.count] = a;
+      }
+      ++use.count;
+    }
+  for (size_t t = 0; t < tris.size(); ++t)
+    for (int k = 0; k < 3; ++k) {
+      int32_t a = tris[t][k], b = tris[t][(k + 1) % 3];
+      const EdgeUse& use = edgeUses[edgeKey(a, b)];
+      if (use.count > 2) {
+        size_t count = 0;
+        for (size_t s = 0; s < tris.size(); ++s)
+          for (int j = 0; j < 3; ++j)
+            if (edgeKey(tris[s][j], tris[s][(j + 1) % 3]) == edgeKey(a, b)) ++count;
+        throw InputError("non-manifold edge between vertices " + std::to_string(std::min(a, b)) + " and " +
+                         std::to_string(std::max(a, b)) + ": it is shared by " + std::to_string(count) +
+                         " faces (first: face " + std::to_string(triFace[use.tri[0]]) +
+                         "); a surface edge can have at most 2. Split it (Blender: Edge Split) or delete the extra faces");
+      }
+    }
+  for (const auto& [key, use] : edgeUses)
+    if (use.count == 2 && use.from[0] == use.from[1]) {
+      int32_t a = int32_t(key >> 32), b = int32_t(key & 0xffffffffu);
+      throw InputError("faces " + std::to_string(triFace[use.tri[0]]) + " and " + std::to_string(triFace[use.tri[1]]) +
+                       " are oriented inconsistently across the edge between vertices " + std::to_string(a) + " and " +
+                       std::to_string(b) +
+                       " (or the surface is not orientable): recalculate normals (Blender: Mesh > Normals > Recalculate "
+                       "Outside)");
+    }
+
+  // Vertex manifoldness: the triangles around each vertex must form a single fan.
+  {
+    std::vector<std::vector<int32_t>> vertexTris(nv);
+    for (size_t t = 0; t < tris.size(); ++t)
+      for (int k = 0; k < 3; ++k) vertexTris[tris[t][k]].push_back(int32_t(t));
+    std::unordered_map<int32_t, int> local;
+    for (size_t v = 0; v < nv; ++v) {
+      const auto& star = vertexTris[v];
+      if (star.size() < 2) continue;
+      local.clear();
+      for (size_t i = 0; i < star.size(); ++i) local[star[i]] = int(i);
+      UnionFind fans(star.size());
+      for (size_t i = 0; i < star.size(); ++i) {
+        const auto& tri = tris[star[i]];
+        for (int k = 0; k < 3; ++k) {
+          int32_t a = tri[k], b = tri[(k + 1) % 3];
+          if (a != int32_t(v) && b != int32_t(v)) continue;
+          const EdgeUse& use = edgeUses[edgeKey(a, b)];
+          if (use.count == 2) fans.unite(int(i), local[use.tri[0] == star[i] ? use.tri[1] : use.tri[0]]);
+        }
+      }
+      int groups = 0;
+      for (size_t i = 0; i < star.size(); ++i) groups += fans.find(int(i)) == int(i);
+      if (groups > 1)
+        throw InputError("non-manifold vertex " + std::to_string(v) + " at " + fmt(in.vertices[v]) + ": it joins " +
+                         std::to_string(groups) +
+                         " separate fans of faces (a 'bowtie'); split it (Blender: Rip or Edge Split) or delete faces");
+    }
+  }
+
+  // Drop unused vertices (a safe repair) and build the OpenMesh triangle mesh.
+  SurfaceMesh out;
+  out.inputToVertex.assign(nv, -1);
+  size_t unused = 0;
+  for (size_t v = 0; v < nv; ++v) {
+    if (!used[v]) {
+      if (canonical[v] == int32_t(v)) ++unused;
+      continue;
+    }
+    out.inputToVertex[v] = int32_t(out.vertexToInput.size());
+    out.vertexToInput.push_back(int32_t(v));
+    const auto& p = in.vertices[v];
+    out.mesh.add_vertex(Vec3d(p[0], p[1], p[2]));
+  }
+  for (size_t v = 0; v < nv; ++v) out.inputToVertex[v] = out.inputToVertex[canonical[v]];
+  if (unused) warnings.push_back("dropped " + std::to_string(unused) + " unused vertices");
+  for (size_t t = 0; t < tris.size(); ++t) {
+    std::vector<VertexHandle> vh;
+    for (int k = 0; k < 3; ++k) vh.push_back(VertexHandle(out.inputToVertex[tris[t][k]]));
+    if (!out.mesh.add_face(vh).is_valid())
+      throw InputError("face " + std::to_string(triFace[t]) + " could not be added to the mesh (a topological defect)");
+  }
+  out.triangleToInputFace = std::move(triFace);
+  if (allQuad) {
+    out.quads.resize(nf);
+    for (size_t f = 0; f < nf; ++f)
+      for (int k = 0; k < 4; ++k)
+        out.quads[f][k] = out.inputToVertex[idx[faceStart[f] + (k + quadRotated[f]) % 4]];
+  }
+
+  // Statistics.
+  MeshInfo& info = out.info;
+  info.inputVertices = nv;
+  info.vertices = out.mesh.n_vertices();
+  info.faces = nf;
+  info.triangles = out.mesh.n_faces();
+  info.faceType = allTri ? FaceType::Triangle : (allQuad ? FaceType::Quad : FaceType::Mixed);
+  info.bboxDiagonal = diag;
+  // Edges of the polygon mesh: triangulating an n-gon adds n-3 diagonals.
+  size_t diagonals = 0;
+  for (auto s : in.faceSizes) diagonals += size_t(s - 3);
+  const size_t polyEdges = out.mesh.n_edges() - diagonals;
+  info.edges = polyEdges;
+  info.eulerCharacteristic = long(info.vertices) - long(polyEdges) + long(nf);
+
+  UnionFind comps(out.mesh.n_faces());
+  for (auto e : out.mesh.edges())
+    if (!e.is_boundary()) comps.unite(e.h0().face().idx(), e.h1().face().idx());
+  out.componentOfFace.assign(out.mesh.n_faces(), -1);
+  std::vector<int> compId(out.mesh.n_faces(), -1);
+  for (size_t f = 0; f < out.mesh.n_faces(); ++f) {
+    int root = comps.find(int(f));
+    if (compId[root] < 0) compId[root] = int(info.components++);
+    out.componentOfFace[f] = compId[root];
+  }
+  // Per component: chi and boundary loops, for the genus.
+  std::vector<long> compV(info.components, 0), compE(info.components, 0), compF(info.components, 0),
+      compB(info.components, 0);
+  {  // polygons per component; their triangulation diagonals are not polygon edges
+    std::vector<char> counted(nf, 0);
+    for (size_t t = 0; t < out.mesh.n_faces(); ++t)
+      if (!counted[out.triangleToInputFace[t]]) {
+        counted[out.triangleToInputFace[t]] = 1;
+        compF[out.componentOfFace[t]] += 1;
+        compE[out.componentOfFace[t]] -= in.faceSizes[out.triangleToInputFace[t]] - 3;
+      }
+  }
+  for (auto e : out.mesh.edges()) {
+    auto h = e.h0().is_boundary() ? e.h1() : e.h0();
+    ++compE[out.componentOfFace[h.face().idx()]];
+    if (e.is_boundary()) ++info.boundaryEdges;
+  }
+  for (auto v : out.mesh.vertices()) {
+    auto h = v.halfedge();
+    if (h.is_valid()) {
+      auto f = h.face().is_valid() ? h.face() : h.opp().face();
+      ++compV[out.componentOfFace[f.idx()]];
+    }
+  }
+  std::vector<char> visited(out.mesh.n_halfedges(), 0);
+  for (auto h : out.mesh.halfedges()) {
+    if (!h.is_boundary() || visited[h.idx()]) continue;
+    auto c = out.componentOfFace[h.opp().face().idx()];
+    ++compB[c];
+    ++info.boundaryLoops;
+    auto cur = h;
+    do {
+      visited[cur.idx()] = 1;
+      cur = cur.next();
+    } while (cur != h);
+  }
+  for (size_t c = 0; c < info.components; ++c) {
+    long chi = compV[c] - compE[c] + compF[c];
+    info.genus += (2 - compB[c] - chi) / 2;
+  }
+  if (info.components > 1)
+    warnings.push_back("the mesh has " + std::to_string(info.components) +
+                       " connected components; each is laid out on its own");
+  info.warnings = std::move(warnings);
+  return out;
+}
+
+std::vector<int> sharpEdgesToMeshEdges(const SurfaceMesh& surface, const std::vector<VertexPair>& pairs) {
+  std::vector<int> edges;
+  edges.reserve(pairs.size());
+  const auto& mesh = surface.mesh;
+  const auto nInput = surface.inputToVertex.size();
+  for (size_t i = 0; i < pairs.size(); ++i) {
+    auto [a, b] = pairs[i];
+    auto describe = [&] {
+      return "sharp edge " + std::to_string(i) + " (" + std::to_string(a) + ", " + std::to_string(b) + ")";
+    };
+    if (a < 0 || b < 0 || size_t(a) >= nInput || size_t(b) >= nInput)
+      throw InputError(describe() + " refers to a vertex outside 0.." + std::to_string(nInput - 1));
+    int va = surface.inputToVertex[a], vb = surface.inputToVertex[b];
+    if (va < 0 || vb < 0) throw InputError(describe() + " refers to a vertex that no face uses");
+    auto h = mesh.find_halfedge(VertexHandle(va), VertexHandle(vb));
+    if (!h.is_valid()) throw InputError(describe() + " is not an edge of the mesh");
+    edges.push_back(mesh.edge_handle(h).idx());
+  }
+  std::sort(edges.begin(), edges.end());
+  edges.erase(std::unique(edges.begin(), edges.end()), edges.end());
+  return edges;
+}
+
+std::vector<VertexPair> readSharpEdgeFile(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw InputError("cannot open sharp-edge file '" + path + "'");
+  std::vector<VertexPair> pairs;
+  std::string line;
+  size_t lineNo = 0;
+  while (std::getline(in, line)) {
+    ++lineNo;
+    auto hash = line.find('#');
+    if (hash != std::string::npos) line.resize(hash);
+    std::istringstream s(line);
+    long a, b;
+    if (!(s >> a)) continue;
+    std::string rest;
+    if (!(s >> b) || (s >> rest) || a < 0 || b < 0 || a > INT32_MAX || b > INT32_MAX)
+      throw InputError("sharp-edge file '" + path + "' line " + std::to_string(lineNo) +
+                       ": expected two non-negative vertex indices");
+    pairs.push_back({int32_t(a), int32_t(b)});
+  }
+  return pairs;
+}
+
+}  // namespace quadmatch

@@ -1,0 +1,138 @@
+#include "quadmatch/pipeline.h"
+
+#include <sys/resource.h>
+
+#include <chrono>
+#include <cmath>
+#include <nlohmann/json.hpp>
+
+#include "quadmatch/errors.h"
+
+namespace quadmatch {
+
+namespace {
+constexpr Stage kStages[] = {Stage::Read, Stage::Field, Stage::Parameterization,
+                             Stage::Graph, Stage::Matching, Stage::Layout};
+
+class Stopwatch {
+ public:
+  double seconds() const {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+  }
+
+ private:
+  std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now();
+};
+
+void requirePositive(double value, const char* name) {
+  if (!(value > 0) || !std::isfinite(value))
+    throw InputError(std::string("option ") + name + " must be a positive number, got " + std::to_string(value));
+}
+}  // namespace
+
+const char* stageName(Stage stage) {
+  switch (stage) {
+    case Stage::Read: return "read";
+    case Stage::Field: return "field";
+    case Stage::Parameterization: return "parameterization";
+    case Stage::Graph: return "graph";
+    case Stage::Matching: return "matching";
+    default: return "layout";
+  }
+}
+
+Stage parseStage(const std::string& name) {
+  for (Stage s : kStages)
+    if (name == stageName(s)) return s;
+  throw InputError("unknown stage '" + name + "': use read, field, parameterization, graph, matching or layout");
+}
+
+void LayoutOptions::validate() const {
+  if (!(alpha >= 0) || !std::isfinite(alpha)) throw InputError("option alpha must be >= 0, got " + std::to_string(alpha));
+  if (!(rho > 1)) throw InputError("option rho must be > 1, got " + std::to_string(rho));
+  requirePositive(sizing, "sizing");
+  if (sizing > 1) throw InputError("option sizing is relative to the bounding diagonal and must be <= 1");
+  requirePositive(lmaxFactor, "lmax-factor");
+  requirePositive(timeLimit, "time-limit");
+  if (features.sharpAngleDeg < 0 || features.sharpAngleDeg >= 180)
+    throw InputError("option sharp-angle must be in [0, 180) degrees (0 = off)");
+  if (field.curvatureAlignment < 0) throw InputError("option curvature-alignment must be >= 0");
+}
+
+void runLayout(const SurfaceMesh& surface, const std::vector<int>& sharpEdges, const LayoutOptions& options,
+               const Context& context, LayoutResult& result) {
+  options.validate();
+  result.completed = Stage::Read;
+  if (options.stopAfter == Stage::Read) return;
+
+  context.report("field", 0.0);
+  Stopwatch fieldClock;
+  result.features = detectFeatures(surface.mesh, sharpEdges, options.features);
+  const FaceFrames frames = computeFaceFrames(surface.mesh);
+  result.field = computeCrossField(surface.mesh, frames, *result.features, options.field, context);
+  result.timings.emplace_back("field", fieldClock.seconds());
+  result.completed = Stage::Field;
+  context.report("field", 0.15);
+  if (options.stopAfter == Stage::Field) return;
+
+  result.notImplemented = stageName(Stage::Parameterization);
+  throw NotImplementedError("stage " + result.notImplemented + " not implemented yet");
+}
+
+nlohmann::json infoJson(const MeshInfo& info) {
+  return {{"vertices", info.vertices},
+          {"input_vertices", info.inputVertices},
+          {"faces", info.faces},
+          {"triangles", info.triangles},
+          {"edges", info.edges},
+          {"face_type", faceTypeName(info.faceType)},
+          {"components", info.components},
+          {"boundary_loops", info.boundaryLoops},
+          {"boundary_edges", info.boundaryEdges},
+          {"euler_characteristic", info.eulerCharacteristic},
+          {"genus", info.genus},
+          {"bbox_diagonal", info.bboxDiagonal},
+          {"warnings", info.warnings}};
+}
+
+nlohmann::json layoutStats(const SurfaceMesh& surface, const LayoutResult& result) {
+  nlohmann::json stats;
+  stats["input"] = infoJson(surface.info);
+  stats["completed_stage"] = stageName(result.completed);
+  if (!result.notImplemented.empty()) stats["not_implemented"] = result.notImplemented;
+  double total = 0.0;
+  nlohmann::json timings = nlohmann::json::object();
+  for (const auto& [name, seconds] : result.timings) {
+    timings[name] = seconds;
+    total += seconds;
+  }
+  if (result.field) {
+    const CrossField& field = *result.field;
+    nlohmann::json singularities = nlohmann::json::array();
+    for (const auto& s : field.singularities)
+      singularities.push_back(
+          {{"vertex", s.vertex}, {"index4", s.index4}, {"valence", s.valence}, {"boundary", s.boundary}});
+    stats["field"] = {{"singularities", singularities},
+                      {"count", field.singularities.size()},
+                      {"index_sum4", field.indexSum4},
+                      {"feature_edges", result.features ? result.features->total : 0},
+                      {"sharp_edges", result.features ? result.features->userSharp + result.features->angleSharp : 0},
+                      {"boundary_edges", result.features ? result.features->boundary : 0},
+                      {"constrained_faces", std::count(field.constrained.begin(), field.constrained.end(), 1)},
+                      {"conflicting_constraint_faces", field.conflictingConstraintFaces},
+                      {"max_index_residual", field.maxIndexResidual},
+                      {"time_s", timings.value("field", 0.0)}};
+  }
+  timings["total"] = total;
+  stats["timings_s"] = timings;
+  stats["peak_memory_mb"] = peakMemoryMb();
+  return stats;
+}
+
+double peakMemoryMb() {
+  struct rusage usage {};
+  getrusage(RUSAGE_SELF, &usage);
+  return double(usage.ru_maxrss) / 1024.0;  // Linux reports kilobytes
+}
+
+}  // namespace quadmatch

@@ -1,0 +1,205 @@
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <random>
+#include <set>
+
+#include "quadmatch/cross_field.h"
+#include "quadmatch/intake.h"
+#include "quadmatch/shapes.h"
+#include "test_helpers.h"
+
+using namespace quadmatch;
+
+namespace {
+
+struct FieldRun {
+  SurfaceMesh surface;
+  Features features;
+  FaceFrames frames;
+  CrossField field;
+};
+
+FieldRun runField(const Shape& shape, bool useSharp = true, CrossFieldOptions options = {}) {
+  FieldRun r;
+  r.surface = intakeMesh(shape.arrays);
+  std::vector<int> sharp;
+  if (useSharp) sharp = sharpEdgesToMeshEdges(r.surface, shape.sharpEdges);
+  r.features = detectFeatures(r.surface.mesh, sharp, {});
+  r.frames = computeFaceFrames(r.surface.mesh);
+  r.field = computeCrossField(r.surface.mesh, r.frames, r.features, options, Context{});
+  return r;
+}
+
+std::set<std::pair<int, int>> singularSet(const CrossField& field) {
+  std::set<std::pair<int, int>> s;
+  for (const auto& x : field.singularities) s.insert({x.vertex, x.index4});
+  return s;
+}
+
+ShapeOptions resolution(int n) {
+  ShapeOptions o;
+  o.resolution = n;
+  return o;
+}
+
+}  // namespace
+
+TEST(CrossFieldSuite, PoincareHopfOnAnalyticMeshes) {
+  ShapeOptions jittered = resolution(7);
+  jittered.jitter = 0.3;
+  ShapeOptions diagonals = resolution(5);
+  diagonals.randomDiagonals = true;
+  const std::vector<std::pair<const char*, Shape>> shapes = {
+      {"cube", makeCube(resolution(5))},       {"cube-random-diagonals", makeCube(diagonals)},
+      {"sphere", makeSphere(resolution(6))},   {"torus", makeTorus(2.0, 0.7, resolution(8))},
+      {"frame", makeFrame(resolution(3))},     {"square", makeSquare(resolution(6))},
+      {"square-jittered", makeSquare(jittered)}, {"lshape", makeLShape(resolution(4))}};
+  for (const auto& [name, shape] : shapes) {
+    for (bool useSharp : {true, false}) {
+      FieldRun r = runField(shape, useSharp);
+      EXPECT_EQ(r.field.indexSum4, 4 * r.surface.info.eulerCharacteristic) << name << " sharp=" << useSharp;
+      EXPECT_LT(r.field.maxIndexResidual, 1e-6) << name;
+    }
+  }
+}
+
+TEST(CrossFieldSuite, CubeWithSharpEdgesHasEightCornerSingularities) {
+  Shape cube = makeCube(resolution(4));
+  FieldRun r = runField(cube);
+  ASSERT_EQ(r.field.singularities.size(), 8u);
+  for (const auto& s : r.field.singularities) {
+    EXPECT_EQ(s.index4, 1);
+    EXPECT_EQ(s.valence, 3);
+    const Vec3 p = r.surface.mesh.point(OpenMesh::VertexHandle(s.vertex));
+    for (int c = 0; c < 3; ++c) EXPECT_TRUE(p[c] == 0.0 || p[c] == 1.0) << "not a corner";
+  }
+  // Exactly aligned to every sharp edge, on both sides.
+  const auto& mesh = r.surface.mesh;
+  size_t checked = 0;
+  for (auto e : mesh.edges()) {
+    if (!r.features.isSharpEdge[e.idx()]) continue;
+    for (auto h : {e.h0(), e.h1()}) {
+      const Vec3 d = mesh.point(h.to()) - mesh.point(h.from());
+      Complex z = r.frames.coordinate(h.face().idx(), d);
+      z /= std::abs(z);
+      const Complex z4 = z * z * z * z;
+      EXPECT_LT(std::abs(std::arg(r.field.power[h.face().idx()] / z4)), 1e-9);
+      ++checked;
+    }
+  }
+  EXPECT_EQ(checked, 2u * 12u * 4u);
+}
+
+TEST(CrossFieldSuite, SphereTorusAndFlatShapes) {
+  FieldRun sphere = runField(makeSphere(resolution(8)));
+  EXPECT_EQ(sphere.field.indexSum4, 8);
+  for (const auto& s : sphere.field.singularities) EXPECT_LE(std::abs(s.index4), 2);
+  EXPECT_EQ(sphere.field.singularities.size(), 8u) << "the smoothest sphere field has 8 valence-3 points";
+
+  CrossFieldOptions aligned;
+  aligned.curvatureAlignment = 100.0;
+  FieldRun torus = runField(makeTorus(2.0, 0.7, resolution(40)), true, aligned);
+  EXPECT_TRUE(torus.field.singularities.empty());
+  // Curvature aligned: the cross follows meridians and parallels within a degree.
+  double worst = 0;
+  for (auto f : torus.surface.mesh.faces()) {
+    const Vec3 c = torus.surface.mesh.calc_face_centroid(f);
+    const Vec3 parallel = Vec3(-c[1], c[0], 0).normalized();
+    Complex z = torus.frames.coordinate(f.idx(), parallel);
+    z /= std::abs(z);
+    worst = std::max(worst, std::abs(std::arg(torus.field.power[f.idx()] / (z * z * z * z))) / 4);
+  }
+  EXPECT_LT(worst * 180 / M_PI, 1.0);
+
+  FieldRun square = runField(makeSquare(resolution(5)));
+  ASSERT_EQ(square.field.singularities.size(), 4u);
+  for (const auto& s : square.field.singularities) {
+    EXPECT_TRUE(s.boundary);
+    EXPECT_EQ(s.index4, 1);   // convex corner: one quarter turn
+    EXPECT_EQ(s.valence, 2);  // two boundary edges, no inward edge
+  }
+  for (auto f : square.surface.mesh.faces()) {
+    Complex z = square.frames.coordinate(f.idx(), Vec3(1, 0, 0));
+    z /= std::abs(z);
+    EXPECT_LT(std::abs(std::arg(square.field.power[f.idx()] / (z * z * z * z))), 1e-9);
+  }
+
+  FieldRun lshape = runField(makeLShape(resolution(4)));
+  int convex = 0, concave = 0;
+  for (const auto& s : lshape.field.singularities) {
+    EXPECT_TRUE(s.boundary);
+    convex += s.index4 == 1;
+    concave += s.index4 == -1;
+  }
+  EXPECT_EQ(convex, 5);
+  EXPECT_EQ(concave, 1);
+}
+
+TEST(CrossFieldSuite, InvariantUnderRigidMotionAndScaling) {
+  Shape ellipsoid = makeSphere(resolution(7));
+  for (auto& p : ellipsoid.arrays.vertices) {
+    p[1] *= 1.5;
+    p[2] *= 2.2;
+  }
+  Shape moved = ellipsoid;
+  const double a = 0.7, b = -1.1, s = 3.7;
+  for (auto& p : moved.arrays.vertices) {
+    // Rotation about z by a, then about x by b, uniform scale s, translation.
+    double x = std::cos(a) * p[0] - std::sin(a) * p[1], y = std::sin(a) * p[0] + std::cos(a) * p[1], z = p[2];
+    double y2 = std::cos(b) * y - std::sin(b) * z, z2 = std::sin(b) * y + std::cos(b) * z;
+    p = {s * x + 10, s * y2 - 4, s * z2 + 2};
+  }
+  CrossFieldOptions options;
+  options.curvatureAlignment = 0.1;
+  FieldRun r0 = runField(ellipsoid, false, options), r1 = runField(moved, false, options);
+  EXPECT_EQ(r0.field.indexSum4, 8);
+  EXPECT_EQ(singularSet(r0.field), singularSet(r1.field));
+  FieldRun s0 = runField(makeSphere(resolution(6))), s1 = runField([&] {
+    Shape m = makeSphere(resolution(6));
+    for (auto& p : m.arrays.vertices) p = {-2 * p[1] + 1, 2 * p[0], 2 * p[2] - 3};
+    return m;
+  }());
+  EXPECT_EQ(singularSet(s0.field), singularSet(s1.field));
+}
+
+TEST(CrossFieldSuite, GivenFieldIsUsedAndValidated) {
+  Shape square = makeSquare(resolution(3));
+  FieldRun r = runField(square);
+  CrossField given = computeCrossField(r.surface.mesh, r.frames, r.features, {}, Context{}, &r.field.power);
+  EXPECT_EQ(singularSet(given), singularSet(r.field));
+  std::vector<Complex> wrong(3, Complex(1, 0));
+  EXPECT_INPUT_ERROR(computeCrossField(r.surface.mesh, r.frames, r.features, {}, Context{}, &wrong), "faces");
+}
+
+TEST(CrossFieldSuite, CancelTokenStopsTheSolve) {
+  FieldRun r = runField(makeSquare(resolution(2)));
+  std::atomic<bool> cancel{true};
+  Context context;
+  context.cancel = &cancel;
+  EXPECT_THROW(computeCrossField(r.surface.mesh, r.frames, r.features, {}, context), CancelledError);
+}
+
+TEST(CrossFieldSuite, PoincareHopfOnSharedMeshes) {
+  const std::string dir = sharedMesh("");
+  if (dir.empty()) GTEST_SKIP() << "../shared/meshes not present";
+  size_t checked = 0;
+  for (const auto& entry : std::filesystem::directory_iterator(dir)) {
+    const std::string ext = entry.path().extension();
+    if (ext != ".off" && ext != ".obj") continue;
+    if (std::filesystem::file_size(entry.path()) > 2'000'000) continue;  // keep the suite fast
+    SurfaceMesh surface;
+    try {
+      surface = intakeMesh(readMeshFile(entry.path()));
+    } catch (const InputError&) {
+      continue;  // the known-defective files; intake tests cover their messages
+    }
+    Features features = detectFeatures(surface.mesh, {}, {});
+    FaceFrames frames = computeFaceFrames(surface.mesh);
+    CrossField field = computeCrossField(surface.mesh, frames, features, {}, Context{});
+    EXPECT_EQ(field.indexSum4, 4 * surface.info.eulerCharacteristic) << entry.path();
+    EXPECT_LT(field.maxIndexResidual, 1e-6) << entry.path();
+    ++checked;
+  }
+  EXPECT_GT(checked, 50u);
+}

@@ -1,0 +1,174 @@
+#include <gtest/gtest.h>
+
+#include "quadmatch/intake.h"
+#include "quadmatch/shapes.h"
+#include "test_helpers.h"
+
+using namespace quadmatch;
+
+namespace {
+MeshArrays tetra() {
+  MeshArrays a;
+  a.vertices = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {0, 0, 1}};
+  a.faceSizes = {3, 3, 3, 3};
+  a.faceIndices = {0, 2, 1, 0, 1, 3, 1, 2, 3, 0, 3, 2};
+  return a;
+}
+}  // namespace
+
+TEST(IntakeSuite, ReadsEveryFormat) {
+  for (const char* name : {"tetra.obj", "tetra.off", "tetra.ply", "tetra.stl"}) {
+    SurfaceMesh s = intakeMesh(readMeshFile(testData(name)));
+    EXPECT_EQ(s.info.vertices, 4u) << name;
+    EXPECT_EQ(s.info.triangles, 4u) << name;
+    EXPECT_EQ(s.info.eulerCharacteristic, 2) << name;
+    EXPECT_EQ(s.info.genus, 0) << name;
+    EXPECT_EQ(s.info.boundaryLoops, 0u) << name;
+  }
+}
+
+TEST(IntakeSuite, RoundTripArraysToMesh) {
+  MeshArrays a = tetra();
+  SurfaceMesh s = intakeMesh(a);
+  ASSERT_EQ(s.mesh.n_vertices(), a.vertices.size());
+  for (size_t v = 0; v < a.vertices.size(); ++v)
+    for (int c = 0; c < 3; ++c) EXPECT_EQ(s.mesh.point(OpenMesh::VertexHandle(int(v)))[c], a.vertices[v][c]);
+  for (auto f : s.mesh.faces()) {
+    const int input = s.triangleToInputFace[f.idx()];
+    std::vector<int> corners;
+    for (auto h : f.halfedges()) corners.push_back(h.from().idx());
+    // Same cyclic order as the input face.
+    std::vector<int> expected(a.faceIndices.begin() + 3 * input, a.faceIndices.begin() + 3 * input + 3);
+    auto it = std::find(expected.begin(), expected.end(), corners[0]);
+    ASSERT_NE(it, expected.end());
+    std::rotate(expected.begin(), it, expected.end());
+    EXPECT_EQ(corners, expected);
+  }
+}
+
+TEST(IntakeSuite, KeepsPureQuads) {
+  ShapeOptions o;
+  o.quads = true;
+  o.resolution = 3;
+  Shape cube = makeCube(o);
+  SurfaceMesh s = intakeMesh(cube.arrays);
+  EXPECT_EQ(s.info.faceType, FaceType::Quad);
+  ASSERT_EQ(s.quads.size(), 54u);
+  EXPECT_EQ(s.info.eulerCharacteristic, 2);
+  // Triangles 2q and 2q+1 are the quad split along its corners 0-2.
+  for (size_t q = 0; q < s.quads.size(); ++q) {
+    auto f = s.mesh.face_handle(int(2 * q));
+    std::set<int> tri;
+    for (auto v : s.mesh.fv_range(f)) tri.insert(v.idx());
+    EXPECT_TRUE(tri.count(s.quads[q][0]) && tri.count(s.quads[q][2]));
+  }
+}
+
+TEST(IntakeSuite, QuadDiagonalAvoidsExistingEdges) {
+  // A "doublet": two quads sharing two edges at the valence-2 vertex 3. Both contain the corners 0
+  // and 2, so splitting both along 0-2 would give an edge with 4 triangles.
+  MeshArrays a;
+  a.vertices = {{0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {0.4, 0.6, 0}, {0, 1, 0}};
+  a.faceSizes = {4, 4};
+  a.faceIndices = {0, 1, 2, 3, 0, 3, 2, 4};
+  SurfaceMesh s = intakeMesh(a);
+  EXPECT_EQ(s.info.triangles, 4u);
+  EXPECT_EQ(s.info.faceType, FaceType::Quad);
+  EXPECT_EQ(s.info.eulerCharacteristic, 1);
+  EXPECT_EQ(s.quads[1][0], 3);  // the second quad starts at the corner of its other diagonal
+}
+
+TEST(IntakeSuite, EveryDefectHasItsMessage) {
+  MeshArrays empty;
+  EXPECT_INPUT_ERROR(intakeMesh(empty), "empty");
+  MeshArrays noFaces = tetra();
+  noFaces.faceSizes.clear();
+  noFaces.faceIndices.clear();
+  EXPECT_INPUT_ERROR(intakeMesh(noFaces), "no faces");
+  MeshArrays nan = tetra();
+  nan.vertices[2][1] = std::nan("");
+  EXPECT_INPUT_ERROR(intakeMesh(nan), "vertex 2 has a non-finite coordinate");
+  MeshArrays range = tetra();
+  range.faceIndices[7] = 9;
+  EXPECT_INPUT_ERROR(intakeMesh(range), "face 2 refers to vertex 9");
+  MeshArrays negative = tetra();
+  negative.faceIndices[0] = -1;
+  EXPECT_INPUT_ERROR(intakeMesh(negative), "refers to vertex -1");
+  MeshArrays repeated = tetra();
+  repeated.faceIndices[4] = 0;
+  EXPECT_INPUT_ERROR(intakeMesh(repeated), "face 1 uses vertex 0 more than once");
+  MeshArrays sizes = tetra();
+  sizes.faceSizes[0] = 2;
+  EXPECT_INPUT_ERROR(intakeMesh(sizes), "face 0 has 2 vertices");
+  EXPECT_INPUT_ERROR(intakeMesh(readMeshFile(testData("duplicate.obj"))), "are duplicates");
+  EXPECT_INPUT_ERROR(intakeMesh(readMeshFile(testData("zero_area.obj"))), "zero area");
+  EXPECT_INPUT_ERROR(intakeMesh(readMeshFile(testData("nonmanifold.obj"))), "non-manifold edge between vertices 0 and 1");
+  EXPECT_INPUT_ERROR(intakeMesh(readMeshFile(testData("bowtie.obj"))), "non-manifold vertex 0");
+  EXPECT_INPUT_ERROR(intakeMesh(readMeshFile(testData("inconsistent.obj"))), "oriented inconsistently");
+  EXPECT_INPUT_ERROR(readMeshFile(testData("truncated.off")), "truncated");
+  EXPECT_INPUT_ERROR(readMeshFile(testData("nan.obj")), "non-finite coordinate 'nan'");
+  EXPECT_INPUT_ERROR(readMeshFile(testData("inf.off")), "non-finite coordinate 'inf'");
+  EXPECT_INPUT_ERROR(readMeshFile(testData("garbage.ply")), "cannot parse");
+  EXPECT_INPUT_ERROR(readMeshFile(testData("does_not_exist.obj")), "cannot open");
+  EXPECT_INPUT_ERROR(readMeshFile(testData("tetra.xyz")), "");
+}
+
+TEST(IntakeSuite, EmptyFileIsAnEmptyMesh) {
+  EXPECT_INPUT_ERROR(intakeMesh(readMeshFile(testData("empty.obj"))), "empty");
+}
+
+TEST(IntakeSuite, SafeRepairsAreWarnings) {
+  SurfaceMesh s = intakeMesh(readMeshFile(testData("unused_vertex.obj")));
+  EXPECT_EQ(s.info.vertices, 3u);
+  EXPECT_EQ(s.info.inputVertices, 4u);
+  ASSERT_EQ(s.info.warnings.size(), 1u);
+  EXPECT_NE(s.info.warnings[0].find("dropped 1 unused"), std::string::npos);
+  EXPECT_EQ(s.inputToVertex[3], -1);
+  SurfaceMesh stl = intakeMesh(readMeshFile(testData("tetra.stl")));
+  EXPECT_EQ(stl.info.vertices, 4u);
+}
+
+TEST(IntakeSuite, TopologyStatistics) {
+  ShapeOptions o;
+  o.resolution = 3;
+  SurfaceMesh frame = intakeMesh(makeFrame(o).arrays);
+  EXPECT_EQ(frame.info.genus, 1);
+  EXPECT_EQ(frame.info.eulerCharacteristic, 0);
+  SurfaceMesh square = intakeMesh(makeSquare(o).arrays);
+  EXPECT_EQ(square.info.boundaryLoops, 1u);
+  EXPECT_EQ(square.info.eulerCharacteristic, 1);
+  EXPECT_EQ(square.info.genus, 0);
+  SurfaceMesh torus = intakeMesh(makeTorus(2.0, 0.7, o).arrays);
+  EXPECT_EQ(torus.info.genus, 1);
+  // Two components.
+  MeshArrays two = tetra();
+  MeshArrays other = tetra();
+  for (auto& p : other.vertices) p[0] += 5;
+  for (auto& i : other.faceIndices) i += 4;
+  two.vertices.insert(two.vertices.end(), other.vertices.begin(), other.vertices.end());
+  two.faceSizes.insert(two.faceSizes.end(), other.faceSizes.begin(), other.faceSizes.end());
+  two.faceIndices.insert(two.faceIndices.end(), other.faceIndices.begin(), other.faceIndices.end());
+  SurfaceMesh s = intakeMesh(two);
+  EXPECT_EQ(s.info.components, 2u);
+  EXPECT_EQ(s.info.eulerCharacteristic, 4);
+  EXPECT_EQ(s.info.genus, 0);
+}
+
+TEST(IntakeSuite, SharpEdgesMapToMeshEdges) {
+  SurfaceMesh s = intakeMesh(tetra());
+  auto edges = sharpEdgesToMeshEdges(s, {{0, 1}, {1, 0}, {2, 3}});
+  EXPECT_EQ(edges.size(), 2u);
+  EXPECT_INPUT_ERROR(sharpEdgesToMeshEdges(s, {{0, 7}}), "outside");
+}
+
+TEST(IntakeSuite, SharedMeshesWhenPresent) {
+  const std::string path = sharedMesh("fertility.off");
+  if (path.empty()) GTEST_SKIP() << "../shared/meshes not present";
+  SurfaceMesh s = intakeMesh(readMeshFile(path));
+  EXPECT_EQ(s.info.genus, 4);
+  EXPECT_EQ(s.info.triangles, 9000u);
+  const std::string beetle = sharedMesh("beetle_coarse.obj");
+  if (!beetle.empty()) EXPECT_INPUT_ERROR(intakeMesh(readMeshFile(beetle)), "non-manifold edge");
+  const std::string buddha = sharedMesh("buddha.off");
+  if (!buddha.empty()) EXPECT_INPUT_ERROR(intakeMesh(readMeshFile(buddha)), "non-manifold vertex");
+}
