@@ -8,3 +8,23 @@ target_compile_definitions(quadmatch_tests PRIVATE
   QUADMATCH_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data"
   QUADMATCH_SHARED_MESHES="${CMAKE_SOURCE_DIR}/../shared/meshes")
 gtest_discover_tests(quadmatch_tests DISCOVERY_TIMEOUT 60)
+
+# Python bindings, run with the interpreter Blender embeds.
+add_test(NAME python_bindings
+  COMMAND ${Python_EXECUTABLE} -m unittest discover -s ${CMAKE_CURRENT_SOURCE_DIR}/python -v)
+set_tests_properties(python_bindings PROPERTIES ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python")
+
+# CLI exit-code contract on broken files and every shared mesh.
+add_test(NAME cli_contract
+  COMMAND ${Python_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_cli.py $<TARGET_FILE:quadmatch>)
+
+# The add-on inside headless Blender (no PASS_REGULAR_EXPRESSION: it would hide the exit code).
+find_program(BLENDER_EXECUTABLE blender)
+if(BLENDER_EXECUTABLE)
+  add_test(NAME blender_addon
+    COMMAND ${Python_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/blender/run_in_blender.py
+            ${CMAKE_CURRENT_SOURCE_DIR}/blender/test_addon.py ${CMAKE_SOURCE_DIR}/dist/quadmatch.zip
+            ${CMAKE_SOURCE_DIR}/../shared/meshes)
+else()
+  message(WARNING "blender not found: the add-on tests are not registered (run 'python3 build_addon.py setup')")
+endif()

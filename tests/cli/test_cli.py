@@ -1,0 +1,91 @@
+"""CLI contract: exit 0 on success, 2 on bad input with one line 'error: ...' on stderr, 3 for a stage
+not implemented yet, never a signal. Usage: test_cli.py PATH/TO/quadmatch"""
+
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import unittest
+from pathlib import Path
+
+CLI = None
+DATA = Path(__file__).resolve().parent.parent / "data"
+SHARED = Path(__file__).resolve().parents[3] / "shared" / "meshes"
+KNOWN_DEFECTIVE = {"beetle_coarse.obj": "non-manifold edge", "buddha.off": "non-manifold vertex"}
+
+
+def run(*args):
+    return subprocess.run([CLI, *map(str, args)], capture_output=True, text=True, timeout=300)
+
+
+class Contract(unittest.TestCase):
+    def assertBadInput(self, result, fragment=""):
+        self.assertGreaterEqual(result.returncode, 0, f"killed by signal {-result.returncode}")
+        self.assertEqual(result.returncode, 2, result.stderr)
+        lines = result.stderr.strip().splitlines()
+        self.assertEqual(len(lines), 1, result.stderr)
+        self.assertTrue(lines[0].startswith("error: "), lines[0])
+        self.assertIn(fragment, lines[0])
+
+    def test_broken_files_exit_2_with_one_line(self):
+        cases = {
+            "truncated.off": "truncated", "nan.obj": "non-finite", "inf.off": "non-finite",
+            "out_of_range.obj": "refers to vertex", "out_of_range.off": "refers to vertex",
+            "nonmanifold.obj": "non-manifold edge", "bowtie.obj": "non-manifold vertex", "empty.obj": "empty",
+            "inconsistent.obj": "oriented inconsistently", "duplicate.obj": "duplicates",
+            "zero_area.obj": "zero area", "garbage.ply": "cannot parse", "missing.obj": "cannot open",
+        }
+        for name, fragment in cases.items():
+            for command in ("info", "layout"):
+                with self.subTest(file=name, command=command):
+                    self.assertBadInput(run(command, DATA / name), fragment)
+
+    def test_bad_options_exit_2(self):
+        self.assertBadInput(run("layout", DATA / "tetra.obj", "--alpha", "-1"), "alpha")
+        self.assertBadInput(run("layout", DATA / "tetra.obj", "--stop-after", "nothing"), "unknown stage")
+        self.assertBadInput(run("layout", DATA / "tetra.obj", "--rho", "abc"))
+        self.assertBadInput(run("layout", DATA / "tetra.obj", "--sharp-edges", DATA / "missing.txt"))
+        self.assertBadInput(run("frobnicate"))
+
+    def test_info_json(self):
+        result = run("info", DATA / "tetra.stl", "--json")
+        self.assertEqual(result.returncode, 0, result.stderr)
+        info = json.loads(result.stdout)
+        self.assertEqual((info["vertices"], info["faces"], info["genus"]), (4, 4, 0))
+
+    def test_layout_stats_and_not_implemented(self):
+        with tempfile.TemporaryDirectory() as tmp:
+            mesh, sharp = Path(tmp) / "cube.obj", Path(tmp) / "cube.sharp"
+            self.assertEqual(run("generate", "cube", "-o", mesh, "--sharp-out", sharp, "--resolution", 4).returncode, 0)
+            stats, field = Path(tmp) / "stats.json", Path(tmp) / "field.obj"
+            result = run("layout", mesh, "--sharp-edges", sharp, "--stop-after", "field", "--stats", stats,
+                         "--field-out", field)
+            self.assertEqual(result.returncode, 0, result.stderr)
+            data = json.loads(stats.read_text())
+            self.assertEqual(data["field"]["count"], 8)
+            self.assertTrue(all(s["valence"] == 3 for s in data["field"]["singularities"]))
+            self.assertIn("total", data["timings_s"])
+            self.assertGreater(data["peak_memory_mb"], 0)
+            self.assertGreater(field.stat().st_size, 0)
+            result = run("layout", mesh, "--sharp-edges", sharp, "--stats", stats)
+            self.assertEqual(result.returncode, 3)
+            self.assertIn("not implemented yet", result.stderr)
+            self.assertEqual(json.loads(stats.read_text())["completed_stage"], "field")
+
+    @unittest.skipUnless(SHARED.is_dir(), "../shared/meshes not present")
+    def test_info_on_every_shared_mesh(self):
+        for path in sorted(SHARED.iterdir()):
+            if path.suffix not in (".obj", ".off", ".ply", ".stl"):
+                continue
+            with self.subTest(mesh=path.name):
+                result = run("info", path)
+                if path.name in KNOWN_DEFECTIVE:
+                    self.assertBadInput(result, KNOWN_DEFECTIVE[path.name])
+                else:
+                    self.assertEqual(result.returncode, 0, result.stderr)
+
+
+if __name__ == "__main__":
+    CLI = os.path.abspath(sys.argv.pop(1))
+    unittest.main()

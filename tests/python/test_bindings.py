@@ -1,0 +1,121 @@
+"""Binding tests for the native module (run by CTest with PYTHONPATH=build/python)."""
+
+import threading
+import time
+import unittest
+
+import numpy as np
+
+import _native as qm
+
+
+def cube(resolution=3):
+    shape = qm.make_shape("cube", resolution=resolution)
+    return shape["vertices"], (shape["face_sizes"], shape["face_indices"]), shape["sharp_edges"]
+
+
+class ShapesAndDtypes(unittest.TestCase):
+    def test_triangle_array_and_polygon_tuple_agree(self):
+        v, (sizes, idx), _ = cube()
+        tris = idx.reshape(-1, 3)
+        a = qm.mesh_info(v, tris)
+        b = qm.mesh_info(v.astype(np.float32), (sizes, idx.astype(np.int64)))
+        self.assertEqual(a["triangles"], b["triangles"])
+        self.assertEqual(a["euler_characteristic"], 2)
+
+    def test_bad_dtypes_are_type_errors(self):
+        v, (sizes, idx), _ = cube()
+        with self.assertRaises(TypeError):
+            qm.mesh_info(v.astype(np.int32), idx.reshape(-1, 3))
+        with self.assertRaises(TypeError):
+            qm.mesh_info(v, idx.reshape(-1, 3).astype(np.float64))
+        with self.assertRaises(TypeError):
+            qm.mesh_info(None, idx.reshape(-1, 3))
+        with self.assertRaises(TypeError):
+            qm.run_layout(v, idx.reshape(-1, 3), options={"alpha": "five"})
+
+    def test_bad_shapes_are_value_errors(self):
+        v, (sizes, idx), _ = cube()
+        with self.assertRaises(ValueError):
+            qm.mesh_info(v[:, :2], idx.reshape(-1, 3))
+        with self.assertRaises(ValueError):
+            qm.mesh_info(v, idx.reshape(-1, 2))
+        with self.assertRaises(ValueError):
+            qm.mesh_info(v, (sizes.reshape(-1, 1), idx))
+        with self.assertRaises(ValueError):
+            qm.run_layout(v, idx.reshape(-1, 3), sharp_edges=np.zeros((3, 3), dtype=np.int32))
+        with self.assertRaises(ValueError):
+            qm.run_layout(v, idx.reshape(-1, 3), options={"no_such_option": 1})
+
+    def test_input_errors_are_value_errors_with_the_message(self):
+        v = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1]], dtype=np.float64)
+        f = np.array([[0, 1, 2], [1, 0, 3], [0, 1, 4]], dtype=np.int32)
+        with self.assertRaises(qm.InputError) as ctx:
+            qm.mesh_info(v, f)
+        self.assertIsInstance(ctx.exception, ValueError)
+        self.assertIn("non-manifold edge between vertices 0 and 1", str(ctx.exception))
+        with self.assertRaises(qm.InputError):
+            qm.run_layout(v, f, options={"alpha": -1.0})
+
+    def test_non_contiguous_input_is_accepted(self):
+        v, (sizes, idx), _ = cube()
+        wide = np.zeros((len(v), 6))
+        wide[:, ::2] = v
+        info = qm.mesh_info(wide[:, ::2], idx.reshape(-1, 3))
+        self.assertEqual(info["vertices"], len(v))
+
+
+class Pipeline(unittest.TestCase):
+    def test_cube_field_and_not_implemented_report(self):
+        v, faces, sharp = cube(4)
+        calls = []
+        stats = qm.run_layout(v, faces, sharp, {}, progress=lambda stage, f: calls.append((stage, f)))
+        self.assertEqual(stats["field"]["count"], 8)
+        self.assertEqual(stats["field"]["index_sum4"], 8)
+        self.assertEqual(stats["completed_stage"], "field")
+        self.assertEqual(stats["not_implemented"], "parameterization")
+        self.assertTrue(any(stage == "field" for stage, _ in calls))
+        for key in ("input", "field", "timings_s", "peak_memory_mb"):
+            self.assertIn(key, stats)
+
+    def test_stop_after_read(self):
+        v, faces, sharp = cube()
+        stats = qm.run_layout(v, faces, sharp, {"stop_after": "read"})
+        self.assertNotIn("field", stats)
+        self.assertNotIn("not_implemented", stats)
+
+    def test_cancel_before_start(self):
+        v, faces, sharp = cube()
+        token = qm.CancelToken()
+        token.cancel()
+        self.assertTrue(token.cancelled)
+        with self.assertRaises(qm.CancelledError):
+            qm.run_layout(v, faces, sharp, {}, cancel=token)
+
+    def test_gil_is_released_during_native_work(self):
+        shape = qm.make_shape("sphere", resolution=110)  # ~145k triangles
+        ticks = []
+        running = threading.Event()
+        running.set()
+
+        def count():
+            while running.is_set():
+                ticks.append(time.perf_counter())
+                time.sleep(0.001)
+
+        thread = threading.Thread(target=count)
+        thread.start()
+        time.sleep(0.01)
+        start = time.perf_counter()
+        qm.run_layout(shape["vertices"], (shape["face_sizes"], shape["face_indices"]), None, {"stop_after": "field"})
+        end = time.perf_counter()
+        running.clear()
+        thread.join()
+        during = [t for t in ticks if start < t < end]
+        self.assertGreater(end - start, 0.05, "the call was too short to test anything")
+        # With the GIL held the counter would not tick at all during the call.
+        self.assertGreater(len(during), 0.25 * (end - start) / 0.0011)
+
+
+if __name__ == "__main__":
+    unittest.main()
