@@ -30,6 +30,7 @@ if(QUADMATCH_BUILD_PYTHON)
 endif()
 
 add_subdirectory(native)
+add_subdirectory(bench)
 
 if(QUADMATCH_BUILD_TESTS)
   enable_testing()

@@ -6,6 +6,7 @@ add_library(quadmatch_core STATIC
   src/features.cpp
   src/cross_field.cpp
   src/matching.cpp
+  src/matching_cbc.cpp
   src/pipeline.cpp
   src/debug_output.cpp)
 target_include_directories(quadmatch_core PUBLIC include)

@@ -1,6 +1,6 @@
 // quadmatch command line: `info` prints intake statistics, `layout` runs the pipeline.
 // Exit codes: 0 success, 2 bad input (one line "error: ..." on stderr), 3 stage not implemented yet,
-// 4 internal/solver failure.
+// 4 internal/solver failure; `solve` exits 1 when the matching program is infeasible.
 #include <CLI/CLI.hpp>
 #include <chrono>
 #include <fstream>
@@ -10,6 +10,7 @@
 #include "quadmatch/debug_output.h"
 #include "quadmatch/errors.h"
 #include "quadmatch/intake.h"
+#include "quadmatch/matching.h"
 #include "quadmatch/pipeline.h"
 #include "quadmatch/shapes.h"
 
@@ -111,6 +112,14 @@ int main(int argc, char** argv) {
   layout->add_option("--time-limit", options.timeLimit, "seconds for the matching solve")->capture_default_str();
   layout->add_option("--field-out", args.fieldOut, "write the cross field as OBJ line segments");
 
+  std::string graphPath, solveStats;
+  qm::MatchingOptions matchingOptions;
+  auto* solve = app.add_subcommand("solve", "solve a graph dump (quadmatch-graph-1 JSON) standalone");
+  solve->add_option("graph", graphPath, "graph JSON (layout --graph-out)")->required();
+  solve->add_option("--alpha", matchingOptions.alpha, "weight of triangle height vs base")->capture_default_str();
+  solve->add_option("--time-limit", matchingOptions.timeLimit, "seconds")->capture_default_str();
+  solve->add_option("--stats", solveStats, "write {\"matching\": ...} JSON here");
+
   std::string shapeName, shapeOut, shapeSharpOut;
   qm::ShapeOptions shapeOptions;
   auto* generate = app.add_subcommand("generate", "write an analytic mesh (square, lshape, cube, frame, sphere, torus)");
@@ -136,6 +145,21 @@ int main(int argc, char** argv) {
     if (*info) {
       printInfo(qm::intakeMesh(qm::readMeshFile(infoMesh)).info, infoAsJson);
       return 0;
+    }
+    if (*solve) {
+      if (!(matchingOptions.alpha >= 0)) throw qm::InputError("option alpha must be >= 0");
+      const qm::MatchingGraph graph = qm::readGraphFile(graphPath);
+      const qm::MatchingResult result = qm::solveMatching(graph, matchingOptions, qm::Context{});
+      const nlohmann::json stats = {{"matching", qm::matchingStats(result)},
+                                    {"timings_s", {{"matching", result.timeS}, {"total", result.timeS}}},
+                                    {"peak_memory_mb", qm::peakMemoryMb()}};
+      if (!solveStats.empty()) writeJson(stats, solveStats);
+      std::cout << stats["matching"].dump(2) << "\n";
+      if (!result.chosen.empty()) {
+        const std::string problem = qm::checkMatching(graph, result.chosen);
+        if (!problem.empty()) throw std::runtime_error("solver returned an invalid matching: " + problem);
+      }
+      return result.status == qm::MatchingStatus::Infeasible ? 1 : 0;
     }
     if (*generate) {
       qm::writeShape(qm::makeShape(shapeName, shapeOptions), shapeOut, shapeSharpOut);

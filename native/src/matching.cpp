@@ -1,0 +1,425 @@
+#include "quadmatch/matching.h"
+
+#include <lemon/list_graph.h>
+#include <lemon/matching.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "quadmatch/errors.h"
+
+namespace quadmatch {
+
+const char* matchingStatusName(MatchingStatus status) {
+  switch (status) {
+    case MatchingStatus::Optimal: return "optimal";
+    case MatchingStatus::Feasible: return "feasible";
+    case MatchingStatus::TimeLimit: return "time_limit";
+    default: return "infeasible";
+  }
+}
+
+void MatchingGraph::validate() const {
+  const int nPorts = int(ports.size());
+  for (size_t e = 0; e < edges.size(); ++e) {
+    const Edge& edge = edges[e];
+    if (edge.u < 0 || edge.v < 0 || edge.u >= nPorts || edge.v >= nPorts)
+      throw InputError("graph edge " + std::to_string(e) + " joins ports " + std::to_string(edge.u) + " and " +
+                       std::to_string(edge.v) + ", but there are " + std::to_string(nPorts) + " ports");
+    if (edge.u == edge.v) throw InputError("graph edge " + std::to_string(e) + " is a loop at port " + std::to_string(edge.u));
+    if (!std::isfinite(edge.lBase) || !std::isfinite(edge.lHeight) || !std::isfinite(edge.weight))
+      throw InputError("graph edge " + std::to_string(e) + " has a non-finite length or weight");
+  }
+  for (size_t c = 0; c < conflicts.size(); ++c) {
+    auto [a, b] = conflicts[c];
+    if (a < 0 || b < 0 || size_t(a) >= edges.size() || size_t(b) >= edges.size() || a == b)
+      throw InputError("conflict " + std::to_string(c) + " (" + std::to_string(a) + ", " + std::to_string(b) +
+                       ") must name two different edges of " + std::to_string(edges.size()));
+  }
+}
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double since(Clock::time_point start) { return std::chrono::duration<double>(Clock::now() - start).count(); }
+
+std::string describePort(const MatchingGraph& graph, int p) {
+  const auto& port = graph.ports[p];
+  std::string s = "port " + std::to_string(p);
+  if (port.vertex >= 0) s += " (vertex " + std::to_string(port.vertex) + ", port " + std::to_string(port.index) + ")";
+  return s;
+}
+
+struct BlossomResult {
+  bool perfect = false;
+  std::vector<int> chosen;             ///< edge ids
+  std::vector<int> unmatchablePorts;   ///< when not perfect
+};
+
+/// Minimum-weight matching covering every non-virtual port, by LEMON's blossom algorithm on the
+/// graph doubled with a mirror copy: each virtual port may pair with its own mirror (stay unmatched).
+/// A perfect matching of the double is two matchings of the original; the cheaper one is optimal.
+BlossomResult blossomMatching(const MatchingGraph& graph, const std::vector<long long>& intWeights,
+                              const std::vector<char>& excluded) {
+  BlossomResult result;
+  const size_t nPorts = graph.ports.size();
+  std::vector<char> covered(nPorts, 0);
+  for (size_t e = 0; e < graph.edges.size(); ++e)
+    if (graph.edges[e].fixed) {
+      covered[graph.edges[e].u] = covered[graph.edges[e].v] = 1;
+      result.chosen.push_back(int(e));
+    }
+  lemon::ListGraph g;
+  std::vector<lemon::ListGraph::Node> original(nPorts, lemon::INVALID), mirror(nPorts, lemon::INVALID);
+  std::vector<int> nodePort;
+  for (size_t p = 0; p < nPorts; ++p)
+    if (!covered[p]) {
+      original[p] = g.addNode();
+      mirror[p] = g.addNode();
+    }
+  lemon::ListGraph::EdgeMap<long long> weight(g);
+  std::vector<std::pair<lemon::ListGraph::Edge, int>> originalEdges, mirrorEdges;
+  std::vector<int> degree(nPorts, 0);
+  for (size_t e = 0; e < graph.edges.size(); ++e) {
+    const auto& edge = graph.edges[e];
+    if (edge.fixed || excluded[e] || covered[edge.u] || covered[edge.v]) continue;
+    auto a = g.addEdge(original[edge.u], original[edge.v]);
+    auto b = g.addEdge(mirror[edge.u], mirror[edge.v]);
+    weight[a] = weight[b] = -intWeights[e];  // LEMON maximises
+    originalEdges.emplace_back(a, int(e));
+    mirrorEdges.emplace_back(b, int(e));
+    ++degree[edge.u];
+    ++degree[edge.v];
+  }
+  for (size_t p = 0; p < nPorts; ++p)
+    if (!covered[p] && graph.ports[p].isVirtual) weight[g.addEdge(original[p], mirror[p])] = 0;
+
+  lemon::MaxWeightedPerfectMatching<lemon::ListGraph, lemon::ListGraph::EdgeMap<long long>> solver(g, weight);
+  if (solver.run()) {
+    long long costA = 0, costB = 0;
+    std::vector<int> a, b;
+    for (auto [edge, id] : originalEdges)
+      if (solver.matching(edge)) {
+        a.push_back(id);
+        costA += intWeights[id];
+      }
+    for (auto [edge, id] : mirrorEdges)
+      if (solver.matching(edge)) {
+        b.push_back(id);
+        costB += intWeights[id];
+      }
+    const auto& best = costB < costA ? b : a;
+    result.chosen.insert(result.chosen.end(), best.begin(), best.end());
+    std::sort(result.chosen.begin(), result.chosen.end());
+    result.perfect = true;
+    return result;
+  }
+  // Diagnosis (Gallai-Edmonds): ports that some maximum matching leaves uncovered.
+  lemon::MaxMatching<lemon::ListGraph> cardinality(g);
+  cardinality.run();
+  for (size_t p = 0; p < nPorts; ++p)
+    if (!covered[p] && !graph.ports[p].isVirtual &&
+        (degree[p] == 0 || cardinality.status(original[p]) == lemon::MaxMatching<lemon::ListGraph>::EVEN))
+      result.unmatchablePorts.push_back(int(p));
+  return result;
+}
+
+struct ConflictIndex {
+  std::vector<std::vector<int>> neighbours;  ///< per edge: conflicting edges, sorted
+  explicit ConflictIndex(const MatchingGraph& graph) : neighbours(graph.edges.size()) {
+    for (auto [a, b] : graph.conflicts) {
+      neighbours[a].push_back(b);
+      neighbours[b].push_back(a);
+    }
+    for (auto& n : neighbours) {
+      std::sort(n.begin(), n.end());
+      n.erase(std::unique(n.begin(), n.end()), n.end());
+    }
+  }
+  bool conflict(int a, int b) const { return std::binary_search(neighbours[a].begin(), neighbours[a].end(), b); }
+
+  /// Violated pairs (a < b) among the chosen edges.
+  std::vector<std::array<int, 2>> violated(const std::vector<int>& chosen) const {
+    std::vector<std::array<int, 2>> out;
+    std::vector<int> sorted = chosen;
+    std::sort(sorted.begin(), sorted.end());
+    for (int a : sorted)
+      for (int b : neighbours[a])
+        if (a < b && std::binary_search(sorted.begin(), sorted.end(), b)) out.push_back({a, b});
+    return out;
+  }
+
+  /// Grows a violated pair into a clique of pairwise-conflicting edges: one stronger row sum x <= 1.
+  std::vector<int> clique(int a, int b, size_t maxSize = 16) const {
+    std::vector<int> members{a, b};
+    for (int c : neighbours[a]) {
+      if (members.size() >= maxSize) break;
+      if (c == b) continue;
+      bool all = true;
+      for (int m : members)
+        if (m != a && !conflict(c, m)) {
+          all = false;
+          break;
+        }
+      if (all) members.push_back(c);
+    }
+    std::sort(members.begin(), members.end());
+    return members;
+  }
+};
+
+std::vector<char> indicator(size_t n, const std::vector<int>& chosen) {
+  std::vector<char> x(n, 0);
+  for (int e : chosen) x[e] = 1;
+  return x;
+}
+
+std::vector<int> chosenFrom(const std::vector<char>& x) {
+  std::vector<int> chosen;
+  for (size_t e = 0; e < x.size(); ++e)
+    if (x[e]) chosen.push_back(int(e));
+  return chosen;
+}
+
+}  // namespace
+
+double matchingObjective(const MatchingGraph& graph, const std::vector<int>& chosen, double alpha) {
+  double sum = 0.0;
+  for (int e : chosen) sum += graph.edgeWeight(size_t(e), alpha);
+  return sum;
+}
+
+std::string checkMatching(const MatchingGraph& graph, const std::vector<int>& chosen) {
+  std::vector<int> uses(graph.ports.size(), 0);
+  std::vector<char> isChosen(graph.edges.size(), 0);
+  for (int e : chosen) {
+    if (e < 0 || size_t(e) >= graph.edges.size()) return "edge id " + std::to_string(e) + " out of range";
+    if (isChosen[e]) return "edge " + std::to_string(e) + " chosen twice";
+    isChosen[e] = 1;
+    ++uses[graph.edges[e].u];
+    ++uses[graph.edges[e].v];
+  }
+  for (size_t p = 0; p < graph.ports.size(); ++p) {
+    if (uses[p] > 1) return describePort(graph, int(p)) + " is matched " + std::to_string(uses[p]) + " times";
+    if (uses[p] == 0 && !graph.ports[p].isVirtual) return describePort(graph, int(p)) + " is not matched";
+  }
+  for (size_t e = 0; e < graph.edges.size(); ++e)
+    if (graph.edges[e].fixed && !isChosen[e]) return "fixed edge " + std::to_string(e) + " is not chosen";
+  for (auto [a, b] : graph.conflicts)
+    if (isChosen[a] && isChosen[b])
+      return "conflicting edges " + std::to_string(a) + " and " + std::to_string(b) + " are both chosen";
+  return "";
+}
+
+MatchingResult solveMatching(const MatchingGraph& graph, const MatchingOptions& options, const Context& context) {
+  const auto start = Clock::now();
+  graph.validate();
+  if (!(options.timeLimit > 0)) throw InputError("matching time limit must be positive");
+  MatchingResult result;
+  auto finish = [&](MatchingStatus status) {
+    result.status = status;
+    std::sort(result.chosen.begin(), result.chosen.end());
+    result.objective = matchingObjective(graph, result.chosen, options.alpha);
+    result.timeS = since(start);
+    return result;
+  };
+
+  const size_t nEdges = graph.edges.size();
+  std::vector<double> weights(nEdges);
+  double maxWeight = 0.0;
+  for (size_t e = 0; e < nEdges; ++e) {
+    weights[e] = graph.edgeWeight(e, options.alpha);
+    maxWeight = std::max(maxWeight, std::abs(weights[e]));
+  }
+  // Integer weights for the blossom algorithm (2^30 steps over the weight range).
+  const double scale = maxWeight > 0 ? std::ldexp(1.0, 30) / maxWeight : 1.0;
+  std::vector<long long> intWeights(nEdges);
+  for (size_t e = 0; e < nEdges; ++e) intWeights[e] = std::llround(weights[e] * scale);
+
+  const ConflictIndex conflicts(graph);
+  // Fixed edges must be compatible with each other.
+  {
+    std::vector<int> fixed, portUse(graph.ports.size(), -1);
+    for (size_t e = 0; e < nEdges; ++e)
+      if (graph.edges[e].fixed) {
+        for (int p : {graph.edges[e].u, graph.edges[e].v}) {
+          if (portUse[p] >= 0) {
+            result.message = "fixed edges " + std::to_string(portUse[p]) + " and " + std::to_string(e) + " share " +
+                             describePort(graph, p);
+            result.unmatchablePorts = {p};
+            return finish(MatchingStatus::Infeasible);
+          }
+          portUse[p] = int(e);
+        }
+        fixed.push_back(int(e));
+      }
+    auto bad = conflicts.violated(fixed);
+    if (!bad.empty()) {
+      result.message = "fixed edges " + std::to_string(bad[0][0]) + " and " + std::to_string(bad[0][1]) + " conflict";
+      return finish(MatchingStatus::Infeasible);
+    }
+  }
+
+  std::vector<char> excluded(nEdges, 0);
+  BlossomResult first = blossomMatching(graph, intWeights, excluded);
+  context.checkCancelled();
+  if (!first.perfect) {
+    result.unmatchablePorts = first.unmatchablePorts;
+    std::ostringstream s;
+    s << "no perfect matching exists: " << first.unmatchablePorts.size() << " ports cannot all be matched";
+    for (size_t k = 0; k < std::min<size_t>(5, first.unmatchablePorts.size()); ++k)
+      s << (k ? ", " : ": ") << describePort(graph, first.unmatchablePorts[k]);
+    result.message = s.str();
+    return finish(MatchingStatus::Infeasible);
+  }
+  result.lowerBound = matchingObjective(graph, first.chosen, options.alpha);
+  auto violated = conflicts.violated(first.chosen);
+  if (violated.empty()) {
+    result.chosen = first.chosen;
+    result.message = "blossom solution has no conflict";
+    return finish(MatchingStatus::Optimal);
+  }
+
+  // Cheap incumbent: forbid the heavier edge of every violated pair and re-run the blossom.
+  std::vector<std::vector<int>> cliques;
+  std::vector<char> incumbent;
+  double incumbentObjective = 0.0;
+  auto addCliques = [&](const std::vector<std::array<int, 2>>& pairs) {
+    for (auto [a, b] : pairs) cliques.push_back(conflicts.clique(a, b));
+  };
+  addCliques(violated);
+  {
+    auto pairs = violated;
+    for (int iteration = 0; iteration < 30 && !pairs.empty(); ++iteration) {
+      for (auto [a, b] : pairs) {
+        int drop = weights[a] >= weights[b] ? a : b;
+        if (graph.edges[drop].fixed) drop = drop == a ? b : a;
+        excluded[drop] = 1;
+      }
+      BlossomResult repaired = blossomMatching(graph, intWeights, excluded);
+      if (!repaired.perfect) break;
+      pairs = conflicts.violated(repaired.chosen);
+      if (pairs.empty()) {
+        incumbent = indicator(nEdges, repaired.chosen);
+        incumbentObjective = matchingObjective(graph, repaired.chosen, options.alpha);
+      } else {
+        addCliques(pairs);
+      }
+      context.checkCancelled();
+    }
+  }
+
+  // Lazy conflict rows: solve, add the violated conflicts, solve again.
+  while (true) {
+    const double remaining = options.timeLimit - since(start);
+    if (remaining <= 0) break;
+    detail::IntegerProgramResult round =
+        detail::solveMatchingProgram(graph, weights, cliques, incumbent.empty() ? nullptr : &incumbent, remaining);
+    ++result.rounds;
+    result.conflictRows = int(cliques.size());
+    context.checkCancelled();
+    if (round.provenInfeasible) {
+      result.message = "no conflict-free perfect matching exists";
+      return finish(MatchingStatus::Infeasible);
+    }
+    if (!round.solved) break;
+    const double bound = round.provenOptimal ? round.objective : round.bound;
+    result.lowerBound = std::max(result.lowerBound, bound);
+    auto pairs = conflicts.violated(chosenFrom(round.x));
+    if (pairs.empty()) {
+      if (incumbent.empty() || round.objective <= incumbentObjective) {
+        incumbent = round.x;
+        incumbentObjective = round.objective;
+      }
+      if (round.provenOptimal) {
+        result.chosen = chosenFrom(incumbent);
+        result.lowerBound = incumbentObjective;
+        result.message = "optimal after " + std::to_string(result.rounds) + " integer-program rounds";
+        return finish(MatchingStatus::Optimal);
+      }
+      break;  // time limit inside CBC with a conflict-free incumbent
+    }
+    addCliques(pairs);
+  }
+  if (!incumbent.empty()) {
+    result.chosen = chosenFrom(incumbent);
+    result.message = "time limit reached; best conflict-free solution returned";
+    return finish(MatchingStatus::TimeLimit);
+  }
+  result.message = "time limit reached before a conflict-free perfect matching was found";
+  return finish(MatchingStatus::TimeLimit);
+}
+
+nlohmann::json graphToJson(const MatchingGraph& graph) {
+  nlohmann::json ports = nlohmann::json::array(), edges = nlohmann::json::array(),
+                 conflicts = nlohmann::json::array();
+  for (const auto& p : graph.ports) ports.push_back({{"virtual", p.isVirtual}, {"vertex", p.vertex}, {"index", p.index}});
+  for (const auto& e : graph.edges) {
+    nlohmann::json edge = {{"ports", {e.u, e.v}}, {"l_base", e.lBase}, {"l_height", e.lHeight}, {"fixed", e.fixed}};
+    if (e.weight >= 0) edge["weight"] = e.weight;
+    edges.push_back(edge);
+  }
+  for (const auto& c : graph.conflicts) conflicts.push_back({c[0], c[1]});
+  return {{"format", "quadmatch-graph-1"}, {"ports", ports}, {"edges", edges}, {"conflicts", conflicts}};
+}
+
+MatchingGraph graphFromJson(const nlohmann::json& json) {
+  MatchingGraph graph;
+  try {
+    if (json.value("format", "") != "quadmatch-graph-1")
+      throw InputError("graph JSON must have \"format\": \"quadmatch-graph-1\"");
+    for (const auto& p : json.at("ports")) {
+      MatchingGraph::Port port;
+      port.isVirtual = p.value("virtual", false);
+      port.vertex = p.value("vertex", -1);
+      port.index = p.value("index", -1);
+      graph.ports.push_back(port);
+    }
+    for (const auto& e : json.at("edges")) {
+      MatchingGraph::Edge edge;
+      edge.u = e.at("ports").at(0).get<int>();
+      edge.v = e.at("ports").at(1).get<int>();
+      edge.lBase = e.value("l_base", 0.0);
+      edge.lHeight = e.value("l_height", 0.0);
+      edge.fixed = e.value("fixed", false);
+      edge.weight = e.value("weight", -1.0);
+      graph.edges.push_back(edge);
+    }
+    for (const auto& c : json.value("conflicts", nlohmann::json::array()))
+      graph.conflicts.push_back({c.at(0).get<int>(), c.at(1).get<int>()});
+  } catch (const nlohmann::json::exception& e) {
+    throw InputError(std::string("graph JSON is malformed: ") + e.what());
+  }
+  graph.validate();
+  return graph;
+}
+
+MatchingGraph readGraphFile(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw InputError("cannot open graph file '" + path + "'");
+  nlohmann::json json;
+  try {
+    in >> json;
+  } catch (const nlohmann::json::exception& e) {
+    throw InputError("cannot parse graph file '" + path + "' as JSON: " + e.what());
+  }
+  return graphFromJson(json);
+}
+
+nlohmann::json matchingStats(const MatchingResult& result) {
+  return {{"status", matchingStatusName(result.status)},
+          {"objective", result.objective},
+          {"lower_bound", result.lowerBound},
+          {"chosen_edges", result.chosen.size()},
+          {"rounds", result.rounds},
+          {"conflict_rows", result.conflictRows},
+          {"unmatchable_ports", result.unmatchablePorts},
+          {"message", result.message},
+          {"time_s", result.timeS}};
+}
+
+}  // namespace quadmatch

@@ -73,6 +73,33 @@ class Contract(unittest.TestCase):
             self.assertIn("not implemented yet", result.stderr)
             self.assertEqual(json.loads(stats.read_text())["completed_stage"], "field")
 
+    def test_solve_graph_dump(self):
+        graph = {"format": "quadmatch-graph-1",
+                 "ports": [{"virtual": False}] * 4 + [{"virtual": True}],
+                 "edges": [{"ports": [0, 1], "l_base": 1, "l_height": 1}, {"ports": [2, 3], "l_base": 1, "l_height": 0},
+                           {"ports": [0, 2], "l_base": 0.5, "l_height": 0}, {"ports": [1, 3], "l_base": 0.5, "l_height": 0},
+                           {"ports": [3, 4], "l_base": 9, "l_height": 0}],
+                 "conflicts": [[2, 3]]}
+        with tempfile.TemporaryDirectory() as tmp:
+            path, stats = Path(tmp) / "g.json", Path(tmp) / "s.json"
+            path.write_text(json.dumps(graph))
+            result = run("solve", path, "--alpha", "5", "--stats", stats)
+            self.assertEqual(result.returncode, 0, result.stderr)
+            matching = json.loads(stats.read_text())["matching"]
+            self.assertEqual(matching["status"], "optimal")
+            self.assertAlmostEqual(matching["objective"], 7.0)  # (0,1) at 1 + 5 + (2,3) at 1; (0,2)+(1,3) conflict
+            graph["conflicts"] = [[0, 1], [2, 3]]
+            graph["edges"] = graph["edges"][:4]
+            path.write_text(json.dumps(graph))
+            result = run("solve", path)
+            self.assertEqual(result.returncode, 1)
+            self.assertIn("infeasible", result.stdout)
+            path.write_text("{not json")
+            self.assertBadInput(run("solve", path), "cannot parse graph file")
+            graph["edges"][0]["ports"] = [0, 99]
+            path.write_text(json.dumps(graph))
+            self.assertBadInput(run("solve", path), "graph edge 0")
+
     @unittest.skipUnless(SHARED.is_dir(), "../shared/meshes not present")
     def test_info_on_every_shared_mesh(self):
         for path in sorted(SHARED.iterdir()):

@@ -1,1 +1,267 @@
 #include <gtest/gtest.h>
+
+#include <functional>
+#include <nlohmann/json.hpp>
+#include <random>
+
+#include "quadmatch/matching.h"
+#include "test_helpers.h"
+
+using namespace quadmatch;
+
+namespace {
+
+MatchingGraph::Edge edge(int u, int v, double base, double height = 0.0, bool fixed = false) {
+  MatchingGraph::Edge e;
+  e.u = u;
+  e.v = v;
+  e.lBase = base;
+  e.lHeight = height;
+  e.fixed = fixed;
+  return e;
+}
+
+/// Exhaustive optimum (or +inf when infeasible) for small graphs.
+double bruteForce(const MatchingGraph& g, double alpha) {
+  const int n = int(g.ports.size());
+  std::vector<std::vector<int>> incident(n);
+  for (size_t e = 0; e < g.edges.size(); ++e) {
+    incident[g.edges[e].u].push_back(int(e));
+    incident[g.edges[e].v].push_back(int(e));
+  }
+  std::vector<char> matched(n, 0), chosen(g.edges.size(), 0);
+  double best = INFINITY;
+  auto conflictsWithChosen = [&](int e) {
+    for (auto [a, b] : g.conflicts)
+      if ((a == e && chosen[b]) || (b == e && chosen[a])) return true;
+    return false;
+  };
+  double cost = 0;
+  for (size_t e = 0; e < g.edges.size(); ++e)
+    if (g.edges[e].fixed) {
+      if (matched[g.edges[e].u] || matched[g.edges[e].v] || conflictsWithChosen(int(e))) return INFINITY;
+      matched[g.edges[e].u] = matched[g.edges[e].v] = 1;
+      chosen[e] = 1;
+      cost += g.edgeWeight(e, alpha);
+    }
+  std::function<void(int)> recurse = [&](int p) {
+    while (p < n && matched[p]) ++p;
+    if (p == n) {
+      best = std::min(best, cost);
+      return;
+    }
+    if (g.ports[p].isVirtual) {
+      matched[p] = 1;
+      recurse(p + 1);
+      matched[p] = 0;
+    }
+    for (int e : incident[p]) {
+      const int q = g.edges[e].u == p ? g.edges[e].v : g.edges[e].u;
+      if (matched[q] || g.edges[e].fixed || conflictsWithChosen(e)) continue;
+      matched[p] = matched[q] = 1;
+      chosen[e] = 1;
+      cost += g.edgeWeight(size_t(e), alpha);
+      recurse(p + 1);
+      cost -= g.edgeWeight(size_t(e), alpha);
+      chosen[e] = 0;
+      matched[p] = matched[q] = 0;
+    }
+  };
+  recurse(0);
+  return best;
+}
+
+MatchingGraph randomGraph(std::mt19937& rng, int nPorts) {
+  MatchingGraph g;
+  std::uniform_real_distribution<double> u01(0, 1);
+  for (int p = 0; p < nPorts; ++p) {
+    MatchingGraph::Port port;
+    port.isVirtual = u01(rng) < 0.2;
+    g.ports.push_back(port);
+  }
+  for (int a = 0; a < nPorts; ++a)
+    for (int b = a + 1; b < nPorts; ++b)
+      if (u01(rng) < 0.55) g.edges.push_back(edge(a, b, std::floor(10 * u01(rng)), std::floor(4 * u01(rng))));
+  if (!g.edges.empty() && u01(rng) < 0.2) g.edges[0].fixed = true;
+  for (size_t a = 0; a < g.edges.size(); ++a)
+    for (size_t b = a + 1; b < g.edges.size(); ++b)
+      if (u01(rng) < 0.15) g.conflicts.push_back({int(a), int(b)});
+  return g;
+}
+
+}  // namespace
+
+TEST(MatchingSuite, PaperToySquare) {
+  // Four singularities at the corners of a unit square, two ports each pointing along the sides;
+  // every pair of ports of different corners is a candidate (6 corner pairs x 4 = 24 edges).
+  MatchingGraph g;
+  g.ports.resize(8);  // corner c has ports 2c (along +side) and 2c+1 (along the previous side)
+  auto sideEdge = [](int a, int b) { return (b == (a + 1) % 4); };
+  std::vector<int> squareEdges;
+  for (int a = 0; a < 4; ++a)
+    for (int b = a + 1; b < 4; ++b)
+      for (int pa = 0; pa < 2; ++pa)
+        for (int pb = 0; pb < 2; ++pb) {
+          // Side a->a+1 uses a's "next" port (0) and b's "previous" port (1), and the closing side 3->0 likewise.
+          bool aligned = (sideEdge(a, b) && pa == 0 && pb == 1) || (a == 0 && b == 3 && pa == 1 && pb == 0);
+          if (aligned) squareEdges.push_back(int(g.edges.size()));
+          const bool diagonal = (b - a) == 2;
+          g.edges.push_back(edge(2 * a + pa, 2 * b + pb, aligned ? 0.0 : (diagonal ? 1.0 : 1.0),
+                                 aligned ? 0.0 : (diagonal ? 1.0 : 0.5)));
+        }
+  ASSERT_EQ(g.edges.size(), 24u);
+  ASSERT_EQ(squareEdges.size(), 4u);
+  // The two diagonals cross: conflict.
+  for (size_t a = 0; a < g.edges.size(); ++a)
+    for (size_t b = a + 1; b < g.edges.size(); ++b) {
+      auto cornerPair = [&](size_t e) { return std::minmax(g.edges[e].u / 2, g.edges[e].v / 2); };
+      if (cornerPair(a) == std::minmax(0, 2) && cornerPair(b) == std::minmax(1, 3)) g.conflicts.push_back({int(a), int(b)});
+    }
+  MatchingResult r = solveMatching(g, {}, Context{});
+  EXPECT_EQ(r.status, MatchingStatus::Optimal);
+  EXPECT_EQ(r.objective, 0.0);
+  EXPECT_EQ(r.chosen, squareEdges);
+  EXPECT_EQ(checkMatching(g, r.chosen), "");
+  EXPECT_EQ(r.rounds, 0);
+}
+
+TEST(MatchingSuite, RandomInstancesMatchExhaustiveSearch) {
+  std::mt19937 rng(12345);
+  int withConflictRounds = 0, infeasible = 0;
+  for (int instance = 0; instance < 150; ++instance) {
+    MatchingGraph g = randomGraph(rng, 4 + 2 * (instance % 4));
+    const double alpha = (instance % 3) * 2.5;
+    MatchingOptions options;
+    options.alpha = alpha;
+    MatchingResult r = solveMatching(g, options, Context{});
+    const double expected = bruteForce(g, alpha);
+    if (std::isinf(expected)) {
+      EXPECT_EQ(r.status, MatchingStatus::Infeasible) << "instance " << instance;
+      ++infeasible;
+      continue;
+    }
+    ASSERT_EQ(r.status, MatchingStatus::Optimal) << "instance " << instance << ": " << r.message;
+    EXPECT_NEAR(r.objective, expected, 1e-9) << "instance " << instance;
+    EXPECT_EQ(checkMatching(g, r.chosen), "") << "instance " << instance;
+    EXPECT_LE(r.lowerBound, r.objective + 1e-9);
+    withConflictRounds += r.rounds > 0;
+  }
+  // The sample must exercise both paths.
+  EXPECT_GT(withConflictRounds, 10);
+  EXPECT_GT(infeasible, 3);
+}
+
+TEST(MatchingSuite, InfeasibleNamesThePorts) {
+  MatchingGraph g;
+  g.ports.resize(5);
+  g.edges = {edge(0, 1, 1), edge(1, 2, 1), edge(0, 2, 1), edge(3, 4, 1)};
+  MatchingResult r = solveMatching(g, {}, Context{});
+  EXPECT_EQ(r.status, MatchingStatus::Infeasible);
+  EXPECT_FALSE(r.unmatchablePorts.empty());
+  for (int p : r.unmatchablePorts) EXPECT_LT(p, 3);
+  EXPECT_NE(r.message.find("port"), std::string::npos);
+
+  // An isolated port is named.
+  MatchingGraph lonely;
+  lonely.ports.resize(3);
+  lonely.edges = {edge(0, 1, 1)};
+  lonely.ports[2].vertex = 17;
+  lonely.ports[2].index = 2;
+  r = solveMatching(lonely, {}, Context{});
+  EXPECT_EQ(r.status, MatchingStatus::Infeasible);
+  EXPECT_EQ(r.unmatchablePorts, std::vector<int>{2});
+  EXPECT_NE(r.message.find("vertex 17"), std::string::npos) << r.message;
+
+  // Perfect matchings exist, but every one has a conflict.
+  MatchingGraph square;
+  square.ports.resize(4);
+  square.edges = {edge(0, 1, 1), edge(2, 3, 1), edge(1, 2, 1), edge(3, 0, 1)};
+  square.conflicts = {{0, 1}, {2, 3}};
+  r = solveMatching(square, {}, Context{});
+  EXPECT_EQ(r.status, MatchingStatus::Infeasible);
+  EXPECT_NE(r.message.find("conflict-free"), std::string::npos);
+}
+
+TEST(MatchingSuite, FixedAndVirtualPorts) {
+  MatchingGraph g;
+  g.ports.resize(6);
+  g.ports[4].isVirtual = g.ports[5].isVirtual = true;
+  g.edges = {edge(0, 1, 1), edge(2, 3, 1), edge(0, 2, 10, 0, true), edge(1, 4, 1), edge(3, 5, 1), edge(1, 3, 50),
+             edge(4, 5, 0)};
+  MatchingResult r = solveMatching(g, {}, Context{});
+  ASSERT_EQ(r.status, MatchingStatus::Optimal);
+  EXPECT_EQ(checkMatching(g, r.chosen), "");
+  EXPECT_TRUE(std::count(r.chosen.begin(), r.chosen.end(), 2));  // the fixed edge
+  EXPECT_EQ(r.objective, 12.0);                                   // 0-2 fixed, 1-4, 3-5
+  EXPECT_NE(checkMatching(g, {3, 4}), "");                        // fixed edge missing
+  EXPECT_NE(checkMatching(g, {2, 3, 4, 6}), "");                  // virtual port used twice
+
+  MatchingGraph clash = g;
+  clash.edges[0].fixed = true;  // shares port 0 with the other fixed edge
+  EXPECT_EQ(solveMatching(clash, {}, Context{}).status, MatchingStatus::Infeasible);
+}
+
+TEST(MatchingSuite, TimeLimitReturnsAFeasibleSolutionWhenKnown) {
+  // A random geometric instance: points in the unit square, k nearest neighbours, crossing edges conflict.
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> u01(0, 1);
+  const int n = 160;
+  std::vector<std::array<double, 2>> pts(n);
+  for (auto& p : pts) p = {u01(rng), u01(rng)};
+  MatchingGraph g;
+  g.ports.resize(n);
+  for (int a = 0; a < n; ++a) {
+    std::vector<std::pair<double, int>> near;
+    for (int b = 0; b < n; ++b)
+      if (b != a) near.push_back({std::hypot(pts[a][0] - pts[b][0], pts[a][1] - pts[b][1]), b});
+    std::sort(near.begin(), near.end());
+    for (int k = 0; k < 6; ++k)
+      if (a < near[k].second) g.edges.push_back(edge(a, near[k].second, near[k].first * 100));
+  }
+  auto cross = [&](const MatchingGraph::Edge& e, const MatchingGraph::Edge& f) {
+    auto orient = [&](int a, int b, int c) {
+      return (pts[b][0] - pts[a][0]) * (pts[c][1] - pts[a][1]) - (pts[b][1] - pts[a][1]) * (pts[c][0] - pts[a][0]);
+    };
+    if (e.u == f.u || e.u == f.v || e.v == f.u || e.v == f.v) return false;
+    return orient(e.u, e.v, f.u) * orient(e.u, e.v, f.v) < 0 && orient(f.u, f.v, e.u) * orient(f.u, f.v, e.v) < 0;
+  };
+  for (size_t a = 0; a < g.edges.size(); ++a)
+    for (size_t b = a + 1; b < g.edges.size(); ++b)
+      if (cross(g.edges[a], g.edges[b])) g.conflicts.push_back({int(a), int(b)});
+  MatchingOptions quick;
+  quick.timeLimit = 0.2;
+  MatchingResult r = solveMatching(g, quick, Context{});
+  EXPECT_LT(r.timeS, 5.0);
+  if (!r.chosen.empty()) {
+    EXPECT_EQ(checkMatching(g, r.chosen), "");
+    EXPECT_TRUE(r.status == MatchingStatus::Optimal || r.status == MatchingStatus::TimeLimit);
+  } else {
+    EXPECT_NE(r.status, MatchingStatus::Optimal);
+  }
+  // Deterministic: the same input gives the same answer.
+  MatchingOptions generous;
+  generous.timeLimit = 30;
+  MatchingResult a = solveMatching(g, generous, Context{}), b = solveMatching(g, generous, Context{});
+  EXPECT_EQ(a.chosen, b.chosen);
+  EXPECT_EQ(a.status, b.status);
+}
+
+TEST(MatchingSuite, JsonRoundTripAndValidation) {
+  MatchingGraph g;
+  g.ports.resize(4);
+  g.ports[3].isVirtual = true;
+  g.edges = {edge(0, 1, 2, 1), edge(2, 3, 1, 0, true), edge(0, 2, 5)};
+  g.edges[2].weight = 7;
+  g.conflicts = {{0, 2}};
+  MatchingGraph back = graphFromJson(graphToJson(g));
+  EXPECT_EQ(graphToJson(back), graphToJson(g));
+  EXPECT_EQ(back.edgeWeight(2, 5.0), 7.0);
+  EXPECT_EQ(back.edgeWeight(0, 5.0), 7.0);
+  auto bad = graphToJson(g);
+  bad["edges"][0]["ports"] = {0, 9};
+  EXPECT_INPUT_ERROR(graphFromJson(bad), "graph edge 0");
+  bad = graphToJson(g);
+  bad["conflicts"] = {{0, 0}};
+  EXPECT_INPUT_ERROR(graphFromJson(bad), "conflict 0");
+  EXPECT_INPUT_ERROR(graphFromJson(nlohmann::json::object()), "format");
+}

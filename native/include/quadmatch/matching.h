@@ -1,0 +1,91 @@
+// Stage 4: minimum-weight perfect matching with conflict pairs (the paper's integer program P1):
+// minimize sum w_e x_e with exactly one chosen edge per port, at most one per virtual port, at most
+// one edge of each conflict pair, and fixed edges forced to 1. Independent of the geometry.
+#pragma once
+#include <array>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json_fwd.hpp>
+
+#include "quadmatch/context.h"
+
+namespace quadmatch {
+
+struct MatchingGraph {
+  struct Port {
+    bool isVirtual = false;  ///< a boundary point: matched at most once
+    int vertex = -1;         ///< singular vertex (informative; -1 if unknown)
+    int index = -1;          ///< port number at that vertex (informative)
+  };
+  struct Edge {
+    int u = -1, v = -1;       ///< port ids
+    double lBase = 0.0;       ///< length of the longer leg
+    double lHeight = 0.0;     ///< length of the shorter leg
+    bool fixed = false;       ///< forced into the layout (a feature curve)
+    double weight = -1.0;     ///< explicit weight; < 0 means lBase + alpha * lHeight
+  };
+  std::vector<Port> ports;
+  std::vector<Edge> edges;
+  std::vector<std::array<int, 2>> conflicts;  ///< pairs of edge ids that must not both be chosen
+
+  double edgeWeight(size_t e, double alpha) const {
+    const Edge& edge = edges[e];
+    return edge.weight >= 0 ? edge.weight : edge.lBase + alpha * edge.lHeight;
+  }
+  /// Throws InputError naming the first bad port, edge or conflict.
+  void validate() const;
+};
+
+struct MatchingOptions {
+  double alpha = 5.0;
+  double timeLimit = 60.0;  ///< wall-clock seconds for the whole solve
+};
+
+enum class MatchingStatus { Optimal, Feasible, Infeasible, TimeLimit };
+const char* matchingStatusName(MatchingStatus status);
+
+struct MatchingResult {
+  MatchingStatus status = MatchingStatus::Infeasible;
+  std::vector<int> chosen;        ///< edge ids, sorted; empty when no feasible solution is known
+  double objective = 0.0;         ///< of `chosen`
+  double lowerBound = 0.0;        ///< proven lower bound of the optimum
+  int rounds = 0;                 ///< integer-program solves (0: the blossom solution had no conflict)
+  int conflictRows = 0;           ///< conflict rows added to the integer program
+  std::vector<int> unmatchablePorts;  ///< when infeasible: ports that some maximum matching leaves uncovered
+  std::string message;            ///< diagnosis for a user
+  double timeS = 0.0;
+};
+
+/// Blossom first (optimal when it violates no conflict); otherwise lazy conflict rows with CBC,
+/// warm-started from a repaired blossom solution, until no conflict is violated or time runs out.
+MatchingResult solveMatching(const MatchingGraph& graph, const MatchingOptions& options, const Context& context);
+
+/// Independent check of a solution: perfect on non-virtual ports, at most once on virtual ports,
+/// conflict-free, fixed edges kept. Returns "" when valid, else what is wrong.
+std::string checkMatching(const MatchingGraph& graph, const std::vector<int>& chosen);
+double matchingObjective(const MatchingGraph& graph, const std::vector<int>& chosen, double alpha);
+
+/// Graph dump format "quadmatch-graph-1" (docs/graph_format.md).
+nlohmann::json graphToJson(const MatchingGraph& graph);
+MatchingGraph graphFromJson(const nlohmann::json& json);
+MatchingGraph readGraphFile(const std::string& path);
+nlohmann::json matchingStats(const MatchingResult& result);
+
+namespace detail {
+struct IntegerProgramResult {
+  bool solved = false;        ///< an integer solution was found
+  bool provenOptimal = false;
+  bool provenInfeasible = false;
+  bool timeLimitReached = false;
+  std::vector<char> x;        ///< per edge
+  double objective = 0.0;
+  double bound = 0.0;
+};
+/// One CBC solve of the matching program with the given conflict cliques (each: sum x <= 1).
+IntegerProgramResult solveMatchingProgram(const MatchingGraph& graph, const std::vector<double>& weights,
+                                          const std::vector<std::vector<int>>& cliques,
+                                          const std::vector<char>* warmStart, double seconds);
+}  // namespace detail
+
+}  // namespace quadmatch

@@ -1,0 +1,123 @@
+// The only file that includes COIN-OR headers: one solve of the matching integer program through
+// the CBC driver (CbcMain0/CbcMain1), which adds cuts and heuristics a bare CbcModel lacks.
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdio>
+#include <mutex>
+#include <string>
+
+#include "CbcModel.hpp"
+#include "CbcSolver.hpp"
+#include "CoinPackedMatrix.hpp"
+#include "CoinPackedVector.hpp"
+#include "OsiClpSolverInterface.hpp"
+#include "quadmatch/matching.h"
+
+namespace quadmatch::detail {
+namespace {
+
+int noCallback(CbcModel*, int) { return 0; }
+
+/// Some CGL generators print with printf whatever the log level: keep them off our stdout (the CLI
+/// prints JSON there). The lock keeps two solves from fighting over the descriptor.
+class SilenceStdout {
+ public:
+  SilenceStdout() : lock_(mutex()) {
+    std::fflush(stdout);
+    saved_ = dup(STDOUT_FILENO);
+    FILE* devnull = std::fopen("/dev/null", "w");
+    if (devnull && saved_ >= 0) {
+      dup2(fileno(devnull), STDOUT_FILENO);
+      std::fclose(devnull);
+    }
+  }
+  ~SilenceStdout() {
+    std::fflush(stdout);
+    if (saved_ >= 0) {
+      dup2(saved_, STDOUT_FILENO);
+      close(saved_);
+    }
+  }
+
+ private:
+  static std::mutex& mutex() {
+    static std::mutex m;
+    return m;
+  }
+  std::lock_guard<std::mutex> lock_;
+  int saved_ = -1;
+};
+
+}  // namespace
+
+IntegerProgramResult solveMatchingProgram(const MatchingGraph& graph, const std::vector<double>& weights,
+                                          const std::vector<std::vector<int>>& cliques,
+                                          const std::vector<char>* warmStart, double seconds) {
+  const int nCols = int(graph.edges.size());
+  std::vector<std::vector<int>> portEdges(graph.ports.size());
+  for (int e = 0; e < nCols; ++e) {
+    portEdges[graph.edges[e].u].push_back(e);
+    portEdges[graph.edges[e].v].push_back(e);
+  }
+  CoinPackedMatrix matrix(false, 0, 0);
+  matrix.setDimensions(0, nCols);
+  std::vector<double> rowLower, rowUpper;
+  for (size_t p = 0; p < graph.ports.size(); ++p) {
+    if (portEdges[p].empty()) continue;
+    CoinPackedVector row;
+    for (int e : portEdges[p]) row.insert(e, 1.0);
+    matrix.appendRow(row);
+    rowLower.push_back(graph.ports[p].isVirtual ? 0.0 : 1.0);
+    rowUpper.push_back(1.0);
+  }
+  for (const auto& clique : cliques) {
+    CoinPackedVector row;
+    for (int e : clique) row.insert(e, 1.0);
+    matrix.appendRow(row);
+    rowLower.push_back(0.0);
+    rowUpper.push_back(1.0);
+  }
+  std::vector<double> colLower(nCols, 0.0), colUpper(nCols, 1.0);
+  for (int e = 0; e < nCols; ++e)
+    if (graph.edges[e].fixed) colLower[e] = 1.0;
+
+  OsiClpSolverInterface solver;
+  solver.messageHandler()->setLogLevel(0);
+  solver.loadProblem(matrix, colLower.data(), colUpper.data(), weights.data(), rowLower.data(), rowUpper.data());
+  for (int e = 0; e < nCols; ++e) solver.setInteger(e);
+
+  CbcModel model(solver);
+  model.setUseElapsedTime(true);
+  CbcSolverUsefulData data;
+  data.noPrinting_ = true;
+  CbcMain0(model, data);
+  model.setLogLevel(0);
+  if (warmStart) {
+    std::vector<std::pair<std::string, double>> start;
+    start.reserve(size_t(nCols));
+    for (int e = 0; e < nCols; ++e) start.emplace_back(model.solver()->getColName(e), (*warmStart)[e] ? 1.0 : 0.0);
+    model.setMIPStart(start);
+  }
+  const std::string secondsArg = std::to_string(std::max(0.05, seconds));
+  const char* argv[] = {"quadmatch", "-log", "0", "-sec", secondsArg.c_str(), "-solve", "-quit"};
+  {
+    SilenceStdout quiet;
+    CbcMain1(int(sizeof(argv) / sizeof(argv[0])), argv, model, noCallback, data);
+  }
+
+  IntegerProgramResult result;
+  result.provenOptimal = model.isProvenOptimal();
+  result.provenInfeasible = model.isProvenInfeasible();
+  result.timeLimitReached = model.maximumSecondsReached();
+  result.bound = model.getBestPossibleObjValue();
+  if (const double* x = model.bestSolution()) {
+    result.solved = true;
+    result.x.resize(size_t(nCols));
+    for (int e = 0; e < nCols; ++e) result.x[e] = x[e] > 0.5;
+    result.objective = model.getObjValue();
+  }
+  return result;
+}
+
+}  // namespace quadmatch::detail
