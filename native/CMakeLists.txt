@@ -5,6 +5,8 @@ add_library(quadmatch_core STATIC
   src/geometry.cpp
   src/features.cpp
   src/cross_field.cpp
+  src/parameterization.cpp
+  src/ports.cpp
   src/matching.cpp
   src/matching_cbc.cpp
   src/pipeline.cpp
@@ -15,7 +17,7 @@ target_compile_definitions(quadmatch_core PUBLIC _USE_MATH_DEFINES)
 target_include_directories(quadmatch_core PRIVATE ${LEMON_INCLUDE_DIRS})
 target_link_libraries(quadmatch_core
   PUBLIC OpenMeshCore Eigen3::Eigen nlohmann_json::nlohmann_json
-  PRIVATE PkgConfig::CBC)
+  PRIVATE PkgConfig::CBC CHOLMOD::CHOLMOD)
 
 add_executable(quadmatch cli/main.cpp)
 target_link_libraries(quadmatch PRIVATE quadmatch_core CLI11::CLI11)

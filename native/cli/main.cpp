@@ -42,7 +42,7 @@ void printInfo(const qm::MeshInfo& info, bool asJson) {
 }
 
 struct LayoutArgs {
-  std::string mesh, output, stats, sharpEdgesFile, stopAfter = "layout", fieldOut;
+  std::string mesh, output, stats, sharpEdgesFile, stopAfter = "layout", fieldOut, uvOut;
 };
 
 int runLayoutCommand(const LayoutArgs& args, qm::LayoutOptions options) {
@@ -66,12 +66,18 @@ int runLayoutCommand(const LayoutArgs& args, qm::LayoutOptions options) {
   const nlohmann::json stats = qm::layoutStats(surface, result);
   if (!args.stats.empty()) writeJson(stats, args.stats);
   if (!args.fieldOut.empty() && result.field) qm::writeFieldObj(surface.mesh, *result.field, args.fieldOut);
+  if (!args.uvOut.empty() && result.parameterization)
+    qm::writeParameterizationObj(surface.mesh, *result.parameterization, args.uvOut);
   if (code == 3) {
     std::cerr << "error: " << notImplemented << " (completed: " << qm::stageName(result.completed)
               << "; use --stop-after " << qm::stageName(result.completed) << ")\n";
     return code;
   }
   std::cout << "completed stage: " << qm::stageName(result.completed) << "\n";
+  if (result.parameterization)
+    std::cout << "parameterization: " << result.parameterization->flippedTriangles << " flipped triangles ("
+              << result.parameterization->flippedNearSingularities << " near singularities), "
+              << (result.ports ? result.ports->ports.size() : 0) << " ports\n";
   if (result.field)
     std::cout << "singularities: " << result.field->singularities.size()
               << " (index sum x4 = " << result.field->indexSum4 << ")\n";
@@ -111,6 +117,7 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   layout->add_option("--time-limit", options.timeLimit, "seconds for the matching solve")->capture_default_str();
   layout->add_option("--field-out", args.fieldOut, "write the cross field as OBJ line segments");
+  layout->add_option("--uv-out", args.uvOut, "write the mesh with the parameterization as vt (OBJ)");
 
   std::string graphPath, solveStats;
   qm::MatchingOptions matchingOptions;

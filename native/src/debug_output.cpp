@@ -30,6 +30,31 @@ void writeFieldObj(const TriMesh& mesh, const CrossField& field, const std::stri
   }
 }
 
+void writeParameterizationObj(const TriMesh& mesh, const Parameterization& param, const std::string& path,
+                              double scale) {
+  std::ofstream out(path);
+  if (!out) throw InputError("cannot write '" + path + "'");
+  out.precision(12);
+  out << "# QuadMatch parameterization: vt = uv x " << scale << " (one unit = " << param.h << " world units)\n";
+  for (auto v : mesh.vertices()) {
+    const Vec3 p = mesh.point(v);
+    out << "v " << p[0] << " " << p[1] << " " << p[2] << "\n";
+  }
+  std::vector<int> vtIndex(mesh.n_halfedges(), 0);
+  int next = 1;
+  for (auto h : mesh.halfedges()) {
+    if (h.is_boundary()) continue;
+    out << "vt " << param.toUnits(param.cornerUV[h.idx()][0]) * scale << " "
+        << param.toUnits(param.cornerUV[h.idx()][1]) * scale << "\n";
+    vtIndex[h.idx()] = next++;
+  }
+  for (auto f : mesh.faces()) {
+    out << "f";
+    for (auto h : f.halfedges()) out << " " << h.to().idx() + 1 << "/" << vtIndex[h.idx()];
+    out << "\n";
+  }
+}
+
 void writeShape(const Shape& shape, const std::string& objPath, const std::string& sharpPath) {
   std::ofstream out(objPath);
   if (!out) throw InputError("cannot write '" + objPath + "'");

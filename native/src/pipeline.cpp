@@ -75,7 +75,19 @@ void runLayout(const SurfaceMesh& surface, const std::vector<int>& sharpEdges, c
   context.report("field", 0.15);
   if (options.stopAfter == Stage::Field) return;
 
-  result.notImplemented = stageName(Stage::Parameterization);
+  Stopwatch paramClock;
+  ParameterizationOptions paramOptions;
+  paramOptions.sizing = options.sizing;
+  paramOptions.stiffeningIterations = options.stiffeningIterations;
+  result.parameterization =
+      computeParameterization(surface.mesh, frames, *result.features, *result.field, paramOptions, context);
+  result.ports = computePorts(surface.mesh, *result.field, *result.parameterization);
+  result.timings.emplace_back("parameterization", paramClock.seconds());
+  result.completed = Stage::Parameterization;
+  context.report("parameterization", 0.35);
+  if (options.stopAfter == Stage::Parameterization) return;
+
+  result.notImplemented = stageName(Stage::Graph);
   throw NotImplementedError("stage " + result.notImplemented + " not implemented yet");
 }
 
@@ -122,6 +134,23 @@ nlohmann::json layoutStats(const SurfaceMesh& surface, const LayoutResult& resul
                       {"conflicting_constraint_faces", field.conflictingConstraintFaces},
                       {"max_index_residual", field.maxIndexResidual},
                       {"time_s", timings.value("field", 0.0)}};
+  }
+  if (result.parameterization) {
+    const Parameterization& p = *result.parameterization;
+    stats["parameterization"] = {{"flipped_triangles", p.flippedTriangles},
+                                 {"flipped_near_singularities", p.flippedNearSingularities},
+                                 {"max_transition_error", p.maxTransitionError},
+                                 {"isoline_constraint_error", p.isolineConstraintError},
+                                 {"non_exact_constraints", p.nonExactConstraints},
+                                 {"cut_edges", p.cutEdges},
+                                 {"arcs", p.arcs},
+                                 {"ports", result.ports ? result.ports->ports.size() : 0},
+                                 {"port_count_mismatches", result.ports ? result.ports->countMismatches : 0},
+                                 {"forced_vertex", result.ports ? result.ports->forcedVertex : -1},
+                                 {"stiffening_rounds", p.stiffeningRounds},
+                                 {"h", p.h},
+                                 {"grid_bits", p.gridBits},
+                                 {"time_s", timings.value("parameterization", 0.0)}};
   }
   timings["total"] = total;
   stats["timings_s"] = timings;

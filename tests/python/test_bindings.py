@@ -72,8 +72,10 @@ class Pipeline(unittest.TestCase):
         stats = qm.run_layout(v, faces, sharp, {}, progress=lambda stage, f: calls.append((stage, f)))
         self.assertEqual(stats["field"]["count"], 8)
         self.assertEqual(stats["field"]["index_sum4"], 8)
-        self.assertEqual(stats["completed_stage"], "field")
-        self.assertEqual(stats["not_implemented"], "parameterization")
+        self.assertEqual(stats["completed_stage"], "parameterization")
+        self.assertEqual(stats["not_implemented"], "graph")
+        self.assertEqual(stats["parameterization"]["max_transition_error"], 0.0)
+        self.assertEqual(stats["parameterization"]["ports"], 24)
         self.assertTrue(any(stage == "field" for stage, _ in calls))
         for key in ("input", "field", "timings_s", "peak_memory_mb"):
             self.assertIn(key, stats)

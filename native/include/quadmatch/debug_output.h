@@ -3,6 +3,7 @@
 #include <string>
 
 #include "quadmatch/cross_field.h"
+#include "quadmatch/parameterization.h"
 #include "quadmatch/shapes.h"
 
 namespace quadmatch {
@@ -10,6 +11,11 @@ namespace quadmatch {
 /// The cross field as OBJ line segments: two crossing segments per face centre, with singular
 /// vertices written as points ("p"). Open in Blender, MeshLab, or any OBJ viewer.
 void writeFieldObj(const TriMesh& mesh, const CrossField& field, const std::string& path);
+
+/// The mesh with the per-corner parameterization as `vt` (in parametric units times `scale`):
+/// with a checker texture in Blender it shows the isolines.
+void writeParameterizationObj(const TriMesh& mesh, const Parameterization& param, const std::string& path,
+                              double scale = 0.125);
 
 /// Polygon arrays as OBJ; the shape's sharp edges (if any) as two-index lines in `sharpPath`.
 void writeShape(const Shape& shape, const std::string& objPath, const std::string& sharpPath);

@@ -11,6 +11,7 @@
 #include "quadmatch/cross_field.h"
 #include "quadmatch/features.h"
 #include "quadmatch/intake.h"
+#include "quadmatch/ports.h"
 
 namespace quadmatch {
 
@@ -27,6 +28,7 @@ struct LayoutOptions {
   double timeLimit = 60.0;   ///< seconds for the matching solve
   FeatureOptions features;
   CrossFieldOptions field;
+  int stiffeningIterations = 5;
   Stage stopAfter = Stage::Layout;
 
   /// Throws InputError for an option out of its range.
@@ -36,6 +38,8 @@ struct LayoutOptions {
 struct LayoutResult {
   std::optional<Features> features;
   std::optional<CrossField> field;
+  std::optional<Parameterization> parameterization;
+  std::optional<PortSet> ports;
   Stage completed = Stage::Read;
   /// Set when the run stopped because the next stage does not exist yet.
   std::string notImplemented;

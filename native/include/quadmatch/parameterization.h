@@ -1,0 +1,63 @@
+// Stage 2: Poisson ("periodic") parameterization: a cut graph through the singularities, the field
+// combed along a dual spanning tree, per-corner uv minimizing sum_f A_f |grad uv - F/h|^2 with a
+// quarter-turn rotation and one free translation per cut arc, and feature edges constrained to be
+// isolines. The result is exact: uv lives on a fixed-point grid and every transition is a quarter
+// turn plus an integer translation that holds bit for bit.
+#pragma once
+#include <array>
+#include <cstdint>
+#include <vector>
+
+#include "quadmatch/context.h"
+#include "quadmatch/cross_field.h"
+
+namespace quadmatch {
+
+/// A point of the fixed-point grid: one parametric unit is 2^gridBits steps.
+using GridUV = std::array<int64_t, 2>;
+
+/// Chart change across a halfedge: x_g = R^rotation x_f + translation (R = quarter turn CCW).
+struct Transition {
+  int rotation = 0;  ///< 0..3
+  GridUV translation{0, 0};
+
+  GridUV apply(const GridUV& x) const;
+  Transition inverse() const;
+  /// (this o other)(x) = this(other(x))
+  Transition compose(const Transition& other) const;
+  bool operator==(const Transition& o) const { return rotation == o.rotation && translation == o.translation; }
+};
+GridUV rotateQuarter(const GridUV& x, int turns);
+
+struct ParameterizationOptions {
+  double sizing = 0.01;      ///< h as a fraction of the bounding diagonal: one parametric unit = h
+  int stiffeningIterations = 5;  ///< MIQ-style re-solves while triangles near singularities are flipped
+};
+
+struct Parameterization {
+  double h = 0.0;     ///< world units per parametric unit
+  int gridBits = 0;   ///< grid steps per unit = 2^gridBits
+  std::vector<GridUV> cornerUV;            ///< #H: uv of to_vertex(h) in chart(face(h)); unused on boundary halfedges
+  std::vector<Transition> transition;      ///< #H: chart(face(h)) -> chart(face(opp h)); identity off the cut
+  std::vector<char> isCutEdge;             ///< #E
+  std::vector<Complex> combed;             ///< #F: combed cross-field representative (u axis)
+  std::vector<int> isolineCoordinate;      ///< #E: for feature edges, the coordinate (0 = u, 1 = v) that is constant; else -1
+  size_t cutEdges = 0, arcs = 0;
+  size_t flippedTriangles = 0, flippedNearSingularities = 0;
+  size_t nonExactConstraints = 0;          ///< constraint rows without a unit pivot (should be 0)
+  double maxTransitionError = 0.0;         ///< float check of the exact transitions (units)
+  double isolineConstraintError = 0.0;     ///< largest deviation of a feature edge from its isoline (units)
+  int stiffeningRounds = 0;
+
+  double toUnits(int64_t q) const { return double(q) / double(int64_t(1) << gridBits); }
+};
+
+/// Computes the parameterization from the field. Throws SolverError if the system cannot be solved.
+Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& frames, const Features& features,
+                                         const CrossField& field, const ParameterizationOptions& options,
+                                         const Context& context);
+
+/// Exact orientation (twice the signed area) of three grid points, as int128.
+__int128 orient2d(const GridUV& a, const GridUV& b, const GridUV& c);
+
+}  // namespace quadmatch

@@ -1,0 +1,759 @@
+#include "quadmatch/parameterization.h"
+
+#include <Eigen/Sparse>
+#include <Eigen/CholmodSupport>
+#include <Eigen/SparseCholesky>
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <deque>
+#include <map>
+#include <unordered_map>
+
+#include "quadmatch/errors.h"
+
+namespace quadmatch {
+
+// ---------------------------------------------------------------------------------------------
+// Exact grid arithmetic
+// ---------------------------------------------------------------------------------------------
+
+GridUV rotateQuarter(const GridUV& x, int turns) {
+  switch (((turns % 4) + 4) % 4) {
+    case 0: return x;
+    case 1: return {-x[1], x[0]};
+    case 2: return {-x[0], -x[1]};
+    default: return {x[1], -x[0]};
+  }
+}
+
+GridUV Transition::apply(const GridUV& x) const {
+  GridUV r = rotateQuarter(x, rotation);
+  return {r[0] + translation[0], r[1] + translation[1]};
+}
+
+Transition Transition::inverse() const {
+  Transition inv;
+  inv.rotation = (4 - rotation) % 4;
+  GridUV t = rotateQuarter(translation, inv.rotation);
+  inv.translation = {-t[0], -t[1]};
+  return inv;
+}
+
+Transition Transition::compose(const Transition& other) const {
+  Transition c;
+  c.rotation = (rotation + other.rotation) % 4;
+  GridUV t = rotateQuarter(other.translation, rotation);
+  c.translation = {t[0] + translation[0], t[1] + translation[1]};
+  return c;
+}
+
+__int128 orient2d(const GridUV& a, const GridUV& b, const GridUV& c) {
+  return __int128(b[0] - a[0]) * __int128(c[1] - a[1]) - __int128(b[1] - a[1]) * __int128(c[0] - a[0]);
+}
+
+namespace {
+
+using OpenMesh::EdgeHandle;
+using OpenMesh::FaceHandle;
+using OpenMesh::HalfedgeHandle;
+using OpenMesh::VertexHandle;
+
+// 2x2 integer matrices (quarter turns with signs, and sums of them).
+using Mat2 = std::array<long long, 4>;  // row-major
+Mat2 identity2() { return {1, 0, 0, 1}; }
+Mat2 rotation2(int k) {
+  switch (((k % 4) + 4) % 4) {
+    case 0: return {1, 0, 0, 1};
+    case 1: return {0, -1, 1, 0};
+    case 2: return {-1, 0, 0, -1};
+    default: return {0, 1, -1, 0};
+  }
+}
+Mat2 mul(const Mat2& a, const Mat2& b) {
+  return {a[0] * b[0] + a[1] * b[2], a[0] * b[1] + a[1] * b[3], a[2] * b[0] + a[3] * b[2], a[2] * b[1] + a[3] * b[3]};
+}
+Mat2 add(const Mat2& a, const Mat2& b) { return {a[0] + b[0], a[1] + b[1], a[2] + b[2], a[3] + b[3]}; }
+Mat2 neg(const Mat2& a) { return {-a[0], -a[1], -a[2], -a[3]}; }
+bool isZero(const Mat2& a) { return !a[0] && !a[1] && !a[2] && !a[3]; }
+
+/// A corner value in terms of the unknowns: M y_v + sum_a N_a tau_a.
+struct CornerExpr {
+  int vertex = -1;
+  Mat2 m = identity2();
+  std::vector<std::pair<int, Mat2>> taus;  // (arc, N)
+};
+
+void addTau(CornerExpr& e, int arc, const Mat2& n) {
+  for (auto& [a, m] : e.taus)
+    if (a == arc) {
+      m = add(m, n);
+      return;
+    }
+  e.taus.emplace_back(arc, n);
+}
+
+void leftMultiply(CornerExpr& e, const Mat2& r) {
+  e.m = mul(r, e.m);
+  for (auto& [a, m] : e.taus) m = mul(r, m);
+}
+
+// Scalar linear rows over scalar unknowns: y_v -> 2v, 2v+1; tau_a -> 2V + 2a, 2V + 2a + 1.
+using Row = std::vector<std::pair<int, long long>>;
+
+void normalize(Row& row) {
+  std::sort(row.begin(), row.end());
+  Row out;
+  for (const auto& [var, c] : row) {
+    if (!out.empty() && out.back().first == var) out.back().second += c;
+    else out.emplace_back(var, c);
+  }
+  out.erase(std::remove_if(out.begin(), out.end(), [](const auto& t) { return t.second == 0; }), out.end());
+  row = std::move(out);
+}
+
+Row componentRow(const CornerExpr& e, int component, int nVertices) {
+  Row row;
+  for (int j = 0; j < 2; ++j)
+    if (e.m[2 * component + j]) row.emplace_back(2 * e.vertex + j, e.m[2 * component + j]);
+  for (const auto& [a, n] : e.taus)
+    for (int j = 0; j < 2; ++j)
+      if (n[2 * component + j]) row.emplace_back(2 * nVertices + 2 * a + j, n[2 * component + j]);
+  normalize(row);
+  return row;
+}
+
+/// Exact Gaussian elimination with dyadic coefficients (multiples of 1/kScale), so every
+/// eliminated unknown is an exact combination of the free ones: snapping the free unknowns to
+/// multiples of kScale grid steps then satisfies every row bit for bit. Unit pivots are preferred;
+/// a pivot of 2 or 4 is needed where a rotation centre is forced (det(R^k - I) = 2 or 4).
+class DyadicElimination {
+ public:
+  static constexpr long long kScale = 16;
+
+  explicit DyadicElimination(int nVars) : expr_(size_t(nVars)), isPivot_(size_t(nVars), 0) {}
+
+  /// Reduces the integer row by the earlier pivots and eliminates one unknown. `preference` ranks
+  /// candidate unknowns (lower is better; < 0 means never). Returns false when the row is not empty
+  /// and no exact pivot exists (the constraint then is not enforced).
+  template <class Preference>
+  bool add(Row row, Preference preference) {
+    for (auto& [var, c] : row) c *= kScale;
+    if (!reduce(row)) return false;
+    if (row.empty()) return true;  // redundant
+    // Best (rank, |pivot|): a vertex's own position with pivot 2 beats a unit translation, which keeps
+    // the expressions short (translations stay free) and the reduced system sparse.
+    int best = -1, bestRank = 1 << 30;
+    long long bestMagnitude = 0;
+    for (const auto& [var, c] : row) {
+      const long long magnitude = std::abs(c);
+      if (magnitude != kScale && magnitude != 2 * kScale && magnitude != 4 * kScale) continue;
+      const int rank = preference(var);
+      if (rank < 0 || rank > bestRank || (rank == bestRank && magnitude >= bestMagnitude)) continue;
+      bool divisible = true;  // every other coefficient must stay dyadic after the division
+      for (const auto& [other, d] : row)
+        if (other != var && (d * kScale) % magnitude != 0) divisible = false;
+      if (!divisible) continue;
+      best = var;
+      bestRank = rank;
+      bestMagnitude = magnitude;
+    }
+    if (best < 0) return false;
+    long long pivot = 0;
+    Row rest;
+    for (const auto& [var, c] : row) {
+      if (var == best) pivot = c;
+      else rest.emplace_back(var, c);
+    }
+    // p x_p + sum c_i x_i = 0  =>  x_p = sum (-c_i / p) x_i   (scaled: -c_i * kScale / p)
+    for (auto& [var, c] : rest) c = -c * kScale / pivot;
+    expr_[best] = std::move(rest);
+    isPivot_[best] = 1;
+    order_.push_back(best);
+    return true;
+  }
+
+  bool isPivot(int var) const { return isPivot_[var]; }
+
+  /// Every unknown as a combination of free unknowns (coefficients scaled by kScale). Throws when a
+  /// product leaves the dyadic grid (cannot happen for the pivots `add` accepts up to 4, in practice).
+  std::vector<Row> expansions() const {
+    std::vector<Row> full(expr_.size());
+    for (size_t v = 0; v < expr_.size(); ++v)
+      if (!isPivot_[v]) full[v] = {{int(v), kScale}};
+    // A pivot's expression only holds unknowns that were not pivots yet: expand in reverse order.
+    for (auto it = order_.rbegin(); it != order_.rend(); ++it) {
+      Row out;
+      for (const auto& [var, c] : expr_[*it])
+        for (const auto& [free, d] : full[var]) {
+          if ((c * d) % kScale != 0) throw SolverError("parameterization: inexact constraint elimination");
+          out.emplace_back(free, c * d / kScale);
+        }
+      normalize(out);
+      full[*it] = std::move(out);
+    }
+    return full;
+  }
+
+ private:
+  bool reduce(Row& row) {
+    normalize(row);
+    for (int guard = 0; guard < 1000000; ++guard) {
+      auto it = std::find_if(row.begin(), row.end(), [&](const auto& t) { return isPivot_[t.first]; });
+      if (it == row.end()) return true;
+      const auto [var, c] = *it;
+      row.erase(it);
+      for (const auto& [other, d] : expr_[var]) {
+        if ((c * d) % kScale != 0) return false;
+        row.emplace_back(other, c * d / kScale);
+      }
+      normalize(row);
+    }
+    throw SolverError("parameterization: constraint elimination did not terminate");
+  }
+
+  std::vector<Row> expr_;
+  std::vector<char> isPivot_;
+  std::vector<int> order_;
+};
+
+struct Arc {
+  std::vector<HalfedgeHandle> forward;  ///< consecutive cut halfedges; side A = face(forward[i])
+  int rotation = 0;                     ///< x_B = R^rotation x_A + tau
+  int start = -1, end = -1;             ///< node vertices
+};
+
+/// Combs the field along a BFS dual spanning tree and returns the mismatch per halfedge:
+/// u_{opp} ~ i^p r u_f across halfedge h (p = 0 on tree edges).
+void combField(const TriMesh& mesh, const FaceFrames& frames, const CrossField& field, std::vector<Complex>& combed,
+               std::vector<char>& inTree, std::vector<int>& mismatch) {
+  const size_t nf = mesh.n_faces();
+  combed = field.direction;
+  inTree.assign(mesh.n_edges(), 0);
+  std::vector<char> seen(nf, 0);
+  for (size_t root = 0; root < nf; ++root) {
+    if (seen[root]) continue;
+    seen[root] = 1;
+    std::deque<int> queue{int(root)};
+    while (!queue.empty()) {
+      const int f = queue.front();
+      queue.pop_front();
+      for (auto h : mesh.fh_range(FaceHandle(f))) {
+        if (mesh.is_boundary(mesh.edge_handle(h))) continue;
+        const int g = mesh.opposite_face_handle(h).idx();
+        if (seen[g]) continue;
+        seen[g] = 1;
+        inTree[mesh.edge_handle(h).idx()] = 1;
+        const Complex transported = frames.transport[h.idx()] * combed[f];
+        int best = 0;
+        double bestDot = -2;
+        for (int k = 0; k < 4; ++k) {
+          const double d = std::real(std::conj(transported) * combed[g] * std::pow(Complex(0, 1), k));
+          if (d > bestDot) {
+            bestDot = d;
+            best = k;
+          }
+        }
+        combed[g] *= std::pow(Complex(0, 1), best);
+        queue.push_back(g);
+      }
+    }
+  }
+  mismatch.assign(mesh.n_halfedges(), 0);
+  for (auto h : mesh.halfedges()) {
+    if (h.edge().is_boundary()) continue;
+    const Complex ratio = combed[h.opp().face().idx()] / (frames.transport[h.idx()] * combed[h.face().idx()]);
+    mismatch[h.idx()] = ((int(std::lround(std::arg(ratio) / (M_PI / 2))) % 4) + 4) % 4;
+  }
+}
+
+/// Cut edges: interior edges not crossed by the dual tree, then leaves that are neither singular nor
+/// on the boundary are retracted.
+std::vector<char> buildCut(const TriMesh& mesh, const std::vector<char>& inTree, const std::vector<char>& singular) {
+  std::vector<char> cut(mesh.n_edges(), 0);
+  std::vector<int> degree(mesh.n_vertices(), 0);
+  for (auto e : mesh.edges())
+    if (!e.is_boundary() && !inTree[e.idx()]) {
+      cut[e.idx()] = 1;
+      ++degree[e.v0().idx()];
+      ++degree[e.v1().idx()];
+    }
+  std::vector<int> queue;
+  for (auto v : mesh.vertices())
+    if (degree[v.idx()] == 1 && !singular[v.idx()] && !v.is_boundary()) queue.push_back(v.idx());
+  while (!queue.empty()) {
+    const int v = queue.back();
+    queue.pop_back();
+    if (degree[v] != 1) continue;
+    for (auto e : mesh.ve_range(VertexHandle(v)))
+      if (cut[e.idx()]) {
+        cut[e.idx()] = 0;
+        --degree[v];
+        const int w = e.v0().idx() == v ? e.v1().idx() : e.v0().idx();
+        if (--degree[w] == 1 && !singular[w] && !mesh.is_boundary(VertexHandle(w))) queue.push_back(w);
+        break;
+      }
+  }
+  return cut;
+}
+
+std::vector<Arc> splitIntoArcs(const TriMesh& mesh, const std::vector<char>& cut, const std::vector<char>& singular,
+                               const std::vector<int>& mismatch, std::vector<int>& arcOfEdge) {
+  std::vector<int> degree(mesh.n_vertices(), 0);
+  for (auto e : mesh.edges())
+    if (cut[e.idx()]) {
+      ++degree[e.v0().idx()];
+      ++degree[e.v1().idx()];
+    }
+  auto isNode = [&](int v) { return degree[v] != 2 || singular[v] || mesh.is_boundary(VertexHandle(v)); };
+  arcOfEdge.assign(mesh.n_edges(), -1);
+  std::vector<Arc> arcs;
+  auto trace = [&](int startVertex, HalfedgeHandle first) {
+    Arc arc;
+    arc.start = startVertex;
+    HalfedgeHandle h = first;
+    while (true) {
+      arcOfEdge[mesh.edge_handle(h).idx()] = int(arcs.size());
+      arc.forward.push_back(h);
+      const int w = mesh.to_vertex_handle(h).idx();
+      if (isNode(w) || w == startVertex) {
+        arc.end = w;
+        break;
+      }
+      HalfedgeHandle next;
+      for (auto g : mesh.voh_range(VertexHandle(w)))
+        if (cut[mesh.edge_handle(g).idx()] && arcOfEdge[mesh.edge_handle(g).idx()] < 0) next = g;
+      if (!next.is_valid()) {
+        arc.end = w;
+        break;
+      }
+      h = next;
+    }
+    arc.rotation = (4 - mismatch[arc.forward[0].idx()]) % 4;
+    for (auto fh : arc.forward)
+      if ((4 - mismatch[fh.idx()]) % 4 != arc.rotation)
+        throw SolverError("parameterization: the rotation changes along a cut arc (inconsistent combing)");
+    arcs.push_back(std::move(arc));
+  };
+  for (auto v : mesh.vertices())
+    if (isNode(v.idx()))
+      for (auto h : mesh.voh_range(v))
+        if (cut[mesh.edge_handle(h).idx()] && arcOfEdge[mesh.edge_handle(h).idx()] < 0) trace(v.idx(), h);
+  // Cut loops through regular vertices only: start anywhere.
+  for (auto e : mesh.edges())
+    if (cut[e.idx()] && arcOfEdge[e.idx()] < 0) trace(e.v0().idx(), e.h0());
+  return arcs;
+}
+
+/// Per-face gradient operator: the gradient of the linear function with values X_k at the corners
+/// of halfedges h_k (k = 0, 1, 2 from face.halfedge()) is sum_k X_k g_k.
+struct FaceGradient {
+  std::array<Vec3, 3> g;
+  std::array<HalfedgeHandle, 3> corner;
+};
+
+FaceGradient faceGradient(const TriMesh& mesh, const FaceFrames& frames, FaceHandle f) {
+  FaceGradient fg;
+  HalfedgeHandle h = mesh.halfedge_handle(f);
+  std::array<Vec3, 3> q;
+  for (int k = 0; k < 3; ++k) {
+    fg.corner[k] = h;
+    q[k] = mesh.point(mesh.to_vertex_handle(h));
+    h = mesh.next_halfedge_handle(h);
+  }
+  const Vec3& n = frames.normal[f.idx()];
+  const double twiceArea = 2.0 * std::max(frames.area[f.idx()], 1e-300);
+  for (int k = 0; k < 3; ++k) {
+    const Vec3 e = q[(k + 2) % 3] - q[(k + 1) % 3];  // edge opposite corner k, CCW
+    fg.g[k] = cross(n, e) / twiceArea;
+  }
+  return fg;
+}
+
+}  // namespace
+
+Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& frames, const Features& features,
+                                         const CrossField& field, const ParameterizationOptions& options,
+                                         const Context& context) {
+  if (!(options.sizing > 0 && options.sizing <= 1)) throw InputError("sizing must be in (0, 1]");
+  const int nV = int(mesh.n_vertices());
+  Parameterization param;
+  Vec3 lo = mesh.point(VertexHandle(0)), hi = lo;
+  for (auto v : mesh.vertices()) {
+    lo.minimize(mesh.point(v));
+    hi.maximize(mesh.point(v));
+  }
+  param.h = options.sizing * (hi - lo).norm();
+
+  std::vector<char> singular(mesh.n_vertices(), 0);
+  for (const auto& s : field.singularities)
+    if (!s.boundary) singular[s.vertex] = 1;
+
+  // 1. Combing, cut graph, arcs.
+  std::vector<char> inTree;
+  std::vector<int> mismatch;
+  combField(mesh, frames, field, param.combed, inTree, mismatch);
+  param.isCutEdge = buildCut(mesh, inTree, singular);
+  std::vector<int> arcOfEdge;
+  const std::vector<Arc> arcs = splitIntoArcs(mesh, param.isCutEdge, singular, mismatch, arcOfEdge);
+  param.arcs = arcs.size();
+  param.cutEdges = size_t(std::count(param.isCutEdge.begin(), param.isCutEdge.end(), 1));
+  const int nA = int(arcs.size());
+  const int nVars = 2 * nV + 2 * nA;
+  std::vector<signed char> arcSide(mesh.n_halfedges(), 0);  // +1: side A -> B crossing, -1: B -> A
+  for (const Arc& arc : arcs)
+    for (auto h : arc.forward) {
+      arcSide[h.idx()] = 1;
+      arcSide[mesh.opposite_halfedge_handle(h).idx()] = -1;
+    }
+  context.checkCancelled();
+
+  // 2. Corner expressions by walking CCW around every vertex; closure rows where the walk returns.
+  std::vector<CornerExpr> corner(mesh.n_halfedges());
+  std::vector<Row> closureRows;
+  std::vector<int> closureVertex;
+  auto crossCCW = [&](CornerExpr e, HalfedgeHandle h) {
+    // Crossing edge(h) from face(h) to face(opp h).
+    const int a = arcOfEdge[mesh.edge_handle(h).idx()];
+    if (a < 0) return e;
+    const Arc& arc = arcs[a];
+    if (arcSide[h.idx()] > 0) {
+      leftMultiply(e, rotation2(arc.rotation));
+      addTau(e, a, identity2());
+    } else {
+      const Mat2 back = rotation2(-arc.rotation);
+      leftMultiply(e, back);
+      addTau(e, a, neg(back));
+    }
+    return e;
+  };
+  for (auto v : mesh.vertices()) {
+    if (!v.halfedge().is_valid()) continue;
+    HalfedgeHandle start;
+    if (v.is_boundary()) {
+      // First corner of the fan: walk clockwise from the last one until the boundary.
+      HalfedgeHandle h = mesh.opposite_halfedge_handle(mesh.halfedge_handle(v));
+      while (!mesh.is_boundary(mesh.opposite_halfedge_handle(mesh.next_halfedge_handle(h))))
+        h = mesh.opposite_halfedge_handle(mesh.next_halfedge_handle(h));
+      start = h;
+    } else {
+      start = mesh.opposite_halfedge_handle(mesh.halfedge_handle(v));
+    }
+    CornerExpr e;
+    e.vertex = v.idx();
+    HalfedgeHandle h = start;
+    while (true) {
+      corner[h.idx()] = e;
+      const HalfedgeHandle opp = mesh.opposite_halfedge_handle(h);
+      if (mesh.is_boundary(opp)) break;
+      e = crossCCW(e, h);
+      h = mesh.prev_halfedge_handle(opp);
+      if (h == start) {
+        // Closure: C(y_v) - y_v = 0.
+        CornerExpr closure = e;
+        closure.m = add(closure.m, neg(identity2()));
+        const bool trivial = isZero(closure.m) && std::all_of(closure.taus.begin(), closure.taus.end(),
+                                                              [](const auto& t) { return isZero(t.second); });
+        if (!trivial)
+          for (int c = 0; c < 2; ++c) {
+            Row row = componentRow(closure, c, nV);
+            if (!row.empty()) {
+              closureRows.push_back(row);
+              closureVertex.push_back(v.idx());
+            }
+          }
+        break;
+      }
+    }
+  }
+
+  // 3. Feature edges are isolines of the coordinate most perpendicular to them.
+  param.isolineCoordinate.assign(mesh.n_edges(), -1);
+  std::vector<Row> isolineRows;
+  for (auto e : mesh.edges()) {
+    if (!features.isFeatureEdge[e.idx()]) continue;
+    const HalfedgeHandle h = e.h0().is_boundary() ? e.h1() : e.h0();
+    const int f = mesh.face_handle(h).idx();
+    const Complex d = frames.coordinate(f, mesh.point(mesh.to_vertex_handle(h)) - mesh.point(mesh.from_vertex_handle(h)));
+    const Complex rel = d / param.combed[f];
+    const int c = std::abs(rel.real()) >= std::abs(rel.imag()) ? 1 : 0;  // along u => v constant
+    param.isolineCoordinate[e.idx()] = c;
+    Row row = componentRow(corner[mesh.prev_halfedge_handle(h).idx()], c, nV);
+    Row other = componentRow(corner[h.idx()], c, nV);
+    for (auto& [var, coef] : other) row.emplace_back(var, -coef);
+    normalize(row);
+    if (!row.empty()) isolineRows.push_back(row);
+  }
+
+  // 4. Elimination, exact with dyadic pivots: isolines first (pivot on vertex unknowns), then every
+  // closure: a singular vertex's row is solved for its own position (the rotation centre, pivots 1
+  // and 2), a non-singular branch node's for the translation of its arc towards the parent. The
+  // translations stay free, so expressions stay short and the reduced system sparse. Last, one gauge
+  // vertex (a regular one) per connected component.
+  std::vector<int> component(mesh.n_vertices(), -1);
+  for (auto v : mesh.vertices()) {
+    if (component[v.idx()] >= 0) continue;
+    std::vector<int> members{v.idx()};
+    component[v.idx()] = v.idx();
+    for (size_t k = 0; k < members.size(); ++k)
+      for (auto w : mesh.vv_range(VertexHandle(members[k])))
+        if (component[w.idx()] < 0) {
+          component[w.idx()] = v.idx();
+          members.push_back(w.idx());
+        }
+  }
+  std::vector<std::vector<int>> nodeArcs(mesh.n_vertices());
+  for (int a = 0; a < nA; ++a) {
+    nodeArcs[arcs[a].start].push_back(a);
+    nodeArcs[arcs[a].end].push_back(a);
+  }
+  std::vector<int> parentArc(mesh.n_vertices(), -1), depth(mesh.n_vertices(), -1);
+  {
+    std::deque<int> queue;
+    auto grow = [&] {
+      while (!queue.empty()) {
+        const int n = queue.front();
+        queue.pop_front();
+        for (int b : nodeArcs[n]) {
+          const int m = arcs[b].start == n ? arcs[b].end : arcs[b].start;
+          if (depth[m] >= 0) continue;
+          depth[m] = depth[n] + 1;
+          parentArc[m] = b;
+          queue.push_back(m);
+        }
+      }
+    };
+    for (int a = 0; a < nA; ++a)
+      for (int n : {arcs[a].start, arcs[a].end})
+        if (mesh.is_boundary(VertexHandle(n)) && depth[n] < 0) {
+          depth[n] = 0;
+          queue.push_back(n);
+        }
+    grow();
+    for (int a = 0; a < nA; ++a)
+      for (int n : {arcs[a].start, arcs[a].end})
+        if (depth[n] < 0) {
+          depth[n] = 0;
+          queue.push_back(n);
+          grow();
+        }
+  }
+  DyadicElimination elimination(nVars);
+  auto isTau = [&](int var) { return var >= 2 * nV; };
+  for (const Row& row : isolineRows)
+    if (!elimination.add(row, [&](int var) { return isTau(var) ? 10 : (singular[var / 2] ? 1 : 0); }))
+      ++param.nonExactConstraints;
+  std::vector<size_t> closureOrder(closureRows.size());
+  for (size_t i = 0; i < closureOrder.size(); ++i) closureOrder[i] = i;
+  std::stable_sort(closureOrder.begin(), closureOrder.end(),
+                   [&](size_t a, size_t b) { return depth[closureVertex[a]] > depth[closureVertex[b]]; });
+  for (size_t i : closureOrder) {
+    const int v = closureVertex[i];
+    const int parent = parentArc[v];
+    auto preference = [&](int var) {
+      if (isTau(var)) return (var - 2 * nV) / 2 == parent ? 2 : 3;
+      return var / 2 == v ? 0 : 5;
+    };
+    if (!elimination.add(closureRows[i], preference)) ++param.nonExactConstraints;
+  }
+  std::vector<char> gauged(mesh.n_vertices(), 0);
+  for (auto v : mesh.vertices()) {
+    const int c = component[v.idx()];
+    if (gauged[c]) continue;
+    int gauge = -1;
+    for (auto w : mesh.vertices())  // a regular vertex whose position is still free, if any
+      if (component[w.idx()] == c && !singular[w.idx()] && !elimination.isPivot(2 * w.idx()) &&
+          !elimination.isPivot(2 * w.idx() + 1)) {
+        gauge = w.idx();
+        break;
+      }
+    if (gauge < 0) gauge = v.idx();
+    for (int k = 0; k < 2; ++k)
+      if (!elimination.add(Row{{2 * gauge + k, 1}}, [](int) { return 0; })) ++param.nonExactConstraints;
+    gauged[c] = 1;
+  }
+  const std::vector<Row> expansion = elimination.expansions();
+  std::vector<int> freeIndex(static_cast<size_t>(nVars), -1);
+  int nFree = 0;
+  for (int var = 0; var < nVars; ++var)
+    if (!elimination.isPivot(var)) freeIndex[var] = nFree++;
+  context.checkCancelled();
+
+  // 5. C: corner components (2 per halfedge) as combinations of the free unknowns.
+  const int nRows = 2 * int(mesh.n_halfedges());
+  std::vector<Eigen::Triplet<double>> cTriplets;
+  std::vector<Row> cornerFree(static_cast<size_t>(nRows));
+  for (auto h : mesh.halfedges()) {
+    if (mesh.is_boundary(h)) continue;
+    for (int c = 0; c < 2; ++c) {
+      Row row;
+      for (const auto& [var, coef] : componentRow(corner[h.idx()], c, nV))
+        for (const auto& [free, d] : expansion[var]) row.emplace_back(freeIndex[free], coef * d);
+      normalize(row);
+      for (const auto& [col, coef] : row)
+        cTriplets.emplace_back(2 * h.idx() + c, col, double(coef) / double(DyadicElimination::kScale));
+      cornerFree[2 * h.idx() + c] = std::move(row);
+    }
+  }
+  Eigen::SparseMatrix<double> C(nRows, nFree);
+  C.setFromTriplets(cTriplets.begin(), cTriplets.end());
+  Eigen::SparseMatrix<double> Ct = C.transpose();
+
+  // 6. Poisson energy, solved with per-face stiffness re-weighting while triangles near singularities flip.
+  std::vector<FaceGradient> gradients(mesh.n_faces());
+  for (auto f : mesh.faces()) gradients[f.idx()] = faceGradient(mesh, frames, f);
+  std::vector<double> stiffness(mesh.n_faces(), 1.0);
+  std::vector<char> nearSingular(mesh.n_faces(), 0);
+  for (auto v : mesh.vertices()) {
+    bool special = singular[v.idx()] || (field.index4[v.idx()] != 0 && v.is_boundary());
+    if (!special) continue;
+    for (auto w : mesh.vv_range(v))
+      for (auto f : mesh.vf_range(w)) nearSingular[f.idx()] = 1;
+  }
+  Eigen::VectorXd z;
+  std::vector<std::array<double, 2>> cornerValue(mesh.n_halfedges());
+  for (int round = 0;; ++round) {
+    std::vector<Eigen::Triplet<double>> kTriplets;
+    kTriplets.reserve(mesh.n_faces() * 18);
+    Eigen::VectorXd b = Eigen::VectorXd::Zero(nRows);
+    for (auto f : mesh.faces()) {
+      const FaceGradient& fg = gradients[f.idx()];
+      const double weight = stiffness[f.idx()] * frames.area[f.idx()];
+      const Vec3 xi = frames.vector(f.idx(), param.combed[f.idx()]);
+      const Vec3 target[2] = {xi / param.h, cross(frames.normal[f.idx()], xi) / param.h};
+      for (int j = 0; j < 3; ++j) {
+        for (int k = 0; k < 3; ++k) {
+          const double kjk = weight * dot(fg.g[j], fg.g[k]);
+          for (int c = 0; c < 2; ++c)
+            kTriplets.emplace_back(2 * fg.corner[j].idx() + c, 2 * fg.corner[k].idx() + c, kjk);
+        }
+        for (int c = 0; c < 2; ++c) b[2 * fg.corner[j].idx() + c] += weight * dot(fg.g[j], target[c]);
+      }
+    }
+    Eigen::SparseMatrix<double> K(nRows, nRows);
+    K.setFromTriplets(kTriplets.begin(), kTriplets.end());
+    Eigen::SparseMatrix<double> H = Ct * K * C;
+    double meanDiagonal = 0;
+    for (int i = 0; i < nFree; ++i) meanDiagonal += H.coeff(i, i);
+    meanDiagonal = nFree ? meanDiagonal / nFree : 1.0;
+    for (int i = 0; i < nFree; ++i) H.coeffRef(i, i) += 1e-10 * meanDiagonal;
+    if (std::getenv("QM_DEBUG")) {
+      size_t maxRow = 0;
+      for (const auto& r : cornerFree) maxRow = std::max(maxRow, r.size());
+      fprintf(stderr, "nFree %d nnzC %ld nnzH %ld maxCornerRow %zu arcs %d\n", nFree, long(C.nonZeros()), long(H.nonZeros()), maxRow, nA);
+    }
+    if (std::getenv("QM_LDLT")) {
+      Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> solver(H);
+      if (solver.info() != Eigen::Success) throw SolverError("parameterization: factorization failed");
+      z = solver.solve(Ct * b);
+    } else {
+      Eigen::CholmodSupernodalLLT<Eigen::SparseMatrix<double>> solver(H);
+      if (solver.info() != Eigen::Success) throw SolverError("parameterization: factorization failed");
+      z = solver.solve(Ct * b);
+    }
+    if (!z.allFinite()) throw SolverError("parameterization: the solve produced non-finite values");
+    context.checkCancelled();
+
+    Eigen::VectorXd x = C * z;
+    for (auto h : mesh.halfedges())
+      if (!mesh.is_boundary(h)) cornerValue[h.idx()] = {x[2 * h.idx()], x[2 * h.idx() + 1]};
+    // Flips (float) and MIQ-style distortion for stiffening.
+    size_t flippedNear = 0;
+    std::vector<double> distortion(mesh.n_faces(), 0.0);
+    for (auto f : mesh.faces()) {
+      const FaceGradient& fg = gradients[f.idx()];
+      Vec3 grad[2] = {Vec3(0, 0, 0), Vec3(0, 0, 0)};
+      for (int k = 0; k < 3; ++k)
+        for (int c = 0; c < 2; ++c) grad[c] += fg.g[k] * cornerValue[fg.corner[k].idx()][c];
+      // Jacobian in the face's own frame: rows are the gradients of u and v.
+      const double a = dot(grad[0], frames.e1[f.idx()]), bb = dot(grad[0], frames.e2[f.idx()]);
+      const double cc = dot(grad[1], frames.e1[f.idx()]), d = dot(grad[1], frames.e2[f.idx()]);
+      const double det = a * d - bb * cc;
+      const double frob = a * a + bb * bb + cc * cc + d * d;
+      const double disc = std::sqrt(std::max(0.0, frob * frob - 4 * det * det));
+      const double s1 = std::sqrt(std::max(0.0, (frob + disc) / 2)), s2 = std::sqrt(std::max(0.0, (frob - disc) / 2));
+      const double sign = det > 0 ? 1.0 : -1.0;
+      distortion[f.idx()] = std::abs(sign * s1 * param.h - 1) + std::abs(sign * s2 * param.h - 1);
+      if (det <= 0 && nearSingular[f.idx()]) ++flippedNear;
+    }
+    if (flippedNear == 0 || round >= options.stiffeningIterations) break;
+    ++param.stiffeningRounds;
+    for (auto f : mesh.faces()) {
+      double sum = distortion[f.idx()];
+      int count = 1;
+      for (auto g : mesh.ff_range(f)) {
+        sum += distortion[g.idx()];
+        ++count;
+      }
+      stiffness[f.idx()] += std::min(sum / count, 5.0);
+    }
+  }
+
+  // 7. Snap the free unknowns to the grid; everything else follows exactly in integers.
+  double maxAbs = 1.0;
+  for (int i = 0; i < nFree; ++i) maxAbs = std::max(maxAbs, std::abs(z[i]));
+  param.gridBits = std::clamp(37 - int(std::ceil(std::log2(maxAbs + 1.0))), 8, 32);
+  const double gridScale = std::ldexp(1.0, param.gridBits);
+  std::vector<int64_t> q(static_cast<size_t>(nFree));
+  // Free unknowns on multiples of kScale grid steps, so the dyadic coefficients give integers.
+  const long long scale = DyadicElimination::kScale;
+  for (int i = 0; i < nFree; ++i) q[i] = scale * std::llround(z[i] * gridScale / double(scale));
+  auto evaluate = [&](const Row& row) {
+    int64_t value = 0;
+    for (const auto& [col, coef] : row) value += coef * (q[col] / scale);
+    return value;
+  };
+  param.cornerUV.assign(mesh.n_halfedges(), GridUV{0, 0});
+  for (auto h : mesh.halfedges())
+    if (!mesh.is_boundary(h))
+      param.cornerUV[h.idx()] = {evaluate(cornerFree[2 * h.idx()]), evaluate(cornerFree[2 * h.idx() + 1])};
+  // Exact arc translations.
+  std::vector<GridUV> tau(static_cast<size_t>(nA));
+  for (int a = 0; a < nA; ++a)
+    for (int c = 0; c < 2; ++c) {
+      int64_t value = 0;
+      for (const auto& [free, d] : expansion[2 * nV + 2 * a + c]) value += d * (q[freeIndex[free]] / scale);
+      tau[a][c] = value;
+    }
+  param.transition.assign(mesh.n_halfedges(), Transition{});
+  for (int a = 0; a < nA; ++a)
+    for (auto h : arcs[a].forward) {
+      Transition t;
+      t.rotation = arcs[a].rotation;
+      t.translation = tau[a];
+      param.transition[h.idx()] = t;
+      param.transition[mesh.opposite_halfedge_handle(h).idx()] = t.inverse();
+    }
+
+  // 8. Checks: transitions against the corners, isolines, flips.
+  for (auto e : mesh.edges()) {
+    if (e.is_boundary()) continue;
+    const auto h = e.h0(), o = e.h1();
+    const Transition& t = param.transition[h.idx()];
+    const GridUV a = t.apply(param.cornerUV[h.idx()]), b = t.apply(param.cornerUV[h.prev().idx()]);
+    const GridUV& a2 = param.cornerUV[o.prev().idx()];
+    const GridUV& b2 = param.cornerUV[o.idx()];
+    for (int c = 0; c < 2; ++c) {
+      param.maxTransitionError = std::max(param.maxTransitionError, std::abs(param.toUnits(a[c] - a2[c])));
+      param.maxTransitionError = std::max(param.maxTransitionError, std::abs(param.toUnits(b[c] - b2[c])));
+    }
+  }
+  for (auto e : mesh.edges()) {
+    const int c = param.isolineCoordinate[e.idx()];
+    if (c < 0) continue;
+    const HalfedgeHandle h = e.h0().is_boundary() ? e.h1() : e.h0();
+    const double d = param.toUnits(param.cornerUV[h.idx()][c] - param.cornerUV[mesh.prev_halfedge_handle(h).idx()][c]);
+    param.isolineConstraintError = std::max(param.isolineConstraintError, std::abs(d));
+  }
+  for (auto f : mesh.faces()) {
+    const auto h0 = f.halfedge(), h1 = h0.next(), h2 = h1.next();
+    if (orient2d(param.cornerUV[h0.idx()], param.cornerUV[h1.idx()], param.cornerUV[h2.idx()]) <= 0) {
+      ++param.flippedTriangles;
+      if (nearSingular[f.idx()]) ++param.flippedNearSingularities;
+    }
+  }
+  return param;
+}
+
+}  // namespace quadmatch

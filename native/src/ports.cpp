@@ -1,0 +1,111 @@
+#include "quadmatch/ports.h"
+
+#include <algorithm>
+
+namespace quadmatch {
+namespace {
+
+using OpenMesh::HalfedgeHandle;
+using OpenMesh::VertexHandle;
+
+const GridUV kAxes[4] = {{1, 0}, {0, 1}, {-1, 0}, {0, -1}};
+
+__int128 cross2(const GridUV& a, const GridUV& b) { return __int128(a[0]) * b[1] - __int128(a[1]) * b[0]; }
+__int128 dot2(const GridUV& a, const GridUV& b) { return __int128(a[0]) * b[0] + __int128(a[1]) * b[1]; }
+GridUV minus(const GridUV& a, const GridUV& b) { return {a[0] - b[0], a[1] - b[1]}; }
+
+/// Corners (incoming halfedges) around v in CCW order; for a boundary vertex from the first face
+/// (after the outgoing boundary edge) to the last.
+std::vector<HalfedgeHandle> cornersCCW(const TriMesh& mesh, VertexHandle v) {
+  std::vector<HalfedgeHandle> corners;
+  HalfedgeHandle start = mesh.opposite_halfedge_handle(mesh.halfedge_handle(v));
+  if (mesh.is_boundary(v))
+    while (!mesh.is_boundary(mesh.opposite_halfedge_handle(mesh.next_halfedge_handle(start))))
+      start = mesh.opposite_halfedge_handle(mesh.next_halfedge_handle(start));
+  HalfedgeHandle h = start;
+  do {
+    corners.push_back(h);
+    const HalfedgeHandle opp = mesh.opposite_halfedge_handle(h);
+    if (mesh.is_boundary(opp)) break;
+    h = mesh.prev_halfedge_handle(opp);
+  } while (h != start);
+  return corners;
+}
+
+void addVertexPorts(const TriMesh& mesh, const Parameterization& param, int v, int expected, PortSet& set) {
+  const auto corners = cornersCCW(mesh, VertexHandle(v));
+  const bool boundary = mesh.is_boundary(VertexHandle(v));
+  const size_t before = set.ports.size();
+  for (size_t i = 0; i < corners.size(); ++i) {
+    const HalfedgeHandle h = corners[i];
+    const GridUV& p = param.cornerUV[h.idx()];
+    const GridUV right = minus(param.cornerUV[mesh.next_halfedge_handle(h).idx()], p);
+    const GridUV left = minus(param.cornerUV[mesh.prev_halfedge_handle(h).idx()], p);
+    std::vector<int> accepted;
+    for (int d = 0; d < 4; ++d) {
+      const __int128 r = cross2(right, kAxes[d]), l = cross2(kAxes[d], left);
+      bool inside = r > 0 && l > 0;
+      bool onRight = r == 0 && dot2(kAxes[d], right) > 0;
+      // Half-open sectors; the boundary's last edge closes the last sector.
+      bool onLeft = boundary && i + 1 == corners.size() && l == 0 && dot2(kAxes[d], left) > 0;
+      if (inside || onRight || onLeft) accepted.push_back(d);
+    }
+    // Within one (convex) sector, CCW order from `right` is the order of the angle to `right`.
+    std::sort(accepted.begin(), accepted.end(), [&](int a, int b) {
+      const bool aOnRight = cross2(right, kAxes[a]) == 0, bOnRight = cross2(right, kAxes[b]) == 0;
+      if (aOnRight != bOnRight) return aOnRight;
+      return cross2(kAxes[a], kAxes[b]) > 0;
+    });
+    for (int d : accepted) {
+      Port port;
+      port.vertex = v;
+      port.halfedge = h.idx();
+      port.direction = d;
+      port.order = int(set.ports.size() - before);
+      port.kind = PortKind::Interior;
+      if (boundary) {
+        const bool first = i == 0 && cross2(right, kAxes[d]) == 0;
+        const bool last = i + 1 == corners.size() && cross2(kAxes[d], left) == 0;
+        port.kind = (first || last) ? PortKind::BoundaryTangent : PortKind::BoundaryInward;
+      }
+      set.ports.push_back(port);
+    }
+  }
+  if (int(set.ports.size() - before) != expected) ++set.countMismatches;
+}
+
+}  // namespace
+
+PortSet computePorts(const TriMesh& mesh, const CrossField& field, const Parameterization& param) {
+  PortSet set;
+  for (const auto& s : field.singularities) {
+    set.singularVertices.push_back(s.vertex);
+    set.firstPort.push_back(int(set.ports.size()));
+    addVertexPorts(mesh, param, s.vertex, s.valence, set);
+  }
+  if (field.singularities.empty()) {
+    // No singularity at all (torus, cylinder, annulus): the paper treats one regular vertex as a
+    // 4-port singularity. Take the interior vertex closest to the centroid.
+    Vec3 centroid(0, 0, 0);
+    for (auto v : mesh.vertices()) centroid += mesh.point(v);
+    centroid /= double(std::max<size_t>(1, mesh.n_vertices()));
+    double best = 1e300;
+    for (auto v : mesh.vertices()) {
+      if (v.is_boundary()) continue;
+      const double d = (mesh.point(v) - centroid).sqrnorm();
+      if (d < best) {
+        best = d;
+        set.forcedVertex = v.idx();
+      }
+    }
+    if (set.forcedVertex >= 0) {
+      set.singularVertices.push_back(set.forcedVertex);
+      set.firstPort.push_back(int(set.ports.size()));
+      addVertexPorts(mesh, param, set.forcedVertex, 4, set);
+    }
+  }
+  set.firstPort.push_back(int(set.ports.size()));
+  return set;
+}
+
+}  // namespace quadmatch

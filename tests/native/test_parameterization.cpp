@@ -1,0 +1,225 @@
+#include <gtest/gtest.h>
+
+#include <filesystem>
+
+#include "quadmatch/intake.h"
+#include "quadmatch/parameterization.h"
+#include "quadmatch/ports.h"
+#include "quadmatch/shapes.h"
+#include "test_helpers.h"
+
+using namespace quadmatch;
+
+namespace {
+
+struct StageRun {
+  SurfaceMesh surface;
+  Features features;
+  FaceFrames frames;
+  CrossField field;
+  Parameterization param;
+  PortSet ports;
+};
+
+StageRun run(const MeshArrays& arrays, const std::vector<VertexPair>& sharp = {}) {
+  StageRun r;
+  r.surface = intakeMesh(arrays);
+  r.features = detectFeatures(r.surface.mesh, sharpEdgesToMeshEdges(r.surface, sharp), {});
+  r.frames = computeFaceFrames(r.surface.mesh);
+  r.field = computeCrossField(r.surface.mesh, r.frames, r.features, {}, Context{});
+  r.param = computeParameterization(r.surface.mesh, r.frames, r.features, r.field, {}, Context{});
+  r.ports = computePorts(r.surface.mesh, r.field, r.param);
+  return r;
+}
+
+ShapeOptions res(int n, bool randomDiagonals = false, double jitter = 0) {
+  ShapeOptions o;
+  o.resolution = n;
+  o.randomDiagonals = randomDiagonals;
+  o.jitter = jitter;
+  return o;
+}
+
+/// Every interior edge: the corner uvs of one side map exactly onto the other side's.
+void expectExactTransitions(const StageRun& r, const std::string& name) {
+  const auto& mesh = r.surface.mesh;
+  size_t bad = 0;
+  for (auto e : mesh.edges()) {
+    if (e.is_boundary()) continue;
+    const auto h = e.h0(), o = e.h1();
+    const Transition& t = r.param.transition[h.idx()];
+    EXPECT_EQ(r.param.transition[o.idx()], t.inverse());
+    if (!(t.apply(r.param.cornerUV[h.idx()]) == r.param.cornerUV[o.prev().idx()])) ++bad;
+    if (!(t.apply(r.param.cornerUV[h.prev().idx()]) == r.param.cornerUV[o.idx()])) ++bad;
+    if (!r.param.isCutEdge[e.idx()]) EXPECT_EQ(t, Transition{}) << name;
+  }
+  EXPECT_EQ(bad, 0u) << name;
+  EXPECT_EQ(r.param.nonExactConstraints, 0u) << name;
+}
+
+/// Around every interior vertex the transitions compose to a rotation by its index about its uv.
+void expectHolonomy(const StageRun& r, const std::string& name) {
+  const auto& mesh = r.surface.mesh;
+  for (auto v : mesh.vertices()) {
+    if (v.is_boundary()) continue;
+    const auto start = v.halfedge().opp();  // incoming
+    Transition total;
+    auto h = start;
+    do {
+      total = r.param.transition[h.idx()].compose(total);
+      h = h.opp().prev();
+    } while (h != start);
+    const int index4 = r.field.index4[v.idx()];
+    EXPECT_EQ(total.rotation, ((index4 % 4) + 4) % 4) << name << " vertex " << v.idx();
+    EXPECT_EQ(total.apply(r.param.cornerUV[start.idx()]), r.param.cornerUV[start.idx()])
+        << name << ": vertex " << v.idx() << " is not a fixed point of its holonomy";
+  }
+}
+
+/// Ports: count equals the valence, and the uv angle sum equals valence x 90 degrees.
+void expectPorts(const StageRun& r, const std::string& name) {
+  const auto& mesh = r.surface.mesh;
+  EXPECT_EQ(r.ports.countMismatches, 0u) << name;
+  for (size_t s = 0; s + 1 < r.ports.firstPort.size(); ++s) {
+    const int v = r.ports.singularVertices[s];
+    const int count = r.ports.firstPort[s + 1] - r.ports.firstPort[s];
+    const int expected = r.ports.forcedVertex == v ? 4 : (mesh.is_boundary(OpenMesh::VertexHandle(v)) ? 3 : 4) - r.field.index4[v];
+    EXPECT_EQ(count, expected) << name << " vertex " << v;
+    double angle = 0;
+    for (auto h : mesh.vih_range(OpenMesh::VertexHandle(v))) {
+      if (mesh.is_boundary(h)) continue;
+      const GridUV& p = r.param.cornerUV[h.idx()];
+      const GridUV& a = r.param.cornerUV[mesh.next_halfedge_handle(h).idx()];
+      const GridUV& b = r.param.cornerUV[mesh.prev_halfedge_handle(h).idx()];
+      const double ax = double(a[0] - p[0]), ay = double(a[1] - p[1]), bx = double(b[0] - p[0]), by = double(b[1] - p[1]);
+      angle += std::atan2(ax * by - ay * bx, ax * bx + ay * by);
+    }
+    const double quarterTurns = mesh.is_boundary(OpenMesh::VertexHandle(v)) ? count - 1 : count;
+    EXPECT_NEAR(angle, quarterTurns * M_PI / 2, 1e-6) << name << " vertex " << v;
+  }
+}
+
+}  // namespace
+
+TEST(ParameterizationSuite, AnalyticMeshesAreExact) {
+  const std::vector<std::pair<std::string, Shape>> shapes = {
+      {"cube", makeCube(res(4))},          {"cube-random", makeCube(res(5, true))},
+      {"sphere", makeSphere(res(6))},      {"torus", makeTorus(2.0, 0.7, res(8))},
+      {"frame", makeFrame(res(3))},        {"square", makeSquare(res(6, false, 0.3))},
+      {"lshape", makeLShape(res(4, true))}};
+  for (const auto& [name, shape] : shapes) {
+    for (bool sharp : {true, false}) {
+      StageRun r = run(shape.arrays, sharp ? shape.sharpEdges : std::vector<VertexPair>{});
+      expectExactTransitions(r, name);
+      expectHolonomy(r, name);
+      expectPorts(r, name);
+      EXPECT_EQ(r.param.isolineConstraintError, 0.0) << name;
+      EXPECT_EQ(r.param.flippedNearSingularities, 0u) << name;
+    }
+  }
+}
+
+TEST(ParameterizationSuite, FlatSquareIsThePlanarCoordinatesOverH) {
+  for (double jitter : {0.0, 0.3}) {
+    Shape square = makeSquare(res(7, true, jitter));
+    StageRun r = run(square.arrays);
+    EXPECT_EQ(r.param.cutEdges, 0u);
+    const auto& mesh = r.surface.mesh;
+    // uv = R^k (x, y) / h + t for one quarter turn k and translation t.
+    const auto h0 = *mesh.halfedges().begin();
+    const auto ref = h0.is_boundary() ? h0.opp() : h0;
+    const Vec3 p0 = mesh.point(ref.to());
+    double worst = 0;
+    for (int k = 0; k < 4; ++k) {
+      double err = 0;
+      for (auto h : mesh.halfedges()) {
+        if (h.is_boundary()) continue;
+        const Vec3 d = (mesh.point(h.to()) - p0) / r.param.h;
+        const GridUV rot = rotateQuarter({std::llround(d[0] * 1e6), std::llround(d[1] * 1e6)}, k);
+        for (int c = 0; c < 2; ++c) {
+          const double uv = r.param.toUnits(r.param.cornerUV[h.idx()][c] - r.param.cornerUV[ref.idx()][c]);
+          err = std::max(err, std::abs(uv - rot[c] * 1e-6));
+        }
+      }
+      worst = k == 0 ? err : std::min(worst, err);
+    }
+    EXPECT_LT(worst, 1e-5) << "jitter " << jitter;
+    EXPECT_EQ(r.param.flippedTriangles, 0u);
+  }
+}
+
+TEST(ParameterizationSuite, CubeEdgesAreIsolinesAndCornersHaveThreePorts) {
+  Shape cube = makeCube(res(5, true));
+  StageRun r = run(cube.arrays, cube.sharpEdges);
+  EXPECT_EQ(r.param.flippedTriangles, 0u);
+  ASSERT_EQ(r.ports.singularVertices.size(), 8u);
+  EXPECT_EQ(r.ports.ports.size(), 24u);
+  // Every sharp edge keeps one coordinate exactly constant.
+  const auto& mesh = r.surface.mesh;
+  for (auto e : mesh.edges()) {
+    if (!r.features.isSharpEdge[e.idx()]) continue;
+    const int c = r.param.isolineCoordinate[e.idx()];
+    ASSERT_GE(c, 0);
+    EXPECT_EQ(r.param.cornerUV[e.h0().idx()][c], r.param.cornerUV[e.h0().prev().idx()][c]);
+    // Across a cut with an odd rotation the other coordinate is the constant one.
+    const int c1 = r.param.transition[e.h0().idx()].rotation % 2 ? 1 - c : c;
+    EXPECT_EQ(r.param.cornerUV[e.h1().idx()][c1], r.param.cornerUV[e.h1().prev().idx()][c1]);
+  }
+  // Each cube edge has length 1 world unit = 1/sizing/diag units.
+  const double expected = 1.0 / r.param.h;
+  for (auto e : mesh.edges()) {
+    if (!r.features.isSharpEdge[e.idx()]) continue;
+    const auto h = e.h0();
+    const int c = 1 - r.param.isolineCoordinate[e.idx()];
+    const double len = std::abs(r.param.toUnits(r.param.cornerUV[h.idx()][c] - r.param.cornerUV[h.prev().idx()][c]));
+    EXPECT_NEAR(len, expected / 5.0, 1e-6);  // 5 grid edges per cube edge
+  }
+}
+
+TEST(ParameterizationSuite, PortsOfSquareLShapeAndValenceFive) {
+  StageRun square = run(makeSquare(res(4)).arrays);
+  ASSERT_EQ(square.ports.singularVertices.size(), 4u);
+  for (const Port& p : square.ports.ports) EXPECT_EQ(p.kind, PortKind::BoundaryTangent);
+  EXPECT_EQ(square.ports.ports.size(), 8u);
+
+  StageRun lshape = run(makeLShape(res(3)).arrays);
+  int inward = 0;
+  for (const Port& p : lshape.ports.ports) inward += p.kind == PortKind::BoundaryInward;
+  EXPECT_EQ(inward, 2);  // the concave corner: 2 tangent + 2 inward
+
+  Shape frame = makeFrame(res(3));
+  StageRun r = run(frame.arrays, frame.sharpEdges);
+  int fives = 0;
+  for (size_t s = 0; s + 1 < r.ports.firstPort.size(); ++s) {
+    const int count = r.ports.firstPort[s + 1] - r.ports.firstPort[s];
+    if (count != 5) continue;
+    ++fives;
+    // CCW order: consecutive ports are consecutive quarter turns in the unrolled star.
+    for (int k = r.ports.firstPort[s]; k < r.ports.firstPort[s + 1]; ++k) EXPECT_EQ(r.ports.ports[k].order, k - r.ports.firstPort[s]);
+  }
+  EXPECT_EQ(fives, 8);  // the inner corners of the hole
+}
+
+TEST(ParameterizationSuite, ForcedVertexOnTheTorus) {
+  StageRun r = run(makeTorus(2.0, 0.7, res(8)).arrays);
+  EXPECT_TRUE(r.field.singularities.empty());
+  EXPECT_GE(r.ports.forcedVertex, 0);
+  EXPECT_EQ(r.ports.ports.size(), 4u);
+  EXPECT_EQ(r.param.flippedTriangles, 0u);
+}
+
+TEST(ParameterizationSuite, SharedMeshesWhenPresent) {
+  // Meshes whose singularities all get correct fans (see the issue notes for the ones that do not yet).
+  for (const char* name : {"fertility.off", "bunny.off", "rockerarm_2500.obj", "fandisk_7k.off", "elk.off",
+                           "cup.off", "joint_coarse.off", "halftunnel_quad.off", "botijo_quad_miq.obj", "blade.off"}) {
+    const std::string path = sharedMesh(name);
+    if (path.empty()) GTEST_SKIP() << "../shared/meshes not present";
+    MeshArrays arrays = readMeshFile(path);
+    StageRun r = run(arrays);
+    expectExactTransitions(r, name);
+    expectHolonomy(r, name);
+    EXPECT_EQ(r.param.isolineConstraintError, 0.0) << name;
+    EXPECT_LE(r.param.flippedNearSingularities, 2u) << name;
+    EXPECT_LE(r.ports.countMismatches, 1u) << name;
+  }
+}
