@@ -7,6 +7,7 @@ add_library(quadmatch_core STATIC
   src/cross_field.cpp
   src/parameterization.cpp
   src/ports.cpp
+  src/singularity_graph.cpp
   src/matching.cpp
   src/matching_cbc.cpp
   src/pipeline.cpp

@@ -42,7 +42,7 @@ void printInfo(const qm::MeshInfo& info, bool asJson) {
 }
 
 struct LayoutArgs {
-  std::string mesh, output, stats, sharpEdgesFile, stopAfter = "layout", fieldOut, uvOut;
+  std::string mesh, output, stats, sharpEdgesFile, stopAfter = "layout", fieldOut, uvOut, graphOut, separatricesOut;
 };
 
 int runLayoutCommand(const LayoutArgs& args, qm::LayoutOptions options) {
@@ -66,6 +66,8 @@ int runLayoutCommand(const LayoutArgs& args, qm::LayoutOptions options) {
   const nlohmann::json stats = qm::layoutStats(surface, result);
   if (!args.stats.empty()) writeJson(stats, args.stats);
   if (!args.fieldOut.empty() && result.field) qm::writeFieldObj(surface.mesh, *result.field, args.fieldOut);
+  if (!args.graphOut.empty() && result.graph) writeJson(qm::graphToJson(result.graph->graph), args.graphOut);
+  if (!args.separatricesOut.empty() && result.graph) qm::writeSeparatricesObj(*result.graph, args.separatricesOut);
   if (!args.uvOut.empty() && result.parameterization)
     qm::writeParameterizationObj(surface.mesh, *result.parameterization, args.uvOut);
   if (code == 3) {
@@ -78,6 +80,12 @@ int runLayoutCommand(const LayoutArgs& args, qm::LayoutOptions options) {
     std::cout << "parameterization: " << result.parameterization->flippedTriangles << " flipped triangles ("
               << result.parameterization->flippedNearSingularities << " near singularities), "
               << (result.ports ? result.ports->ports.size() : 0) << " ports\n";
+  if (result.graph)
+    std::cout << "graph: " << result.graph->graph.edges.size() << " edges, " << result.graph->graph.conflicts.size()
+              << " conflicts\n";
+  if (result.matching)
+    std::cout << "matching: " << qm::matchingStatusName(result.matching->status) << ", "
+              << result.matching->chosen.size() << " separatrices, objective " << result.matching->objective << "\n";
   if (result.field)
     std::cout << "singularities: " << result.field->singularities.size()
               << " (index sum x4 = " << result.field->indexSum4 << ")\n";
@@ -118,6 +126,8 @@ int main(int argc, char** argv) {
   layout->add_option("--time-limit", options.timeLimit, "seconds for the matching solve")->capture_default_str();
   layout->add_option("--field-out", args.fieldOut, "write the cross field as OBJ line segments");
   layout->add_option("--uv-out", args.uvOut, "write the mesh with the parameterization as vt (OBJ)");
+  layout->add_option("--graph-out", args.graphOut, "write the graph G with its conflicts (quadmatch-graph-1 JSON)");
+  layout->add_option("--separatrices-out", args.separatricesOut, "write the open separatrices as OBJ polylines");
 
   std::string graphPath, solveStats;
   qm::MatchingOptions matchingOptions;

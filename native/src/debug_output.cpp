@@ -55,6 +55,21 @@ void writeParameterizationObj(const TriMesh& mesh, const Parameterization& param
   }
 }
 
+void writeSeparatricesObj(const SingularityGraph& graph, const std::string& path) {
+  std::ofstream out(path);
+  if (!out) throw InputError("cannot write '" + path + "'");
+  out << "# QuadMatch open separatrices: one polyline per port\n";
+  size_t next = 1;
+  for (const auto& trace : graph.traces) {
+    if (trace.polyline.size() < 2) continue;
+    out << "o port_" << trace.port << "\n";
+    for (const Vec3& p : trace.polyline) out << "v " << p[0] << " " << p[1] << " " << p[2] << "\n";
+    // One "l" per segment: some OBJ readers (Blender's) take only two indices per line element.
+    for (size_t k = 0; k + 1 < trace.polyline.size(); ++k) out << "l " << next + k << " " << next + k + 1 << "\n";
+    next += trace.polyline.size();
+  }
+}
+
 void writeShape(const Shape& shape, const std::string& objPath, const std::string& sharpPath) {
   std::ofstream out(objPath);
   if (!out) throw InputError("cannot write '" + objPath + "'");

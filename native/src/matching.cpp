@@ -8,6 +8,7 @@
 #include <cmath>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <set>
 #include <sstream>
 
 #include "quadmatch/errors.h"
@@ -288,8 +289,10 @@ MatchingResult solveMatching(const MatchingGraph& graph, const MatchingOptions& 
   std::vector<std::vector<int>> cliques;
   std::vector<char> incumbent;
   double incumbentObjective = 0.0;
+  std::set<std::pair<int, int>> addedPair;
   auto addCliques = [&](const std::vector<std::array<int, 2>>& pairs) {
-    for (auto [a, b] : pairs) cliques.push_back(conflicts.clique(a, b));
+    for (auto [a, b] : pairs)
+      if (addedPair.insert(std::minmax(a, b)).second) cliques.push_back(conflicts.clique(a, b));
   };
   addCliques(violated);
   {
@@ -329,7 +332,8 @@ MatchingResult solveMatching(const MatchingGraph& graph, const MatchingOptions& 
     if (!round.solved) break;
     const double bound = round.provenOptimal ? round.objective : round.bound;
     result.lowerBound = std::max(result.lowerBound, bound);
-    auto pairs = conflicts.violated(chosenFrom(round.x));
+    const std::vector<int> roundChosen = chosenFrom(round.x);
+    auto pairs = conflicts.violated(roundChosen);
     if (pairs.empty()) {
       if (incumbent.empty() || round.objective <= incumbentObjective) {
         incumbent = round.x;
@@ -344,6 +348,15 @@ MatchingResult solveMatching(const MatchingGraph& graph, const MatchingOptions& 
       break;  // time limit inside CBC with a conflict-free incumbent
     }
     addCliques(pairs);
+    // Also the whole conflict neighbourhood of each edge in a violated pair: fewer rounds (each one a
+    // full CBC solve) for a somewhat larger program.
+    for (auto [a, b] : pairs)
+      for (int e : {a, b})
+        for (int n : conflicts.neighbours[e])
+          if (!addedPair.count(std::minmax(e, n))) {
+            addedPair.insert(std::minmax(e, n));
+            cliques.push_back(conflicts.clique(std::min(e, n), std::max(e, n)));
+          }
   }
   if (!incumbent.empty()) {
     result.chosen = chosenFrom(incumbent);

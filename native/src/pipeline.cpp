@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include "quadmatch/errors.h"
+#include "quadmatch/matching.h"
 
 namespace quadmatch {
 
@@ -87,7 +88,29 @@ void runLayout(const SurfaceMesh& surface, const std::vector<int>& sharpEdges, c
   context.report("parameterization", 0.35);
   if (options.stopAfter == Stage::Parameterization) return;
 
-  result.notImplemented = stageName(Stage::Graph);
+  Stopwatch graphClock;
+  GraphOptions graphOptions;
+  graphOptions.rho = options.rho;
+  graphOptions.lmaxFactor = options.lmaxFactor;
+  graphOptions.diagonal = surface.info.bboxDiagonal;
+  result.graph = buildSingularityGraph(surface.mesh, *result.features, *result.parameterization, *result.ports,
+                                       graphOptions, context);
+  result.timings.emplace_back("graph", graphClock.seconds() - result.graph->conflictsTimeS);
+  result.timings.emplace_back("conflicts", result.graph->conflictsTimeS);
+  result.completed = Stage::Graph;
+  context.report("graph", 0.6);
+  if (options.stopAfter == Stage::Graph) return;
+
+  MatchingOptions matchingOptions;
+  matchingOptions.alpha = options.alpha;
+  matchingOptions.timeLimit = options.timeLimit;
+  result.matching = solveMatching(result.graph->graph, matchingOptions, context);
+  result.timings.emplace_back("matching", result.matching->timeS);
+  result.completed = Stage::Matching;
+  context.report("matching", 0.8);
+  if (options.stopAfter == Stage::Matching) return;
+
+  result.notImplemented = stageName(Stage::Layout);
   throw NotImplementedError("stage " + result.notImplemented + " not implemented yet");
 }
 
@@ -152,6 +175,25 @@ nlohmann::json layoutStats(const SurfaceMesh& surface, const LayoutResult& resul
                                  {"grid_bits", p.gridBits},
                                  {"time_s", timings.value("parameterization", 0.0)}};
   }
+  if (result.graph) {
+    const SingularityGraph& g = *result.graph;
+    size_t real = g.graph.ports.size() - g.virtualPorts;
+    stats["graph"] = {{"ports", real},
+                      {"virtual_ports", g.virtualPorts},
+                      {"edges", g.graph.edges.size()},
+                      {"fixed_edges", g.fixedEdges},
+                      {"conflicts", g.graph.conflicts.size()},
+                      {"intersections", g.intersections},
+                      {"open_separatrices", g.traces.size()},
+                      {"stopped_by_spiral", g.stoppedBySpiral},
+                      {"stopped_by_lmax", g.stoppedByLmax},
+                      {"stopped_at_boundary", g.stoppedAtBoundary},
+                      {"stopped_at_singularity", g.stoppedAtSingularity},
+                      {"avg_separatrix_length", g.averageSeparatrixLength},
+                      {"time_s", timings.value("graph", 0.0)},
+                      {"conflicts_time_s", g.conflictsTimeS}};
+  }
+  if (result.matching) stats["matching"] = matchingStats(*result.matching);
   timings["total"] = total;
   stats["timings_s"] = timings;
   stats["peak_memory_mb"] = peakMemoryMb();

@@ -71,7 +71,7 @@ class Contract(unittest.TestCase):
             result = run("layout", mesh, "--sharp-edges", sharp, "--stats", stats)
             self.assertEqual(result.returncode, 3)
             self.assertIn("not implemented yet", result.stderr)
-            self.assertEqual(json.loads(stats.read_text())["completed_stage"], "parameterization")
+            self.assertEqual(json.loads(stats.read_text())["completed_stage"], "matching")
 
     def test_solve_graph_dump(self):
         graph = {"format": "quadmatch-graph-1",

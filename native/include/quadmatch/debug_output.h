@@ -5,6 +5,7 @@
 #include "quadmatch/cross_field.h"
 #include "quadmatch/parameterization.h"
 #include "quadmatch/shapes.h"
+#include "quadmatch/singularity_graph.h"
 
 namespace quadmatch {
 
@@ -16,6 +17,9 @@ void writeFieldObj(const TriMesh& mesh, const CrossField& field, const std::stri
 /// with a checker texture in Blender it shows the isolines.
 void writeParameterizationObj(const TriMesh& mesh, const Parameterization& param, const std::string& path,
                               double scale = 0.125);
+
+/// Open separatrices as OBJ polylines ("l"), one object per port.
+void writeSeparatricesObj(const SingularityGraph& graph, const std::string& path);
 
 /// Polygon arrays as OBJ; the shape's sharp edges (if any) as two-index lines in `sharpPath`.
 void writeShape(const Shape& shape, const std::string& objPath, const std::string& sharpPath);

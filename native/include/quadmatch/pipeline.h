@@ -12,6 +12,7 @@
 #include "quadmatch/features.h"
 #include "quadmatch/intake.h"
 #include "quadmatch/ports.h"
+#include "quadmatch/singularity_graph.h"
 
 namespace quadmatch {
 
@@ -40,6 +41,8 @@ struct LayoutResult {
   std::optional<CrossField> field;
   std::optional<Parameterization> parameterization;
   std::optional<PortSet> ports;
+  std::optional<SingularityGraph> graph;
+  std::optional<MatchingResult> matching;
   Stage completed = Stage::Read;
   /// Set when the run stopped because the next stage does not exist yet.
   std::string notImplemented;

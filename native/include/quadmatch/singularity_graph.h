@@ -1,0 +1,41 @@
+// Stage 3: the singularity graph G (paper section 6, Algorithm 1): isolines grow from every port at
+// unit parametric speed, traced exactly on the fixed-point grid with symbolic perturbation; their
+// intersections give candidate separatrices (ratio test, singularity-free window), exact hits of
+// another singularity give closed separatrices, boundary hits give virtual ports; isolines stop by
+// the spiral rule or at Lmax.
+#pragma once
+#include <vector>
+
+#include "quadmatch/matching.h"
+#include "quadmatch/ports.h"
+
+namespace quadmatch {
+
+struct GraphOptions {
+  double rho = 10.0;         ///< spiral stop ratio (paper eq. 2-3); <= 0 disables it
+  double lmaxFactor = 3.0;   ///< Lmax = lmaxFactor x bounding diagonal / h
+  double diagonal = 1.0;     ///< bounding diagonal of the mesh (world units)
+};
+
+enum class IsolineStop { Running, Boundary, Singularity, Spiral, Lmax, Guard };
+
+struct SeparatrixTrace {
+  int port = -1;
+  IsolineStop stop = IsolineStop::Running;
+  double length = 0.0;                 ///< parametric units
+  std::vector<Vec3> polyline;          ///< 3D points (for pictures)
+};
+
+struct SingularityGraph {
+  MatchingGraph graph;                 ///< ports (real + virtual), candidate edges, conflicts
+  std::vector<SeparatrixTrace> traces; ///< one per real port
+  size_t virtualPorts = 0, fixedEdges = 0, intersections = 0;
+  size_t stoppedBySpiral = 0, stoppedByLmax = 0, stoppedAtBoundary = 0, stoppedAtSingularity = 0;
+  double averageSeparatrixLength = 0.0;
+  double conflictsTimeS = 0.0;
+};
+
+SingularityGraph buildSingularityGraph(const TriMesh& mesh, const Features& features, const Parameterization& param,
+                                       const PortSet& ports, const GraphOptions& options, const Context& context);
+
+}  // namespace quadmatch

@@ -1,0 +1,567 @@
+#include "quadmatch/singularity_graph.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <map>
+#include <queue>
+#include <set>
+
+#include "quadmatch/errors.h"
+
+namespace quadmatch {
+namespace {
+
+using OpenMesh::FaceHandle;
+using OpenMesh::HalfedgeHandle;
+using OpenMesh::VertexHandle;
+
+const GridUV kAxes[4] = {{1, 0}, {0, 1}, {-1, 0}, {0, -1}};
+
+int sign128(__int128 x) { return x > 0 ? 1 : (x < 0 ? -1 : 0); }
+
+/// The traced line x_k = c + sigma*eps, travelling in direction s along coordinate 1-k, in the chart
+/// of the current face. `start` is the start singularity expressed in the same chart.
+struct LineState {
+  int k = 0;
+  int64_t c = 0;
+  int sigma = 1;
+  int s = 1;
+  GridUV start{0, 0};
+
+  void transform(const Transition& t) {
+    GridUV point{0, 0};
+    point[k] = c;
+    const GridUV p = t.apply(point);
+    GridUV perturb{0, 0}, dir{0, 0};
+    perturb[k] = sigma;
+    dir[1 - k] = s;
+    const GridUV rp = rotateQuarter(perturb, t.rotation), rd = rotateQuarter(dir, t.rotation);
+    k = rp[0] != 0 ? 0 : 1;
+    c = p[k];
+    sigma = int(rp[k]);
+    s = int(rd[1 - k]);
+    start = t.apply(start);
+  }
+  /// Exact progress (grid steps) of a point of the line.
+  int64_t progress(const GridUV& p) const { return s * (p[1 - k] - start[1 - k]); }
+  GridUV direction() const {
+    GridUV d{0, 0};
+    d[1 - k] = s;
+    return d;
+  }
+};
+
+struct Isoline {
+  int port = -1, vertex = -1;
+  LineState line;
+  int face = -1;
+  HalfedgeHandle entry;  ///< halfedge of `face` through which the line entered (invalid at the start)
+  int64_t progress = 0;  ///< at the entry point
+  IsolineStop stop = IsolineStop::Running;
+  bool onFeature = true;
+  std::vector<Vec3> polyline;
+};
+
+struct Segment {
+  int iso;
+  LineState line;
+};
+
+struct Hit {  // an intersection of two isolines
+  int i, j;
+  int64_t li, lj;        ///< exact progress of both at the point
+  bool jLeftOfI, iLeftOfJ;
+};
+
+struct CandidateEdge {
+  int base, height;      ///< isoline ids (-1 height for closed/virtual edges)
+  int64_t lBase, lHeight;
+  bool farLeftOfBase = false;   ///< the height's singularity is left of the base isoline
+  bool baseLeftOfHeight = false;
+};
+
+}  // namespace
+
+SingularityGraph buildSingularityGraph(const TriMesh& mesh, const Features& features, const Parameterization& param,
+                                       const PortSet& portSet, const GraphOptions& options, const Context& context) {
+  SingularityGraph result;
+  const double unit = std::ldexp(1.0, param.gridBits);
+  const int64_t lmax = int64_t(options.lmaxFactor * options.diagonal / param.h * unit);
+  const int nPorts = int(portSet.ports.size());
+
+  // Port -> its vertex's port range (for the b +- 1 neighbours).
+  std::vector<int> portVertexSlot(static_cast<size_t>(nPorts), -1);
+  for (size_t s = 0; s + 1 < portSet.firstPort.size(); ++s)
+    for (int p = portSet.firstPort[s]; p < portSet.firstPort[s + 1]; ++p) portVertexSlot[p] = int(s);
+  std::vector<char> hasPorts(mesh.n_vertices(), 0);
+  for (int v : portSet.singularVertices) hasPorts[v] = 1;
+  auto neighbourPort = [&](int p, int offset) {
+    const int slot = portVertexSlot[p];
+    const int first = portSet.firstPort[slot], count = portSet.firstPort[slot + 1] - first;
+    const bool boundary = mesh.is_boundary(VertexHandle(portSet.ports[p].vertex));
+    int local = p - first + offset;
+    if (boundary) return (local < 0 || local >= count) ? -1 : first + local;
+    return first + ((local % count) + count) % count;
+  };
+
+  // Graph ports: the real ones first (same ids), virtual ones appended.
+  for (const Port& p : portSet.ports) {
+    MatchingGraph::Port gp;
+    gp.vertex = p.vertex;
+    gp.index = p.order;
+    result.graph.ports.push_back(gp);
+  }
+
+  // One isoline per port.
+  std::vector<Isoline> isolines(static_cast<size_t>(nPorts));
+  for (int p = 0; p < nPorts; ++p) {
+    const Port& port = portSet.ports[p];
+    Isoline& iso = isolines[p];
+    iso.port = p;
+    iso.vertex = port.vertex;
+    iso.face = mesh.face_handle(HalfedgeHandle(port.halfedge)).idx();
+    const GridUV d = kAxes[port.direction];
+    iso.line.k = d[0] != 0 ? 1 : 0;  // moving along u keeps v constant
+    iso.line.s = int(d[1 - iso.line.k]);
+    iso.line.start = param.cornerUV[port.halfedge];
+    iso.line.c = iso.line.start[iso.line.k];
+    // Perturb to the counter-clockwise side of the port (its own face), except for the last tangent
+    // port of a boundary vertex, whose face lies clockwise.
+    const GridUV ccw = rotateQuarter(d, 1);
+    iso.line.sigma = int(ccw[iso.line.k]);
+    const bool lastTangent = port.kind == PortKind::BoundaryTangent && port.order > 0;
+    if (lastTangent) iso.line.sigma = -iso.line.sigma;
+    iso.polyline.push_back(mesh.point(VertexHandle(port.vertex)));
+  }
+
+  std::vector<std::vector<Segment>> buckets(mesh.n_faces());
+  std::vector<Hit> hits;
+  std::map<std::pair<int, int>, std::pair<int64_t, int64_t>> lastMeeting;  // spiral rule memory
+  std::vector<CandidateEdge> closedEdges;                                 // exact hits, boundary hits
+  std::vector<std::pair<int, int>> closedPorts;                           // (port, port or virtual)
+
+  using Event = std::pair<int64_t, int>;
+  std::priority_queue<Event, std::vector<Event>, std::greater<Event>> heap;
+  for (int p = 0; p < nPorts; ++p) heap.push({0, p});
+  const double rho = options.rho;
+  const size_t guardSteps = 50 * mesh.n_faces() + 1000;
+  size_t steps = 0;
+
+  auto spiralCheck = [&](int i, int j, int64_t li, int64_t lj) {
+    if (rho <= 0) return;
+    auto key = std::minmax(i, j);
+    const int64_t a = i < j ? li : lj, b = i < j ? lj : li;
+    auto it = lastMeeting.find({key.first, key.second});
+    bool havePrevious = it != lastMeeting.end();
+    std::pair<int64_t, int64_t> previous{0, 0};
+    if (havePrevious) previous = it->second;
+    else if (isolines[key.first].vertex == isolines[key.second].vertex) {
+      // Adjacent ports of one singularity first meet at the singularity itself.
+      havePrevious = neighbourPort(key.first, 1) == key.second || neighbourPort(key.first, -1) == key.second;
+    }
+    lastMeeting[{key.first, key.second}] = {a, b};
+    if (!havePrevious) return;
+    const double da = std::abs(double(a - previous.first)), db = std::abs(double(b - previous.second));
+    if (da > rho * db && isolines[key.first].stop == IsolineStop::Running) isolines[key.first].stop = IsolineStop::Spiral;
+    else if (db > rho * da && isolines[key.second].stop == IsolineStop::Running)
+      isolines[key.second].stop = IsolineStop::Spiral;
+  };
+
+  while (!heap.empty()) {
+    auto [progressKey, id] = heap.top();
+    heap.pop();
+    Isoline& iso = isolines[id];
+    if (iso.stop != IsolineStop::Running) continue;
+    if (++steps > guardSteps) {
+      iso.stop = IsolineStop::Guard;
+      continue;
+    }
+    if ((steps & 4095) == 0) context.checkCancelled();
+    const FaceHandle f(iso.face);
+    HalfedgeHandle hs[3];
+    hs[0] = mesh.halfedge_handle(f);
+    hs[1] = mesh.next_halfedge_handle(hs[0]);
+    hs[2] = mesh.next_halfedge_handle(hs[1]);
+    GridUV q[3];
+    int64_t phi[3];
+    int sgn[3];
+    for (int i = 0; i < 3; ++i) {
+      q[i] = param.cornerUV[hs[i].idx()];
+      phi[i] = q[i][iso.line.k] - iso.line.c;
+      sgn[i] = phi[i] > 0 ? 1 : (phi[i] < 0 ? -1 : -iso.line.sigma);
+    }
+    // Exact hit of another singular vertex ahead on the unperturbed line: a closed separatrix.
+    int hitCorner = -1;
+    int64_t hitProgress = 0;
+    int zeroCorners = 0;
+    for (int i = 0; i < 3; ++i) {
+      if (phi[i] != 0) continue;
+      ++zeroCorners;
+      const int w = mesh.to_vertex_handle(hs[i]).idx();
+      if (!hasPorts[w]) continue;
+      const int64_t lw = iso.line.progress(q[i]);
+      if (lw < iso.progress || lw <= 0) continue;  // behind, or the start itself (a loop back to it counts)
+      if (hitCorner < 0 || lw < hitProgress) {
+        hitCorner = i;
+        hitProgress = lw;
+      }
+    }
+    // Exit edge: hs[i] runs from corner i-1 to corner i; it is crossed when their signs differ.
+    int exitEdge = -1;
+    if (!iso.entry.is_valid()) {
+      for (int i = 0; i < 3; ++i)
+        if (mesh.to_vertex_handle(hs[i]).idx() == iso.vertex) exitEdge = (i + 2) % 3;
+    } else {
+      for (int i = 0; i < 3; ++i)
+        if (sgn[(i + 2) % 3] != sgn[i] && hs[i] != iso.entry) exitEdge = i;
+    }
+    if (exitEdge < 0 || sgn[(exitEdge + 2) % 3] == sgn[exitEdge]) {
+      iso.stop = IsolineStop::Guard;  // cannot happen with exact data; stop instead of looping
+      continue;
+    }
+    // Does the segment run along a feature edge?
+    // (A face the line only touches at one vertex is part of a fan around a vertex on the line.)
+    bool alongFeature = zeroCorners == 1;
+    if (zeroCorners >= 2)
+      for (int i = 0; i < 3; ++i)
+        if (phi[i] == 0 && phi[(i + 2) % 3] == 0 && features.isFeatureEdge[mesh.edge_handle(hs[i]).idx()])
+          alongFeature = true;
+    if (!alongFeature) iso.onFeature = false;
+
+    // Exit point and its progress.
+    const int a = (exitEdge + 2) % 3, b = exitEdge;
+    const long double t = (long double)phi[a] / (long double)(phi[a] - phi[b]);
+    const int along = 1 - iso.line.k;
+    const long double exitAlong = q[a][along] + t * (long double)(q[b][along] - q[a][along]);
+    const int64_t exitProgress = int64_t(std::floor(iso.line.s * (exitAlong - iso.line.start[along])));
+    {
+      const Vec3 pa = mesh.point(mesh.to_vertex_handle(hs[a])), pb = mesh.point(mesh.to_vertex_handle(hs[b]));
+      iso.polyline.push_back(pa + (pb - pa) * double(t));
+    }
+
+    // Intersections with the other segments in this face (perturbed crossing point inside the face).
+    const int faceOrientation = sign128(orient2d(q[0], q[1], q[2])) >= 0 ? 1 : -1;
+    for (const Segment& other : buckets[f.idx()]) {
+      if (other.line.k == iso.line.k) continue;
+      GridUV p;
+      p[iso.line.k] = iso.line.c;
+      p[other.line.k] = other.line.c;
+      const bool mineFirst = id < other.iso;  // the lower isoline id's perturbation dominates
+      bool inside = true;
+      for (int i = 0; i < 3 && inside; ++i) {
+        const GridUV& u = q[(i + 2) % 3];
+        const GridUV& v = q[i];
+        int o = sign128(orient2d(u, v, p));
+        if (o == 0) {
+          const GridUV e{v[0] - u[0], v[1] - u[1]};
+          auto term = [&](const LineState& l) {  // sign of sigma * cross(e, e_k)
+            const int64_t cr = l.k == 0 ? -e[1] : e[0];
+            return l.sigma * (cr > 0 ? 1 : (cr < 0 ? -1 : 0));
+          };
+          const LineState& first = mineFirst ? iso.line : other.line;
+          const LineState& second = mineFirst ? other.line : iso.line;
+          o = term(first);
+          if (o == 0) o = term(second);
+        }
+        inside = o == faceOrientation;
+      }
+      if (!inside) continue;
+      const int64_t li = iso.line.progress(p), lj = other.line.progress(p);
+      if (li <= 0 || lj <= 0) continue;
+      const GridUV di = iso.line.direction(), dj = other.line.direction();
+      Hit hit;
+      hit.i = id;
+      hit.j = other.iso;
+      hit.li = li;
+      hit.lj = lj;
+      // s_j is left of gamma_i iff cross(d_i, -d_j) > 0; s_i left of gamma_j iff cross(d_j, -d_i) > 0.
+      hit.jLeftOfI = -(di[0] * dj[1] - di[1] * dj[0]) > 0;
+      hit.iLeftOfJ = -(dj[0] * di[1] - dj[1] * di[0]) > 0;
+      if (other.iso != id) hits.push_back(hit);
+      spiralCheck(id, other.iso, li, lj);
+    }
+    buckets[f.idx()].push_back({id, iso.line});
+
+    if (hitCorner >= 0 && hitProgress <= exitProgress + 1) {
+      // Closed separatrix: find the port of w that points back along the line.
+      const int w = mesh.to_vertex_handle(hs[hitCorner]).idx();
+      const GridUV back{-iso.line.direction()[0], -iso.line.direction()[1]};
+      int backPort = -1;
+      {
+        HalfedgeHandle h = hs[hitCorner];
+        Transition toCorner;  // from this face's chart into the chart of face(h)
+        for (size_t guard = 0; guard < 64 && backPort < 0; ++guard) {
+          const GridUV dir = rotateQuarter(back, toCorner.rotation);
+          for (int s = 0; s + 1 < int(portSet.firstPort.size()) && backPort < 0; ++s) {
+            if (portSet.singularVertices[s] != w) continue;
+            for (int p = portSet.firstPort[s]; p < portSet.firstPort[s + 1]; ++p)
+              if (portSet.ports[p].halfedge == h.idx() && kAxes[portSet.ports[p].direction] == dir) backPort = p;
+          }
+          const HalfedgeHandle opp = mesh.opposite_halfedge_handle(h);
+          if (mesh.is_boundary(opp)) break;
+          toCorner = param.transition[h.idx()].compose(toCorner);
+          h = mesh.prev_halfedge_handle(opp);
+          if (h == hs[hitCorner]) break;
+        }
+        if (backPort < 0) {  // try the clockwise side too (boundary vertices)
+          HalfedgeHandle g = hs[hitCorner];
+          Transition toCorner2;
+          for (size_t guard = 0; guard < 64 && backPort < 0; ++guard) {
+            const HalfedgeHandle nextOut = mesh.next_halfedge_handle(g);
+            const HalfedgeHandle opp = mesh.opposite_halfedge_handle(nextOut);
+            if (mesh.is_boundary(opp)) break;
+            toCorner2 = param.transition[nextOut.idx()].compose(toCorner2);
+            g = opp;
+            const GridUV dir = rotateQuarter(back, toCorner2.rotation);
+            for (int s = 0; s + 1 < int(portSet.firstPort.size()) && backPort < 0; ++s) {
+              if (portSet.singularVertices[s] != w) continue;
+              for (int p = portSet.firstPort[s]; p < portSet.firstPort[s + 1]; ++p)
+                if (portSet.ports[p].halfedge == g.idx() && kAxes[portSet.ports[p].direction] == dir) backPort = p;
+            }
+          }
+        }
+      }
+      iso.polyline.back() = mesh.point(VertexHandle(w));
+      iso.progress = hitProgress;
+      iso.stop = IsolineStop::Singularity;
+      if (backPort >= 0) {
+        CandidateEdge e;
+        e.base = id;
+        e.height = -1;
+        e.lBase = hitProgress;
+        e.lHeight = 0;
+        closedEdges.push_back(e);
+        closedPorts.push_back({iso.port, backPort});
+        if (iso.onFeature) closedPorts.back().second = -2 - backPort;  // mark fixed (decoded below)
+      }
+      continue;
+    }
+
+    const HalfedgeHandle exitHalfedge = hs[exitEdge];
+    const HalfedgeHandle across = mesh.opposite_halfedge_handle(exitHalfedge);
+    iso.progress = std::max(exitProgress, iso.progress);
+    if (mesh.is_boundary(across)) {
+      iso.stop = IsolineStop::Boundary;
+      CandidateEdge e;
+      e.base = id;
+      e.height = -1;
+      e.lBase = iso.progress;
+      closedEdges.push_back(e);
+      closedPorts.push_back({iso.port, -1});  // virtual port
+      continue;
+    }
+    if (iso.progress >= lmax) {
+      iso.stop = IsolineStop::Lmax;
+      continue;
+    }
+    iso.line.transform(param.transition[exitHalfedge.idx()]);
+    iso.face = mesh.face_handle(across).idx();
+    iso.entry = across;
+    heap.push({iso.progress, id});
+  }
+
+  // Candidate edges from the intersections: per base isoline, the singularity-free window.
+  std::vector<CandidateEdge> candidates;
+  std::vector<std::array<int, 2>> candidatePorts;
+  std::vector<std::array<int, 2>> twinConflicts;
+  {
+    std::vector<std::vector<std::pair<int, bool>>> asBase(static_cast<size_t>(nPorts));  // (hit index, flipped)
+    for (size_t h = 0; h < hits.size(); ++h) {
+      if (hits[h].li >= hits[h].lj) asBase[hits[h].i].push_back({int(h), false});
+      if (hits[h].lj >= hits[h].li) asBase[hits[h].j].push_back({int(h), true});
+    }
+    std::map<std::pair<size_t, int>, int> edgeOfHitAndBase;
+    for (int base = 0; base < nPorts; ++base) {
+      if (portSet.ports[base].kind == PortKind::BoundaryTangent) continue;  // tangent isolines do not collect
+      auto& list = asBase[base];
+      auto baseLength = [&](const std::pair<int, bool>& x) { return x.second ? hits[x.first].lj : hits[x.first].li; };
+      std::sort(list.begin(), list.end(), [&](const auto& x, const auto& y) { return baseLength(x) < baseLength(y); });
+      // Windows as ratios num/den (start at 45 degrees: 1/1); index 0 right, 1 left.
+      int64_t num[2] = {1, 1}, den[2] = {1, 1};
+      bool first[2] = {true, true};
+      for (const auto& item : list) {
+        const Hit& hit = hits[item.first];
+        const int other = item.second ? hit.i : hit.j;
+        const int64_t lb = item.second ? hit.lj : hit.li, lh = item.second ? hit.li : hit.lj;
+        const bool otherLeft = item.second ? hit.iLeftOfJ : hit.jLeftOfI;
+        const bool baseLeftOfOther = item.second ? hit.jLeftOfI : hit.iLeftOfJ;
+        const int side = otherLeft ? 1 : 0;
+        const __int128 lhs = __int128(lh) * den[side], rhs = __int128(num[side]) * lb;
+        const bool accept = lhs < rhs || (lhs == rhs && first[side] && lh == lb);
+        if (!accept) continue;
+        first[side] = false;
+        num[side] = lh;
+        den[side] = lb;
+        // C1: the far end uses the port one quarter turn towards the base.
+        const int farPort = neighbourPort(other, otherLeft ? -1 : 1);
+        if (farPort < 0 || portSet.ports[farPort].vertex == portSet.ports[base].vertex) continue;
+        CandidateEdge e;
+        e.base = base;
+        e.height = other;
+        e.lBase = lb;
+        e.lHeight = lh;
+        e.farLeftOfBase = otherLeft;
+        e.baseLeftOfHeight = baseLeftOfOther;
+        edgeOfHitAndBase[{size_t(item.first), base}] = int(candidates.size());
+        candidates.push_back(e);
+        candidatePorts.push_back({base, farPort});
+      }
+    }
+    // Equal legs: both edges of the hit exist; they are twins in conflict.
+    for (size_t h = 0; h < hits.size(); ++h) {
+      if (hits[h].li != hits[h].lj) continue;
+      auto a = edgeOfHitAndBase.find({h, hits[h].i}), b = edgeOfHitAndBase.find({h, hits[h].j});
+      if (a != edgeOfHitAndBase.end() && b != edgeOfHitAndBase.end()) twinConflicts.push_back({a->second, b->second});
+    }
+  }
+
+  // Assemble the matching graph: closed/virtual edges, then the candidates; duplicates merged by port pair.
+  std::map<std::pair<int, int>, int> edgeByPorts;
+  std::vector<int> candidateEdgeId(candidates.size(), -1);
+  auto addEdge = [&](int u, int v, int64_t lb, int64_t lh, bool fixed) {
+    auto key = std::minmax(u, v);
+    auto it = edgeByPorts.find({key.first, key.second});
+    if (it != edgeByPorts.end() && !result.graph.ports[v].isVirtual) {
+      auto& existing = result.graph.edges[it->second];
+      existing.fixed = existing.fixed || fixed;
+      const double w = double(lb) / unit, h = double(lh) / unit;
+      if (w + 5 * h < existing.lBase + 5 * existing.lHeight) {
+        existing.lBase = w;
+        existing.lHeight = h;
+      }
+      return it->second;
+    }
+    MatchingGraph::Edge e;
+    e.u = u;
+    e.v = v;
+    e.lBase = double(lb) / unit;
+    e.lHeight = double(lh) / unit;
+    e.fixed = fixed;
+    result.graph.edges.push_back(e);
+    edgeByPorts[{key.first, key.second}] = int(result.graph.edges.size()) - 1;
+    return int(result.graph.edges.size()) - 1;
+  };
+  for (size_t k = 0; k < closedEdges.size(); ++k) {
+    auto [from, to] = closedPorts[k];
+    bool fixed = false;
+    if (to <= -2) {
+      to = -2 - to;
+      fixed = true;
+    }
+    if (to == -1) {
+      MatchingGraph::Port vp;
+      vp.isVirtual = true;
+      result.graph.ports.push_back(vp);
+      to = int(result.graph.ports.size()) - 1;
+      ++result.virtualPorts;
+    }
+    addEdge(from, to, closedEdges[k].lBase, 0, fixed);
+  }
+  for (size_t k = 0; k < candidates.size(); ++k)
+    candidateEdgeId[k] = addEdge(candidatePorts[k][0], candidatePorts[k][1], candidates[k].lBase,
+                                 candidates[k].lHeight, false);
+
+  // Conflicts: twins, and illegal crossings (Algorithm 1): at every intersection that produced an
+  // edge, lay the triangles of the edges with a leg on either isoline into the local frame and mark
+  // pairs whose bases are parallel and whose hypotenuses cross.
+  const auto conflictStart = std::chrono::steady_clock::now();
+  std::set<std::pair<int, int>> conflicts;
+  for (auto [a, b] : twinConflicts)
+    if (candidateEdgeId[a] != candidateEdgeId[b])
+      conflicts.insert(std::minmax(candidateEdgeId[a], candidateEdgeId[b]));
+  {
+    std::vector<std::vector<int>> legs(static_cast<size_t>(nPorts));  // candidate ids with a leg on an isoline
+    for (size_t k = 0; k < candidates.size(); ++k) {
+      legs[candidates[k].base].push_back(int(k));
+      legs[candidates[k].height].push_back(int(k));
+    }
+    struct Tri {
+      int edge;
+      bool baseAlongX;
+      std::array<int64_t, 2> p, q;  // hypotenuse
+    };
+    auto triangleOn = [&](int k, int isoId, bool isoIsX, int64_t offset, int64_t ySj) {
+      // Frame: gamma_i along x (isoIsX) with progress L at x = L - offset; gamma_j along y from s_j at
+      // (0, ySj) towards the origin.
+      const CandidateEdge& e = candidates[k];
+      const bool onBase = e.base == isoId;
+      const int64_t legHere = onBase ? e.lBase : e.lHeight;  // progress of the right angle on this isoline
+      const int64_t legAcross = onBase ? e.lHeight : e.lBase;
+      const bool farLeft = onBase ? e.farLeftOfBase : e.baseLeftOfHeight;
+      Tri t;
+      t.edge = k;
+      if (isoIsX) {
+        const std::array<int64_t, 2> s{-offset, 0}, m{legHere - offset, 0};
+        t.p = s;
+        t.q = {m[0], farLeft ? legAcross : -legAcross};
+        t.baseAlongX = onBase;
+      } else {
+        const int64_t sgn = ySj > 0 ? 1 : -1;
+        const std::array<int64_t, 2> s{0, ySj}, m{0, ySj - sgn * legHere};
+        // Travel direction -sgn e_y; its left is rot90(0, -sgn) = (sgn, 0).
+        t.p = s;
+        t.q = {farLeft ? sgn * legAcross : -sgn * legAcross, m[1]};
+        t.baseAlongX = !onBase;
+      }
+      return t;
+    };
+    auto properCross = [](const Tri& a, const Tri& b) {
+      auto orient = [](const std::array<int64_t, 2>& o, const std::array<int64_t, 2>& u,
+                       const std::array<int64_t, 2>& v) {
+        return sign128(__int128(u[0] - o[0]) * (v[1] - o[1]) - __int128(u[1] - o[1]) * (v[0] - o[0]));
+      };
+      const int o1 = orient(a.p, a.q, b.p), o2 = orient(a.p, a.q, b.q);
+      const int o3 = orient(b.p, b.q, a.p), o4 = orient(b.p, b.q, a.q);
+      return o1 * o2 < 0 && o3 * o4 < 0;
+    };
+    for (size_t h = 0; h < hits.size(); ++h) {
+      const Hit& hit = hits[h];
+      if (legs[hit.i].empty() || legs[hit.j].empty()) continue;
+      const int64_t ySj = hit.jLeftOfI ? hit.lj : -hit.lj;
+      std::vector<Tri> onI, onJ;
+      // Only triangles whose leg on the isoline reaches the intersection can cross there.
+      auto legLength = [&](int k, int isoId) {
+        return candidates[k].base == isoId ? candidates[k].lBase : candidates[k].lHeight;
+      };
+      for (int k : legs[hit.i])
+        if (legLength(k, hit.i) >= hit.li) onI.push_back(triangleOn(k, hit.i, true, hit.li, ySj));
+      for (int k : legs[hit.j])
+        if (legLength(k, hit.j) >= hit.lj) onJ.push_back(triangleOn(k, hit.j, false, hit.li, ySj));
+      for (const Tri& a : onI)
+        for (const Tri& b : onJ) {
+          const int ea = candidateEdgeId[a.edge], eb = candidateEdgeId[b.edge];
+          if (ea == eb || a.baseAlongX != b.baseAlongX) continue;
+          if (properCross(a, b)) conflicts.insert(std::minmax(ea, eb));
+        }
+      if ((h & 1023) == 0) context.checkCancelled();
+    }
+  }
+  for (const auto& [a, b] : conflicts) result.graph.conflicts.push_back({a, b});
+  result.conflictsTimeS = std::chrono::duration<double>(std::chrono::steady_clock::now() - conflictStart).count();
+
+  // Statistics and traces.
+  double totalLength = 0;
+  for (const Isoline& iso : isolines) {
+    SeparatrixTrace trace;
+    trace.port = iso.port;
+    trace.stop = iso.stop;
+    trace.length = double(iso.progress) / unit;
+    trace.polyline = iso.polyline;
+    totalLength += trace.length;
+    switch (iso.stop) {
+      case IsolineStop::Spiral: ++result.stoppedBySpiral; break;
+      case IsolineStop::Lmax: ++result.stoppedByLmax; break;
+      case IsolineStop::Boundary: ++result.stoppedAtBoundary; break;
+      case IsolineStop::Singularity: ++result.stoppedAtSingularity; break;
+      default: break;
+    }
+    result.traces.push_back(std::move(trace));
+  }
+  result.averageSeparatrixLength = isolines.empty() ? 0.0 : totalLength / double(isolines.size());
+  result.intersections = hits.size();
+  for (const auto& e : result.graph.edges) result.fixedEdges += e.fixed;
+  return result;
+}
+
+}  // namespace quadmatch

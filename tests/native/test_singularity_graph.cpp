@@ -1,0 +1,125 @@
+#include <gtest/gtest.h>
+
+#include "quadmatch/intake.h"
+#include "quadmatch/singularity_graph.h"
+#include "quadmatch/shapes.h"
+#include "test_helpers.h"
+
+using namespace quadmatch;
+
+namespace {
+
+struct GraphRun {
+  SurfaceMesh surface;
+  Features features;
+  CrossField field;
+  Parameterization param;
+  PortSet ports;
+  SingularityGraph graph;
+};
+
+GraphRun build(const Shape& shape, bool sharp = true, GraphOptions options = {}) {
+  GraphRun r;
+  r.surface = intakeMesh(shape.arrays);
+  r.features = detectFeatures(r.surface.mesh, sharp ? sharpEdgesToMeshEdges(r.surface, shape.sharpEdges) : std::vector<int>{}, {});
+  const FaceFrames frames = computeFaceFrames(r.surface.mesh);
+  r.field = computeCrossField(r.surface.mesh, frames, r.features, {}, Context{});
+  r.param = computeParameterization(r.surface.mesh, frames, r.features, r.field, {}, Context{});
+  r.ports = computePorts(r.surface.mesh, r.field, r.param);
+  options.diagonal = r.surface.info.bboxDiagonal;
+  r.graph = buildSingularityGraph(r.surface.mesh, r.features, r.param, r.ports, options, Context{});
+  return r;
+}
+
+ShapeOptions res(int n, bool randomDiagonals = false) {
+  ShapeOptions o;
+  o.resolution = n;
+  o.randomDiagonals = randomDiagonals;
+  return o;
+}
+
+}  // namespace
+
+TEST(SingularityGraphSuite, CubeHasItsTwelveFixedEdges) {
+  GraphRun r = build(makeCube(res(4, true)));
+  const auto& g = r.graph.graph;
+  ASSERT_EQ(g.edges.size(), 12u);
+  EXPECT_EQ(r.graph.fixedEdges, 12u);
+  EXPECT_EQ(r.graph.stoppedAtSingularity, 24u);
+  const double edgeLength = 1.0 / r.param.h;
+  for (const auto& e : g.edges) {
+    EXPECT_NEAR(e.lBase, edgeLength, 1e-6);
+    EXPECT_EQ(e.lHeight, 0.0);
+    EXPECT_NE(g.ports[e.u].vertex, g.ports[e.v].vertex);
+  }
+  MatchingResult m = solveMatching(g, {}, Context{});
+  EXPECT_EQ(m.status, MatchingStatus::Optimal);
+  EXPECT_EQ(m.chosen.size(), 12u);
+}
+
+TEST(SingularityGraphSuite, FlatSquareIsolinesRunAlongTheBoundary) {
+  // A grid-aligned square: every isoline runs exactly along boundary edges and reaches the next
+  // corner with exactly the side length.
+  GraphRun r = build(makeSquare(res(6, true)));
+  ASSERT_EQ(r.graph.graph.edges.size(), 4u);
+  for (const auto& trace : r.graph.traces) {
+    EXPECT_EQ(trace.stop, IsolineStop::Singularity);
+    EXPECT_NEAR(trace.length, 1.0 / r.param.h, 1e-6);
+  }
+  EXPECT_EQ(r.graph.fixedEdges, 4u);
+}
+
+TEST(SingularityGraphSuite, LShapeUsesVirtualPortsForTheConcaveCorner) {
+  GraphRun r = build(makeLShape(res(4)));
+  EXPECT_EQ(r.graph.virtualPorts, 2u);
+  MatchingResult m = solveMatching(r.graph.graph, {}, Context{});
+  EXPECT_EQ(m.status, MatchingStatus::Optimal);
+  EXPECT_EQ(checkMatching(r.graph.graph, m.chosen), "");
+}
+
+TEST(SingularityGraphSuite, EveryPortHasAnEdgeAndMatchingIsFeasible) {
+  for (const auto& [name, shape] : std::vector<std::pair<std::string, Shape>>{
+           {"sphere", makeSphere(res(8))}, {"frame", makeFrame(res(3))}, {"cube", makeCube(res(3))}}) {
+    GraphRun r = build(shape, name != "sphere");
+    std::vector<int> degree(r.graph.graph.ports.size(), 0);
+    for (const auto& e : r.graph.graph.edges) {
+      ++degree[e.u];
+      ++degree[e.v];
+    }
+    for (size_t p = 0; p < r.ports.ports.size(); ++p) EXPECT_GT(degree[p], 0) << name << " port " << p;
+    MatchingResult m = solveMatching(r.graph.graph, {}, Context{});
+    EXPECT_EQ(m.status, MatchingStatus::Optimal) << name << ": " << m.message;
+    EXPECT_EQ(checkMatching(r.graph.graph, m.chosen), "") << name;
+  }
+}
+
+TEST(SingularityGraphSuite, SpiralRuleStopsIsolinesBeforeLmax) {
+  // On a torus the forced vertex's isolines never close for generic translations.
+  Shape torus = makeTorus(2.0, 0.7, res(8));
+  GraphOptions spiral;
+  spiral.rho = 10;
+  GraphRun r = build(torus, false, spiral);
+  EXPECT_EQ(r.graph.stoppedByLmax, 0u);
+  EXPECT_EQ(r.graph.stoppedBySpiral, 4u);
+  GraphOptions unlimited;
+  unlimited.rho = 0;  // off
+  GraphRun s = build(torus, false, unlimited);
+  EXPECT_EQ(s.graph.stoppedByLmax, 4u);
+  for (const auto& t : s.graph.traces) EXPECT_GE(t.length, 3.0 * s.surface.info.bboxDiagonal / s.param.h - 1.0);
+}
+
+TEST(SingularityGraphSuite, SharedMeshesWhenPresent) {
+  const std::string path = sharedMesh("rockerarm_2500.obj");
+  if (path.empty()) GTEST_SKIP() << "../shared/meshes not present";
+  Shape shape;
+  shape.arrays = readMeshFile(path);
+  GraphRun r = build(shape);
+  std::vector<int> degree(r.graph.graph.ports.size(), 0);
+  for (const auto& e : r.graph.graph.edges) {
+    ++degree[e.u];
+    ++degree[e.v];
+  }
+  for (size_t p = 0; p < r.ports.ports.size(); ++p) EXPECT_GT(degree[p], 0) << "port " << p;
+  MatchingResult m = solveMatching(r.graph.graph, {}, Context{});
+  EXPECT_EQ(m.status, MatchingStatus::Optimal) << m.message;
+}
