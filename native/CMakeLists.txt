@@ -8,6 +8,7 @@ add_library(quadmatch_core STATIC
   src/parameterization.cpp
   src/ports.cpp
   src/singularity_graph.cpp
+  src/separatrices.cpp
   src/matching.cpp
   src/matching_cbc.cpp
   src/pipeline.cpp

@@ -83,7 +83,11 @@ print("QuadMatch demo:", result)
 print(f"  mesh: {stats['input']['faces']} faces, genus {stats['input']['genus']}, "
       f"{field.get('feature_edges', 0)} feature edges")
 print(f"  singularities: {field.get('count')} (index sum x4 = {field.get('index_sum4')})")
+if stats.get("graph"):
+    g, m = stats["graph"], stats["matching"]
+    print(f"  graph: {g['ports']} ports, {g['edges']} candidate separatrices, {g['conflicts']} conflicts")
+    print(f"  matching: {m['status']}, {m['chosen_edges']} separatrices chosen, objective {m['objective']:.1f}")
 if stats.get("not_implemented"):
-    print(f"  NOT IMPLEMENTED YET: stage '{stats['not_implemented']}' and after; the picture shows the "
-          "singularities of the cross field, not a layout")
+    print(f"  NOT IMPLEMENTED YET: stage '{stats['not_implemented']}'; the picture shows the singularities "
+          "and the chosen separatrices (curve object), the mesh itself is not split yet")
 print(f"  wrote {out_dir}/demo.png, demo.blend, demo.obj, stats.json")

@@ -6,7 +6,7 @@ import time
 
 import bpy
 
-from . import mesh_io, native
+from . import apply_result, mesh_io, native
 from .core.job import LayoutJob
 
 
@@ -16,6 +16,10 @@ def _summary(stats):
     if field:
         lines.append(f"Singularities: {field['count']} (index sum x4 = {field['index_sum4']})")
         lines.append(f"Feature edges: {field['feature_edges']}")
+    if stats.get("graph"):
+        lines.append(f"Graph: {stats['graph']['edges']} edges, {stats['graph']['conflicts']} conflicts")
+    if stats.get("matching"):
+        lines.append(f"Matching: {stats['matching']['status']}, {stats['matching']['chosen_edges']} separatrices")
     for name, seconds in stats.get("timings_s", {}).items():
         lines.append(f"{name}: {seconds:.3f} s")
     return "\n".join(lines)
@@ -129,9 +133,14 @@ class QUADMATCH_OT_layout(bpy.types.Operator):
         last.summary = _summary(stats)
         last.singularities = stats.get("field", {}).get("count", -1)
         last.seconds = time.perf_counter() - self._started
+        curves = stats.pop("curves", None)
         last.stats_json = json.dumps(stats)
+        layout = apply_result.show_layout_curves(context.active_object, curves)
         missing = stats.get("not_implemented")
-        if missing:
+        if missing and layout is not None:
+            self.report({"WARNING"}, f"QuadMatch: {len(curves)} layout curves in '{layout.name}'; stage '{missing}' is "
+                                     "not implemented yet, so the mesh itself is unchanged")
+        elif missing:
             self.report({"WARNING"}, f"QuadMatch: computed up to '{stats['completed_stage']}'; stage '{missing}' is "
                                      "not implemented yet, so the mesh is unchanged")
         else:

@@ -42,7 +42,7 @@ void printInfo(const qm::MeshInfo& info, bool asJson) {
 }
 
 struct LayoutArgs {
-  std::string mesh, output, stats, sharpEdgesFile, stopAfter = "layout", fieldOut, uvOut, graphOut, separatricesOut;
+  std::string mesh, output, stats, sharpEdgesFile, stopAfter = "layout", fieldOut, uvOut, graphOut, separatricesOut, curvesOut;
 };
 
 int runLayoutCommand(const LayoutArgs& args, qm::LayoutOptions options) {
@@ -68,6 +68,7 @@ int runLayoutCommand(const LayoutArgs& args, qm::LayoutOptions options) {
   if (!args.fieldOut.empty() && result.field) qm::writeFieldObj(surface.mesh, *result.field, args.fieldOut);
   if (!args.graphOut.empty() && result.graph) writeJson(qm::graphToJson(result.graph->graph), args.graphOut);
   if (!args.separatricesOut.empty() && result.graph) qm::writeSeparatricesObj(*result.graph, args.separatricesOut);
+  if (!args.curvesOut.empty() && result.separatrices) qm::writeCurvesObj(*result.separatrices, args.curvesOut);
   if (!args.uvOut.empty() && result.parameterization)
     qm::writeParameterizationObj(surface.mesh, *result.parameterization, args.uvOut);
   if (code == 3) {
@@ -128,6 +129,7 @@ int main(int argc, char** argv) {
   layout->add_option("--uv-out", args.uvOut, "write the mesh with the parameterization as vt (OBJ)");
   layout->add_option("--graph-out", args.graphOut, "write the graph G with its conflicts (quadmatch-graph-1 JSON)");
   layout->add_option("--separatrices-out", args.separatricesOut, "write the open separatrices as OBJ polylines");
+  layout->add_option("--curves", args.curvesOut, "write the layout curves (chosen separatrices) as OBJ polylines");
 
   std::string graphPath, solveStats;
   qm::MatchingOptions matchingOptions;

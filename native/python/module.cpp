@@ -19,6 +19,8 @@ namespace qm = quadmatch;
 
 namespace {
 
+using Vec3Array = std::vector<std::array<double, 3>>;
+
 /// Set from any thread; the native stages poll it.
 struct CancelToken {
   std::atomic<bool> flag{false};
@@ -211,6 +213,7 @@ PYBIND11_MODULE(_native, m) {
           };
         }
         nlohmann::json stats;
+        std::vector<std::vector<Vec3Array>> curves(1);
         {
           py::gil_scoped_release release;
           auto start = std::chrono::steady_clock::now();
@@ -225,12 +228,31 @@ PYBIND11_MODULE(_native, m) {
             // Reported in the stats ("not_implemented"), so that callers keep what was computed.
           }
           stats = qm::layoutStats(surface, result);
+          if (result.separatrices)
+            for (const auto& curve : result.separatrices->curves) {
+              Vec3Array points;
+              for (const auto& p : curve.points) points.push_back({p[0], p[1], p[2]});
+              curves[0].push_back(std::move(points));
+            }
         }
-        return jsonToPython(stats);
+        py::dict out = jsonToPython(stats);
+        if (!curves[0].empty()) {
+          py::list list;
+          for (const auto& points : curves[0]) {
+            py::array_t<double> a({py::ssize_t(points.size()), py::ssize_t(3)});
+            auto m = a.mutable_unchecked<2>();
+            for (size_t i = 0; i < points.size(); ++i)
+              for (int c = 0; c < 3; ++c) m(py::ssize_t(i), c) = points[i][c];
+            list.append(a);
+          }
+          out["curves"] = list;  // layout curves on the surface, in the input's coordinates
+        }
+        return out;
       },
       py::arg("vertices"), py::arg("faces"), py::arg("sharp_edges") = py::none(), py::arg("options") = py::dict(),
       py::arg("progress") = py::none(), py::arg("cancel") = nullptr,
-      "Run the pipeline. Returns the stats dict; when a stage is not implemented yet, the dict has "
+      "Run the pipeline. Returns the stats dict (plus 'curves': a list of (N,3) arrays, the chosen "
+      "separatrices, once they exist); when a stage is not implemented yet, the dict has "
       "'not_implemented' and 'completed_stage'. Raises InputError (a ValueError) for bad input and "
       "CancelledError when the token is cancelled.");
 

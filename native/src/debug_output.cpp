@@ -70,6 +70,20 @@ void writeSeparatricesObj(const SingularityGraph& graph, const std::string& path
   }
 }
 
+void writeCurvesObj(const SeparatrixGeometry& geometry, const std::string& path) {
+  std::ofstream out(path);
+  if (!out) throw InputError("cannot write '" + path + "'");
+  out << "# QuadMatch layout curves: the chosen separatrices\n";
+  size_t next = 1;
+  for (const auto& curve : geometry.curves) {
+    if (curve.points.size() < 2) continue;
+    out << "o separatrix_" << curve.edge << "\n";
+    for (const Vec3& p : curve.points) out << "v " << p[0] << " " << p[1] << " " << p[2] << "\n";
+    for (size_t k = 0; k + 1 < curve.points.size(); ++k) out << "l " << next + k << " " << next + k + 1 << "\n";
+    next += curve.points.size();
+  }
+}
+
 void writeShape(const Shape& shape, const std::string& objPath, const std::string& sharpPath) {
   std::ofstream out(objPath);
   if (!out) throw InputError("cannot write '" + objPath + "'");

@@ -110,7 +110,14 @@ void runLayout(const SurfaceMesh& surface, const std::vector<int>& sharpEdges, c
   context.report("matching", 0.8);
   if (options.stopAfter == Stage::Matching) return;
 
-  result.notImplemented = stageName(Stage::Layout);
+  // Layout, first part: the geometry of the chosen separatrices. The arrangement, the patches and
+  // the per-patch UVs do not exist yet.
+  Stopwatch layoutClock;
+  if (!result.matching->chosen.empty())
+    result.separatrices = traceChosenSeparatrices(surface.mesh, *result.parameterization, *result.ports,
+                                                  *result.graph, result.matching->chosen);
+  result.timings.emplace_back("separatrices", layoutClock.seconds());
+  result.notImplemented = "layout (arrangement, patches, per-patch UVs)";
   throw NotImplementedError("stage " + result.notImplemented + " not implemented yet");
 }
 
@@ -194,6 +201,12 @@ nlohmann::json layoutStats(const SurfaceMesh& surface, const LayoutResult& resul
                       {"conflicts_time_s", g.conflictsTimeS}};
   }
   if (result.matching) stats["matching"] = matchingStats(*result.matching);
+  if (result.separatrices)
+    stats["layout"] = {{"curves", result.separatrices->curves.size()},
+                       {"rejected_separatrices", result.separatrices->rejected.size()},
+                       {"patches", nullptr},
+                       {"valid", nullptr},
+                       {"time_s", timings.value("separatrices", 0.0)}};
   timings["total"] = total;
   stats["timings_s"] = timings;
   stats["peak_memory_mb"] = peakMemoryMb();

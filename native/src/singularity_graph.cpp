@@ -60,7 +60,9 @@ struct Isoline {
   int64_t progress = 0;  ///< at the entry point
   IsolineStop stop = IsolineStop::Running;
   bool onFeature = true;
+  Transition chart;  ///< start chart -> chart of `face`
   std::vector<Vec3> polyline;
+  std::vector<TraceStep> steps;
 };
 
 struct Segment {
@@ -179,6 +181,7 @@ SingularityGraph buildSingularityGraph(const TriMesh& mesh, const Features& feat
     }
     if ((steps & 4095) == 0) context.checkCancelled();
     const FaceHandle f(iso.face);
+    iso.steps.push_back({iso.face, iso.chart, iso.progress});
     HalfedgeHandle hs[3];
     hs[0] = mesh.halfedge_handle(f);
     hs[1] = mesh.next_halfedge_handle(hs[0]);
@@ -356,6 +359,7 @@ SingularityGraph buildSingularityGraph(const TriMesh& mesh, const Features& feat
       continue;
     }
     iso.line.transform(param.transition[exitHalfedge.idx()]);
+    iso.chart = param.transition[exitHalfedge.idx()].compose(iso.chart);
     iso.face = mesh.face_handle(across).idx();
     iso.entry = across;
     heap.push({iso.progress, id});
@@ -419,7 +423,7 @@ SingularityGraph buildSingularityGraph(const TriMesh& mesh, const Features& feat
   // Assemble the matching graph: closed/virtual edges, then the candidates; duplicates merged by port pair.
   std::map<std::pair<int, int>, int> edgeByPorts;
   std::vector<int> candidateEdgeId(candidates.size(), -1);
-  auto addEdge = [&](int u, int v, int64_t lb, int64_t lh, bool fixed) {
+  auto addEdge = [&](int u, int v, int64_t lb, int64_t lh, bool fixed, const EdgeOrigin& origin) {
     auto key = std::minmax(u, v);
     auto it = edgeByPorts.find({key.first, key.second});
     if (it != edgeByPorts.end() && !result.graph.ports[v].isVirtual) {
@@ -429,6 +433,7 @@ SingularityGraph buildSingularityGraph(const TriMesh& mesh, const Features& feat
       if (w + 5 * h < existing.lBase + 5 * existing.lHeight) {
         existing.lBase = w;
         existing.lHeight = h;
+        result.origins[it->second] = origin;
       }
       return it->second;
     }
@@ -439,6 +444,7 @@ SingularityGraph buildSingularityGraph(const TriMesh& mesh, const Features& feat
     e.lHeight = double(lh) / unit;
     e.fixed = fixed;
     result.graph.edges.push_back(e);
+    result.origins.push_back(origin);
     edgeByPorts[{key.first, key.second}] = int(result.graph.edges.size()) - 1;
     return int(result.graph.edges.size()) - 1;
   };
@@ -456,11 +462,22 @@ SingularityGraph buildSingularityGraph(const TriMesh& mesh, const Features& feat
       to = int(result.graph.ports.size()) - 1;
       ++result.virtualPorts;
     }
-    addEdge(from, to, closedEdges[k].lBase, 0, fixed);
+    EdgeOrigin origin;
+    origin.kind = result.graph.ports[to].isVirtual ? EdgeOrigin::Virtual : EdgeOrigin::Closed;
+    origin.baseIsoline = closedEdges[k].base;
+    origin.lBase = closedEdges[k].lBase;
+    addEdge(from, to, closedEdges[k].lBase, 0, fixed, origin);
   }
-  for (size_t k = 0; k < candidates.size(); ++k)
+  for (size_t k = 0; k < candidates.size(); ++k) {
+    EdgeOrigin origin;
+    origin.kind = EdgeOrigin::Triangle;
+    origin.baseIsoline = candidates[k].base;
+    origin.lBase = candidates[k].lBase;
+    origin.lHeight = candidates[k].lHeight;
+    origin.farLeftOfBase = candidates[k].farLeftOfBase;
     candidateEdgeId[k] = addEdge(candidatePorts[k][0], candidatePorts[k][1], candidates[k].lBase,
-                                 candidates[k].lHeight, false);
+                                 candidates[k].lHeight, false, origin);
+  }
 
   // Conflicts: twins, and illegal crossings (Algorithm 1): at every intersection that produced an
   // edge, lay the triangles of the edges with a leg on either isoline into the local frame and mark
@@ -548,6 +565,7 @@ SingularityGraph buildSingularityGraph(const TriMesh& mesh, const Features& feat
     trace.stop = iso.stop;
     trace.length = double(iso.progress) / unit;
     trace.polyline = iso.polyline;
+    trace.steps = iso.steps;
     totalLength += trace.length;
     switch (iso.stop) {
       case IsolineStop::Spiral: ++result.stoppedBySpiral; break;

@@ -81,6 +81,14 @@ class AddonTests(unittest.TestCase):
         self.assertEqual(field["count"], 8)
         self.assertTrue(all(s["valence"] == 3 for s in field["singularities"]))
         self.assertEqual(field["sharp_edges"], 48)
+        # The chosen separatrices come back as a curve object on the mesh: the 12 cube edges.
+        layout = bpy.data.objects.get(obj.name + "_QuadLayout")
+        self.assertIsNotNone(layout)
+        self.assertEqual(len(layout.data.splines), 12)
+        self.assertEqual(layout.parent, obj)
+        # Running again replaces it instead of adding another.
+        self.assertEqual(run_operator(), {"FINISHED"})
+        self.assertEqual(sum(o.name.startswith(obj.name + "_QuadLayout") for o in bpy.data.objects), 1)
 
     def test_suzanne_triangulated_is_reported_and_unchanged(self):
         import bmesh

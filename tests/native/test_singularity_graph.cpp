@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 
 #include "quadmatch/intake.h"
+#include "quadmatch/separatrices.h"
 #include "quadmatch/singularity_graph.h"
 #include "quadmatch/shapes.h"
 #include "test_helpers.h"
@@ -122,4 +123,27 @@ TEST(SingularityGraphSuite, SharedMeshesWhenPresent) {
   for (size_t p = 0; p < r.ports.ports.size(); ++p) EXPECT_GT(degree[p], 0) << "port " << p;
   MatchingResult m = solveMatching(r.graph.graph, {}, Context{});
   EXPECT_EQ(m.status, MatchingStatus::Optimal) << m.message;
+}
+
+TEST(SingularityGraphSuite, ChosenSeparatricesJoinTheirSingularities) {
+  for (const auto& [name, shape] : std::vector<std::pair<std::string, Shape>>{
+           {"sphere", makeSphere(res(8))}, {"lshape", makeLShape(res(4))}, {"cube", makeCube(res(3, true))},
+           {"frame", makeFrame(res(3))}}) {
+    GraphRun r = build(shape, name != "sphere");
+    MatchingResult m = solveMatching(r.graph.graph, {}, Context{});
+    ASSERT_EQ(m.status, MatchingStatus::Optimal) << name;
+    SeparatrixGeometry geometry = traceChosenSeparatrices(r.surface.mesh, r.param, r.ports, r.graph, m.chosen);
+    EXPECT_EQ(geometry.curves.size() + geometry.rejected.size(), m.chosen.size()) << name;
+    EXPECT_LE(geometry.rejected.size(), m.chosen.size() / 8) << name;
+    for (const auto& curve : geometry.curves) {
+      const auto& e = r.graph.graph.edges[curve.edge];
+      ASSERT_GE(curve.points.size(), 2u);
+      const Vec3 a = r.surface.mesh.point(OpenMesh::VertexHandle(r.graph.graph.ports[e.u].vertex));
+      EXPECT_LT((curve.points.front() - a).norm(), 1e-12) << name << " edge " << curve.edge;
+      if (!r.graph.graph.ports[e.v].isVirtual) {
+        const Vec3 b = r.surface.mesh.point(OpenMesh::VertexHandle(r.graph.graph.ports[e.v].vertex));
+        EXPECT_LT((curve.points.back() - b).norm(), 1e-12) << name << " edge " << curve.edge;
+      }
+    }
+  }
 }

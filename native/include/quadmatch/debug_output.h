@@ -4,6 +4,7 @@
 
 #include "quadmatch/cross_field.h"
 #include "quadmatch/parameterization.h"
+#include "quadmatch/separatrices.h"
 #include "quadmatch/shapes.h"
 #include "quadmatch/singularity_graph.h"
 
@@ -20,6 +21,9 @@ void writeParameterizationObj(const TriMesh& mesh, const Parameterization& param
 
 /// Open separatrices as OBJ polylines ("l"), one object per port.
 void writeSeparatricesObj(const SingularityGraph& graph, const std::string& path);
+
+/// Layout curves (chosen separatrices) as OBJ polylines, one object per curve.
+void writeCurvesObj(const SeparatrixGeometry& geometry, const std::string& path);
 
 /// Polygon arrays as OBJ; the shape's sharp edges (if any) as two-index lines in `sharpPath`.
 void writeShape(const Shape& shape, const std::string& objPath, const std::string& sharpPath);

@@ -19,15 +19,32 @@ struct GraphOptions {
 
 enum class IsolineStop { Running, Boundary, Singularity, Spiral, Lmax, Guard };
 
+/// One face crossed by an isoline: chart maps the start face's chart into this face's chart.
+struct TraceStep {
+  int face = -1;
+  Transition chart;
+  int64_t progressIn = 0;  ///< grid steps at the entry point
+};
+
 struct SeparatrixTrace {
   int port = -1;
+  std::vector<TraceStep> steps;
   IsolineStop stop = IsolineStop::Running;
   double length = 0.0;                 ///< parametric units
   std::vector<Vec3> polyline;          ///< 3D points (for pictures)
 };
 
+/// How a graph edge was found, so that its geometry can be rebuilt (stage 5).
+struct EdgeOrigin {
+  enum Kind { Closed, Virtual, Triangle } kind = Closed;
+  int baseIsoline = -1;       ///< = port id of the base isoline
+  int64_t lBase = 0, lHeight = 0;  ///< grid steps
+  bool farLeftOfBase = false;
+};
+
 struct SingularityGraph {
   MatchingGraph graph;                 ///< ports (real + virtual), candidate edges, conflicts
+  std::vector<EdgeOrigin> origins;     ///< per graph edge
   std::vector<SeparatrixTrace> traces; ///< one per real port
   size_t virtualPorts = 0, fixedEdges = 0, intersections = 0;
   size_t stoppedBySpiral = 0, stoppedByLmax = 0, stoppedAtBoundary = 0, stoppedAtSingularity = 0;

@@ -1,0 +1,25 @@
+// Stage 5a: the geometry of the chosen separatrices. Closed separatrices and boundary edges are the
+// traced isolines themselves; a triangle edge is the straight line in parameter space between its two
+// singularities (the parametric geodesic homotopic to base + height), traced exactly across faces
+// and charts. An edge whose straight line meets another singularity or the boundary is rejected.
+#pragma once
+#include <vector>
+
+#include "quadmatch/singularity_graph.h"
+
+namespace quadmatch {
+
+struct LayoutCurve {
+  int edge = -1;                ///< graph edge id
+  std::vector<Vec3> points;     ///< on the surface
+};
+
+struct SeparatrixGeometry {
+  std::vector<LayoutCurve> curves;
+  std::vector<int> rejected;    ///< graph edges whose straight line could not be traced
+};
+
+SeparatrixGeometry traceChosenSeparatrices(const TriMesh& mesh, const Parameterization& param, const PortSet& ports,
+                                           const SingularityGraph& graph, const std::vector<int>& chosen);
+
+}  // namespace quadmatch

@@ -1,0 +1,202 @@
+#include "quadmatch/separatrices.h"
+
+#include <algorithm>
+
+namespace quadmatch {
+namespace {
+
+using OpenMesh::HalfedgeHandle;
+using OpenMesh::VertexHandle;
+
+const GridUV kAxes[4] = {{1, 0}, {0, 1}, {-1, 0}, {0, -1}};
+
+int sign128(__int128 x) { return x > 0 ? 1 : (x < 0 ? -1 : 0); }
+GridUV sub(const GridUV& a, const GridUV& b) { return {a[0] - b[0], a[1] - b[1]}; }
+__int128 cross2(const GridUV& a, const GridUV& b) { return __int128(a[0]) * b[1] - __int128(a[1]) * b[0]; }
+__int128 dot2(const GridUV& a, const GridUV& b) { return __int128(a[0]) * b[0] + __int128(a[1]) * b[1]; }
+
+/// Straight line P -> T in parameter space, walked face by face.
+class StraightTracer {
+ public:
+  StraightTracer(const TriMesh& mesh, const Parameterization& param, const std::vector<char>& singular)
+      : mesh_(mesh), param_(param), singular_(singular) {}
+
+  /// Starts at vertex `from` (whose uv in the chart of corner `corner` is P) towards T (same chart).
+  bool trace(HalfedgeHandle corner, GridUV target, int targetVertex, std::vector<Vec3>& points) {
+    points.push_back(mesh_.point(mesh_.to_vertex_handle(corner)));
+    GridUV T = target;
+    if (!pivot(corner, T)) return false;
+    for (int guard = 0; guard < int(mesh_.n_faces()) * 4 + 100; ++guard) {
+      // In face(corner_), starting at its corner vertex P = cornerUV[corner_], leave through the
+      // opposite edge or through the entry edge's successor.
+      const HalfedgeHandle h0 = mesh_.halfedge_handle(mesh_.face_handle(corner_));
+      HalfedgeHandle hs[3] = {h0, mesh_.next_halfedge_handle(h0), mesh_.next_halfedge_handle(mesh_.next_halfedge_handle(h0))};
+      GridUV q[3];
+      int o[3];
+      for (int i = 0; i < 3; ++i) {
+        q[i] = param_.cornerUV[hs[i].idx()];
+        o[i] = sign128(orient2d(P_, T_, q[i]));
+      }
+      // Exit: the edge (i-1 -> i) whose endpoints are on opposite sides, ahead of P, and not the entry.
+      int exit = -1;
+      for (int i = 0; i < 3; ++i) {
+        const int a = (i + 2) % 3;
+        if (hs[i] == entry_) continue;
+        if (onVertexOnly_ >= 0 && (mesh_.to_vertex_handle(hs[i]).idx() == onVertexOnly_ ||
+                                   mesh_.to_vertex_handle(hs[a]).idx() == onVertexOnly_))
+          continue;  // at a pivot vertex: leave through the opposite edge
+        if (o[a] * o[i] < 0 || (o[a] == 0) != (o[i] == 0)) exit = i;
+      }
+      if (exit < 0) return false;
+      const int a = (exit + 2) % 3, b = exit;
+      // Through a vertex exactly?
+      for (int c : {a, b})
+        if (o[c] == 0) {
+          const int v = mesh_.to_vertex_handle(hs[c]).idx();
+          if (dot2(sub(q[c], P_), sub(T_, P_)) <= 0) return false;
+          if (v == targetVertex && q[c] == T_) {
+            points.push_back(mesh_.point(VertexHandle(v)));
+            return true;
+          }
+          if (singular_[v]) return false;  // another singularity on the line: not singularity-free
+          points.push_back(mesh_.point(VertexHandle(v)));
+          if (!pivot(hs[c], T_)) return false;
+          goto next;
+        }
+      {
+        const __int128 oa = orient2d(P_, T_, q[a]), ob = orient2d(P_, T_, q[b]);
+        const double t = double(oa) / double(oa - ob);
+        const Vec3 pa = mesh_.point(mesh_.to_vertex_handle(hs[a])), pb = mesh_.point(mesh_.to_vertex_handle(hs[b]));
+        points.push_back(pa + (pb - pa) * t);
+        const HalfedgeHandle across = mesh_.opposite_halfedge_handle(hs[exit]);
+        if (mesh_.is_boundary(across)) return false;
+        const Transition& tr = param_.transition[hs[exit].idx()];
+        P_ = tr.apply(P_);
+        T_ = tr.apply(T_);
+        entry_ = across;
+        corner_ = mesh_.next_halfedge_handle(across);  // any corner of the new face
+        onVertexOnly_ = -1;
+      }
+    next:;
+    }
+    return false;
+  }
+
+ private:
+  /// At the vertex of `corner` (uv = cornerUV[corner] in its chart, T in the same chart): find the
+  /// face around the vertex whose corner sector contains T - P (half-open), and start there.
+  bool pivot(HalfedgeHandle corner, GridUV T) {
+    const VertexHandle v = mesh_.to_vertex_handle(corner);
+    HalfedgeHandle h = corner;
+    Transition chart;  // from corner's chart into h's chart
+    for (size_t guard = 0; guard < 256; ++guard) {
+      const GridUV p = param_.cornerUV[h.idx()];
+      const GridUV t = chart.apply(T);
+      const GridUV d = sub(t, p);
+      const GridUV right = sub(param_.cornerUV[mesh_.next_halfedge_handle(h).idx()], p);
+      const GridUV left = sub(param_.cornerUV[mesh_.prev_halfedge_handle(h).idx()], p);
+      const __int128 r = cross2(right, d), l = cross2(d, left);
+      if ((r > 0 && l > 0) || (r == 0 && dot2(d, right) > 0)) {
+        corner_ = h;
+        P_ = p;
+        T_ = t;
+        entry_ = HalfedgeHandle();
+        onVertexOnly_ = v.idx();
+        return true;
+      }
+      const HalfedgeHandle opp = mesh_.opposite_halfedge_handle(h);
+      if (mesh_.is_boundary(opp)) {
+        // Continue clockwise from the original corner instead.
+        return pivotClockwise(corner, T);
+      }
+      chart = param_.transition[h.idx()].compose(chart);
+      h = mesh_.prev_halfedge_handle(opp);
+      if (h == corner) return false;
+    }
+    return false;
+  }
+
+  bool pivotClockwise(HalfedgeHandle corner, GridUV T) {
+    const VertexHandle v = mesh_.to_vertex_handle(corner);
+    HalfedgeHandle h = corner;
+    Transition chart;
+    for (size_t guard = 0; guard < 256; ++guard) {
+      const HalfedgeHandle out = mesh_.next_halfedge_handle(h);
+      const HalfedgeHandle opp = mesh_.opposite_halfedge_handle(out);
+      if (mesh_.is_boundary(opp)) return false;
+      chart = param_.transition[out.idx()].compose(chart);
+      h = opp;
+      const GridUV p = param_.cornerUV[h.idx()];
+      const GridUV t = chart.apply(T);
+      const GridUV d = sub(t, p);
+      const GridUV right = sub(param_.cornerUV[mesh_.next_halfedge_handle(h).idx()], p);
+      const GridUV left = sub(param_.cornerUV[mesh_.prev_halfedge_handle(h).idx()], p);
+      const __int128 r = cross2(right, d), l = cross2(d, left);
+      if ((r > 0 && l > 0) || (r == 0 && dot2(d, right) > 0) || (l == 0 && dot2(d, left) > 0)) {
+        corner_ = h;
+        P_ = p;
+        T_ = t;
+        entry_ = HalfedgeHandle();
+        onVertexOnly_ = v.idx();
+        return true;
+      }
+    }
+    return false;
+  }
+
+  const TriMesh& mesh_;
+  const Parameterization& param_;
+  const std::vector<char>& singular_;
+  HalfedgeHandle corner_, entry_;
+  GridUV P_{0, 0}, T_{0, 0};
+  int onVertexOnly_ = -1;
+};
+
+}  // namespace
+
+SeparatrixGeometry traceChosenSeparatrices(const TriMesh& mesh, const Parameterization& param, const PortSet& ports,
+                                           const SingularityGraph& graph, const std::vector<int>& chosen) {
+  SeparatrixGeometry geometry;
+  std::vector<char> singular(mesh.n_vertices(), 0);
+  for (int v : ports.singularVertices) singular[v] = 1;
+  StraightTracer tracer(mesh, param, singular);
+  for (int e : chosen) {
+    const EdgeOrigin& origin = graph.origins[e];
+    LayoutCurve curve;
+    curve.edge = e;
+    const SeparatrixTrace& base = graph.traces[origin.baseIsoline];
+    if (origin.kind != EdgeOrigin::Triangle) {
+      curve.points = base.polyline;
+      geometry.curves.push_back(std::move(curve));
+      continue;
+    }
+    // The corner m of the triangle lies on the base isoline at progress lBase.
+    const TraceStep* step = nullptr;
+    for (const TraceStep& s : base.steps)
+      if (s.progressIn <= origin.lBase) step = &s;
+    const Port& port = ports.ports[origin.baseIsoline];
+    const MatchingGraph::Edge& edge = graph.graph.edges[e];
+    const int farPort = edge.u == origin.baseIsoline ? edge.v : edge.u;
+    const int farVertex = graph.graph.ports[farPort].vertex;
+    if (!step) {
+      geometry.rejected.push_back(e);
+      continue;
+    }
+    const GridUV start = param.cornerUV[port.halfedge];
+    const GridUV d = rotateQuarter(kAxes[port.direction], step->chart.rotation);
+    const GridUV startHere = step->chart.apply(start);
+    const GridUV left = rotateQuarter(d, 1);
+    const int64_t side = origin.farLeftOfBase ? 1 : -1;
+    const GridUV targetHere{startHere[0] + origin.lBase * d[0] + side * origin.lHeight * left[0],
+                            startHere[1] + origin.lBase * d[1] + side * origin.lHeight * left[1]};
+    const GridUV target = step->chart.inverse().apply(targetHere);
+    if (!tracer.trace(HalfedgeHandle(port.halfedge), target, farVertex, curve.points)) {
+      geometry.rejected.push_back(e);
+      continue;
+    }
+    geometry.curves.push_back(std::move(curve));
+  }
+  return geometry;
+}
+
+}  // namespace quadmatch
