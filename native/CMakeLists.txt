@@ -9,6 +9,7 @@ add_library(quadmatch_core STATIC
   src/ports.cpp
   src/singularity_graph.cpp
   src/separatrices.cpp
+  src/patch_layout.cpp
   src/matching.cpp
   src/matching_cbc.cpp
   src/pipeline.cpp

@@ -87,7 +87,11 @@ if stats.get("graph"):
     g, m = stats["graph"], stats["matching"]
     print(f"  graph: {g['ports']} ports, {g['edges']} candidate separatrices, {g['conflicts']} conflicts")
     print(f"  matching: {m['status']}, {m['chosen_edges']} separatrices chosen, objective {m['objective']:.1f}")
+if stats.get("layout"):
+    lay = stats["layout"]
+    print(f"  layout: {lay['patches']} patches, {'valid' if lay['valid'] else 'NOT valid'} "
+          f"({lay['non_quad_patches']} non-quad), corner-angle RSD {lay['rsd_angles_percent']:.1f}%")
 if stats.get("not_implemented"):
-    print(f"  NOT IMPLEMENTED YET: stage '{stats['not_implemented']}'; the picture shows the singularities "
-          "and the chosen separatrices (curve object), the mesh itself is not split yet")
+    print(f"  NOT IMPLEMENTED YET: '{stats['not_implemented']}'; the picture shows the singularities and the "
+          "layout curves (a curve object); the mesh in Blender is not split yet (the CLI's -o writes the split mesh)")
 print(f"  wrote {out_dir}/demo.png, demo.blend, demo.obj, stats.json")

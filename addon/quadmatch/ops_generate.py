@@ -20,6 +20,10 @@ def _summary(stats):
         lines.append(f"Graph: {stats['graph']['edges']} edges, {stats['graph']['conflicts']} conflicts")
     if stats.get("matching"):
         lines.append(f"Matching: {stats['matching']['status']}, {stats['matching']['chosen_edges']} separatrices")
+    if stats.get("layout"):
+        layout = stats["layout"]
+        lines.append(f"Patches: {layout['patches']} ({'valid' if layout['valid'] else 'NOT valid'}), "
+                     f"RSD {layout['rsd_angles_percent']:.1f}%")
     for name, seconds in stats.get("timings_s", {}).items():
         lines.append(f"{name}: {seconds:.3f} s")
     return "\n".join(lines)
@@ -138,8 +142,11 @@ class QUADMATCH_OT_layout(bpy.types.Operator):
         layout = apply_result.show_layout_curves(context.active_object, curves)
         missing = stats.get("not_implemented")
         if missing and layout is not None:
-            self.report({"WARNING"}, f"QuadMatch: {len(curves)} layout curves in '{layout.name}'; stage '{missing}' is "
-                                     "not implemented yet, so the mesh itself is unchanged")
+            patches = stats.get("layout", {})
+            quality = "valid" if patches.get("valid") else f"{patches.get('non_quad_patches')} non-quad"
+            self.report({"WARNING"}, f"QuadMatch: {len(curves)} layout curves in '{layout.name}', "
+                                     f"{patches.get('patches')} patches ({quality}); '{missing}' is not implemented "
+                                     "yet, so the mesh itself is unchanged")
         elif missing:
             self.report({"WARNING"}, f"QuadMatch: computed up to '{stats['completed_stage']}'; stage '{missing}' is "
                                      "not implemented yet, so the mesh is unchanged")

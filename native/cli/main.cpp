@@ -69,6 +69,7 @@ int runLayoutCommand(const LayoutArgs& args, qm::LayoutOptions options) {
   if (!args.graphOut.empty() && result.graph) writeJson(qm::graphToJson(result.graph->graph), args.graphOut);
   if (!args.separatricesOut.empty() && result.graph) qm::writeSeparatricesObj(*result.graph, args.separatricesOut);
   if (!args.curvesOut.empty() && result.separatrices) qm::writeCurvesObj(*result.separatrices, args.curvesOut);
+  if (!args.output.empty() && result.patches) qm::writeLayoutObj(*result.patches, args.output);
   if (!args.uvOut.empty() && result.parameterization)
     qm::writeParameterizationObj(surface.mesh, *result.parameterization, args.uvOut);
   if (code == 3) {
@@ -90,7 +91,9 @@ int runLayoutCommand(const LayoutArgs& args, qm::LayoutOptions options) {
   if (result.field)
     std::cout << "singularities: " << result.field->singularities.size()
               << " (index sum x4 = " << result.field->indexSum4 << ")\n";
-  if (!args.output.empty()) std::cerr << "note: -o is written once the layout stage exists\n";
+  if (result.patches)
+    std::cout << "layout: " << result.patches->patches << " patches, " << (result.patches->valid ? "valid" : "NOT valid")
+              << " (" << result.patches->nonQuadPatches << " non-quad)\n";
   return code;
 }
 

@@ -84,6 +84,28 @@ void writeCurvesObj(const SeparatrixGeometry& geometry, const std::string& path)
   }
 }
 
+void writeLayoutObj(const PatchLayout& layout, const std::string& path) {
+  std::ofstream out(path);
+  if (!out) throw InputError("cannot write '" + path + "'");
+  out.precision(12);
+  out << "# QuadMatch layout: " << layout.patches << " patches" << (layout.valid ? "" : " (NOT a valid quad layout)")
+      << "\n";
+  for (auto v : layout.mesh.vertices()) {
+    const Vec3 p = layout.mesh.point(v);
+    out << "v " << p[0] << " " << p[1] << " " << p[2] << "\n";
+  }
+  std::vector<std::vector<int>> byPatch(layout.patches);
+  for (auto f : layout.mesh.faces()) byPatch[layout.patchOfFace[f.idx()]].push_back(f.idx());
+  for (size_t p = 0; p < byPatch.size(); ++p) {
+    out << "g patch_" << p << "\n";
+    for (int f : byPatch[p]) {
+      out << "f";
+      for (auto v : layout.mesh.fv_range(OpenMesh::FaceHandle(f))) out << " " << v.idx() + 1;
+      out << "\n";
+    }
+  }
+}
+
 void writeShape(const Shape& shape, const std::string& objPath, const std::string& sharpPath) {
   std::ofstream out(objPath);
   if (!out) throw InputError("cannot write '" + objPath + "'");

@@ -34,6 +34,22 @@ FaceFrames computeFaceFrames(const TriMesh& mesh) {
   return frames;
 }
 
+SurfacePoint SurfacePoint::onHalfedge(const TriMesh& mesh, OpenMesh::HalfedgeHandle h, double t) {
+  // Points within 1e-6 (of the edge length) of an end are that vertex: the arrangement must not create slivers there.
+  if (t <= 1e-6) return atVertex(mesh.from_vertex_handle(h).idx());
+  if (t >= 1.0 - 1e-6) return atVertex(mesh.to_vertex_handle(h).idx());
+  const auto e = mesh.edge_handle(h);
+  const bool forward = mesh.halfedge_handle(e, 0) == h;
+  return {-1, e.idx(), forward ? t : 1.0 - t};
+}
+
+Vec3 SurfacePoint::position(const TriMesh& mesh) const {
+  if (vertex >= 0) return mesh.point(OpenMesh::VertexHandle(vertex));
+  const auto h = mesh.halfedge_handle(OpenMesh::EdgeHandle(edge), 0);
+  const Vec3 a = mesh.point(mesh.from_vertex_handle(h)), b = mesh.point(mesh.to_vertex_handle(h));
+  return a + (b - a) * t;
+}
+
 double cornerAngle(const TriMesh& mesh, OpenMesh::HalfedgeHandle h) {
   const Vec3 p = mesh.point(mesh.to_vertex_handle(h));
   const Vec3 a = mesh.point(mesh.from_vertex_handle(h)) - p;

@@ -87,7 +87,7 @@ BlossomResult blossomMatching(const MatchingGraph& graph, const std::vector<long
   std::vector<int> degree(nPorts, 0);
   for (size_t e = 0; e < graph.edges.size(); ++e) {
     const auto& edge = graph.edges[e];
-    if (edge.fixed || excluded[e] || covered[edge.u] || covered[edge.v]) continue;
+    if (edge.fixed || edge.forbidden || excluded[e] || covered[edge.u] || covered[edge.v]) continue;
     auto a = g.addEdge(original[edge.u], original[edge.v]);
     auto b = g.addEdge(mirror[edge.u], mirror[edge.v]);
     weight[a] = weight[b] = -intWeights[e];  // LEMON maximises
@@ -210,6 +210,8 @@ std::string checkMatching(const MatchingGraph& graph, const std::vector<int>& ch
   }
   for (size_t e = 0; e < graph.edges.size(); ++e)
     if (graph.edges[e].fixed && !isChosen[e]) return "fixed edge " + std::to_string(e) + " is not chosen";
+  for (size_t e = 0; e < graph.edges.size(); ++e)
+    if (graph.edges[e].forbidden && isChosen[e]) return "forbidden edge " + std::to_string(e) + " is chosen";
   for (auto [a, b] : graph.conflicts)
     if (isChosen[a] && isChosen[b])
       return "conflicting edges " + std::to_string(a) + " and " + std::to_string(b) + " are both chosen";
@@ -374,6 +376,7 @@ nlohmann::json graphToJson(const MatchingGraph& graph) {
   for (const auto& e : graph.edges) {
     nlohmann::json edge = {{"ports", {e.u, e.v}}, {"l_base", e.lBase}, {"l_height", e.lHeight}, {"fixed", e.fixed}};
     if (e.weight >= 0) edge["weight"] = e.weight;
+    if (e.forbidden) edge["forbidden"] = true;
     edges.push_back(edge);
   }
   for (const auto& c : graph.conflicts) conflicts.push_back({c[0], c[1]});
@@ -400,6 +403,7 @@ MatchingGraph graphFromJson(const nlohmann::json& json) {
       edge.lHeight = e.value("l_height", 0.0);
       edge.fixed = e.value("fixed", false);
       edge.weight = e.value("weight", -1.0);
+      edge.forbidden = e.value("forbidden", false);
       graph.edges.push_back(edge);
     }
     for (const auto& c : json.value("conflicts", nlohmann::json::array()))

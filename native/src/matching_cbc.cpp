@@ -79,8 +79,10 @@ IntegerProgramResult solveMatchingProgram(const MatchingGraph& graph, const std:
     rowUpper.push_back(1.0);
   }
   std::vector<double> colLower(nCols, 0.0), colUpper(nCols, 1.0);
-  for (int e = 0; e < nCols; ++e)
+  for (int e = 0; e < nCols; ++e) {
     if (graph.edges[e].fixed) colLower[e] = 1.0;
+    if (graph.edges[e].forbidden) colUpper[e] = 0.0;
+  }
 
   OsiClpSolverInterface solver;
   solver.messageHandler()->setLogLevel(0);

@@ -3,6 +3,7 @@
 #include <sys/resource.h>
 
 #include <chrono>
+#include <tuple>
 #include <cmath>
 #include <nlohmann/json.hpp>
 
@@ -101,23 +102,55 @@ void runLayout(const SurfaceMesh& surface, const std::vector<int>& sharpEdges, c
   context.report("graph", 0.6);
   if (options.stopAfter == Stage::Graph) return;
 
+  // Matching, then the geometry of the chosen separatrices; an edge whose straight line meets a
+  // singularity or the boundary is forbidden and the matching solved again (a few rounds).
   MatchingOptions matchingOptions;
   matchingOptions.alpha = options.alpha;
   matchingOptions.timeLimit = options.timeLimit;
-  result.matching = solveMatching(result.graph->graph, matchingOptions, context);
-  result.timings.emplace_back("matching", result.matching->timeS);
+  double matchingSeconds = 0.0, layoutSeconds = 0.0;
+  MatchingGraph graph = result.graph->graph;
+  // Each round's layout is built and the best one kept: valid first, then fewest non-quad patches,
+  // then fewest rejected separatrices.
+  auto score = [](const PatchLayout& p, const SeparatrixGeometry& g) {
+    return std::make_tuple(p.valid ? 0 : 1, p.nonQuadPatches + p.nonDiskPatches, g.rejected.size());
+  };
+  for (int round = 0; round < 6; ++round) {
+    matchingOptions.timeLimit = std::max(0.5, options.timeLimit - matchingSeconds);
+    MatchingResult solved = solveMatching(graph, matchingOptions, context);
+    matchingSeconds += solved.timeS;
+    if (round > 0 && solved.chosen.empty()) break;  // nothing better: keep the previous round
+    if (options.stopAfter == Stage::Matching || solved.chosen.empty()) {
+      result.matching = std::move(solved);
+      break;
+    }
+    Stopwatch traceClock;
+    SeparatrixGeometry curves = traceChosenSeparatrices(surface.mesh, *result.parameterization, *result.ports,
+                                                        *result.graph, solved.chosen);
+    PatchLayout patches = buildPatchLayout(surface.mesh, *result.parameterization, curves, context);
+    layoutSeconds += traceClock.seconds();
+    const bool better = !result.patches || score(patches, curves) < score(*result.patches, *result.separatrices);
+    const bool done = curves.rejected.empty();
+    for (int e : curves.rejected) graph.edges[e].forbidden = true;
+    if (better) {
+      result.matching = std::move(solved);
+      result.separatrices = std::move(curves);
+      result.patches = std::move(patches);
+    }
+    if (done || result.patches->valid) break;
+    ++result.matchingResolves;
+  }
+  result.timings.emplace_back("matching", matchingSeconds);
   result.completed = Stage::Matching;
   context.report("matching", 0.8);
   if (options.stopAfter == Stage::Matching) return;
 
-  // Layout, first part: the geometry of the chosen separatrices. The arrangement, the patches and
-  // the per-patch UVs do not exist yet.
+  // Layout: the separatrices' geometry, the split mesh, the patches and their validation (built with
+  // the matching above). The per-patch UVs do not exist yet.
   Stopwatch layoutClock;
-  if (!result.matching->chosen.empty())
-    result.separatrices = traceChosenSeparatrices(surface.mesh, *result.parameterization, *result.ports,
-                                                  *result.graph, result.matching->chosen);
-  result.timings.emplace_back("separatrices", layoutClock.seconds());
-  result.notImplemented = "layout (arrangement, patches, per-patch UVs)";
+  if (result.patches) result.completed = Stage::Layout;
+  result.timings.emplace_back("layout", layoutClock.seconds() + layoutSeconds);
+  context.report("layout", 0.95);
+  result.notImplemented = "per-patch UVs";
   throw NotImplementedError("stage " + result.notImplemented + " not implemented yet");
 }
 
@@ -200,13 +233,24 @@ nlohmann::json layoutStats(const SurfaceMesh& surface, const LayoutResult& resul
                       {"time_s", timings.value("graph", 0.0)},
                       {"conflicts_time_s", g.conflictsTimeS}};
   }
-  if (result.matching) stats["matching"] = matchingStats(*result.matching);
-  if (result.separatrices)
+  if (result.matching) {
+    stats["matching"] = matchingStats(*result.matching);
+    stats["matching"]["resolves_after_rejection"] = result.matchingResolves;
+  }
+  if (result.separatrices && result.patches) {
+    const PatchLayout& p = *result.patches;
     stats["layout"] = {{"curves", result.separatrices->curves.size()},
                        {"rejected_separatrices", result.separatrices->rejected.size()},
-                       {"patches", nullptr},
-                       {"valid", nullptr},
-                       {"time_s", timings.value("separatrices", 0.0)}};
+                       {"patches", p.patches},
+                       {"valid", p.valid},
+                       {"non_quad_patches", p.nonQuadPatches},
+                       {"non_disk_patches", p.nonDiskPatches},
+                       {"corners", p.corners},
+                       {"rsd_angles_percent", p.rsdAnglesPercent},
+                       {"uv_flipped", nullptr},
+                       {"split_mesh_faces", p.mesh.n_faces()},
+                       {"time_s", timings.value("layout", 0.0)}};
+  }
   timings["total"] = total;
   stats["timings_s"] = timings;
   stats["peak_memory_mb"] = peakMemoryMb();

@@ -22,8 +22,10 @@ class StraightTracer {
       : mesh_(mesh), param_(param), singular_(singular) {}
 
   /// Starts at vertex `from` (whose uv in the chart of corner `corner` is P) towards T (same chart).
-  bool trace(HalfedgeHandle corner, GridUV target, int targetVertex, std::vector<Vec3>& points) {
+  bool trace(HalfedgeHandle corner, GridUV target, int targetVertex, std::vector<Vec3>& points,
+             std::vector<SurfacePoint>& path) {
     points.push_back(mesh_.point(mesh_.to_vertex_handle(corner)));
+    path.push_back(SurfacePoint::atVertex(mesh_.to_vertex_handle(corner).idx()));
     GridUV T = target;
     if (!pivot(corner, T)) return false;
     for (int guard = 0; guard < int(mesh_.n_faces()) * 4 + 100; ++guard) {
@@ -56,10 +58,12 @@ class StraightTracer {
           if (dot2(sub(q[c], P_), sub(T_, P_)) <= 0) return false;
           if (v == targetVertex && q[c] == T_) {
             points.push_back(mesh_.point(VertexHandle(v)));
+            path.push_back(SurfacePoint::atVertex(v));
             return true;
           }
           if (singular_[v]) return false;  // another singularity on the line: not singularity-free
           points.push_back(mesh_.point(VertexHandle(v)));
+          path.push_back(SurfacePoint::atVertex(v));
           if (!pivot(hs[c], T_)) return false;
           goto next;
         }
@@ -68,6 +72,7 @@ class StraightTracer {
         const double t = double(oa) / double(oa - ob);
         const Vec3 pa = mesh_.point(mesh_.to_vertex_handle(hs[a])), pb = mesh_.point(mesh_.to_vertex_handle(hs[b]));
         points.push_back(pa + (pb - pa) * t);
+        path.push_back(SurfacePoint::onHalfedge(mesh_, hs[b], t));
         const HalfedgeHandle across = mesh_.opposite_halfedge_handle(hs[exit]);
         if (mesh_.is_boundary(across)) return false;
         const Transition& tr = param_.transition[hs[exit].idx()];
@@ -167,6 +172,7 @@ SeparatrixGeometry traceChosenSeparatrices(const TriMesh& mesh, const Parameteri
     const SeparatrixTrace& base = graph.traces[origin.baseIsoline];
     if (origin.kind != EdgeOrigin::Triangle) {
       curve.points = base.polyline;
+      curve.path = base.path;
       geometry.curves.push_back(std::move(curve));
       continue;
     }
@@ -190,7 +196,7 @@ SeparatrixGeometry traceChosenSeparatrices(const TriMesh& mesh, const Parameteri
     const GridUV targetHere{startHere[0] + origin.lBase * d[0] + side * origin.lHeight * left[0],
                             startHere[1] + origin.lBase * d[1] + side * origin.lHeight * left[1]};
     const GridUV target = step->chart.inverse().apply(targetHere);
-    if (!tracer.trace(HalfedgeHandle(port.halfedge), target, farVertex, curve.points)) {
+    if (!tracer.trace(HalfedgeHandle(port.halfedge), target, farVertex, curve.points, curve.path)) {
       geometry.rejected.push_back(e);
       continue;
     }

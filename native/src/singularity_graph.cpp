@@ -62,6 +62,7 @@ struct Isoline {
   bool onFeature = true;
   Transition chart;  ///< start chart -> chart of `face`
   std::vector<Vec3> polyline;
+  std::vector<SurfacePoint> path;
   std::vector<TraceStep> steps;
 };
 
@@ -135,6 +136,7 @@ SingularityGraph buildSingularityGraph(const TriMesh& mesh, const Features& feat
     const bool lastTangent = port.kind == PortKind::BoundaryTangent && port.order > 0;
     if (lastTangent) iso.line.sigma = -iso.line.sigma;
     iso.polyline.push_back(mesh.point(VertexHandle(port.vertex)));
+    iso.path.push_back(SurfacePoint::atVertex(port.vertex));
   }
 
   std::vector<std::vector<Segment>> buckets(mesh.n_faces());
@@ -241,6 +243,8 @@ SingularityGraph buildSingularityGraph(const TriMesh& mesh, const Features& feat
     {
       const Vec3 pa = mesh.point(mesh.to_vertex_handle(hs[a])), pb = mesh.point(mesh.to_vertex_handle(hs[b]));
       iso.polyline.push_back(pa + (pb - pa) * double(t));
+      // hs[b] runs from corner a to corner b.
+      iso.path.push_back(SurfacePoint::onHalfedge(mesh, hs[b], phi[a] == 0 ? 0.0 : (phi[b] == 0 ? 1.0 : double(t))));
     }
 
     // Intersections with the other segments in this face (perturbed crossing point inside the face).
@@ -326,6 +330,7 @@ SingularityGraph buildSingularityGraph(const TriMesh& mesh, const Features& feat
         }
       }
       iso.polyline.back() = mesh.point(VertexHandle(w));
+      iso.path.back() = SurfacePoint::atVertex(w);
       iso.progress = hitProgress;
       iso.stop = IsolineStop::Singularity;
       if (backPort >= 0) {
@@ -566,6 +571,7 @@ SingularityGraph buildSingularityGraph(const TriMesh& mesh, const Features& feat
     trace.length = double(iso.progress) / unit;
     trace.polyline = iso.polyline;
     trace.steps = iso.steps;
+    trace.path = iso.path;
     totalLength += trace.length;
     switch (iso.stop) {
       case IsolineStop::Spiral: ++result.stoppedBySpiral; break;

@@ -71,7 +71,12 @@ class Contract(unittest.TestCase):
             result = run("layout", mesh, "--sharp-edges", sharp, "--stats", stats)
             self.assertEqual(result.returncode, 3)
             self.assertIn("not implemented yet", result.stderr)
-            self.assertEqual(json.loads(stats.read_text())["completed_stage"], "matching")
+            data = json.loads(stats.read_text())
+            self.assertEqual(data["completed_stage"], "layout")
+            self.assertEqual((data["layout"]["patches"], data["layout"]["valid"]), (6, True))
+            out = Path(tmp) / "layout.obj"
+            self.assertEqual(run("layout", mesh, "--sharp-edges", sharp, "-o", out).returncode, 3)
+            self.assertEqual(sum(line.startswith("g patch_") for line in out.read_text().splitlines()), 6)
 
     def test_solve_graph_dump(self):
         graph = {"format": "quadmatch-graph-1",

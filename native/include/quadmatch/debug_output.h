@@ -4,6 +4,7 @@
 
 #include "quadmatch/cross_field.h"
 #include "quadmatch/parameterization.h"
+#include "quadmatch/patch_layout.h"
 #include "quadmatch/separatrices.h"
 #include "quadmatch/shapes.h"
 #include "quadmatch/singularity_graph.h"
@@ -24,6 +25,9 @@ void writeSeparatricesObj(const SingularityGraph& graph, const std::string& path
 
 /// Layout curves (chosen separatrices) as OBJ polylines, one object per curve.
 void writeCurvesObj(const SeparatrixGeometry& geometry, const std::string& path);
+
+/// The split mesh with one group "g patch_K" per patch (no per-patch UVs yet).
+void writeLayoutObj(const PatchLayout& layout, const std::string& path);
 
 /// Polygon arrays as OBJ; the shape's sharp edges (if any) as two-index lines in `sharpPath`.
 void writeShape(const Shape& shape, const std::string& objPath, const std::string& sharpPath);

@@ -24,6 +24,22 @@ struct FaceFrames {
 
 FaceFrames computeFaceFrames(const TriMesh& mesh);
 
+/// A point on the surface: a vertex, or a point inside an edge at parameter t from the start of the
+/// edge's first halfedge (0 < t < 1).
+struct SurfacePoint {
+  int vertex = -1;
+  int edge = -1;
+  double t = 0.0;
+
+  static SurfacePoint atVertex(int v) { return {v, -1, 0.0}; }
+  /// The point at fraction t from from(h) to to(h); snaps to a vertex at t = 0 or 1.
+  static SurfacePoint onHalfedge(const TriMesh& mesh, OpenMesh::HalfedgeHandle h, double t);
+  Vec3 position(const TriMesh& mesh) const;
+  bool sameAs(const SurfacePoint& o) const {
+    return vertex >= 0 ? vertex == o.vertex : (edge == o.edge && std::abs(t - o.t) < 1e-12);
+  }
+};
+
 /// Interior angle of the face of halfedge h at the vertex h points to.
 double cornerAngle(const TriMesh& mesh, OpenMesh::HalfedgeHandle h);
 

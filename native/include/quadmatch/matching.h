@@ -24,6 +24,7 @@ struct MatchingGraph {
     double lHeight = 0.0;     ///< length of the shorter leg
     bool fixed = false;       ///< forced into the layout (a feature curve)
     double weight = -1.0;     ///< explicit weight; < 0 means lBase + alpha * lHeight
+    bool forbidden = false;   ///< excluded from the solution (e.g. its straight line met a singularity)
   };
   std::vector<Port> ports;
   std::vector<Edge> edges;

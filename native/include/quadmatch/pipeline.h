@@ -12,6 +12,7 @@
 #include "quadmatch/features.h"
 #include "quadmatch/intake.h"
 #include "quadmatch/ports.h"
+#include "quadmatch/patch_layout.h"
 #include "quadmatch/separatrices.h"
 #include "quadmatch/singularity_graph.h"
 
@@ -44,7 +45,9 @@ struct LayoutResult {
   std::optional<PortSet> ports;
   std::optional<SingularityGraph> graph;
   std::optional<MatchingResult> matching;
-  std::optional<SeparatrixGeometry> separatrices;  ///< geometry of the chosen edges (first part of the layout)
+  std::optional<SeparatrixGeometry> separatrices;  ///< geometry of the chosen edges
+  std::optional<PatchLayout> patches;              ///< the mesh split along them, the patches
+  int matchingResolves = 0;                        ///< re-solves after rejected separatrices
   Stage completed = Stage::Read;
   /// Set when the run stopped because the next stage does not exist yet.
   std::string notImplemented;

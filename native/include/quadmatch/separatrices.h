@@ -12,6 +12,7 @@ namespace quadmatch {
 struct LayoutCurve {
   int edge = -1;                ///< graph edge id
   std::vector<Vec3> points;     ///< on the surface
+  std::vector<SurfacePoint> path;  ///< the same points as mesh locations
 };
 
 struct SeparatrixGeometry {

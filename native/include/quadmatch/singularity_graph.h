@@ -32,6 +32,7 @@ struct SeparatrixTrace {
   IsolineStop stop = IsolineStop::Running;
   double length = 0.0;                 ///< parametric units
   std::vector<Vec3> polyline;          ///< 3D points (for pictures)
+  std::vector<SurfacePoint> path;      ///< the same points on the mesh
 };
 
 /// How a graph edge was found, so that its geometry can be rebuilt (stage 5).

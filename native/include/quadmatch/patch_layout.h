@@ -1,0 +1,25 @@
+// Stage 5b: the mesh split along the layout curves (every new vertex lies on the original surface),
+// the patches between them, and their validation: each patch must be a topological disk with exactly
+// four corners, measured by its corner angles in parameter space.
+#pragma once
+#include <vector>
+
+#include "quadmatch/separatrices.h"
+
+namespace quadmatch {
+
+struct PatchLayout {
+  TriMesh mesh;                          ///< the split mesh
+  std::vector<int> originalFace;         ///< per face of `mesh`: the face of the input it lies in
+  std::vector<int> patchOfFace;          ///< per face of `mesh`
+  std::vector<char> isLayoutEdge;        ///< per edge of `mesh`: on a separatrix or the boundary
+  std::vector<std::array<double, 2>> cornerUV;  ///< per halfedge of `mesh`: uv in the original face's chart
+  size_t patches = 0, nonQuadPatches = 0, nonDiskPatches = 0, corners = 0;
+  double rsdAnglesPercent = 0.0;         ///< std/mean of patch corner angles in parameter space
+  bool valid = false;
+};
+
+PatchLayout buildPatchLayout(const TriMesh& mesh, const Parameterization& param, const SeparatrixGeometry& curves,
+                             const Context& context);
+
+}  // namespace quadmatch

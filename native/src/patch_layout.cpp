@@ -1,0 +1,390 @@
+#include "quadmatch/patch_layout.h"
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <set>
+
+#include "quadmatch/errors.h"
+
+namespace quadmatch {
+namespace {
+
+using OpenMesh::EdgeHandle;
+using OpenMesh::FaceHandle;
+using OpenMesh::HalfedgeHandle;
+using OpenMesh::VertexHandle;
+
+struct Node {
+  int id;
+  double x, y;
+};
+
+struct Polygon {
+  std::vector<Node> nodes;
+  std::vector<int> label;  ///< per edge (node i -> i+1): chord id in the face, or -1
+};
+
+/// Global vertices of the split mesh: the input's, points on edges, crossings and cell centres.
+struct VertexRegistry {
+  std::vector<Vec3> positions;
+  std::map<std::pair<int, long long>, int> edgePoints;
+  std::map<std::array<int, 3>, int> crossings;
+
+  int add(const Vec3& p) {
+    positions.push_back(p);
+    return int(positions.size()) - 1;
+  }
+};
+
+long long quantize(double t) { return std::llround(t * 1099511627776.0); }  // 2^40
+
+}  // namespace
+
+PatchLayout buildPatchLayout(const TriMesh& mesh, const Parameterization& param, const SeparatrixGeometry& curves,
+                             const Context& context) {
+  PatchLayout layout;
+  VertexRegistry registry;
+  for (auto v : mesh.vertices()) registry.add(mesh.point(v));
+  size_t brokenSegments = 0;
+
+  auto onEdge = [&](const SurfacePoint& p, EdgeHandle e, double& t) {
+    if (p.vertex >= 0) {
+      const auto h = mesh.halfedge_handle(e, 0);
+      if (mesh.from_vertex_handle(h).idx() == p.vertex) return t = 0.0, true;
+      if (mesh.to_vertex_handle(h).idx() == p.vertex) return t = 1.0, true;
+      return false;
+    }
+    if (p.edge == e.idx()) return t = p.t, true;
+    return false;
+  };
+  auto facesOf = [&](const SurfacePoint& p) {
+    std::vector<int> faces;
+    if (p.vertex >= 0) {
+      for (auto f : mesh.vf_range(VertexHandle(p.vertex))) faces.push_back(f.idx());
+    } else {
+      const EdgeHandle e(p.edge);
+      for (int k = 0; k < 2; ++k) {
+        const auto h = mesh.halfedge_handle(e, k);
+        if (!mesh.is_boundary(h)) faces.push_back(mesh.face_handle(h).idx());
+      }
+    }
+    return faces;
+  };
+  auto edgesOf = [&](const SurfacePoint& p) {
+    std::vector<int> edges;
+    if (p.vertex >= 0) {
+      for (auto e : mesh.ve_range(VertexHandle(p.vertex))) edges.push_back(e.idx());
+    } else {
+      edges.push_back(p.edge);
+    }
+    return edges;
+  };
+
+  // 1. Curve segments: along a mesh edge, or a chord through one face.
+  std::vector<std::vector<double>> splits(mesh.n_edges());
+  struct EdgeSegment {
+    int edge;
+    double t0, t1;
+  };
+  std::vector<EdgeSegment> edgeSegments;
+  std::vector<std::vector<std::pair<SurfacePoint, SurfacePoint>>> chords(mesh.n_faces());
+  for (const auto& curve : curves.curves) {
+    for (const auto& p : curve.path)
+      if (p.vertex < 0) splits[p.edge].push_back(p.t);
+    for (size_t k = 0; k + 1 < curve.path.size(); ++k) {
+      const SurfacePoint &p = curve.path[k], &q = curve.path[k + 1];
+      if (p.sameAs(q)) continue;
+      bool along = false;
+      for (int e : edgesOf(p)) {
+        double tp, tq;
+        if (onEdge(p, EdgeHandle(e), tp) && onEdge(q, EdgeHandle(e), tq)) {
+          edgeSegments.push_back({e, std::min(tp, tq), std::max(tp, tq)});
+          along = true;
+          break;
+        }
+      }
+      if (along) continue;
+      const auto fp = facesOf(p), fq = facesOf(q);
+      int face = -1;
+      for (int f : fp)
+        if (std::find(fq.begin(), fq.end(), f) != fq.end()) face = f;
+      if (face < 0) {
+        ++brokenSegments;
+        continue;
+      }
+      chords[face].push_back({p, q});
+    }
+  }
+  for (auto& s : splits) {
+    std::sort(s.begin(), s.end());
+    s.erase(std::unique(s.begin(), s.end(), [](double a, double b) { return std::abs(a - b) < 1e-12; }), s.end());
+  }
+  auto edgePointId = [&](int e, double t) {
+    const auto key = std::make_pair(e, quantize(t));
+    auto it = registry.edgePoints.find(key);
+    if (it != registry.edgePoints.end()) return it->second;
+    SurfacePoint sp{-1, e, t};
+    const int id = registry.add(sp.position(mesh));
+    registry.edgePoints[key] = id;
+    return id;
+  };
+  auto pointId = [&](const SurfacePoint& p) { return p.vertex >= 0 ? p.vertex : edgePointId(p.edge, p.t); };
+
+  // Layout edges as vertex-id pairs.
+  std::set<std::pair<int, int>> layoutPairs;
+  auto addLayout = [&](int a, int b) { layoutPairs.insert(std::minmax(a, b)); };
+  for (const auto& seg : edgeSegments) {
+    const auto h = mesh.halfedge_handle(EdgeHandle(seg.edge), 0);
+    std::vector<std::pair<double, int>> along{{0.0, mesh.from_vertex_handle(h).idx()}, {1.0, mesh.to_vertex_handle(h).idx()}};
+    for (double t : splits[seg.edge]) along.push_back({t, edgePointId(seg.edge, t)});
+    std::sort(along.begin(), along.end());
+    for (size_t k = 0; k + 1 < along.size(); ++k)
+      if (along[k].first >= seg.t0 - 1e-12 && along[k + 1].first <= seg.t1 + 1e-12)
+        addLayout(along[k].second, along[k + 1].second);
+  }
+
+  // 2. Per face: split the triangle into convex cells along its chords; fan-triangulate the cells.
+  std::vector<std::array<int, 3>> triangles;
+  std::vector<int> triangleFace;
+  std::map<std::pair<int, int>, std::array<double, 2>> vertexUVInFace;  // (face, vertex id) -> uv
+  for (auto f : mesh.faces()) {
+    const auto h0 = f.halfedge();
+    const Vec3 origin = mesh.point(h0.from());
+    const Vec3 n = mesh.calc_face_normal(f);
+    const Vec3 e1 = (mesh.point(h0.to()) - origin).normalized();
+    const Vec3 e2 = cross(n, e1);
+    auto to2d = [&](const Vec3& p) { return std::array<double, 2>{dot(p - origin, e1), dot(p - origin, e2)}; };
+    // Affine map from the face's plane to its chart.
+    std::array<double, 2> c2[3], uv[3];
+    HalfedgeHandle hs[3] = {h0, h0.next(), h0.next().next()};
+    for (int i = 0; i < 3; ++i) {
+      c2[i] = to2d(mesh.point(mesh.to_vertex_handle(hs[i])));
+      uv[i] = {param.toUnits(param.cornerUV[hs[i].idx()][0]), param.toUnits(param.cornerUV[hs[i].idx()][1])};
+    }
+    const double a11 = c2[1][0] - c2[0][0], a12 = c2[2][0] - c2[0][0], a21 = c2[1][1] - c2[0][1], a22 = c2[2][1] - c2[0][1];
+    const double det = a11 * a22 - a12 * a21;
+    auto uvAt = [&](double x, double y) {
+      const double dx = x - c2[0][0], dy = y - c2[0][1];
+      const double b1 = (a22 * dx - a12 * dy) / det, b2 = (-a21 * dx + a11 * dy) / det;
+      return std::array<double, 2>{uv[0][0] + b1 * (uv[1][0] - uv[0][0]) + b2 * (uv[2][0] - uv[0][0]),
+                                   uv[0][1] + b1 * (uv[1][1] - uv[0][1]) + b2 * (uv[2][1] - uv[0][1])};
+    };
+    auto node = [&](int id) {
+      const auto p = to2d(registry.positions[id]);
+      return Node{id, p[0], p[1]};
+    };
+    Polygon boundary;
+    for (auto h : f.halfedges()) {
+      boundary.nodes.push_back(node(h.from().idx()));
+      boundary.label.push_back(-1);
+      const auto e = h.edge();
+      const bool forward = mesh.halfedge_handle(e, 0) == h;
+      std::vector<double> ts = splits[e.idx()];
+      if (!forward) std::reverse(ts.begin(), ts.end());
+      for (double t : ts) {
+        boundary.nodes.push_back(node(edgePointId(e.idx(), t)));
+        boundary.label.push_back(-1);
+      }
+    }
+    double scale = 0;
+    for (const auto& nd : boundary.nodes) scale = std::max(scale, std::abs(nd.x) + std::abs(nd.y));
+    const double tolerance = 1e-12 * scale * scale;
+    std::vector<Polygon> cells{boundary};
+    for (size_t c = 0; c < chords[f.idx()].size(); ++c) {
+      const Node A = node(pointId(chords[f.idx()][c].first)), B = node(pointId(chords[f.idx()][c].second));
+      std::vector<Polygon> next;
+      for (const Polygon& poly : cells) {
+        const size_t m = poly.nodes.size();
+        std::vector<int> side(m);
+        bool pos = false, neg = false;
+        for (size_t i = 0; i < m; ++i) {
+          const Node& p = poly.nodes[i];
+          double s = (B.x - A.x) * (p.y - A.y) - (B.y - A.y) * (p.x - A.x);
+          if (p.id == A.id || p.id == B.id) s = 0;
+          side[i] = s > tolerance ? 1 : (s < -tolerance ? -1 : 0);
+          pos = pos || side[i] > 0;
+          neg = neg || side[i] < 0;
+        }
+        if (!pos || !neg) {
+          next.push_back(poly);
+          continue;
+        }
+        Polygon left, right;
+        std::vector<int> cut;  // the nodes on the chord line
+        auto push = [](Polygon& p, const Node& nd, int label) {
+          p.nodes.push_back(nd);
+          p.label.push_back(label);
+        };
+        for (size_t i = 0; i < m; ++i) {
+          const Node& p = poly.nodes[i];
+          const Node& q = poly.nodes[(i + 1) % m];
+          const int lab = poly.label[i];
+          if (side[i] >= 0) push(left, p, side[i] == 0 ? int(c) : lab);
+          if (side[i] <= 0) push(right, p, side[i] == 0 ? int(c) : lab);
+          if (side[i] == 0) {
+            // A node on the line: edge labels continue from it on both sides.
+            left.label.back() = side[(i + 1) % m] >= 0 ? lab : int(c);
+            right.label.back() = side[(i + 1) % m] <= 0 ? lab : int(c);
+            cut.push_back(p.id);
+          }
+          if (side[i] * side[(i + 1) % m] < 0) {
+            // The chord crosses this polygon edge: a crossing with chord `lab` (or the boundary).
+            const double sp = (B.x - A.x) * (p.y - A.y) - (B.y - A.y) * (p.x - A.x);
+            const double sq = (B.x - A.x) * (q.y - A.y) - (B.y - A.y) * (q.x - A.x);
+            const double t = sp / (sp - sq);
+            const double x = p.x + t * (q.x - p.x), y = p.y + t * (q.y - p.y);
+            const std::array<int, 3> key{f.idx(), std::min(lab, int(c)), std::max(lab, int(c))};
+            int id;
+            auto it = registry.crossings.find(key);
+            if (lab >= 0 && it != registry.crossings.end()) id = it->second;
+            else {
+              id = registry.add(origin + e1 * x + e2 * y);
+              if (lab >= 0) registry.crossings[key] = id;
+            }
+            if (lab < 0) ++brokenSegments;  // a chord end that is not a boundary node: inconsistent input
+            const Node X{id, x, y};
+            cut.push_back(id);
+            if (side[i] > 0) {
+              push(left, X, int(c));
+              push(right, X, lab);
+            } else {
+              push(right, X, int(c));
+              push(left, X, lab);
+            }
+          }
+        }
+        if (cut.size() == 2) addLayout(cut[0], cut[1]);
+        else ++brokenSegments;
+        next.push_back(left);
+        next.push_back(right);
+      }
+      cells = std::move(next);
+    }
+    for (const Polygon& poly : cells) {
+      for (size_t i = 0; i < poly.nodes.size(); ++i)
+        if (poly.label[i] >= 0) addLayout(poly.nodes[i].id, poly.nodes[(i + 1) % poly.nodes.size()].id);
+      for (const Node& nd : poly.nodes) vertexUVInFace[{f.idx(), nd.id}] = uvAt(nd.x, nd.y);
+      if (poly.nodes.size() == 3) {
+        triangles.push_back({poly.nodes[0].id, poly.nodes[1].id, poly.nodes[2].id});
+        triangleFace.push_back(f.idx());
+        continue;
+      }
+      double cx = 0, cy = 0;
+      for (const Node& nd : poly.nodes) {
+        cx += nd.x;
+        cy += nd.y;
+      }
+      cx /= double(poly.nodes.size());
+      cy /= double(poly.nodes.size());
+      const int centre = registry.add(origin + e1 * cx + e2 * cy);
+      vertexUVInFace[{f.idx(), centre}] = uvAt(cx, cy);
+      for (size_t i = 0; i < poly.nodes.size(); ++i) {
+        triangles.push_back({centre, poly.nodes[i].id, poly.nodes[(i + 1) % poly.nodes.size()].id});
+        triangleFace.push_back(f.idx());
+      }
+    }
+  }
+  context.checkCancelled();
+
+  // 3. The split mesh.
+  for (const Vec3& p : registry.positions) layout.mesh.add_vertex(p);
+  size_t failedFaces = 0;
+  for (size_t t = 0; t < triangles.size(); ++t) {
+    const auto& tri = triangles[t];
+    auto fh = layout.mesh.add_face(VertexHandle(tri[0]), VertexHandle(tri[1]), VertexHandle(tri[2]));
+    if (!fh.is_valid()) {
+      ++failedFaces;
+      continue;
+    }
+    layout.originalFace.push_back(triangleFace[t]);
+  }
+  auto& out = layout.mesh;
+  layout.isLayoutEdge.assign(out.n_edges(), 0);
+  for (auto e : out.edges())
+    layout.isLayoutEdge[e.idx()] =
+        e.is_boundary() || layoutPairs.count(std::minmax(e.v0().idx(), e.v1().idx())) ? 1 : 0;
+  layout.cornerUV.assign(out.n_halfedges(), {0.0, 0.0});
+  for (auto h : out.halfedges())
+    if (!h.is_boundary()) layout.cornerUV[h.idx()] = vertexUVInFace[{layout.originalFace[h.face().idx()], h.to().idx()}];
+
+  // 4. Patches: faces connected across non-layout edges.
+  layout.patchOfFace.assign(out.n_faces(), -1);
+  for (auto seed : out.faces()) {
+    if (layout.patchOfFace[seed.idx()] >= 0) continue;
+    const int id = int(layout.patches++);
+    std::vector<int> stack{seed.idx()};
+    layout.patchOfFace[seed.idx()] = id;
+    while (!stack.empty()) {
+      const auto f = FaceHandle(stack.back());
+      stack.pop_back();
+      for (auto h : out.fh_range(f)) {
+        if (layout.isLayoutEdge[out.edge_handle(h).idx()]) continue;
+        const int g = out.opposite_face_handle(h).idx();
+        if (layout.patchOfFace[g] < 0) {
+          layout.patchOfFace[g] = id;
+          stack.push_back(g);
+        }
+      }
+    }
+  }
+
+  // 5. Validation: disk topology and four corners of about 90 degrees in parameter space.
+  std::vector<long> patchV(layout.patches, 0), patchE(layout.patches, 0), patchF(layout.patches, 0);
+  std::vector<std::map<int, double>> boundaryAngle(layout.patches);
+  for (auto f : out.faces()) ++patchF[layout.patchOfFace[f.idx()]];
+  for (auto e : out.edges()) {
+    std::set<int> ps;
+    for (auto h : {e.h0(), e.h1()})
+      if (!h.is_boundary()) ps.insert(layout.patchOfFace[h.face().idx()]);
+    for (int p : ps) ++patchE[p];
+  }
+  for (auto v : out.vertices()) {
+    std::map<int, double> anglePerPatch;
+    bool onLayout = false;
+    for (auto e : v.edges()) onLayout = onLayout || layout.isLayoutEdge[e.idx()];
+    for (auto h : v.incoming_halfedges()) {
+      if (h.is_boundary()) continue;
+      const auto& p = layout.cornerUV[h.idx()];
+      const auto& a = layout.cornerUV[h.next().idx()];
+      const auto& b = layout.cornerUV[h.prev().idx()];
+      const double ax = a[0] - p[0], ay = a[1] - p[1], bx = b[0] - p[0], by = b[1] - p[1];
+      anglePerPatch[layout.patchOfFace[h.face().idx()]] += std::atan2(ax * by - ay * bx, ax * bx + ay * by);
+    }
+    for (const auto& [patch, angle] : anglePerPatch) {
+      ++patchV[patch];
+      if (onLayout) boundaryAngle[patch][v.idx()] = angle;
+    }
+  }
+  std::vector<double> cornerAngles;
+  for (size_t p = 0; p < layout.patches; ++p) {
+    if (patchV[p] - patchE[p] + patchF[p] != 1) ++layout.nonDiskPatches;
+    int corners = 0;
+    bool bad = false;
+    for (const auto& [v, angle] : boundaryAngle[p]) {
+      if (angle > M_PI / 4 && angle < 3 * M_PI / 4) {
+        ++corners;
+        cornerAngles.push_back(angle * 180 / M_PI);
+      } else if (!(angle >= 3 * M_PI / 4 && angle <= 5 * M_PI / 4)) {
+        bad = true;
+      }
+    }
+    layout.corners += size_t(corners);
+    if (corners != 4 || bad) ++layout.nonQuadPatches;
+  }
+  if (!cornerAngles.empty()) {
+    double mean = 0, var = 0;
+    for (double a : cornerAngles) mean += a;
+    mean /= double(cornerAngles.size());
+    for (double a : cornerAngles) var += (a - mean) * (a - mean);
+    var /= double(cornerAngles.size());
+    layout.rsdAnglesPercent = 100.0 * std::sqrt(var) / mean;
+  }
+  // Valid: a conforming split whose every patch is a disk with four corners. (A rejected separatrix
+  // is reported separately: the layout without it can still be a valid quad layout.)
+  layout.valid = failedFaces == 0 && brokenSegments == 0 && layout.nonQuadPatches == 0 && layout.nonDiskPatches == 0 &&
+                 layout.patches > 0;
+  return layout;
+}
+
+}  // namespace quadmatch
