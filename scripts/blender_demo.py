@@ -92,6 +92,8 @@ if stats.get("layout"):
     print(f"  layout: {lay['patches']} patches, {'valid' if lay['valid'] else 'NOT valid'} "
           f"({lay['non_quad_patches']} non-quad), corner-angle RSD {lay['rsd_angles_percent']:.1f}%")
 if stats.get("not_implemented"):
-    print(f"  NOT IMPLEMENTED YET: '{stats['not_implemented']}'; the picture shows the singularities and the "
-          "layout curves (a curve object); the mesh in Blender is not split yet (the CLI's -o writes the split mesh)")
+    print(f"  NOT IMPLEMENTED YET: '{stats['not_implemented']}'")
+print("  NOT IMPLEMENTED YET in the add-on: writing the split mesh, seams and per-patch UVs back into Blender;"
+      " the picture shows the singularities and the layout curves (a curve object). The CLI's -o writes the split"
+      " mesh with per-patch UVs.")
 print(f"  wrote {out_dir}/demo.png, demo.blend, demo.obj, stats.json")

@@ -141,7 +141,13 @@ class QUADMATCH_OT_layout(bpy.types.Operator):
         last.stats_json = json.dumps(stats)
         layout = apply_result.show_layout_curves(context.active_object, curves)
         missing = stats.get("not_implemented")
-        if missing and layout is not None:
+        if not missing and layout is not None:
+            patches = stats.get("layout", {})
+            quality = "valid" if patches.get("valid") else f"{patches.get('non_quad_patches')} non-quad"
+            self.report({"WARNING"}, f"QuadMatch: {patches.get('patches')} patches ({quality}), shown as "
+                                     f"{len(curves)} curves in '{layout.name}'; writing the split mesh with seams and "
+                                     "UVs back into Blender is not implemented yet, so the mesh is unchanged")
+        elif missing and layout is not None:
             patches = stats.get("layout", {})
             quality = "valid" if patches.get("valid") else f"{patches.get('non_quad_patches')} non-quad"
             self.report({"WARNING"}, f"QuadMatch: {len(curves)} layout curves in '{layout.name}', "

@@ -1,6 +1,6 @@
 // quadmatch command line: `info` prints intake statistics, `layout` runs the pipeline.
 // Exit codes: 0 success, 2 bad input (one line "error: ..." on stderr), 3 stage not implemented yet,
-// 4 internal/solver failure; `solve` exits 1 when the matching program is infeasible.
+// 4 internal/solver failure; 1 when no layout was found (`solve`: the matching program is infeasible).
 #include <CLI/CLI.hpp>
 #include <chrono>
 #include <fstream>
@@ -91,6 +91,10 @@ int runLayoutCommand(const LayoutArgs& args, qm::LayoutOptions options) {
   if (result.field)
     std::cout << "singularities: " << result.field->singularities.size()
               << " (index sum x4 = " << result.field->indexSum4 << ")\n";
+  if (!result.failure.empty()) {
+    std::cerr << "error: " << result.failure << "\n";
+    return 1;
+  }
   if (result.patches)
     std::cout << "layout: " << result.patches->patches << " patches, " << (result.patches->valid ? "valid" : "NOT valid")
               << " (" << result.patches->nonQuadPatches << " non-quad)\n";

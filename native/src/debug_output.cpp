@@ -94,13 +94,26 @@ void writeLayoutObj(const PatchLayout& layout, const std::string& path) {
     const Vec3 p = layout.mesh.point(v);
     out << "v " << p[0] << " " << p[1] << " " << p[2] << "\n";
   }
+  const bool uv = layout.patchUV.size() == layout.mesh.n_halfedges();
+  std::vector<int> vt(layout.mesh.n_halfedges(), 0);
+  if (uv) {
+    int next = 1;
+    for (auto h : layout.mesh.halfedges()) {
+      if (h.is_boundary()) continue;
+      out << "vt " << layout.patchUV[h.idx()][0] << " " << layout.patchUV[h.idx()][1] << "\n";
+      vt[h.idx()] = next++;
+    }
+  }
   std::vector<std::vector<int>> byPatch(layout.patches);
   for (auto f : layout.mesh.faces()) byPatch[layout.patchOfFace[f.idx()]].push_back(f.idx());
   for (size_t p = 0; p < byPatch.size(); ++p) {
     out << "g patch_" << p << "\n";
     for (int f : byPatch[p]) {
       out << "f";
-      for (auto v : layout.mesh.fv_range(OpenMesh::FaceHandle(f))) out << " " << v.idx() + 1;
+      for (auto h : layout.mesh.fh_range(OpenMesh::FaceHandle(f))) {
+        out << " " << layout.mesh.to_vertex_handle(h).idx() + 1;
+        if (uv) out << "/" << vt[h.idx()];
+      }
       out << "\n";
     }
   }

@@ -387,4 +387,117 @@ PatchLayout buildPatchLayout(const TriMesh& mesh, const Parameterization& param,
   return layout;
 }
 
+void computePatchUVs(const TriMesh& original, const Parameterization& param, PatchLayout& layout) {
+  const auto& mesh = layout.mesh;
+  layout.patchUV.assign(mesh.n_halfedges(), {0.0, 0.0});
+  layout.uvFlipped = 0;
+  // Original transition from face f's chart to face g's chart, for adjacent faces.
+  auto transitionBetween = [&](int f, int g, Transition& out) {
+    for (auto h : original.fh_range(FaceHandle(f)))
+      if (!original.is_boundary(original.opposite_halfedge_handle(h)) && original.opposite_face_handle(h).idx() == g) {
+        out = param.transition[h.idx()];
+        return true;
+      }
+    return false;
+  };
+  auto apply = [&](const Transition& t, const std::array<double, 2>& x) {
+    std::array<double, 2> r;
+    switch (t.rotation) {
+      case 0: r = x; break;
+      case 1: r = {-x[1], x[0]}; break;
+      case 2: r = {-x[0], -x[1]}; break;
+      default: r = {x[1], -x[0]}; break;
+    }
+    return std::array<double, 2>{r[0] + param.toUnits(t.translation[0]), r[1] + param.toUnits(t.translation[1])};
+  };
+  std::vector<std::vector<int>> faces(layout.patches);
+  for (auto f : mesh.faces()) faces[layout.patchOfFace[f.idx()]].push_back(f.idx());
+  std::vector<Transition> toPatch(mesh.n_faces());  // chart(original face) -> patch chart
+  std::vector<char> seen(mesh.n_faces(), 0);
+  for (size_t p = 0; p < layout.patches; ++p) {
+    if (faces[p].empty()) continue;
+    // Unfold: breadth-first over the patch's faces.
+    std::vector<int> queue{faces[p][0]};
+    seen[faces[p][0]] = 1;
+    toPatch[faces[p][0]] = Transition{};
+    bool ok = true;
+    for (size_t k = 0; k < queue.size(); ++k) {
+      const auto f = FaceHandle(queue[k]);
+      for (auto h : mesh.fh_range(f)) {
+        if (mesh.is_boundary(mesh.opposite_halfedge_handle(h))) continue;
+        const int g = mesh.opposite_face_handle(h).idx();
+        if (seen[g] || layout.patchOfFace[g] != int(p)) continue;
+        Transition t;  // chart(orig f) -> chart(orig g)
+        const int of = layout.originalFace[f.idx()], og = layout.originalFace[g];
+        if (of != og && !transitionBetween(of, og, t)) ok = false;
+        toPatch[g] = toPatch[f.idx()].compose(t.inverse());
+        seen[g] = 1;
+        queue.push_back(g);
+      }
+    }
+    // Corners in order along the boundary loop.
+    std::vector<int> cornerVertices;
+    std::map<int, std::array<double, 2>> patchPosition;
+    for (int f : faces[p])
+      for (auto h : mesh.fh_range(FaceHandle(f))) patchPosition[mesh.to_vertex_handle(h).idx()] = apply(toPatch[f], layout.cornerUV[h.idx()]);
+    HalfedgeHandle start;
+    for (int f : faces[p])
+      for (auto h : mesh.fh_range(FaceHandle(f)))
+        if (layout.isLayoutEdge[mesh.edge_handle(h).idx()]) start = h;
+    if (!ok || !start.is_valid()) continue;
+    HalfedgeHandle h = start;
+    std::vector<int> loop;
+    for (size_t guard = 0; guard < mesh.n_halfedges(); ++guard) {
+      loop.push_back(mesh.to_vertex_handle(h).idx());
+      // Next boundary halfedge of the patch: rotate around to(h) inside the patch.
+      HalfedgeHandle next = mesh.next_halfedge_handle(h);
+      while (!layout.isLayoutEdge[mesh.edge_handle(next).idx()]) next = mesh.next_halfedge_handle(mesh.opposite_halfedge_handle(next));
+      h = next;
+      if (h == start) break;
+    }
+    for (int v : loop) {
+      double angle = 0;
+      for (auto g : mesh.vih_range(VertexHandle(v))) {
+        if (mesh.is_boundary(g) || layout.patchOfFace[mesh.face_handle(g).idx()] != int(p)) continue;
+        const auto& q = layout.cornerUV[g.idx()];
+        const auto& a = layout.cornerUV[mesh.next_halfedge_handle(g).idx()];
+        const auto& b = layout.cornerUV[mesh.prev_halfedge_handle(g).idx()];
+        angle += std::atan2((a[0] - q[0]) * (b[1] - q[1]) - (a[1] - q[1]) * (b[0] - q[0]),
+                            (a[0] - q[0]) * (b[0] - q[0]) + (a[1] - q[1]) * (b[1] - q[1]));
+      }
+      if (angle > M_PI / 4 && angle < 3 * M_PI / 4) cornerVertices.push_back(v);
+    }
+    if (cornerVertices.size() != 4) continue;
+    std::array<std::array<double, 2>, 4> c;
+    for (int k = 0; k < 4; ++k) c[k] = patchPosition[cornerVertices[k]];
+    // Inverse bilinear map by Newton's method: x(s,t) = (1-s)(1-t)c0 + s(1-t)c1 + st c2 + (1-s)t c3.
+    auto inverseBilinear = [&](const std::array<double, 2>& x) {
+      double s = 0.5, t = 0.5;
+      for (int it = 0; it < 30; ++it) {
+        double fx[2], ds[2], dt[2];
+        for (int d = 0; d < 2; ++d) {
+          fx[d] = (1 - s) * (1 - t) * c[0][d] + s * (1 - t) * c[1][d] + s * t * c[2][d] + (1 - s) * t * c[3][d] - x[d];
+          ds[d] = -(1 - t) * c[0][d] + (1 - t) * c[1][d] + t * c[2][d] - t * c[3][d];
+          dt[d] = -(1 - s) * c[0][d] - s * c[1][d] + s * c[2][d] + (1 - s) * c[3][d];
+        }
+        const double det = ds[0] * dt[1] - ds[1] * dt[0];
+        if (std::abs(det) < 1e-300) break;
+        const double us = (fx[0] * dt[1] - fx[1] * dt[0]) / det, ut = (ds[0] * fx[1] - ds[1] * fx[0]) / det;
+        s -= us;
+        t -= ut;
+        if (std::abs(us) + std::abs(ut) < 1e-14) break;
+      }
+      return std::array<double, 2>{s, t};
+    };
+    for (int f : faces[p]) {
+      for (auto g : mesh.fh_range(FaceHandle(f))) layout.patchUV[g.idx()] = inverseBilinear(apply(toPatch[f], layout.cornerUV[g.idx()]));
+      HalfedgeHandle h0 = mesh.halfedge_handle(FaceHandle(f));
+      const auto& a = layout.patchUV[h0.idx()];
+      const auto& b = layout.patchUV[mesh.next_halfedge_handle(h0).idx()];
+      const auto& d = layout.patchUV[mesh.prev_halfedge_handle(h0).idx()];
+      if ((b[0] - a[0]) * (d[1] - a[1]) - (b[1] - a[1]) * (d[0] - a[0]) <= 0) ++layout.uvFlipped;
+    }
+  }
+}
+
 }  // namespace quadmatch

@@ -147,11 +147,15 @@ void runLayout(const SurfaceMesh& surface, const std::vector<int>& sharpEdges, c
   // Layout: the separatrices' geometry, the split mesh, the patches and their validation (built with
   // the matching above). The per-patch UVs do not exist yet.
   Stopwatch layoutClock;
-  if (result.patches) result.completed = Stage::Layout;
+  if (result.patches) {
+    computePatchUVs(surface.mesh, *result.parameterization, *result.patches);
+    result.completed = Stage::Layout;
+  }
   result.timings.emplace_back("layout", layoutClock.seconds() + layoutSeconds);
   context.report("layout", 0.95);
-  result.notImplemented = "per-patch UVs";
-  throw NotImplementedError("stage " + result.notImplemented + " not implemented yet");
+  if (!result.patches)
+    result.failure = "no layout: the matching found no solution (" +
+                     (result.matching ? result.matching->message : std::string("no graph")) + ")";
 }
 
 nlohmann::json infoJson(const MeshInfo& info) {
@@ -175,6 +179,7 @@ nlohmann::json layoutStats(const SurfaceMesh& surface, const LayoutResult& resul
   stats["input"] = infoJson(surface.info);
   stats["completed_stage"] = stageName(result.completed);
   if (!result.notImplemented.empty()) stats["not_implemented"] = result.notImplemented;
+  if (!result.failure.empty()) stats["failure"] = result.failure;
   double total = 0.0;
   nlohmann::json timings = nlohmann::json::object();
   for (const auto& [name, seconds] : result.timings) {
@@ -247,7 +252,7 @@ nlohmann::json layoutStats(const SurfaceMesh& surface, const LayoutResult& resul
                        {"non_disk_patches", p.nonDiskPatches},
                        {"corners", p.corners},
                        {"rsd_angles_percent", p.rsdAnglesPercent},
-                       {"uv_flipped", nullptr},
+                       {"uv_flipped", p.uvFlipped},
                        {"split_mesh_faces", p.mesh.n_faces()},
                        {"time_s", timings.value("layout", 0.0)}};
   }

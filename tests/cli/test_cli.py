@@ -69,14 +69,16 @@ class Contract(unittest.TestCase):
             self.assertGreater(data["peak_memory_mb"], 0)
             self.assertGreater(field.stat().st_size, 0)
             result = run("layout", mesh, "--sharp-edges", sharp, "--stats", stats)
-            self.assertEqual(result.returncode, 3)
-            self.assertIn("not implemented yet", result.stderr)
+            self.assertEqual(result.returncode, 0, result.stderr)
             data = json.loads(stats.read_text())
             self.assertEqual(data["completed_stage"], "layout")
             self.assertEqual((data["layout"]["patches"], data["layout"]["valid"]), (6, True))
             out = Path(tmp) / "layout.obj"
-            self.assertEqual(run("layout", mesh, "--sharp-edges", sharp, "-o", out).returncode, 3)
-            self.assertEqual(sum(line.startswith("g patch_") for line in out.read_text().splitlines()), 6)
+            self.assertEqual(run("layout", mesh, "--sharp-edges", sharp, "-o", out).returncode, 0)
+            lines = out.read_text().splitlines()
+            self.assertEqual(sum(line.startswith("g patch_") for line in lines), 6)
+            uvs = [tuple(map(float, line.split()[1:3])) for line in lines if line.startswith("vt ")]
+            self.assertTrue(uvs and all(-1e-9 <= u <= 1 + 1e-9 and -1e-9 <= v <= 1 + 1e-9 for u, v in uvs))
 
     def test_solve_graph_dump(self):
         graph = {"format": "quadmatch-graph-1",

@@ -16,7 +16,7 @@ LayoutResult layoutOf(const Shape& shape, bool sharp = true) {
     runLayout(surface, sharp ? sharpEdgesToMeshEdges(surface, shape.sharpEdges) : std::vector<int>{}, options, Context{},
               result);
   } catch (const NotImplementedError&) {
-    // per-patch UVs do not exist yet; everything before them is in `result`
+    ADD_FAILURE() << "a stage is not implemented";
   }
   return result;
 }
@@ -54,6 +54,15 @@ TEST(PatchLayoutSuite, CubeHasSixPatchesOnePerFace) {
     EXPECT_GT(dot(ref, n), 1 - 1e-9);
   }
   EXPECT_LT(p.rsdAnglesPercent, 1e-6);
+  // Per-patch UVs fill the unit square without flips.
+  EXPECT_EQ(p.uvFlipped, 0u);
+  for (auto h : p.mesh.halfedges()) {
+    if (h.is_boundary()) continue;
+    for (int c = 0; c < 2; ++c) {
+      EXPECT_GE(p.patchUV[h.idx()][c], -1e-9);
+      EXPECT_LE(p.patchUV[h.idx()][c], 1 + 1e-9);
+    }
+  }
 }
 
 TEST(PatchLayoutSuite, FlatSquareAndLShape) {
@@ -79,6 +88,7 @@ TEST(PatchLayoutSuite, SphereAndFrameAreValidQuadLayouts) {
     EXPECT_TRUE(r.patches->valid) << name;
     EXPECT_EQ(r.patches->nonQuadPatches, 0u) << name;
     EXPECT_EQ(r.patches->corners, 4 * r.patches->patches) << name;
+    EXPECT_EQ(r.patches->uvFlipped, 0u) << name;
     // The split keeps the surface: same area, and every new vertex lies on an input triangle.
     SurfaceMesh input = intakeMesh(shape.arrays);
     EXPECT_NEAR(area(r.patches->mesh), area(input.mesh), 1e-9 * area(input.mesh)) << name;

@@ -17,7 +17,13 @@ struct PatchLayout {
   size_t patches = 0, nonQuadPatches = 0, nonDiskPatches = 0, corners = 0;
   double rsdAnglesPercent = 0.0;         ///< std/mean of patch corner angles in parameter space
   bool valid = false;
+  std::vector<std::array<double, 2>> patchUV;  ///< per halfedge of `mesh`: per-patch unit-square UV (valid patches)
+  size_t uvFlipped = 0;                  ///< faces whose per-patch UV triangle is not positively oriented
 };
+
+/// Per-patch UVs (paper section 7): each quad patch is unfolded into one chart and mapped to the unit
+/// square by inverse bilinear interpolation of its four corners. Patches that are not quads get none.
+void computePatchUVs(const TriMesh& original, const Parameterization& param, PatchLayout& layout);
 
 PatchLayout buildPatchLayout(const TriMesh& mesh, const Parameterization& param, const SeparatrixGeometry& curves,
                              const Context& context);
