@@ -52,6 +52,15 @@ for s in stats.get("field", {}).get("singularities", []):
     marker.color = (0.9, 0.1, 0.1, 1) if s["valence"] < 4 else (0.1, 0.3, 0.9, 1)
     markers.append(marker)
 obj.color = (0.8, 0.8, 0.75, 1)
+layout = bpy.data.objects.get(obj.name + "_QuadLayout")
+shown = obj
+if layout is not None and layout.type == "MESH":
+    # Show the layout: patches in colours (corner colour attribute), the original hidden.
+    obj.hide_render = True
+    shown = layout
+    colors = layout.data.color_attributes
+    if "quad_patch_color" in colors:
+        colors.active_color = colors["quad_patch_color"]
 
 scene = bpy.context.scene
 center = sum((obj.matrix_world @ v.co for v in obj.data.vertices), obj.location * 0) / len(obj.data.vertices)
@@ -64,7 +73,7 @@ track = camera.constraints.new("TRACK_TO")
 track.target = target
 scene.camera = camera
 scene.render.engine = "BLENDER_WORKBENCH"
-scene.display.shading.color_type = "OBJECT"
+scene.display.shading.color_type = "VERTEX" if shown is not obj else "OBJECT"
 scene.display.shading.show_cavity = True
 scene.display.shading.show_object_outline = True
 scene.render.resolution_x = scene.render.resolution_y = 640
@@ -72,10 +81,11 @@ scene.render.filepath = str(out_dir / "demo.png")
 bpy.ops.render.render(write_still=True)
 
 bpy.ops.object.select_all(action="DESELECT")
-obj.select_set(True)
-bpy.context.view_layer.objects.active = obj
+shown.select_set(True)
+bpy.context.view_layer.objects.active = shown
 if hasattr(bpy.ops.wm, "obj_export"):
-    bpy.ops.wm.obj_export(filepath=str(out_dir / "demo.obj"), export_selected_objects=True, export_materials=False)
+    bpy.ops.wm.obj_export(filepath=str(out_dir / "demo.obj"), export_selected_objects=True, export_materials=False,
+                          export_uv=True)
 bpy.ops.wm.save_as_mainfile(filepath=str(out_dir / "demo.blend"))
 
 field = stats.get("field", {})
@@ -93,7 +103,5 @@ if stats.get("layout"):
           f"({lay['non_quad_patches']} non-quad), corner-angle RSD {lay['rsd_angles_percent']:.1f}%")
 if stats.get("not_implemented"):
     print(f"  NOT IMPLEMENTED YET: '{stats['not_implemented']}'")
-print("  NOT IMPLEMENTED YET in the add-on: writing the split mesh, seams and per-patch UVs back into Blender;"
-      " the picture shows the singularities and the layout curves (a curve object). The CLI's -o writes the split"
-      " mesh with per-patch UVs.")
+print(f"  result object: '{shown.name}' (seams, UV map 'QuadLayout', face attribute 'quad_patch')")
 print(f"  wrote {out_dir}/demo.png, demo.blend, demo.obj, stats.json")

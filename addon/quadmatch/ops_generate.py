@@ -138,15 +138,22 @@ class QUADMATCH_OT_layout(bpy.types.Operator):
         last.singularities = stats.get("field", {}).get("count", -1)
         last.seconds = time.perf_counter() - self._started
         curves = stats.pop("curves", None)
+        layout_mesh = stats.pop("layout_mesh", None)
         last.stats_json = json.dumps(stats)
-        layout = apply_result.show_layout_curves(context.active_object, curves)
         missing = stats.get("not_implemented")
-        if not missing and layout is not None:
+        if layout_mesh is not None:
+            layout = apply_result.build_layout_object(context.active_object, layout_mesh)
+        else:
+            layout = apply_result.show_layout_curves(context.active_object, curves)
+        if layout_mesh is not None:
             patches = stats.get("layout", {})
-            quality = "valid" if patches.get("valid") else f"{patches.get('non_quad_patches')} non-quad"
-            self.report({"WARNING"}, f"QuadMatch: {patches.get('patches')} patches ({quality}), shown as "
-                                     f"{len(curves)} curves in '{layout.name}'; writing the split mesh with seams and "
-                                     "UVs back into Blender is not implemented yet, so the mesh is unchanged")
+            if patches.get("valid"):
+                self.report({"INFO"}, f"QuadMatch: {patches.get('patches')} quad patches in '{layout.name}' "
+                                      "(seams, UV map 'QuadLayout', attribute 'quad_patch'); the original is unchanged")
+            else:
+                self.report({"WARNING"}, f"QuadMatch: the layout in '{layout.name}' is NOT a valid quad layout: "
+                                         f"{patches.get('non_quad_patches')} of {patches.get('patches')} patches are "
+                                         "not quads (try another alpha)")
         elif missing and layout is not None:
             patches = stats.get("layout", {})
             quality = "valid" if patches.get("valid") else f"{patches.get('non_quad_patches')} non-quad"
@@ -156,8 +163,9 @@ class QUADMATCH_OT_layout(bpy.types.Operator):
         elif missing:
             self.report({"WARNING"}, f"QuadMatch: computed up to '{stats['completed_stage']}'; stage '{missing}' is "
                                      "not implemented yet, so the mesh is unchanged")
-        else:
-            self.report({"INFO"}, "QuadMatch: done")
+        elif stats.get("failure"):
+            self.report({"ERROR"}, f"QuadMatch: {stats['failure']}")
+            return {"CANCELLED"}
         return {"FINISHED"}
 
 

@@ -7,6 +7,7 @@
 
 #include <atomic>
 #include <chrono>
+#include <cstring>
 #include <nlohmann/json.hpp>
 
 #include "quadmatch/errors.h"
@@ -214,6 +215,12 @@ PYBIND11_MODULE(_native, m) {
         }
         nlohmann::json stats;
         std::vector<std::vector<Vec3Array>> curves(1);
+        // The split mesh, copied out while the GIL is released.
+        Vec3Array splitVertices;
+        std::vector<std::array<int32_t, 3>> splitTriangles;
+        std::vector<int32_t> splitPatch;
+        std::vector<std::array<int32_t, 2>> seams;
+        std::vector<std::array<float, 6>> splitUV;
         {
           py::gil_scoped_release release;
           auto start = std::chrono::steady_clock::now();
@@ -228,6 +235,31 @@ PYBIND11_MODULE(_native, m) {
             // Reported in the stats ("not_implemented"), so that callers keep what was computed.
           }
           stats = qm::layoutStats(surface, result);
+          if (result.patches) {
+            const auto& pl = *result.patches;
+            for (auto v : pl.mesh.vertices()) {
+              const auto p = pl.mesh.point(v);
+              splitVertices.push_back({p[0], p[1], p[2]});
+            }
+            for (auto f : pl.mesh.faces()) {
+              std::array<int32_t, 3> tri;
+              std::array<float, 6> uv{};
+              int k = 0;
+              for (auto h : pl.mesh.fh_range(f)) {
+                tri[k] = pl.mesh.to_vertex_handle(h).idx();
+                if (pl.patchUV.size() == pl.mesh.n_halfedges()) {
+                  uv[2 * k] = float(pl.patchUV[h.idx()][0]);
+                  uv[2 * k + 1] = float(pl.patchUV[h.idx()][1]);
+                }
+                ++k;
+              }
+              splitTriangles.push_back(tri);
+              splitUV.push_back(uv);
+              splitPatch.push_back(pl.patchOfFace[f.idx()]);
+            }
+            for (auto e : pl.mesh.edges())
+              if (pl.isLayoutEdge[e.idx()]) seams.push_back({int32_t(e.v0().idx()), int32_t(e.v1().idx())});
+          }
           if (result.separatrices)
             for (const auto& curve : result.separatrices->curves) {
               Vec3Array points;
@@ -246,6 +278,23 @@ PYBIND11_MODULE(_native, m) {
             list.append(a);
           }
           out["curves"] = list;  // layout curves on the surface, in the input's coordinates
+        }
+        if (!splitTriangles.empty()) {
+          py::dict mesh;
+          py::array_t<double> v({py::ssize_t(splitVertices.size()), py::ssize_t(3)});
+          std::memcpy(v.mutable_data(), splitVertices.data(), splitVertices.size() * sizeof(splitVertices[0]));
+          py::array_t<int32_t> t({py::ssize_t(splitTriangles.size()), py::ssize_t(3)});
+          std::memcpy(t.mutable_data(), splitTriangles.data(), splitTriangles.size() * sizeof(splitTriangles[0]));
+          py::array_t<float> uv({py::ssize_t(splitUV.size()), py::ssize_t(3), py::ssize_t(2)});
+          std::memcpy(uv.mutable_data(), splitUV.data(), splitUV.size() * sizeof(splitUV[0]));
+          py::array_t<int32_t> seam({py::ssize_t(seams.size()), py::ssize_t(2)});
+          if (!seams.empty()) std::memcpy(seam.mutable_data(), seams.data(), seams.size() * sizeof(seams[0]));
+          mesh["vertices"] = v;
+          mesh["triangles"] = t;
+          mesh["uv"] = uv;
+          mesh["patch"] = py::array_t<int32_t>(py::ssize_t(splitPatch.size()), splitPatch.data());
+          mesh["seam_edges"] = seam;
+          out["layout_mesh"] = mesh;
         }
         return out;
       },

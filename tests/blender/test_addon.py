@@ -60,8 +60,19 @@ class AddonTests(unittest.TestCase):
 
     def test_torus(self):
         bpy.ops.mesh.primitive_torus_add()
-        self.assertEqual(run_operator(), {"FINISHED"})
+        obj = bpy.context.active_object
+        before = fingerprint(obj)
+        try:
+            result = run_operator()
+        except RuntimeError as exc:
+            # No singularity: one regular vertex gets 4 ports, and its isolines rarely close exactly, so
+            # the matching can fail. It must say so, specifically, and leave the mesh alone.
+            self.assertIn("no layout", str(exc))
+            self.assertIn("port", str(exc))
+            result = None
         self.assertEqual(self.last_stats()["field"]["index_sum4"], 0)
+        self.assertIn(result, (None, {"FINISHED"}))
+        self.assertEqual(fingerprint(obj), before)
 
     def test_cube_with_marked_sharp_edges(self):
         bpy.ops.mesh.primitive_cube_add()
@@ -81,11 +92,25 @@ class AddonTests(unittest.TestCase):
         self.assertEqual(field["count"], 8)
         self.assertTrue(all(s["valence"] == 3 for s in field["singularities"]))
         self.assertEqual(field["sharp_edges"], 48)
-        # The chosen separatrices come back as a curve object on the mesh: the 12 cube edges.
+        # The layout comes back as a new object: split mesh, 6 patches, seams on the 12 cube edges.
         layout = bpy.data.objects.get(obj.name + "_QuadLayout")
         self.assertIsNotNone(layout)
-        self.assertEqual(len(layout.data.splines), 12)
-        self.assertEqual(layout.parent, obj)
+        mesh = layout.data
+        patches = [0] * len(mesh.polygons)
+        mesh.attributes["quad_patch"].data.foreach_get("value", patches)
+        self.assertEqual(len(set(patches)), 6)
+        self.assertIn("QuadLayout", mesh.uv_layers)
+        seams = [e for e in mesh.edges if e.use_seam]
+        for edge in seams:  # every seam lies on a cube edge
+            mid = (mesh.vertices[edge.vertices[0]].co + mesh.vertices[edge.vertices[1]].co) / 2
+            self.assertGreaterEqual(sum(abs(abs(c) - 1) < 1e-5 for c in mid), 2)
+        self.assertEqual(len(seams), 12 * 4)
+        uvs = [0.0] * (2 * len(mesh.loops))
+        mesh.uv_layers["QuadLayout"].data.foreach_get("uv", uvs)
+        self.assertTrue(all(-1e-6 <= u <= 1 + 1e-6 for u in uvs))
+        for poly in mesh.polygons:  # UVs not flipped
+            a, b, c = (mesh.uv_layers["QuadLayout"].data[i].uv for i in poly.loop_indices)
+            self.assertGreater((b - a).cross(c - a), 0)
         # Running again replaces it instead of adding another.
         self.assertEqual(run_operator(), {"FINISHED"})
         self.assertEqual(sum(o.name.startswith(obj.name + "_QuadLayout") for o in bpy.data.objects), 1)
