@@ -118,6 +118,22 @@ void runLayout(const SurfaceMesh& surface, const std::vector<int>& sharpEdges, c
     matchingOptions.timeLimit = std::max(0.5, options.timeLimit - matchingSeconds);
     MatchingResult solved = solveMatching(graph, matchingOptions, context);
     matchingSeconds += solved.timeS;
+    if (solved.chosen.empty() && !graph.conflicts.empty() && solved.unmatchablePorts.empty() && round == 0) {
+      // No conflict-free perfect matching (or none found in time): fall back to the matching without
+      // conflicts, so the user gets a layout; validation then reports its non-quad patches.
+      MatchingGraph relaxed = graph;
+      relaxed.conflicts.clear();
+      MatchingOptions quick = matchingOptions;
+      quick.timeLimit = std::max(0.5, options.timeLimit - matchingSeconds);
+      MatchingResult fallback = solveMatching(relaxed, quick, context);
+      matchingSeconds += fallback.timeS;
+      if (!fallback.chosen.empty()) {
+        fallback.message = "conflicts relaxed: " + solved.message;
+        solved = std::move(fallback);
+        result.conflictsRelaxed = true;
+        graph = std::move(relaxed);
+      }
+    }
     if (round > 0 && solved.chosen.empty()) break;  // nothing better: keep the previous round
     if (options.stopAfter == Stage::Matching || solved.chosen.empty()) {
       result.matching = std::move(solved);
@@ -241,6 +257,7 @@ nlohmann::json layoutStats(const SurfaceMesh& surface, const LayoutResult& resul
   if (result.matching) {
     stats["matching"] = matchingStats(*result.matching);
     stats["matching"]["resolves_after_rejection"] = result.matchingResolves;
+    stats["matching"]["conflicts_relaxed"] = result.conflictsRelaxed;
   }
   if (result.separatrices && result.patches) {
     const PatchLayout& p = *result.patches;

@@ -48,6 +48,7 @@ struct LayoutResult {
   std::optional<SeparatrixGeometry> separatrices;  ///< geometry of the chosen edges
   std::optional<PatchLayout> patches;              ///< the mesh split along them, the patches
   int matchingResolves = 0;                        ///< re-solves after rejected separatrices
+  bool conflictsRelaxed = false;                   ///< no conflict-free matching: solved without conflicts
   std::string failure;                             ///< set when no layout could be made (with why)
   Stage completed = Stage::Read;
   /// Set when the run stopped because the next stage does not exist yet.
