@@ -7,15 +7,21 @@ import bpy
 LAYOUT_SUFFIX = "_QuadLayout"
 
 
-def show_layout_curves(obj, curves):
-    """Create or replace the layout curve object of `obj`; returns it (or None without curves)."""
+def _remove_previous(obj):
+    """Delete the layout object an earlier run made for `obj` (only ours); returns the name to use."""
     name = obj.name + LAYOUT_SUFFIX
     old = bpy.data.objects.get(name)
     if old is not None and old.get("quadmatch_layout_of") == obj.name:
-        old_data = old.data
+        data = old.data
         bpy.data.objects.remove(old)
-        if old_data is not None and old_data.users == 0:
-            bpy.data.curves.remove(old_data)
+        if data is not None and data.users == 0:
+            (bpy.data.meshes if isinstance(data, bpy.types.Mesh) else bpy.data.curves).remove(data)
+    return name
+
+
+def show_layout_curves(obj, curves):
+    """Create or replace the layout curve object of `obj`; returns it (or None without curves)."""
+    name = _remove_previous(obj)
     if not curves:
         return None
     data = bpy.data.curves.new(name, type="CURVE")
@@ -51,16 +57,7 @@ def build_layout_object(obj, layout_mesh):
     is left as it is. Replaces the object made by an earlier run."""
     import numpy as np
 
-    name = obj.name + LAYOUT_SUFFIX
-    old = bpy.data.objects.get(name)
-    if old is not None and old.get("quadmatch_layout_of") == obj.name:
-        old_data = old.data
-        bpy.data.objects.remove(old)
-        if old_data is not None and old_data.users == 0:
-            if isinstance(old_data, bpy.types.Mesh):
-                bpy.data.meshes.remove(old_data)
-            else:
-                bpy.data.curves.remove(old_data)
+    name = _remove_previous(obj)
     vertices = np.asarray(layout_mesh["vertices"], dtype=np.float32)
     triangles = np.asarray(layout_mesh["triangles"], dtype=np.int32)
     patch = np.asarray(layout_mesh["patch"], dtype=np.int32)

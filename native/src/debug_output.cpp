@@ -55,33 +55,34 @@ void writeParameterizationObj(const TriMesh& mesh, const Parameterization& param
   }
 }
 
-void writeSeparatricesObj(const SingularityGraph& graph, const std::string& path) {
+namespace {
+/// Named polylines as OBJ objects, one "l" per segment (some readers, Blender's, take two indices only).
+void writePolylines(const std::string& path, const std::string& header,
+                    const std::vector<std::pair<std::string, const std::vector<Vec3>*>>& lines) {
   std::ofstream out(path);
   if (!out) throw InputError("cannot write '" + path + "'");
-  out << "# QuadMatch open separatrices: one polyline per port\n";
+  out << "# " << header << "\n";
   size_t next = 1;
-  for (const auto& trace : graph.traces) {
-    if (trace.polyline.size() < 2) continue;
-    out << "o port_" << trace.port << "\n";
-    for (const Vec3& p : trace.polyline) out << "v " << p[0] << " " << p[1] << " " << p[2] << "\n";
-    // One "l" per segment: some OBJ readers (Blender's) take only two indices per line element.
-    for (size_t k = 0; k + 1 < trace.polyline.size(); ++k) out << "l " << next + k << " " << next + k + 1 << "\n";
-    next += trace.polyline.size();
+  for (const auto& [name, points] : lines) {
+    if (points->size() < 2) continue;
+    out << "o " << name << "\n";
+    for (const Vec3& p : *points) out << "v " << p[0] << " " << p[1] << " " << p[2] << "\n";
+    for (size_t k = 0; k + 1 < points->size(); ++k) out << "l " << next + k << " " << next + k + 1 << "\n";
+    next += points->size();
   }
+}
+}  // namespace
+
+void writeSeparatricesObj(const SingularityGraph& graph, const std::string& path) {
+  std::vector<std::pair<std::string, const std::vector<Vec3>*>> lines;
+  for (const auto& trace : graph.traces) lines.emplace_back("port_" + std::to_string(trace.port), &trace.polyline);
+  writePolylines(path, "QuadMatch open separatrices: one polyline per port", lines);
 }
 
 void writeCurvesObj(const SeparatrixGeometry& geometry, const std::string& path) {
-  std::ofstream out(path);
-  if (!out) throw InputError("cannot write '" + path + "'");
-  out << "# QuadMatch layout curves: the chosen separatrices\n";
-  size_t next = 1;
-  for (const auto& curve : geometry.curves) {
-    if (curve.points.size() < 2) continue;
-    out << "o separatrix_" << curve.edge << "\n";
-    for (const Vec3& p : curve.points) out << "v " << p[0] << " " << p[1] << " " << p[2] << "\n";
-    for (size_t k = 0; k + 1 < curve.points.size(); ++k) out << "l " << next + k << " " << next + k + 1 << "\n";
-    next += curve.points.size();
-  }
+  std::vector<std::pair<std::string, const std::vector<Vec3>*>> lines;
+  for (const auto& curve : geometry.curves) lines.emplace_back("separatrix_" + std::to_string(curve.edge), &curve.points);
+  writePolylines(path, "QuadMatch layout curves: the chosen separatrices", lines);
 }
 
 void writeLayoutObj(const PatchLayout& layout, const std::string& path) {

@@ -15,6 +15,13 @@ GridUV sub(const GridUV& a, const GridUV& b) { return {a[0] - b[0], a[1] - b[1]}
 __int128 cross2(const GridUV& a, const GridUV& b) { return __int128(a[0]) * b[1] - __int128(a[1]) * b[0]; }
 __int128 dot2(const GridUV& a, const GridUV& b) { return __int128(a[0]) * b[0] + __int128(a[1]) * b[1]; }
 
+/// Does the corner sector of h (from `right` CCW to `left`, half-open) contain direction d? With
+/// `closed`, the left edge belongs to it too (the last face at a boundary vertex).
+bool sectorContains(const GridUV& d, const GridUV& right, const GridUV& left, bool closed) {
+  const __int128 r = cross2(right, d), l = cross2(d, left);
+  return (r > 0 && l > 0) || (r == 0 && dot2(d, right) > 0) || (closed && l == 0 && dot2(d, left) > 0);
+}
+
 /// Straight line P -> T in parameter space, walked face by face.
 class StraightTracer {
  public:
@@ -100,8 +107,7 @@ class StraightTracer {
       const GridUV d = sub(t, p);
       const GridUV right = sub(param_.cornerUV[mesh_.next_halfedge_handle(h).idx()], p);
       const GridUV left = sub(param_.cornerUV[mesh_.prev_halfedge_handle(h).idx()], p);
-      const __int128 r = cross2(right, d), l = cross2(d, left);
-      if ((r > 0 && l > 0) || (r == 0 && dot2(d, right) > 0)) {
+      if (sectorContains(d, right, left, false)) {
         corner_ = h;
         P_ = p;
         T_ = t;
@@ -136,8 +142,7 @@ class StraightTracer {
       const GridUV d = sub(t, p);
       const GridUV right = sub(param_.cornerUV[mesh_.next_halfedge_handle(h).idx()], p);
       const GridUV left = sub(param_.cornerUV[mesh_.prev_halfedge_handle(h).idx()], p);
-      const __int128 r = cross2(right, d), l = cross2(d, left);
-      if ((r > 0 && l > 0) || (r == 0 && dot2(d, right) > 0) || (l == 0 && dot2(d, left) > 0)) {
+      if (sectorContains(d, right, left, true)) {
         corner_ = h;
         P_ = p;
         T_ = t;
