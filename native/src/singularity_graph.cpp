@@ -86,6 +86,49 @@ struct CandidateEdge {
 
 }  // namespace
 
+std::vector<char> singularityFreeWindow(const std::vector<WindowCandidate>& candidates) {
+  std::vector<char> accepted(candidates.size(), 0);
+  int64_t num[2] = {1, 1}, den[2] = {1, 1};  // per side (0 right, 1 left): tan of the window angle
+  bool first[2] = {true, true};
+  for (size_t k = 0; k < candidates.size(); ++k) {
+    const auto& c = candidates[k];
+    const int side = c.left ? 1 : 0;
+    const __int128 lhs = __int128(c.lHeight) * den[side], rhs = __int128(num[side]) * c.lBase;
+    if (!(lhs < rhs || (lhs == rhs && first[side] && c.lHeight == c.lBase))) continue;
+    accepted[k] = 1;
+    first[side] = false;
+    num[side] = c.lHeight;
+    den[side] = c.lBase;
+  }
+  return accepted;
+}
+
+std::array<int, 2> c1PortOffsets(const GridUV& di, const GridUV& dj, int64_t li, int64_t lj) {
+  // s_j left of gamma_i iff cross(d_i, -d_j) > 0, and the other way round.
+  const bool jLeftOfI = -(di[0] * dj[1] - di[1] * dj[0]) > 0;
+  const bool iLeftOfJ = -(dj[0] * di[1] - dj[1] * di[0]) > 0;
+  if (lj < li) return {0, jLeftOfI ? -1 : 1};
+  return {iLeftOfJ ? -1 : 1, 0};
+}
+
+std::array<int, 2> hypotenusePortOffsets(const GridUV& di, const GridUV& dj, int64_t li, int64_t lj) {
+  const GridUV h{li * di[0] - lj * dj[0], li * di[1] - lj * dj[1]};  // from s_i to s_j
+  auto closest = [](const GridUV& axis, const GridUV& v) {
+    int best = 0;
+    __int128 bestDot = 0;
+    for (int k = 0; k < 4; ++k) {  // k quarter turns CCW from the port's own axis
+      const GridUV a = rotateQuarter(axis, k);
+      const __int128 d = __int128(a[0]) * v[0] + __int128(a[1]) * v[1];
+      if (k == 0 || d > bestDot) {
+        bestDot = d;
+        best = k;
+      }
+    }
+    return best == 3 ? -1 : best;
+  };
+  return {closest(di, h), closest(dj, GridUV{-h[0], -h[1]})};
+}
+
 SingularityGraph buildSingularityGraph(const TriMesh& mesh, const Features& features, const Parameterization& param,
                                        const PortSet& portSet, const GraphOptions& options, const Context& context) {
   SingularityGraph result;
@@ -386,22 +429,21 @@ SingularityGraph buildSingularityGraph(const TriMesh& mesh, const Features& feat
       auto& list = asBase[base];
       auto baseLength = [&](const std::pair<int, bool>& x) { return x.second ? hits[x.first].lj : hits[x.first].li; };
       std::sort(list.begin(), list.end(), [&](const auto& x, const auto& y) { return baseLength(x) < baseLength(y); });
-      // Windows as ratios num/den (start at 45 degrees: 1/1); index 0 right, 1 left.
-      int64_t num[2] = {1, 1}, den[2] = {1, 1};
-      bool first[2] = {true, true};
+      std::vector<WindowCandidate> window;
       for (const auto& item : list) {
         const Hit& hit = hits[item.first];
+        window.push_back({item.second ? hit.lj : hit.li, item.second ? hit.li : hit.lj,
+                          item.second ? hit.iLeftOfJ : hit.jLeftOfI});
+      }
+      const std::vector<char> accepted = singularityFreeWindow(window);
+      for (size_t w = 0; w < list.size(); ++w) {
+        if (!accepted[w]) continue;
+        const auto& item = list[w];
+        const Hit& hit = hits[item.first];
         const int other = item.second ? hit.i : hit.j;
-        const int64_t lb = item.second ? hit.lj : hit.li, lh = item.second ? hit.li : hit.lj;
-        const bool otherLeft = item.second ? hit.iLeftOfJ : hit.jLeftOfI;
+        const int64_t lb = window[w].lBase, lh = window[w].lHeight;
+        const bool otherLeft = window[w].left;
         const bool baseLeftOfOther = item.second ? hit.jLeftOfI : hit.iLeftOfJ;
-        const int side = otherLeft ? 1 : 0;
-        const __int128 lhs = __int128(lh) * den[side], rhs = __int128(num[side]) * lb;
-        const bool accept = lhs < rhs || (lhs == rhs && first[side] && lh == lb);
-        if (!accept) continue;
-        first[side] = false;
-        num[side] = lh;
-        den[side] = lb;
         // C1: the far end uses the port one quarter turn towards the base.
         const int farPort = neighbourPort(other, otherLeft ? -1 : 1);
         if (farPort < 0 || portSet.ports[farPort].vertex == portSet.ports[base].vertex) continue;

@@ -1,5 +1,7 @@
 #include <gtest/gtest.h>
 
+#include <random>
+
 #include "quadmatch/intake.h"
 #include "quadmatch/separatrices.h"
 #include "quadmatch/singularity_graph.h"
@@ -146,4 +148,31 @@ TEST(SingularityGraphSuite, ChosenSeparatricesJoinTheirSingularities) {
       }
     }
   }
+}
+
+TEST(SingularityGraphSuite, WindowAcceptsOnlySingularityFreeTriangles) {
+  // The brief's example on one side: (L0, Lk) = (2,1), (3,2), (4,1), (5,0.5), scaled by 2.
+  std::vector<WindowCandidate> left = {{4, 2, true}, {6, 4, true}, {8, 2, true}, {10, 1, true}};
+  EXPECT_EQ(singularityFreeWindow(left), (std::vector<char>{1, 0, 1, 1}));
+  // Sides are independent, and the 45-degree equal case is accepted once per side.
+  std::vector<WindowCandidate> mixed = {{4, 4, false}, {5, 5, false}, {6, 5, true}, {7, 6, true}, {8, 1, false}};
+  EXPECT_EQ(singularityFreeWindow(mixed), (std::vector<char>{1, 0, 1, 0, 1}));
+}
+
+TEST(SingularityGraphSuite, C1TableEqualsTheHypotenuseRule) {
+  std::mt19937 rng(99);
+  std::uniform_int_distribution<int> axis(0, 3), turn(0, 1);
+  std::uniform_int_distribution<int64_t> length(1, 1000000);
+  const GridUV axes[4] = {{1, 0}, {0, 1}, {-1, 0}, {0, -1}};
+  int checked = 0;
+  for (int k = 0; k < 10000; ++k) {
+    const GridUV di = axes[axis(rng)];
+    const GridUV dj = rotateQuarter(di, turn(rng) ? 1 : 3);  // intersecting isolines are perpendicular
+    const int64_t li = length(rng), lj = length(rng);
+    if (li == lj) continue;  // the equal case makes both edges (twins)
+    EXPECT_EQ(c1PortOffsets(di, dj, li, lj), hypotenusePortOffsets(di, dj, li, lj))
+        << "di " << di[0] << "," << di[1] << " dj " << dj[0] << "," << dj[1] << " li " << li << " lj " << lj;
+    ++checked;
+  }
+  EXPECT_GT(checked, 9900);
 }

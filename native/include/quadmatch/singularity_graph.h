@@ -53,6 +53,25 @@ struct SingularityGraph {
   double conflictsTimeS = 0.0;
 };
 
+/// A candidate triangle on one base isoline: legs along the base and across it, and the side of the
+/// far singularity.
+struct WindowCandidate {
+  int64_t lBase = 0, lHeight = 0;
+  bool left = false;
+};
+
+/// The singularity-free window (paper section 6.2): candidates sorted by lBase; each side keeps the
+/// smallest accepted angle atan(lHeight / lBase), starting at 45 degrees (equality accepted only by the
+/// first candidate of a side, the equal-legs case). Returns one accept flag per candidate.
+std::vector<char> singularityFreeWindow(const std::vector<WindowCandidate>& candidates);
+
+/// Condition C1 (paper section 6.1) for an intersection of isoline i (from port a of s_i, direction
+/// di in the local chart, progress li) and isoline j (port b of s_j, dj, lj): the port offsets at
+/// s_i and s_j (0, +1 = next CCW, -1) of the edge it creates. By the table (longer leg is the base).
+std::array<int, 2> c1PortOffsets(const GridUV& di, const GridUV& dj, int64_t li, int64_t lj);
+/// The same by geometry: at each end, the port within 45 degrees of the hypotenuse.
+std::array<int, 2> hypotenusePortOffsets(const GridUV& di, const GridUV& dj, int64_t li, int64_t lj);
+
 SingularityGraph buildSingularityGraph(const TriMesh& mesh, const Features& features, const Parameterization& param,
                                        const PortSet& ports, const GraphOptions& options, const Context& context);
 
