@@ -215,6 +215,10 @@ std::string checkMatching(const MatchingGraph& graph, const std::vector<int>& ch
   for (auto [a, b] : graph.conflicts)
     if (isChosen[a] && isChosen[b])
       return "conflicting edges " + std::to_string(a) + " and " + std::to_string(b) + " are both chosen";
+  for (size_t k = 0; k < graph.noGoods.size(); ++k)
+    if (!graph.noGoods[k].empty() &&
+        std::all_of(graph.noGoods[k].begin(), graph.noGoods[k].end(), [&](int e) { return isChosen[e]; }))
+      return "all edges of forbidden combination " + std::to_string(k) + " are chosen";
   return "";
 }
 
@@ -280,8 +284,14 @@ MatchingResult solveMatching(const MatchingGraph& graph, const MatchingOptions& 
     return finish(MatchingStatus::Infeasible);
   }
   result.lowerBound = matchingObjective(graph, first.chosen, options.alpha);
+  auto violatesNoGood = [&](const std::vector<int>& chosen) {
+    std::vector<char> x = indicator(nEdges, chosen);
+    for (const auto& set : graph.noGoods)
+      if (!set.empty() && std::all_of(set.begin(), set.end(), [&](int e) { return x[e] != 0; })) return true;
+    return false;
+  };
   auto violated = conflicts.violated(first.chosen);
-  if (violated.empty()) {
+  if (violated.empty() && !violatesNoGood(first.chosen)) {
     result.chosen = first.chosen;
     result.message = "blossom solution has no conflict";
     return finish(MatchingStatus::Optimal);
@@ -308,7 +318,7 @@ MatchingResult solveMatching(const MatchingGraph& graph, const MatchingOptions& 
       BlossomResult repaired = blossomMatching(graph, intWeights, excluded);
       if (!repaired.perfect) break;
       pairs = conflicts.violated(repaired.chosen);
-      if (pairs.empty()) {
+      if (pairs.empty() && !violatesNoGood(repaired.chosen)) {
         incumbent = indicator(nEdges, repaired.chosen);
         incumbentObjective = matchingObjective(graph, repaired.chosen, options.alpha);
       } else {

@@ -78,6 +78,14 @@ IntegerProgramResult solveMatchingProgram(const MatchingGraph& graph, const std:
     rowLower.push_back(0.0);
     rowUpper.push_back(1.0);
   }
+  for (const auto& set : graph.noGoods) {  // sum x <= |set| - 1
+    if (set.empty()) continue;
+    CoinPackedVector row;
+    for (int e : set) row.insert(e, 1.0);
+    matrix.appendRow(row);
+    rowLower.push_back(0.0);
+    rowUpper.push_back(double(set.size()) - 1.0);
+  }
   std::vector<double> colLower(nCols, 0.0), colUpper(nCols, 1.0);
   for (int e = 0; e < nCols; ++e) {
     if (graph.edges[e].fixed) colLower[e] = 1.0;

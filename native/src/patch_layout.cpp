@@ -86,9 +86,11 @@ PatchLayout buildPatchLayout(const TriMesh& mesh, const Parameterization& param,
   struct EdgeSegment {
     int edge;
     double t0, t1;
+    int curve;
   };
   std::vector<EdgeSegment> edgeSegments;
   std::vector<std::vector<std::pair<SurfacePoint, SurfacePoint>>> chords(mesh.n_faces());
+  std::vector<std::vector<int>> chordCurve(mesh.n_faces());  // graph edge of each chord
   for (const auto& curve : curves.curves) {
     for (const auto& p : curve.path)
       if (p.vertex < 0) splits[p.edge].push_back(p.t);
@@ -99,7 +101,7 @@ PatchLayout buildPatchLayout(const TriMesh& mesh, const Parameterization& param,
       for (int e : edgesOf(p)) {
         double tp, tq;
         if (onEdge(p, EdgeHandle(e), tp) && onEdge(q, EdgeHandle(e), tq)) {
-          edgeSegments.push_back({e, std::min(tp, tq), std::max(tp, tq)});
+          edgeSegments.push_back({e, std::min(tp, tq), std::max(tp, tq), curve.edge});
           along = true;
           break;
         }
@@ -114,6 +116,7 @@ PatchLayout buildPatchLayout(const TriMesh& mesh, const Parameterization& param,
         continue;
       }
       chords[face].push_back({p, q});
+      chordCurve[face].push_back(curve.edge);
     }
   }
   for (auto& s : splits) {
@@ -131,9 +134,9 @@ PatchLayout buildPatchLayout(const TriMesh& mesh, const Parameterization& param,
   };
   auto pointId = [&](const SurfacePoint& p) { return p.vertex >= 0 ? p.vertex : edgePointId(p.edge, p.t); };
 
-  // Layout edges as vertex-id pairs.
-  std::set<std::pair<int, int>> layoutPairs;
-  auto addLayout = [&](int a, int b) { layoutPairs.insert(std::minmax(a, b)); };
+  // Layout edges as vertex-id pairs, with the graph edge they belong to.
+  std::map<std::pair<int, int>, int> layoutPairs;
+  auto addLayout = [&](int a, int b, int curve) { layoutPairs[std::minmax(a, b)] = curve; };
   for (const auto& seg : edgeSegments) {
     const auto h = mesh.halfedge_handle(EdgeHandle(seg.edge), 0);
     std::vector<std::pair<double, int>> along{{0.0, mesh.from_vertex_handle(h).idx()}, {1.0, mesh.to_vertex_handle(h).idx()}};
@@ -141,7 +144,7 @@ PatchLayout buildPatchLayout(const TriMesh& mesh, const Parameterization& param,
     std::sort(along.begin(), along.end());
     for (size_t k = 0; k + 1 < along.size(); ++k)
       if (along[k].first >= seg.t0 - 1e-12 && along[k + 1].first <= seg.t1 + 1e-12)
-        addLayout(along[k].second, along[k + 1].second);
+        addLayout(along[k].second, along[k + 1].second, seg.curve);
   }
 
   // 2. Per face: split the triangle into convex cells along its chords; fan-triangulate the cells.
@@ -254,7 +257,7 @@ PatchLayout buildPatchLayout(const TriMesh& mesh, const Parameterization& param,
             }
           }
         }
-        if (cut.size() == 2) addLayout(cut[0], cut[1]);
+        if (cut.size() == 2) addLayout(cut[0], cut[1], chordCurve[f.idx()][c]);
         else ++brokenSegments;
         next.push_back(left);
         next.push_back(right);
@@ -263,7 +266,8 @@ PatchLayout buildPatchLayout(const TriMesh& mesh, const Parameterization& param,
     }
     for (const Polygon& poly : cells) {
       for (size_t i = 0; i < poly.nodes.size(); ++i)
-        if (poly.label[i] >= 0) addLayout(poly.nodes[i].id, poly.nodes[(i + 1) % poly.nodes.size()].id);
+        if (poly.label[i] >= 0)
+          addLayout(poly.nodes[i].id, poly.nodes[(i + 1) % poly.nodes.size()].id, chordCurve[f.idx()][poly.label[i]]);
       for (const Node& nd : poly.nodes) vertexUVInFace[{f.idx(), nd.id}] = uvAt(nd.x, nd.y);
       if (poly.nodes.size() == 3) {
         triangles.push_back({poly.nodes[0].id, poly.nodes[1].id, poly.nodes[2].id});
@@ -357,6 +361,7 @@ PatchLayout buildPatchLayout(const TriMesh& mesh, const Parameterization& param,
     }
   }
   std::vector<double> cornerAngles;
+  std::vector<char> badPatch(layout.patches, 0);
   for (size_t p = 0; p < layout.patches; ++p) {
     if (patchV[p] - patchE[p] + patchF[p] != 1) ++layout.nonDiskPatches;
     int corners = 0;
@@ -371,6 +376,7 @@ PatchLayout buildPatchLayout(const TriMesh& mesh, const Parameterization& param,
     }
     layout.corners += size_t(corners);
     if (corners != 4 || bad) ++layout.nonQuadPatches;
+    if (corners != 4 || bad || patchV[p] - patchE[p] + patchF[p] != 1) badPatch[p] = 1;
   }
   if (!cornerAngles.empty()) {
     double mean = 0, var = 0;
@@ -379,6 +385,19 @@ PatchLayout buildPatchLayout(const TriMesh& mesh, const Parameterization& param,
     for (double a : cornerAngles) var += (a - mean) * (a - mean);
     var /= double(cornerAngles.size());
     layout.rsdAnglesPercent = 100.0 * std::sqrt(var) / mean;
+  }
+  // The graph edges around each bad patch: a combination the matching can be told to avoid.
+  {
+    std::vector<std::set<int>> around(layout.patches);
+    for (auto e : out.edges()) {
+      auto it = layoutPairs.find(std::minmax(e.v0().idx(), e.v1().idx()));
+      if (it == layoutPairs.end()) continue;
+      for (auto h : {e.h0(), e.h1()})
+        if (!h.is_boundary() && badPatch[layout.patchOfFace[h.face().idx()]])
+          around[layout.patchOfFace[h.face().idx()]].insert(it->second);
+    }
+    for (size_t p = 0; p < layout.patches; ++p)
+      if (badPatch[p]) layout.nonQuadBoundaries.emplace_back(around[p].begin(), around[p].end());
   }
   // Valid: a conforming split whose every patch is a disk with four corners. (A rejected separatrix
   // is reported separately: the layout without it can still be a valid quad layout.)

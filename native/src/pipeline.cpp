@@ -145,8 +145,15 @@ void runLayout(const SurfaceMesh& surface, const std::vector<int>& sharpEdges, c
     PatchLayout patches = buildPatchLayout(surface.mesh, *result.parameterization, curves, context);
     layoutSeconds += traceClock.seconds();
     const bool better = !result.patches || score(patches, curves) < score(*result.patches, *result.separatrices);
-    const bool done = curves.rejected.empty();
+    const bool done = curves.rejected.empty() && patches.valid;
     for (int e : curves.rejected) graph.edges[e].forbidden = true;
+    // A non-quad patch: forbid the combination of the separatrices around it (a no-good row).
+    for (const auto& around : patches.nonQuadBoundaries) {
+      std::vector<int> free;
+      for (int e : around)
+        if (!graph.edges[e].fixed) free.push_back(e);
+      if (!free.empty()) graph.noGoods.push_back(free);
+    }
     if (better) {
       result.matching = std::move(solved);
       result.separatrices = std::move(curves);

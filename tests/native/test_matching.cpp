@@ -265,3 +265,18 @@ TEST(MatchingSuite, JsonRoundTripAndValidation) {
   EXPECT_INPUT_ERROR(graphFromJson(bad), "conflict 0");
   EXPECT_INPUT_ERROR(graphFromJson(nlohmann::json::object()), "format");
 }
+
+TEST(MatchingSuite, NoGoodSetsAreAvoided) {
+  // Two perfect matchings of a 4-cycle; forbidding the cheaper combination yields the other one.
+  MatchingGraph g;
+  g.ports.resize(4);
+  g.edges = {edge(0, 1, 1), edge(2, 3, 1), edge(1, 2, 5), edge(3, 0, 5)};
+  MatchingResult plain = solveMatching(g, {}, Context{});
+  EXPECT_EQ(plain.chosen, (std::vector<int>{0, 1}));
+  g.noGoods = {{0, 1}};
+  MatchingResult r = solveMatching(g, {}, Context{});
+  EXPECT_EQ(r.status, MatchingStatus::Optimal);
+  EXPECT_EQ(r.chosen, (std::vector<int>{2, 3}));
+  EXPECT_EQ(checkMatching(g, r.chosen), "");
+  EXPECT_NE(checkMatching(g, {0, 1}), "");
+}

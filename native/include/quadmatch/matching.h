@@ -29,6 +29,7 @@ struct MatchingGraph {
   std::vector<Port> ports;
   std::vector<Edge> edges;
   std::vector<std::array<int, 2>> conflicts;  ///< pairs of edge ids that must not both be chosen
+  std::vector<std::vector<int>> noGoods;      ///< edge sets that must not all be chosen (e.g. a non-quad patch)
 
   double edgeWeight(size_t e, double alpha) const {
     const Edge& edge = edges[e];

@@ -17,6 +17,7 @@ struct PatchLayout {
   size_t patches = 0, nonQuadPatches = 0, nonDiskPatches = 0, corners = 0;
   double rsdAnglesPercent = 0.0;         ///< std/mean of patch corner angles in parameter space
   bool valid = false;
+  std::vector<std::vector<int>> nonQuadBoundaries;  ///< per non-quad patch: the graph edges bounding it
   std::vector<std::array<double, 2>> patchUV;  ///< per halfedge of `mesh`: per-patch unit-square UV (valid patches)
   size_t uvFlipped = 0;                  ///< faces whose per-patch UV triangle is not positively oriented
 };
