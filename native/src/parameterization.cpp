@@ -1,12 +1,9 @@
 #include "quadmatch/parameterization.h"
 
 #include <Eigen/Sparse>
-#include <Eigen/CholmodSupport>
 #include <Eigen/SparseCholesky>
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
-#include <cstdlib>
 #include <deque>
 #include <map>
 #include <unordered_map>
@@ -638,20 +635,10 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
     for (int i = 0; i < nFree; ++i) meanDiagonal += H.coeff(i, i);
     meanDiagonal = nFree ? meanDiagonal / nFree : 1.0;
     for (int i = 0; i < nFree; ++i) H.coeffRef(i, i) += 1e-10 * meanDiagonal;
-    if (std::getenv("QM_DEBUG")) {
-      size_t maxRow = 0;
-      for (const auto& r : cornerFree) maxRow = std::max(maxRow, r.size());
-      fprintf(stderr, "nFree %d nnzC %ld nnzH %ld maxCornerRow %zu arcs %d\n", nFree, long(C.nonZeros()), long(H.nonZeros()), maxRow, nA);
-    }
-    if (std::getenv("QM_LDLT")) {
-      Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> solver(H);
-      if (solver.info() != Eigen::Success) throw SolverError("parameterization: factorization failed");
-      z = solver.solve(Ct * b);
-    } else {
-      Eigen::CholmodSupernodalLLT<Eigen::SparseMatrix<double>> solver(H);
-      if (solver.info() != Eigen::Success) throw SolverError("parameterization: factorization failed");
-      z = solver.solve(Ct * b);
-    }
+    // Eigen's simplicial LDLT: with the reference BLAS CHOLMOD was not faster on these systems.
+    Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> solver(H);
+    if (solver.info() != Eigen::Success) throw SolverError("parameterization: factorization failed");
+    z = solver.solve(Ct * b);
     if (!z.allFinite()) throw SolverError("parameterization: the solve produced non-finite values");
     context.checkCancelled();
 
