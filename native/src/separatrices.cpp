@@ -96,62 +96,44 @@ class StraightTracer {
 
  private:
   /// At the vertex of `corner` (uv = cornerUV[corner] in its chart, T in the same chart): find the
-  /// face around the vertex whose corner sector contains T - P (half-open), and start there.
+  /// face around the vertex whose corner sector contains T - P (half-open), and start there. Walks
+  /// counter-clockwise; at a boundary, clockwise from `corner` instead.
   bool pivot(HalfedgeHandle corner, GridUV T) {
-    const VertexHandle v = mesh_.to_vertex_handle(corner);
     HalfedgeHandle h = corner;
     Transition chart;  // from corner's chart into h's chart
     for (size_t guard = 0; guard < 256; ++guard) {
-      const GridUV p = param_.cornerUV[h.idx()];
-      const GridUV t = chart.apply(T);
-      const GridUV d = sub(t, p);
-      const GridUV right = sub(param_.cornerUV[mesh_.next_halfedge_handle(h).idx()], p);
-      const GridUV left = sub(param_.cornerUV[mesh_.prev_halfedge_handle(h).idx()], p);
-      if (sectorContains(d, right, left, false)) {
-        corner_ = h;
-        P_ = p;
-        T_ = t;
-        entry_ = HalfedgeHandle();
-        onVertexOnly_ = v.idx();
-        return true;
-      }
+      if (startIfSectorContains(h, chart.apply(T), false)) return true;
       const HalfedgeHandle opp = mesh_.opposite_halfedge_handle(h);
-      if (mesh_.is_boundary(opp)) {
-        // Continue clockwise from the original corner instead.
-        return pivotClockwise(corner, T);
-      }
+      if (mesh_.is_boundary(opp)) break;
       chart = param_.transition[h.idx()].compose(chart);
       h = mesh_.prev_halfedge_handle(opp);
       if (h == corner) return false;
     }
-    return false;
-  }
-
-  bool pivotClockwise(HalfedgeHandle corner, GridUV T) {
-    const VertexHandle v = mesh_.to_vertex_handle(corner);
-    HalfedgeHandle h = corner;
-    Transition chart;
+    h = corner;
+    chart = Transition{};
     for (size_t guard = 0; guard < 256; ++guard) {
       const HalfedgeHandle out = mesh_.next_halfedge_handle(h);
       const HalfedgeHandle opp = mesh_.opposite_halfedge_handle(out);
       if (mesh_.is_boundary(opp)) return false;
       chart = param_.transition[out.idx()].compose(chart);
       h = opp;
-      const GridUV p = param_.cornerUV[h.idx()];
-      const GridUV t = chart.apply(T);
-      const GridUV d = sub(t, p);
-      const GridUV right = sub(param_.cornerUV[mesh_.next_halfedge_handle(h).idx()], p);
-      const GridUV left = sub(param_.cornerUV[mesh_.prev_halfedge_handle(h).idx()], p);
-      if (sectorContains(d, right, left, true)) {
-        corner_ = h;
-        P_ = p;
-        T_ = t;
-        entry_ = HalfedgeHandle();
-        onVertexOnly_ = v.idx();
-        return true;
-      }
+      if (startIfSectorContains(h, chart.apply(T), true)) return true;
     }
     return false;
+  }
+
+  /// If the sector of corner h contains the direction to t (h's chart), make h the current corner.
+  bool startIfSectorContains(HalfedgeHandle h, const GridUV& t, bool closed) {
+    const GridUV p = param_.cornerUV[h.idx()];
+    const GridUV right = sub(param_.cornerUV[mesh_.next_halfedge_handle(h).idx()], p);
+    const GridUV left = sub(param_.cornerUV[mesh_.prev_halfedge_handle(h).idx()], p);
+    if (!sectorContains(sub(t, p), right, left, closed)) return false;
+    corner_ = h;
+    P_ = p;
+    T_ = t;
+    entry_ = HalfedgeHandle();
+    onVertexOnly_ = mesh_.to_vertex_handle(h).idx();
+    return true;
   }
 
   const TriMesh& mesh_;

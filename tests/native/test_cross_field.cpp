@@ -37,24 +37,19 @@ std::set<std::pair<int, int>> singularSet(const CrossField& field) {
   return s;
 }
 
-ShapeOptions resolution(int n) {
-  ShapeOptions o;
-  o.resolution = n;
-  return o;
-}
 
 }  // namespace
 
 TEST(CrossFieldSuite, PoincareHopfOnAnalyticMeshes) {
-  ShapeOptions jittered = resolution(7);
+  ShapeOptions jittered = res(7);
   jittered.jitter = 0.3;
-  ShapeOptions diagonals = resolution(5);
+  ShapeOptions diagonals = res(5);
   diagonals.randomDiagonals = true;
   const std::vector<std::pair<const char*, Shape>> shapes = {
-      {"cube", makeCube(resolution(5))},       {"cube-random-diagonals", makeCube(diagonals)},
-      {"sphere", makeSphere(resolution(6))},   {"torus", makeTorus(2.0, 0.7, resolution(8))},
-      {"frame", makeFrame(resolution(3))},     {"square", makeSquare(resolution(6))},
-      {"square-jittered", makeSquare(jittered)}, {"lshape", makeLShape(resolution(4))}};
+      {"cube", makeCube(res(5))},       {"cube-random-diagonals", makeCube(diagonals)},
+      {"sphere", makeSphere(res(6))},   {"torus", makeTorus(2.0, 0.7, res(8))},
+      {"frame", makeFrame(res(3))},     {"square", makeSquare(res(6))},
+      {"square-jittered", makeSquare(jittered)}, {"lshape", makeLShape(res(4))}};
   for (const auto& [name, shape] : shapes) {
     for (bool useSharp : {true, false}) {
       FieldRun r = runField(shape, useSharp);
@@ -65,7 +60,7 @@ TEST(CrossFieldSuite, PoincareHopfOnAnalyticMeshes) {
 }
 
 TEST(CrossFieldSuite, CubeWithSharpEdgesHasEightCornerSingularities) {
-  Shape cube = makeCube(resolution(4));
+  Shape cube = makeCube(res(4));
   FieldRun r = runField(cube);
   ASSERT_EQ(r.field.singularities.size(), 8u);
   for (const auto& s : r.field.singularities) {
@@ -92,14 +87,14 @@ TEST(CrossFieldSuite, CubeWithSharpEdgesHasEightCornerSingularities) {
 }
 
 TEST(CrossFieldSuite, SphereTorusAndFlatShapes) {
-  FieldRun sphere = runField(makeSphere(resolution(8)));
+  FieldRun sphere = runField(makeSphere(res(8)));
   EXPECT_EQ(sphere.field.indexSum4, 8);
   for (const auto& s : sphere.field.singularities) EXPECT_LE(std::abs(s.index4), 2);
   EXPECT_EQ(sphere.field.singularities.size(), 8u) << "the smoothest sphere field has 8 valence-3 points";
 
   CrossFieldOptions aligned;
   aligned.curvatureAlignment = 100.0;
-  FieldRun torus = runField(makeTorus(2.0, 0.7, resolution(40)), true, aligned);
+  FieldRun torus = runField(makeTorus(2.0, 0.7, res(40)), true, aligned);
   EXPECT_TRUE(torus.field.singularities.empty());
   // Curvature aligned: the cross follows meridians and parallels within a degree.
   double worst = 0;
@@ -112,7 +107,7 @@ TEST(CrossFieldSuite, SphereTorusAndFlatShapes) {
   }
   EXPECT_LT(worst * 180 / M_PI, 1.0);
 
-  FieldRun square = runField(makeSquare(resolution(5)));
+  FieldRun square = runField(makeSquare(res(5)));
   ASSERT_EQ(square.field.singularities.size(), 4u);
   for (const auto& s : square.field.singularities) {
     EXPECT_TRUE(s.boundary);
@@ -125,7 +120,7 @@ TEST(CrossFieldSuite, SphereTorusAndFlatShapes) {
     EXPECT_LT(std::abs(std::arg(square.field.power[f.idx()] / (z * z * z * z))), 1e-9);
   }
 
-  FieldRun lshape = runField(makeLShape(resolution(4)));
+  FieldRun lshape = runField(makeLShape(res(4)));
   int convex = 0, concave = 0;
   for (const auto& s : lshape.field.singularities) {
     EXPECT_TRUE(s.boundary);
@@ -137,7 +132,7 @@ TEST(CrossFieldSuite, SphereTorusAndFlatShapes) {
 }
 
 TEST(CrossFieldSuite, InvariantUnderRigidMotionAndScaling) {
-  Shape ellipsoid = makeSphere(resolution(7));
+  Shape ellipsoid = makeSphere(res(7));
   for (auto& p : ellipsoid.arrays.vertices) {
     p[1] *= 1.5;
     p[2] *= 2.2;
@@ -155,8 +150,8 @@ TEST(CrossFieldSuite, InvariantUnderRigidMotionAndScaling) {
   FieldRun r0 = runField(ellipsoid, false, options), r1 = runField(moved, false, options);
   EXPECT_EQ(r0.field.indexSum4, 8);
   EXPECT_EQ(singularSet(r0.field), singularSet(r1.field));
-  FieldRun s0 = runField(makeSphere(resolution(6))), s1 = runField([&] {
-    Shape m = makeSphere(resolution(6));
+  FieldRun s0 = runField(makeSphere(res(6))), s1 = runField([&] {
+    Shape m = makeSphere(res(6));
     for (auto& p : m.arrays.vertices) p = {-2 * p[1] + 1, 2 * p[0], 2 * p[2] - 3};
     return m;
   }());
@@ -164,7 +159,7 @@ TEST(CrossFieldSuite, InvariantUnderRigidMotionAndScaling) {
 }
 
 TEST(CrossFieldSuite, GivenFieldIsUsedAndValidated) {
-  Shape square = makeSquare(resolution(3));
+  Shape square = makeSquare(res(3));
   FieldRun r = runField(square);
   CrossField given = computeCrossField(r.surface.mesh, r.frames, r.features, {}, Context{}, &r.field.power);
   EXPECT_EQ(singularSet(given), singularSet(r.field));
@@ -173,7 +168,7 @@ TEST(CrossFieldSuite, GivenFieldIsUsedAndValidated) {
 }
 
 TEST(CrossFieldSuite, CancelTokenStopsTheSolve) {
-  FieldRun r = runField(makeSquare(resolution(2)));
+  FieldRun r = runField(makeSquare(res(2)));
   std::atomic<bool> cancel{true};
   Context context;
   context.cancel = &cancel;

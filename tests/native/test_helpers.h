@@ -6,6 +6,7 @@
 #include <string>
 
 #include "quadmatch/errors.h"
+#include "quadmatch/shapes.h"
 
 #define EXPECT_INPUT_ERROR(statement, fragment)                                                   \
   do {                                                                                            \
@@ -24,4 +25,13 @@ inline std::string testData(const std::string& name) { return std::string(QUADMA
 inline std::string sharedMesh(const std::string& name) {
   std::string path = std::string(QUADMATCH_SHARED_MESHES) + "/" + name;
   return std::filesystem::exists(path) ? path : std::string();
+}
+
+/// Shape options for the analytic test meshes.
+inline quadmatch::ShapeOptions res(int n, bool randomDiagonals = false, double jitter = 0.0) {
+  quadmatch::ShapeOptions o;
+  o.resolution = n;
+  o.randomDiagonals = randomDiagonals;
+  o.jitter = jitter;
+  return o;
 }

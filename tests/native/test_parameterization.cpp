@@ -32,13 +32,6 @@ StageRun run(const MeshArrays& arrays, const std::vector<VertexPair>& sharp = {}
   return r;
 }
 
-ShapeOptions res(int n, bool randomDiagonals = false, double jitter = 0) {
-  ShapeOptions o;
-  o.resolution = n;
-  o.randomDiagonals = randomDiagonals;
-  o.jitter = jitter;
-  return o;
-}
 
 /// Every interior edge: the corner uvs of one side map exactly onto the other side's.
 void expectExactTransitions(const StageRun& r, const std::string& name) {

@@ -27,12 +27,6 @@ double area(const TriMesh& mesh) {
   return a;
 }
 
-ShapeOptions res(int n, bool randomDiagonals = false) {
-  ShapeOptions o;
-  o.resolution = n;
-  o.randomDiagonals = randomDiagonals;
-  return o;
-}
 
 }  // namespace
 

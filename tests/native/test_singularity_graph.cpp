@@ -34,12 +34,6 @@ GraphRun build(const Shape& shape, bool sharp = true, GraphOptions options = {})
   return r;
 }
 
-ShapeOptions res(int n, bool randomDiagonals = false) {
-  ShapeOptions o;
-  o.resolution = n;
-  o.randomDiagonals = randomDiagonals;
-  return o;
-}
 
 }  // namespace
 
