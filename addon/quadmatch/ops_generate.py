@@ -9,6 +9,10 @@ import bpy
 from . import apply_result, mesh_io, native
 from .core.job import LayoutJob
 
+# The last run's native session, keyed by everything but alpha: changing alpha (e.g. in the redo
+# panel) re-solves on the kept graph instead of recomputing field, parameterization and graph.
+_session_cache = {"key": None, "session": None}
+
 
 def _summary(stats):
     field = stats.get("field", {})
@@ -61,6 +65,7 @@ class QUADMATCH_OT_layout(bpy.types.Operator):
     _job = None
     _timer = None
     _started = 0.0
+    _cache_key = None
 
     @classmethod
     def poll(cls, context):
@@ -69,12 +74,17 @@ class QUADMATCH_OT_layout(bpy.types.Operator):
 
     def _make_job(self, context):
         module = native.load()
-        vertices, faces, sharp = mesh_io.read_mesh(context.active_object.data, self.use_sharp)
+        obj = context.active_object
+        vertices, faces, sharp = mesh_io.read_mesh(obj.data, self.use_sharp)
         options = {
             "alpha": self.alpha, "rho": self.rho, "sizing": self.sizing, "lmax_factor": self.lmax_factor,
             "time_limit": self.time_limit, "sharp_angle": self.sharp_angle,
         }
-        return LayoutJob(module, vertices, faces, sharp, options)
+        key = (obj.name, mesh_io.mesh_fingerprint(obj.data), self.use_sharp, self.rho, self.sizing,
+               self.lmax_factor, self.time_limit, self.sharp_angle)
+        session = _session_cache["session"] if _session_cache["key"] == key else None
+        self._cache_key = key
+        return LayoutJob(module, vertices, faces, sharp, options, session=session)
 
     def execute(self, context):
         try:
@@ -133,6 +143,7 @@ class QUADMATCH_OT_layout(bpy.types.Operator):
                 self.report({"ERROR"}, f"QuadMatch failed: {job.error}")
             return {"CANCELLED"}
         stats = job.result
+        _session_cache["key"], _session_cache["session"] = self._cache_key, job.session
         last = context.scene.quadmatch_last_run
         last.summary = _summary(stats)
         last.singularities = stats.get("field", {}).get("count", -1)

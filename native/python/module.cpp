@@ -20,8 +20,6 @@ namespace qm = quadmatch;
 
 namespace {
 
-using Vec3Array = std::vector<std::array<double, 3>>;
-
 /// Set from any thread; the native stages poll it.
 struct CancelToken {
   std::atomic<bool> flag{false};
@@ -140,6 +138,104 @@ py::dict shapeToPython(const qm::Shape& shape) {
   return d;
 }
 
+qm::Context makeContext(const py::object& progress, CancelToken* cancel) {
+  qm::Context context;
+  if (cancel) context.cancel = &cancel->flag;
+  if (!progress.is_none()) {
+    py::function fn = progress.cast<py::function>();
+    context.progress = [fn](const std::string& stage, double fraction) {
+      py::gil_scoped_acquire acquire;
+      fn(stage, fraction);
+    };
+  }
+  return context;
+}
+
+/// One pipeline run: the validated mesh and every stage's result, kept for re-solves.
+struct Session {
+  qm::SurfaceMesh surface;
+  qm::LayoutOptions options;
+  qm::LayoutResult result;
+
+  void run(const py::object& vertices, const py::object& faces, const py::object& sharpEdges, const py::dict& opts,
+           const py::object& progress, CancelToken* cancel) {
+    qm::MeshArrays arrays = arraysFromPython(vertices, faces);
+    std::vector<qm::VertexPair> pairs = pairsFromPython(sharpEdges);
+    options = optionsFromDict(opts);
+    const qm::Context context = makeContext(progress, cancel);
+    py::gil_scoped_release release;
+    auto start = std::chrono::steady_clock::now();
+    surface = qm::intakeMesh(arrays);
+    std::vector<int> sharp = qm::sharpEdgesToMeshEdges(surface, pairs);
+    result = qm::LayoutResult{};
+    result.timings.emplace_back("read", std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
+    try {
+      qm::runLayout(surface, sharp, options, context, result);
+    } catch (const qm::NotImplementedError&) {
+      // Reported in the stats ("not_implemented"), so that callers keep what was computed.
+    }
+  }
+
+  void resolve(double alpha, const py::object& progress, CancelToken* cancel) {
+    if (!result.graph) throw qm::InputError("this session has no graph to re-solve (it stopped before the graph)");
+    options.alpha = alpha;
+    const qm::Context context = makeContext(progress, cancel);
+    py::gil_scoped_release release;
+    qm::solveLayout(surface, options, context, result);
+  }
+
+  py::dict toPython() const {
+    py::dict out = jsonToPython(qm::layoutStats(surface, result));
+    if (result.separatrices && !result.separatrices->curves.empty()) {
+      py::list list;
+      for (const auto& curve : result.separatrices->curves) {
+        py::array_t<double> a({py::ssize_t(curve.points.size()), py::ssize_t(3)});
+        auto m = a.mutable_unchecked<2>();
+        for (size_t i = 0; i < curve.points.size(); ++i)
+          for (int c = 0; c < 3; ++c) m(py::ssize_t(i), c) = curve.points[i][c];
+        list.append(a);
+      }
+      out["curves"] = list;  // layout curves on the surface, in the input's coordinates
+    }
+    if (result.patches && result.patches->mesh.n_faces() > 0) {
+      const auto& pl = *result.patches;
+      py::array_t<double> v({py::ssize_t(pl.mesh.n_vertices()), py::ssize_t(3)});
+      auto vm = v.mutable_unchecked<2>();
+      for (auto vh : pl.mesh.vertices())
+        for (int c = 0; c < 3; ++c) vm(vh.idx(), c) = pl.mesh.point(vh)[c];
+      const py::ssize_t nf = py::ssize_t(pl.mesh.n_faces());
+      py::array_t<int32_t> t({nf, py::ssize_t(3)}), patch(nf);
+      py::array_t<float> uv({nf, py::ssize_t(3), py::ssize_t(2)});
+      auto tm = t.mutable_unchecked<2>();
+      auto um = uv.mutable_unchecked<3>();
+      auto pm = patch.mutable_unchecked<1>();
+      const bool haveUV = pl.patchUV.size() == pl.mesh.n_halfedges();
+      for (auto f : pl.mesh.faces()) {
+        int k = 0;
+        for (auto h : pl.mesh.fh_range(f)) {
+          tm(f.idx(), k) = pl.mesh.to_vertex_handle(h).idx();
+          for (int c = 0; c < 2; ++c) um(f.idx(), k, c) = haveUV ? float(pl.patchUV[h.idx()][c]) : 0.0f;
+          ++k;
+        }
+        pm(f.idx()) = pl.patchOfFace[f.idx()];
+      }
+      std::vector<std::array<int32_t, 2>> seams;
+      for (auto e : pl.mesh.edges())
+        if (pl.isLayoutEdge[e.idx()]) seams.push_back({int32_t(e.v0().idx()), int32_t(e.v1().idx())});
+      py::array_t<int32_t> seam({py::ssize_t(seams.size()), py::ssize_t(2)});
+      if (!seams.empty()) std::memcpy(seam.mutable_data(), seams.data(), seams.size() * sizeof(seams[0]));
+      py::dict mesh;
+      mesh["vertices"] = v;
+      mesh["triangles"] = t;
+      mesh["uv"] = uv;
+      mesh["patch"] = patch;
+      mesh["seam_edges"] = seam;
+      out["layout_mesh"] = mesh;
+    }
+    return out;
+  }
+};
+
 }  // namespace
 
 PYBIND11_MODULE(_native, m) {
@@ -200,110 +296,36 @@ PYBIND11_MODULE(_native, m) {
       "run_layout",
       [](const py::object& vertices, const py::object& faces, const py::object& sharpEdges, const py::dict& options,
          const py::object& progress, CancelToken* cancel) {
-        qm::MeshArrays arrays = arraysFromPython(vertices, faces);
-        std::vector<qm::VertexPair> pairs = pairsFromPython(sharpEdges);
-        qm::LayoutOptions layoutOptions = optionsFromDict(options);
-        qm::Context context;
-        if (cancel) context.cancel = &cancel->flag;
-        std::function<void(const std::string&, double)> callback;
-        if (!progress.is_none()) {
-          py::function fn = progress.cast<py::function>();
-          context.progress = [fn](const std::string& stage, double fraction) {
-            py::gil_scoped_acquire acquire;
-            fn(stage, fraction);
-          };
-        }
-        nlohmann::json stats;
-        std::vector<std::vector<Vec3Array>> curves(1);
-        // The split mesh, copied out while the GIL is released.
-        Vec3Array splitVertices;
-        std::vector<std::array<int32_t, 3>> splitTriangles;
-        std::vector<int32_t> splitPatch;
-        std::vector<std::array<int32_t, 2>> seams;
-        std::vector<std::array<float, 6>> splitUV;
-        {
-          py::gil_scoped_release release;
-          auto start = std::chrono::steady_clock::now();
-          qm::SurfaceMesh surface = qm::intakeMesh(arrays);
-          std::vector<int> sharp = qm::sharpEdgesToMeshEdges(surface, pairs);
-          qm::LayoutResult result;
-          result.timings.emplace_back("read",
-                                      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
-          try {
-            qm::runLayout(surface, sharp, layoutOptions, context, result);
-          } catch (const qm::NotImplementedError&) {
-            // Reported in the stats ("not_implemented"), so that callers keep what was computed.
-          }
-          stats = qm::layoutStats(surface, result);
-          if (result.patches) {
-            const auto& pl = *result.patches;
-            for (auto v : pl.mesh.vertices()) {
-              const auto p = pl.mesh.point(v);
-              splitVertices.push_back({p[0], p[1], p[2]});
-            }
-            for (auto f : pl.mesh.faces()) {
-              std::array<int32_t, 3> tri;
-              std::array<float, 6> uv{};
-              int k = 0;
-              for (auto h : pl.mesh.fh_range(f)) {
-                tri[k] = pl.mesh.to_vertex_handle(h).idx();
-                if (pl.patchUV.size() == pl.mesh.n_halfedges()) {
-                  uv[2 * k] = float(pl.patchUV[h.idx()][0]);
-                  uv[2 * k + 1] = float(pl.patchUV[h.idx()][1]);
-                }
-                ++k;
-              }
-              splitTriangles.push_back(tri);
-              splitUV.push_back(uv);
-              splitPatch.push_back(pl.patchOfFace[f.idx()]);
-            }
-            for (auto e : pl.mesh.edges())
-              if (pl.isLayoutEdge[e.idx()]) seams.push_back({int32_t(e.v0().idx()), int32_t(e.v1().idx())});
-          }
-          if (result.separatrices)
-            for (const auto& curve : result.separatrices->curves) {
-              Vec3Array points;
-              for (const auto& p : curve.points) points.push_back({p[0], p[1], p[2]});
-              curves[0].push_back(std::move(points));
-            }
-        }
-        py::dict out = jsonToPython(stats);
-        if (!curves[0].empty()) {
-          py::list list;
-          for (const auto& points : curves[0]) {
-            py::array_t<double> a({py::ssize_t(points.size()), py::ssize_t(3)});
-            auto m = a.mutable_unchecked<2>();
-            for (size_t i = 0; i < points.size(); ++i)
-              for (int c = 0; c < 3; ++c) m(py::ssize_t(i), c) = points[i][c];
-            list.append(a);
-          }
-          out["curves"] = list;  // layout curves on the surface, in the input's coordinates
-        }
-        if (!splitTriangles.empty()) {
-          py::dict mesh;
-          py::array_t<double> v({py::ssize_t(splitVertices.size()), py::ssize_t(3)});
-          std::memcpy(v.mutable_data(), splitVertices.data(), splitVertices.size() * sizeof(splitVertices[0]));
-          py::array_t<int32_t> t({py::ssize_t(splitTriangles.size()), py::ssize_t(3)});
-          std::memcpy(t.mutable_data(), splitTriangles.data(), splitTriangles.size() * sizeof(splitTriangles[0]));
-          py::array_t<float> uv({py::ssize_t(splitUV.size()), py::ssize_t(3), py::ssize_t(2)});
-          std::memcpy(uv.mutable_data(), splitUV.data(), splitUV.size() * sizeof(splitUV[0]));
-          py::array_t<int32_t> seam({py::ssize_t(seams.size()), py::ssize_t(2)});
-          if (!seams.empty()) std::memcpy(seam.mutable_data(), seams.data(), seams.size() * sizeof(seams[0]));
-          mesh["vertices"] = v;
-          mesh["triangles"] = t;
-          mesh["uv"] = uv;
-          mesh["patch"] = py::array_t<int32_t>(py::ssize_t(splitPatch.size()), splitPatch.data());
-          mesh["seam_edges"] = seam;
-          out["layout_mesh"] = mesh;
-        }
-        return out;
+        auto session = std::make_shared<Session>();
+        session->run(vertices, faces, sharpEdges, options, progress, cancel);
+        return session->toPython();
       },
       py::arg("vertices"), py::arg("faces"), py::arg("sharp_edges") = py::none(), py::arg("options") = py::dict(),
       py::arg("progress") = py::none(), py::arg("cancel") = nullptr,
-      "Run the pipeline. Returns the stats dict (plus 'curves': a list of (N,3) arrays, the chosen "
-      "separatrices, once they exist); when a stage is not implemented yet, the dict has "
-      "'not_implemented' and 'completed_stage'. Raises InputError (a ValueError) for bad input and "
-      "CancelledError when the token is cancelled.");
+      "Run the pipeline. Returns the stats dict plus 'curves' (list of (N,3) arrays, the chosen "
+      "separatrices) and 'layout_mesh' (vertices, triangles, uv (F,3,2), patch (F,), seam_edges (K,2)) "
+      "once they exist; 'failure' says why when no layout was found. Raises InputError (a ValueError) for "
+      "bad input and CancelledError when the token is cancelled.");
+
+  py::class_<Session, std::shared_ptr<Session>>(m, "LayoutSession",
+                                                "A pipeline run that keeps its graph, for fast re-solves")
+      .def(py::init([](const py::object& vertices, const py::object& faces, const py::object& sharpEdges,
+                       const py::dict& options, const py::object& progress, CancelToken* cancel) {
+             auto session = std::make_shared<Session>();
+             session->run(vertices, faces, sharpEdges, options, progress, cancel);
+             return session;
+           }),
+           py::arg("vertices"), py::arg("faces"), py::arg("sharp_edges") = py::none(),
+           py::arg("options") = py::dict(), py::arg("progress") = py::none(), py::arg("cancel") = nullptr)
+      .def("result", &Session::toPython, "The stats dict (with curves and layout_mesh) of the last solve")
+      .def(
+          "resolve",
+          [](Session& session, double alpha, const py::object& progress, CancelToken* cancel) {
+            session.resolve(alpha, progress, cancel);
+            return session.toPython();
+          },
+          py::arg("alpha"), py::arg("progress") = py::none(), py::arg("cancel") = nullptr,
+          "Matching and layout again with a new alpha, on the kept graph (no field/parameterization/graph).");
 
   m.def(
       "make_shape",

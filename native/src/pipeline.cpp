@@ -2,6 +2,7 @@
 
 #include <sys/resource.h>
 
+#include <algorithm>
 #include <chrono>
 #include <tuple>
 #include <cmath>
@@ -102,6 +103,24 @@ void runLayout(const SurfaceMesh& surface, const std::vector<int>& sharpEdges, c
   context.report("graph", 0.6);
   if (options.stopAfter == Stage::Graph) return;
 
+  solveLayout(surface, options, context, result);
+}
+
+void solveLayout(const SurfaceMesh& surface, const LayoutOptions& options, const Context& context,
+                 LayoutResult& result) {
+  if (!result.graph) throw InputError("solveLayout needs the graph stage's result");
+  options.validate();
+  result.matching.reset();
+  result.separatrices.reset();
+  result.patches.reset();
+  result.matchingResolves = 0;
+  result.conflictsRelaxed = false;
+  result.failure.clear();
+  result.completed = Stage::Graph;
+  auto& timings = result.timings;
+  timings.erase(std::remove_if(timings.begin(), timings.end(),
+                               [](const auto& t) { return t.first == "matching" || t.first == "layout"; }),
+                timings.end());
   // Matching, then the geometry of the chosen separatrices; an edge whose straight line meets a
   // singularity or the boundary is forbidden and the matching solved again (a few rounds).
   MatchingOptions matchingOptions;

@@ -111,8 +111,11 @@ class AddonTests(unittest.TestCase):
         for poly in mesh.polygons:  # UVs not flipped
             a, b, c = (mesh.uv_layers["QuadLayout"].data[i].uv for i in poly.loop_indices)
             self.assertGreater((b - a).cross(c - a), 0)
-        # Running again replaces it instead of adding another.
-        self.assertEqual(run_operator(), {"FINISHED"})
+        self.assertFalse(self.last_stats()["reused_graph"])
+        # Running again with another alpha re-solves on the kept graph and replaces the result object.
+        make_active(obj)
+        self.assertEqual(bpy.ops.mesh.quadmatch_layout(alpha=1.0), {"FINISHED"})
+        self.assertTrue(self.last_stats()["reused_graph"])
         self.assertEqual(sum(o.name.startswith(obj.name + "_QuadLayout") for o in bpy.data.objects), 1)
 
     def test_suzanne_triangulated_is_reported_and_unchanged(self):

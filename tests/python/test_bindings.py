@@ -129,3 +129,22 @@ class Pipeline(unittest.TestCase):
 
 if __name__ == "__main__":
     unittest.main()
+
+
+class Session(unittest.TestCase):
+    def test_resolve_with_new_alpha_matches_a_fresh_run(self):
+        shape = qm.make_shape("frame", resolution=3)
+        args = (shape["vertices"], (shape["face_sizes"], shape["face_indices"]), shape["sharp_edges"])
+        session = qm.LayoutSession(*args, {"alpha": 5.0})
+        first = session.result()
+        self.assertTrue(first["layout"]["valid"])
+        start = time.perf_counter()
+        again = session.resolve(0.5)
+        resolve_seconds = time.perf_counter() - start
+        fresh = qm.run_layout(*args, {"alpha": 0.5})
+        self.assertAlmostEqual(again["matching"]["objective"], fresh["matching"]["objective"], places=6)
+        self.assertEqual(again["layout"]["patches"], fresh["layout"]["patches"])
+        self.assertEqual(again["graph"]["edges"], first["graph"]["edges"])
+        self.assertLess(resolve_seconds, 1.0)
+        # Field and graph timings stay those of the first run; matching/layout are new.
+        self.assertEqual(again["timings_s"]["field"], first["timings_s"]["field"])

@@ -1,13 +1,18 @@
-"""A layout run on a worker thread: progress through a queue, cancellation through a token."""
+"""A layout run on a worker thread: progress through a queue, cancellation through a token.
+
+With `session` (a native LayoutSession of the same mesh and options but alpha), the job only re-solves
+the matching and the layout on the kept graph: the interactive "change alpha" path."""
 
 import queue
 import threading
 
 
 class LayoutJob:
-    def __init__(self, native, vertices, faces, sharp_edges, options):
+    def __init__(self, native, vertices, faces, sharp_edges, options, session=None):
         self._native = native
         self._args = (vertices, faces, sharp_edges, options)
+        self.session = session
+        self.reused_graph = session is not None
         self.cancel_token = native.CancelToken()
         self.events = queue.Queue()
         self.result = None
@@ -36,8 +41,13 @@ class LayoutJob:
     def _run(self):
         vertices, faces, sharp, options = self._args
         try:
-            self.result = self._native.run_layout(
-                vertices, faces, sharp, options, progress=self._progress, cancel=self.cancel_token
-            )
+            if self.session is not None:
+                self.result = self.session.resolve(options["alpha"], progress=self._progress,
+                                                   cancel=self.cancel_token)
+            else:
+                self.session = self._native.LayoutSession(vertices, faces, sharp, options, progress=self._progress,
+                                                          cancel=self.cancel_token)
+                self.result = self.session.result()
+            self.result["reused_graph"] = self.reused_graph
         except Exception as exc:  # reported on the main thread
             self.error = exc

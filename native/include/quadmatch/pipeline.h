@@ -61,6 +61,11 @@ struct LayoutResult {
 void runLayout(const SurfaceMesh& surface, const std::vector<int>& sharpEdges, const LayoutOptions& options,
                const Context& context, LayoutResult& result);
 
+/// Re-runs the matching and the layout on the graph already in `result` (a new alpha, rho does not
+/// apply): the interactive re-solve, without rebuilding the field, parameterization or graph.
+void solveLayout(const SurfaceMesh& surface, const LayoutOptions& options, const Context& context,
+                 LayoutResult& result);
+
 /// Stats JSON: {"input": ..., "field": ..., "timings_s": ..., "peak_memory_mb": ...}.
 nlohmann::json layoutStats(const SurfaceMesh& surface, const LayoutResult& result);
 nlohmann::json infoJson(const MeshInfo& info);
