@@ -82,6 +82,7 @@ struct CandidateEdge {
   int64_t lBase, lHeight;
   bool farLeftOfBase = false;   ///< the height's singularity is left of the base isoline
   bool baseLeftOfHeight = false;
+  bool fixed = false;           ///< a closed separatrix along feature edges
 };
 
 }  // namespace
@@ -382,9 +383,9 @@ SingularityGraph buildSingularityGraph(const TriMesh& mesh, const Features& feat
         e.height = -1;
         e.lBase = hitProgress;
         e.lHeight = 0;
+        e.fixed = iso.onFeature;
         closedEdges.push_back(e);
         closedPorts.push_back({iso.port, backPort});
-        if (iso.onFeature) closedPorts.back().second = -2 - backPort;  // mark fixed (decoded below)
       }
       continue;
     }
@@ -497,11 +498,7 @@ SingularityGraph buildSingularityGraph(const TriMesh& mesh, const Features& feat
   };
   for (size_t k = 0; k < closedEdges.size(); ++k) {
     auto [from, to] = closedPorts[k];
-    bool fixed = false;
-    if (to <= -2) {
-      to = -2 - to;
-      fixed = true;
-    }
+    const bool fixed = closedEdges[k].fixed;
     if (to == -1) {
       MatchingGraph::Port vp;
       vp.isVirtual = true;
