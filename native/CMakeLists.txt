@@ -12,6 +12,7 @@ add_library(quadmatch_core STATIC
   src/patch_layout.cpp
   src/matching.cpp
   src/matching_cbc.cpp
+  src/quad_input.cpp
   src/pipeline.cpp
   src/debug_output.cpp)
 target_include_directories(quadmatch_core PUBLIC include)

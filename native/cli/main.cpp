@@ -129,6 +129,8 @@ int main(int argc, char** argv) {
   layout->add_option("--sharp-edges", args.sharpEdgesFile, "file of sharp edges: two vertex indices per line");
   layout->add_option("--curvature-alignment", options.field.curvatureAlignment, "field: curvature vs smoothness")
       ->capture_default_str();
+  layout->add_flag("!--no-quad-structure", options.useQuadStructure,
+                   "pure quad input: solve field and parameterization on the triangulation instead of using the quads");
   layout->add_option("--stop-after", args.stopAfter, "read|field|parameterization|graph|matching|layout")
       ->capture_default_str();
   layout->add_option("--time-limit", options.timeLimit, "seconds for the matching solve")->capture_default_str();

@@ -112,10 +112,14 @@ qm::LayoutOptions optionsFromDict(const py::dict& d) {
     else if (key == "sharp_angle") o.features.sharpAngleDeg = number();
     else if (key == "curvature_alignment") o.field.curvatureAlignment = number();
     else if (key == "stop_after") o.stopAfter = qm::parseStage(py::str(value));
+    else if (key == "use_quad_structure") {
+      if (!py::isinstance<py::bool_>(value)) throw py::type_error("option 'use_quad_structure' must be a bool");
+      o.useQuadStructure = value.cast<bool>();
+    }
     else
       throw py::value_error("unknown option '" + key +
                             "' (known: alpha, rho, sizing, lmax_factor, time_limit, sharp_angle, "
-                            "curvature_alignment, stop_after)");
+                            "curvature_alignment, stop_after, use_quad_structure)");
   }
   return o;
 }

@@ -333,32 +333,64 @@ PatchLayout buildPatchLayout(const TriMesh& mesh, const Parameterization& param,
     }
   }
 
-  // 5. Validation: disk topology and four corners of about 90 degrees in parameter space.
+  // 5. Validation: disk topology and four corners of about 90 degrees in parameter space, counted on
+  // the patch cut open along the layout: a patch may meet itself across a layout edge (a torus cut
+  // along two loops), so its vertices are wedges (corner fans between layout edges) and a layout
+  // edge counts once per side.
   std::vector<long> patchV(layout.patches, 0), patchE(layout.patches, 0), patchF(layout.patches, 0);
-  std::vector<std::map<int, double>> boundaryAngle(layout.patches);
   for (auto f : out.faces()) ++patchF[layout.patchOfFace[f.idx()]];
   for (auto e : out.edges()) {
-    std::set<int> ps;
+    const bool cut = layout.isLayoutEdge[e.idx()];
+    if (!cut) {
+      ++patchE[layout.patchOfFace[e.h0().face().idx()]];
+      continue;
+    }
     for (auto h : {e.h0(), e.h1()})
-      if (!h.is_boundary()) ps.insert(layout.patchOfFace[h.face().idx()]);
-    for (int p : ps) ++patchE[p];
+      if (!h.is_boundary()) ++patchE[layout.patchOfFace[h.face().idx()]];
   }
-  for (auto v : out.vertices()) {
-    std::map<int, double> anglePerPatch;
+  // Corners (incoming halfedges) joined across non-layout edges: each class is one wedge.
+  std::vector<int> wedgeOf(out.n_halfedges(), -1);
+  std::vector<std::vector<int>> wedgeLink(out.n_halfedges());
+  for (auto h : out.halfedges()) {
+    if (h.is_boundary()) continue;
+    const auto spoke = h.next();  // leaves to(h), shared with the corner of the face across it
+    if (!layout.isLayoutEdge[out.edge_handle(spoke).idx()] && !spoke.opp().is_boundary()) {
+      wedgeLink[h.idx()].push_back(spoke.opp().idx());
+      wedgeLink[spoke.opp().idx()].push_back(h.idx());
+    }
+  }
+  std::vector<double> wedgeAngle;
+  std::vector<int> wedgePatch;
+  std::vector<char> wedgeOnLayout;
+  for (auto seed : out.halfedges()) {
+    if (seed.is_boundary() || wedgeOf[seed.idx()] >= 0) continue;
+    const int w = int(wedgeAngle.size());
+    wedgeAngle.push_back(0.0);
+    wedgePatch.push_back(layout.patchOfFace[seed.face().idx()]);
     bool onLayout = false;
-    for (auto e : v.edges()) onLayout = onLayout || layout.isLayoutEdge[e.idx()];
-    for (auto h : v.incoming_halfedges()) {
-      if (h.is_boundary()) continue;
+    for (auto e : seed.to().edges()) onLayout = onLayout || layout.isLayoutEdge[e.idx()];
+    wedgeOnLayout.push_back(onLayout);
+    std::vector<int> stack{seed.idx()};
+    wedgeOf[seed.idx()] = w;
+    while (!stack.empty()) {
+      const auto h = OpenMesh::HalfedgeHandle(stack.back());
+      stack.pop_back();
       const auto& p = layout.cornerUV[h.idx()];
-      const auto& a = layout.cornerUV[h.next().idx()];
-      const auto& b = layout.cornerUV[h.prev().idx()];
+      const auto& a = layout.cornerUV[out.next_halfedge_handle(h).idx()];
+      const auto& b = layout.cornerUV[out.prev_halfedge_handle(h).idx()];
       const double ax = a[0] - p[0], ay = a[1] - p[1], bx = b[0] - p[0], by = b[1] - p[1];
-      anglePerPatch[layout.patchOfFace[h.face().idx()]] += std::atan2(ax * by - ay * bx, ax * bx + ay * by);
+      wedgeAngle[w] += std::atan2(ax * by - ay * bx, ax * bx + ay * by);
+      for (int g : wedgeLink[h.idx()])
+        if (wedgeOf[g] < 0) {
+          wedgeOf[g] = w;
+          stack.push_back(g);
+        }
     }
-    for (const auto& [patch, angle] : anglePerPatch) {
-      ++patchV[patch];
-      if (onLayout) boundaryAngle[patch][v.idx()] = angle;
-    }
+  }
+  std::vector<std::vector<double>> boundaryAngle(layout.patches);
+  for (size_t w = 0; w < wedgeAngle.size(); ++w) {
+    ++patchV[wedgePatch[w]];
+    if (wedgeOnLayout[w]) boundaryAngle[wedgePatch[w]].push_back(wedgeAngle[w]);
   }
   std::vector<double> cornerAngles;
   std::vector<char> badPatch(layout.patches, 0);
@@ -366,7 +398,7 @@ PatchLayout buildPatchLayout(const TriMesh& mesh, const Parameterization& param,
     if (patchV[p] - patchE[p] + patchF[p] != 1) ++layout.nonDiskPatches;
     int corners = 0;
     bool bad = false;
-    for (const auto& [v, angle] : boundaryAngle[p]) {
+    for (double angle : boundaryAngle[p]) {
       if (angle > M_PI / 4 && angle < 3 * M_PI / 4) {
         ++corners;
         cornerAngles.push_back(angle * 180 / M_PI);
@@ -443,7 +475,7 @@ void computePatchUVs(const TriMesh& original, const Parameterization& param, Pat
     for (size_t k = 0; k < queue.size(); ++k) {
       const auto f = FaceHandle(queue[k]);
       for (auto h : mesh.fh_range(f)) {
-        if (mesh.is_boundary(mesh.opposite_halfedge_handle(h))) continue;
+        if (mesh.is_boundary(mesh.opposite_halfedge_handle(h)) || layout.isLayoutEdge[mesh.edge_handle(h).idx()]) continue;
         const int g = mesh.opposite_face_handle(h).idx();
         if (seen[g] || layout.patchOfFace[g] != int(p)) continue;
         Transition t;  // chart(orig f) -> chart(orig g)
@@ -454,41 +486,38 @@ void computePatchUVs(const TriMesh& original, const Parameterization& param, Pat
         queue.push_back(g);
       }
     }
-    // Corners in order along the boundary loop.
-    std::vector<int> cornerVertices;
-    std::map<int, std::array<double, 2>> patchPosition;
-    for (int f : faces[p])
-      for (auto h : mesh.fh_range(FaceHandle(f))) patchPosition[mesh.to_vertex_handle(h).idx()] = apply(toPatch[f], layout.cornerUV[h.idx()]);
+    // Corners in order along the boundary loop, per corner halfedge (not per vertex: a patch can
+    // meet itself, e.g. a torus cut along two loops has its four corners at one vertex).
+    auto cornerAngle = [&](HalfedgeHandle g) {
+      const auto& q = layout.cornerUV[g.idx()];
+      const auto& a = layout.cornerUV[mesh.next_halfedge_handle(g).idx()];
+      const auto& b = layout.cornerUV[mesh.prev_halfedge_handle(g).idx()];
+      return std::atan2((a[0] - q[0]) * (b[1] - q[1]) - (a[1] - q[1]) * (b[0] - q[0]),
+                        (a[0] - q[0]) * (b[0] - q[0]) + (a[1] - q[1]) * (b[1] - q[1]));
+    };
     HalfedgeHandle start;
     for (int f : faces[p])
       for (auto h : mesh.fh_range(FaceHandle(f)))
         if (layout.isLayoutEdge[mesh.edge_handle(h).idx()]) start = h;
     if (!ok || !start.is_valid()) continue;
+    std::vector<std::array<double, 2>> cornerPositions;
     HalfedgeHandle h = start;
-    std::vector<int> loop;
     for (size_t guard = 0; guard < mesh.n_halfedges(); ++guard) {
-      loop.push_back(mesh.to_vertex_handle(h).idx());
-      // Next boundary halfedge of the patch: rotate around to(h) inside the patch.
+      // Around to(h) inside the patch up to the next boundary halfedge, summing the wedge's angle.
+      double angle = cornerAngle(h);
       HalfedgeHandle next = mesh.next_halfedge_handle(h);
-      while (!layout.isLayoutEdge[mesh.edge_handle(next).idx()]) next = mesh.next_halfedge_handle(mesh.opposite_halfedge_handle(next));
+      while (!layout.isLayoutEdge[mesh.edge_handle(next).idx()]) {
+        angle += cornerAngle(mesh.opposite_halfedge_handle(next));
+        next = mesh.next_halfedge_handle(mesh.opposite_halfedge_handle(next));
+      }
+      if (angle > M_PI / 4 && angle < 3 * M_PI / 4)
+        cornerPositions.push_back(apply(toPatch[mesh.face_handle(h).idx()], layout.cornerUV[h.idx()]));
       h = next;
       if (h == start) break;
     }
-    for (int v : loop) {
-      double angle = 0;
-      for (auto g : mesh.vih_range(VertexHandle(v))) {
-        if (mesh.is_boundary(g) || layout.patchOfFace[mesh.face_handle(g).idx()] != int(p)) continue;
-        const auto& q = layout.cornerUV[g.idx()];
-        const auto& a = layout.cornerUV[mesh.next_halfedge_handle(g).idx()];
-        const auto& b = layout.cornerUV[mesh.prev_halfedge_handle(g).idx()];
-        angle += std::atan2((a[0] - q[0]) * (b[1] - q[1]) - (a[1] - q[1]) * (b[0] - q[0]),
-                            (a[0] - q[0]) * (b[0] - q[0]) + (a[1] - q[1]) * (b[1] - q[1]));
-      }
-      if (angle > M_PI / 4 && angle < 3 * M_PI / 4) cornerVertices.push_back(v);
-    }
-    if (cornerVertices.size() != 4) continue;
+    if (cornerPositions.size() != 4) continue;
     std::array<std::array<double, 2>, 4> c;
-    for (int k = 0; k < 4; ++k) c[k] = patchPosition[cornerVertices[k]];
+    for (int k = 0; k < 4; ++k) c[k] = cornerPositions[k];
     // Inverse bilinear map by Newton's method: x(s,t) = (1-s)(1-t)c0 + s(1-t)c1 + st c2 + (1-s)t c3.
     auto inverseBilinear = [&](const std::array<double, 2>& x) {
       double s = 0.5, t = 0.5;

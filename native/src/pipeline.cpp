@@ -72,7 +72,15 @@ void runLayout(const SurfaceMesh& surface, const std::vector<int>& sharpEdges, c
   Stopwatch fieldClock;
   result.features = detectFeatures(surface.mesh, sharpEdges, options.features);
   const FaceFrames frames = computeFaceFrames(surface.mesh);
-  result.field = computeCrossField(surface.mesh, frames, *result.features, options.field, context);
+  // Pure quad input: the quads are the field and the parameterization (exact unit-square charts).
+  std::optional<Parameterization> quadCharts;
+  if (options.useQuadStructure && isPureQuad(surface)) {
+    result.quadStructure = analyzeQuadStructure(surface);
+    quadCharts = quadParameterization(surface, *result.quadStructure, frames, *result.features);
+    result.field = quadCrossField(surface, *result.quadStructure, *quadCharts, *result.features);
+  } else {
+    result.field = computeCrossField(surface.mesh, frames, *result.features, options.field, context);
+  }
   result.timings.emplace_back("field", fieldClock.seconds());
   result.completed = Stage::Field;
   context.report("field", 0.15);
@@ -82,8 +90,11 @@ void runLayout(const SurfaceMesh& surface, const std::vector<int>& sharpEdges, c
   ParameterizationOptions paramOptions;
   paramOptions.sizing = options.sizing;
   paramOptions.stiffeningIterations = options.stiffeningIterations;
-  result.parameterization =
-      computeParameterization(surface.mesh, frames, *result.features, *result.field, paramOptions, context);
+  if (quadCharts)
+    result.parameterization = std::move(*quadCharts);
+  else
+    result.parameterization =
+        computeParameterization(surface.mesh, frames, *result.features, *result.field, paramOptions, context);
   result.ports = computePorts(surface.mesh, *result.field, *result.parameterization);
   result.timings.emplace_back("parameterization", paramClock.seconds());
   result.completed = Stage::Parameterization;
@@ -227,6 +238,16 @@ nlohmann::json layoutStats(const SurfaceMesh& surface, const LayoutResult& resul
   for (const auto& [name, seconds] : result.timings) {
     timings[name] = seconds;
     total += seconds;
+  }
+  if (result.quadStructure) {
+    const QuadStructure& q = *result.quadStructure;
+    stats["quad"] = {{"used", true},
+                     {"quads", surface.quads.size()},
+                     {"irregular_vertices", q.irregularVertices.size()},
+                     {"base_complex_separatrices", q.baseComplexSeparatrices},
+                     {"base_complex_patches", q.baseComplexPatches}};
+  } else if (!surface.quads.empty()) {
+    stats["quad"] = {{"used", false}, {"quads", surface.quads.size()}};
   }
   if (result.field) {
     const CrossField& field = *result.field;

@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <map>
+#include <tuple>
 #include <queue>
 #include <set>
 
@@ -468,21 +469,18 @@ SingularityGraph buildSingularityGraph(const TriMesh& mesh, const Features& feat
     }
   }
 
-  // Assemble the matching graph: closed/virtual edges, then the candidates; duplicates merged by port pair.
-  std::map<std::pair<int, int>, int> edgeByPorts;
+  // Assemble the matching graph: closed/virtual edges, then the candidates. The same separatrix found
+  // from both ends is merged; different separatrices between the same two ports (a closed one and an
+  // L-shaped one going round another way) stay parallel edges, since which is cheaper depends on alpha.
+  std::map<std::tuple<int, int, int, int64_t, int64_t>, int> edgeByGeometry;
   std::vector<int> candidateEdgeId(candidates.size(), -1);
   auto addEdge = [&](int u, int v, int64_t lb, int64_t lh, bool fixed, const EdgeOrigin& origin) {
     auto key = std::minmax(u, v);
-    auto it = edgeByPorts.find({key.first, key.second});
-    if (it != edgeByPorts.end() && !result.graph.ports[v].isVirtual) {
+    const auto geometry = std::make_tuple(key.first, key.second, int(origin.kind), lb, lh);
+    auto it = edgeByGeometry.find(geometry);
+    if (it != edgeByGeometry.end() && !result.graph.ports[v].isVirtual) {
       auto& existing = result.graph.edges[it->second];
       existing.fixed = existing.fixed || fixed;
-      const double w = double(lb) / unit, h = double(lh) / unit;
-      if (w + 5 * h < existing.lBase + 5 * existing.lHeight) {
-        existing.lBase = w;
-        existing.lHeight = h;
-        result.origins[it->second] = origin;
-      }
       return it->second;
     }
     MatchingGraph::Edge e;
@@ -493,7 +491,7 @@ SingularityGraph buildSingularityGraph(const TriMesh& mesh, const Features& feat
     e.fixed = fixed;
     result.graph.edges.push_back(e);
     result.origins.push_back(origin);
-    edgeByPorts[{key.first, key.second}] = int(result.graph.edges.size()) - 1;
+    edgeByGeometry[geometry] = int(result.graph.edges.size()) - 1;
     return int(result.graph.edges.size()) - 1;
   };
   for (size_t k = 0; k < closedEdges.size(); ++k) {

@@ -13,6 +13,7 @@
 #include "quadmatch/intake.h"
 #include "quadmatch/ports.h"
 #include "quadmatch/patch_layout.h"
+#include "quadmatch/quad_input.h"
 #include "quadmatch/separatrices.h"
 #include "quadmatch/singularity_graph.h"
 
@@ -32,6 +33,9 @@ struct LayoutOptions {
   FeatureOptions features;
   CrossFieldOptions field;
   int stiffeningIterations = 5;
+  /// Pure quad input: use the quads as field and parameterization (paper section 7) instead of
+  /// solving for them on the triangulation.
+  bool useQuadStructure = true;
   Stage stopAfter = Stage::Layout;
 
   /// Throws InputError for an option out of its range.
@@ -40,6 +44,7 @@ struct LayoutOptions {
 
 struct LayoutResult {
   std::optional<Features> features;
+  std::optional<QuadStructure> quadStructure;      ///< set when the quads were used (pure quad input)
   std::optional<CrossField> field;
   std::optional<Parameterization> parameterization;
   std::optional<PortSet> ports;

@@ -1,0 +1,299 @@
+// Quad-mesh input: the quads as exact charts, the base complex, and layouts through the same stages.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <functional>
+#include <map>
+#include <numeric>
+#include <set>
+
+#include "quadmatch/pipeline.h"
+#include "quadmatch/quad_input.h"
+#include "quadmatch/shapes.h"
+#include "test_helpers.h"
+
+using namespace quadmatch;
+
+namespace {
+
+ShapeOptions quadRes(int n) {
+  ShapeOptions o = res(n);
+  o.quads = true;
+  return o;
+}
+
+struct WalkedSeparatrix {
+  int from = -1, to = -1;  ///< irregular start; end vertex (irregular, or a regular boundary vertex)
+  int edges = 0;
+  bool endsIrregular = false;
+};
+
+/// An independent base complex from the quad index arrays alone (no OpenMesh, no triangulation):
+/// at a regular interior vertex the walk continues along the one quad edge that shares no quad with
+/// the edge it came in on.
+struct IndependentBaseComplex {
+  std::vector<WalkedSeparatrix> separatrices;
+  size_t patches = 0;
+};
+
+IndependentBaseComplex walkEdgeLoops(const std::vector<std::array<int32_t, 4>>& quads, size_t nv, int forced = -1) {
+  auto key = [](int a, int b) { return std::make_pair(std::min(a, b), std::max(a, b)); };
+  std::map<std::pair<int, int>, std::vector<int>> quadsOfEdge;
+  std::vector<std::set<int>> neighbours(nv);
+  std::vector<int> valence(nv, 0);
+  for (size_t q = 0; q < quads.size(); ++q)
+    for (int k = 0; k < 4; ++k) {
+      const int a = quads[q][k], b = quads[q][(k + 1) % 4];
+      quadsOfEdge[key(a, b)].push_back(int(q));
+      neighbours[a].insert(b);
+      neighbours[b].insert(a);
+      ++valence[a];
+    }
+  std::vector<char> boundary(nv, 0);
+  std::set<std::pair<int, int>> cut;
+  for (const auto& [e, qs] : quadsOfEdge)
+    if (qs.size() == 1) {
+      boundary[e.first] = boundary[e.second] = 1;
+      cut.insert(e);
+    }
+  auto irregular = [&](int v) { return v == forced || valence[v] != (boundary[v] ? 2 : 4); };
+  auto otherEdgeAt = [&](int q, int w, int u) {  // the edge of quad q at w that is not (w, u)
+    for (int k = 0; k < 4; ++k)
+      if (quads[q][k] == w) {
+        const int prev = quads[q][(k + 3) % 4], next = quads[q][(k + 1) % 4];
+        return prev == u ? next : prev;
+      }
+    return -1;
+  };
+  IndependentBaseComplex result;
+  std::set<std::pair<int, int>> walkedStart;  // directed first edges already covered
+  for (size_t s = 0; s < nv; ++s) {
+    if (valence[s] == 0 || !irregular(int(s))) continue;
+    for (int first : neighbours[s]) {
+      if (walkedStart.count({int(s), first})) continue;
+      WalkedSeparatrix sep;
+      sep.from = int(s);
+      int u = int(s), w = first;
+      while (true) {
+        ++sep.edges;
+        cut.insert(key(u, w));
+        if (boundary[w] || irregular(w)) break;
+        const auto& qs = quadsOfEdge[key(u, w)];
+        const int x1 = otherEdgeAt(qs[0], w, u), x2 = otherEdgeAt(qs[1], w, u);
+        int next = -1;
+        for (int n : neighbours[w])
+          if (n != u && n != x1 && n != x2) next = n;
+        u = w;
+        w = next;
+      }
+      sep.to = w;
+      sep.endsIrregular = irregular(w);
+      walkedStart.insert({int(s), first});
+      if (sep.endsIrregular) walkedStart.insert({w, u});
+      result.separatrices.push_back(sep);
+    }
+  }
+  // Patches: union-find over quads across uncut edges.
+  std::vector<int> parent(quads.size());
+  std::iota(parent.begin(), parent.end(), 0);
+  std::function<int(int)> root = [&](int x) { return parent[x] == x ? x : parent[x] = root(parent[x]); };
+  for (const auto& [e, qs] : quadsOfEdge)
+    if (qs.size() == 2 && !cut.count(e)) parent[root(qs[0])] = root(qs[1]);
+  std::set<int> roots;
+  for (size_t q = 0; q < quads.size(); ++q) roots.insert(root(int(q)));
+  result.patches = roots.size();
+  return result;
+}
+
+LayoutResult layoutOf(const SurfaceMesh& surface, const std::vector<int>& sharp = {}) {
+  LayoutOptions options;
+  options.timeLimit = 20;
+  LayoutResult result;
+  runLayout(surface, sharp, options, Context{}, result);
+  return result;
+}
+
+void expectExactCharts(const SurfaceMesh& surface, const Parameterization& param) {
+  const TriMesh& mesh = surface.mesh;
+  EXPECT_EQ(param.maxTransitionError, 0.0);
+  EXPECT_EQ(param.flippedTriangles, 0u);
+  for (auto e : mesh.edges()) {
+    if (e.is_boundary()) continue;
+    const auto h = e.h0(), o = e.h1();
+    const Transition& t = param.transition[h.idx()];
+    ASSERT_EQ(t.apply(param.cornerUV[h.idx()]), param.cornerUV[o.prev().idx()]);
+    ASSERT_EQ(t.apply(param.cornerUV[h.prev().idx()]), param.cornerUV[o.idx()]);
+    ASSERT_EQ(param.transition[o.idx()], t.inverse());
+  }
+}
+
+}  // namespace
+
+TEST(QuadInputSuite, QuadCubeHasEightValenceThreeCornersSixBasePatchesAndSixLayoutPatches) {
+  Shape cube = makeCube(quadRes(4));
+  SurfaceMesh surface = intakeMesh(cube.arrays);
+  ASSERT_TRUE(isPureQuad(surface));
+  EXPECT_EQ(surface.info.faceType, FaceType::Quad);
+  const QuadStructure q = analyzeQuadStructure(surface);
+  EXPECT_EQ(q.irregularVertices.size(), 8u);
+  EXPECT_EQ(q.baseComplexPatches, 6u);
+  EXPECT_EQ(q.baseComplexSeparatrices, 12u);
+  for (int v : q.irregularVertices) EXPECT_EQ(q.quadValence[v], 3);
+
+  LayoutResult r = layoutOf(surface);
+  ASSERT_TRUE(r.quadStructure);
+  ASSERT_TRUE(r.field);
+  EXPECT_EQ(r.field->singularities.size(), 8u);
+  for (const auto& s : r.field->singularities) EXPECT_EQ(s.valence, 3);
+  EXPECT_EQ(r.field->indexSum4, 8);  // 4 x chi(sphere)
+  // The combinatorial index agrees with the index of the field the quads define.
+  const FaceFrames frames = computeFaceFrames(surface.mesh);
+  EXPECT_EQ(computeIndices(surface.mesh, frames, r.field->power), r.field->index4);
+  expectExactCharts(surface, *r.parameterization);
+  ASSERT_TRUE(r.patches);
+  EXPECT_TRUE(r.patches->valid);
+  EXPECT_EQ(r.patches->patches, 6u);
+  EXPECT_EQ(r.patches->uvFlipped, 0u);
+}
+
+TEST(QuadInputSuite, QuadTorusGetsAForcedVertexAndOneFourCornerPatch) {
+  Shape torus = makeTorus(2.0, 0.7, quadRes(5));
+  SurfaceMesh surface = intakeMesh(torus.arrays);
+  ASSERT_TRUE(isPureQuad(surface));
+  LayoutResult r = layoutOf(surface);
+  ASSERT_TRUE(r.field && r.ports && r.patches);
+  EXPECT_TRUE(r.field->singularities.empty());
+  EXPECT_GE(r.ports->forcedVertex, 0);
+  EXPECT_EQ(r.ports->ports.size(), 4u);
+  EXPECT_EQ(r.quadStructure->baseComplexPatches, 1u);  // no separatrix: the base complex is the torus
+  EXPECT_TRUE(r.patches->valid);
+  EXPECT_EQ(r.patches->patches, 1u);
+  EXPECT_EQ(r.patches->corners, 4u);  // all four at the forced vertex
+  EXPECT_EQ(r.patches->uvFlipped, 0u);
+  for (const auto& uv : r.patches->patchUV) {
+    EXPECT_GE(uv[0], -1e-9);
+    EXPECT_LE(uv[0], 1 + 1e-9);
+  }
+}
+
+TEST(QuadInputSuite, FlatGridSquareIsOnePatchWithFourBoundaryCorners) {
+  Shape square = makeSquare(quadRes(6));
+  SurfaceMesh surface = intakeMesh(square.arrays);
+  const QuadStructure q = analyzeQuadStructure(surface);
+  EXPECT_EQ(q.irregularVertices.size(), 4u);  // the corners: one quad each
+  EXPECT_EQ(q.baseComplexPatches, 1u);
+  LayoutResult r = layoutOf(surface);
+  ASSERT_TRUE(r.patches);
+  EXPECT_TRUE(r.patches->valid);
+  EXPECT_EQ(r.patches->patches, 1u);
+  EXPECT_EQ(r.field->indexSum4, 4);  // 4 x chi(disk)
+}
+
+TEST(QuadInputSuite, QuadPathCanBeSwitchedOff) {
+  Shape cube = makeCube(quadRes(4));
+  SurfaceMesh surface = intakeMesh(cube.arrays);
+  LayoutOptions options;
+  options.useQuadStructure = false;
+  options.stopAfter = Stage::Field;
+  LayoutResult r;
+  runLayout(surface, sharpEdgesToMeshEdges(surface, cube.sharpEdges), options, Context{}, r);
+  EXPECT_FALSE(r.quadStructure);
+  EXPECT_EQ(r.field->singularities.size(), 8u);  // the solved field, aligned to the marked creases
+}
+
+TEST(QuadInputSuite, QuadDominantInputTakesTheTrianglePipeline) {
+  Shape cube = makeCube(quadRes(3));
+  // Split one quad into two triangles: the mesh is no longer pure quad.
+  auto& a = cube.arrays;
+  const std::array<int32_t, 4> q{a.faceIndices[0], a.faceIndices[1], a.faceIndices[2], a.faceIndices[3]};
+  a.faceSizes[0] = 3;
+  a.faceIndices.erase(a.faceIndices.begin(), a.faceIndices.begin() + 4);
+  a.faceIndices.insert(a.faceIndices.begin(), {q[0], q[1], q[2]});
+  a.faceSizes.push_back(3);
+  a.faceIndices.insert(a.faceIndices.end(), {q[0], q[2], q[3]});
+  SurfaceMesh surface = intakeMesh(a);
+  EXPECT_EQ(surface.info.faceType, FaceType::Mixed);
+  EXPECT_FALSE(isPureQuad(surface));
+  LayoutOptions options;
+  options.stopAfter = Stage::Field;
+  LayoutResult r;
+  runLayout(surface, sharpEdgesToMeshEdges(surface, cube.sharpEdges), options, Context{}, r);
+  EXPECT_FALSE(r.quadStructure);
+  EXPECT_EQ(r.field->indexSum4, 8);
+}
+
+TEST(QuadInputSuite, SharpDiagonalIsASpecificError) {
+  Shape square = makeSquare(quadRes(2));
+  SurfaceMesh surface = intakeMesh(square.arrays);
+  const auto& quad = surface.quads[0];
+  const VertexPair diagonal{surface.vertexToInput[quad[0]], surface.vertexToInput[quad[2]]};
+  const std::vector<int> sharp = sharpEdgesToMeshEdges(surface, {diagonal});
+  EXPECT_INPUT_ERROR(layoutOf(surface, sharp), "diagonal of a quad");
+}
+
+// The base complex of every pure quad mesh in ../shared equals the independent walk, and the graph
+// built from the quad charts contains exactly the walk's closed separatrices (same ends, same length).
+TEST(QuadInputSuite, BaseComplexAndClosedSeparatricesMatchAnIndependentWalkOnSharedQuadMeshes) {
+  const char* names[] = {"fertility_quad.off", "fandisk_quads.off", "fandisk_quad_qex.obj", "botijo_quad_miq.obj",
+                         "botijo_quad_qc.obj", "bunny_quad.obj", "spot_quad.obj", "horse_quad.obj",
+                         "armadillo_quad.obj", "dragon_quad.obj", "halftunnel_quad.off", "torus_quad.off"};
+  int tested = 0;
+  for (const char* name : names) {
+    const std::string path = sharedMesh(name);
+    if (path.empty()) continue;
+    SCOPED_TRACE(name);
+    SurfaceMesh surface = intakeMesh(readMeshFile(path));
+    ASSERT_TRUE(isPureQuad(surface));
+    const QuadStructure q = analyzeQuadStructure(surface);
+    const IndependentBaseComplex walk = walkEdgeLoops(surface.quads, surface.mesh.n_vertices());
+    EXPECT_EQ(q.baseComplexPatches, walk.patches);
+    EXPECT_EQ(q.baseComplexSeparatrices, walk.separatrices.size());
+
+    Features features = detectFeatures(surface.mesh, {}, {});
+    const FaceFrames frames = computeFaceFrames(surface.mesh);
+    const Parameterization charts = quadParameterization(surface, q, frames, features);
+    expectExactCharts(surface, charts);
+    const CrossField field = quadCrossField(surface, q, charts, features);
+    const PortSet ports = computePorts(surface.mesh, field, charts);
+    EXPECT_EQ(ports.countMismatches, 0u);
+    GraphOptions graphOptions;
+    graphOptions.rho = 0;  // no spiral stop: every isoline runs to its end
+    graphOptions.lmaxFactor = 1e3;
+    graphOptions.diagonal = surface.info.bboxDiagonal;
+    const SingularityGraph g = buildSingularityGraph(surface.mesh, features, charts, ports, graphOptions, Context{});
+    std::multiset<std::tuple<int, int, long>> fromWalk, fromGraph;
+    // The graph has the forced vertex of a surface without singularities as a singularity too.
+    const IndependentBaseComplex walkFromPorts =
+        walkEdgeLoops(surface.quads, surface.mesh.n_vertices(), ports.forcedVertex);
+    for (const auto& s : walkFromPorts.separatrices)
+      if (s.endsIrregular) fromWalk.insert({std::min(s.from, s.to), std::max(s.from, s.to), long(s.edges)});
+    for (size_t e = 0; e < g.graph.edges.size(); ++e) {
+      if (g.origins[e].kind != EdgeOrigin::Closed) continue;
+      const auto& edge = g.graph.edges[e];
+      const int a = g.graph.ports[edge.u].vertex, b = g.graph.ports[edge.v].vertex;
+      EXPECT_EQ(edge.lHeight, 0.0);
+      fromGraph.insert({std::min(a, b), std::max(a, b), std::lround(edge.lBase)});
+    }
+    std::vector<std::tuple<int, int, long>> onlyWalk, onlyGraph;
+    std::set_difference(fromWalk.begin(), fromWalk.end(), fromGraph.begin(), fromGraph.end(), std::back_inserter(onlyWalk));
+    std::set_difference(fromGraph.begin(), fromGraph.end(), fromWalk.begin(), fromWalk.end(), std::back_inserter(onlyGraph));
+    auto describe = [&](const std::vector<std::tuple<int, int, long>>& list) {
+      std::string text;
+      for (const auto& [a, b, l] : list)
+        text += " (" + std::to_string(a) + (surface.mesh.is_boundary(OpenMesh::VertexHandle(a)) ? "b" : "") + "," +
+                std::to_string(b) + (surface.mesh.is_boundary(OpenMesh::VertexHandle(b)) ? "b" : "") + "," +
+                std::to_string(l) + ")";
+      return text;
+    };
+    if (std::getenv("QM_DEBUG"))
+      for (const auto& [a, b, l] : onlyWalk)
+        for (size_t t = 0; t < g.traces.size(); ++t)
+          if (g.graph.ports[g.traces[t].port].vertex == a || g.graph.ports[g.traces[t].port].vertex == b)
+            std::printf("  missing (%d,%d,%ld): trace of port %d at vertex %d stop %d length %g\n", a, b, l,
+                        g.traces[t].port, g.graph.ports[g.traces[t].port].vertex, int(g.traces[t].stop), g.traces[t].length);
+    EXPECT_TRUE(onlyWalk.empty() && onlyGraph.empty())
+        << "only in the walk:" << describe(onlyWalk) << "; only in the graph:" << describe(onlyGraph);
+    ++tested;
+  }
+  if (tested == 0) GTEST_SKIP() << "../shared/meshes not present";
+}
