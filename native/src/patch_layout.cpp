@@ -397,18 +397,23 @@ PatchLayout buildPatchLayout(const TriMesh& mesh, const Parameterization& param,
   for (size_t p = 0; p < layout.patches; ++p) {
     if (patchV[p] - patchE[p] + patchF[p] != 1) ++layout.nonDiskPatches;
     int corners = 0;
-    bool bad = false;
+    std::vector<int> oddAngles;
     for (double angle : boundaryAngle[p]) {
       if (angle > M_PI / 4 && angle < 3 * M_PI / 4) {
         ++corners;
         cornerAngles.push_back(angle * 180 / M_PI);
       } else if (!(angle >= 3 * M_PI / 4 && angle <= 5 * M_PI / 4)) {
-        bad = true;
+        oddAngles.push_back(int(std::lround(angle * 180 / M_PI)));
       }
     }
+    const bool bad = !oddAngles.empty();
     layout.corners += size_t(corners);
+    const long euler = patchV[p] - patchE[p] + patchF[p];
     if (corners != 4 || bad) ++layout.nonQuadPatches;
-    if (corners != 4 || bad || patchV[p] - patchE[p] + patchF[p] != 1) badPatch[p] = 1;
+    if (corners != 4 || bad || euler != 1) {
+      badPatch[p] = 1;
+      layout.badPatches.push_back({int(p), corners, int(euler), oddAngles});
+    }
   }
   if (!cornerAngles.empty()) {
     double mean = 0, var = 0;

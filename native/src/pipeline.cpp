@@ -227,6 +227,15 @@ nlohmann::json infoJson(const MeshInfo& info) {
           {"warnings", info.warnings}};
 }
 
+namespace {
+nlohmann::json badPatchesJson(const PatchLayout& layout) {
+  nlohmann::json list = nlohmann::json::array();
+  for (const auto& b : layout.badPatches)
+    list.push_back({{"patch", b.patch}, {"corners", b.corners}, {"euler", b.euler}, {"odd_angles_deg", b.oddAngles}});
+  return list;
+}
+}  // namespace
+
 nlohmann::json layoutStats(const SurfaceMesh& surface, const LayoutResult& result) {
   nlohmann::json stats;
   stats["input"] = infoJson(surface.info);
@@ -318,6 +327,7 @@ nlohmann::json layoutStats(const SurfaceMesh& surface, const LayoutResult& resul
                        {"rsd_angles_percent", p.rsdAnglesPercent},
                        {"uv_flipped", p.uvFlipped},
                        {"split_mesh_faces", p.mesh.n_faces()},
+                       {"bad_patches", badPatchesJson(p)},
                        {"time_s", timings.value("layout", 0.0)}};
   }
   timings["total"] = total;

@@ -18,6 +18,13 @@ struct PatchLayout {
   double rsdAnglesPercent = 0.0;         ///< std/mean of patch corner angles in parameter space
   bool valid = false;
   std::vector<std::vector<int>> nonQuadBoundaries;  ///< per non-quad patch: the graph edges bounding it
+  /// Per non-quad or non-disk patch: patch id, corners found, boundary turns that are neither a
+  /// corner nor straight (degrees, rounded), Euler characteristic (for diagnosis and the stats).
+  struct BadPatch {
+    int patch = -1, corners = 0, euler = 1;
+    std::vector<int> oddAngles;
+  };
+  std::vector<BadPatch> badPatches;
   std::vector<std::array<double, 2>> patchUV;  ///< per halfedge of `mesh`: per-patch unit-square UV (valid patches)
   size_t uvFlipped = 0;                  ///< faces whose per-patch UV triangle is not positively oriented
 };

@@ -1,0 +1,109 @@
+"""Render a QuadMatch layout headless (Workbench): patches in colours, layout curves as tubes.
+    blender --background --factory-startup --python scripts/render_layout.py -- \
+        LAYOUT.obj OUT.png [--curves CURVES.obj] [--stats STATS.json] [--view ELEV AZIM] [--size PX]
+LAYOUT.obj is `quadmatch layout -o` output (one `g patch_K` group per patch). With --stats, the
+patches the validation flagged (layout.bad_patches) are drawn red and all others in pastel colours."""
+
+import colorsys
+import json
+import math
+import sys
+
+import bpy
+from mathutils import Vector
+
+args = sys.argv[sys.argv.index("--") + 1:]
+layout_path, out_path = args[0], args[1]
+options = {"--curves": None, "--stats": None, "--view": None, "--size": None}
+i = 2
+while i < len(args):
+    if args[i] == "--view":
+        options["--view"] = (float(args[i + 1]), float(args[i + 2]))
+        i += 3
+    else:
+        options[args[i]] = args[i + 1]
+        i += 2
+elevation, azimuth = options["--view"] or (25.0, 35.0)
+size = int(options["--size"] or 800)
+bad = set()
+if options["--stats"]:
+    stats = json.load(open(options["--stats"]))
+    bad = {b["patch"] for b in stats.get("layout", {}).get("bad_patches", [])}
+
+bpy.ops.wm.read_factory_settings(use_empty=True)
+
+# Parse the OBJ directly: one mesh, a face-corner colour per patch (fast for many patches).
+vertices, faces, face_patch = [], [], []
+patch = 0
+with open(layout_path) as f:
+    for line in f:
+        if line.startswith("v "):
+            vertices.append(tuple(float(x) for x in line.split()[1:4]))
+        elif line.startswith("g "):
+            name = line.split()[1]
+            patch = int(name.split("_")[-1]) if name.startswith("patch_") else 0
+        elif line.startswith("f "):
+            faces.append([int(tok.split("/")[0]) - 1 for tok in line.split()[1:]])
+            face_patch.append(patch)
+mesh = bpy.data.meshes.new("layout")
+mesh.from_pydata(vertices, [], faces)
+mesh.update()
+colors = mesh.color_attributes.new("patch", "BYTE_COLOR", "CORNER")
+
+
+def patch_color(p):
+    if p in bad:
+        return (0.9, 0.05, 0.05, 1.0)
+    hue = (p * 0.618033988749895) % 1.0
+    r, g, b = colorsys.hsv_to_rgb(hue, 0.35 + 0.2 * ((p * 7) % 3) / 2, 0.95)
+    return (r, g, b, 1.0)
+
+
+for poly in mesh.polygons:
+    c = patch_color(face_patch[poly.index])
+    for loop in poly.loop_indices:
+        colors.data[loop].color = c
+obj = bpy.data.objects.new("layout", mesh)
+bpy.context.scene.collection.objects.link(obj)
+
+corners = [Vector(v) for v in vertices] or [Vector()]
+lo = Vector((min(c.x for c in corners), min(c.y for c in corners), min(c.z for c in corners)))
+hi = Vector((max(c.x for c in corners), max(c.y for c in corners), max(c.z for c in corners)))
+center, radius = (lo + hi) / 2, max((hi - lo).length / 2, 1e-9)
+
+if options["--curves"]:
+    # Polylines ("l" lines) as one curve object with a small bevel.
+    points, lines = [], []
+    with open(options["--curves"]) as f:
+        for line in f:
+            if line.startswith("v "):
+                points.append(Vector(tuple(float(x) for x in line.split()[1:4])))
+            elif line.startswith("l "):
+                lines.append([int(t) - 1 for t in line.split()[1:]])
+    curve = bpy.data.curves.new("curves", "CURVE")
+    curve.dimensions = "3D"
+    curve.bevel_depth = radius * 0.003
+    for idx in lines:
+        spline = curve.splines.new("POLY")
+        spline.points.add(len(idx) - 1)
+        for k, j in enumerate(idx):
+            spline.points[k].co = (*points[j], 1.0)
+    curves = bpy.data.objects.new("curves", curve)
+    curves.color = (0.05, 0.05, 0.08, 1)
+    bpy.context.scene.collection.objects.link(curves)
+
+scene = bpy.context.scene
+camera = bpy.data.objects.new("cam", bpy.data.cameras.new("cam"))
+scene.collection.objects.link(camera)
+e, a = math.radians(elevation), math.radians(azimuth)
+camera.location = center + Vector((math.cos(e) * math.cos(a), math.cos(e) * math.sin(a), math.sin(e))) * radius * 3.0
+camera.rotation_euler = (center - camera.location).to_track_quat("-Z", "Y").to_euler()
+scene.camera = camera
+scene.render.engine = "BLENDER_WORKBENCH"
+scene.display.shading.light = "STUDIO"
+scene.display.shading.color_type = "VERTEX"
+scene.display.shading.show_cavity = True
+scene.render.resolution_x = scene.render.resolution_y = size
+scene.render.filepath = out_path
+bpy.ops.render.render(write_still=True)
+print("wrote", out_path)
