@@ -38,7 +38,7 @@ bpy.context.scene.collection.objects.link(obj)
 bpy.context.view_layer.objects.active = obj
 obj.select_set(True)
 
-result = bpy.ops.mesh.quadmatch_layout()
+result = bpy.ops.mesh.quadmatch_layout(output="NEW_OBJECT")
 last = bpy.context.scene.quadmatch_last_run
 stats = json.loads(last.stats_json) if last.stats_json else {}
 (out_dir / "stats.json").write_text(json.dumps(stats, indent=2))

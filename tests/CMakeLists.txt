@@ -29,6 +29,16 @@ if(BLENDER_EXECUTABLE)
     COMMAND ${Python_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/blender/run_in_blender.py
             ${CMAKE_CURRENT_SOURCE_DIR}/blender/test_addon.py ${CMAKE_SOURCE_DIR}/dist/quadmatch.zip
             ${CMAKE_SOURCE_DIR}/../shared/meshes)
+  # Undo needs a real window: Blender under Xvfb.
+  find_program(XVFB_RUN xvfb-run)
+  if(XVFB_RUN)
+    add_test(NAME blender_undo_window
+      COMMAND ${Python_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/blender/run_in_blender.py --window
+              ${CMAKE_CURRENT_SOURCE_DIR}/blender/test_undo.py ${CMAKE_SOURCE_DIR}/dist/quadmatch.zip)
+    set_tests_properties(blender_undo_window PROPERTIES TIMEOUT 300)
+  else()
+    message(WARNING "xvfb-run not found: the undo test is not registered (run 'python3 build_addon.py setup')")
+  endif()
 else()
   message(WARNING "blender not found: the add-on tests are not registered (run 'python3 build_addon.py setup')")
 endif()

@@ -1,10 +1,23 @@
-"""Main-thread only: turns a native result into Blender data. Until the patch stage exists, the
-layout is shown as a curve object (the chosen separatrices) parented to the mesh, which itself is
-left untouched."""
+"""Main-thread only: turns a native result into Blender data.
+
+The split mesh is built as a new mesh data-block with the layout (seams on patch boundaries, the UV
+map "QuadLayout", the face attribute "quad_patch", a corner colour per patch) and with the user's
+data carried over from the faces it came from: UV maps and other attributes interpolated with the
+barycentric weights the native side reports, materials and smooth flags copied per face, vertex
+groups interpolated, sharp marks kept on the edges that lie on a sharp edge. Then it either replaces
+the active object's mesh (one undo step restores it) or goes into a new object."""
 
 import bpy
+import numpy as np
 
 LAYOUT_SUFFIX = "_QuadLayout"
+LAYOUT_UV = "QuadLayout"
+# Attributes the split mesh makes itself (or that Blender derives).
+_OWN = {"position", "material_index", "sharp_face", "sharp_edge", "quad_patch", "quad_patch_color",
+        ".edge_verts", ".corner_vert", ".corner_edge", ".select_vert", ".select_edge", ".select_poly"}
+_FIELD = {"FLOAT": ("value", 1), "INT": ("value", 1), "INT8": ("value", 1), "BOOLEAN": ("value", 1),
+          "FLOAT_VECTOR": ("vector", 3), "FLOAT2": ("vector", 2), "FLOAT_COLOR": ("color", 4),
+          "BYTE_COLOR": ("color", 4)}
 
 
 def _remove_previous(obj):
@@ -19,31 +32,6 @@ def _remove_previous(obj):
     return name
 
 
-def show_layout_curves(obj, curves):
-    """Create or replace the layout curve object of `obj`; returns it (or None without curves)."""
-    name = _remove_previous(obj)
-    if not curves:
-        return None
-    data = bpy.data.curves.new(name, type="CURVE")
-    data.dimensions = "3D"
-    diagonal = max(obj.dimensions) if max(obj.dimensions) > 0 else 1.0
-    data.bevel_depth = 0.002 * diagonal
-    for points in curves:
-        spline = data.splines.new("POLY")
-        spline.points.add(len(points) - 1)
-        flat = [0.0] * (4 * len(points))
-        for i, p in enumerate(points):
-            flat[4 * i:4 * i + 4] = (float(p[0]), float(p[1]), float(p[2]), 1.0)
-        spline.points.foreach_set("co", flat)
-    layout = bpy.data.objects.new(name, data)
-    layout["quadmatch_layout_of"] = obj.name
-    layout.color = (0.9, 0.15, 0.1, 1.0)
-    for collection in obj.users_collection:
-        collection.objects.link(layout)
-    layout.parent = obj  # curves are in the mesh's local coordinates
-    return layout
-
-
 def _patch_colors(count):
     """Distinct, deterministic colours per patch (golden-ratio hues)."""
     import colorsys
@@ -51,44 +39,239 @@ def _patch_colors(count):
     return [colorsys.hsv_to_rgb((0.618033988749895 * k) % 1.0, 0.6, 0.9) for k in range(count)]
 
 
-def build_layout_object(obj, layout_mesh):
-    """A new mesh object with the split mesh: seams on the patch boundaries, the per-patch UV map
-    "QuadLayout", the face attribute "quad_patch" and a corner colour per patch. The original object
-    is left as it is. Replaces the object made by an earlier run."""
-    import numpy as np
+def atlas_uvs(vertices, triangles, patch, uv):
+    """Per-patch unit squares packed into [0,1]^2: each patch scaled by the square root of its area,
+    shelf-packed largest first with a small margin (so texel density is about even)."""
+    n = int(patch.max()) + 1 if len(patch) else 0
+    p = vertices[triangles]
+    areas = 0.5 * np.linalg.norm(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), axis=1)
+    patch_area = np.bincount(patch, weights=areas, minlength=n)
+    side = np.sqrt(np.maximum(patch_area, 1e-30))
+    margin = 0.02 * side.max() if n else 0.0
+    width = np.sqrt(np.sum((side + margin) ** 2)) * 1.05
+    offset = np.zeros((n, 2))
+    x = y = shelf = 0.0
+    for k in np.argsort(-side):
+        if x + side[k] > width and x > 0:
+            x, y, shelf = 0.0, y + shelf + margin, 0.0
+        offset[k] = (x, y)
+        x += side[k] + margin
+        shelf = max(shelf, side[k])
+    extent = max(width, y + shelf)
+    packed = (offset[patch][:, None, :] + uv * side[patch][:, None, None]) / extent
+    return packed.astype(np.float32)
 
-    name = _remove_previous(obj)
-    vertices = np.asarray(layout_mesh["vertices"], dtype=np.float32)
+
+def _source_loops(source, source_face, source_vertices):
+    """Loop index of every (source face, source vertex) pair asked for, shape of source_vertices."""
+    loop_vertex = np.empty(len(source.loops), dtype=np.int64)
+    source.loops.foreach_get("vertex_index", loop_vertex)
+    totals = np.empty(len(source.polygons), dtype=np.int64)
+    source.polygons.foreach_get("loop_total", totals)
+    polygon_of_loop = np.repeat(np.arange(len(source.polygons), dtype=np.int64), totals)
+    nv = max(len(source.vertices), 1)
+    keys = polygon_of_loop * nv + loop_vertex
+    order = np.argsort(keys)
+    query = source_face[:, None].astype(np.int64) * nv + source_vertices
+    found = order[np.searchsorted(keys[order], query)]
+    return found
+
+
+def _interpolate(values, index, weights, data_type):
+    """values (S, C) at the source elements `index` (F,3,3) combined with `weights` (F,3,3)."""
+    if data_type in ("FLOAT", "FLOAT_VECTOR", "FLOAT2", "FLOAT_COLOR", "BYTE_COLOR"):
+        return np.einsum("fkj,fkjc->fkc", weights, values[index])
+    # Integers and booleans are not blended: the value of the heaviest source element.
+    heaviest = np.take_along_axis(index, np.argmax(weights, axis=2)[:, :, None], axis=2)[:, :, 0]
+    return values[heaviest]
+
+
+def _read_attribute(attribute, count):
+    field, width = _FIELD[attribute.data_type]
+    dtype = bool if attribute.data_type == "BOOLEAN" else (np.int32 if attribute.data_type in ("INT", "INT8")
+                                                           else np.float32)
+    values = np.empty(count * width, dtype=dtype)
+    attribute.data.foreach_get(field, values)
+    return values.reshape(count, width)
+
+
+def _carry_attributes(source, mesh, layout_mesh, corner_loops, corner_vertices):
+    """Generic attributes of the source (point, corner, face domains) onto the split mesh."""
+    source_face = np.asarray(layout_mesh["source_face"])
+    weights = np.asarray(layout_mesh["source_weights"])
+    triangles = np.asarray(layout_mesh["triangles"])
+    uv_names = {layer.name for layer in source.uv_layers}
+    carried = []
+    for attribute in list(source.attributes):
+        name = attribute.name
+        if name in _OWN or name.startswith(".") or name in uv_names or attribute.data_type not in _FIELD:
+            continue
+        if attribute.domain not in ("POINT", "CORNER", "FACE"):
+            continue
+        count = {"POINT": len(source.vertices), "CORNER": len(source.loops), "FACE": len(source.polygons)}
+        values = _read_attribute(attribute, count[attribute.domain])
+        if attribute.domain == "FACE":
+            out = values[source_face]
+            target_domain = "FACE"
+        else:
+            index = corner_vertices if attribute.domain == "POINT" else corner_loops
+            per_corner = _interpolate(values, np.repeat(index[:, None, :], 3, axis=1), weights, attribute.data_type)
+            if attribute.domain == "POINT":
+                out = np.zeros((len(mesh.vertices), values.shape[1]), dtype=values.dtype)
+                out[triangles.ravel()] = per_corner.reshape(-1, values.shape[1])
+            else:
+                out = per_corner.reshape(-1, values.shape[1])
+            target_domain = attribute.domain
+        target = mesh.attributes.new(name, attribute.data_type, target_domain)
+        field, _ = _FIELD[attribute.data_type]
+        target.data.foreach_set(field, out.astype(values.dtype).ravel())
+        carried.append(name)
+    return carried
+
+
+def build_layout_mesh(source, layout_mesh, name, uv_mode="PER_PATCH"):
+    """The split mesh as a new bpy mesh, with the layout and the user's data of `source`."""
+    vertices = np.asarray(layout_mesh["vertices"], dtype=np.float64)
     triangles = np.asarray(layout_mesh["triangles"], dtype=np.int32)
     patch = np.asarray(layout_mesh["patch"], dtype=np.int32)
+    source_face = np.asarray(layout_mesh["source_face"], dtype=np.int64)
+    source_vertices = np.asarray(layout_mesh["source_vertices"], dtype=np.int64)
+    weights = np.asarray(layout_mesh["source_weights"], dtype=np.float64)
+    nf = len(triangles)
     mesh = bpy.data.meshes.new(name)
     mesh.vertices.add(len(vertices))
-    mesh.vertices.foreach_set("co", vertices.ravel())
-    mesh.loops.add(3 * len(triangles))
+    mesh.vertices.foreach_set("co", vertices.astype(np.float32).ravel())
+    mesh.loops.add(3 * nf)
     mesh.loops.foreach_set("vertex_index", triangles.ravel())
-    mesh.polygons.add(len(triangles))
-    mesh.polygons.foreach_set("loop_start", np.arange(0, 3 * len(triangles), 3, dtype=np.int32))
-    mesh.polygons.foreach_set("loop_total", np.full(len(triangles), 3, dtype=np.int32))
+    mesh.polygons.add(nf)
+    mesh.polygons.foreach_set("loop_start", np.arange(0, 3 * nf, 3, dtype=np.int32))
+    mesh.polygons.foreach_set("loop_total", np.full(nf, 3, dtype=np.int32))
     mesh.update(calc_edges=True)
-    uv = mesh.uv_layers.new(name="QuadLayout")
-    uv.data.foreach_set("uv", np.asarray(layout_mesh["uv"], dtype=np.float32).ravel())
-    mesh.uv_layers.active = uv
-    attribute = mesh.attributes.new("quad_patch", "INT", "FACE")
-    attribute.data.foreach_set("value", patch)
-    # Seams: edges whose vertex pair is a layout edge.
-    seam_pairs = {tuple(sorted(p)) for p in np.asarray(layout_mesh["seam_edges"]).tolist()}
+
+    # Per face: materials and smooth shading of the face it came from.
+    for material in source.materials:
+        mesh.materials.append(material)
+    if len(source.polygons):
+        materials = np.empty(len(source.polygons), dtype=np.int32)
+        source.polygons.foreach_get("material_index", materials)
+        mesh.polygons.foreach_set("material_index", materials[source_face])
+        smooth = np.empty(len(source.polygons), dtype=bool)
+        source.polygons.foreach_get("use_smooth", smooth)
+        mesh.polygons.foreach_set("use_smooth", smooth[source_face])
+
+    # The user's UV maps, interpolated per corner.
+    corner_loops = _source_loops(source, source_face, source_vertices) if len(source.loops) else None
+    for layer in source.uv_layers:
+        if layer.name == LAYOUT_UV:
+            continue
+        values = np.empty(2 * len(source.loops), dtype=np.float32)
+        layer.data.foreach_get("uv", values)
+        values = values.reshape(-1, 2)
+        per_corner = np.einsum("fkj,fjc->fkc", weights, values[corner_loops])
+        target = mesh.uv_layers.new(name=layer.name)
+        target.data.foreach_set("uv", per_corner.astype(np.float32).ravel())
+    carried = _carry_attributes(source, mesh, layout_mesh, corner_loops, source_vertices)
+
+    # The layout: per-patch UVs (or packed), the patch id, colours, seams.
+    uv = np.asarray(layout_mesh["uv"], dtype=np.float64)
+    if uv_mode == "ATLAS":
+        uv = atlas_uvs(vertices, triangles, patch, uv)
+    layout_uv = mesh.uv_layers.new(name=LAYOUT_UV)
+    layout_uv.data.foreach_set("uv", uv.astype(np.float32).ravel())
+    mesh.uv_layers.active = layout_uv
+    mesh.attributes.new("quad_patch", "INT", "FACE").data.foreach_set("value", patch)
+    colors = np.array(_patch_colors(int(patch.max()) + 1 if nf else 1), dtype=np.float32)
+    corner_colors = np.ones((nf, 3, 4), dtype=np.float32)
+    corner_colors[:, :, :3] = colors[patch][:, None, :]
+    mesh.attributes.new("quad_patch_color", "FLOAT_COLOR", "CORNER").data.foreach_set("color", corner_colors.ravel())
+
     edge_vertices = np.empty(2 * len(mesh.edges), dtype=np.int32)
     mesh.edges.foreach_get("vertices", edge_vertices)
     edge_vertices = np.sort(edge_vertices.reshape(-1, 2), axis=1)
-    mesh.edges.foreach_set("use_seam", np.array([tuple(e) in seam_pairs for e in edge_vertices.tolist()], dtype=bool))
-    colors = np.array(_patch_colors(int(patch.max()) + 1 if len(patch) else 1), dtype=np.float32)
-    corner_colors = np.ones((len(triangles), 3, 4), dtype=np.float32)
-    corner_colors[:, :, :3] = colors[patch][:, None, :]
-    color = mesh.attributes.new("quad_patch_color", "FLOAT_COLOR", "CORNER")
-    color.data.foreach_set("color", corner_colors.ravel())
+    seam_pairs = {tuple(sorted(p)) for p in np.asarray(layout_mesh["seam_edges"]).tolist()}
+    edge_list = edge_vertices.tolist()
+    mesh.edges.foreach_set("use_seam", np.array([tuple(e) in seam_pairs for e in edge_list], dtype=bool))
+    mesh.edges.foreach_set("use_edge_sharp", _sharp_edges(source, triangles, source_vertices, weights, edge_list))
+    mesh.validate(clean_customdata=False)
+    mesh["quadmatch_carried_attributes"] = ",".join(carried)
+    return mesh
+
+
+def _sharp_edges(source, triangles, source_vertices, weights, edge_list):
+    """Split edges lying on a sharp edge of the source: both ends have zero weight on the same
+    source corner, and the other two source corners form a sharp edge."""
+    flags = np.zeros(len(source.edges), dtype=bool)
+    if len(source.edges):
+        source.edges.foreach_get("use_edge_sharp", flags)
+    if not flags.any():
+        return np.zeros(len(edge_list), dtype=bool)
+    src_edges = np.empty(2 * len(source.edges), dtype=np.int64)
+    source.edges.foreach_get("vertices", src_edges)
+    sharp_pairs = {tuple(sorted(p)) for p in src_edges.reshape(-1, 2)[flags].tolist()}
+    on_sharp = set()
+    zero = weights < 1e-9
+    for f in range(len(triangles)):
+        for a in range(3):
+            b = (a + 1) % 3
+            for k in range(3):
+                if zero[f, a, k] and zero[f, b, k]:
+                    pair = tuple(sorted((int(source_vertices[f, (k + 1) % 3]), int(source_vertices[f, (k + 2) % 3]))))
+                    if pair in sharp_pairs:
+                        on_sharp.add(tuple(sorted((int(triangles[f, a]), int(triangles[f, b])))))
+    return np.array([tuple(e) in on_sharp for e in edge_list], dtype=bool)
+
+
+def _read_group_weights(obj, mesh):
+    """Vertex-group names of `obj` and the weights of `mesh`'s vertices, (V, G); None without groups."""
+    names = [g.name for g in obj.vertex_groups]
+    if not names:
+        return names, None
+    dense = np.zeros((len(mesh.vertices), len(names)))
+    for v in mesh.vertices:
+        for membership in v.groups:
+            if membership.group < len(names):
+                dense[v.index, membership.group] = membership.weight
+    return names, (dense if dense.any() else None)
+
+
+def _write_group_weights(obj, names, dense, layout_mesh):
+    """The weights interpolated onto the split vertices of obj's (new) mesh, groups by name."""
+    if dense is None:
+        return
+    weights = np.asarray(layout_mesh["source_weights"])
+    source_vertices = np.asarray(layout_mesh["source_vertices"])
+    triangles = np.asarray(layout_mesh["triangles"])
+    per_corner = np.einsum("fkj,fjg->fkg", weights, dense[source_vertices])
+    per_vertex = np.zeros((len(layout_mesh["vertices"]), len(names)))
+    per_vertex[triangles.ravel()] = per_corner.reshape(-1, len(names))
+    for i, name in enumerate(names):
+        group = obj.vertex_groups.get(name) or obj.vertex_groups.new(name=name)
+        for v in np.nonzero(per_vertex[:, i] > 0)[0].tolist():
+            group.add([v], float(per_vertex[v, i]), "REPLACE")
+
+
+def apply_layout(obj, layout_mesh, output="IN_PLACE", uv_mode="PER_PATCH", source_mesh=None):
+    """Writes the layout: replaces `obj`'s mesh (IN_PLACE) or makes `<name>_QuadLayout` (NEW_OBJECT).
+    `source_mesh` is the mesh the layout was computed from (obj.data unless modifiers were used).
+    Returns the object holding the layout."""
+    source = source_mesh if source_mesh is not None else obj.data
+    names, dense = _read_group_weights(obj, source)
+    if output == "IN_PLACE":
+        old = obj.data
+        old_name = old.name
+        mesh = build_layout_mesh(source, layout_mesh, old_name, uv_mode)
+        obj.data = mesh  # nothing of the user's was touched before this line; undo restores the old mesh
+        if old.users == 0 and not old.use_fake_user:
+            bpy.data.meshes.remove(old)
+            mesh.name = old_name
+        _write_group_weights(obj, names, dense, layout_mesh)
+        return obj
+    name = _remove_previous(obj)
+    mesh = build_layout_mesh(source, layout_mesh, name, uv_mode)
     layout = bpy.data.objects.new(name, mesh)
     layout["quadmatch_layout_of"] = obj.name
     layout.matrix_world = obj.matrix_world.copy()
     for collection in obj.users_collection:
         collection.objects.link(layout)
+    _write_group_weights(layout, names, dense, layout_mesh)
     return layout

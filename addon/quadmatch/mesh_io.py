@@ -2,23 +2,78 @@
 
 import numpy as np
 
+# Face-set attribute names: Blender 3.x and 4.x.
+FACE_SET_NAMES = (".sculpt_face_set", "sculpt_face_set")
 
-def read_mesh(mesh, use_sharp=True):
-    """Vertices (N,3) float32, faces as (sizes, indices) int32, sharp edges (K,2) int32."""
+
+def _edge_vertices(mesh):
+    edge_vertices = np.empty(len(mesh.edges) * 2, dtype=np.int32)
+    mesh.edges.foreach_get("vertices", edge_vertices)
+    return edge_vertices.reshape(-1, 2)
+
+
+def edge_flags(mesh, name):
+    """Per-edge boolean: `use_edge_sharp` / `use_seam` (3.x properties, 4.x attributes behind them)."""
+    flags = np.zeros(len(mesh.edges), dtype=bool)
+    if len(mesh.edges):
+        mesh.edges.foreach_get(name, flags)
+    return flags
+
+
+def face_boundary_edges(mesh, face_values):
+    """Edges whose two faces carry different values (material index, face set)."""
+    if len(mesh.edges) == 0:
+        return np.zeros(0, dtype=bool)
+    polygon_of_loop = np.repeat(np.arange(len(mesh.polygons)), _loop_totals(mesh))
+    loop_edges = np.empty(len(mesh.loops), dtype=np.int32)
+    mesh.loops.foreach_get("edge_index", loop_edges)
+    values = np.asarray(face_values)[polygon_of_loop]
+    low = np.full(len(mesh.edges), np.iinfo(np.int64).max, dtype=np.int64)
+    high = np.full(len(mesh.edges), np.iinfo(np.int64).min, dtype=np.int64)
+    np.minimum.at(low, loop_edges, values)
+    np.maximum.at(high, loop_edges, values)
+    return low != high
+
+
+def _loop_totals(mesh):
+    totals = np.empty(len(mesh.polygons), dtype=np.int32)
+    mesh.polygons.foreach_get("loop_total", totals)
+    return totals
+
+
+def face_sets(mesh):
+    for name in FACE_SET_NAMES:
+        attribute = mesh.attributes.get(name)
+        if attribute is not None and attribute.domain == "FACE":
+            values = np.empty(len(mesh.polygons), dtype=np.int32)
+            attribute.data.foreach_get("value", values)
+            return values
+    return None
+
+
+def read_mesh(mesh, use_sharp=True, use_seams=False, use_material_boundaries=False, use_face_sets=False):
+    """Vertices (N,3) float32, faces as (sizes, indices) int32, constraint edges (K,2) int32: marked
+    sharp edges, plus seams, material boundaries and face-set boundaries when asked for."""
     n_vertices = len(mesh.vertices)
     vertices = np.empty(n_vertices * 3, dtype=np.float32)
     mesh.vertices.foreach_get("co", vertices)
-    sizes = np.empty(len(mesh.polygons), dtype=np.int32)
-    mesh.polygons.foreach_get("loop_total", sizes)
+    sizes = _loop_totals(mesh)
     indices = np.empty(len(mesh.loops), dtype=np.int32)
     mesh.loops.foreach_get("vertex_index", indices)
-    sharp = np.zeros((0, 2), dtype=np.int32)
-    if use_sharp and len(mesh.edges):
-        flags = np.empty(len(mesh.edges), dtype=bool)
-        mesh.edges.foreach_get("use_edge_sharp", flags)
-        edge_vertices = np.empty(len(mesh.edges) * 2, dtype=np.int32)
-        mesh.edges.foreach_get("vertices", edge_vertices)
-        sharp = edge_vertices.reshape(-1, 2)[flags]
+    constrained = np.zeros(len(mesh.edges), dtype=bool)
+    if use_sharp:
+        constrained |= edge_flags(mesh, "use_edge_sharp")
+    if use_seams:
+        constrained |= edge_flags(mesh, "use_seam")
+    if use_material_boundaries and len(mesh.polygons):
+        materials = np.empty(len(mesh.polygons), dtype=np.int32)
+        mesh.polygons.foreach_get("material_index", materials)
+        constrained |= face_boundary_edges(mesh, materials)
+    if use_face_sets:
+        sets = face_sets(mesh)
+        if sets is not None:
+            constrained |= face_boundary_edges(mesh, sets)
+    sharp = _edge_vertices(mesh)[constrained] if len(mesh.edges) else np.zeros((0, 2), dtype=np.int32)
     return vertices.reshape(-1, 3), (sizes, indices), sharp
 
 

@@ -61,26 +61,71 @@ class QUADMATCH_OT_layout(bpy.types.Operator):
     sharp_angle: bpy.props.FloatProperty(
         name="Auto-sharp angle", default=0.0, min=0.0, max=179.0,
         description="Also treat edges above this dihedral angle (degrees) as sharp; 0 = off")
+    use_seams: bpy.props.BoolProperty(
+        name="Seams as constraints", default=False,
+        description="Edges marked as UV seams are hard constraints too")
+    use_material_boundaries: bpy.props.BoolProperty(
+        name="Material boundaries", default=False,
+        description="Edges between faces of different materials are hard constraints")
+    use_face_sets: bpy.props.BoolProperty(
+        name="Face-set boundaries", default=False,
+        description="Edges between different sculpt face sets are hard constraints")
+    use_modifiers: bpy.props.BoolProperty(
+        name="Use modifiers", default=False,
+        description="Lay out the mesh with its modifiers applied (the result then goes into a new object)")
+    output: bpy.props.EnumProperty(
+        name="Output", default="IN_PLACE",
+        items=(("IN_PLACE", "Modify mesh", "Replace the mesh by the mesh split along the layout (undo restores it)"),
+               ("NEW_OBJECT", "New object", "Put the split mesh into a new object and keep the original")),
+        description="Where the split mesh goes")
+    uv_mode: bpy.props.EnumProperty(
+        name="UVs", default="PER_PATCH",
+        items=(("PER_PATCH", "Per-patch squares", "Every patch fills the unit square (for tiling textures)"),
+               ("ATLAS", "Packed atlas", "Patches scaled by their size and packed into one texture")),
+        description="How the per-patch UVs of the map 'QuadLayout' are arranged")
 
     _job = None
     _timer = None
     _started = 0.0
     _cache_key = None
+    _object_name = None
+    _fingerprint = None
+    _source_name = None
 
     @classmethod
     def poll(cls, context):
         obj = context.active_object
         return obj is not None and obj.type == "MESH" and context.mode == "OBJECT"
 
+    def _source_mesh(self, context, obj):
+        """The mesh to lay out: the object's own, or a copy of the evaluated one (modifiers applied)."""
+        if not self.use_modifiers:
+            return obj.data
+        evaluated = obj.evaluated_get(context.evaluated_depsgraph_get())
+        mesh = bpy.data.meshes.new_from_object(evaluated)
+        mesh.name = "QuadMatchEvaluated"
+        self._source_name = mesh.name
+        return mesh
+
+    def _drop_source(self):
+        if self._source_name and self._source_name in bpy.data.meshes:
+            bpy.data.meshes.remove(bpy.data.meshes[self._source_name])
+        self._source_name = None
+
     def _make_job(self, context):
         module = native.load()
         obj = context.active_object
-        vertices, faces, sharp = mesh_io.read_mesh(obj.data, self.use_sharp)
+        self._object_name = obj.name
+        self._fingerprint = mesh_io.mesh_fingerprint(obj.data)
+        source = self._source_mesh(context, obj)
+        vertices, faces, sharp = mesh_io.read_mesh(source, self.use_sharp, self.use_seams,
+                                                   self.use_material_boundaries, self.use_face_sets)
         options = {
             "alpha": self.alpha, "rho": self.rho, "sizing": self.sizing, "lmax_factor": self.lmax_factor,
             "time_limit": self.time_limit, "sharp_angle": self.sharp_angle,
         }
-        key = (obj.name, mesh_io.mesh_fingerprint(obj.data), self.use_sharp, self.rho, self.sizing,
+        key = (obj.name, mesh_io.mesh_fingerprint(source), self.use_sharp, self.use_seams,
+               self.use_material_boundaries, self.use_face_sets, self.use_modifiers, self.rho, self.sizing,
                self.lmax_factor, self.time_limit, self.sharp_angle)
         session = _session_cache["session"] if _session_cache["key"] == key else None
         self._cache_key = key
@@ -141,6 +186,7 @@ class QUADMATCH_OT_layout(bpy.types.Operator):
                 self.report({"ERROR"}, f"QuadMatch: {job.error}")
             else:
                 self.report({"ERROR"}, f"QuadMatch failed: {job.error}")
+            self._drop_source()
             return {"CANCELLED"}
         stats = job.result
         _session_cache["key"], _session_cache["session"] = self._cache_key, job.session
@@ -148,39 +194,78 @@ class QUADMATCH_OT_layout(bpy.types.Operator):
         last.summary = _summary(stats)
         last.singularities = stats.get("field", {}).get("count", -1)
         last.seconds = time.perf_counter() - self._started
-        curves = stats.pop("curves", None)
+        stats.pop("curves", None)
         layout_mesh = stats.pop("layout_mesh", None)
         last.stats_json = json.dumps(stats)
         missing = stats.get("not_implemented")
+        obj = bpy.data.objects.get(self._object_name or "")
+        if obj is None or obj.type != "MESH" or mesh_io.mesh_fingerprint(obj.data) != self._fingerprint:
+            self._drop_source()
+            self.report({"ERROR"}, "QuadMatch: the mesh was changed or removed while the layout was computed; "
+                                   "nothing was written (run it again)")
+            return {"CANCELLED"}
+        output = "NEW_OBJECT" if self.use_modifiers else self.output
+        layout = None
         if layout_mesh is not None:
-            layout = apply_result.build_layout_object(context.active_object, layout_mesh)
-        else:
-            layout = apply_result.show_layout_curves(context.active_object, curves)
-        if layout_mesh is not None:
+            source = bpy.data.meshes.get(self._source_name) if self._source_name else None
+            try:
+                layout = apply_result.apply_layout(obj, layout_mesh, output, self.uv_mode, source)
+            finally:
+                self._drop_source()
             patches = stats.get("layout", {})
+            where = f"'{layout.name}'" + ("" if output == "IN_PLACE" else " (the original is unchanged)")
             if patches.get("valid"):
-                self.report({"INFO"}, f"QuadMatch: {patches.get('patches')} quad patches in '{layout.name}' "
-                                      "(seams, UV map 'QuadLayout', attribute 'quad_patch'); the original is unchanged")
+                self.report({"INFO"}, f"QuadMatch: {patches.get('patches')} quad patches in {where}: seams, UV map "
+                                      "'QuadLayout', attribute 'quad_patch'")
             else:
-                self.report({"WARNING"}, f"QuadMatch: the layout in '{layout.name}' is NOT a valid quad layout: "
+                self.report({"WARNING"}, f"QuadMatch: the layout in {where} is NOT a valid quad layout: "
                                          f"{patches.get('non_quad_patches')} of {patches.get('patches')} patches are "
                                          "not quads (try another alpha)")
-        elif missing and layout is not None:
-            patches = stats.get("layout", {})
-            quality = "valid" if patches.get("valid") else f"{patches.get('non_quad_patches')} non-quad"
-            self.report({"WARNING"}, f"QuadMatch: {len(curves)} layout curves in '{layout.name}', "
-                                     f"{patches.get('patches')} patches ({quality}); '{missing}' is not implemented "
-                                     "yet, so the mesh itself is unchanged")
-        elif missing:
+            return {"FINISHED"}
+        self._drop_source()
+        if missing:
             self.report({"WARNING"}, f"QuadMatch: computed up to '{stats['completed_stage']}'; stage '{missing}' is "
-                                     "not implemented yet, so the mesh is unchanged")
-        elif stats.get("failure"):
-            self.report({"ERROR"}, f"QuadMatch: {stats['failure']}")
-            return {"CANCELLED"}
+                                     "not implemented, so the mesh is unchanged")
+            return {"FINISHED"}
+        self.report({"ERROR"}, f"QuadMatch: {stats.get('failure') or 'no layout was found'}; the mesh is unchanged")
+        return {"CANCELLED"}
+
+
+class QUADMATCH_OT_select_boundaries(bpy.types.Operator):
+    """Select the patch boundary edges (the seams QuadMatch wrote) of the active mesh, in edit mode"""
+
+    bl_idname = "mesh.quadmatch_select_boundaries"
+    bl_label = "Select Patch Boundaries"
+    bl_options = {"REGISTER", "UNDO"}
+
+    @classmethod
+    def poll(cls, context):
+        obj = context.active_object
+        return obj is not None and obj.type == "MESH" and "quad_patch" in obj.data.attributes
+
+    def execute(self, context):
+        import bmesh
+
+        obj = context.active_object
+        if context.mode != "EDIT_MESH":
+            bpy.ops.object.mode_set(mode="EDIT")
+        bm = bmesh.from_edit_mesh(obj.data)
+        bm.select_mode = {"EDGE"}
+        for element in (*bm.faces, *bm.edges, *bm.verts):
+            element.select_set(False)
+        count = 0
+        for edge in bm.edges:
+            if edge.seam:
+                edge.select_set(True)
+                count += 1
+        bm.select_flush_mode()
+        bmesh.update_edit_mesh(obj.data)
+        context.tool_settings.mesh_select_mode = (False, True, False)
+        self.report({"INFO"}, f"QuadMatch: {count} patch boundary edges selected")
         return {"FINISHED"}
 
 
-classes = (QUADMATCH_OT_layout,)
+classes = (QUADMATCH_OT_layout, QUADMATCH_OT_select_boundaries)
 
 
 def register():

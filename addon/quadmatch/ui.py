@@ -2,7 +2,7 @@
 
 import bpy
 
-from .ops_generate import QUADMATCH_OT_layout
+from .ops_generate import QUADMATCH_OT_layout, QUADMATCH_OT_select_boundaries
 
 
 class QUADMATCH_PT_main(bpy.types.Panel):
@@ -14,6 +14,7 @@ class QUADMATCH_PT_main(bpy.types.Panel):
     def draw(self, context):
         layout = self.layout
         layout.operator(QUADMATCH_OT_layout.bl_idname, icon="MESH_GRID")
+        layout.operator(QUADMATCH_OT_select_boundaries.bl_idname, icon="EDGESEL")
         last = context.scene.quadmatch_last_run
         if last.summary:
             box = layout.box()

@@ -228,7 +228,25 @@ struct Session {
         if (pl.isLayoutEdge[e.idx()]) seams.push_back({int32_t(e.v0().idx()), int32_t(e.v1().idx())});
       py::array_t<int32_t> seam({py::ssize_t(seams.size()), py::ssize_t(2)});
       if (!seams.empty()) std::memcpy(seam.mutable_data(), seams.data(), seams.size() * sizeof(seams[0]));
+      // Provenance for carrying the user's attributes over: the input polygon, the input vertices of
+      // the original triangle and each corner's barycentric weights in it.
+      const qm::SourceCorners source = qm::computeSourceCorners(surface.mesh, pl);
+      py::array_t<int32_t> sourceFace(nf), sourceVertices({nf, py::ssize_t(3)});
+      py::array_t<double> sourceWeights({nf, py::ssize_t(3), py::ssize_t(3)});
+      auto sf = sourceFace.mutable_unchecked<1>();
+      auto sv = sourceVertices.mutable_unchecked<2>();
+      auto sw = sourceWeights.mutable_unchecked<3>();
+      for (py::ssize_t f = 0; f < nf; ++f) {
+        sf(f) = surface.triangleToInputFace[pl.originalFace[f]];
+        for (int k = 0; k < 3; ++k) {
+          sv(f, k) = surface.vertexToInput[source.triangleVertices[f][k]];
+          for (int c = 0; c < 3; ++c) sw(f, k, c) = source.weights[f][k][c];
+        }
+      }
       py::dict mesh;
+      mesh["source_face"] = sourceFace;
+      mesh["source_vertices"] = sourceVertices;
+      mesh["source_weights"] = sourceWeights;
       mesh["vertices"] = v;
       mesh["triangles"] = t;
       mesh["uv"] = uv;

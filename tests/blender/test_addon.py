@@ -27,8 +27,45 @@ def fingerprint(obj):
     return mesh_fingerprint(obj.data)
 
 
-def run_operator():
-    return bpy.ops.mesh.quadmatch_layout()
+def run_operator(**options):
+    return bpy.ops.mesh.quadmatch_layout(**options)
+
+
+def subdivided_cube(cuts=3, sharp=True):
+    """Default cube, subdivided; its 12 edges (as 4 edges each) marked sharp."""
+    bpy.ops.mesh.primitive_cube_add()
+    obj = bpy.context.active_object
+    bpy.ops.object.mode_set(mode="EDIT")
+    bpy.ops.mesh.select_all(action="SELECT")
+    bpy.ops.mesh.subdivide(number_cuts=cuts)
+    bpy.ops.mesh.select_all(action="DESELECT")
+    bpy.ops.object.mode_set(mode="OBJECT")
+    for edge in obj.data.edges:
+        edge.use_edge_sharp = sharp and on_cube_edge(edge_midpoint(obj.data, edge))
+    return obj
+
+
+def edge_midpoint(mesh, edge):
+    return (mesh.vertices[edge.vertices[0]].co + mesh.vertices[edge.vertices[1]].co) / 2
+
+
+def on_cube_edge(point, tol=1e-5):
+    return sum(abs(abs(c) - 1) < tol for c in point) >= 2
+
+
+def patch_ids(mesh):
+    patches = [0] * len(mesh.polygons)
+    mesh.attributes["quad_patch"].data.foreach_get("value", patches)
+    return patches
+
+
+def assert_uvs_valid(test, mesh, name="QuadLayout"):
+    uvs = [0.0] * (2 * len(mesh.loops))
+    mesh.uv_layers[name].data.foreach_get("uv", uvs)
+    test.assertTrue(all(-1e-6 <= u <= 1 + 1e-6 for u in uvs))
+    for poly in mesh.polygons:  # not flipped
+        a, b, c = (mesh.uv_layers[name].data[i].uv for i in poly.loop_indices)
+        test.assertGreater((b - a).cross(c - a), 0)
 
 
 class AddonTests(unittest.TestCase):
@@ -49,74 +86,183 @@ class AddonTests(unittest.TestCase):
 
         return json.loads(bpy.context.scene.quadmatch_last_run.stats_json)
 
-    def test_uv_sphere_runs_and_mesh_is_unchanged(self):
+    def test_uv_sphere_into_a_new_object_leaves_the_original_unchanged(self):
         bpy.ops.mesh.primitive_uv_sphere_add(segments=24, ring_count=12)
         obj = bpy.context.active_object
         before = fingerprint(obj)
-        self.assertEqual(run_operator(), {"FINISHED"})
+        self.assertEqual(run_operator(output="NEW_OBJECT"), {"FINISHED"})
         stats = self.last_stats()
         self.assertEqual(stats["field"]["index_sum4"], 8)
         self.assertEqual(fingerprint(obj), before)
+        layout = bpy.data.objects.get(obj.name + "_QuadLayout")
+        self.assertIsNotNone(layout)
+        self.assertEqual(len(set(patch_ids(layout.data))), stats["layout"]["patches"])
 
-    def test_torus(self):
+    def test_torus_quads_give_one_patch_with_a_forced_vertex(self):
+        # Blender's torus is pure quad without irregular vertex: one regular vertex gets 4 ports; its
+        # isolines close exactly along edge loops, cutting the torus into one 4-corner disk.
         bpy.ops.mesh.primitive_torus_add()
         obj = bpy.context.active_object
+        self.assertEqual(run_operator(), {"FINISHED"})
+        stats = self.last_stats()
+        self.assertEqual(stats["field"]["index_sum4"], 0)
+        self.assertGreaterEqual(stats["parameterization"]["forced_vertex"], 0)
+        self.assertTrue(stats["layout"]["valid"])
+        self.assertEqual(stats["layout"]["patches"], 1)
+        self.assertEqual(stats["layout"]["corners"], 4)
+        assert_uvs_valid(self, obj.data)
+
+    def test_triangulated_torus_without_layout_is_reported_and_unchanged(self):
+        bpy.ops.mesh.primitive_torus_add()
+        obj = bpy.context.active_object
+        bpy.ops.object.mode_set(mode="EDIT")
+        bpy.ops.mesh.select_all(action="SELECT")
+        bpy.ops.mesh.quads_convert_to_tris()
+        bpy.ops.object.mode_set(mode="OBJECT")
         before = fingerprint(obj)
         try:
             result = run_operator()
         except RuntimeError as exc:
-            # No singularity: one regular vertex gets 4 ports, and its isolines rarely close exactly, so
-            # the matching can fail. It must say so, specifically, and leave the mesh alone.
+            # The solved field's isolines from the forced vertex rarely close exactly, so the matching
+            # can fail. It must say so, specifically, and leave the mesh alone.
             self.assertIn("no layout", str(exc))
             self.assertIn("port", str(exc))
+            self.assertEqual(fingerprint(obj), before)
             result = None
         self.assertEqual(self.last_stats()["field"]["index_sum4"], 0)
         self.assertIn(result, (None, {"FINISHED"}))
-        self.assertEqual(fingerprint(obj), before)
 
     def test_cube_with_marked_sharp_edges(self):
-        bpy.ops.mesh.primitive_cube_add()
-        obj = bpy.context.active_object
-        bpy.ops.object.mode_set(mode="EDIT")
-        bpy.ops.mesh.select_all(action="SELECT")
-        bpy.ops.mesh.subdivide(number_cuts=3)
-        bpy.ops.mesh.select_all(action="DESELECT")
-        bpy.ops.object.mode_set(mode="OBJECT")
-        for edge in obj.data.edges:
-            a, b = (obj.data.vertices[i].co for i in edge.vertices)
-            mid = (a + b) / 2
-            edge.use_edge_sharp = sum(abs(abs(c) - 1) < 1e-6 for c in mid) >= 2
+        obj = subdivided_cube()
         self.assertEqual(sum(e.use_edge_sharp for e in obj.data.edges), 12 * 4)
-        self.assertEqual(run_operator(), {"FINISHED"})
+        self.assertEqual(run_operator(output="NEW_OBJECT"), {"FINISHED"})
         field = self.last_stats()["field"]
         self.assertEqual(field["count"], 8)
         self.assertTrue(all(s["valence"] == 3 for s in field["singularities"]))
         self.assertEqual(field["sharp_edges"], 48)
-        # The layout comes back as a new object: split mesh, 6 patches, seams on the 12 cube edges.
+        # A new object: split mesh, 6 patches, seams exactly on the 12 cube edges.
         layout = bpy.data.objects.get(obj.name + "_QuadLayout")
         self.assertIsNotNone(layout)
         mesh = layout.data
-        patches = [0] * len(mesh.polygons)
-        mesh.attributes["quad_patch"].data.foreach_get("value", patches)
-        self.assertEqual(len(set(patches)), 6)
+        self.assertEqual(len(set(patch_ids(mesh))), 6)
         self.assertIn("QuadLayout", mesh.uv_layers)
         seams = [e for e in mesh.edges if e.use_seam]
-        for edge in seams:  # every seam lies on a cube edge
-            mid = (mesh.vertices[edge.vertices[0]].co + mesh.vertices[edge.vertices[1]].co) / 2
-            self.assertGreaterEqual(sum(abs(abs(c) - 1) < 1e-5 for c in mid), 2)
+        for edge in seams:
+            self.assertTrue(on_cube_edge(edge_midpoint(mesh, edge)))
         self.assertEqual(len(seams), 12 * 4)
-        uvs = [0.0] * (2 * len(mesh.loops))
-        mesh.uv_layers["QuadLayout"].data.foreach_get("uv", uvs)
-        self.assertTrue(all(-1e-6 <= u <= 1 + 1e-6 for u in uvs))
-        for poly in mesh.polygons:  # UVs not flipped
-            a, b, c = (mesh.uv_layers["QuadLayout"].data[i].uv for i in poly.loop_indices)
-            self.assertGreater((b - a).cross(c - a), 0)
+        assert_uvs_valid(self, mesh)
         self.assertFalse(self.last_stats()["reused_graph"])
         # Running again with another alpha re-solves on the kept graph and replaces the result object.
         make_active(obj)
-        self.assertEqual(bpy.ops.mesh.quadmatch_layout(alpha=1.0), {"FINISHED"})
+        self.assertEqual(run_operator(alpha=1.0, output="NEW_OBJECT"), {"FINISHED"})
         self.assertTrue(self.last_stats()["reused_graph"])
         self.assertEqual(sum(o.name.startswith(obj.name + "_QuadLayout") for o in bpy.data.objects), 1)
+
+    def test_in_place_keeps_materials_uvs_groups_attributes_and_sharp_marks(self):
+        obj = subdivided_cube()
+        mesh = obj.data
+        material = bpy.data.materials.new("Painted")
+        mesh.materials.append(material)
+        self.assertIn("UVMap", mesh.uv_layers)  # the primitive's own UVs
+        group = obj.vertex_groups.new(name="Top")
+        group.add([v.index for v in mesh.vertices if v.co.z > 0.99], 1.0, "REPLACE")
+        height = mesh.attributes.new("height", "FLOAT", "POINT")
+        height.data.foreach_set("value", [v.co.z for v in mesh.vertices])
+        original_name, original_faces = mesh.name, len(mesh.polygons)
+        self.assertEqual(run_operator(), {"FINISHED"})  # default: in place
+        new = obj.data
+        self.assertEqual(new.name, original_name)
+        self.assertGreater(len(new.polygons), original_faces)
+        self.assertEqual(len(set(patch_ids(new))), 6)
+        assert_uvs_valid(self, new)
+        self.assertEqual(new.uv_layers.active.name, "QuadLayout")
+        self.assertIn("UVMap", new.uv_layers)
+        self.assertEqual(list(new.materials), [material])
+        # Positions lie on the cube (the shape is unchanged), and interpolated data follows them.
+        values = [0.0] * len(new.vertices)
+        new.attributes["height"].data.foreach_get("value", values)
+        for v in new.vertices:
+            self.assertAlmostEqual(max(abs(c) for c in v.co), 1.0, places=5)
+            self.assertAlmostEqual(values[v.index], v.co.z, places=4)
+        top = obj.vertex_groups["Top"]
+        for v in new.vertices:
+            weight = next((g.weight for g in v.groups if g.group == top.index), 0.0)
+            if v.co.z > 0.999:
+                self.assertAlmostEqual(weight, 1.0, places=5)
+            elif v.co.z < 0.5:
+                self.assertEqual(weight, 0.0)
+        uvs = [0.0] * (2 * len(new.loops))
+        new.uv_layers["UVMap"].data.foreach_get("uv", uvs)
+        self.assertTrue(all(-1e-6 <= u <= 1 + 1e-6 for u in uvs))
+        self.assertGreater(len(set(round(u, 4) for u in uvs)), 10)  # interpolated, not constant
+        sharp = [e for e in new.edges if e.use_edge_sharp]
+        self.assertTrue(sharp)
+        for edge in sharp:
+            self.assertTrue(on_cube_edge(edge_midpoint(new, edge)))
+        self.assertEqual(sum(e.use_seam for e in new.edges), len(sharp))  # here every boundary is a crease
+
+    def check_constraint_kind(self, kind):
+        obj = subdivided_cube(sharp=False)
+        mesh = obj.data
+        if kind == "seams":
+            for edge in mesh.edges:
+                edge.use_seam = on_cube_edge(edge_midpoint(mesh, edge))
+            options = {"use_seams": True}
+        else:
+            for side in range(6):
+                mesh.materials.append(bpy.data.materials.new(f"side{side}"))
+            for poly in mesh.polygons:
+                n = poly.normal
+                k = max(range(3), key=lambda i: abs(n[i]))
+                poly.material_index = 2 * k + (n[k] > 0)
+            options = {"use_material_boundaries": True}
+        # Triangulated so that the quads do not already give the answer.
+        bpy.ops.object.mode_set(mode="EDIT")
+        bpy.ops.mesh.select_all(action="SELECT")
+        bpy.ops.mesh.quads_convert_to_tris()
+        bpy.ops.object.mode_set(mode="OBJECT")
+        self.assertEqual(run_operator(use_sharp=False, **options), {"FINISHED"})
+        stats = self.last_stats()
+        self.assertEqual(stats["field"]["sharp_edges"], 48)
+        self.assertEqual(stats["layout"]["patches"], 6)
+        self.assertEqual(stats["field"]["count"], 8)
+
+    def test_seams_as_constraints(self):
+        self.check_constraint_kind("seams")
+
+    def test_material_boundaries_as_constraints(self):
+        self.check_constraint_kind("materials")
+
+    def test_evaluated_mesh_with_modifiers_goes_into_a_new_object(self):
+        obj = subdivided_cube(cuts=1)
+        modifier = obj.modifiers.new("Subdivide", "SUBSURF")
+        modifier.subdivision_type = "SIMPLE"
+        modifier.levels = 1
+        before = fingerprint(obj)
+        self.assertEqual(run_operator(use_modifiers=True), {"FINISHED"})
+        stats = self.last_stats()
+        self.assertEqual(stats["input"]["faces"], 6 * 16)  # 6 x (2x2) faces, subdivided once more
+        self.assertEqual(fingerprint(obj), before)
+        self.assertIsNotNone(bpy.data.objects.get(obj.name + "_QuadLayout"))
+        self.assertNotIn("QuadMatchEvaluated", bpy.data.meshes)
+
+    def test_pure_quad_mesh_uses_its_quads(self):
+        obj = subdivided_cube(cuts=3, sharp=False)
+        self.assertEqual(run_operator(), {"FINISHED"})
+        stats = self.last_stats()
+        self.assertEqual(stats["input"]["face_type"], "quad")
+        self.assertTrue(stats["quad"]["used"])
+        self.assertEqual(stats["quad"]["base_complex_patches"], 6)
+        self.assertEqual(stats["layout"]["patches"], 6)
+        self.assertTrue(stats["layout"]["valid"])
+
+    def test_select_patch_boundaries(self):
+        obj = subdivided_cube()
+        self.assertEqual(run_operator(), {"FINISHED"})
+        self.assertEqual(bpy.ops.mesh.quadmatch_select_boundaries(), {"FINISHED"})
+        bpy.ops.object.mode_set(mode="OBJECT")
+        mesh = obj.data
+        self.assertEqual([e.index for e in mesh.edges if e.select], [e.index for e in mesh.edges if e.use_seam])
 
     def test_suzanne_triangulated_is_reported_and_unchanged(self):
         import bmesh

@@ -36,4 +36,12 @@ void computePatchUVs(const TriMesh& original, const Parameterization& param, Pat
 PatchLayout buildPatchLayout(const TriMesh& mesh, const Parameterization& param, const SeparatrixGeometry& curves,
                              const Context& context);
 
+/// Where each corner of the split mesh lies in the original triangle it came from: barycentric
+/// weights of that triangle's three vertices (in its halfedge order), for carrying attributes over.
+struct SourceCorners {
+  std::vector<std::array<int, 3>> triangleVertices;          ///< per split face: the original triangle's vertices
+  std::vector<std::array<std::array<double, 3>, 3>> weights;  ///< per split face, per corner: barycentric weights
+};
+SourceCorners computeSourceCorners(const TriMesh& original, const PatchLayout& layout);
+
 }  // namespace quadmatch
