@@ -8,6 +8,8 @@
 #include <cmath>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <limits>
+#include <map>
 #include <set>
 #include <sstream>
 
@@ -377,6 +379,71 @@ MatchingResult solveMatching(const MatchingGraph& graph, const MatchingOptions& 
   }
   result.message = "time limit reached before a conflict-free perfect matching was found";
   return finish(MatchingStatus::TimeLimit);
+}
+
+MatchingResult solveMatchingFewestConflicts(const MatchingGraph& graph, const MatchingOptions& options,
+                                            const Context& context, size_t* violatedConflicts) {
+  const auto start = Clock::now();
+  graph.validate();
+  MatchingResult result;
+  const size_t nEdges = graph.edges.size();
+  std::vector<double> weights(nEdges);
+  double meanWeight = 0.0;
+  for (size_t e = 0; e < nEdges; ++e) {
+    weights[e] = graph.edgeWeight(e, options.alpha);
+    meanWeight += std::abs(weights[e]) / double(std::max<size_t>(1, nEdges));
+  }
+  const ConflictIndex conflicts(graph);
+  const std::vector<char> excluded(nEdges, 0);
+  std::map<std::pair<int, int>, double> multiplier;  // lambda of each pair ever violated
+  std::vector<double> penalty(nEdges, 0.0);
+  size_t bestViolations = std::numeric_limits<size_t>::max();
+  double bestObjective = 0.0;
+  double step = meanWeight;
+  for (int iteration = 0; iteration < 400; ++iteration) {
+    if (since(start) > options.timeLimit) break;
+    double maxWeight = 0.0;
+    for (size_t e = 0; e < nEdges; ++e) maxWeight = std::max(maxWeight, std::abs(weights[e] + penalty[e]));
+    const double scale = maxWeight > 0 ? std::ldexp(1.0, 30) / maxWeight : 1.0;
+    std::vector<long long> intWeights(nEdges);
+    for (size_t e = 0; e < nEdges; ++e) intWeights[e] = std::llround((weights[e] + penalty[e]) * scale);
+    BlossomResult solved = blossomMatching(graph, intWeights, excluded);
+    context.checkCancelled();
+    if (!solved.perfect) {
+      result.unmatchablePorts = solved.unmatchablePorts;
+      result.message = "no perfect matching exists";
+      break;
+    }
+    const auto violated = conflicts.violated(solved.chosen);
+    const double objective = matchingObjective(graph, solved.chosen, options.alpha);
+    if (violated.size() < bestViolations || (violated.size() == bestViolations && objective < bestObjective)) {
+      bestViolations = violated.size();
+      bestObjective = objective;
+      result.chosen = solved.chosen;
+    }
+    if (violated.empty()) break;
+    // Subgradient step: raise the multipliers of violated pairs, let the others decay.
+    const std::vector<char> x = indicator(nEdges, solved.chosen);
+    for (auto [a, b] : violated) multiplier[{a, b}] += step;
+    for (auto& [pair, lambda] : multiplier) {
+      const double g = double(x[pair.first] + x[pair.second]) - 1.0;
+      if (g < 0) lambda = std::max(0.0, lambda - 0.25 * step);
+    }
+    std::fill(penalty.begin(), penalty.end(), 0.0);
+    for (const auto& [pair, lambda] : multiplier) {
+      penalty[pair.first] += lambda;
+      penalty[pair.second] += lambda;
+    }
+    step *= 0.97;
+  }
+  result.status = result.chosen.empty() ? MatchingStatus::Infeasible : MatchingStatus::Feasible;
+  std::sort(result.chosen.begin(), result.chosen.end());
+  result.objective = matchingObjective(graph, result.chosen, options.alpha);
+  if (!result.chosen.empty())
+    result.message = std::to_string(bestViolations) + " conflicts violated (fewest found)";
+  if (violatedConflicts) *violatedConflicts = result.chosen.empty() ? 0 : bestViolations;
+  result.timeS = since(start);
+  return result;
 }
 
 nlohmann::json graphToJson(const MatchingGraph& graph) {

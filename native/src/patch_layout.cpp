@@ -359,9 +359,23 @@ PatchLayout buildPatchLayout(const TriMesh& mesh, const Parameterization& param,
       wedgeLink[spoke.opp().idx()].push_back(h.idx());
     }
   }
+  // A wedge is a patch corner when its two sides belong to different curves (a crossing, a curve
+  // ending on another or on the boundary) or when a curve ends at its vertex (a singularity): the
+  // combinatorial definition of a quad layout's corners. Its uv angle measures how distorted it is.
+  auto curveOfEdge = [&](OpenMesh::EdgeHandle e) {
+    auto it = layoutPairs.find(std::minmax(out.from_vertex_handle(out.halfedge_handle(e, 0)).idx(),
+                                           out.to_vertex_handle(out.halfedge_handle(e, 0)).idx()));
+    return it == layoutPairs.end() ? -2 : it->second;  // -2: boundary not on any curve
+  };
+  std::vector<char> isCurveEnd(out.n_vertices(), 0);
+  for (const auto& curve : curves.curves)
+    if (!curve.path.empty()) {
+      isCurveEnd[pointId(curve.path.front())] = 1;
+      isCurveEnd[pointId(curve.path.back())] = 1;
+    }
   std::vector<double> wedgeAngle;
   std::vector<int> wedgePatch;
-  std::vector<char> wedgeOnLayout;
+  std::vector<char> wedgeOnLayout, wedgeIsCorner;
   for (auto seed : out.halfedges()) {
     if (seed.is_boundary() || wedgeOf[seed.idx()] >= 0) continue;
     const int w = int(wedgeAngle.size());
@@ -370,11 +384,13 @@ PatchLayout buildPatchLayout(const TriMesh& mesh, const Parameterization& param,
     bool onLayout = false;
     for (auto e : seed.to().edges()) onLayout = onLayout || layout.isLayoutEdge[e.idx()];
     wedgeOnLayout.push_back(onLayout);
-    std::vector<int> stack{seed.idx()};
+    std::vector<int> stack{seed.idx()}, sides;
     wedgeOf[seed.idx()] = w;
     while (!stack.empty()) {
       const auto h = OpenMesh::HalfedgeHandle(stack.back());
       stack.pop_back();
+      for (auto spoke : {out.edge_handle(h), out.edge_handle(out.next_halfedge_handle(h))})
+        if (layout.isLayoutEdge[spoke.idx()]) sides.push_back(curveOfEdge(spoke));
       const auto& p = layout.cornerUV[h.idx()];
       const auto& a = layout.cornerUV[out.next_halfedge_handle(h).idx()];
       const auto& b = layout.cornerUV[out.prev_halfedge_handle(h).idx()];
@@ -386,33 +402,37 @@ PatchLayout buildPatchLayout(const TriMesh& mesh, const Parameterization& param,
           stack.push_back(g);
         }
     }
+    const bool differentSides = std::any_of(sides.begin(), sides.end(), [&](int c) { return c != sides.front(); });
+    wedgeIsCorner.push_back(onLayout && (differentSides || isCurveEnd[seed.to().idx()]));
   }
-  std::vector<std::vector<double>> boundaryAngle(layout.patches);
+  layout.cornerOfHalfedge.assign(out.n_halfedges(), 0);
+  for (auto h : out.halfedges())
+    if (!h.is_boundary()) layout.cornerOfHalfedge[h.idx()] = wedgeIsCorner[wedgeOf[h.idx()]];
+  std::vector<std::vector<double>> cornerAngleOfPatch(layout.patches);
+  std::vector<int> kinks(layout.patches, 0);
   for (size_t w = 0; w < wedgeAngle.size(); ++w) {
     ++patchV[wedgePatch[w]];
-    if (wedgeOnLayout[w]) boundaryAngle[wedgePatch[w]].push_back(wedgeAngle[w]);
+    if (wedgeIsCorner[w]) cornerAngleOfPatch[wedgePatch[w]].push_back(wedgeAngle[w]);
+    else if (wedgeOnLayout[w] && std::abs(wedgeAngle[w] - M_PI) > M_PI / 4) ++kinks[wedgePatch[w]];
   }
   std::vector<double> cornerAngles;
   std::vector<char> badPatch(layout.patches, 0);
   for (size_t p = 0; p < layout.patches; ++p) {
-    if (patchV[p] - patchE[p] + patchF[p] != 1) ++layout.nonDiskPatches;
-    int corners = 0;
-    std::vector<int> oddAngles;
-    for (double angle : boundaryAngle[p]) {
-      if (angle > M_PI / 4 && angle < 3 * M_PI / 4) {
-        ++corners;
-        cornerAngles.push_back(angle * 180 / M_PI);
-      } else if (!(angle >= 3 * M_PI / 4 && angle <= 5 * M_PI / 4)) {
-        oddAngles.push_back(int(std::lround(angle * 180 / M_PI)));
-      }
-    }
-    const bool bad = !oddAngles.empty();
-    layout.corners += size_t(corners);
     const long euler = patchV[p] - patchE[p] + patchF[p];
-    if (corners != 4 || bad) ++layout.nonQuadPatches;
-    if (corners != 4 || bad || euler != 1) {
+    if (euler != 1) ++layout.nonDiskPatches;
+    const int corners = int(cornerAngleOfPatch[p].size());
+    std::vector<int> distorted;
+    for (double angle : cornerAngleOfPatch[p]) {
+      cornerAngles.push_back(angle * 180 / M_PI);
+      if (!(angle > M_PI / 4 && angle < 3 * M_PI / 4)) distorted.push_back(int(std::lround(angle * 180 / M_PI)));
+    }
+    layout.corners += size_t(corners);
+    layout.distortedCorners += distorted.size();
+    layout.kinks += size_t(kinks[p]);
+    if (corners != 4) ++layout.nonQuadPatches;
+    if (corners != 4 || euler != 1) {
       badPatch[p] = 1;
-      layout.badPatches.push_back({int(p), corners, int(euler), oddAngles});
+      layout.badPatches.push_back({int(p), corners, int(euler), distorted});
     }
   }
   if (!cornerAngles.empty()) {
@@ -493,13 +513,6 @@ void computePatchUVs(const TriMesh& original, const Parameterization& param, Pat
     }
     // Corners in order along the boundary loop, per corner halfedge (not per vertex: a patch can
     // meet itself, e.g. a torus cut along two loops has its four corners at one vertex).
-    auto cornerAngle = [&](HalfedgeHandle g) {
-      const auto& q = layout.cornerUV[g.idx()];
-      const auto& a = layout.cornerUV[mesh.next_halfedge_handle(g).idx()];
-      const auto& b = layout.cornerUV[mesh.prev_halfedge_handle(g).idx()];
-      return std::atan2((a[0] - q[0]) * (b[1] - q[1]) - (a[1] - q[1]) * (b[0] - q[0]),
-                        (a[0] - q[0]) * (b[0] - q[0]) + (a[1] - q[1]) * (b[1] - q[1]));
-    };
     HalfedgeHandle start;
     for (int f : faces[p])
       for (auto h : mesh.fh_range(FaceHandle(f)))
@@ -508,14 +521,11 @@ void computePatchUVs(const TriMesh& original, const Parameterization& param, Pat
     std::vector<std::array<double, 2>> cornerPositions;
     HalfedgeHandle h = start;
     for (size_t guard = 0; guard < mesh.n_halfedges(); ++guard) {
-      // Around to(h) inside the patch up to the next boundary halfedge, summing the wedge's angle.
-      double angle = cornerAngle(h);
+      // Around to(h) inside the patch up to the next boundary halfedge.
       HalfedgeHandle next = mesh.next_halfedge_handle(h);
-      while (!layout.isLayoutEdge[mesh.edge_handle(next).idx()]) {
-        angle += cornerAngle(mesh.opposite_halfedge_handle(next));
+      while (!layout.isLayoutEdge[mesh.edge_handle(next).idx()])
         next = mesh.next_halfedge_handle(mesh.opposite_halfedge_handle(next));
-      }
-      if (angle > M_PI / 4 && angle < 3 * M_PI / 4)
+      if (layout.cornerOfHalfedge[h.idx()])
         cornerPositions.push_back(apply(toPatch[mesh.face_handle(h).idx()], layout.cornerUV[h.idx()]));
       h = next;
       if (h == start) break;

@@ -110,6 +110,19 @@ void runLayout(const SurfaceMesh& surface, const std::vector<int>& sharpEdges, c
                                        graphOptions, context);
   result.timings.emplace_back("graph", graphClock.seconds() - result.graph->conflictsTimeS);
   result.timings.emplace_back("conflicts", result.graph->conflictsTimeS);
+  // Every triangle candidate's straight separatrix is traced once here: one whose line meets a
+  // singularity or the boundary is forbidden before any matching, instead of being found chosen
+  // and forcing a re-solve.
+  Stopwatch checkClock;
+  std::vector<int> triangles;
+  for (size_t e = 0; e < result.graph->graph.edges.size(); ++e)
+    if (result.graph->origins[e].kind == EdgeOrigin::Triangle) triangles.push_back(int(e));
+  const SeparatrixGeometry checked =
+      traceChosenSeparatrices(surface.mesh, *result.parameterization, *result.ports, *result.graph, triangles);
+  for (int e : checked.rejected) result.graph->graph.edges[e].forbidden = true;
+  result.untraceableCandidates = checked.rejected.size();
+  result.untraceableBecause = checked.rejectedBecause;
+  result.timings.emplace_back("separatrix_check", checkClock.seconds());
   result.completed = Stage::Graph;
   context.report("graph", 0.6);
   if (options.stopAfter == Stage::Graph) return;
@@ -126,6 +139,7 @@ void solveLayout(const SurfaceMesh& surface, const LayoutOptions& options, const
   result.patches.reset();
   result.matchingResolves = 0;
   result.conflictsRelaxed = false;
+  result.violatedConflicts = 0;
   result.failure.clear();
   result.completed = Stage::Graph;
   auto& timings = result.timings;
@@ -151,17 +165,17 @@ void solveLayout(const SurfaceMesh& surface, const LayoutOptions& options, const
     if (solved.chosen.empty() && !graph.conflicts.empty() && solved.unmatchablePorts.empty() && round == 0) {
       // No conflict-free perfect matching (or none found in time): fall back to the matching without
       // conflicts, so the user gets a layout; validation then reports its non-quad patches.
-      MatchingGraph relaxed = graph;
-      relaxed.conflicts.clear();
       MatchingOptions quick = matchingOptions;
-      quick.timeLimit = std::max(0.5, options.timeLimit - matchingSeconds);
-      MatchingResult fallback = solveMatching(relaxed, quick, context);
+      quick.timeLimit = std::clamp(options.timeLimit - matchingSeconds, 0.5, 5.0);
+      size_t violations = 0;
+      MatchingResult fallback = solveMatchingFewestConflicts(graph, quick, context, &violations);
       matchingSeconds += fallback.timeS;
       if (!fallback.chosen.empty()) {
-        fallback.message = "conflicts relaxed: " + solved.message;
+        fallback.message = "conflicts relaxed (" + fallback.message + "): " + solved.message;
         solved = std::move(fallback);
         result.conflictsRelaxed = true;
-        graph = std::move(relaxed);
+        result.violatedConflicts = violations;
+        graph.conflicts.clear();  // later rounds work on the no-goods of the non-quad patches
       }
     }
     if (round > 0 && solved.chosen.empty()) break;  // nothing better: keep the previous round
@@ -231,7 +245,7 @@ namespace {
 nlohmann::json badPatchesJson(const PatchLayout& layout) {
   nlohmann::json list = nlohmann::json::array();
   for (const auto& b : layout.badPatches)
-    list.push_back({{"patch", b.patch}, {"corners", b.corners}, {"euler", b.euler}, {"odd_angles_deg", b.oddAngles}});
+    list.push_back({{"patch", b.patch}, {"corners", b.corners}, {"euler", b.euler}, {"distorted_angles_deg", b.distortedAngles}});
   return list;
 }
 }  // namespace
@@ -308,12 +322,15 @@ nlohmann::json layoutStats(const SurfaceMesh& surface, const LayoutResult& resul
                       {"stopped_at_singularity", g.stoppedAtSingularity},
                       {"avg_separatrix_length", g.averageSeparatrixLength},
                       {"time_s", timings.value("graph", 0.0)},
-                      {"conflicts_time_s", g.conflictsTimeS}};
+                      {"conflicts_time_s", g.conflictsTimeS},
+                      {"untraceable_candidates", result.untraceableCandidates},
+                      {"untraceable_because", result.untraceableBecause}};
   }
   if (result.matching) {
     stats["matching"] = matchingStats(*result.matching);
     stats["matching"]["resolves_after_rejection"] = result.matchingResolves;
     stats["matching"]["conflicts_relaxed"] = result.conflictsRelaxed;
+    stats["matching"]["violated_conflicts"] = result.violatedConflicts;
   }
   if (result.separatrices && result.patches) {
     const PatchLayout& p = *result.patches;
@@ -324,6 +341,8 @@ nlohmann::json layoutStats(const SurfaceMesh& surface, const LayoutResult& resul
                        {"non_quad_patches", p.nonQuadPatches},
                        {"non_disk_patches", p.nonDiskPatches},
                        {"corners", p.corners},
+                       {"distorted_corners", p.distortedCorners},
+                       {"kinks", p.kinks},
                        {"rsd_angles_percent", p.rsdAnglesPercent},
                        {"uv_flipped", p.uvFlipped},
                        {"split_mesh_faces", p.mesh.n_faces()},

@@ -1,5 +1,7 @@
 #include "quadmatch/separatrices.h"
 
+#include <array>
+
 #include <algorithm>
 
 namespace quadmatch {
@@ -29,12 +31,15 @@ class StraightTracer {
       : mesh_(mesh), param_(param), singular_(singular) {}
 
   /// Starts at vertex `from` (whose uv in the chart of corner `corner` is P) towards T (same chart).
-  bool trace(HalfedgeHandle corner, GridUV target, int targetVertex, std::vector<Vec3>& points,
+  /// `portDirection` (same chart): the port the line leaves from, to turn from it towards the target.
+  bool trace(HalfedgeHandle corner, GridUV portDirection, GridUV target, int targetVertex, std::vector<Vec3>& points,
              std::vector<SurfacePoint>& path) {
     points.push_back(mesh_.point(mesh_.to_vertex_handle(corner)));
     path.push_back(SurfacePoint::atVertex(mesh_.to_vertex_handle(corner).idx()));
     GridUV T = target;
-    if (!pivot(corner, T)) return false;
+    const GridUV P = param_.cornerUV[corner.idx()];
+    const int turn = sign128(cross2(portDirection, sub(T, P)));
+    if (!pivot(corner, T, turn)) return fail(Failure::Pivot);
     for (int guard = 0; guard < int(mesh_.n_faces()) * 4 + 100; ++guard) {
       // In face(corner_), starting at its corner vertex P = cornerUV[corner_], leave through the
       // opposite edge or through the entry edge's successor.
@@ -56,22 +61,30 @@ class StraightTracer {
           continue;  // at a pivot vertex: leave through the opposite edge
         if (o[a] * o[i] < 0 || (o[a] == 0) != (o[i] == 0)) exit = i;
       }
-      if (exit < 0) return false;
+      if (exit < 0) return fail(Failure::NoExit);
+      {
+        // The whole face beyond the target: the line went past it (a singularity inside the
+        // triangle makes the straight line miss the far end).
+        const __int128 reach = dot2(sub(T_, P_), sub(T_, P_));
+        bool beyond = true;
+        for (int i = 0; i < 3; ++i) beyond = beyond && dot2(sub(q[i], P_), sub(T_, P_)) > reach;
+        if (beyond) return fail(Failure::MissedTarget);
+      }
       const int a = (exit + 2) % 3, b = exit;
       // Through a vertex exactly?
       for (int c : {a, b})
         if (o[c] == 0) {
           const int v = mesh_.to_vertex_handle(hs[c]).idx();
-          if (dot2(sub(q[c], P_), sub(T_, P_)) <= 0) return false;
+          if (dot2(sub(q[c], P_), sub(T_, P_)) <= 0) return fail(Failure::Backward);
           if (v == targetVertex && q[c] == T_) {
             points.push_back(mesh_.point(VertexHandle(v)));
             path.push_back(SurfacePoint::atVertex(v));
             return true;
           }
-          if (singular_[v]) return false;  // another singularity on the line: not singularity-free
+          if (singular_[v]) return fail(Failure::Singularity);  // another singularity on the line
           points.push_back(mesh_.point(VertexHandle(v)));
           path.push_back(SurfacePoint::atVertex(v));
-          if (!pivot(hs[c], T_)) return false;
+          if (!pivot(hs[c], T_)) return fail(Failure::Pivot);
           goto next;
         }
       {
@@ -81,7 +94,7 @@ class StraightTracer {
         points.push_back(pa + (pb - pa) * t);
         path.push_back(SurfacePoint::onHalfedge(mesh_, hs[b], t));
         const HalfedgeHandle across = mesh_.opposite_halfedge_handle(hs[exit]);
-        if (mesh_.is_boundary(across)) return false;
+        if (mesh_.is_boundary(across)) return fail(Failure::Boundary);
         const Transition& tr = param_.transition[hs[exit].idx()];
         P_ = tr.apply(P_);
         T_ = tr.apply(T_);
@@ -91,32 +104,48 @@ class StraightTracer {
       }
     next:;
     }
+    return fail(Failure::Guard);
+  }
+
+  enum class Failure { Pivot, NoExit, MissedTarget, Backward, Singularity, Boundary, Guard, Count };
+  std::array<size_t, size_t(Failure::Count)> failures{};
+
+
+ private:
+  bool fail(Failure why) {
+    ++failures[size_t(why)];
     return false;
   }
 
- private:
   /// At the vertex of `corner` (uv = cornerUV[corner] in its chart, T in the same chart): find the
-  /// face around the vertex whose corner sector contains T - P (half-open), and start there. Walks
-  /// counter-clockwise; at a boundary, clockwise from `corner` instead.
-  bool pivot(HalfedgeHandle corner, GridUV T) {
-    HalfedgeHandle h = corner;
-    Transition chart;  // from corner's chart into h's chart
-    for (size_t guard = 0; guard < 256; ++guard) {
-      if (startIfSectorContains(h, chart.apply(T), false)) return true;
-      const HalfedgeHandle opp = mesh_.opposite_halfedge_handle(h);
-      if (mesh_.is_boundary(opp)) break;
-      chart = param_.transition[h.idx()].compose(chart);
-      h = mesh_.prev_halfedge_handle(opp);
-      if (h == corner) return false;
+  /// face around the vertex whose corner sector contains T - P (half-open), and start there.
+  /// `turn` says which way round to look: +1 counter-clockwise, -1 clockwise (at a singularity the
+  /// angles round the vertex do not sum to 360 degrees, so a direction is found at the right place
+  /// only by turning from the port towards it), 0 either (a regular vertex: counter-clockwise first).
+  bool pivot(HalfedgeHandle corner, GridUV T, int turn = 0) {
+    if (startIfSectorContains(corner, T, false)) return true;
+    if (turn >= 0) {
+      HalfedgeHandle h = corner;
+      Transition chart;  // from corner's chart into h's chart
+      for (size_t guard = 0; guard < 256; ++guard) {
+        const HalfedgeHandle opp = mesh_.opposite_halfedge_handle(h);
+        if (mesh_.is_boundary(opp)) break;
+        chart = param_.transition[h.idx()].compose(chart);
+        h = mesh_.prev_halfedge_handle(opp);
+        if (h == corner) return false;
+        if (startIfSectorContains(h, chart.apply(T), false)) return true;
+      }
+      if (turn > 0) return false;
     }
-    h = corner;
-    chart = Transition{};
+    HalfedgeHandle h = corner;
+    Transition chart;
     for (size_t guard = 0; guard < 256; ++guard) {
       const HalfedgeHandle out = mesh_.next_halfedge_handle(h);
       const HalfedgeHandle opp = mesh_.opposite_halfedge_handle(out);
       if (mesh_.is_boundary(opp)) return false;
       chart = param_.transition[out.idx()].compose(chart);
       h = opp;
+      if (h == corner) return false;
       if (startIfSectorContains(h, chart.apply(T), true)) return true;
     }
     return false;
@@ -183,12 +212,17 @@ SeparatrixGeometry traceChosenSeparatrices(const TriMesh& mesh, const Parameteri
     const GridUV targetHere{startHere[0] + origin.lBase * d[0] + side * origin.lHeight * left[0],
                             startHere[1] + origin.lBase * d[1] + side * origin.lHeight * left[1]};
     const GridUV target = step->chart.inverse().apply(targetHere);
-    if (!tracer.trace(HalfedgeHandle(port.halfedge), target, farVertex, curve.points, curve.path)) {
+    if (!tracer.trace(HalfedgeHandle(port.halfedge), kAxes[port.direction], target, farVertex, curve.points,
+                      curve.path)) {
       geometry.rejected.push_back(e);
       continue;
     }
     geometry.curves.push_back(std::move(curve));
   }
+  const char* names[] = {"no_start_sector", "no_exit", "missed_target", "backward", "singularity_on_line",
+                         "boundary", "guard"};
+  for (size_t k = 0; k < tracer.failures.size(); ++k)
+    if (tracer.failures[k]) geometry.rejectedBecause[names[k]] = tracer.failures[k];
   return geometry;
 }
 

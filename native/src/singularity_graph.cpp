@@ -79,8 +79,8 @@ struct Hit {  // an intersection of two isolines
 };
 
 struct CandidateEdge {
-  int base, height;      ///< isoline ids (-1 height for closed/virtual edges)
-  int64_t lBase, lHeight;
+  int base = -1, height = -1;  ///< isoline ids (-1 height for closed/virtual edges)
+  int64_t lBase = 0, lHeight = 0;
   bool farLeftOfBase = false;   ///< the height's singularity is left of the base isoline
   bool baseLeftOfHeight = false;
   bool fixed = false;           ///< a closed separatrix along feature edges
@@ -494,6 +494,7 @@ SingularityGraph buildSingularityGraph(const TriMesh& mesh, const Features& feat
     edgeByGeometry[geometry] = int(result.graph.edges.size()) - 1;
     return int(result.graph.edges.size()) - 1;
   };
+  std::vector<int> closedEdgeId(closedEdges.size(), -1);
   for (size_t k = 0; k < closedEdges.size(); ++k) {
     auto [from, to] = closedPorts[k];
     const bool fixed = closedEdges[k].fixed;
@@ -508,7 +509,7 @@ SingularityGraph buildSingularityGraph(const TriMesh& mesh, const Features& feat
     origin.kind = result.graph.ports[to].isVirtual ? EdgeOrigin::Virtual : EdgeOrigin::Closed;
     origin.baseIsoline = closedEdges[k].base;
     origin.lBase = closedEdges[k].lBase;
-    addEdge(from, to, closedEdges[k].lBase, 0, fixed, origin);
+    closedEdgeId[k] = addEdge(from, to, closedEdges[k].lBase, 0, fixed, origin);
   }
   for (size_t k = 0; k < candidates.size(); ++k) {
     EdgeOrigin origin;
@@ -530,10 +531,19 @@ SingularityGraph buildSingularityGraph(const TriMesh& mesh, const Features& feat
     if (candidateEdgeId[a] != candidateEdgeId[b])
       conflicts.insert(std::minmax(candidateEdgeId[a], candidateEdgeId[b]));
   {
-    std::vector<std::vector<int>> legs(static_cast<size_t>(nPorts));  // candidate ids with a leg on an isoline
-    for (size_t k = 0; k < candidates.size(); ++k) {
-      legs[candidates[k].base].push_back(int(k));
-      legs[candidates[k].height].push_back(int(k));
+    // Items: the triangle candidates, then the closed and boundary separatrices as degenerate
+    // triangles (height 0: the hypotenuse is the base itself), which a triangle's hypotenuse can
+    // cross illegally just as well.
+    std::vector<CandidateEdge> items = candidates;
+    std::vector<int> itemEdge(candidateEdgeId);
+    for (size_t k = 0; k < closedEdges.size(); ++k) {
+      items.push_back(closedEdges[k]);
+      itemEdge.push_back(closedEdgeId[k]);
+    }
+    std::vector<std::vector<int>> legs(static_cast<size_t>(nPorts));  // item ids with a leg on an isoline
+    for (size_t k = 0; k < items.size(); ++k) {
+      legs[items[k].base].push_back(int(k));
+      if (items[k].height >= 0) legs[items[k].height].push_back(int(k));
     }
     struct Tri {
       int edge;
@@ -543,7 +553,7 @@ SingularityGraph buildSingularityGraph(const TriMesh& mesh, const Features& feat
     auto triangleOn = [&](int k, int isoId, bool isoIsX, int64_t offset, int64_t ySj) {
       // Frame: gamma_i along x (isoIsX) with progress L at x = L - offset; gamma_j along y from s_j at
       // (0, ySj) towards the origin.
-      const CandidateEdge& e = candidates[k];
+      const CandidateEdge& e = items[k];
       const bool onBase = e.base == isoId;
       const int64_t legHere = onBase ? e.lBase : e.lHeight;  // progress of the right angle on this isoline
       const int64_t legAcross = onBase ? e.lHeight : e.lBase;
@@ -581,7 +591,7 @@ SingularityGraph buildSingularityGraph(const TriMesh& mesh, const Features& feat
       std::vector<Tri> onI, onJ;
       // Only triangles whose leg on the isoline reaches the intersection can cross there.
       auto legLength = [&](int k, int isoId) {
-        return candidates[k].base == isoId ? candidates[k].lBase : candidates[k].lHeight;
+        return items[k].base == isoId ? items[k].lBase : items[k].lHeight;
       };
       for (int k : legs[hit.i])
         if (legLength(k, hit.i) >= hit.li) onI.push_back(triangleOn(k, hit.i, true, hit.li, ySj));
@@ -589,7 +599,7 @@ SingularityGraph buildSingularityGraph(const TriMesh& mesh, const Features& feat
         if (legLength(k, hit.j) >= hit.lj) onJ.push_back(triangleOn(k, hit.j, false, hit.li, ySj));
       for (const Tri& a : onI)
         for (const Tri& b : onJ) {
-          const int ea = candidateEdgeId[a.edge], eb = candidateEdgeId[b.edge];
+          const int ea = itemEdge[a.edge], eb = itemEdge[b.edge];
           if (ea == eb || a.baseAlongX != b.baseAlongX) continue;
           if (properCross(a, b)) conflicts.insert(std::minmax(ea, eb));
         }

@@ -285,12 +285,6 @@ TEST(QuadInputSuite, BaseComplexAndClosedSeparatricesMatchAnIndependentWalkOnSha
                 std::to_string(l) + ")";
       return text;
     };
-    if (std::getenv("QM_DEBUG"))
-      for (const auto& [a, b, l] : onlyWalk)
-        for (size_t t = 0; t < g.traces.size(); ++t)
-          if (g.graph.ports[g.traces[t].port].vertex == a || g.graph.ports[g.traces[t].port].vertex == b)
-            std::printf("  missing (%d,%d,%ld): trace of port %d at vertex %d stop %d length %g\n", a, b, l,
-                        g.traces[t].port, g.graph.ports[g.traces[t].port].vertex, int(g.traces[t].stop), g.traces[t].length);
     EXPECT_TRUE(onlyWalk.empty() && onlyGraph.empty())
         << "only in the walk:" << describe(onlyWalk) << "; only in the graph:" << describe(onlyGraph);
     ++tested;

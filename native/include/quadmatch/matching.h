@@ -63,6 +63,12 @@ struct MatchingResult {
 /// warm-started from a repaired blossom solution, until no conflict is violated or time runs out.
 MatchingResult solveMatching(const MatchingGraph& graph, const MatchingOptions& options, const Context& context);
 
+/// When no conflict-free perfect matching exists (or none is found in time): a perfect matching that
+/// violates as few conflicts as a Lagrangian heuristic finds (subgradient steps on the violated
+/// pairs' multipliers, each step one blossom solve); `violatedConflicts` in the message and result.
+MatchingResult solveMatchingFewestConflicts(const MatchingGraph& graph, const MatchingOptions& options,
+                                            const Context& context, size_t* violatedConflicts = nullptr);
+
 /// Independent check of a solution: perfect on non-virtual ports, at most once on virtual ports,
 /// conflict-free, fixed edges kept. Returns "" when valid, else what is wrong.
 std::string checkMatching(const MatchingGraph& graph, const std::vector<int>& chosen);

@@ -1,6 +1,8 @@
 // Stage 5b: the mesh split along the layout curves (every new vertex lies on the original surface),
 // the patches between them, and their validation: each patch must be a topological disk with exactly
-// four corners, measured by its corner angles in parameter space.
+// four corners. Corners are combinatorial (where the boundary switches from one curve to another, or
+// where a curve ends), as in the definition of a quad layout; their angles in parameter space give
+// the RSD and the count of distorted corners.
 #pragma once
 #include <vector>
 
@@ -15,14 +17,19 @@ struct PatchLayout {
   std::vector<char> isLayoutEdge;        ///< per edge of `mesh`: on a separatrix or the boundary
   std::vector<std::array<double, 2>> cornerUV;  ///< per halfedge of `mesh`: uv in the original face's chart
   size_t patches = 0, nonQuadPatches = 0, nonDiskPatches = 0, corners = 0;
+  /// Corners whose angle in parameter space is outside (45, 135) degrees: a quad, but a distorted one.
+  size_t distortedCorners = 0;
+  /// Turns of more than 45 degrees along a patch side (should be 0: sides are straight in uv).
+  size_t kinks = 0;
+  std::vector<char> cornerOfHalfedge;    ///< per halfedge of `mesh`: its corner wedge is a patch corner
   double rsdAnglesPercent = 0.0;         ///< std/mean of patch corner angles in parameter space
   bool valid = false;
   std::vector<std::vector<int>> nonQuadBoundaries;  ///< per non-quad patch: the graph edges bounding it
-  /// Per non-quad or non-disk patch: patch id, corners found, boundary turns that are neither a
-  /// corner nor straight (degrees, rounded), Euler characteristic (for diagnosis and the stats).
+  /// Per non-quad or non-disk patch: patch id, corners found, the distorted corners' angles
+  /// (degrees, rounded), Euler characteristic (for diagnosis and the stats).
   struct BadPatch {
     int patch = -1, corners = 0, euler = 1;
-    std::vector<int> oddAngles;
+    std::vector<int> distortedAngles;
   };
   std::vector<BadPatch> badPatches;
   std::vector<std::array<double, 2>> patchUV;  ///< per halfedge of `mesh`: per-patch unit-square UV (valid patches)

@@ -1,6 +1,7 @@
 // The pipeline map: options of every stage, the run function, and the stats JSON.
 // Stages: read -> field -> parameterization -> graph -> matching -> layout.
 #pragma once
+#include <map>
 #include <optional>
 #include <string>
 #include <vector>
@@ -52,8 +53,11 @@ struct LayoutResult {
   std::optional<MatchingResult> matching;
   std::optional<SeparatrixGeometry> separatrices;  ///< geometry of the chosen edges
   std::optional<PatchLayout> patches;              ///< the mesh split along them, the patches
+  size_t untraceableCandidates = 0;                ///< candidates forbidden: straight line meets a singularity/boundary
+  std::map<std::string, size_t> untraceableBecause;
   int matchingResolves = 0;                        ///< re-solves after rejected separatrices
-  bool conflictsRelaxed = false;                   ///< no conflict-free matching: solved without conflicts
+  bool conflictsRelaxed = false;                   ///< no conflict-free matching: fewest violated conflicts
+  size_t violatedConflicts = 0;                    ///< conflicts the relaxed matching violates
   std::string failure;                             ///< set when no layout could be made (with why)
   Stage completed = Stage::Read;
   /// Set when the run stopped because the next stage does not exist yet.

@@ -3,6 +3,8 @@
 // singularities (the parametric geodesic homotopic to base + height), traced exactly across faces
 // and charts. An edge whose straight line meets another singularity or the boundary is rejected.
 #pragma once
+#include <map>
+#include <string>
 #include <vector>
 
 #include "quadmatch/singularity_graph.h"
@@ -18,6 +20,7 @@ struct LayoutCurve {
 struct SeparatrixGeometry {
   std::vector<LayoutCurve> curves;
   std::vector<int> rejected;    ///< graph edges whose straight line could not be traced
+  std::map<std::string, size_t> rejectedBecause;  ///< why (for the stats)
 };
 
 SeparatrixGeometry traceChosenSeparatrices(const TriMesh& mesh, const Parameterization& param, const PortSet& ports,
