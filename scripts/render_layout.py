@@ -1,6 +1,6 @@
 """Render a QuadMatch layout headless (Workbench): patches in colours, layout curves as tubes.
     blender --background --factory-startup --python scripts/render_layout.py -- \
-        LAYOUT.obj OUT.png [--curves CURVES.obj] [--stats STATS.json] [--view ELEV AZIM] [--size PX]
+        LAYOUT.obj OUT.png [--curves CURVES.obj] [--stats STATS.json] [--view ELEV AZIM] [--size PX] [--yup]
 LAYOUT.obj is `quadmatch layout -o` output (one `g patch_K` group per patch). With --stats, the
 patches the validation flagged (layout.bad_patches) are drawn red and all others in pastel colours."""
 
@@ -14,10 +14,13 @@ from mathutils import Vector
 
 args = sys.argv[sys.argv.index("--") + 1:]
 layout_path, out_path = args[0], args[1]
-options = {"--curves": None, "--stats": None, "--view": None, "--size": None}
+options = {"--curves": None, "--stats": None, "--view": None, "--size": None, "--yup": False}
 i = 2
 while i < len(args):
-    if args[i] == "--view":
+    if args[i] == "--yup":  # the file is Y-up (most scanned models): turn it Z-up
+        options["--yup"] = True
+        i += 1
+    elif args[i] == "--view":
         options["--view"] = (float(args[i + 1]), float(args[i + 2]))
         i += 3
     else:
@@ -32,13 +35,19 @@ if options["--stats"]:
 
 bpy.ops.wm.read_factory_settings(use_empty=True)
 
+
+def point(tokens):
+    x, y, z = (float(t) for t in tokens[:3])
+    return (x, -z, y) if options["--yup"] else (x, y, z)
+
+
 # Parse the OBJ directly: one mesh, a face-corner colour per patch (fast for many patches).
 vertices, faces, face_patch = [], [], []
 patch = 0
 with open(layout_path) as f:
     for line in f:
         if line.startswith("v "):
-            vertices.append(tuple(float(x) for x in line.split()[1:4]))
+            vertices.append(point(line.split()[1:4]))
         elif line.startswith("g "):
             name = line.split()[1]
             patch = int(name.split("_")[-1]) if name.startswith("patch_") else 0
@@ -77,7 +86,7 @@ if options["--curves"]:
     with open(options["--curves"]) as f:
         for line in f:
             if line.startswith("v "):
-                points.append(Vector(tuple(float(x) for x in line.split()[1:4])))
+                points.append(Vector(point(line.split()[1:4])))
             elif line.startswith("l "):
                 lines.append([int(t) - 1 for t in line.split()[1:]])
     curve = bpy.data.curves.new("curves", "CURVE")
@@ -96,7 +105,7 @@ scene = bpy.context.scene
 camera = bpy.data.objects.new("cam", bpy.data.cameras.new("cam"))
 scene.collection.objects.link(camera)
 e, a = math.radians(elevation), math.radians(azimuth)
-camera.location = center + Vector((math.cos(e) * math.cos(a), math.cos(e) * math.sin(a), math.sin(e))) * radius * 3.0
+camera.location = center + Vector((math.cos(e) * math.cos(a), math.cos(e) * math.sin(a), math.sin(e))) * radius * 2.7
 camera.rotation_euler = (center - camera.location).to_track_quat("-Z", "Y").to_euler()
 scene.camera = camera
 scene.render.engine = "BLENDER_WORKBENCH"
@@ -104,6 +113,9 @@ scene.display.shading.light = "STUDIO"
 scene.display.shading.color_type = "VERTEX"
 scene.display.shading.show_cavity = True
 scene.render.resolution_x = scene.render.resolution_y = size
+scene.render.film_transparent = False
+bpy.context.scene.world = bpy.data.worlds.new("world")
+bpy.context.scene.world.color = (0.92, 0.92, 0.94)
 scene.render.filepath = out_path
 bpy.ops.render.render(write_still=True)
 print("wrote", out_path)

@@ -5,6 +5,10 @@
 #include <map>
 #include <set>
 
+#include <Eigen/Dense>
+#include <Eigen/Sparse>
+#include <Eigen/SparseLU>
+
 #include "quadmatch/errors.h"
 
 namespace quadmatch {
@@ -38,6 +42,102 @@ struct VertexRegistry {
 };
 
 long long quantize(double t) { return std::llround(t * 1099511627776.0); }  // 2^40
+
+/// Floater's mean-value embedding of one patch into the unit square: the boundary wedges go onto
+/// the square's sides by arc length in the unfolded chart (corners onto the square's corners), the
+/// interior wedges solve the mean-value system. Writes layout.patchUV for the patch's corners.
+template <class Position>
+void embedInSquare(const TriMesh& mesh, PatchLayout& layout, const std::vector<int>& faces,
+                   const std::vector<HalfedgeHandle>& loop, const Position& position) {
+  const double square[4][2] = {{0, 0}, {1, 0}, {1, 1}, {0, 1}};
+  size_t first = 0;
+  while (first < loop.size() && !layout.cornerOfHalfedge[loop[first].idx()]) ++first;
+  if (first == loop.size()) return;
+  std::map<int, std::array<double, 2>> fixed;  // wedge -> position in the square
+  int side = -1;
+  std::vector<size_t> run;
+  auto closeRun = [&]() {
+    if (side < 0 || run.empty()) return;
+    std::vector<double> length{0.0};
+    for (size_t k = 1; k < run.size(); ++k) {
+      const auto a = position(loop[run[k - 1]]), b = position(loop[run[k]]);
+      length.push_back(length.back() + std::hypot(b[0] - a[0], b[1] - a[1]));
+    }
+    const double total = length.back() > 0 ? length.back() : 1.0;
+    const auto& s0 = square[side % 4];
+    const auto& s1 = square[(side + 1) % 4];
+    for (size_t k = 0; k < run.size(); ++k) {
+      const double t = length[k] / total;
+      fixed[layout.wedgeOfHalfedge[loop[run[k]].idx()]] = {s0[0] + t * (s1[0] - s0[0]), s0[1] + t * (s1[1] - s0[1])};
+    }
+  };
+  for (size_t i = 0; i <= loop.size(); ++i) {
+    const size_t idx = (first + i) % loop.size();
+    if (layout.cornerOfHalfedge[loop[idx].idx()]) {
+      if (!run.empty()) run.push_back(idx);  // the corner ends the previous side
+      closeRun();
+      ++side;
+      run.assign(1, idx);
+    } else {
+      run.push_back(idx);
+    }
+  }
+  // Interior wedges and their mean-value weights.
+  std::map<int, int> unknown;
+  std::map<int, std::array<double, 2>> where;
+  for (int f : faces)
+    for (auto g : mesh.fh_range(FaceHandle(f))) {
+      const int w = layout.wedgeOfHalfedge[g.idx()];
+      where[w] = position(g);
+      if (!fixed.count(w) && !unknown.count(w)) {
+        const int next = int(unknown.size());
+        unknown[w] = next;
+      }
+    }
+  const int n = int(unknown.size());
+  std::vector<Eigen::Triplet<double>> entries;
+  Eigen::MatrixXd rhs = Eigen::MatrixXd::Zero(n, 2);
+  for (int f : faces)
+    for (auto g : mesh.fh_range(FaceHandle(f))) {
+      const auto it = unknown.find(layout.wedgeOfHalfedge[g.idx()]);
+      if (it == unknown.end()) continue;
+      const int i = it->second;
+      const auto xi = position(g);
+      for (auto other : {mesh.next_halfedge_handle(g), mesh.prev_halfedge_handle(g)}) {
+        const auto xj = position(other);
+        const auto xk = position(other == mesh.next_halfedge_handle(g) ? mesh.prev_halfedge_handle(g)
+                                                                       : mesh.next_halfedge_handle(g));
+        const double ax = xj[0] - xi[0], ay = xj[1] - xi[1], bx = xk[0] - xi[0], by = xk[1] - xi[1];
+        const double angle = std::abs(std::atan2(ax * by - ay * bx, ax * bx + ay * by));
+        const double len = std::max(std::hypot(ax, ay), 1e-300);
+        const double weight = (angle > 1e-9 && angle < M_PI - 1e-9 ? std::tan(angle / 2) : 1e-3) / len;
+        entries.emplace_back(i, i, weight);
+        const int wj = layout.wedgeOfHalfedge[other.idx()];
+        if (auto u = unknown.find(wj); u != unknown.end()) {
+          entries.emplace_back(i, u->second, -weight);
+        } else {
+          rhs(i, 0) += weight * fixed[wj][0];
+          rhs(i, 1) += weight * fixed[wj][1];
+        }
+      }
+    }
+  Eigen::MatrixXd solution(n, 2);
+  if (n > 0) {
+    Eigen::SparseMatrix<double> system(n, n);
+    system.setFromTriplets(entries.begin(), entries.end());
+    Eigen::SparseLU<Eigen::SparseMatrix<double>> lu(system);
+    if (lu.info() != Eigen::Success) return;
+    solution = lu.solve(rhs);
+  }
+  for (int f : faces)
+    for (auto g : mesh.fh_range(FaceHandle(f))) {
+      const int w = layout.wedgeOfHalfedge[g.idx()];
+      if (auto u = unknown.find(w); u != unknown.end())
+        layout.patchUV[g.idx()] = {solution(u->second, 0), solution(u->second, 1)};
+      else
+        layout.patchUV[g.idx()] = fixed[w];
+    }
+}
 
 }  // namespace
 
@@ -405,6 +505,7 @@ PatchLayout buildPatchLayout(const TriMesh& mesh, const Parameterization& param,
     const bool differentSides = std::any_of(sides.begin(), sides.end(), [&](int c) { return c != sides.front(); });
     wedgeIsCorner.push_back(onLayout && (differentSides || isCurveEnd[seed.to().idx()]));
   }
+  layout.wedgeOfHalfedge = wedgeOf;
   layout.cornerOfHalfedge.assign(out.n_halfedges(), 0);
   for (auto h : out.halfedges())
     if (!h.is_boundary()) layout.cornerOfHalfedge[h.idx()] = wedgeIsCorner[wedgeOf[h.idx()]];
@@ -519,8 +620,10 @@ void computePatchUVs(const TriMesh& original, const Parameterization& param, Pat
         if (layout.isLayoutEdge[mesh.edge_handle(h).idx()]) start = h;
     if (!ok || !start.is_valid()) continue;
     std::vector<std::array<double, 2>> cornerPositions;
+    std::vector<HalfedgeHandle> loop;  // boundary corners in order (each: the wedge at to(h))
     HalfedgeHandle h = start;
     for (size_t guard = 0; guard < mesh.n_halfedges(); ++guard) {
+      loop.push_back(h);
       // Around to(h) inside the patch up to the next boundary halfedge.
       HalfedgeHandle next = mesh.next_halfedge_handle(h);
       while (!layout.isLayoutEdge[mesh.edge_handle(next).idx()])
@@ -533,33 +636,54 @@ void computePatchUVs(const TriMesh& original, const Parameterization& param, Pat
     if (cornerPositions.size() != 4) continue;
     std::array<std::array<double, 2>, 4> c;
     for (int k = 0; k < 4; ++k) c[k] = cornerPositions[k];
-    // Inverse bilinear map by Newton's method: x(s,t) = (1-s)(1-t)c0 + s(1-t)c1 + st c2 + (1-s)t c3.
-    auto inverseBilinear = [&](const std::array<double, 2>& x) {
-      double s = 0.5, t = 0.5;
-      for (int it = 0; it < 30; ++it) {
-        double fx[2], ds[2], dt[2];
-        for (int d = 0; d < 2; ++d) {
-          fx[d] = (1 - s) * (1 - t) * c[0][d] + s * (1 - t) * c[1][d] + s * t * c[2][d] + (1 - s) * t * c[3][d] - x[d];
-          ds[d] = -(1 - t) * c[0][d] + (1 - t) * c[1][d] + t * c[2][d] - t * c[3][d];
-          dt[d] = -(1 - s) * c[0][d] - s * c[1][d] + s * c[2][d] + (1 - s) * c[3][d];
-        }
-        const double det = ds[0] * dt[1] - ds[1] * dt[0];
-        if (std::abs(det) < 1e-300) break;
-        const double us = (fx[0] * dt[1] - fx[1] * dt[0]) / det, ut = (ds[0] * fx[1] - ds[1] * fx[0]) / det;
-        s -= us;
-        t -= ut;
-        if (std::abs(us) + std::abs(ut) < 1e-14) break;
-      }
-      return std::array<double, 2>{s, t};
-    };
-    for (int f : faces[p]) {
-      for (auto g : mesh.fh_range(FaceHandle(f))) layout.patchUV[g.idx()] = inverseBilinear(apply(toPatch[f], layout.cornerUV[g.idx()]));
-      HalfedgeHandle h0 = mesh.halfedge_handle(FaceHandle(f));
-      const auto& a = layout.patchUV[h0.idx()];
-      const auto& b = layout.patchUV[mesh.next_halfedge_handle(h0).idx()];
-      const auto& d = layout.patchUV[mesh.prev_halfedge_handle(h0).idx()];
-      if ((b[0] - a[0]) * (d[1] - a[1]) - (b[1] - a[1]) * (d[0] - a[0]) <= 0) ++layout.uvFlipped;
+    // The projective map taking the corners to the unit square's: the sides are straight in uv, and
+    // a homography keeps lines straight, so no triangle of a convex patch flips (an inverse bilinear
+    // map bends lines and can flip large triangles of distorted patches).
+    std::array<double, 2> centre{0, 0};
+    for (const auto& q : c) centre = {centre[0] + q[0] / 4, centre[1] + q[1] / 4};
+    double extent = 0;
+    for (const auto& q : c) extent = std::max({extent, std::abs(q[0] - centre[0]), std::abs(q[1] - centre[1])});
+    if (!(extent > 0)) continue;
+    Eigen::Matrix<double, 8, 8> A;
+    Eigen::Matrix<double, 8, 1> rhs;
+    const double square[4][2] = {{0, 0}, {1, 0}, {1, 1}, {0, 1}};
+    for (int k = 0; k < 4; ++k) {
+      const double x = (c[k][0] - centre[0]) / extent, y = (c[k][1] - centre[1]) / extent;
+      const double u = square[k][0], v = square[k][1];
+      A.row(2 * k) << x, y, 1, 0, 0, 0, -u * x, -u * y;
+      A.row(2 * k + 1) << 0, 0, 0, x, y, 1, -v * x, -v * y;
+      rhs(2 * k) = u;
+      rhs(2 * k + 1) = v;
     }
+    const Eigen::Matrix<double, 8, 1> hcoef = A.fullPivLu().solve(rhs);
+    auto toSquare = [&](const std::array<double, 2>& q) {
+      const double x = (q[0] - centre[0]) / extent, y = (q[1] - centre[1]) / extent;
+      const double w = hcoef(6) * x + hcoef(7) * y + 1.0;
+      return std::array<double, 2>{(hcoef(0) * x + hcoef(1) * y + hcoef(2)) / w,
+                                   (hcoef(3) * x + hcoef(4) * y + hcoef(5)) / w};
+    };
+    auto position = [&](HalfedgeHandle g) { return apply(toPatch[mesh.face_handle(g).idx()], layout.cornerUV[g.idx()]); };
+    auto flippedFaces = [&]() {
+      size_t flipped = 0;
+      for (int f : faces[p]) {
+        HalfedgeHandle h0 = mesh.halfedge_handle(FaceHandle(f));
+        const auto& a = layout.patchUV[h0.idx()];
+        const auto& b = layout.patchUV[mesh.next_halfedge_handle(h0).idx()];
+        const auto& d = layout.patchUV[mesh.prev_halfedge_handle(h0).idx()];
+        if ((b[0] - a[0]) * (d[1] - a[1]) - (b[1] - a[1]) * (d[0] - a[0]) <= 0) ++flipped;
+      }
+      return flipped;
+    };
+    for (int f : faces[p])
+      for (auto g : mesh.fh_range(FaceHandle(f))) layout.patchUV[g.idx()] = toSquare(position(g));
+    size_t flipped = flippedFaces();
+    if (flipped > 0) {
+      // A non-convex or strongly distorted patch: Floater's mean-value embedding with the boundary
+      // on the square's sides (by arc length), flip-free for positive weights and a convex boundary.
+      embedInSquare(mesh, layout, faces[p], loop, position);
+      flipped = flippedFaces();
+    }
+    layout.uvFlipped += flipped;
   }
 }
 

@@ -88,3 +88,24 @@ TEST(PatchLayoutSuite, SphereAndFrameAreValidQuadLayouts) {
     EXPECT_NEAR(area(r.patches->mesh), area(input.mesh), 1e-9 * area(input.mesh)) << name;
   }
 }
+
+// A straight separatrix leaves a singularity by turning from its port towards the target; at a
+// singularity the uv angles round the vertex do not sum to 360 degrees, so turning the wrong way
+// (or all the way round) finds no start sector or a wrong one. No candidate may fail to start.
+TEST(PatchLayoutSuite, EveryCandidateSeparatrixFindsItsStartSector) {
+  for (const Shape& shape : {makeSphere(res(6)), makeFrame(res(4)), makeTorus(2.0, 0.7, res(10, true))}) {
+    LayoutResult r = layoutOf(shape);
+    ASSERT_TRUE(r.graph);
+    EXPECT_EQ(r.untraceableBecause.count("no_start_sector"), 0u);
+    EXPECT_EQ(r.untraceableBecause.count("guard"), 0u);
+  }
+  const std::string path = sharedMesh("rockerarm.obj");
+  if (path.empty()) return;
+  SurfaceMesh surface = intakeMesh(readMeshFile(path));
+  LayoutOptions options;
+  options.stopAfter = Stage::Graph;
+  LayoutResult r;
+  runLayout(surface, {}, options, Context{}, r);
+  EXPECT_EQ(r.untraceableBecause.count("no_start_sector"), 0u);
+  EXPECT_LT(r.untraceableCandidates * 20, r.graph->graph.edges.size());  // a few missed targets at most
+}

@@ -291,3 +291,25 @@ TEST(QuadInputSuite, BaseComplexAndClosedSeparatricesMatchAnIndependentWalkOnSha
   }
   if (tested == 0) GTEST_SKIP() << "../shared/meshes not present";
 }
+
+// The paper's Table 1 models: valid layouts, far coarser than the base complex and than SQD's
+// (Fandisk 88, Fertility 253 patches).
+TEST(QuadInputSuite, SharedQuadMeshesGiveValidLayoutsCoarserThanBaseComplexAndSQD) {
+  const std::pair<const char*, size_t> models[] = {{"fandisk_quads.off", 88}, {"fertility_quad.off", 253}};
+  int tested = 0;
+  for (const auto& [name, sqd] : models) {
+    const std::string path = sharedMesh(name);
+    if (path.empty()) continue;
+    SCOPED_TRACE(name);
+    SurfaceMesh surface = intakeMesh(readMeshFile(path));
+    LayoutResult r = layoutOf(surface);
+    ASSERT_TRUE(r.patches && r.quadStructure);
+    EXPECT_TRUE(r.patches->valid) << r.patches->nonQuadPatches << " non-quad patches";
+    EXPECT_LT(r.patches->patches, sqd);
+    EXPECT_LT(3 * r.patches->patches, r.quadStructure->baseComplexPatches);
+    EXPECT_EQ(r.patches->uvFlipped, 0u);
+    EXPECT_EQ(r.untraceableBecause.count("no_start_sector"), 0u);
+    ++tested;
+  }
+  if (tested == 0) GTEST_SKIP() << "../shared/meshes not present";
+}

@@ -22,6 +22,7 @@ struct PatchLayout {
   /// Turns of more than 45 degrees along a patch side (should be 0: sides are straight in uv).
   size_t kinks = 0;
   std::vector<char> cornerOfHalfedge;    ///< per halfedge of `mesh`: its corner wedge is a patch corner
+  std::vector<int> wedgeOfHalfedge;      ///< per halfedge: the wedge (fan of corners between layout edges) of its corner
   double rsdAnglesPercent = 0.0;         ///< std/mean of patch corner angles in parameter space
   bool valid = false;
   std::vector<std::vector<int>> nonQuadBoundaries;  ///< per non-quad patch: the graph edges bounding it
@@ -37,7 +38,9 @@ struct PatchLayout {
 };
 
 /// Per-patch UVs (paper section 7): each quad patch is unfolded into one chart and mapped to the unit
-/// square by inverse bilinear interpolation of its four corners. Patches that are not quads get none.
+/// square by the projective map of its four corners (straight sides stay straight); where that flips
+/// a triangle (a non-convex patch), by Floater's mean-value embedding with the boundary on the
+/// square. Patches that are not quads get none.
 void computePatchUVs(const TriMesh& original, const Parameterization& param, PatchLayout& layout);
 
 PatchLayout buildPatchLayout(const TriMesh& mesh, const Parameterization& param, const SeparatrixGeometry& curves,
