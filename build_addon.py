@@ -25,6 +25,8 @@ PACKAGES = [
     "g++", "cmake", "ninja-build", "pkgconf", "libeigen3-dev", "libopenmesh-dev", "coinor-libcbc-dev",
     "liblemon-dev", "libsuitesparse-dev", "pybind11-dev", "python3-dev", "libgtest-dev", "libcli11-dev",
     "nlohmann-json3-dev",
+    # an optimised BLAS for CHOLMOD's supernodal factorizations (3x faster than the reference BLAS)
+    "libopenblas0-pthread",
     # run and test inside Blender (Debian's blender does not pull numpy)
     "blender", "python3-numpy",
     # headless pictures and windowed tests

@@ -1,100 +1,423 @@
 #!/usr/bin/env python3
-"""Benchmark runner (standard library only): runs `quadmatch layout` over a folder of meshes and
-writes bench/results.md and bench/results.csv with counts, quality and stage timings, with the
-paper's values (Table 2) beside ours where the models correspond.
+"""Benchmark runner (standard library only). Sections, each kept in bench/results.json and rendered
+into bench/results.md (+ bench/results.csv for the corpus):
 
-    python3 bench/run.py [--meshes ../shared/meshes] [--only a.off,b.obj] [--time-limit 30]
+    python3 bench/run.py corpus     [--meshes DIR] [--only a.off,b.obj] [--time-limit 30]
+    python3 bench/run.py scaling    [--model fertility_tri_10k.off] [--levels 4]
+    python3 bench/run.py alpha      [--model bunny.off]
+    python3 bench/run.py quadriflow [--only ...]      (Blender: QuadMatch and QuadriFlow in one process)
+    python3 bench/run.py gallery                      (docs/gallery/*.png, headless Workbench)
+    python3 bench/run.py all
+
+--cli PATH uses another quadmatch binary (default build/bin/quadmatch); --out DIR writes the
+results elsewhere (the smoke test does). The paper's values (../shared/design/paper_results.md) are
+shown beside ours where the models correspond.
 """
 
 import argparse
 import csv
 import json
+import math
+import os
+import shutil
 import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-CLI = ROOT / "build" / "bin" / "quadmatch"
-# Paper Table 2: singularities, |E_G|, |I|, avg separatrix length, patches, RSD %, P1 s, layout s.
+SHARED = ROOT.parent / "shared" / "meshes"
+
+# Paper Table 2: name, triangles, singularities, |E_G|, |I|, avg separatrix length, patches, RSD %, P1 s, layout s.
 PAPER = {
-    "fertility_14k.obj": ("Fertility", 48, 1118, 18831, 80.33, 137, 15.84, 1.09, 2.54),
-    "elk.off": ("Elk", 52, 1023, 14150, 95.04, 85, 15.21, 0.46, 1.91),
-    "botijo.obj": ("Botijo", 74, 1736, 32192, 204.04, 163, 17.76, 0.64, 5.77),
-    "rockerarm.obj": ("RockerArm", 30, 609, 9441, 127.49, 64, 18.65, 0.15, 5.13),
-    "joint.obj": ("Joint", 24, 255, 6085, 55.96, 79, 7.32, 0.03, 0.61),
-    "bumpy_sphere.off": ("Bumpy sphere", 150, 4194, 122991, 184.82, 480, 17.78, 2.71, 63.74),
-    "casting.off": ("Casting", 100, 2683, 83489, 87.21, 235, 18.92, 1.89, 14.59),
-    "hand_closed.obj": ("Hand", 38, 763, 20297, 84.36, 117, 18.26, 1.03, 14.64),
-    "bunny.off": ("Bunny", 60, 1347, 23939, 119.52, 113, 14.95, 0.43, 8.48),
-    "dragon.off": ("Dragon", 44, 1006, 22412, 283.81, 105, 14.15, 0.37, 23.30),
-    "bimba.obj": ("Bimba", 76, 1944, 64551, 141.27, 231, 20.37, 1.95, 59.08),
+    "fertility_14k.obj": ("Fertility", 27954, 48, 1118, 18831, 80.33, 137, 15.84, 1.09, 2.54),
+    "elk.off": ("Elk", 18308, 52, 1023, 14150, 95.04, 85, 15.21, 0.46, 1.91),
+    "botijo.obj": ("Botijo", 29994, 74, 1736, 32192, 204.04, 163, 17.76, 0.64, 5.77),
+    "rockerarm.obj": ("RockerArm", 70318, 30, 609, 9441, 127.49, 64, 18.65, 0.15, 5.13),
+    "joint.obj": ("Joint", 1784, 24, 255, 6085, 55.96, 79, 7.32, 0.03, 0.61),
+    "bumpy_sphere.off": ("Bumpy sphere", 102996, 150, 4194, 122991, 184.82, 480, 17.78, 2.71, 63.74),
+    "casting.off": ("Casting", 66914, 100, 2683, 83489, 87.21, 235, 18.92, 1.89, 14.59),
+    "hand_closed.obj": ("Hand", 99999, 38, 763, 20297, 84.36, 117, 18.26, 1.03, 14.64),
+    "bunny.off": ("Bunny", 69666, 60, 1347, 23939, 119.52, 113, 14.95, 0.43, 8.48),
+    "dragon.off": ("Dragon", 102400, 44, 1006, 22412, 283.81, 105, 14.15, 0.37, 23.30),
+    "bimba.obj": ("Bimba", 149524, 76, 1944, 64551, 141.27, 231, 20.37, 1.95, 59.08),
 }
-COLUMNS = ["model", "triangles", "singularities", "E_G", "I", "avg_sep_len", "patches", "valid", "non_quad",
-           "rsd_pct", "uv_flipped", "p1_s", "layout_s", "field_param_s", "total_s", "peak_mb", "exit"]
+# Paper Table 1 (quad input): name, singularities, base complex patches, paper, SQD, GSO, RSD %, total s.
+PAPER_QUAD = {
+    "botijo_quad_miq.obj": ("Botijo", 74, 4957, 164, 460, 1034, 27.27, 1.14),
+    "botijo_quad_qc.obj": ("Botijo", 74, 4957, 164, 460, 1034, 27.27, 1.14),
+    "fertility_quad.off": ("Fertility", 48, 2271, 100, 253, 526, 28.37, 0.78),
+    "fandisk_quads.off": ("Fandisk", 30, 408, 66, 88, 144, 16.26, 0.18),
+    "fandisk_quad_qex.obj": ("Fandisk", 30, 408, 66, 88, 144, 16.26, 0.18),
+}
+PAPER_ALPHA = {0: (86, 27.50), 5: (113, 15.44), 10: (138, 12.67), 20: (187, 9.20), 50: (483, 4.71),
+               100: (801, 4.55), 1000: (1292, 2.21)}
+DEFAULT_CORPUS = [
+    "fertility_14k.obj", "elk.off", "botijo.obj", "rockerarm.obj", "joint.obj", "bumpy_sphere.off", "casting.off",
+    "hand_closed.obj", "bunny.off", "dragon.off", "bimba.obj", "fandisk.off", "cup.off", "blade.off", "eight_5k.off",
+    "kitten.off", "moai.obj", "spot.obj", "fertility_quad.off", "fandisk_quads.off", "fandisk_quad_qex.obj",
+    "botijo_quad_miq.obj", "botijo_quad_qc.obj", "bunny_quad.obj", "spot_quad.obj", "horse_quad.obj",
+    "armadillo_quad.obj", "dragon_quad.obj", "halftunnel_quad.off", "torus_quad.off",
+    "double_torus_quaddominant.off",
+]
+COLUMNS = ["model", "face_type", "triangles", "singularities", "E_G", "I", "avg_sep_len", "base_complex", "patches",
+           "valid", "non_quad", "rsd_pct", "distorted_corners", "uv_flipped", "p1_s", "layout_s", "field_param_s",
+           "total_s", "peak_mb", "throughput_x", "exit"]
+GALLERY = [  # file, title, extra CLI options, render options
+    ("fertility_14k.obj", "Fertility (organic, genus 4)", [], ["--yup", "--view", "20", "-60"]),
+    ("fandisk.off", "Fandisk (CAD, sharp features by angle)", ["--sharp-angle", "40"], ["--view", "35", "-120"]),
+    ("rockerarm.obj", "RockerArm (genus 1)", [], ["--view", "55", "30"]),
+    ("bunny.off", "Bunny (with boundary holes)", [], ["--yup", "--view", "15", "-70"]),
+    ("joint.obj", "Joint (CAD)", [], ["--view", "30", "40"]),
+    ("cup.off", "Cup (with boundary)", [], ["--yup", "--view", "35", "30"]),
+    ("fertility_quad.off", "Fertility, quad input (2271 base patches)", [], ["--yup", "--view", "20", "-60"]),
+    ("fandisk_quads.off", "Fandisk, quad input (408 base patches)", [], ["--view", "35", "-120"]),
+    ("botijo.obj", "Botijo (genus 5)", [], ["--view", "25", "40"]),
+    ("halftunnel_quad.off", "Half tunnel, quad input with boundary", [], ["--view", "30", "40"]),
+]
 
 
-def run_one(mesh, time_limit):
-    with tempfile.TemporaryDirectory() as tmp:
-        stats_path = Path(tmp) / "stats.json"
-        start = time.perf_counter()
-        proc = subprocess.run([str(CLI), "layout", str(mesh), "--stats", str(stats_path), "--time-limit",
-                               str(time_limit)], capture_output=True, text=True, timeout=1800)
-        wall = time.perf_counter() - start
-        if not stats_path.exists():
-            return {"model": mesh.name, "exit": proc.returncode, "total_s": round(wall, 2)}
-        d = json.loads(stats_path.read_text())
-    t, g, m, lay = d["timings_s"], d.get("graph", {}), d.get("matching", {}), d.get("layout") or {}
-    return {
-        "model": mesh.name, "triangles": d["input"]["triangles"], "singularities": d.get("field", {}).get("count"),
-        "E_G": g.get("edges"), "I": g.get("conflicts"), "avg_sep_len": round(g.get("avg_separatrix_length", 0), 1),
+class Bench:
+    def __init__(self, args):
+        self.cli = Path(args.cli) if args.cli else ROOT / "build" / "bin" / "quadmatch"
+        self.out = Path(args.out) if args.out else ROOT / "bench"
+        self.out.mkdir(parents=True, exist_ok=True)
+        self.meshes = Path(args.meshes)
+        self.time_limit = args.time_limit
+        self.store = self.out / "results.json"
+        self.results = json.loads(self.store.read_text()) if self.store.exists() else {}
+        if not self.cli.exists():
+            sys.exit(f"error: {self.cli} not found: run 'python3 build_addon.py build' first")
+
+    def save(self):
+        self.store.write_text(json.dumps(self.results, indent=1))
+        render(self.results, self.out)
+
+    def layout(self, mesh, extra=(), output=None, curves=None):
+        """One CLI run; returns (stats dict or None, exit code, wall seconds)."""
+        with tempfile.TemporaryDirectory() as tmp:
+            stats_path = Path(tmp) / "stats.json"
+            cmd = [str(self.cli), "layout", str(mesh), "--stats", str(stats_path), "--time-limit",
+                   str(self.time_limit), *extra]
+            if output:
+                cmd += ["-o", str(output)]
+            if curves:
+                cmd += ["--curves", str(curves)]
+            start = time.perf_counter()
+            proc = subprocess.run(cmd, capture_output=True, text=True, timeout=3600)
+            wall = time.perf_counter() - start
+            stats = json.loads(stats_path.read_text()) if stats_path.exists() else None
+            return stats, proc.returncode, wall
+
+    # --- sections -------------------------------------------------------------------------------
+    def corpus(self, only):
+        names = only or [n for n in DEFAULT_CORPUS if (self.meshes / n).exists()]
+        rows = []
+        for name in names:
+            stats, code, wall = self.layout(self.meshes / name)
+            row = corpus_row(name, stats, code, wall)
+            rows.append(row)
+            print(json.dumps(row), flush=True)
+        self.results["corpus"] = {"time_limit": self.time_limit, "rows": rows}
+        with open(self.out / "results.csv", "w", newline="") as f:
+            writer = csv.DictWriter(f, fieldnames=COLUMNS)
+            writer.writeheader()
+            for row in rows:
+                writer.writerow({k: row.get(k, "") for k in COLUMNS})
+        self.save()
+
+    def scaling(self, model, levels):
+        base = self.meshes / model
+        if not base.exists():
+            sys.exit(f"error: {base} not found")
+        rows = []
+        with tempfile.TemporaryDirectory() as tmp:
+            vertices, faces = read_off_or_obj(base)
+            for level in range(levels):
+                path = Path(tmp) / f"level{level}.off"
+                write_off(path, vertices, faces)
+                stats, code, wall = self.layout(path)
+                t = (stats or {}).get("timings_s", {})
+                row = {"level": level, "triangles": len(faces), "exit": code, "wall_s": round(wall, 2),
+                       "peak_mb": round((stats or {}).get("peak_memory_mb", 0)),
+                       "patches": ((stats or {}).get("layout") or {}).get("patches"),
+                       "valid": ((stats or {}).get("layout") or {}).get("valid")}
+                for stage in ("read", "field", "parameterization", "graph", "conflicts", "separatrix_check",
+                              "matching", "layout", "total"):
+                    row[stage] = round(t.get(stage, 0.0), 3)
+                rows.append(row)
+                print(json.dumps(row), flush=True)
+                if level + 1 < levels:
+                    vertices, faces = subdivide(vertices, faces)
+        exponents = {}
+        for stage in ("field", "parameterization", "graph", "matching", "layout", "total", "peak_mb"):
+            xs = [math.log(r["triangles"]) for r in rows if r.get(stage, 0) > 0]
+            ys = [math.log(r[stage]) for r in rows if r.get(stage, 0) > 0]
+            if len(xs) >= 2:
+                exponents[stage] = round(fit_slope(xs, ys), 2)
+        self.results["scaling"] = {"model": model, "rows": rows, "exponents": exponents}
+        self.save()
+
+    def alpha(self, model):
+        rows = []
+        for alpha in sorted(PAPER_ALPHA):
+            stats, code, wall = self.layout(self.meshes / model, ["--alpha", str(alpha)])
+            lay = (stats or {}).get("layout") or {}
+            rows.append({"alpha": alpha, "patches": lay.get("patches"), "valid": lay.get("valid"),
+                         "rsd_pct": round(lay.get("rsd_angles_percent", 0), 2), "exit": code,
+                         "matching_s": round((stats or {}).get("timings_s", {}).get("matching", 0), 2)})
+            print(json.dumps(rows[-1]), flush=True)
+        self.results["alpha"] = {"model": model, "rows": rows}
+        self.save()
+
+    def quadriflow(self, only):
+        blender = shutil.which("blender")
+        if not blender:
+            sys.exit("error: blender not found (run 'python3 build_addon.py setup')")
+        names = only or ["joint.obj", "fertility_14k.obj", "rockerarm.obj", "bunny.off", "fandisk.off",
+                         "elk.off", "cup.off"]
+        names = [n for n in names if (self.meshes / n).exists()]
+        with tempfile.TemporaryDirectory() as tmp:
+            env = {k: v for k, v in os.environ.items() if not k.startswith(("PYENV", "VIRTUAL_ENV", "PYTHON"))}
+            env["PATH"] = os.pathsep.join(p for p in env.get("PATH", "").split(os.pathsep) if ".pyenv" not in p)
+            env["HOME"] = tmp
+            result_path = Path(tmp) / "compare.json"
+            cmd = [blender, "--background", "--factory-startup", "-noaudio", "--python-exit-code", "1", "--python",
+                   str(ROOT / "bench" / "blender_compare.py"), "--", str(ROOT / "dist" / "quadmatch.zip"),
+                   str(result_path), str(self.time_limit), *[str(self.meshes / n) for n in names]]
+            subprocess.run(cmd, env=env, check=True, timeout=7200, stdout=subprocess.DEVNULL)
+            rows = json.loads(result_path.read_text())
+        self.results["quadriflow"] = {"rows": rows}
+        self.save()
+
+    def gallery(self):
+        blender = shutil.which("blender")
+        folder = ROOT / "docs" / "gallery" if self.out == ROOT / "bench" else self.out / "gallery"
+        folder.mkdir(parents=True, exist_ok=True)
+        entries = []
+        with tempfile.TemporaryDirectory() as tmp:
+            for name, title, extra, view in GALLERY:
+                if not (self.meshes / name).exists():
+                    continue
+                layout_obj, curves = Path(tmp) / "layout.obj", Path(tmp) / "curves.obj"
+                stats, code, _ = self.layout(self.meshes / name, extra, output=layout_obj, curves=curves)
+                if code != 0 or not layout_obj.exists():
+                    print(f"skip {name}: exit {code}")
+                    continue
+                stats_path = Path(tmp) / "stats.json"
+                stats_path.write_text(json.dumps(stats))
+                png = folder / (Path(name).stem + ".png")
+                env = {k: v for k, v in os.environ.items() if not k.startswith(("PYENV", "VIRTUAL_ENV"))}
+                env["PATH"] = os.pathsep.join(p for p in env.get("PATH", "").split(os.pathsep) if ".pyenv" not in p)
+                subprocess.run([blender, "--background", "--factory-startup", "-noaudio", "--python",
+                                str(ROOT / "scripts" / "render_layout.py"), "--", str(layout_obj), str(png),
+                                "--curves", str(curves), "--stats", str(stats_path), "--size", "640", *view],
+                               env=env, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+                lay = stats.get("layout") or {}
+                entries.append({"file": png.name, "title": title, "patches": lay.get("patches"),
+                                "valid": lay.get("valid"), "rsd": round(lay.get("rsd_angles_percent", 0), 1),
+                                "singularities": stats.get("field", {}).get("count")})
+                print(json.dumps(entries[-1]), flush=True)
+        self.results["gallery"] = {"entries": entries}
+        self.save()
+
+
+# --- helpers ------------------------------------------------------------------------------------
+def corpus_row(name, d, code, wall):
+    if d is None:
+        return {"model": name, "exit": code, "total_s": round(wall, 2)}
+    t, g, lay = d["timings_s"], d.get("graph", {}), d.get("layout") or {}
+    layout_s = sum(t.get(k, 0) for k in ("graph", "conflicts", "separatrix_check", "matching", "layout"))
+    row = {
+        "model": name, "face_type": d["input"]["face_type"], "triangles": d["input"]["triangles"],
+        "singularities": d.get("field", {}).get("count"), "E_G": g.get("edges"), "I": g.get("conflicts"),
+        "avg_sep_len": round(g.get("avg_separatrix_length", 0), 1),
+        "base_complex": (d.get("quad") or {}).get("base_complex_patches"),
         "patches": lay.get("patches"), "valid": lay.get("valid"), "non_quad": lay.get("non_quad_patches"),
-        "rsd_pct": round(lay.get("rsd_angles_percent", 0), 2), "uv_flipped": lay.get("uv_flipped"),
-        "p1_s": round(t.get("matching", 0), 2),
-        "layout_s": round(t.get("graph", 0) + t.get("conflicts", 0) + t.get("matching", 0) + t.get("layout", 0), 2),
-        "field_param_s": round(t.get("field", 0) + t.get("parameterization", 0), 2),
-        "total_s": round(t.get("total", wall), 2), "peak_mb": round(d.get("peak_memory_mb", 0)), "exit": proc.returncode,
+        "rsd_pct": round(lay.get("rsd_angles_percent", 0), 2), "distorted_corners": lay.get("distorted_corners"),
+        "uv_flipped": lay.get("uv_flipped"), "p1_s": round(t.get("matching", 0), 3), "layout_s": round(layout_s, 3),
+        "field_param_s": round(t.get("field", 0) + t.get("parameterization", 0), 3),
+        "total_s": round(t.get("total", wall), 3), "peak_mb": round(d.get("peak_memory_mb", 0)), "exit": code,
     }
+    paper = PAPER.get(name)
+    if paper and layout_s > 0:  # triangles per second of layout time, ours over theirs
+        row["throughput_x"] = round((row["triangles"] / layout_s) / (paper[1] / paper[9]), 1)
+    return row
+
+
+def read_off_or_obj(path):
+    text = path.read_text().split("\n")
+    vertices, faces = [], []
+    if path.suffix == ".off":
+        tokens = " ".join(line.split("#")[0] for line in text).split()
+        assert tokens[0].upper().endswith("OFF")
+        nv, nf = int(tokens[1]), int(tokens[2])
+        k = 4
+        for _ in range(nv):
+            vertices.append(tuple(float(x) for x in tokens[k:k + 3]))
+            k += 3
+        for _ in range(nf):
+            n = int(tokens[k])
+            poly = [int(x) for x in tokens[k + 1:k + 1 + n]]
+            k += 1 + n
+            faces.extend([poly[0], poly[i], poly[i + 1]] for i in range(1, n - 1))
+    else:
+        for line in text:
+            parts = line.split()
+            if parts and parts[0] == "v":
+                vertices.append(tuple(float(x) for x in parts[1:4]))
+            elif parts and parts[0] == "f":
+                poly = [int(p.split("/")[0]) - 1 for p in parts[1:]]
+                faces.extend([poly[0], poly[i], poly[i + 1]] for i in range(1, len(poly) - 1))
+    return vertices, faces
+
+
+def write_off(path, vertices, faces):
+    with open(path, "w") as f:
+        f.write(f"OFF\n{len(vertices)} {len(faces)} 0\n")
+        f.writelines(f"{x:.9g} {y:.9g} {z:.9g}\n" for x, y, z in vertices)
+        f.writelines(f"3 {a} {b} {c}\n" for a, b, c in faces)
+
+
+def subdivide(vertices, faces):
+    """Midpoint 1-to-4 split (the shape stays the same; 4x the triangles)."""
+    vertices = list(vertices)
+    midpoint = {}
+
+    def mid(a, b):
+        key = (a, b) if a < b else (b, a)
+        if key not in midpoint:
+            pa, pb = vertices[a], vertices[b]
+            vertices.append(((pa[0] + pb[0]) / 2, (pa[1] + pb[1]) / 2, (pa[2] + pb[2]) / 2))
+            midpoint[key] = len(vertices) - 1
+        return midpoint[key]
+
+    out = []
+    for a, b, c in faces:
+        ab, bc, ca = mid(a, b), mid(b, c), mid(c, a)
+        out += [[a, ab, ca], [ab, b, bc], [ca, bc, c], [ab, bc, ca]]
+    return vertices, out
+
+
+def fit_slope(xs, ys):
+    mx, my = sum(xs) / len(xs), sum(ys) / len(ys)
+    den = sum((x - mx) ** 2 for x in xs)
+    return sum((x - mx) * (y - my) for x, y in zip(xs, ys)) / den if den else 0.0
+
+
+def cell(value, paper=None):
+    text = "" if value is None else str(value)
+    return f"{text} ({paper})" if paper is not None else text
+
+
+def render(results, out):
+    lines = ["# QuadMatch benchmark", "",
+             "Made by `python3 bench/run.py all` (sections can be re-run one by one). Machine: 2 cores, Debian 12; "
+             "the paper: Java + CPLEX on a Core i7-2720. Paper values in parentheses where the model corresponds "
+             "(resolutions differ except Fertility, so compare counts and per-triangle throughput, not raw "
+             "times). *layout_s* = graph + conflicts + candidate check + matching + layout, the paper's "
+             "\"Layout\" column; *throughput_x* = our triangles per layout-second over the paper's.", ""]
+    corpus = results.get("corpus")
+    if corpus:
+        rows = corpus["rows"]
+        lines += [f"## Corpus (matching time limit {corpus['time_limit']:g} s)", "",
+                  "| " + " | ".join(COLUMNS) + " |", "|" + "---|" * len(COLUMNS)]
+        paper_index = {"singularities": 2, "E_G": 3, "I": 4, "avg_sep_len": 5, "patches": 6, "rsd_pct": 7,
+                       "p1_s": 8, "layout_s": 9}
+        quad_index = {"singularities": 1, "base_complex": 2, "patches": 3, "rsd_pct": 6, "total_s": 7}
+        for row in rows:
+            paper, quad = PAPER.get(row["model"]), PAPER_QUAD.get(row["model"])
+            cells = []
+            for k in COLUMNS:
+                ref = None
+                if paper and k in paper_index:
+                    ref = paper[paper_index[k]]
+                elif quad and k in quad_index:
+                    ref = quad[quad_index[k]]
+                cells.append(cell(row.get(k), ref))
+            lines.append("| " + " | ".join(cells) + " |")
+        valid = sum(1 for r in rows if r.get("valid"))
+        lines += ["", f"Valid layouts: {valid} of {len(rows)}.", ""]
+        quads = [r for r in rows if r["model"] in PAPER_QUAD]
+        if quads:
+            lines += ["### Quad input against the paper's Table 1", "",
+                      "| model | base complex (paper) | QuadMatch | paper | SQD | GSO | total s (paper) |",
+                      "|---|---|---|---|---|---|---|"]
+            for r in quads:
+                q = PAPER_QUAD[r["model"]]
+                lines.append(f"| {r['model']} | {r.get('base_complex')} ({q[2]}) | {r.get('patches')}"
+                             f"{'' if r.get('valid') else ' (not valid)'} | {q[3]} | {q[4]} | {q[5]} | "
+                             f"{r.get('total_s')} ({q[7]}) |")
+            lines.append("")
+    qf = results.get("quadriflow")
+    if qf:
+        lines += ["## Against Blender's QuadriFlow (same Blender process, headless)", "",
+                  "QuadriFlow (`bpy.ops.object.quadriflow_remesh`, target 1000 faces) makes a quad *mesh*; "
+                  "QuadMatch makes a coarse patch *layout* on the original mesh (operator with default options, "
+                  "result into a new object). Times are wall-clock inside Blender.", "",
+                  "| model | triangles | QuadMatch s | patches | valid | QuadriFlow s | QuadriFlow faces | "
+                  "QuadriFlow / QuadMatch time |", "|---|---|---|---|---|---|---|---|"]
+        for r in qf["rows"]:
+            ratio = (round(r["quadriflow_s"] / r["quadmatch_s"], 2)
+                     if r.get("quadriflow_s") and r.get("quadmatch_s") else "")
+            lines.append(f"| {r['model']} | {r.get('triangles')} | {r.get('quadmatch_s')} | {r.get('patches')} | "
+                         f"{r.get('valid')} | {r.get('quadriflow_s')} | {r.get('quadriflow_faces')} | {ratio} |")
+        lines.append("")
+    sc = results.get("scaling")
+    if sc:
+        stages = ["field", "parameterization", "graph", "conflicts", "separatrix_check", "matching", "layout",
+                  "total"]
+        lines += [f"## Scaling ({sc['model']}, midpoint-subdivided: same shape, 4x triangles per level)", "",
+                  "| triangles | " + " | ".join(f"{s} s" for s in stages) + " | peak MB | patches | valid | exit |",
+                  "|" + "---|" * (len(stages) + 5)]
+        for r in sc["rows"]:
+            lines.append(f"| {r['triangles']} | " + " | ".join(str(r.get(s)) for s in stages) +
+                         f" | {r.get('peak_mb')} | {r.get('patches')} | {r.get('valid')} | {r.get('exit')} |")
+        lines += ["", "Growth exponents (time ~ triangles^k, least squares over the levels): " +
+                  ", ".join(f"{k} {v}" for k, v in sc["exponents"].items()) + ".", ""]
+    al = results.get("alpha")
+    if al:
+        lines += [f"## Alpha sweep ({al['model']}; the paper's Figure 9 in parentheses)", "",
+                  "| alpha | patches | RSD % | valid | matching s |", "|---|---|---|---|---|"]
+        for r in al["rows"]:
+            p = PAPER_ALPHA.get(r["alpha"], (None, None))
+            lines.append(f"| {r['alpha']} | {cell(r['patches'], p[0])} | {cell(r['rsd_pct'], p[1])} | "
+                         f"{r['valid']} | {r['matching_s']} |")
+        lines.append("")
+    ga = results.get("gallery")
+    if ga:
+        lines += ["## Gallery", "", "Pictures in `docs/gallery/` (made by `python3 bench/run.py gallery`).", ""]
+        for e in ga["entries"]:
+            lines.append(f"- {e['title']}: {e['patches']} patches, {e['singularities']} singularities, "
+                         f"RSD {e['rsd']} %, valid {e['valid']} (`{e['file']}`)")
+        lines.append("")
+    (out / "results.md").write_text("\n".join(lines))
 
 
 def main():
-    parser = argparse.ArgumentParser()
-    parser.add_argument("--meshes", default=str(ROOT.parent / "shared" / "meshes"))
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("section", choices=["corpus", "scaling", "alpha", "quadriflow", "gallery", "all"])
+    parser.add_argument("--meshes", default=str(SHARED))
     parser.add_argument("--only", default="")
     parser.add_argument("--time-limit", type=float, default=30)
+    parser.add_argument("--model", default=None)
+    parser.add_argument("--levels", type=int, default=4)
+    parser.add_argument("--cli", default=None)
+    parser.add_argument("--out", default=None)
     args = parser.parse_args()
-    folder = Path(args.meshes)
-    meshes = sorted(p for p in folder.iterdir() if p.suffix in (".obj", ".off", ".ply", ".stl"))
-    if args.only:
-        wanted = set(args.only.split(","))
-        meshes = [m for m in meshes if m.name in wanted]
-    rows = []
-    for mesh in meshes:
-        row = run_one(mesh, args.time_limit)
-        rows.append(row)
-        print(json.dumps(row), flush=True)
-    out = Path(__file__).resolve().parent
-    with open(out / "results.csv", "w", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=COLUMNS)
-        writer.writeheader()
-        for row in rows:
-            writer.writerow({k: row.get(k, "") for k in COLUMNS})
-    lines = ["# QuadMatch benchmark", "", f"`python3 bench/run.py` on {len(rows)} meshes, time limit "
-             f"{args.time_limit:g} s per matching; paper values (Table 2) in parentheses where the model "
-             "corresponds (resolutions may differ).", "", "| " + " | ".join(COLUMNS) + " |",
-             "|" + "---|" * len(COLUMNS)]
-    for row in rows:
-        cells = []
-        paper = PAPER.get(row["model"])
-        for k in COLUMNS:
-            value = row.get(k, "")
-            if paper and k in ("singularities", "E_G", "I", "avg_sep_len", "patches", "rsd_pct", "p1_s", "layout_s"):
-                idx = {"singularities": 1, "E_G": 2, "I": 3, "avg_sep_len": 4, "patches": 5, "rsd_pct": 6,
-                       "p1_s": 7, "layout_s": 8}[k]
-                value = f"{value} ({paper[idx]})"
-            cells.append(str(value))
-        lines.append("| " + " | ".join(cells) + " |")
-    (out / "results.md").write_text("\n".join(lines) + "\n")
+    bench = Bench(args)
+    only = [n for n in args.only.split(",") if n]
+    if args.section in ("corpus", "all"):
+        bench.corpus(only)
+    if args.section in ("scaling", "all"):
+        bench.scaling(args.model or "fertility_tri_10k.off", args.levels)
+    if args.section in ("alpha", "all"):
+        bench.alpha(args.model or "bunny.off")
+    if args.section in ("quadriflow", "all"):
+        bench.quadriflow(only)
+    if args.section in ("gallery", "all"):
+        bench.gallery()
 
 
 if __name__ == "__main__":

@@ -1,5 +1,6 @@
 #include "quadmatch/cross_field.h"
 
+#include <Eigen/CholmodSupport>
 #include <Eigen/Sparse>
 #include <Eigen/SparseCholesky>
 #include <algorithm>
@@ -146,7 +147,9 @@ void solveComponent(const TriMesh& mesh, const FaceFrames& frames, const CrossFi
   }
   SparseC A(nFree, nFree);
   A.setFromTriplets(triplets.begin(), triplets.end());
-  Eigen::SimplicialLDLT<SparseC> solver(A);
+  // CHOLMOD's supernodal Cholesky of the complex Hermitian system (faster than Eigen's simplicial
+  // LDLT from ~20k faces on, with an optimised BLAS).
+  Eigen::CholmodSupernodalLLT<SparseC> solver(A);
   if (solver.info() != Eigen::Success) throw SolverError("cross field: factorization failed");
   context.checkCancelled();
 
