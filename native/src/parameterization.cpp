@@ -614,6 +614,7 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
   std::vector<std::array<double, 2>> cornerValue(mesh.n_halfedges());
   Eigen::CholmodSupernodalLLT<Eigen::SparseMatrix<double>> solver;
   size_t previousFlipped = std::numeric_limits<size_t>::max();
+  int stalledRounds = 0;
   for (int round = 0;; ++round) {
     std::vector<Eigen::Triplet<double>> kTriplets;
     kTriplets.reserve(mesh.n_faces() * 18);
@@ -670,9 +671,10 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
       distortion[f.idx()] = std::abs(sign * s1 * param.h - 1) + std::abs(sign * s2 * param.h - 1);
       if (det <= 0 && nearSingular[f.idx()]) ++flippedNear;
     }
-    // Stop when no flip is left, after the last allowed round, or when stiffening stopped helping.
-    if (flippedNear == 0 || round >= options.stiffeningIterations || flippedNear >= previousFlipped) break;
-    previousFlipped = flippedNear;
+    // Stop when no flip is left, after the last allowed round, or when two rounds in a row did not help.
+    stalledRounds = flippedNear >= previousFlipped ? stalledRounds + 1 : 0;
+    if (flippedNear == 0 || round >= options.stiffeningIterations || stalledRounds >= 2) break;
+    previousFlipped = std::min(previousFlipped, flippedNear);
     ++param.stiffeningRounds;
     for (auto f : mesh.faces()) {
       double sum = distortion[f.idx()];
