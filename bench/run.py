@@ -85,6 +85,7 @@ class Bench:
         self.out.mkdir(parents=True, exist_ok=True)
         self.meshes = Path(args.meshes)
         self.time_limit = args.time_limit
+        self.zip = Path(args.zip) if args.zip else ROOT / "dist" / "quadmatch.zip"
         self.store = self.out / "results.json"
         self.results = json.loads(self.store.read_text()) if self.store.exists() else {}
         if not self.cli.exists():
@@ -184,7 +185,7 @@ class Bench:
             env["HOME"] = tmp
             result_path = Path(tmp) / "compare.json"
             cmd = [blender, "--background", "--factory-startup", "-noaudio", "--python-exit-code", "1", "--python",
-                   str(ROOT / "bench" / "blender_compare.py"), "--", str(ROOT / "dist" / "quadmatch.zip"),
+                   str(ROOT / "bench" / "blender_compare.py"), "--", str(self.zip),
                    str(result_path), str(self.time_limit), *[str(self.meshes / n) for n in names]]
             subprocess.run(cmd, env=env, check=True, timeout=7200, stdout=subprocess.DEVNULL)
             rows = json.loads(result_path.read_text())
@@ -404,6 +405,7 @@ def main():
     parser.add_argument("--model", default=None)
     parser.add_argument("--levels", type=int, default=4)
     parser.add_argument("--cli", default=None)
+    parser.add_argument("--zip", default=None, help="add-on zip for the QuadriFlow comparison (default dist/)")
     parser.add_argument("--out", default=None)
     args = parser.parse_args()
     bench = Bench(args)

@@ -12,15 +12,15 @@ bl_info = {
 if "bpy" in locals():  # script reload
     import importlib
 
-    for _name in ("native", "mesh_io", "apply_result", "props", "ops_generate", "ui"):
+    for _name in ("native", "mesh_io", "apply_result", "props", "ops_generate", "ops_repair", "ui"):
         if _name in locals():
             importlib.reload(locals()[_name])
 
 import bpy  # noqa: E402
 
-from . import apply_result, mesh_io, native, ops_generate, props, ui  # noqa: E402,F401
+from . import apply_result, mesh_io, native, ops_generate, ops_repair, props, ui  # noqa: E402,F401
 
-_modules = (props, ops_generate, ui)
+_modules = (props, ops_generate, ops_repair, ui)
 
 
 def register():

@@ -6,7 +6,7 @@ import time
 
 import bpy
 
-from . import apply_result, mesh_io, native
+from . import apply_result, mesh_io, native, ops_repair
 from .core.job import LayoutJob
 
 # The last run's native session, keyed by everything but alpha: changing alpha (e.g. in the redo
@@ -183,7 +183,7 @@ class QUADMATCH_OT_layout(bpy.types.Operator):
             if isinstance(job.error, module.CancelledError):
                 self.report({"WARNING"}, "QuadMatch: cancelled; the mesh is unchanged")
             elif isinstance(job.error, (module.InputError, ValueError, TypeError)):
-                self.report({"ERROR"}, f"QuadMatch: {job.error}")
+                self.report({"ERROR"}, f"QuadMatch: {job.error}{ops_repair.repair_hint(str(job.error))}")
             else:
                 self.report({"ERROR"}, f"QuadMatch failed: {job.error}")
             self._drop_source()

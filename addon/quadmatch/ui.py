@@ -15,6 +15,7 @@ class QUADMATCH_PT_main(bpy.types.Panel):
         layout = self.layout
         layout.operator(QUADMATCH_OT_layout.bl_idname, icon="MESH_GRID")
         layout.operator(QUADMATCH_OT_select_boundaries.bl_idname, icon="EDGESEL")
+        layout.operator("mesh.quadmatch_repair", icon="TOOL_SETTINGS")
         last = context.scene.quadmatch_last_run
         if last.summary:
             box = layout.box()

@@ -80,6 +80,9 @@ class AddonTests(unittest.TestCase):
 
         if not addon_utils.check("quadmatch")[1]:
             bpy.ops.preferences.addon_enable(module="quadmatch")
+        from quadmatch import ops_generate
+
+        ops_generate._session_cache["key"] = None  # each test starts without a kept graph
 
     def last_stats(self):
         import json
@@ -256,6 +259,47 @@ class AddonTests(unittest.TestCase):
         self.assertEqual(stats["layout"]["patches"], 6)
         self.assertTrue(stats["layout"]["valid"])
 
+    def test_atlas_uvs_pack_patches_without_overlap(self):
+        obj = subdivided_cube()
+        self.assertEqual(run_operator(uv_mode="ATLAS"), {"FINISHED"})
+        mesh = obj.data
+        assert_uvs_valid(self, mesh)
+        patches = patch_ids(mesh)
+        boxes = {}
+        uv = mesh.uv_layers["QuadLayout"].data
+        for poly in mesh.polygons:
+            box = boxes.setdefault(patches[poly.index], [1e9, 1e9, -1e9, -1e9])
+            for i in poly.loop_indices:
+                u, v = uv[i].uv
+                box[:] = [min(box[0], u), min(box[1], v), max(box[2], u), max(box[3], v)]
+        self.assertEqual(len(boxes), 6)
+        values = list(boxes.values())
+        for i, a in enumerate(values):  # the patches' squares are disjoint (up to a shared edge)
+            for b in values[i + 1:]:
+                overlap_u = min(a[2], b[2]) - max(a[0], b[0])
+                overlap_v = min(a[3], b[3]) - max(a[1], b[1])
+                self.assertFalse(overlap_u > 1e-6 and overlap_v > 1e-6)
+
+    def test_obj_export_keeps_the_per_patch_uvs(self):
+        import tempfile
+
+        obj = subdivided_cube()
+        self.assertEqual(run_operator(), {"FINISHED"})
+        mesh = obj.data
+        expected = {(round(d.uv[0], 4), round(d.uv[1], 4)) for d in mesh.uv_layers["QuadLayout"].data}
+        with tempfile.TemporaryDirectory() as tmp:
+            path = f"{tmp}/layout.obj"
+            if hasattr(bpy.ops.wm, "obj_export"):
+                bpy.ops.wm.obj_export(filepath=path, export_selected_objects=False, export_uv=True,
+                                      export_materials=False)
+            else:
+                bpy.ops.export_scene.obj(filepath=path, use_uvs=True, use_materials=False)
+            with open(path) as f:
+                written = {(round(float(line.split()[1]), 4), round(float(line.split()[2]), 4))
+                           for line in f if line.startswith("vt ")}
+        self.assertTrue(expected)
+        self.assertEqual(written, expected)  # the active UV map is QuadLayout
+
     def test_select_patch_boundaries(self):
         obj = subdivided_cube()
         self.assertEqual(run_operator(), {"FINISHED"})
@@ -282,7 +326,18 @@ class AddonTests(unittest.TestCase):
         message = str(ctx.exception)
         self.assertTrue("duplicates" in message or "non-manifold" in message, message)
         self.assertIn("face", message)
+        self.assertIn("Repair Mesh for Layout", message)  # the offer
         self.assertEqual(fingerprint(obj), before)
+        # Taking the offer: the repaired mesh passes intake (the field is computed); whether a layout
+        # exists is then the pipeline's question, answered specifically either way.
+        self.assertEqual(bpy.ops.mesh.quadmatch_repair(), {"FINISHED"})
+        self.assertNotEqual(fingerprint(obj), before)
+        bpy.context.scene.quadmatch_last_run.stats_json = ""
+        try:
+            self.assertEqual(run_operator(output="NEW_OBJECT", time_limit=20), {"FINISHED"})
+        except RuntimeError as exc:
+            self.assertIn("no layout", str(exc))
+        self.assertIn("field", self.last_stats())
 
     def test_cancelled_job_leaves_mesh_unchanged(self):
         from quadmatch import mesh_io, native
