@@ -22,6 +22,11 @@ set_tests_properties(python_bindings PROPERTIES ENVIRONMENT "PYTHONPATH=${CMAKE_
 add_test(NAME cli_contract
   COMMAND ${Python_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_cli.py $<TARGET_FILE:quadmatch>)
 
+# Benchmark runner smoke test: two generated meshes, results into a temporary folder (never bench/).
+add_test(NAME bench_smoke
+  COMMAND ${Python_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/bench_smoke.py $<TARGET_FILE:quadmatch>
+          ${CMAKE_SOURCE_DIR}/bench/run.py)
+
 # The add-on inside headless Blender (no PASS_REGULAR_EXPRESSION: it would hide the exit code).
 find_program(BLENDER_EXECUTABLE blender)
 if(BLENDER_EXECUTABLE)

@@ -224,6 +224,67 @@ std::string checkMatching(const MatchingGraph& graph, const std::vector<int>& ch
   return "";
 }
 
+namespace {
+struct FewestConflicts {
+  std::vector<int> chosen;  ///< empty when no perfect matching exists
+  size_t violations = 0;
+  std::vector<int> unmatchablePorts;
+};
+
+/// Lagrangian heuristic for the conflict pairs: blossom solves with the weights raised by the
+/// multipliers of pairs found violated (subgradient steps), keeping the matching with the fewest
+/// violated pairs (then the lowest objective). Stops at a conflict-free one or after `seconds`.
+FewestConflicts fewestConflicts(const MatchingGraph& graph, const ConflictIndex& conflicts,
+                                const std::vector<double>& weights, double alpha, double seconds,
+                                const Context& context) {
+  const auto start = Clock::now();
+  const size_t nEdges = graph.edges.size();
+  double meanWeight = 0.0;
+  for (double w : weights) meanWeight += std::abs(w) / double(std::max<size_t>(1, nEdges));
+  const std::vector<char> excluded(nEdges, 0);
+  std::map<std::pair<int, int>, double> multiplier;  // lambda of each pair ever violated
+  std::vector<double> penalty(nEdges, 0.0);
+  FewestConflicts best;
+  best.violations = std::numeric_limits<size_t>::max();
+  double bestObjective = 0.0, step = meanWeight;
+  for (int iteration = 0; iteration < 400 && since(start) < seconds; ++iteration) {
+    double maxWeight = 0.0;
+    for (size_t e = 0; e < nEdges; ++e) maxWeight = std::max(maxWeight, std::abs(weights[e] + penalty[e]));
+    const double scale = maxWeight > 0 ? std::ldexp(1.0, 30) / maxWeight : 1.0;
+    std::vector<long long> intWeights(nEdges);
+    for (size_t e = 0; e < nEdges; ++e) intWeights[e] = std::llround((weights[e] + penalty[e]) * scale);
+    BlossomResult solved = blossomMatching(graph, intWeights, excluded);
+    context.checkCancelled();
+    if (!solved.perfect) {
+      best.unmatchablePorts = solved.unmatchablePorts;
+      break;
+    }
+    const auto violated = conflicts.violated(solved.chosen);
+    const double objective = matchingObjective(graph, solved.chosen, alpha);
+    if (violated.size() < best.violations || (violated.size() == best.violations && objective < bestObjective)) {
+      best.violations = violated.size();
+      bestObjective = objective;
+      best.chosen = solved.chosen;
+    }
+    if (violated.empty()) break;
+    // Subgradient step: raise the multipliers of violated pairs, let the satisfied ones decay.
+    const std::vector<char> x = indicator(nEdges, solved.chosen);
+    for (auto [a, b] : violated) multiplier[{a, b}] += step;
+    for (auto& [pair, lambda] : multiplier)
+      if (x[pair.first] + x[pair.second] < 1) lambda = std::max(0.0, lambda - 0.25 * step);
+    std::fill(penalty.begin(), penalty.end(), 0.0);
+    for (const auto& [pair, lambda] : multiplier) {
+      penalty[pair.first] += lambda;
+      penalty[pair.second] += lambda;
+    }
+    step *= 0.97;
+  }
+  if (best.chosen.empty()) best.violations = 0;
+  std::sort(best.chosen.begin(), best.chosen.end());
+  return best;
+}
+}  // namespace
+
 MatchingResult solveMatching(const MatchingGraph& graph, const MatchingOptions& options, const Context& context) {
   const auto start = Clock::now();
   graph.validate();
@@ -381,67 +442,23 @@ MatchingResult solveMatching(const MatchingGraph& graph, const MatchingOptions& 
   return finish(MatchingStatus::TimeLimit);
 }
 
+
 MatchingResult solveMatchingFewestConflicts(const MatchingGraph& graph, const MatchingOptions& options,
                                             const Context& context, size_t* violatedConflicts) {
   const auto start = Clock::now();
   graph.validate();
   MatchingResult result;
-  const size_t nEdges = graph.edges.size();
-  std::vector<double> weights(nEdges);
-  double meanWeight = 0.0;
-  for (size_t e = 0; e < nEdges; ++e) {
-    weights[e] = graph.edgeWeight(e, options.alpha);
-    meanWeight += std::abs(weights[e]) / double(std::max<size_t>(1, nEdges));
-  }
+  std::vector<double> weights(graph.edges.size());
+  for (size_t e = 0; e < graph.edges.size(); ++e) weights[e] = graph.edgeWeight(e, options.alpha);
   const ConflictIndex conflicts(graph);
-  const std::vector<char> excluded(nEdges, 0);
-  std::map<std::pair<int, int>, double> multiplier;  // lambda of each pair ever violated
-  std::vector<double> penalty(nEdges, 0.0);
-  size_t bestViolations = std::numeric_limits<size_t>::max();
-  double bestObjective = 0.0;
-  double step = meanWeight;
-  for (int iteration = 0; iteration < 400; ++iteration) {
-    if (since(start) > options.timeLimit) break;
-    double maxWeight = 0.0;
-    for (size_t e = 0; e < nEdges; ++e) maxWeight = std::max(maxWeight, std::abs(weights[e] + penalty[e]));
-    const double scale = maxWeight > 0 ? std::ldexp(1.0, 30) / maxWeight : 1.0;
-    std::vector<long long> intWeights(nEdges);
-    for (size_t e = 0; e < nEdges; ++e) intWeights[e] = std::llround((weights[e] + penalty[e]) * scale);
-    BlossomResult solved = blossomMatching(graph, intWeights, excluded);
-    context.checkCancelled();
-    if (!solved.perfect) {
-      result.unmatchablePorts = solved.unmatchablePorts;
-      result.message = "no perfect matching exists";
-      break;
-    }
-    const auto violated = conflicts.violated(solved.chosen);
-    const double objective = matchingObjective(graph, solved.chosen, options.alpha);
-    if (violated.size() < bestViolations || (violated.size() == bestViolations && objective < bestObjective)) {
-      bestViolations = violated.size();
-      bestObjective = objective;
-      result.chosen = solved.chosen;
-    }
-    if (violated.empty()) break;
-    // Subgradient step: raise the multipliers of violated pairs, let the others decay.
-    const std::vector<char> x = indicator(nEdges, solved.chosen);
-    for (auto [a, b] : violated) multiplier[{a, b}] += step;
-    for (auto& [pair, lambda] : multiplier) {
-      const double g = double(x[pair.first] + x[pair.second]) - 1.0;
-      if (g < 0) lambda = std::max(0.0, lambda - 0.25 * step);
-    }
-    std::fill(penalty.begin(), penalty.end(), 0.0);
-    for (const auto& [pair, lambda] : multiplier) {
-      penalty[pair.first] += lambda;
-      penalty[pair.second] += lambda;
-    }
-    step *= 0.97;
-  }
+  FewestConflicts best = fewestConflicts(graph, conflicts, weights, options.alpha, options.timeLimit, context);
+  result.chosen = best.chosen;
+  result.unmatchablePorts = best.unmatchablePorts;
   result.status = result.chosen.empty() ? MatchingStatus::Infeasible : MatchingStatus::Feasible;
-  std::sort(result.chosen.begin(), result.chosen.end());
   result.objective = matchingObjective(graph, result.chosen, options.alpha);
-  if (!result.chosen.empty())
-    result.message = std::to_string(bestViolations) + " conflicts violated (fewest found)";
-  if (violatedConflicts) *violatedConflicts = result.chosen.empty() ? 0 : bestViolations;
+  result.message = result.chosen.empty() ? "no perfect matching exists"
+                                         : std::to_string(best.violations) + " conflicts violated (fewest found)";
+  if (violatedConflicts) *violatedConflicts = best.violations;
   result.timeS = since(start);
   return result;
 }

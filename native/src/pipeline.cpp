@@ -120,6 +120,7 @@ void runLayout(const SurfaceMesh& surface, const std::vector<int>& sharpEdges, c
   const SeparatrixGeometry checked =
       traceChosenSeparatrices(surface.mesh, *result.parameterization, *result.ports, *result.graph, triangles);
   for (int e : checked.rejected) result.graph->graph.edges[e].forbidden = true;
+  result.untraceableEdges = checked.rejected;
   result.untraceableCandidates = checked.rejected.size();
   result.untraceableBecause = checked.rejectedBecause;
   result.timings.emplace_back("separatrix_check", checkClock.seconds());
@@ -162,6 +163,17 @@ void solveLayout(const SurfaceMesh& surface, const LayoutOptions& options, const
     matchingOptions.timeLimit = std::max(0.5, options.timeLimit - matchingSeconds);
     MatchingResult solved = solveMatching(graph, matchingOptions, context);
     matchingSeconds += solved.timeS;
+    if (round == 0 && solved.chosen.empty() && !solved.unmatchablePorts.empty() && !result.untraceableEdges.empty()) {
+      // Without the untraceable candidates some port has no partner: give them back, so that the
+      // user gets a layout (its ports without a separatrix make it fail validation, reported).
+      for (int e : result.untraceableEdges) graph.edges[e].forbidden = false;
+      MatchingResult retry = solveMatching(graph, matchingOptions, context);
+      matchingSeconds += retry.timeS;
+      if (!retry.chosen.empty()) {
+        retry.message = "untraceable candidates allowed back (" + solved.message + "): " + retry.message;
+        solved = std::move(retry);
+      }
+    }
     if (solved.chosen.empty() && !graph.conflicts.empty() && solved.unmatchablePorts.empty() && round == 0) {
       // No conflict-free perfect matching (or none found in time): fall back to the matching without
       // conflicts, so the user gets a layout; validation then reports its non-quad patches.

@@ -53,6 +53,7 @@ struct LayoutResult {
   std::optional<MatchingResult> matching;
   std::optional<SeparatrixGeometry> separatrices;  ///< geometry of the chosen edges
   std::optional<PatchLayout> patches;              ///< the mesh split along them, the patches
+  std::vector<int> untraceableEdges;               ///< their graph edge ids
   size_t untraceableCandidates = 0;                ///< candidates forbidden: straight line meets a singularity/boundary
   std::map<std::string, size_t> untraceableBecause;
   int matchingResolves = 0;                        ///< re-solves after rejected separatrices

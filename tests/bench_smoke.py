@@ -1,0 +1,30 @@
+"""Smoke test of bench/run.py: generate two small meshes with the CLI, run the corpus and alpha
+sections on them into a temporary folder, and check the rendered tables (never touches bench/)."""
+
+import json
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+cli, runner = sys.argv[1], sys.argv[2]
+with tempfile.TemporaryDirectory() as tmp:
+    meshes, out = Path(tmp) / "meshes", Path(tmp) / "out"
+    meshes.mkdir()
+    subprocess.run([cli, "generate", "cube", "-o", str(meshes / "cube.obj"), "--quads", "--resolution", "3"], check=True)
+    subprocess.run([cli, "generate", "sphere", "-o", str(meshes / "sphere.obj"), "--resolution", "5"], check=True)
+    common = ["--meshes", str(meshes), "--out", str(out), "--cli", cli, "--time-limit", "10"]
+    subprocess.run([sys.executable, runner, "corpus", "--only", "cube.obj,sphere.obj", *common], check=True,
+                   stdout=subprocess.DEVNULL)
+    subprocess.run([sys.executable, runner, "alpha", "--model", "sphere.obj", *common], check=True,
+                   stdout=subprocess.DEVNULL)
+    results = json.loads((out / "results.json").read_text())
+    rows = {r["model"]: r for r in results["corpus"]["rows"]}
+    assert rows["cube.obj"]["face_type"] == "quad" and rows["cube.obj"]["base_complex"] == 6, rows["cube.obj"]
+    assert rows["cube.obj"]["patches"] == 6 and rows["cube.obj"]["valid"], rows["cube.obj"]
+    assert rows["sphere.obj"]["exit"] == 0 and rows["sphere.obj"]["patches"], rows["sphere.obj"]
+    assert len(results["alpha"]["rows"]) == 7
+    table = (out / "results.md").read_text()
+    assert "| cube.obj | quad |" in table and "## Alpha sweep" in table, table
+    assert (out / "results.csv").read_text().startswith("model,")
+print("bench smoke: ok")
