@@ -313,6 +313,7 @@ nlohmann::json layoutStats(const SurfaceMesh& surface, const LayoutResult& resul
                                  {"ports", result.ports ? result.ports->ports.size() : 0},
                                  {"port_count_mismatches", result.ports ? result.ports->countMismatches : 0},
                                  {"forced_vertex", result.ports ? result.ports->forcedVertex : -1},
+                                 {"forced_vertices", result.ports ? result.ports->forcedVertices : std::vector<int>{}},
                                  {"stiffening_rounds", p.stiffeningRounds},
                                  {"h", p.h},
                                  {"grid_bits", p.gridBits},

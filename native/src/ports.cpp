@@ -83,27 +83,52 @@ PortSet computePorts(const TriMesh& mesh, const CrossField& field, const Paramet
     set.firstPort.push_back(int(set.ports.size()));
     addVertexPorts(mesh, param, s.vertex, s.valence, set);
   }
-  if (field.singularities.empty()) {
-    // No singularity at all (torus, cylinder, annulus): the paper treats one regular vertex as a
-    // 4-port singularity. Take the interior vertex closest to the centroid.
-    Vec3 centroid(0, 0, 0);
-    for (auto v : mesh.vertices()) centroid += mesh.point(v);
-    centroid /= double(std::max<size_t>(1, mesh.n_vertices()));
-    double best = 1e300;
-    for (auto v : mesh.vertices()) {
-      if (v.is_boundary()) continue;
-      const double d = (mesh.point(v) - centroid).sqrnorm();
-      if (d < best) {
-        best = d;
-        set.forcedVertex = v.idx();
-      }
+  // A connected component without any singularity (torus, cylinder, annulus): the paper treats one
+  // regular vertex as a 4-port singularity. Per component: the interior vertex closest to its centroid.
+  std::vector<int> component(mesh.n_vertices(), -1);
+  int components = 0;
+  for (auto seed : mesh.vertices()) {
+    if (component[seed.idx()] >= 0) continue;
+    std::vector<int> stack{seed.idx()};
+    component[seed.idx()] = components;
+    while (!stack.empty()) {
+      const VertexHandle v(stack.back());
+      stack.pop_back();
+      for (auto w : mesh.vv_range(v))
+        if (component[w.idx()] < 0) {
+          component[w.idx()] = components;
+          stack.push_back(w.idx());
+        }
     }
-    if (set.forcedVertex >= 0) {
-      set.singularVertices.push_back(set.forcedVertex);
-      set.firstPort.push_back(int(set.ports.size()));
-      addVertexPorts(mesh, param, set.forcedVertex, 4, set);
+    ++components;
+  }
+  std::vector<char> hasSingularity(static_cast<size_t>(components), 0);
+  for (const auto& s : field.singularities) hasSingularity[component[s.vertex]] = 1;
+  std::vector<Vec3> centroid(static_cast<size_t>(components), Vec3(0, 0, 0));
+  std::vector<double> count(static_cast<size_t>(components), 0.0);
+  for (auto v : mesh.vertices()) {
+    centroid[component[v.idx()]] += mesh.point(v);
+    count[component[v.idx()]] += 1;
+  }
+  std::vector<int> chosen(static_cast<size_t>(components), -1);
+  std::vector<double> best(static_cast<size_t>(components), 1e300);
+  for (auto v : mesh.vertices()) {
+    const int c = component[v.idx()];
+    if (hasSingularity[c] || v.is_boundary() || mesh.valence(v) == 0) continue;
+    const double d = (mesh.point(v) - centroid[c] / count[c]).sqrnorm();
+    if (d < best[c]) {
+      best[c] = d;
+      chosen[c] = v.idx();
     }
   }
+  for (int c = 0; c < components; ++c) {
+    if (chosen[c] < 0) continue;
+    set.forcedVertices.push_back(chosen[c]);
+    set.singularVertices.push_back(chosen[c]);
+    set.firstPort.push_back(int(set.ports.size()));
+    addVertexPorts(mesh, param, chosen[c], 4, set);
+  }
+  if (!set.forcedVertices.empty()) set.forcedVertex = set.forcedVertices.front();
   set.firstPort.push_back(int(set.ports.size()));
   return set;
 }

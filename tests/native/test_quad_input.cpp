@@ -313,3 +313,23 @@ TEST(QuadInputSuite, SharedQuadMeshesGiveValidLayoutsCoarserThanBaseComplexAndSQ
   }
   if (tested == 0) GTEST_SKIP() << "../shared/meshes not present";
 }
+
+// Several connected components in one mesh: each is laid out (a component without singularities
+// gets its own forced vertex), and patches never span components.
+TEST(QuadInputSuite, EveryConnectedComponentIsLaidOut) {
+  Shape cube = makeCube(quadRes(3));
+  Shape torus = makeTorus(2.0, 0.7, quadRes(5));
+  MeshArrays both = cube.arrays;
+  const int32_t offset = int32_t(both.vertices.size());
+  for (auto p : torus.arrays.vertices) both.vertices.push_back({p[0] + 10.0, p[1], p[2]});
+  both.faceSizes.insert(both.faceSizes.end(), torus.arrays.faceSizes.begin(), torus.arrays.faceSizes.end());
+  for (int32_t i : torus.arrays.faceIndices) both.faceIndices.push_back(i + offset);
+  SurfaceMesh surface = intakeMesh(both);
+  EXPECT_EQ(surface.info.components, 2u);
+  LayoutResult r = layoutOf(surface);
+  ASSERT_TRUE(r.ports && r.patches);
+  EXPECT_EQ(r.ports->forcedVertices.size(), 1u);  // the torus
+  EXPECT_TRUE(r.patches->valid);
+  EXPECT_EQ(r.patches->patches, 7u);  // 6 cube faces + the torus cut along two loops
+  EXPECT_EQ(r.patches->uvFlipped, 0u);
+}

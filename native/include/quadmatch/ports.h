@@ -22,6 +22,7 @@ struct PortSet {
   std::vector<int> singularVertices;  ///< vertices with ports, in order; ports of each are contiguous
   std::vector<int> firstPort;         ///< per singular vertex: index of its first port (plus one sentinel)
   int forcedVertex = -1;              ///< a regular vertex used as a 4-port singularity (surfaces without any)
+  std::vector<int> forcedVertices;    ///< one per connected component without singularities (the first is forcedVertex)
   size_t countMismatches = 0;         ///< vertices whose port count differs from the valence (should be 0)
 };
 
