@@ -613,6 +613,62 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
   Eigen::VectorXd z;
   std::vector<std::array<double, 2>> cornerValue(mesh.n_halfedges());
   Eigen::CholmodSupernodalLLT<Eigen::SparseMatrix<double>> solver;
+  // Fan targets: where stiffening leaves flips next to a singularity, its 1-ring is pulled towards a
+  // fan (corner - singularity corner = a target vector in that face's chart) with the cone's exact
+  // uv angle split in proportion to the 3D angles, so that every 1-ring triangle has a positive
+  // angle. Kept only if it leaves fewer flips.
+  struct FanTarget {
+    HalfedgeHandle ring, centre;  // corners of the ring vertex and of the singularity, same face
+    double d[2];
+  };
+  std::vector<FanTarget> fanTargets;
+  std::vector<char> hasFan(mesh.n_vertices(), 0);
+  const double fanWeight = 100.0;  // against the Poisson terms, which are O(1) per face: nearly hard
+  std::vector<int> quarterTurns(mesh.n_halfedges(), 0);  // rotation of each halfedge's chart change
+  for (const Arc& arc : arcs)
+    for (auto h : arc.forward) {
+      quarterTurns[h.idx()] = arc.rotation;
+      quarterTurns[mesh.opposite_halfedge_handle(h).idx()] = (4 - arc.rotation) % 4;
+    }
+  auto addFan = [&](VertexHandle centre) {
+    if (hasFan[centre.idx()] || mesh.is_boundary(centre)) return;
+    for (auto e : mesh.ve_range(centre))
+      if (features.isFeatureEdge[e.idx()]) return;  // feature isolines fix that ring already
+    // A ring vertex that is itself a singularity cannot be placed by this fan.
+    for (auto v : mesh.vv_range(centre))
+      if (field.index4[v.idx()] != 0) return;
+    hasFan[centre.idx()] = 1;
+    ++param.fanRegularizedSingularities;
+    std::vector<HalfedgeHandle> corners;  // around the singularity, CCW
+    HalfedgeHandle h = mesh.opposite_halfedge_handle(mesh.halfedge_handle(centre));
+    do {
+      corners.push_back(h);
+      h = mesh.prev_halfedge_handle(mesh.opposite_halfedge_handle(h));
+    } while (h != corners.front() && corners.size() < 1000);
+    double total3d = 0.0;
+    for (auto c : corners) total3d += cornerAngle(mesh, c);
+    const double cone = (4 - field.index4[centre.idx()]) * M_PI / 2;
+    // Reference: the first edge's angle to the combed field's u axis in the first face (the fan is
+    // the field-aligned local map, with the cone angle spread over the ring).
+    const int f0 = mesh.face_handle(corners[0]).idx();
+    const Vec3 e0 = mesh.point(mesh.to_vertex_handle(mesh.next_halfedge_handle(corners[0]))) - mesh.point(centre);
+    double phi = std::arg(frames.coordinate(f0, e0)) - std::arg(param.combed[f0]);
+    int rotation = 0;  // quarter turns from the first face's chart to the current one
+    for (auto c : corners) {
+      const double alpha = cornerAngle(mesh, c) * cone / total3d;
+      const HalfedgeHandle right = mesh.next_halfedge_handle(c), left = mesh.prev_halfedge_handle(c);
+      const double lr = mesh.calc_edge_length(mesh.edge_handle(right)) / param.h;
+      const double ll = mesh.calc_edge_length(mesh.edge_handle(c)) / param.h;
+      const double base = phi + rotation * M_PI / 2;
+      fanTargets.push_back({right, c, {lr * std::cos(base), lr * std::sin(base)}});
+      fanTargets.push_back({left, c, {ll * std::cos(base + alpha), ll * std::sin(base + alpha)}});
+      phi += alpha;
+      rotation = (rotation + quarterTurns[c.idx()]) % 4;
+    }
+  };
+  Eigen::VectorXd bestZ;
+  size_t bestFlipped = std::numeric_limits<size_t>::max();
+  bool fanRound = false;
   size_t previousFlipped = std::numeric_limits<size_t>::max();
   int stalledRounds = 0;
   for (int round = 0;; ++round) {
@@ -633,6 +689,16 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
         for (int c = 0; c < 2; ++c) b[2 * fg.corner[j].idx() + c] += weight * dot(fg.g[j], target[c]);
       }
     }
+    for (const FanTarget& t : fanTargets)
+      for (int c = 0; c < 2; ++c) {
+        const int a = 2 * t.ring.idx() + c, o = 2 * t.centre.idx() + c;
+        kTriplets.emplace_back(a, a, fanWeight);
+        kTriplets.emplace_back(o, o, fanWeight);
+        kTriplets.emplace_back(a, o, -fanWeight);
+        kTriplets.emplace_back(o, a, -fanWeight);
+        b[a] += fanWeight * t.d[c];
+        b[o] -= fanWeight * t.d[c];
+      }
     Eigen::SparseMatrix<double> K(nRows, nRows);
     K.setFromTriplets(kTriplets.begin(), kTriplets.end());
     Eigen::SparseMatrix<double> H = Ct * K * C;
@@ -654,6 +720,7 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
       if (!mesh.is_boundary(h)) cornerValue[h.idx()] = {x[2 * h.idx()], x[2 * h.idx() + 1]};
     // Flips (float) and MIQ-style distortion for stiffening.
     size_t flippedNear = 0;
+    std::vector<int> flippedFaces;
     std::vector<double> distortion(mesh.n_faces(), 0.0);
     for (auto f : mesh.faces()) {
       const FaceGradient& fg = gradients[f.idx()];
@@ -669,11 +736,30 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
       const double s1 = std::sqrt(std::max(0.0, (frob + disc) / 2)), s2 = std::sqrt(std::max(0.0, (frob - disc) / 2));
       const double sign = det > 0 ? 1.0 : -1.0;
       distortion[f.idx()] = std::abs(sign * s1 * param.h - 1) + std::abs(sign * s2 * param.h - 1);
-      if (det <= 0 && nearSingular[f.idx()]) ++flippedNear;
+      if (det <= 0 && nearSingular[f.idx()]) {
+        ++flippedNear;
+        flippedFaces.push_back(f.idx());
+      }
     }
-    // Stop when no flip is left, after the last allowed round, or when two rounds in a row did not help.
+    if (flippedNear < bestFlipped) {
+      bestFlipped = flippedNear;
+      bestZ = z;
+    }
+    // Stop when no flip is left, after the last allowed round, or when two rounds in a row did not
+    // help; before giving up, one round with the 1-rings of the singularities next to flips as fans.
     stalledRounds = flippedNear >= previousFlipped ? stalledRounds + 1 : 0;
-    if (flippedNear == 0 || round >= options.stiffeningIterations || stalledRounds >= 2) break;
+    if (flippedNear == 0 || fanRound) break;
+    if (round >= options.stiffeningIterations || stalledRounds >= 2) {
+      for (int f : flippedFaces)
+        for (auto v : mesh.fv_range(FaceHandle(f))) {
+          if (singular[v.idx()]) addFan(v);
+          for (auto w : mesh.vv_range(v))
+            if (singular[w.idx()]) addFan(w);
+        }
+      if (fanTargets.empty()) break;
+      fanRound = true;
+      continue;
+    }
     previousFlipped = std::min(previousFlipped, flippedNear);
     ++param.stiffeningRounds;
     for (auto f : mesh.faces()) {
@@ -686,6 +772,8 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
       stiffness[f.idx()] += std::min(sum / count, 5.0);
     }
   }
+
+  if (bestZ.size() == z.size()) z = bestZ;  // the round with the fewest flips near singularities
 
   // 7. Snap the free unknowns to the grid; everything else follows exactly in integers.
   double maxAbs = 1.0;

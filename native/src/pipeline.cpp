@@ -315,6 +315,7 @@ nlohmann::json layoutStats(const SurfaceMesh& surface, const LayoutResult& resul
                                  {"forced_vertex", result.ports ? result.ports->forcedVertex : -1},
                                  {"forced_vertices", result.ports ? result.ports->forcedVertices : std::vector<int>{}},
                                  {"stiffening_rounds", p.stiffeningRounds},
+                                 {"fan_regularized_singularities", p.fanRegularizedSingularities},
                                  {"h", p.h},
                                  {"grid_bits", p.gridBits},
                                  {"time_s", timings.value("parameterization", 0.0)}};

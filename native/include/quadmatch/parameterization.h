@@ -48,6 +48,7 @@ struct Parameterization {
   double maxTransitionError = 0.0;         ///< float check of the exact transitions (units)
   double isolineConstraintError = 0.0;     ///< largest deviation of a feature edge from its isoline (units)
   int stiffeningRounds = 0;
+  size_t fanRegularizedSingularities = 0;  ///< singularities whose 1-ring was pulled into a fan (flips left)
 
   double toUnits(int64_t q) const { return double(q) / double(int64_t(1) << gridBits); }
 };
