@@ -1,6 +1,9 @@
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <random>
+#include <set>
+#include <tuple>
 
 #include "quadmatch/intake.h"
 #include "quadmatch/separatrices.h"
@@ -169,4 +172,81 @@ TEST(SingularityGraphSuite, C1TableEqualsTheHypotenuseRule) {
     ++checked;
   }
   EXPECT_GT(checked, 9900);
+}
+
+namespace {
+/// The graph as a multiset of (smaller vertex, larger vertex, base, height), independent of port
+/// numbering and of charts.
+std::multiset<std::tuple<int, int, int64_t, int64_t>> graphSignature(const SingularityGraph& g, const Parameterization& p) {
+  std::multiset<std::tuple<int, int, int64_t, int64_t>> out;
+  const double unit = std::ldexp(1.0, p.gridBits);
+  for (const auto& e : g.graph.edges) {
+    const int a = g.graph.ports[e.u].vertex, b = g.graph.ports[e.v].vertex;
+    out.insert({std::min(a, b), std::max(a, b), std::llround(e.lBase * unit), std::llround(e.lHeight * unit)});
+  }
+  return out;
+}
+
+/// A random change of chart per face (quarter turn plus integer translation), with the transitions
+/// conjugated to match: the same parameterization written in other coordinates.
+Parameterization regauge(const TriMesh& mesh, const Parameterization& p, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::vector<Transition> gauge(mesh.n_faces());
+  for (auto& g : gauge) {
+    g.rotation = int(rng() % 4);
+    g.translation = {int64_t(rng() % 2001) - 1000, int64_t(rng() % 2001) - 1000};
+    for (auto& c : g.translation) c <<= p.gridBits;  // whole units keep the grid exact
+  }
+  Parameterization q = p;
+  for (auto h : mesh.halfedges()) {
+    if (mesh.is_boundary(h)) continue;
+    const Transition& gf = gauge[mesh.face_handle(h).idx()];
+    q.cornerUV[h.idx()] = gf.apply(p.cornerUV[h.idx()]);
+    const auto o = mesh.opposite_halfedge_handle(h);
+    if (!mesh.is_boundary(o))
+      q.transition[h.idx()] = gauge[mesh.face_handle(o).idx()].compose(p.transition[h.idx()]).compose(gf.inverse());
+  }
+  return q;
+}
+}  // namespace
+
+// Tracing is chart-invariant (brief section 5.6): writing every face in another chart leaves G
+// unchanged, edge for edge (ends and exact leg lengths) - on a solved field and on quad charts.
+TEST(SingularityGraphSuite, GraphIsInvariantUnderAChangeOfChartPerFace) {
+  for (const bool quads : {false, true}) {
+    ShapeOptions o = res(quads ? 4 : 6);
+    o.quads = quads;
+    GraphRun r = build(quads ? makeCube(o) : makeSphere(o), quads);
+    const auto reference = graphSignature(r.graph, r.param);
+    ASSERT_FALSE(reference.empty());
+    for (unsigned seed : {1u, 2u}) {
+      const Parameterization q = regauge(r.surface.mesh, r.param, seed);
+      const PortSet ports = computePorts(r.surface.mesh, r.field, q);
+      GraphOptions options;
+      options.diagonal = r.surface.info.bboxDiagonal;
+      const SingularityGraph g = buildSingularityGraph(r.surface.mesh, r.features, q, ports, options, Context{});
+      EXPECT_EQ(graphSignature(g, q), reference) << (quads ? "quad cube" : "sphere") << ", seed " << seed;
+    }
+  }
+}
+
+// Reversibility: an isoline from s that reaches t exactly is met by the isoline from t's back port,
+// which reaches s with the same length.
+TEST(SingularityGraphSuite, ClosedSeparatricesAreTracedTheSameFromBothEnds) {
+  ShapeOptions o = res(4);
+  o.quads = true;
+  GraphRun r = build(makeFrame(o));
+  size_t closed = 0;
+  for (size_t e = 0; e < r.graph.graph.edges.size(); ++e) {
+    if (r.graph.origins[e].kind != EdgeOrigin::Closed) continue;
+    const auto& edge = r.graph.graph.edges[e];
+    const SeparatrixTrace& a = r.graph.traces[edge.u];
+    const SeparatrixTrace& b = r.graph.traces[edge.v];
+    EXPECT_EQ(a.stop, IsolineStop::Singularity);
+    EXPECT_EQ(b.stop, IsolineStop::Singularity);
+    EXPECT_EQ(a.length, b.length);
+    EXPECT_EQ(a.length, edge.lBase);
+    ++closed;
+  }
+  EXPECT_GT(closed, 10u);
 }
