@@ -39,26 +39,26 @@ def _patch_colors(count):
     return [colorsys.hsv_to_rgb((0.618033988749895 * k) % 1.0, 0.6, 0.9) for k in range(count)]
 
 
-def atlas_uvs(vertices, triangles, patch, uv):
-    """Per-patch unit squares packed into [0,1]^2: each patch scaled by the square root of its area,
-    shelf-packed largest first with a small margin (so texel density is about even)."""
-    n = int(patch.max()) + 1 if len(patch) else 0
-    p = vertices[triangles]
-    areas = 0.5 * np.linalg.norm(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), axis=1)
-    patch_area = np.bincount(patch, weights=areas, minlength=n)
-    side = np.sqrt(np.maximum(patch_area, 1e-30))
-    margin = 0.02 * side.max() if n else 0.0
-    width = np.sqrt(np.sum((side + margin) ** 2)) * 1.05
+def atlas_uvs(patch, uv, sizes):
+    """Per-patch rectangles of their seamless integer sizes (w x h), shelf-packed largest first with
+    a margin into [0,1]^2: one texel density for every patch."""
+    n = len(sizes)
+    if n == 0:
+        return uv.astype(np.float32)
+    sizes = np.maximum(np.asarray(sizes, dtype=np.float64), 1.0)
+    margin = 0.25
+    width = np.sqrt(np.sum((sizes[:, 0] + margin) * (sizes[:, 1] + margin))) * 1.1
+    width = max(width, sizes[:, 0].max() + margin)
     offset = np.zeros((n, 2))
     x = y = shelf = 0.0
-    for k in np.argsort(-side):
-        if x + side[k] > width and x > 0:
+    for k in np.argsort(-sizes[:, 1], kind="stable"):
+        if x + sizes[k, 0] > width and x > 0:
             x, y, shelf = 0.0, y + shelf + margin, 0.0
         offset[k] = (x, y)
-        x += side[k] + margin
-        shelf = max(shelf, side[k])
+        x += sizes[k, 0] + margin
+        shelf = max(shelf, sizes[k, 1])
     extent = max(width, y + shelf)
-    packed = (offset[patch][:, None, :] + uv * side[patch][:, None, None]) / extent
+    packed = (offset[patch][:, None, :] + uv * sizes[patch][:, None, :]) / extent
     return packed.astype(np.float32)
 
 
@@ -174,8 +174,11 @@ def build_layout_mesh(source, layout_mesh, name, uv_mode="PER_PATCH"):
 
     # The layout: per-patch UVs (or packed), the patch id, colours, seams.
     uv = np.asarray(layout_mesh["uv"], dtype=np.float64)
+    sizes = np.asarray(layout_mesh.get("patch_size", np.ones((int(patch.max()) + 1 if nf else 0, 2))))
     if uv_mode == "ATLAS":
-        uv = atlas_uvs(vertices, triangles, patch, uv)
+        uv = atlas_uvs(patch, uv, sizes)
+    elif uv_mode == "SIZED":  # integer rectangles: lengths agree across every patch boundary
+        uv = uv * np.maximum(sizes[patch], 1)[:, None, :]
     layout_uv = mesh.uv_layers.new(name=LAYOUT_UV)
     layout_uv.data.foreach_set("uv", uv.astype(np.float32).ravel())
     mesh.uv_layers.active = layout_uv

@@ -81,7 +81,9 @@ class QUADMATCH_OT_layout(bpy.types.Operator):
     uv_mode: bpy.props.EnumProperty(
         name="UVs", default="PER_PATCH",
         items=(("PER_PATCH", "Per-patch squares", "Every patch fills the unit square (for tiling textures)"),
-               ("ATLAS", "Packed atlas", "Patches scaled by their size and packed into one texture")),
+               ("SIZED", "Integer rectangles", "Every patch is a rectangle of integer size; the lengths agree "
+                                                "across every patch boundary (seamless texel density)"),
+               ("ATLAS", "Packed atlas", "The integer rectangles packed into one texture, without overlap")),
         description="How the per-patch UVs of the map 'QuadLayout' are arranged")
 
     _job = None

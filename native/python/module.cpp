@@ -243,7 +243,12 @@ struct Session {
           for (int c = 0; c < 3; ++c) sw(f, k, c) = source.weights[f][k][c];
         }
       }
+      py::array_t<int32_t> patchSize({py::ssize_t(pl.patches), py::ssize_t(2)});
+      auto ps = patchSize.mutable_unchecked<2>();
+      for (size_t p = 0; p < pl.patches; ++p)
+        for (int k = 0; k < 2; ++k) ps(py::ssize_t(p), k) = p < pl.patchSize.size() ? pl.patchSize[p][k] : 0;
       py::dict mesh;
+      mesh["patch_size"] = patchSize;
       mesh["source_face"] = sourceFace;
       mesh["source_vertices"] = sourceVertices;
       mesh["source_weights"] = sourceWeights;

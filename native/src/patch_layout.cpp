@@ -1,6 +1,8 @@
 #include "quadmatch/patch_layout.h"
 
 #include <algorithm>
+#include <functional>
+#include <numeric>
 #include <cmath>
 #include <map>
 #include <set>
@@ -590,6 +592,9 @@ void computePatchUVs(const TriMesh& original, const Parameterization& param, Pat
   std::vector<std::vector<int>> faces(layout.patches);
   for (auto f : mesh.faces()) faces[layout.patchOfFace[f.idx()]].push_back(f.idx());
   std::vector<Transition> toPatch(mesh.n_faces());  // chart(original face) -> patch chart
+  // Sides (4 per quad patch, in corner order) for the seamless integer sizes.
+  std::vector<int> sideOfHalfedge(mesh.n_halfedges(), -1);
+  std::vector<double> sideLength(4 * layout.patches, 0.0);
   std::vector<char> seen(mesh.n_faces(), 0);
   for (size_t p = 0; p < layout.patches; ++p) {
     if (faces[p].empty()) continue;
@@ -634,6 +639,20 @@ void computePatchUVs(const TriMesh& original, const Parameterization& param, Pat
       if (h == start) break;
     }
     if (cornerPositions.size() != 4) continue;
+    {
+      size_t first = 0;
+      while (!layout.cornerOfHalfedge[loop[first].idx()]) ++first;
+      int side = 0;
+      for (size_t i = 1; i <= loop.size(); ++i) {
+        const HalfedgeHandle g = loop[(first + i) % loop.size()];
+        const int id = int(4 * p) + side;
+        sideOfHalfedge[g.idx()] = id;
+        const auto a = apply(toPatch[mesh.face_handle(g).idx()], layout.cornerUV[mesh.prev_halfedge_handle(g).idx()]);
+        const auto b = apply(toPatch[mesh.face_handle(g).idx()], layout.cornerUV[g.idx()]);
+        sideLength[id] += std::hypot(b[0] - a[0], b[1] - a[1]);
+        if (layout.cornerOfHalfedge[g.idx()]) ++side;
+      }
+    }
     std::array<std::array<double, 2>, 4> c;
     for (int k = 0; k < 4; ++k) c[k] = cornerPositions[k];
     // The projective map taking the corners to the unit square's: the sides are straight in uv, and
@@ -684,6 +703,39 @@ void computePatchUVs(const TriMesh& original, const Parameterization& param, Pat
       flipped = flippedFaces();
     }
     layout.uvFlipped += flipped;
+  }
+
+  // Seamless integer sizes (paper section 7): opposite sides of a patch and the two sides of a shared
+  // boundary get one length, the rounded mean of their parametric lengths (at least 1).
+  std::vector<int> parent(sideLength.size());
+  std::iota(parent.begin(), parent.end(), 0);
+  std::function<int(int)> root = [&](int x) { return parent[x] == x ? x : parent[x] = root(parent[x]); };
+  auto unite = [&](int a, int b) { parent[root(a)] = root(b); };
+  for (size_t p = 0; p < layout.patches; ++p) {
+    unite(int(4 * p), int(4 * p + 2));
+    unite(int(4 * p + 1), int(4 * p + 3));
+  }
+  for (auto h : mesh.halfedges()) {
+    const auto o = mesh.opposite_halfedge_handle(h);
+    if (sideOfHalfedge[h.idx()] >= 0 && sideOfHalfedge[o.idx()] >= 0) unite(sideOfHalfedge[h.idx()], sideOfHalfedge[o.idx()]);
+  }
+  std::vector<double> sum(sideLength.size(), 0.0), count(sideLength.size(), 0.0);
+  std::vector<char> sideUsed(sideLength.size(), 0);
+  for (int id : sideOfHalfedge)
+    if (id >= 0) sideUsed[id] = 1;
+  for (size_t id = 0; id < sideLength.size(); ++id)
+    if (sideUsed[id]) {
+      sum[root(int(id))] += sideLength[id];
+      count[root(int(id))] += 1;
+    }
+  layout.sideOfHalfedge = sideOfHalfedge;
+  layout.patchSize.assign(layout.patches, {0, 0});
+  for (size_t p = 0; p < layout.patches; ++p) {
+    if (!sideUsed[4 * p]) continue;  // not a quad: no UVs
+    for (int k = 0; k < 2; ++k) {
+      const int r = root(int(4 * p + k));
+      layout.patchSize[p][k] = std::max(1, int(std::lround(sum[r] / std::max(1.0, count[r]))));
+    }
   }
 }
 

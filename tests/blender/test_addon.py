@@ -280,6 +280,25 @@ class AddonTests(unittest.TestCase):
                 overlap_v = min(a[3], b[3]) - max(a[1], b[1])
                 self.assertFalse(overlap_u > 1e-6 and overlap_v > 1e-6)
 
+    def test_sized_uvs_are_integer_rectangles_that_agree_across_patches(self):
+        obj = subdivided_cube()
+        self.assertEqual(run_operator(uv_mode="SIZED"), {"FINISHED"})
+        mesh = obj.data
+        patches = patch_ids(mesh)
+        uv = mesh.uv_layers["QuadLayout"].data
+        extent = {}
+        for poly in mesh.polygons:
+            box = extent.setdefault(patches[poly.index], [0.0, 0.0])
+            for i in poly.loop_indices:
+                self.assertGreaterEqual(min(uv[i].uv), -1e-6)
+                box[0], box[1] = max(box[0], uv[i].uv[0]), max(box[1], uv[i].uv[1])
+        self.assertEqual(len(extent), 6)
+        for w, h in extent.values():  # integer sides; on the cube all six squares are the same
+            self.assertAlmostEqual(w, round(w), places=5)
+            self.assertGreaterEqual(round(w), 1)
+            self.assertAlmostEqual(w, h, places=5)
+        self.assertEqual(len({round(w) for w, _ in extent.values()}), 1)
+
     def test_obj_export_keeps_the_per_patch_uvs(self):
         import tempfile
 

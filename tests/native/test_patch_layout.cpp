@@ -109,3 +109,37 @@ TEST(PatchLayoutSuite, EveryCandidateSeparatrixFindsItsStartSector) {
   EXPECT_EQ(r.untraceableBecause.count("no_start_sector"), 0u);
   EXPECT_LT(r.untraceableCandidates * 20, r.graph->graph.edges.size());  // a few missed targets at most
 }
+
+// Seamless integer sizes: every quad patch gets integer side lengths >= 1; opposite sides share
+// one, and so do the two sides of every patch boundary - measured on the UVs scaled by the sizes.
+TEST(PatchLayoutSuite, SeamlessIntegerSizesAgreeAcrossEveryPatchSide) {
+  for (const Shape& shape : {makeCube(res(4, true)), makeSphere(res(6)), makeFrame(res(4))}) {
+    LayoutResult r = layoutOf(shape);
+    ASSERT_TRUE(r.patches && r.patches->valid);
+    const PatchLayout& p = *r.patches;
+    const auto& mesh = p.mesh;
+    // Per side: its length in the scaled UVs, and its integer length (u for sides 0 and 2, v for 1 and 3).
+    std::vector<double> uvLength(4 * p.patches, 0.0);
+    for (auto h : mesh.halfedges()) {
+      const int side = p.sideOfHalfedge[h.idx()];
+      if (side < 0) continue;
+      const auto& size = p.patchSize[side / 4];
+      const auto& a = p.patchUV[mesh.prev_halfedge_handle(h).idx()];
+      const auto& b = p.patchUV[h.idx()];
+      uvLength[side] += std::hypot((b[0] - a[0]) * size[0], (b[1] - a[1]) * size[1]);
+    }
+    for (size_t q = 0; q < p.patches; ++q) {
+      ASSERT_GE(p.patchSize[q][0], 1);
+      ASSERT_GE(p.patchSize[q][1], 1);
+      for (int k = 0; k < 4; ++k) EXPECT_NEAR(uvLength[4 * q + k], p.patchSize[q][k % 2], 1e-6);
+    }
+    size_t shared = 0;
+    for (auto h : mesh.halfedges()) {
+      const int a = p.sideOfHalfedge[h.idx()], b = p.sideOfHalfedge[mesh.opposite_halfedge_handle(h).idx()];
+      if (a < 0 || b < 0) continue;
+      EXPECT_EQ(p.patchSize[a / 4][a % 2], p.patchSize[b / 4][b % 2]);
+      ++shared;
+    }
+    EXPECT_GT(shared, 0u);
+  }
+}

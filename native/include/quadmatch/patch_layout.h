@@ -35,6 +35,11 @@ struct PatchLayout {
   std::vector<BadPatch> badPatches;
   std::vector<std::array<double, 2>> patchUV;  ///< per halfedge of `mesh`: per-patch unit-square UV (valid patches)
   size_t uvFlipped = 0;                  ///< faces whose per-patch UV triangle is not positively oriented
+  /// Per patch: integer side lengths (u along its first side, v along its second), shared by opposite
+  /// sides and across every patch boundary: patchUV x patchSize is seamless in lengths. {0, 0} for
+  /// patches that are not quads.
+  std::vector<std::array<int, 2>> patchSize;
+  std::vector<int> sideOfHalfedge;       ///< per halfedge on a quad patch's boundary: 4 x patch + side (0-3), else -1
 };
 
 /// Per-patch UVs (paper section 7): each quad patch is unfolded into one chart and mapped to the unit
