@@ -42,7 +42,7 @@ void printInfo(const qm::MeshInfo& info, bool asJson) {
 }
 
 struct LayoutArgs {
-  std::string mesh, output, stats, sharpEdgesFile, stopAfter = "layout", fieldOut, uvOut, graphOut, separatricesOut, curvesOut;
+  std::string mesh, output, stats, sharpEdgesFile, fieldIn, stopAfter = "layout", fieldOut, uvOut, graphOut, separatricesOut, curvesOut;
 };
 
 int runLayoutCommand(const LayoutArgs& args, qm::LayoutOptions options) {
@@ -53,6 +53,7 @@ int runLayoutCommand(const LayoutArgs& args, qm::LayoutOptions options) {
   std::vector<int> sharp;
   if (!args.sharpEdgesFile.empty())
     sharp = qm::sharpEdgesToMeshEdges(surface, qm::readSharpEdgeFile(args.sharpEdgesFile));
+  if (!args.fieldIn.empty()) options.givenField = qm::readDirectionFile(args.fieldIn);
   qm::LayoutResult result;
   result.timings.emplace_back("read", std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
   int code = 0;
@@ -127,6 +128,7 @@ int main(int argc, char** argv) {
   layout->add_option("--sharp-angle", options.features.sharpAngleDeg, "mark edges above this dihedral angle (deg)")
       ->capture_default_str();
   layout->add_option("--sharp-edges", args.sharpEdgesFile, "file of sharp edges: two vertex indices per line");
+  layout->add_option("--field-in", args.fieldIn, "given cross field: one 3D direction per input face per line");
   layout->add_option("--curvature-alignment", options.field.curvatureAlignment, "field: curvature vs smoothness")
       ->capture_default_str();
   layout->add_flag("!--no-quad-structure", options.useQuadStructure,

@@ -215,6 +215,27 @@ std::vector<int> computeIndices(const TriMesh& mesh, const FaceFrames& frames, c
   return index4;
 }
 
+std::vector<Complex> powerFieldFromDirections(const TriMesh& mesh, const FaceFrames& frames,
+                                              const std::vector<int32_t>& triangleToInputFace, size_t inputFaces,
+                                              const std::vector<std::array<double, 3>>& directions) {
+  if (directions.size() != inputFaces)
+    throw InputError("the field has " + std::to_string(directions.size()) + " directions but the mesh has " +
+                     std::to_string(inputFaces) + " faces: give one direction per face, in the file's face order");
+  std::vector<Complex> power(mesh.n_faces());
+  for (auto f : mesh.faces()) {
+    const int input = triangleToInputFace[f.idx()];
+    const auto& d = directions[input];
+    const Vec3 w(d[0], d[1], d[2]);
+    const Complex z = frames.coordinate(f.idx(), w);
+    if (!(std::abs(z) > 1e-9 * std::max(1e-300, w.norm())))
+      throw InputError("the field direction of face " + std::to_string(input) +
+                       " is zero or normal to the face: give a direction in the face's plane");
+    const Complex u = z / std::abs(z), u2 = u * u;
+    power[f.idx()] = u2 * u2;
+  }
+  return power;
+}
+
 CrossField computeCrossField(const TriMesh& mesh, const FaceFrames& frames, const Features& features,
                              const CrossFieldOptions& options, const Context& context,
                              const std::vector<Complex>* given) {

@@ -603,4 +603,29 @@ std::vector<VertexPair> readSharpEdgeFile(const std::string& path) {
   return pairs;
 }
 
+std::vector<std::array<double, 3>> readDirectionFile(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw InputError("cannot open field file '" + path + "'");
+  std::vector<std::array<double, 3>> directions;
+  std::string line;
+  size_t lineNo = 0;
+  while (std::getline(in, line)) {
+    ++lineNo;
+    auto hash = line.find('#');
+    if (hash != std::string::npos) line.resize(hash);
+    std::istringstream s(line);
+    std::array<double, 3> d{};
+    std::string first;
+    if (!(s >> first)) continue;
+    std::istringstream f(first);
+    std::string rest;
+    if (!(f >> d[0]) || !(s >> d[1] >> d[2]) || (s >> rest) || !std::isfinite(d[0]) || !std::isfinite(d[1]) ||
+        !std::isfinite(d[2]))
+      throw InputError("field file '" + path + "' line " + std::to_string(lineNo) +
+                       ": expected three finite numbers (a direction of the cross)");
+    directions.push_back(d);
+  }
+  return directions;
+}
+
 }  // namespace quadmatch

@@ -74,10 +74,14 @@ void runLayout(const SurfaceMesh& surface, const std::vector<int>& sharpEdges, c
   const FaceFrames frames = computeFaceFrames(surface.mesh);
   // Pure quad input: the quads are the field and the parameterization (exact unit-square charts).
   std::optional<Parameterization> quadCharts;
-  if (options.useQuadStructure && isPureQuad(surface)) {
+  if (options.useQuadStructure && isPureQuad(surface) && options.givenField.empty()) {
     result.quadStructure = analyzeQuadStructure(surface);
     quadCharts = quadParameterization(surface, *result.quadStructure, frames, *result.features);
     result.field = quadCrossField(surface, *result.quadStructure, *quadCharts, *result.features);
+  } else if (!options.givenField.empty()) {
+    const std::vector<Complex> given = powerFieldFromDirections(surface.mesh, frames, surface.triangleToInputFace,
+                                                                surface.info.faces, options.givenField);
+    result.field = computeCrossField(surface.mesh, frames, *result.features, options.field, context, &given);
   } else {
     result.field = computeCrossField(surface.mesh, frames, *result.features, options.field, context);
   }

@@ -48,6 +48,21 @@ class Contract(unittest.TestCase):
         self.assertBadInput(run("layout", DATA / "tetra.obj", "--sharp-edges", DATA / "missing.txt"))
         self.assertBadInput(run("frobnicate"))
 
+    def test_given_field_file(self):
+        with tempfile.TemporaryDirectory() as tmp:
+            field = Path(tmp) / "field.txt"
+            field.write_text("# one direction per face\n1 0 0\n0 1 0\n")  # the tetrahedron has 4 faces
+            self.assertBadInput(run("layout", DATA / "tetra.obj", "--field-in", field), "2 directions but the mesh has 4")
+            field.write_text("1 0 0\n1 0 zero\n1 0 0\n1 0 0\n")
+            self.assertBadInput(run("layout", DATA / "tetra.obj", "--field-in", field), "line 2")
+            self.assertBadInput(run("layout", DATA / "tetra.obj", "--field-in", Path(tmp) / "missing.txt"),
+                                "cannot open field file")
+            field.write_text("1 0.2 0.1\n" * 4)
+            stats = Path(tmp) / "stats.json"
+            result = run("layout", DATA / "tetra.obj", "--field-in", field, "--stop-after", "field", "--stats", stats)
+            self.assertEqual(result.returncode, 0, result.stderr)
+            self.assertEqual(json.loads(stats.read_text())["field"]["index_sum4"], 8)
+
     def test_info_json(self):
         result = run("info", DATA / "tetra.stl", "--json")
         self.assertEqual(result.returncode, 0, result.stderr)

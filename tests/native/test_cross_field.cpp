@@ -6,6 +6,7 @@
 
 #include "quadmatch/cross_field.h"
 #include "quadmatch/intake.h"
+#include "quadmatch/pipeline.h"
 #include "quadmatch/shapes.h"
 #include "test_helpers.h"
 
@@ -197,4 +198,40 @@ TEST(CrossFieldSuite, PoincareHopfOnSharedMeshes) {
     ++checked;
   }
   EXPECT_GT(checked, 50u);
+}
+
+// A given field (one 3D direction per input face) replaces the solve: the solved field handed back
+// in gives the same indices; a constant field on a flat square has no interior singularity; wrong
+// input is a specific error.
+TEST(CrossFieldSuite, GivenFieldReplacesTheSolve) {
+  Shape sphere = makeSphere(res(6));
+  SurfaceMesh surface = intakeMesh(sphere.arrays);
+  LayoutOptions options;
+  options.stopAfter = Stage::Field;
+  LayoutResult solved;
+  runLayout(surface, {}, options, Context{}, solved);
+  const FaceFrames frames = computeFaceFrames(surface.mesh);
+  options.givenField.assign(surface.info.faces, {0, 0, 0});
+  for (auto f : surface.mesh.faces()) {
+    const Vec3 w = frames.vector(f.idx(), solved.field->direction[f.idx()]);
+    options.givenField[surface.triangleToInputFace[f.idx()]] = {w[0], w[1], w[2]};
+  }
+  LayoutResult given;
+  runLayout(surface, {}, options, Context{}, given);
+  EXPECT_EQ(given.field->index4, solved.field->index4);
+  EXPECT_EQ(given.field->indexSum4, 8);
+
+  Shape square = makeSquare(res(6, true));
+  SurfaceMesh flat = intakeMesh(square.arrays);
+  LayoutOptions constant;
+  constant.stopAfter = Stage::Field;
+  constant.givenField.assign(flat.info.faces, {1.0, 0.3, 0.0});
+  LayoutResult c;
+  runLayout(flat, {}, constant, Context{}, c);
+  for (const auto& s : c.field->singularities) EXPECT_TRUE(s.boundary);
+
+  constant.givenField.pop_back();
+  EXPECT_INPUT_ERROR(runLayout(flat, {}, constant, Context{}, c), "directions but the mesh has");
+  constant.givenField.assign(flat.info.faces, {0.0, 0.0, 1.0});
+  EXPECT_INPUT_ERROR(runLayout(flat, {}, constant, Context{}, c), "normal to the face");
 }

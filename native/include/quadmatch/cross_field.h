@@ -2,6 +2,8 @@
 // curvature directions where they are reliable and hard-aligned to feature edges, with the exact
 // integer singularity index of every vertex.
 #pragma once
+#include <array>
+#include <cstdint>
 #include <vector>
 
 #include "quadmatch/context.h"
@@ -42,6 +44,13 @@ struct CrossField {
 CrossField computeCrossField(const TriMesh& mesh, const FaceFrames& frames, const Features& features,
                              const CrossFieldOptions& options, const Context& context,
                              const std::vector<Complex>* given = nullptr);
+
+/// A given field as power-4 values per triangle: one 3D direction per input face (triangleToInputFace
+/// maps triangles to them), projected into each triangle's plane. Throws InputError for a wrong
+/// count or a direction (nearly) normal to its face.
+std::vector<Complex> powerFieldFromDirections(const TriMesh& mesh, const FaceFrames& frames,
+                                              const std::vector<int32_t>& triangleToInputFace, size_t inputFaces,
+                                              const std::vector<std::array<double, 3>>& directions);
 
 /// Index x 4 of every vertex for a power-4 field (used by the solve and by tests).
 std::vector<int> computeIndices(const TriMesh& mesh, const FaceFrames& frames, const std::vector<Complex>& power,

@@ -61,4 +61,8 @@ std::vector<int> sharpEdgesToMeshEdges(const SurfaceMesh& surface, const std::ve
 /// Reads a sharp-edge file: one edge per line as two 0-based input vertex indices ("#" comments).
 std::vector<VertexPair> readSharpEdgeFile(const std::string& path);
 
+/// Reads a cross-field file: one 3D direction (one arm of the cross) per input face, in the input's
+/// face order, three numbers per line ("#" comments).
+std::vector<std::array<double, 3>> readDirectionFile(const std::string& path);
+
 }  // namespace quadmatch

@@ -37,6 +37,8 @@ struct LayoutOptions {
   /// Pure quad input: use the quads as field and parameterization (paper section 7) instead of
   /// solving for them on the triangulation.
   bool useQuadStructure = true;
+  /// A given cross field instead of the solved one: one 3D direction per input face (empty: solve).
+  std::vector<std::array<double, 3>> givenField;
   Stage stopAfter = Stage::Layout;
 
   /// Throws InputError for an option out of its range.
