@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <mutex>
 #include <string>
+#include <vector>
 
 #include "CbcModel.hpp"
 #include "CbcSolver.hpp"
@@ -110,7 +111,10 @@ IntegerProgramResult solveMatchingProgram(const MatchingGraph& graph, const std:
     model.setMIPStart(start);
   }
   const std::string secondsArg = std::to_string(std::max(0.05, seconds));
-  const char* argv[] = {"quadmatch", "-log", "0", "-sec", secondsArg.c_str(), "-solve", "-quit"};
+  // Primal heuristics off: the MIP start (a repaired blossom matching) already gives an incumbent, and
+  // CBC's heuristics took most of the time on these programs (Fertility 1.8 -> 0.8 s, Kitten 5.0 ->
+  // 1.1 s, Armadillo quad 16 -> 7 s, same optima); its cuts stay on (without them Elk took 6x longer).
+  const char* argv[] = {"quadmatch", "-log", "0", "-sec", secondsArg.c_str(), "-heuristics", "off", "-solve", "-quit"};
   {
     SilenceStdout quiet;
     CbcMain1(int(sizeof(argv) / sizeof(argv[0])), argv, model, noCallback, data);
