@@ -269,12 +269,4 @@ class QUADMATCH_OT_select_boundaries(bpy.types.Operator):
 
 classes = (QUADMATCH_OT_layout, QUADMATCH_OT_select_boundaries)
 
-
-def register():
-    for cls in classes:
-        bpy.utils.register_class(cls)
-
-
-def unregister():
-    for cls in reversed(classes):
-        bpy.utils.unregister_class(cls)
+register, unregister = bpy.utils.register_classes_factory(classes)

@@ -86,12 +86,4 @@ class QUADMATCH_OT_repair(bpy.types.Operator):
 
 classes = (QUADMATCH_OT_repair,)
 
-
-def register():
-    for cls in classes:
-        bpy.utils.register_class(cls)
-
-
-def unregister():
-    for cls in reversed(classes):
-        bpy.utils.unregister_class(cls)
+register, unregister = bpy.utils.register_classes_factory(classes)

@@ -581,50 +581,51 @@ std::vector<int> sharpEdgesToMeshEdges(const SurfaceMesh& surface, const std::ve
   return edges;
 }
 
-std::vector<VertexPair> readSharpEdgeFile(const std::string& path) {
+namespace {
+/// Calls `parse(line, lineNo)` for every line of a text file with its "#" comment removed and
+/// something left on it. Throws InputError when the file cannot be opened.
+template <class Parse>
+void forEachDataLine(const std::string& path, const char* what, const Parse& parse) {
   std::ifstream in(path);
-  if (!in) throw InputError("cannot open sharp-edge file '" + path + "'");
-  std::vector<VertexPair> pairs;
+  if (!in) throw InputError(std::string("cannot open ") + what + " file '" + path + "'");
   std::string line;
   size_t lineNo = 0;
   while (std::getline(in, line)) {
     ++lineNo;
     auto hash = line.find('#');
     if (hash != std::string::npos) line.resize(hash);
+    if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
+    parse(line, lineNo);
+  }
+}
+}  // namespace
+
+std::vector<VertexPair> readSharpEdgeFile(const std::string& path) {
+  std::vector<VertexPair> pairs;
+  forEachDataLine(path, "sharp-edge", [&](const std::string& line, size_t lineNo) {
     std::istringstream s(line);
     long a, b;
-    if (!(s >> a)) continue;
     std::string rest;
-    if (!(s >> b) || (s >> rest) || a < 0 || b < 0 || a > INT32_MAX || b > INT32_MAX)
+    if (!(s >> a) || !(s >> b) || (s >> rest) || a < 0 || b < 0 || a > INT32_MAX || b > INT32_MAX)
       throw InputError("sharp-edge file '" + path + "' line " + std::to_string(lineNo) +
                        ": expected two non-negative vertex indices");
     pairs.push_back({int32_t(a), int32_t(b)});
-  }
+  });
   return pairs;
 }
 
 std::vector<std::array<double, 3>> readDirectionFile(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw InputError("cannot open field file '" + path + "'");
   std::vector<std::array<double, 3>> directions;
-  std::string line;
-  size_t lineNo = 0;
-  while (std::getline(in, line)) {
-    ++lineNo;
-    auto hash = line.find('#');
-    if (hash != std::string::npos) line.resize(hash);
+  forEachDataLine(path, "field", [&](const std::string& line, size_t lineNo) {
     std::istringstream s(line);
     std::array<double, 3> d{};
-    std::string first;
-    if (!(s >> first)) continue;
-    std::istringstream f(first);
     std::string rest;
-    if (!(f >> d[0]) || !(s >> d[1] >> d[2]) || (s >> rest) || !std::isfinite(d[0]) || !std::isfinite(d[1]) ||
+    if (!(s >> d[0] >> d[1] >> d[2]) || (s >> rest) || !std::isfinite(d[0]) || !std::isfinite(d[1]) ||
         !std::isfinite(d[2]))
       throw InputError("field file '" + path + "' line " + std::to_string(lineNo) +
                        ": expected three finite numbers (a direction of the cross)");
     directions.push_back(d);
-  }
+  });
   return directions;
 }
 
