@@ -6,11 +6,13 @@ patches the validation flagged (layout.bad_patches) are drawn red and all others
 
 import colorsys
 import json
-import math
 import sys
 
 import bpy
 from mathutils import Vector
+
+sys.path.insert(0, str(__import__("pathlib").Path(__file__).resolve().parent))
+from render_common import look_at, workbench  # noqa: E402
 
 args = sys.argv[sys.argv.index("--") + 1:]
 layout_path, out_path = args[0], args[1]
@@ -102,20 +104,11 @@ if options["--curves"]:
     bpy.context.scene.collection.objects.link(curves)
 
 scene = bpy.context.scene
-camera = bpy.data.objects.new("cam", bpy.data.cameras.new("cam"))
-scene.collection.objects.link(camera)
-e, a = math.radians(elevation), math.radians(azimuth)
-camera.location = center + Vector((math.cos(e) * math.cos(a), math.cos(e) * math.sin(a), math.sin(e))) * radius * 2.7
-camera.rotation_euler = (center - camera.location).to_track_quat("-Z", "Y").to_euler()
-scene.camera = camera
-scene.render.engine = "BLENDER_WORKBENCH"
-scene.display.shading.light = "STUDIO"
-scene.display.shading.color_type = "VERTEX"
+look_at(scene, center, radius, elevation, azimuth, distance=2.7)
+workbench(scene, "VERTEX", size, out_path)
 scene.display.shading.show_cavity = True
-scene.render.resolution_x = scene.render.resolution_y = size
 scene.render.film_transparent = False
 bpy.context.scene.world = bpy.data.worlds.new("world")
 bpy.context.scene.world.color = (0.92, 0.92, 0.94)
-scene.render.filepath = out_path
 bpy.ops.render.render(write_still=True)
 print("wrote", out_path)

@@ -1,11 +1,13 @@
 """Render a mesh with polylines on it (separatrices, layout curves), headless Workbench:
     blender --background --factory-startup --python scripts/render_lines.py -- MESH.obj LINES.obj OUT.png"""
 
-import math
 import sys
 
 import bpy
 from mathutils import Vector
+
+sys.path.insert(0, str(__import__("pathlib").Path(__file__).resolve().parent))
+from render_common import look_at, workbench  # noqa: E402
 
 mesh_path, lines_path, out = sys.argv[sys.argv.index("--") + 1:][:3]
 bpy.ops.wm.read_factory_settings(use_empty=True)
@@ -33,15 +35,6 @@ for obj in import_obj(lines_path):
     obj.data.bevel_depth = radius * 0.0025
     obj.color = (0.8, 0.1, 0.1, 1)
 scene = bpy.context.scene
-camera = bpy.data.objects.new("cam", bpy.data.cameras.new("cam"))
-scene.collection.objects.link(camera)
-e, a = math.radians(25), math.radians(35)
-camera.location = center + Vector((math.cos(e) * math.cos(a), math.cos(e) * math.sin(a), math.sin(e))) * radius * 3.2
-camera.rotation_euler = (center - camera.location).to_track_quat("-Z", "Y").to_euler()
-scene.camera = camera
-scene.render.engine = "BLENDER_WORKBENCH"
-scene.display.shading.color_type = "OBJECT"
-scene.display.shading.light = "STUDIO"
-scene.render.resolution_x = scene.render.resolution_y = 640
-scene.render.filepath = out
+look_at(scene, center, radius, 25, 35, distance=3.2)
+workbench(scene, "OBJECT", 640, out)
 bpy.ops.render.render(write_still=True)
