@@ -163,6 +163,7 @@ void solveLayout(const SurfaceMesh& surface, const LayoutOptions& options, const
   auto score = [](const PatchLayout& p, const SeparatrixGeometry& g) {
     return std::make_tuple(p.valid ? 0 : 1, p.nonQuadPatches + p.nonDiskPatches, g.rejected.size());
   };
+  int roundsWithoutGain = 0;
   for (int round = 0; round < 6; ++round) {
     matchingOptions.timeLimit = std::max(0.5, options.timeLimit - matchingSeconds);
     MatchingResult solved = solveMatching(graph, matchingOptions, context);
@@ -218,6 +219,9 @@ void solveLayout(const SurfaceMesh& surface, const LayoutOptions& options, const
       result.matching = std::move(solved);
       result.separatrices = std::move(curves);
       result.patches = std::move(patches);
+      roundsWithoutGain = 0;
+    } else if (++roundsWithoutGain >= 2) {
+      break;  // the no-goods are not leading anywhere (e.g. a flip in the parameterization)
     }
     if (done || result.patches->valid) break;
     ++result.matchingResolves;
