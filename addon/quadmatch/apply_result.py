@@ -188,40 +188,45 @@ def build_layout_mesh(source, layout_mesh, name, uv_mode="PER_PATCH"):
     corner_colors[:, :, :3] = colors[patch][:, None, :]
     mesh.attributes.new("quad_patch_color", "FLOAT_COLOR", "CORNER").data.foreach_set("color", corner_colors.ravel())
 
-    edge_vertices = np.empty(2 * len(mesh.edges), dtype=np.int32)
+    edge_vertices = np.empty(2 * len(mesh.edges), dtype=np.int64)
     mesh.edges.foreach_get("vertices", edge_vertices)
-    edge_vertices = np.sort(edge_vertices.reshape(-1, 2), axis=1)
-    seam_pairs = {tuple(sorted(p)) for p in np.asarray(layout_mesh["seam_edges"]).tolist()}
-    edge_list = edge_vertices.tolist()
-    mesh.edges.foreach_set("use_seam", np.array([tuple(e) in seam_pairs for e in edge_list], dtype=bool))
-    mesh.edges.foreach_set("use_edge_sharp", _sharp_edges(source, triangles, source_vertices, weights, edge_list))
+    keys = _edge_keys(edge_vertices.reshape(-1, 2), len(vertices))
+    seam_keys = _edge_keys(np.asarray(layout_mesh["seam_edges"], dtype=np.int64).reshape(-1, 2), len(vertices))
+    mesh.edges.foreach_set("use_seam", np.isin(keys, seam_keys))
+    mesh.edges.foreach_set("use_edge_sharp", np.isin(keys, _sharp_edge_keys(source, triangles, source_vertices,
+                                                                            weights, len(vertices))))
     mesh.validate(clean_customdata=False)
     mesh["quadmatch_carried_attributes"] = ",".join(carried)
     return mesh
 
 
-def _sharp_edges(source, triangles, source_vertices, weights, edge_list):
-    """Split edges lying on a sharp edge of the source: both ends have zero weight on the same
-    source corner, and the other two source corners form a sharp edge."""
+def _edge_keys(pairs, n):
+    """One int64 per unordered vertex pair (rows of `pairs`), for vectorised membership tests."""
+    pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
+    return np.minimum(pairs[:, 0], pairs[:, 1]) * max(n, 1) + np.maximum(pairs[:, 0], pairs[:, 1])
+
+
+def _sharp_edge_keys(source, triangles, source_vertices, weights, n):
+    """Keys of the split edges lying on a sharp edge of the source: both ends have zero weight on the
+    same source corner k, and the other two source corners form a sharp edge."""
     flags = np.zeros(len(source.edges), dtype=bool)
     if len(source.edges):
         source.edges.foreach_get("use_edge_sharp", flags)
     if not flags.any():
-        return np.zeros(len(edge_list), dtype=bool)
+        return np.zeros(0, dtype=np.int64)
     src_edges = np.empty(2 * len(source.edges), dtype=np.int64)
     source.edges.foreach_get("vertices", src_edges)
-    sharp_pairs = {tuple(sorted(p)) for p in src_edges.reshape(-1, 2)[flags].tolist()}
-    on_sharp = set()
+    sharp = _edge_keys(src_edges.reshape(-1, 2)[flags], len(source.vertices))
     zero = weights < 1e-9
-    for f in range(len(triangles)):
-        for a in range(3):
-            b = (a + 1) % 3
-            for k in range(3):
-                if zero[f, a, k] and zero[f, b, k]:
-                    pair = tuple(sorted((int(source_vertices[f, (k + 1) % 3]), int(source_vertices[f, (k + 2) % 3]))))
-                    if pair in sharp_pairs:
-                        on_sharp.add(tuple(sorted((int(triangles[f, a]), int(triangles[f, b])))))
-    return np.array([tuple(e) in on_sharp for e in edge_list], dtype=bool)
+    found = []
+    for a in range(3):
+        b = (a + 1) % 3
+        for k in range(3):
+            candidate = zero[:, a, k] & zero[:, b, k]
+            src = np.stack([source_vertices[:, (k + 1) % 3], source_vertices[:, (k + 2) % 3]], axis=1)
+            candidate &= np.isin(_edge_keys(src, len(source.vertices)), sharp)
+            found.append(_edge_keys(np.stack([triangles[candidate, a], triangles[candidate, b]], axis=1), n))
+    return np.concatenate(found)
 
 
 def _read_group_weights(obj, mesh):
