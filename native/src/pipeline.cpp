@@ -4,8 +4,8 @@
 
 #include <algorithm>
 #include <chrono>
-#include <tuple>
 #include <cmath>
+#include <tuple>
 #include <nlohmann/json.hpp>
 
 #include "quadmatch/errors.h"
@@ -151,8 +151,9 @@ void solveLayout(const SurfaceMesh& surface, const LayoutOptions& options, const
   timings.erase(std::remove_if(timings.begin(), timings.end(),
                                [](const auto& t) { return t.first == "matching" || t.first == "layout"; }),
                 timings.end());
-  // Matching, then the geometry of the chosen separatrices; an edge whose straight line meets a
-  // singularity or the boundary is forbidden and the matching solved again (a few rounds).
+  // Matching, then the geometry of the chosen separatrices and the patches; an edge that cannot be
+  // traced is forbidden, a non-quad patch becomes a no-good, and the matching is solved again (a few
+  // rounds, stopping when they stop improving).
   MatchingOptions matchingOptions;
   matchingOptions.alpha = options.alpha;
   matchingOptions.timeLimit = options.timeLimit;
@@ -180,8 +181,8 @@ void solveLayout(const SurfaceMesh& surface, const LayoutOptions& options, const
       }
     }
     if (solved.chosen.empty() && !graph.conflicts.empty() && solved.unmatchablePorts.empty() && round == 0) {
-      // No conflict-free perfect matching (or none found in time): fall back to the matching without
-      // conflicts, so the user gets a layout; validation then reports its non-quad patches.
+      // No conflict-free perfect matching (or none found in time): fall back to the matching that
+      // violates the fewest conflicts, so the user gets a layout; validation reports its non-quad patches.
       MatchingOptions quick = matchingOptions;
       quick.timeLimit = std::clamp(options.timeLimit - matchingSeconds, 0.5, 5.0);
       size_t violations = 0;
@@ -231,8 +232,8 @@ void solveLayout(const SurfaceMesh& surface, const LayoutOptions& options, const
   context.report("matching", 0.8);
   if (options.stopAfter == Stage::Matching) return;
 
-  // Layout: the separatrices' geometry, the split mesh, the patches and their validation (built with
-  // the matching above). The per-patch UVs do not exist yet.
+  // Layout: the separatrices' geometry, the split mesh, the patches and their validation were built
+  // with the matching above; what is left are the per-patch UVs and seamless sizes.
   Stopwatch layoutClock;
   if (result.patches) {
     computePatchUVs(surface.mesh, *result.parameterization, *result.patches);
