@@ -7,6 +7,7 @@
 #include <cmath>
 #include <numeric>
 
+#include "quadmatch/cholmod_ordering.h"
 #include "quadmatch/errors.h"
 
 namespace quadmatch {
@@ -97,7 +98,8 @@ double edgeWeight(const TriMesh& mesh, const FaceFrames& frames, OpenMesh::Halfe
 /// Solves the field on one connected component (faces listed in `faces`).
 void solveComponent(const TriMesh& mesh, const FaceFrames& frames, const CrossFieldOptions& options,
                     const std::vector<int>& faces, const std::vector<Complex>& target,
-                    const std::vector<double>& weight, CrossField& field, const Context& context) {
+                    const std::vector<double>& weight, CrossField& field, const Context& context,
+                    StepTimer& steps) {
   std::vector<int> local(mesh.n_faces(), -1);
   int nFree = 0;
   bool anyConstrained = false;
@@ -147,10 +149,14 @@ void solveComponent(const TriMesh& mesh, const FaceFrames& frames, const CrossFi
   }
   SparseC A(nFree, nFree);
   A.setFromTriplets(triplets.begin(), triplets.end());
+  steps.end("assembly");
   // CHOLMOD's supernodal Cholesky of the complex Hermitian system (faster than Eigen's simplicial
   // LDLT from ~20k faces on, with an optimised BLAS).
-  Eigen::CholmodSupernodalLLT<SparseC> solver(A);
+  Eigen::CholmodSupernodalLLT<SparseC> solver;
+  useAmdOrdering(solver.cholmod());
+  solver.compute(A);
   if (solver.info() != Eigen::Success) throw SolverError("cross field: factorization failed");
+  steps.end("factorization");
   context.checkCancelled();
 
   VectorC z;
@@ -168,6 +174,7 @@ void solveComponent(const TriMesh& mesh, const FaceFrames& frames, const CrossFi
   }
   for (int f : faces)
     if (local[f] >= 0) field.power[f] = unit(z[local[f]]);
+  steps.end("solve");
 }
 
 }  // namespace
@@ -242,6 +249,7 @@ CrossField computeCrossField(const TriMesh& mesh, const FaceFrames& frames, cons
   const size_t nf = mesh.n_faces();
   if (options.curvatureAlignment < 0) throw InputError("curvature alignment must be >= 0");
   CrossField field;
+  StepTimer steps(field.stepSeconds);
   field.power.assign(nf, Complex(1.0, 0.0));
   field.constrained.assign(nf, 0);
   if (given) {
@@ -264,6 +272,7 @@ CrossField computeCrossField(const TriMesh& mesh, const FaceFrames& frames, cons
     std::vector<Complex> target;
     std::vector<double> weight;
     curvatureGuidance(mesh, frames, options, (hi - lo).norm(), target, weight);
+    steps.end("guidance");
     // Components are solved one by one (each needs its own anchor or eigenvector).
     std::vector<int> component(nf, -1);
     int nComponents = 0;
@@ -277,7 +286,7 @@ CrossField computeCrossField(const TriMesh& mesh, const FaceFrames& frames, cons
             component[g.idx()] = nComponents;
             faces.push_back(g.idx());
           }
-      solveComponent(mesh, frames, options, faces, target, weight, field, context);
+      solveComponent(mesh, frames, options, faces, target, weight, field, context, steps);
       ++nComponents;
     }
   }
@@ -285,6 +294,7 @@ CrossField computeCrossField(const TriMesh& mesh, const FaceFrames& frames, cons
   for (size_t f = 0; f < nf; ++f) field.direction[f] = std::polar(1.0, std::arg(field.power[f]) / 4.0);
 
   field.index4 = computeIndices(mesh, frames, field.power, &field.maxIndexResidual);
+  steps.end("indices");
   for (auto v : mesh.vertices()) {
     const int k = field.index4[v.idx()];
     field.indexSum4 += k;

@@ -8,8 +8,10 @@
 #include <cmath>
 #include <deque>
 #include <map>
+#include <numeric>
 #include <unordered_map>
 
+#include "quadmatch/cholmod_ordering.h"
 #include "quadmatch/errors.h"
 
 namespace quadmatch {
@@ -384,6 +386,7 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
     hi.maximize(mesh.point(v));
   }
   param.h = options.sizing * (hi - lo).norm();
+  StepTimer steps(param.stepSeconds);
 
   std::vector<char> singular(mesh.n_vertices(), 0);
   for (const auto& s : field.singularities)
@@ -408,6 +411,7 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
     }
   context.checkCancelled();
 
+  steps.end("cut");
   // 2. Corner expressions by walking CCW around every vertex; closure rows where the walk returns.
   std::vector<CornerExpr> corner(mesh.n_halfedges());
   std::vector<Row> closureRows;
@@ -579,10 +583,13 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
     if (!elimination.isPivot(var)) freeIndex[var] = nFree++;
   context.checkCancelled();
 
-  // 5. C: corner components (2 per halfedge) as combinations of the free unknowns.
+  steps.end("constraints");
+  // 5. Corner components (2 per halfedge) as combinations of the free unknowns (coefficients in
+  // units of 1/kScale), and for every free unknown the faces whose corners depend on it.
   const int nRows = 2 * int(mesh.n_halfedges());
-  std::vector<Eigen::Triplet<double>> cTriplets;
+  const int nF = int(mesh.n_faces());
   std::vector<Row> cornerFree(static_cast<size_t>(nRows));
+  std::vector<int> columnFaceCount(static_cast<size_t>(nFree) + 1, 0);
   for (auto h : mesh.halfedges()) {
     if (mesh.is_boundary(h)) continue;
     for (int c = 0; c < 2; ++c) {
@@ -590,18 +597,33 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
       for (const auto& [var, coef] : componentRow(corner[h.idx()], c, nV))
         for (const auto& [free, d] : expansion[var]) row.emplace_back(freeIndex[free], coef * d);
       normalize(row);
-      for (const auto& [col, coef] : row)
-        cTriplets.emplace_back(2 * h.idx() + c, col, double(coef) / double(DyadicElimination::kScale));
+      for (const auto& term : row) ++columnFaceCount[term.first + 1];
       cornerFree[2 * h.idx() + c] = std::move(row);
     }
   }
-  Eigen::SparseMatrix<double> C(nRows, nFree);
-  C.setFromTriplets(cTriplets.begin(), cTriplets.end());
-  Eigen::SparseMatrix<double> Ct = C.transpose();
+  std::partial_sum(columnFaceCount.begin(), columnFaceCount.end(), columnFaceCount.begin());
+  std::vector<int> columnFaces(static_cast<size_t>(columnFaceCount.back()));
+  {
+    std::vector<int> fill(columnFaceCount.begin(), columnFaceCount.end() - 1);
+    for (auto h : mesh.halfedges())
+      if (!mesh.is_boundary(h))
+        for (int c = 0; c < 2; ++c)
+          for (const auto& term : cornerFree[2 * h.idx() + c]) columnFaces[fill[term.first]++] = mesh.face_handle(h).idx();
+  }
+  const double invScale = 1.0 / double(DyadicElimination::kScale);
+  context.checkCancelled();
 
-  // 6. Poisson energy, solved with per-face stiffness re-weighting while triangles near singularities flip.
+  steps.end("corner_rows");
+  // 6. Poisson energy sum_f w_f |grad uv - field / h|^2: one global solve; then, while triangles next
+  // to singularities are flipped, MIQ-style stiffening re-solves of small regions around the flips
+  // (the rest held fixed), so the one sparse factorization is paid once.
   std::vector<FaceGradient> gradients(mesh.n_faces());
-  for (auto f : mesh.faces()) gradients[f.idx()] = faceGradient(mesh, frames, f);
+  std::vector<std::array<Vec3, 2>> targets(mesh.n_faces());
+  for (auto f : mesh.faces()) {
+    gradients[f.idx()] = faceGradient(mesh, frames, f);
+    const Vec3 xi = frames.vector(f.idx(), param.combed[f.idx()]);
+    targets[f.idx()] = {xi / param.h, cross(frames.normal[f.idx()], xi) / param.h};
+  }
   std::vector<double> stiffness(mesh.n_faces(), 1.0);
   std::vector<char> nearSingular(mesh.n_faces(), 0);
   for (auto v : mesh.vertices()) {
@@ -610,9 +632,25 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
     for (auto w : mesh.vv_range(v))
       for (auto f : mesh.vf_range(w)) nearSingular[f.idx()] = 1;
   }
-  Eigen::VectorXd z;
-  std::vector<std::array<double, 2>> cornerValue(mesh.n_halfedges());
-  Eigen::CholmodSupernodalLLT<Eigen::SparseMatrix<double>> solver;
+  // Face f's energy as contributions over the free unknowns: quad(a, b, value) for the Hessian (both
+  // (a, b) and (b, a) are visited), lin(a, value) for the right-hand side.
+  auto faceEnergy = [&](int f, auto&& quad, auto&& lin) {
+    const FaceGradient& fg = gradients[f];
+    const double weight = stiffness[f] * frames.area[f];
+    for (int c = 0; c < 2; ++c) {
+      const Row* rows[3];
+      for (int k = 0; k < 3; ++k) rows[k] = &cornerFree[2 * fg.corner[k].idx() + c];
+      for (int j = 0; j < 3; ++j) {
+        for (int k = 0; k < 3; ++k) {
+          const double kjk = weight * dot(fg.g[j], fg.g[k]) * invScale * invScale;
+          for (const auto& [a, ca] : *rows[j])
+            for (const auto& [b, cb] : *rows[k]) quad(a, b, kjk * double(ca) * double(cb));
+        }
+        const double bj = weight * dot(fg.g[j], targets[f][c]) * invScale;
+        for (const auto& [a, ca] : *rows[j]) lin(a, bj * double(ca));
+      }
+    }
+  };
   // Fan targets: where stiffening leaves flips next to a singularity, its 1-ring is pulled towards a
   // fan (corner - singularity corner = a target vector in that face's chart) with the cone's exact
   // uv angle split in proportion to the 3D angles, so that every 1-ring triangle has a positive
@@ -624,6 +662,17 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
   std::vector<FanTarget> fanTargets;
   std::vector<char> hasFan(mesh.n_vertices(), 0);
   const double fanWeight = 100.0;  // against the Poisson terms, which are O(1) per face: nearly hard
+  auto fanEnergy = [&](const FanTarget& t, auto&& quad, auto&& lin) {
+    for (int c = 0; c < 2; ++c) {
+      Row r = cornerFree[2 * t.ring.idx() + c];
+      for (const auto& [b, cb] : cornerFree[2 * t.centre.idx() + c]) r.emplace_back(b, -cb);
+      normalize(r);
+      for (const auto& [a, ca] : r) {
+        for (const auto& [b, cb] : r) quad(a, b, fanWeight * double(ca) * double(cb) * invScale * invScale);
+        lin(a, fanWeight * t.d[c] * double(ca) * invScale);
+      }
+    }
+  };
   std::vector<int> quarterTurns(mesh.n_halfedges(), 0);  // rotation of each halfedge's chart change
   for (const Arc& arc : arcs)
     for (auto h : arc.forward) {
@@ -666,114 +715,202 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
       rotation = (rotation + quarterTurns[c.idx()]) % 4;
     }
   };
-  Eigen::VectorXd bestZ;
-  size_t bestFlipped = std::numeric_limits<size_t>::max();
-  bool fanRound = false;
-  size_t previousFlipped = std::numeric_limits<size_t>::max();
-  int stalledRounds = 0;
-  for (int round = 0;; ++round) {
-    std::vector<Eigen::Triplet<double>> kTriplets;
-    kTriplets.reserve(mesh.n_faces() * 18);
-    Eigen::VectorXd b = Eigen::VectorXd::Zero(nRows);
-    for (auto f : mesh.faces()) {
-      const FaceGradient& fg = gradients[f.idx()];
-      const double weight = stiffness[f.idx()] * frames.area[f.idx()];
-      const Vec3 xi = frames.vector(f.idx(), param.combed[f.idx()]);
-      const Vec3 target[2] = {xi / param.h, cross(frames.normal[f.idx()], xi) / param.h};
-      for (int j = 0; j < 3; ++j) {
-        for (int k = 0; k < 3; ++k) {
-          const double kjk = weight * dot(fg.g[j], fg.g[k]);
-          for (int c = 0; c < 2; ++c)
-            kTriplets.emplace_back(2 * fg.corner[j].idx() + c, 2 * fg.corner[k].idx() + c, kjk);
-        }
-        for (int c = 0; c < 2; ++c) b[2 * fg.corner[j].idx() + c] += weight * dot(fg.g[j], target[c]);
-      }
-    }
-    for (const FanTarget& t : fanTargets)
-      for (int c = 0; c < 2; ++c) {
-        const int a = 2 * t.ring.idx() + c, o = 2 * t.centre.idx() + c;
-        kTriplets.emplace_back(a, a, fanWeight);
-        kTriplets.emplace_back(o, o, fanWeight);
-        kTriplets.emplace_back(a, o, -fanWeight);
-        kTriplets.emplace_back(o, a, -fanWeight);
-        b[a] += fanWeight * t.d[c];
-        b[o] -= fanWeight * t.d[c];
-      }
-    Eigen::SparseMatrix<double> K(nRows, nRows);
-    K.setFromTriplets(kTriplets.begin(), kTriplets.end());
-    Eigen::SparseMatrix<double> H = Ct * K * C;
+
+  steps.end("setup");
+  // Global solve. CHOLMOD's supernodal Cholesky (BLAS-3 kernels: 3x faster than Eigen's simplicial
+  // LDLT here) of the lower triangle, assembled directly over the free unknowns.
+  Eigen::VectorXd z;
+  {
+    std::vector<Eigen::Triplet<double>> triplets;
+    triplets.reserve(size_t(nF) * 24);
+    Eigen::VectorXd rhs = Eigen::VectorXd::Zero(nFree);
+    auto quad = [&](int a, int b, double value) {
+      if (a >= b) triplets.emplace_back(a, b, value);
+    };
+    auto lin = [&](int a, double value) { rhs[a] += value; };
+    for (int f = 0; f < nF; ++f) faceEnergy(f, quad, lin);
+    Eigen::SparseMatrix<double> H(nFree, nFree);
+    H.setFromTriplets(triplets.begin(), triplets.end());
+    triplets = {};
     double meanDiagonal = 0;
     for (int i = 0; i < nFree; ++i) meanDiagonal += H.coeff(i, i);
     meanDiagonal = nFree ? meanDiagonal / nFree : 1.0;
     for (int i = 0; i < nFree; ++i) H.coeffRef(i, i) += 1e-10 * meanDiagonal;
-    // CHOLMOD's supernodal Cholesky (nested-dissection ordering, BLAS-3 kernels: 3x faster than
-    // Eigen's simplicial LDLT here); the pattern of H is the same every round, so it is analysed once.
-    if (round == 0) solver.analyzePattern(H);
-    solver.factorize(H);
+    Eigen::CholmodSupernodalLLT<Eigen::SparseMatrix<double>, Eigen::Lower> solver;
+    useAmdOrdering(solver.cholmod());
+    solver.compute(H);
     if (solver.info() != Eigen::Success) throw SolverError("parameterization: factorization failed");
-    z = solver.solve(Ct * b);
+    z = solver.solve(rhs);
     if (!z.allFinite()) throw SolverError("parameterization: the solve produced non-finite values");
-    context.checkCancelled();
+  }
+  context.checkCancelled();
 
-    Eigen::VectorXd x = C * z;
-    for (auto h : mesh.halfedges())
-      if (!mesh.is_boundary(h)) cornerValue[h.idx()] = {x[2 * h.idx()], x[2 * h.idx() + 1]};
-    // Flips (float) and MIQ-style distortion for stiffening.
-    size_t flippedNear = 0;
-    std::vector<int> flippedFaces;
-    std::vector<double> distortion(mesh.n_faces(), 0.0);
-    for (auto f : mesh.faces()) {
-      const FaceGradient& fg = gradients[f.idx()];
-      Vec3 grad[2] = {Vec3(0, 0, 0), Vec3(0, 0, 0)};
-      for (int k = 0; k < 3; ++k)
-        for (int c = 0; c < 2; ++c) grad[c] += fg.g[k] * cornerValue[fg.corner[k].idx()][c];
-      // Jacobian in the face's own frame: rows are the gradients of u and v.
-      const double a = dot(grad[0], frames.e1[f.idx()]), bb = dot(grad[0], frames.e2[f.idx()]);
-      const double cc = dot(grad[1], frames.e1[f.idx()]), d = dot(grad[1], frames.e2[f.idx()]);
-      const double det = a * d - bb * cc;
-      const double frob = a * a + bb * bb + cc * cc + d * d;
-      const double disc = std::sqrt(std::max(0.0, frob * frob - 4 * det * det));
-      const double s1 = std::sqrt(std::max(0.0, (frob + disc) / 2)), s2 = std::sqrt(std::max(0.0, (frob - disc) / 2));
-      const double sign = det > 0 ? 1.0 : -1.0;
-      distortion[f.idx()] = std::abs(sign * s1 * param.h - 1) + std::abs(sign * s2 * param.h - 1);
-      if (det <= 0 && nearSingular[f.idx()]) {
-        ++flippedNear;
-        flippedFaces.push_back(f.idx());
-      }
-    }
-    if (flippedNear < bestFlipped) {
-      bestFlipped = flippedNear;
-      bestZ = z;
-    }
-    // Stop when no flip is left, after the last allowed round, or when two rounds in a row did not
-    // help; before giving up, one round with the 1-rings of the singularities next to flips as fans.
-    stalledRounds = flippedNear >= previousFlipped ? stalledRounds + 1 : 0;
-    if (flippedNear == 0 || fanRound) break;
-    if (round >= options.stiffeningIterations || stalledRounds >= 2) {
-      for (int f : flippedFaces)
-        for (auto v : mesh.fv_range(FaceHandle(f))) {
-          if (singular[v.idx()]) addFan(v);
-          for (auto w : mesh.vv_range(v))
-            if (singular[w.idx()]) addFan(w);
-        }
-      if (fanTargets.empty()) break;
-      fanRound = true;
-      continue;
-    }
-    previousFlipped = std::min(previousFlipped, flippedNear);
-    ++param.stiffeningRounds;
-    for (auto f : mesh.faces()) {
-      double sum = distortion[f.idx()];
-      int count = 1;
-      for (auto g : mesh.ff_range(f)) {
-        sum += distortion[g.idx()];
-        ++count;
-      }
-      stiffness[f.idx()] += std::min(sum / count, 5.0);
-    }
+  steps.end("global_solve");
+  // Flips (float) and MIQ-style distortion of one face under z.
+  auto cornerValue = [&](HalfedgeHandle h, int c) {
+    double value = 0.0;
+    for (const auto& [col, coef] : cornerFree[2 * h.idx() + c]) value += double(coef) * z[col];
+    return value * invScale;
+  };
+  std::vector<char> flipped(mesh.n_faces(), 0);
+  std::vector<double> distortion(mesh.n_faces(), 0.0);
+  auto measureFace = [&](int f) {
+    const FaceGradient& fg = gradients[f];
+    Vec3 grad[2] = {Vec3(0, 0, 0), Vec3(0, 0, 0)};
+    for (int k = 0; k < 3; ++k)
+      for (int c = 0; c < 2; ++c) grad[c] += fg.g[k] * cornerValue(fg.corner[k], c);
+    // Jacobian in the face's own frame: rows are the gradients of u and v.
+    const double a = dot(grad[0], frames.e1[f]), bb = dot(grad[0], frames.e2[f]);
+    const double cc = dot(grad[1], frames.e1[f]), d = dot(grad[1], frames.e2[f]);
+    const double det = a * d - bb * cc;
+    const double frob = a * a + bb * bb + cc * cc + d * d;
+    const double disc = std::sqrt(std::max(0.0, frob * frob - 4 * det * det));
+    const double s1 = std::sqrt(std::max(0.0, (frob + disc) / 2)), s2 = std::sqrt(std::max(0.0, (frob - disc) / 2));
+    const double sign = det > 0 ? 1.0 : -1.0;
+    distortion[f] = std::abs(sign * s1 * param.h - 1) + std::abs(sign * s2 * param.h - 1);
+    flipped[f] = det <= 0 ? (nearSingular[f] ? 2 : 1) : 0;
+  };
+  // Flips near singularities count first (the paper needs positive orientation there), others next.
+  auto flipScore = [](char flag) { return flag == 2 ? size_t(1) << 32 : size_t(flag); };
+  size_t flipCount = 0;  // sum of flipScore
+  for (int f = 0; f < nF; ++f) {
+    measureFace(f);
+    flipCount += flipScore(flipped[f]);
   }
 
-  if (bestZ.size() == z.size()) z = bestZ;  // the round with the fewest flips near singularities
+  // Local rounds: the free vertex unknowns within `rings` rings of the flipped faces are re-solved
+  // (every face depending on them enters; translations and everything else stay), the region grows
+  // when a round does not help; before giving up, one round with the 1-rings of the singularities
+  // next to flips as fans. The round with the fewest flips is kept.
+  Eigen::VectorXd bestZ = z;
+  size_t bestFlipCount = flipCount;
+  int maxRounds = 4 * std::max(0, options.stiffeningIterations);
+  int rings = 3;
+  int stalledRounds = 0;
+  bool fansAdded = false;
+  std::vector<int> localIndex(static_cast<size_t>(nFree), -1);
+  std::vector<int> ringOf(mesh.n_vertices(), -1);
+  std::vector<char> inRegion(mesh.n_faces(), 0);
+  for (int round = 0; flipCount > 0; ++round) {
+    bool fanRound = false;
+    if (round >= maxRounds || stalledRounds >= 4) {
+      if (fansAdded) break;
+      fansAdded = true;
+      for (int f = 0; f < nF; ++f)
+        if (flipped[f] == 2)
+          for (auto v : mesh.fv_range(FaceHandle(f))) {
+            if (singular[v.idx()]) addFan(v);
+            for (auto w : mesh.vv_range(v))
+              if (singular[w.idx()]) addFan(w);
+          }
+      if (fanTargets.empty()) break;
+      fanRound = true;  // then a few more stiffening rounds with the fans in place
+      stalledRounds = 0;
+      maxRounds = round + 4;
+    }
+    // Region: vertices within `rings` rings of the flipped faces (and of the fans' centres).
+    std::vector<int> regionVertices;
+    for (int f = 0; f < nF; ++f)
+      if (flipped[f])
+        for (auto v : mesh.fv_range(FaceHandle(f)))
+          if (ringOf[v.idx()] < 0) {
+            ringOf[v.idx()] = 0;
+            regionVertices.push_back(v.idx());
+          }
+    for (const FanTarget& t : fanTargets)
+      for (auto v : {mesh.to_vertex_handle(t.ring), mesh.to_vertex_handle(t.centre)})
+        if (ringOf[v.idx()] < 0) {
+          ringOf[v.idx()] = 0;
+          regionVertices.push_back(v.idx());
+        }
+    for (size_t k = 0; k < regionVertices.size(); ++k) {
+      const int v = regionVertices[k];
+      if (ringOf[v] >= rings) continue;
+      for (auto w : mesh.vv_range(VertexHandle(v)))
+        if (ringOf[w.idx()] < 0) {
+          ringOf[w.idx()] = ringOf[v] + 1;
+          regionVertices.push_back(w.idx());
+        }
+    }
+    // Local unknowns: the free positions of the region's vertices and the free translations of the
+    // cut arcs through it (singularities move with those: their positions are functions of them).
+    std::vector<int> localColumns, regionFaces;
+    auto addColumn = [&](int var) {
+      const int col = freeIndex[var];
+      if (col < 0 || localIndex[col] >= 0) return;
+      localIndex[col] = int(localColumns.size());
+      localColumns.push_back(col);
+      for (int i = columnFaceCount[col]; i < columnFaceCount[col + 1]; ++i)
+        if (!inRegion[columnFaces[i]]) {
+          inRegion[columnFaces[i]] = 1;
+          regionFaces.push_back(columnFaces[i]);
+        }
+    };
+    for (int v : regionVertices) {
+      ringOf[v] = -1;
+      for (int c = 0; c < 2; ++c) addColumn(2 * v + c);
+      for (auto e : mesh.ve_range(VertexHandle(v)))
+        if (arcOfEdge[e.idx()] >= 0)
+          for (int c = 0; c < 2; ++c) addColumn(2 * nV + 2 * arcOfEdge[e.idx()] + c);
+    }
+    // Stiffen the region by its distortion (smoothed over face neighbours).
+    if (!fanRound) {
+      ++param.stiffeningRounds;
+      std::vector<double> added(regionFaces.size());
+      for (size_t i = 0; i < regionFaces.size(); ++i) {
+        const int f = regionFaces[i];
+        double sum = distortion[f];
+        int count = 1;
+        for (auto g : mesh.ff_range(FaceHandle(f))) {
+          sum += distortion[g.idx()];
+          ++count;
+        }
+        added[i] = std::min(sum / count, 5.0);
+      }
+      for (size_t i = 0; i < regionFaces.size(); ++i) stiffness[regionFaces[i]] += added[i];
+    }
+    // Local system over the region's columns, the others held at z.
+    const int n = int(localColumns.size());
+    std::vector<Eigen::Triplet<double>> triplets;
+    Eigen::VectorXd rhs = Eigen::VectorXd::Zero(n);
+    auto quad = [&](int a, int b, double value) {
+      const int la = localIndex[a];
+      if (la < 0) return;
+      const int lb = localIndex[b];
+      if (lb >= 0) triplets.emplace_back(la, lb, value);
+      else rhs[la] -= value * z[b];
+    };
+    auto lin = [&](int a, double value) {
+      if (localIndex[a] >= 0) rhs[localIndex[a]] += value;
+    };
+    for (int f : regionFaces) faceEnergy(f, quad, lin);
+    for (const FanTarget& t : fanTargets) fanEnergy(t, quad, lin);
+    Eigen::SparseMatrix<double> H(n, n);
+    H.setFromTriplets(triplets.begin(), triplets.end());
+    for (int i = 0; i < n; ++i) H.coeffRef(i, i) += 1e-10;
+    Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> local(H);
+    if (local.info() != Eigen::Success) throw SolverError("parameterization: local factorization failed");
+    const Eigen::VectorXd zLocal = local.solve(rhs);
+    if (!zLocal.allFinite()) throw SolverError("parameterization: a local solve produced non-finite values");
+    for (int i = 0; i < n; ++i) z[localColumns[i]] = zLocal[i];
+    for (int col : localColumns) localIndex[col] = -1;
+    for (int f : regionFaces) {
+      inRegion[f] = 0;
+      flipCount -= flipScore(flipped[f]);
+      measureFace(f);
+      flipCount += flipScore(flipped[f]);
+    }
+    if (flipCount < bestFlipCount) {
+      bestFlipCount = flipCount;
+      bestZ = z;
+      stalledRounds = 0;
+    } else {
+      rings += 2;  // a round that did not help: look further out next time
+      ++stalledRounds;
+    }
+  }
+  steps.end("local_rounds");
+  z = bestZ;  // the round with the fewest flips near singularities
 
   // 7. Snap the free unknowns to the grid; everything else follows exactly in integers.
   double maxAbs = 1.0;
@@ -811,6 +948,7 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
       param.transition[mesh.opposite_halfedge_handle(h).idx()] = t.inverse();
     }
 
+  steps.end("snap");
   // 8. Checks: transitions against the corners, isolines, flips.
   for (auto e : mesh.edges()) {
     if (e.is_boundary()) continue;
@@ -838,6 +976,7 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
       if (nearSingular[f.idx()]) ++param.flippedNearSingularities;
     }
   }
+  steps.end("checks");
   return param;
 }
 

@@ -70,8 +70,12 @@ void runLayout(const SurfaceMesh& surface, const std::vector<int>& sharpEdges, c
 
   context.report("field", 0.0);
   Stopwatch fieldClock;
+  StepSeconds fieldSetup;
+  StepTimer fieldSteps(fieldSetup);
   result.features = detectFeatures(surface.mesh, sharpEdges, options.features);
+  fieldSteps.end("features");
   const FaceFrames frames = computeFaceFrames(surface.mesh);
+  fieldSteps.end("frames");
   // Pure quad input: the quads are the field and the parameterization (exact unit-square charts).
   std::optional<Parameterization> quadCharts;
   if (options.useQuadStructure && isPureQuad(surface) && options.givenField.empty()) {
@@ -86,6 +90,7 @@ void runLayout(const SurfaceMesh& surface, const std::vector<int>& sharpEdges, c
     result.field = computeCrossField(surface.mesh, frames, *result.features, options.field, context);
   }
   result.timings.emplace_back("field", fieldClock.seconds());
+  result.field->stepSeconds.insert(result.field->stepSeconds.begin(), fieldSetup.begin(), fieldSetup.end());
   result.completed = Stage::Field;
   context.report("field", 0.15);
   if (options.stopAfter == Stage::Field) return;
@@ -263,6 +268,13 @@ nlohmann::json infoJson(const MeshInfo& info) {
 }
 
 namespace {
+/// Seconds per step (steps of the same name, e.g. one per connected component, are added up).
+nlohmann::json stepsJson(const StepSeconds& steps) {
+  nlohmann::json out = nlohmann::json::object();
+  for (const auto& [step, seconds] : steps) out[step] = out.value(step, 0.0) + seconds;
+  return out;
+}
+
 nlohmann::json badPatchesJson(const PatchLayout& layout) {
   nlohmann::json list = nlohmann::json::array();
   for (const auto& b : layout.badPatches)
@@ -309,6 +321,7 @@ nlohmann::json layoutStats(const SurfaceMesh& surface, const LayoutResult& resul
                       {"conflicting_constraint_faces", field.conflictingConstraintFaces},
                       {"max_index_residual", field.maxIndexResidual},
                       {"time_s", timings.value("field", 0.0)}};
+    stats["field"]["steps_s"] = stepsJson(field.stepSeconds);
   }
   if (result.parameterization) {
     const Parameterization& p = *result.parameterization;
@@ -328,6 +341,7 @@ nlohmann::json layoutStats(const SurfaceMesh& surface, const LayoutResult& resul
                                  {"h", p.h},
                                  {"grid_bits", p.gridBits},
                                  {"time_s", timings.value("parameterization", 0.0)}};
+    stats["parameterization"]["steps_s"] = stepsJson(p.stepSeconds);
   }
   if (result.graph) {
     const SingularityGraph& g = *result.graph;

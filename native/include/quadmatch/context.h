@@ -1,8 +1,11 @@
 // Progress reporting and cooperative cancellation, passed to every stage.
 #pragma once
 #include <atomic>
+#include <chrono>
 #include <functional>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "quadmatch/errors.h"
 
@@ -21,6 +24,23 @@ struct Context {
     checkCancelled();
     if (progress) progress(stage, fraction);
   }
+};
+
+/// Where a stage's time went: end("name") closes the step that began at the previous end() (or at
+/// construction) and appends its seconds to `steps`.
+using StepSeconds = std::vector<std::pair<std::string, double>>;
+class StepTimer {
+ public:
+  explicit StepTimer(StepSeconds& steps) : steps_(steps) {}
+  void end(const char* name) {
+    const auto now = std::chrono::steady_clock::now();
+    steps_.emplace_back(name, std::chrono::duration<double>(now - start_).count());
+    start_ = now;
+  }
+
+ private:
+  StepSeconds& steps_;
+  std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now();
 };
 
 }  // namespace quadmatch

@@ -37,6 +37,7 @@ struct CrossField {
   int indexSum4 = 0;               ///< equals 4 x Euler characteristic (Poincare-Hopf)
   double maxIndexResidual = 0.0;   ///< largest distance of an index argument from an integer (should be ~1e-12)
   size_t conflictingConstraintFaces = 0;  ///< faces with two feature edges that disagree (left free)
+  StepSeconds stepSeconds;                ///< where the time went, in order
 };
 
 /// Computes the field. `given` (optional, #F unit power-4 values in the face frames) replaces the

@@ -6,6 +6,8 @@
 #pragma once
 #include <array>
 #include <cstdint>
+#include <string>
+#include <utility>
 #include <vector>
 
 #include "quadmatch/context.h"
@@ -31,7 +33,7 @@ GridUV rotateQuarter(const GridUV& x, int turns);
 
 struct ParameterizationOptions {
   double sizing = 0.01;      ///< h as a fraction of the bounding diagonal: one parametric unit = h
-  int stiffeningIterations = 5;  ///< MIQ-style re-solves while triangles near singularities are flipped
+  int stiffeningIterations = 5;  ///< budget of local MIQ-style stiffening re-solves (4 x this) while triangles near singularities are flipped
 };
 
 struct Parameterization {
@@ -49,6 +51,7 @@ struct Parameterization {
   double isolineConstraintError = 0.0;     ///< largest deviation of a feature edge from its isoline (units)
   int stiffeningRounds = 0;
   size_t fanRegularizedSingularities = 0;  ///< singularities whose 1-ring was pulled into a fan (flips left)
+  StepSeconds stepSeconds;  ///< where the time went, in order
 
   double toUnits(int64_t q) const { return double(q) / double(int64_t(1) << gridBits); }
 };
