@@ -6,12 +6,15 @@
 #include <OpenMesh/Core/System/omstream.hh>
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <fstream>
 #include <map>
 #include <numeric>
 #include <sstream>
+#include <string_view>
 #include <unordered_map>
+#include <unordered_set>
 
 #include "quadmatch/errors.h"
 
@@ -138,73 +141,117 @@ struct UnionFind {
   void unite(int a, int b) { parent[find(a)] = find(b); }
 };
 
-bool isNonFiniteToken(std::string token) {
-  std::transform(token.begin(), token.end(), token.begin(), [](unsigned char c) { return std::tolower(c); });
-  if (!token.empty() && (token[0] == '-' || token[0] == '+')) token.erase(0, 1);
-  return token.rfind("nan", 0) == 0 || token.rfind("inf", 0) == 0;
+bool isNonFiniteToken(std::string_view token) {
+  if (!token.empty() && (token[0] == '-' || token[0] == '+')) token.remove_prefix(1);
+  auto startsWith = [&](const char* word) {
+    if (token.size() < 3) return false;
+    for (int i = 0; i < 3; ++i)
+      if (std::tolower(static_cast<unsigned char>(token[i])) != word[i]) return false;
+    return true;
+  };
+  return startsWith("nan") || startsWith("inf");
 }
+
+/// Whitespace-separated tokens of a text buffer, line by line ('#' starts a comment when asked).
+class TokenScanner {
+ public:
+  TokenScanner(std::string_view text, bool hashComments) : text_(text), hashComments_(hashComments) {}
+  /// The next token on the current line, or an empty view at the end of the line.
+  std::string_view nextOnLine() {
+    while (pos_ < text_.size() && (text_[pos_] == ' ' || text_[pos_] == '\t' || text_[pos_] == '\r')) ++pos_;
+    if (pos_ >= text_.size() || text_[pos_] == '\n') return {};
+    if (hashComments_ && text_[pos_] == '#') {
+      while (pos_ < text_.size() && text_[pos_] != '\n') ++pos_;
+      return {};
+    }
+    const size_t start = pos_;
+    while (pos_ < text_.size() && !std::isspace(static_cast<unsigned char>(text_[pos_]))) ++pos_;
+    return text_.substr(start, pos_ - start);
+  }
+  /// The next token anywhere (empty at the end of the text).
+  std::string_view next() {
+    while (pos_ < text_.size()) {
+      std::string_view token = nextOnLine();
+      if (!token.empty()) return token;
+      if (pos_ < text_.size() && text_[pos_] == '\n') ++pos_;
+    }
+    return {};
+  }
+  /// Moves to the start of the next line; false at the end of the text.
+  bool nextLine() {
+    while (pos_ < text_.size() && text_[pos_] != '\n') ++pos_;
+    if (pos_ >= text_.size()) return false;
+    ++pos_;
+    return true;
+  }
+
+ private:
+  std::string_view text_;
+  bool hashComments_;
+  size_t pos_ = 0;
+};
+
+long toLong(std::string_view token) { return std::atol(std::string(token).c_str()); }
 
 /// OpenMesh's text readers skip what they cannot parse (a "nan" coordinate, a truncated tail), which
 /// would make a defect look like a different one. A cheap scan of OBJ and OFF text names it exactly.
 void checkTextFile(const std::string& path, const std::string& ext, const MeshArrays& arrays) {
-  std::ifstream in(path);
+  if (ext != "obj" && ext != "off") return;
+  std::ifstream in(path, std::ios::binary);
+  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
   if (ext == "obj") {
-    std::string line;
+    TokenScanner scan(text, false);
     size_t vertexLines = 0, faceLines = 0, lineNo = 0;
-    while (std::getline(in, line)) {
+    do {
       ++lineNo;
-      std::istringstream s(line);
-      std::string key;
-      s >> key;
+      const std::string_view key = scan.nextOnLine();
       if (key == "v") {
-        std::string token;
-        for (int c = 0; c < 3 && (s >> token); ++c)
+        for (int c = 0; c < 3; ++c) {
+          const std::string_view token = scan.nextOnLine();
+          if (token.empty()) break;
           if (isNonFiniteToken(token))
             throw InputError("vertex " + std::to_string(vertexLines) + " (line " + std::to_string(lineNo) + " of '" +
-                             path + "') has a non-finite coordinate '" + token + "': fix or delete it");
+                             path + "') has a non-finite coordinate '" + std::string(token) + "': fix or delete it");
+        }
         ++vertexLines;
       } else if (key == "f") {
         ++faceLines;
       }
-    }
+    } while (scan.nextLine());
     if (vertexLines != arrays.vertices.size() || faceLines != arrays.faceSizes.size())
       throw InputError("'" + path + "' has " + std::to_string(vertexLines) + " vertex and " + std::to_string(faceLines) +
                        " face lines but only " + std::to_string(arrays.vertices.size()) + " and " +
                        std::to_string(arrays.faceSizes.size()) + " could be parsed: the file is malformed");
-  } else if (ext == "off") {
-    std::vector<std::string> tokens;
-    std::string line;
-    while (std::getline(in, line)) {
-      auto hash = line.find('#');
-      if (hash != std::string::npos) line.resize(hash);
-      std::istringstream s(line);
-      std::string token;
-      while (s >> token) tokens.push_back(token);
-    }
-    if (tokens.empty() || tokens[0] != "OFF") return;  // COFF, NOFF, binary...: trust the reader
-    if (tokens.size() < 4) throw InputError("'" + path + "' is truncated: its OFF header is incomplete");
-    const long nv = std::atol(tokens[1].c_str()), nf = std::atol(tokens[2].c_str());
-    size_t pos = 4;
-    for (long v = 0; v < nv; ++v, pos += 3) {
-      if (pos + 3 > tokens.size())
+    return;
+  }
+  TokenScanner scan(text, true);
+  if (scan.next() != "OFF") return;  // COFF, NOFF, binary...: trust the reader
+  const std::string_view nvToken = scan.next(), nfToken = scan.next(), neToken = scan.next();
+  if (neToken.empty()) throw InputError("'" + path + "' is truncated: its OFF header is incomplete");
+  const long nv = toLong(nvToken), nf = toLong(nfToken);
+  for (long v = 0; v < nv; ++v)
+    for (int c = 0; c < 3; ++c) {
+      const std::string_view token = scan.next();
+      if (token.empty())
         throw InputError("'" + path + "' is truncated: the header promises " + std::to_string(nv) +
                          " vertices but the file ends at vertex " + std::to_string(v));
-      for (int c = 0; c < 3; ++c)
-        if (isNonFiniteToken(tokens[pos + c]))
-          throw InputError("vertex " + std::to_string(v) + " of '" + path + "' has a non-finite coordinate '" +
-                           tokens[pos + c] + "': fix or delete it");
+      if (isNonFiniteToken(token))
+        throw InputError("vertex " + std::to_string(v) + " of '" + path + "' has a non-finite coordinate '" +
+                         std::string(token) + "': fix or delete it");
     }
-    for (long f = 0; f < nf; ++f) {
-      if (pos >= tokens.size())
-        throw InputError("'" + path + "' is truncated: the header promises " + std::to_string(nf) +
-                         " faces but the file ends at face " + std::to_string(f));
-      const long n = std::atol(tokens[pos].c_str());
-      if (n < 1 || pos + 1 + size_t(n) > tokens.size())
+  std::string_view token = scan.next();
+  for (long f = 0; f < nf; ++f) {
+    if (token.empty())
+      throw InputError("'" + path + "' is truncated: the header promises " + std::to_string(nf) +
+                       " faces but the file ends at face " + std::to_string(f));
+    const long n = toLong(token);
+    if (n < 1) throw InputError("'" + path + "' is truncated or malformed at face " + std::to_string(f));
+    for (long k = 0; k < n; ++k)
+      if (scan.next().empty())
         throw InputError("'" + path + "' is truncated or malformed at face " + std::to_string(f));
-      pos += 1 + size_t(n);
-      // Optional per-face colour values may follow; skip tokens that are not a plausible face size.
-      while (f + 1 < nf && pos < tokens.size() && tokens[pos].find('.') != std::string::npos) ++pos;
-    }
+    // Optional per-face colour values may follow; skip tokens that are not a plausible face size.
+    token = scan.next();
+    while (f + 1 < nf && !token.empty() && token.find('.') != std::string_view::npos) token = scan.next();
   }
 }
 
@@ -314,15 +361,26 @@ SurfaceMesh intakeMesh(const MeshArrays& in, const IntakeOptions& options) {
   const double diag = norm(sub(hi, lo));
   if (!(diag > 0)) throw InputError("all " + std::to_string(nv) + " vertices are at one point: the mesh has no extent");
 
-  // Duplicate faces (same vertex set).
+  // Duplicate faces (same vertex set): sorted vertex lists, compared after sorting the faces by them.
   {
-    std::map<std::vector<int32_t>, size_t> seen;
-    for (size_t f = 0; f < nf; ++f) {
-      std::vector<int32_t> vs(idx.begin() + faceStart[f], idx.begin() + faceStart[f + 1]);
-      std::sort(vs.begin(), vs.end());
-      auto [it, inserted] = seen.emplace(vs, f);
-      if (!inserted)
-        throw InputError("faces " + std::to_string(it->second) + " and " + std::to_string(f) +
+    std::vector<int32_t> sortedIdx(idx);
+    for (size_t f = 0; f < nf; ++f) std::sort(sortedIdx.begin() + faceStart[f], sortedIdx.begin() + faceStart[f + 1]);
+    auto vertexList = [&](size_t f) {
+      return std::make_pair(sortedIdx.begin() + faceStart[f], sortedIdx.begin() + faceStart[f + 1]);
+    };
+    auto less = [&](size_t a, size_t b) {
+      const auto [a0, a1] = vertexList(a);
+      const auto [b0, b1] = vertexList(b);
+      return std::lexicographical_compare(a0, a1, b0, b1) || (!std::lexicographical_compare(b0, b1, a0, a1) && a < b);
+    };
+    std::vector<size_t> order(nf);
+    std::iota(order.begin(), order.end(), size_t(0));
+    std::sort(order.begin(), order.end(), less);
+    for (size_t i = 1; i < nf; ++i) {
+      const auto [a0, a1] = vertexList(order[i - 1]);
+      const auto [b0, b1] = vertexList(order[i]);
+      if (std::equal(a0, a1, b0, b1))
+        throw InputError("faces " + std::to_string(order[i - 1]) + " and " + std::to_string(order[i]) +
                          " are duplicates (same vertices): delete one of them");
     }
   }
@@ -336,12 +394,13 @@ SurfaceMesh intakeMesh(const MeshArrays& in, const IntakeOptions& options) {
   }
   // A diagonal must not coincide with an existing edge (two quads sharing opposite corners would
   // otherwise make it non-manifold), so every polygon edge and chosen diagonal is remembered.
-  std::unordered_map<uint64_t, char> knownEdges;
-  for (size_t f = 0; f < nf; ++f)
-    for (size_t k = faceStart[f]; k < faceStart[f + 1]; ++k) {
-      size_t next = k + 1 == faceStart[f + 1] ? faceStart[f] : k + 1;
-      knownEdges[edgeKey(idx[k], idx[next])] = 1;
-    }
+  std::unordered_set<uint64_t> knownEdges;
+  if (!allTri)
+    for (size_t f = 0; f < nf; ++f)
+      for (size_t k = faceStart[f]; k < faceStart[f + 1]; ++k) {
+        size_t next = k + 1 == faceStart[f + 1] ? faceStart[f] : k + 1;
+        knownEdges.insert(edgeKey(idx[k], idx[next]));
+      }
   std::vector<std::array<int32_t, 3>> tris;
   std::vector<int32_t> triFace;
   std::vector<char> quadRotated(nf, 0);
@@ -356,7 +415,7 @@ SurfaceMesh intakeMesh(const MeshArrays& in, const IntakeOptions& options) {
       }
       if (knownEdges.count(edgeKey(c[use13 ? 1 : 0], c[use13 ? 3 : 2]))) use13 = !use13;
       const int s0 = use13 ? 1 : 0;
-      knownEdges[edgeKey(c[s0], c[s0 + 2])] = 1;
+      knownEdges.insert(edgeKey(c[s0], c[s0 + 2]));
       quadRotated[f] = char(use13);
       tris.push_back({c[s0], c[s0 + 1], c[s0 + 2]});
       tris.push_back({c[s0], c[s0 + 2], c[(s0 + 3) % 4]});
@@ -383,72 +442,76 @@ SurfaceMesh intakeMesh(const MeshArrays& in, const IntakeOptions& options) {
   }
 
   // Edge manifoldness and orientation: each undirected edge has at most two triangles, traversed in
-  // opposite directions.
-  struct EdgeUse {
-    int32_t tri[2] = {-1, -1};
-    int32_t from[2] = {-1, -1};
-    int count = 0;
+  // opposite directions. The triangle sides (3 per triangle) sorted by their undirected edge.
+  struct Side {
+    uint64_t key;
+    int32_t tri, from;
   };
-  std::unordered_map<uint64_t, EdgeUse> edgeUses;
-  edgeUses.reserve(tris.size() * 2);
+  std::vector<Side> sides;
+  sides.reserve(tris.size() * 3);
   for (size_t t = 0; t < tris.size(); ++t)
-    for (int k = 0; k < 3; ++k) {
-      int32_t a = tris[t][k], b = tris[t][(k + 1) % 3];
-      EdgeUse& use = edgeUses[edgeKey(a, b)];
-      if (use.count < 2) {
-        use.tri[use.count] = int32_t(t);
-        use.from[use.count] = a;
-      }
-      ++use.count;
+    for (int k = 0; k < 3; ++k) sides.push_back({edgeKey(tris[t][k], tris[t][(k + 1) % 3]), int32_t(t), tris[t][k]});
+  std::sort(sides.begin(), sides.end(), [](const Side& a, const Side& b) {
+    return a.key < b.key || (a.key == b.key && a.tri < b.tri);
+  });
+  std::vector<int32_t> across(tris.size() * 3, -1);  // triangle on the other side of side 3t + k
+  auto sideIndex = [&](const Side& side) {
+    for (int k = 0; k < 3; ++k)
+      if (tris[side.tri][k] == side.from) return size_t(side.tri) * 3 + size_t(k);
+    return size_t(0);
+  };
+  for (size_t i = 0; i < sides.size();) {
+    size_t j = i;
+    while (j < sides.size() && sides[j].key == sides[i].key) ++j;
+    const int32_t a = int32_t(sides[i].key >> 32), b = int32_t(sides[i].key & 0xffffffffu);
+    if (j - i > 2)
+      throw InputError("non-manifold edge between vertices " + std::to_string(a) + " and " + std::to_string(b) +
+                       ": it is shared by " + std::to_string(j - i) + " faces (first: face " +
+                       std::to_string(triFace[sides[i].tri]) +
+                       "); a surface edge can have at most 2. Split it (Blender: Edge Split) or delete the extra faces");
+    if (j - i == 2) {
+      if (sides[i].from == sides[i + 1].from)
+        throw InputError("faces " + std::to_string(triFace[sides[i].tri]) + " and " +
+                         std::to_string(triFace[sides[i + 1].tri]) +
+                         " are oriented inconsistently across the edge between vertices " + std::to_string(a) + " and " +
+                         std::to_string(b) +
+                         " (or the surface is not orientable): recalculate normals (Blender: Mesh > Normals > "
+                         "Recalculate Outside)");
+      across[sideIndex(sides[i])] = sides[i + 1].tri;
+      across[sideIndex(sides[i + 1])] = sides[i].tri;
     }
-  for (size_t t = 0; t < tris.size(); ++t)
-    for (int k = 0; k < 3; ++k) {
-      int32_t a = tris[t][k], b = tris[t][(k + 1) % 3];
-      const EdgeUse& use = edgeUses[edgeKey(a, b)];
-      if (use.count > 2) {
-        size_t count = 0;
-        for (size_t s = 0; s < tris.size(); ++s)
-          for (int j = 0; j < 3; ++j)
-            if (edgeKey(tris[s][j], tris[s][(j + 1) % 3]) == edgeKey(a, b)) ++count;
-        throw InputError("non-manifold edge between vertices " + std::to_string(std::min(a, b)) + " and " +
-                         std::to_string(std::max(a, b)) + ": it is shared by " + std::to_string(count) +
-                         " faces (first: face " + std::to_string(triFace[use.tri[0]]) +
-                         "); a surface edge can have at most 2. Split it (Blender: Edge Split) or delete the extra faces");
-      }
-    }
-  for (const auto& [key, use] : edgeUses)
-    if (use.count == 2 && use.from[0] == use.from[1]) {
-      int32_t a = int32_t(key >> 32), b = int32_t(key & 0xffffffffu);
-      throw InputError("faces " + std::to_string(triFace[use.tri[0]]) + " and " + std::to_string(triFace[use.tri[1]]) +
-                       " are oriented inconsistently across the edge between vertices " + std::to_string(a) + " and " +
-                       std::to_string(b) +
-                       " (or the surface is not orientable): recalculate normals (Blender: Mesh > Normals > Recalculate "
-                       "Outside)");
-    }
+    i = j;
+  }
+  sides = {};
 
   // Vertex manifoldness: the triangles around each vertex must form a single fan.
   {
-    std::vector<std::vector<int32_t>> vertexTris(nv);
-    for (size_t t = 0; t < tris.size(); ++t)
-      for (int k = 0; k < 3; ++k) vertexTris[tris[t][k]].push_back(int32_t(t));
-    std::unordered_map<int32_t, int> local;
+    std::vector<int32_t> starStart(nv + 1, 0);
+    for (const auto& tri : tris)
+      for (int32_t v : tri) ++starStart[size_t(v) + 1];
+    std::partial_sum(starStart.begin(), starStart.end(), starStart.begin());
+    std::vector<int32_t> starTris(tris.size() * 3);
+    {
+      std::vector<int32_t> fill(starStart.begin(), starStart.end() - 1);
+      for (size_t t = 0; t < tris.size(); ++t)
+        for (int32_t v : tris[t]) starTris[fill[v]++] = int32_t(t);
+    }
     for (size_t v = 0; v < nv; ++v) {
-      const auto& star = vertexTris[v];
-      if (star.size() < 2) continue;
-      local.clear();
-      for (size_t i = 0; i < star.size(); ++i) local[star[i]] = int(i);
-      UnionFind fans(star.size());
-      for (size_t i = 0; i < star.size(); ++i) {
+      const int32_t* star = starTris.data() + starStart[v];
+      const int n = starStart[v + 1] - starStart[v];
+      if (n < 2) continue;
+      auto position = [&](int32_t t) { return int(std::find(star, star + n, t) - star); };
+      UnionFind fans{size_t(n)};
+      for (int i = 0; i < n; ++i) {
         const auto& tri = tris[star[i]];
         for (int k = 0; k < 3; ++k) {
-          int32_t a = tri[k], b = tri[(k + 1) % 3];
-          if (a != int32_t(v) && b != int32_t(v)) continue;
-          const EdgeUse& use = edgeUses[edgeKey(a, b)];
-          if (use.count == 2) fans.unite(int(i), local[use.tri[0] == star[i] ? use.tri[1] : use.tri[0]]);
+          if (tri[k] != int32_t(v) && tri[(k + 1) % 3] != int32_t(v)) continue;
+          const int32_t other = across[size_t(star[i]) * 3 + size_t(k)];
+          if (other >= 0) fans.unite(i, position(other));
         }
       }
       int groups = 0;
-      for (size_t i = 0; i < star.size(); ++i) groups += fans.find(int(i)) == int(i);
+      for (int i = 0; i < n; ++i) groups += fans.find(i) == i;
       if (groups > 1)
         throw InputError("non-manifold vertex " + std::to_string(v) + " at " + fmt(in.vertices[v]) + ": it joins " +
                          std::to_string(groups) +
