@@ -6,6 +6,7 @@ add_library(quadmatch_core STATIC
   src/features.cpp
   src/cross_field.cpp
   src/parameterization.cpp
+  src/given_parameterization.cpp
   src/ports.cpp
   src/singularity_graph.cpp
   src/separatrices.cpp

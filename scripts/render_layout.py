@@ -1,6 +1,7 @@
 """Render a QuadMatch layout headless (Workbench): patches in colours, layout curves as tubes.
     blender --background --factory-startup --python scripts/render_layout.py -- \
         LAYOUT.obj OUT.png [--curves CURVES.obj] [--stats STATS.json] [--view ELEV AZIM] [--size PX] [--yup]
+        [--focus X Y Z RADIUS]   (zoom onto a point, e.g. a bad patch)
 LAYOUT.obj is `quadmatch layout -o` output (one `g patch_K` group per patch). With --stats, the
 patches the validation flagged (layout.bad_patches) are drawn red and all others in pastel colours."""
 
@@ -16,12 +17,15 @@ from render_common import look_at, workbench  # noqa: E402
 
 args = sys.argv[sys.argv.index("--") + 1:]
 layout_path, out_path = args[0], args[1]
-options = {"--curves": None, "--stats": None, "--view": None, "--size": None, "--yup": False}
+options = {"--curves": None, "--stats": None, "--view": None, "--size": None, "--yup": False, "--focus": None}
 i = 2
 while i < len(args):
     if args[i] == "--yup":  # the file is Y-up (most scanned models): turn it Z-up
         options["--yup"] = True
         i += 1
+    elif args[i] == "--focus":
+        options["--focus"] = tuple(float(a) for a in args[i + 1:i + 5])
+        i += 5
     elif args[i] == "--view":
         options["--view"] = (float(args[i + 1]), float(args[i + 2]))
         i += 3
@@ -81,6 +85,10 @@ corners = [Vector(v) for v in vertices] or [Vector()]
 lo = Vector((min(c.x for c in corners), min(c.y for c in corners), min(c.z for c in corners)))
 hi = Vector((max(c.x for c in corners), max(c.y for c in corners), max(c.z for c in corners)))
 center, radius = (lo + hi) / 2, max((hi - lo).length / 2, 1e-9)
+tube_radius = radius * 0.003
+if options["--focus"]:
+    x, y, z, r = options["--focus"]
+    center, radius = Vector(point((x, y, z))), r
 
 if options["--curves"]:
     # Polylines ("l" lines) as one curve object with a small bevel.
@@ -93,7 +101,7 @@ if options["--curves"]:
                 lines.append([int(t) - 1 for t in line.split()[1:]])
     curve = bpy.data.curves.new("curves", "CURVE")
     curve.dimensions = "3D"
-    curve.bevel_depth = radius * 0.003
+    curve.bevel_depth = tube_radius
     for idx in lines:
         spline = curve.splines.new("POLY")
         spline.points.add(len(idx) - 1)

@@ -11,6 +11,7 @@
 
 #include "quadmatch/debug_output.h"
 #include "quadmatch/errors.h"
+#include "quadmatch/given_parameterization.h"
 #include "quadmatch/intake.h"
 #include "quadmatch/matching.h"
 #include "quadmatch/pipeline.h"
@@ -44,18 +45,21 @@ void printInfo(const qm::MeshInfo& info, bool asJson) {
 }
 
 struct LayoutArgs {
-  std::string mesh, output, stats, sharpEdgesFile, fieldIn, stopAfter = "layout", fieldOut, uvOut, graphOut, separatricesOut, curvesOut;
+  std::string mesh, output, stats, sharpEdgesFile, fieldIn, uvIn, stopAfter = "layout", fieldOut, uvOut, graphOut, separatricesOut, curvesOut;
 };
 
 int runLayoutCommand(const LayoutArgs& args, qm::LayoutOptions options) {
   options.stopAfter = qm::parseStage(args.stopAfter);
   options.validate();
   auto start = std::chrono::steady_clock::now();
-  qm::SurfaceMesh surface = qm::intakeMesh(qm::readMeshFile(args.mesh));
+  const qm::MeshArrays arrays = qm::readMeshFile(args.mesh);
+  qm::SurfaceMesh surface = qm::intakeMesh(arrays);
   std::vector<int> sharp;
   if (!args.sharpEdgesFile.empty())
     sharp = qm::sharpEdgesToMeshEdges(surface, qm::readSharpEdgeFile(args.sharpEdgesFile));
   if (!args.fieldIn.empty()) options.givenField = qm::readDirectionFile(args.fieldIn);
+  if (!args.uvIn.empty())
+    options.givenUV = qm::cornerUVsOnHalfedges(surface, arrays, qm::readCornerUVs(args.uvIn, arrays));
   qm::LayoutResult result;
   result.timings.emplace_back("read", std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
   int code = 0;
@@ -145,6 +149,8 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   layout->add_option("--sharp-edges", args.sharpEdgesFile, "file of sharp edges: two vertex indices per line");
   layout->add_option("--field-in", args.fieldIn, "given cross field: one 3D direction per input face per line");
+  layout->add_option("--uv-in", args.uvIn,
+                     "given periodic parameterization: an OBJ with the mesh's faces and a vt per corner (e.g. --uv-out's)");
   layout->add_option("--curvature-alignment", options.field.curvatureAlignment, "field: curvature vs smoothness")
       ->capture_default_str();
   layout->add_flag("!--no-quad-structure", options.useQuadStructure,

@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 
 #include "quadmatch/errors.h"
+#include "quadmatch/given_parameterization.h"
 #include "quadmatch/intake.h"
 #include "quadmatch/pipeline.h"
 #include "quadmatch/shapes.h"
@@ -119,7 +120,7 @@ qm::LayoutOptions optionsFromDict(const py::dict& d) {
     else
       throw py::value_error("unknown option '" + key +
                             "' (known: alpha, rho, sizing, lmax_factor, time_limit, sharp_angle, "
-                            "curvature_alignment, stop_after, use_quad_structure)");
+                            "curvature_alignment, stop_after, use_quad_structure, given_uv)");
   }
   return o;
 }
@@ -165,12 +166,25 @@ struct Session {
            const py::object& progress, CancelToken* cancel) {
     qm::MeshArrays arrays = arraysFromPython(vertices, faces);
     std::vector<qm::VertexPair> pairs = pairsFromPython(sharpEdges);
-    options = optionsFromDict(opts);
+    // A given parameterization: uv per face corner (N x 2, the faces' corner order), option "given_uv".
+    py::dict scalarOptions = opts.attr("copy")();
+    std::vector<qm::CornerUV> givenUV;
+    if (scalarOptions.contains("given_uv")) {
+      const auto a = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(scalarOptions["given_uv"]);
+      if (!a || a.ndim() != 2 || a.shape(1) != 2)
+        throw qm::InputError("option given_uv must be an N x 2 array of uv per face corner");
+      auto m = a.unchecked<2>();
+      givenUV.resize(size_t(a.shape(0)));
+      for (py::ssize_t i = 0; i < a.shape(0); ++i) givenUV[size_t(i)] = {m(i, 0), m(i, 1)};
+      PyDict_DelItemString(scalarOptions.ptr(), "given_uv");
+    }
+    options = optionsFromDict(scalarOptions);
     const qm::Context context = makeContext(progress, cancel);
     py::gil_scoped_release release;
     auto start = std::chrono::steady_clock::now();
     surface = qm::intakeMesh(arrays);
     std::vector<int> sharp = qm::sharpEdgesToMeshEdges(surface, pairs);
+    if (!givenUV.empty()) options.givenUV = qm::cornerUVsOnHalfedges(surface, arrays, givenUV);
     result = qm::LayoutResult{};
     result.timings.emplace_back("read", std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
     try {

@@ -243,6 +243,23 @@ std::vector<Complex> powerFieldFromDirections(const TriMesh& mesh, const FaceFra
   return power;
 }
 
+void setIndices(const TriMesh& mesh, std::vector<int> index4, CrossField& field) {
+  field.index4 = std::move(index4);
+  field.singularities.clear();
+  field.indexSum4 = 0;
+  for (auto v : mesh.vertices()) {
+    const int k = field.index4[v.idx()];
+    field.indexSum4 += k;
+    if (k == 0) continue;
+    Singularity s;
+    s.vertex = v.idx();
+    s.index4 = k;
+    s.boundary = v.is_boundary();
+    s.valence = (s.boundary ? 3 : 4) - k;
+    field.singularities.push_back(s);
+  }
+}
+
 CrossField computeCrossField(const TriMesh& mesh, const FaceFrames& frames, const Features& features,
                              const CrossFieldOptions& options, const Context& context,
                              const std::vector<Complex>* given) {
@@ -293,19 +310,8 @@ CrossField computeCrossField(const TriMesh& mesh, const FaceFrames& frames, cons
   field.direction.resize(nf);
   for (size_t f = 0; f < nf; ++f) field.direction[f] = std::polar(1.0, std::arg(field.power[f]) / 4.0);
 
-  field.index4 = computeIndices(mesh, frames, field.power, &field.maxIndexResidual);
+  setIndices(mesh, computeIndices(mesh, frames, field.power, &field.maxIndexResidual), field);
   steps.end("indices");
-  for (auto v : mesh.vertices()) {
-    const int k = field.index4[v.idx()];
-    field.indexSum4 += k;
-    if (k == 0) continue;
-    Singularity s;
-    s.vertex = v.idx();
-    s.index4 = k;
-    s.boundary = v.is_boundary();
-    s.valence = (s.boundary ? 3 : 4) - k;
-    field.singularities.push_back(s);
-  }
   return field;
 }
 

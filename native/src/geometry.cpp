@@ -57,4 +57,22 @@ double cornerAngle(const TriMesh& mesh, OpenMesh::HalfedgeHandle h) {
   return std::atan2(cross(a, b).norm(), dot(a, b));
 }
 
+FaceGradient faceGradient(const TriMesh& mesh, const FaceFrames& frames, OpenMesh::FaceHandle f) {
+  FaceGradient fg;
+  OpenMesh::HalfedgeHandle h = mesh.halfedge_handle(f);
+  std::array<Vec3, 3> q;
+  for (int k = 0; k < 3; ++k) {
+    fg.corner[k] = h;
+    q[k] = mesh.point(mesh.to_vertex_handle(h));
+    h = mesh.next_halfedge_handle(h);
+  }
+  const Vec3& n = frames.normal[f.idx()];
+  const double twiceArea = 2.0 * std::max(frames.area[f.idx()], 1e-300);
+  for (int k = 0; k < 3; ++k) {
+    const Vec3 e = q[(k + 2) % 3] - q[(k + 1) % 3];  // edge opposite corner k, CCW
+    fg.g[k] = cross(n, e) / twiceArea;
+  }
+  return fg;
+}
+
 }  // namespace quadmatch

@@ -13,6 +13,7 @@
 
 #include "quadmatch/cholmod_ordering.h"
 #include "quadmatch/errors.h"
+#include "quadmatch/given_parameterization.h"
 
 namespace quadmatch {
 
@@ -347,31 +348,6 @@ std::vector<Arc> splitIntoArcs(const TriMesh& mesh, const std::vector<char>& cut
   return arcs;
 }
 
-/// Per-face gradient operator: the gradient of the linear function with values X_k at the corners
-/// of halfedges h_k (k = 0, 1, 2 from face.halfedge()) is sum_k X_k g_k.
-struct FaceGradient {
-  std::array<Vec3, 3> g;
-  std::array<HalfedgeHandle, 3> corner;
-};
-
-FaceGradient faceGradient(const TriMesh& mesh, const FaceFrames& frames, FaceHandle f) {
-  FaceGradient fg;
-  HalfedgeHandle h = mesh.halfedge_handle(f);
-  std::array<Vec3, 3> q;
-  for (int k = 0; k < 3; ++k) {
-    fg.corner[k] = h;
-    q[k] = mesh.point(mesh.to_vertex_handle(h));
-    h = mesh.next_halfedge_handle(h);
-  }
-  const Vec3& n = frames.normal[f.idx()];
-  const double twiceArea = 2.0 * std::max(frames.area[f.idx()], 1e-300);
-  for (int k = 0; k < 3; ++k) {
-    const Vec3 e = q[(k + 2) % 3] - q[(k + 1) % 3];  // edge opposite corner k, CCW
-    fg.g[k] = cross(n, e) / twiceArea;
-  }
-  return fg;
-}
-
 }  // namespace
 
 Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& frames, const Features& features,
@@ -386,6 +362,13 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
     hi.maximize(mesh.point(v));
   }
   param.h = options.sizing * (hi - lo).norm();
+  const bool given = !options.givenGradients.empty();
+  if (given) {
+    if (options.givenGradients.size() != mesh.n_faces() || !(options.givenUnit > 0))
+      throw InputError("the given parameterization does not match the mesh");
+    param.h = options.givenUnit;
+    param.given = true;
+  }
   StepTimer steps(param.stepSeconds);
 
   std::vector<char> singular(mesh.n_vertices(), 0);
@@ -396,6 +379,38 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
   std::vector<char> inTree;
   std::vector<int> mismatch;
   combField(mesh, frames, field, param.combed, inTree, mismatch);
+  // A given map: its combed chart in face f is its own turned by r_f quarter turns (combed = axis x
+  // i^r_f), so the period jump across h is r_g - r_f - k_h, exactly (combing by the field's angles
+  // could pick other arms where the map is strongly sheared).
+  std::vector<int> givenTurn;
+  if (given) {
+    // Re-comb along the same tree with r_g = r_f + k_h, so the jump is 0 on tree edges.
+    givenTurn.assign(mesh.n_faces(), -1);
+    for (auto root : mesh.faces()) {
+      if (givenTurn[root.idx()] >= 0) continue;
+      givenTurn[root.idx()] = 0;
+      std::deque<int> queue{root.idx()};
+      while (!queue.empty()) {
+        const int f = queue.front();
+        queue.pop_front();
+        for (auto h : mesh.fh_range(FaceHandle(f))) {
+          if (!inTree[mesh.edge_handle(h).idx()]) continue;
+          const int g = mesh.opposite_face_handle(h).idx();
+          if (givenTurn[g] >= 0) continue;
+          givenTurn[g] = (givenTurn[f] + options.givenRotation[h.idx()]) & 3;
+          queue.push_back(g);
+        }
+      }
+    }
+    for (auto f : mesh.faces()) {
+      const auto& [gu, gv] = options.givenGradients[f.idx()];
+      param.combed[f.idx()] = givenAxis(frames, f.idx(), gu, gv) * std::pow(Complex(0, 1), givenTurn[f.idx()]);
+    }
+    for (auto h : mesh.halfedges())
+      if (!h.edge().is_boundary())
+        mismatch[h.idx()] =
+            ((givenTurn[h.opp().face().idx()] - givenTurn[h.face().idx()] - options.givenRotation[h.idx()]) % 4 + 4) % 4;
+  }
   param.isCutEdge = buildCut(mesh, inTree, singular);
   std::vector<int> arcOfEdge;
   const std::vector<Arc> arcs = splitIntoArcs(mesh, param.isCutEdge, singular, mismatch, arcOfEdge);
@@ -619,8 +634,17 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
   // (the rest held fixed), so the one sparse factorization is paid once.
   std::vector<FaceGradient> gradients(mesh.n_faces());
   std::vector<std::array<Vec3, 2>> targets(mesh.n_faces());
+  // A given map's gradients turned into the combed chart: (u, v) -> the quarter turn r that takes
+  // grad u's direction to the combed arm.
   for (auto f : mesh.faces()) {
     gradients[f.idx()] = faceGradient(mesh, frames, f);
+    if (given) {
+      const auto& [gu, gv] = options.givenGradients[f.idx()];
+      const int r = givenTurn[f.idx()];
+      const double c = r == 0 ? 1 : (r == 2 ? -1 : 0), s = r == 1 ? 1 : (r == 3 ? -1 : 0);
+      targets[f.idx()] = {gu * c + gv * s, gu * (-s) + gv * c};
+      continue;
+    }
     const Vec3 xi = frames.vector(f.idx(), param.combed[f.idx()]);
     targets[f.idx()] = {xi / param.h, cross(frames.normal[f.idx()], xi) / param.h};
   }
@@ -791,7 +815,7 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
   std::vector<int> localIndex(static_cast<size_t>(nFree), -1);
   std::vector<int> ringOf(mesh.n_vertices(), -1);
   std::vector<char> inRegion(mesh.n_faces(), 0);
-  for (int round = 0; flipCount > 0; ++round) {
+  for (int round = 0; flipCount > 0 && !given; ++round) {
     bool fanRound = false;
     if (round >= maxRounds || stalledRounds >= 4) {
       if (fansAdded) break;
@@ -969,6 +993,16 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
     const double d = param.toUnits(param.cornerUV[h.idx()][c] - param.cornerUV[mesh.prev_halfedge_handle(h).idx()][c]);
     param.isolineConstraintError = std::max(param.isolineConstraintError, std::abs(d));
   }
+  if (given)  // every uv edge against the given map's (turned into the combed chart)
+    for (auto f : mesh.faces())
+      for (auto h : f.halfedges()) {
+        const Vec3 e = mesh.point(h.to()) - mesh.point(h.from());
+        for (int c = 0; c < 2; ++c) {
+          const double expected = dot(targets[f.idx()][c], e);
+          const double actual = param.toUnits(param.cornerUV[h.idx()][c] - param.cornerUV[h.prev().idx()][c]);
+          param.givenDeviation = std::max(param.givenDeviation, std::abs(actual - expected));
+        }
+      }
   for (auto f : mesh.faces()) {
     const auto h0 = f.halfedge(), h1 = h0.next(), h2 = h1.next();
     if (orient2d(param.cornerUV[h0.idx()], param.cornerUV[h1.idx()], param.cornerUV[h2.idx()]) <= 0) {

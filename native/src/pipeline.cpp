@@ -1,5 +1,7 @@
 #include "quadmatch/pipeline.h"
 
+#include "quadmatch/given_parameterization.h"
+
 #include <sys/resource.h>
 
 #include <algorithm>
@@ -78,7 +80,14 @@ void runLayout(const SurfaceMesh& surface, const std::vector<int>& sharpEdges, c
   fieldSteps.end("frames");
   // Pure quad input: the quads are the field and the parameterization (exact unit-square charts).
   std::optional<Parameterization> quadCharts;
-  if (options.useQuadStructure && isPureQuad(surface) && options.givenField.empty()) {
+  std::optional<GivenParameterization> given;
+  if (!options.givenUV.empty() && !options.givenField.empty())
+    throw InputError("give either a cross field or a parameterization, not both (the field follows from the uv)");
+  if (!options.givenUV.empty()) {
+    given = analyzeGivenUV(surface, frames, options.givenUV);
+    result.field = computeCrossField(surface.mesh, frames, *result.features, options.field, context, &given->power);
+    setIndices(surface.mesh, given->index4, *result.field);  // the map's own cones, exact
+  } else if (options.useQuadStructure && isPureQuad(surface) && options.givenField.empty()) {
     result.quadStructure = analyzeQuadStructure(surface);
     quadCharts = quadParameterization(surface, *result.quadStructure, frames, *result.features);
     result.field = quadCrossField(surface, *result.quadStructure, *quadCharts, *result.features);
@@ -99,6 +108,11 @@ void runLayout(const SurfaceMesh& surface, const std::vector<int>& sharpEdges, c
   ParameterizationOptions paramOptions;
   paramOptions.sizing = options.sizing;
   paramOptions.stiffeningIterations = options.stiffeningIterations;
+  if (given) {
+    paramOptions.givenGradients = std::move(given->gradients);
+    paramOptions.givenRotation = std::move(given->rotation);
+    paramOptions.givenUnit = given->unit;
+  }
   if (quadCharts)
     result.parameterization = std::move(*quadCharts);
   else
@@ -338,6 +352,8 @@ nlohmann::json layoutStats(const SurfaceMesh& surface, const LayoutResult& resul
                                  {"forced_vertices", result.ports ? result.ports->forcedVertices : std::vector<int>{}},
                                  {"stiffening_rounds", p.stiffeningRounds},
                                  {"fan_regularized_singularities", p.fanRegularizedSingularities},
+                                 {"given", p.given},
+                                 {"given_deviation", p.givenDeviation},
                                  {"h", p.h},
                                  {"grid_bits", p.gridBits},
                                  {"time_s", timings.value("parameterization", 0.0)}};

@@ -63,6 +63,30 @@ class Contract(unittest.TestCase):
             self.assertEqual(result.returncode, 0, result.stderr)
             self.assertEqual(json.loads(stats.read_text())["field"]["index_sum4"], 8)
 
+    def test_given_parameterization_file(self):
+        with tempfile.TemporaryDirectory() as tmp:
+            uv, stats = Path(tmp) / "uv.obj", Path(tmp) / "stats.json"
+            result = run("layout", DATA / "tetra.obj", "--stop-after", "parameterization", "--uv-out", uv)
+            self.assertEqual(result.returncode, 0, result.stderr)
+            result = run("layout", DATA / "tetra.obj", "--uv-in", uv, "--stop-after", "parameterization",
+                         "--stats", stats)
+            self.assertEqual(result.returncode, 0, result.stderr)
+            p = json.loads(stats.read_text())
+            self.assertTrue(p["parameterization"]["given"])
+            self.assertLess(p["parameterization"]["given_deviation"], 1e-6)
+            self.assertEqual(p["parameterization"]["max_transition_error"], 0.0)
+            self.assertEqual(p["field"]["index_sum4"], 8)
+            lines = uv.read_text().splitlines()
+            vt = [i for i, line in enumerate(lines) if line.startswith("vt ")]
+            broken = list(lines)
+            broken[vt[0]] = "vt 0.123 9.87"
+            uv.write_text("\n".join(broken) + "\n")
+            self.assertBadInput(run("layout", DATA / "tetra.obj", "--uv-in", uv), "not a periodic parameterization")
+            uv.write_text("\n".join(line for line in lines if not line.startswith("f ")) + "\n")
+            self.assertBadInput(run("layout", DATA / "tetra.obj", "--uv-in", uv), "uv for 0 faces but the mesh has 4")
+            self.assertBadInput(run("layout", DATA / "tetra.obj", "--uv-in", DATA / "tetra.obj"), "no texture coordinate")
+            self.assertBadInput(run("layout", DATA / "tetra.obj", "--uv-in", Path(tmp) / "missing.obj"), "cannot open")
+
     def test_info_json(self):
         result = run("info", DATA / "tetra.stl", "--json")
         self.assertEqual(result.returncode, 0, result.stderr)

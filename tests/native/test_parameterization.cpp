@@ -2,6 +2,7 @@
 
 #include <filesystem>
 
+#include "quadmatch/given_parameterization.h"
 #include "quadmatch/intake.h"
 #include "quadmatch/parameterization.h"
 #include "quadmatch/ports.h"
@@ -108,6 +109,60 @@ TEST(ParameterizationSuite, AnalyticMeshesAreExact) {
       expectPorts(r, name);
       EXPECT_EQ(r.param.isolineConstraintError, 0.0) << name;
       EXPECT_EQ(r.param.flippedNearSingularities, 0u) << name;
+    }
+  }
+}
+
+/// A parameterization given as input: our own (sphere, torus, cube with sharp edges, L-shape), fed
+/// back as per-corner uv, is validated, gives the same cones, and is reproduced with exact
+/// transitions; a uv map turned by 30 degrees in one face is rejected with a specific error.
+TEST(ParameterizationSuite, GivenParameterizationIsReproducedAndValidated) {
+  const std::vector<std::pair<std::string, Shape>> shapes = {{"sphere", makeSphere(res(6))},
+                                                             {"torus", makeTorus(2.0, 0.7, res(8))},
+                                                             {"cube", makeCube(res(4))},
+                                                             {"lshape", makeLShape(res(4, true))}};
+  for (const auto& [name, shape] : shapes) {
+    const StageRun r = run(shape.arrays, shape.sharpEdges);
+    const TriMesh& mesh = r.surface.mesh;
+    std::vector<CornerUV> uv(mesh.n_halfedges(), CornerUV{0, 0});
+    for (auto h : mesh.halfedges())
+      if (!h.is_boundary())
+        uv[h.idx()] = {0.37 * r.param.toUnits(r.param.cornerUV[h.idx()][0]),
+                       0.37 * r.param.toUnits(r.param.cornerUV[h.idx()][1])};  // another unit
+    GivenParameterization given = analyzeGivenUV(r.surface, r.frames, uv);
+    EXPECT_EQ(given.index4, r.field.index4) << name;
+    EXPECT_LT(given.maxTransitionResidual, 1e-9) << name;
+    EXPECT_NEAR(given.unit, r.param.h / 0.37, 0.1 * r.param.h / 0.37) << name;  // a mean: the map is not isometric
+    CrossField field = computeCrossField(mesh, r.frames, r.features, {}, Context{}, &given.power);
+    setIndices(mesh, given.index4, field);
+    ParameterizationOptions options;
+    options.givenGradients = given.gradients;
+    options.givenRotation = given.rotation;
+    options.givenUnit = given.unit;
+    const Parameterization p = computeParameterization(mesh, r.frames, r.features, field, options, Context{});
+    EXPECT_TRUE(p.given) << name;
+    EXPECT_LT(p.givenDeviation, 1e-6) << name;
+    EXPECT_EQ(p.maxTransitionError, 0.0) << name;
+    EXPECT_EQ(p.nonExactConstraints, 0u) << name;
+    EXPECT_EQ(p.flippedTriangles, r.param.flippedTriangles) << name;
+    const PortSet ports = computePorts(mesh, field, p);
+    EXPECT_EQ(ports.ports.size(), r.ports.ports.size()) << name;
+    EXPECT_EQ(ports.countMismatches, 0u) << name;
+
+    // Not periodic: one face's uv turned by 30 degrees about its first corner.
+    std::vector<CornerUV> turned = uv;
+    const auto f = *mesh.faces().begin();
+    const CornerUV centre = uv[f.halfedge().idx()];
+    for (auto h : f.halfedges()) {
+      const double x = uv[h.idx()][0] - centre[0], y = uv[h.idx()][1] - centre[1];
+      const double c = std::cos(M_PI / 6), s = std::sin(M_PI / 6);
+      turned[h.idx()] = {centre[0] + c * x - s * y, centre[1] + s * x + c * y};
+    }
+    try {
+      analyzeGivenUV(r.surface, r.frames, turned);
+      ADD_FAILURE() << name << ": a uv turned by 30 degrees in one face was accepted";
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find("not a periodic parameterization"), std::string::npos) << e.what();
     }
   }
 }

@@ -94,6 +94,23 @@ class Pipeline(unittest.TestCase):
         self.assertNotIn("field", stats)
         self.assertNotIn("not_implemented", stats)
 
+    def test_given_uv_is_used_and_validated(self):
+        shape = qm.make_shape("square", resolution=6)
+        v, sizes, idx = shape["vertices"], shape["face_sizes"], shape["face_indices"]
+        uv = v[idx][:, :2] * 7.0  # per face corner: the plane's own coordinates, a periodic map
+        stats = qm.run_layout(v, (sizes, idx), None, {"given_uv": uv, "stop_after": "parameterization"})
+        self.assertTrue(stats["parameterization"]["given"])
+        self.assertLess(stats["parameterization"]["given_deviation"], 1e-6)
+        self.assertAlmostEqual(stats["parameterization"]["h"], 1 / 7.0, places=9)
+        broken = uv.copy()
+        broken[0] += (0.3, 0.1)  # one corner moved alone: its edges no longer agree with the neighbours'
+        with self.assertRaisesRegex(ValueError, "not a periodic parameterization"):
+            qm.run_layout(v, (sizes, idx), None, {"given_uv": broken})
+        with self.assertRaisesRegex(ValueError, "given_uv must be an N x 2 array"):
+            qm.run_layout(v, (sizes, idx), None, {"given_uv": uv[:, :1]})
+        with self.assertRaisesRegex(ValueError, "one uv per face corner"):
+            qm.run_layout(v, (sizes, idx), None, {"given_uv": uv[:-1]})
+
     def test_cancel_before_start(self):
         v, faces, sharp = cube()
         token = qm.CancelToken()

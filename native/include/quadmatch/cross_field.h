@@ -53,6 +53,9 @@ std::vector<Complex> powerFieldFromDirections(const TriMesh& mesh, const FaceFra
                                               const std::vector<int32_t>& triangleToInputFace, size_t inputFaces,
                                               const std::vector<std::array<double, 3>>& directions);
 
+/// Sets the indices (x 4, #V) and with them the singularities and their sum.
+void setIndices(const TriMesh& mesh, std::vector<int> index4, CrossField& field);
+
 /// Index x 4 of every vertex for a power-4 field (used by the solve and by tests).
 std::vector<int> computeIndices(const TriMesh& mesh, const FaceFrames& frames, const std::vector<Complex>& power,
                                 double* maxResidual = nullptr);

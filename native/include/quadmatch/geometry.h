@@ -2,6 +2,8 @@
 // Face frame: e1 along the face's first halfedge, e2 = n x e1. A tangent vector w has the complex
 // coordinate <w,e1> + i <w,e2> in that face.
 #pragma once
+#include <algorithm>
+#include <array>
 #include <complex>
 #include <vector>
 
@@ -23,6 +25,14 @@ struct FaceFrames {
 };
 
 FaceFrames computeFaceFrames(const TriMesh& mesh);
+
+/// Per-face gradient operator: the gradient of the linear function with values X_k at the corners
+/// of halfedges h_k (k = 0, 1, 2 from face.halfedge(), the corner at to_vertex(h_k)) is sum_k X_k g_k.
+struct FaceGradient {
+  std::array<Vec3, 3> g;
+  std::array<OpenMesh::HalfedgeHandle, 3> corner;
+};
+FaceGradient faceGradient(const TriMesh& mesh, const FaceFrames& frames, OpenMesh::FaceHandle f);
 
 /// A point on the surface: a vertex, or a point inside an edge at parameter t from the start of the
 /// edge's first halfedge (0 < t < 1).

@@ -34,6 +34,12 @@ GridUV rotateQuarter(const GridUV& x, int turns);
 struct ParameterizationOptions {
   double sizing = 0.01;      ///< h as a fraction of the bounding diagonal: one parametric unit = h
   int stiffeningIterations = 5;  ///< budget of local MIQ-style stiffening re-solves (4 x this) while triangles near singularities are flipped
+  /// A given parameterization to reproduce (given_parameterization.h): #F gradients of its u and v
+  /// in its own charts. The solve then fits them instead of field / h (exact, up to a translation per
+  /// chart, the grid and feature isolines) and keeps the result as it is (no stiffening); h = givenUnit.
+  std::vector<std::array<Vec3, 2>> givenGradients;
+  std::vector<int> givenRotation;  ///< #H: its quarter turns across each edge (they set the period jumps)
+  double givenUnit = 0.0;
 };
 
 struct Parameterization {
@@ -52,6 +58,8 @@ struct Parameterization {
   int stiffeningRounds = 0;
   size_t fanRegularizedSingularities = 0;  ///< singularities whose 1-ring was pulled into a fan (flips left)
   StepSeconds stepSeconds;  ///< where the time went, in order
+  bool given = false;             ///< reproduces a given parameterization
+  double givenDeviation = 0.0;    ///< largest uv edge difference from the given one (units; 0 up to the grid)
 
   double toUnits(int64_t q) const { return double(q) / double(int64_t(1) << gridBits); }
 };

@@ -39,6 +39,9 @@ struct LayoutOptions {
   bool useQuadStructure = true;
   /// A given cross field instead of the solved one: one 3D direction per input face (empty: solve).
   std::vector<std::array<double, 3>> givenField;
+  /// A given periodic parameterization instead of the solved field and parameterization: uv per
+  /// halfedge of the triangulated mesh (given_parameterization.h; empty: solve).
+  std::vector<std::array<double, 2>> givenUV;
   Stage stopAfter = Stage::Layout;
 
   /// Throws InputError for an option out of its range.
