@@ -77,6 +77,18 @@ def read_mesh(mesh, use_sharp=True, use_seams=False, use_material_boundaries=Fal
     return vertices.reshape(-1, 3), (sizes, indices), sharp
 
 
+def read_uv_map(mesh, name):
+    """A UV map's coordinates per face corner (loop order), (L,2) float64; KeyError naming the maps there are."""
+    layer = mesh.uv_layers.get(name)
+    if layer is None:
+        names = ", ".join(f"'{uv.name}'" for uv in mesh.uv_layers) or "none"
+        raise KeyError(f"QuadMatch: the mesh has no UV map '{name}' (it has: {names}); "
+                       "clear 'Parameterization UV map' to compute a parameterization")
+    uv = np.empty(len(mesh.loops) * 2, dtype=np.float32)
+    layer.data.foreach_get("uv", uv)
+    return uv.reshape(-1, 2).astype(np.float64)
+
+
 def mesh_fingerprint(mesh):
     """Counts plus a hash of the positions: proves a mesh was left unchanged."""
     vertices = np.empty(len(mesh.vertices) * 3, dtype=np.float32)

@@ -73,6 +73,11 @@ class QUADMATCH_OT_layout(bpy.types.Operator):
     use_modifiers: bpy.props.BoolProperty(
         name="Use modifiers", default=False,
         description="Lay out the mesh with its modifiers applied (the result then goes into a new object)")
+    parameterization_uv: bpy.props.StringProperty(
+        name="Parameterization UV map", default="",
+        description="Use this UV map as the parameterization instead of computing one. It must be periodic: "
+                    "across every edge the two faces' UVs agree up to a quarter turn and a shift (a field-aligned "
+                    "or seamless map, e.g. from a quad remesher; not an ordinary unwrap). Empty: compute one")
     output: bpy.props.EnumProperty(
         name="Output", default="IN_PLACE",
         items=(("IN_PLACE", "Modify mesh", "Replace the mesh by the mesh split along the layout (undo restores it)"),
@@ -126,9 +131,12 @@ class QUADMATCH_OT_layout(bpy.types.Operator):
             "alpha": self.alpha, "rho": self.rho, "sizing": self.sizing, "lmax_factor": self.lmax_factor,
             "time_limit": self.time_limit, "sharp_angle": self.sharp_angle,
         }
+        if self.parameterization_uv:
+            options["given_uv"] = mesh_io.read_uv_map(source, self.parameterization_uv)
         key = (obj.name, mesh_io.mesh_fingerprint(source), self.use_sharp, self.use_seams,
                self.use_material_boundaries, self.use_face_sets, self.use_modifiers, self.rho, self.sizing,
-               self.lmax_factor, self.time_limit, self.sharp_angle)
+               self.lmax_factor, self.time_limit, self.sharp_angle, self.parameterization_uv,
+               hash(options["given_uv"].tobytes()) if "given_uv" in options else None)
         session = _session_cache["session"] if _session_cache["key"] == key else None
         self._cache_key = key
         return LayoutJob(module, vertices, faces, sharp, options, session=session)
@@ -136,8 +144,9 @@ class QUADMATCH_OT_layout(bpy.types.Operator):
     def execute(self, context):
         try:
             job = self._make_job(context)
-        except ImportError as exc:
-            self.report({"ERROR"}, str(exc))
+        except (ImportError, KeyError) as exc:
+            self._drop_source()
+            self.report({"ERROR"}, exc.args[0] if exc.args else str(exc))
             return {"CANCELLED"}
         self._started = time.perf_counter()
         return self._finish(context, job.run_here())
@@ -147,8 +156,9 @@ class QUADMATCH_OT_layout(bpy.types.Operator):
             return self.execute(context)
         try:
             self._job = self._make_job(context).start()
-        except ImportError as exc:
-            self.report({"ERROR"}, str(exc))
+        except (ImportError, KeyError) as exc:
+            self._drop_source()
+            self.report({"ERROR"}, exc.args[0] if exc.args else str(exc))
             return {"CANCELLED"}
         self._started = time.perf_counter()
         wm = context.window_manager

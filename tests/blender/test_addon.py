@@ -161,6 +161,34 @@ class AddonTests(unittest.TestCase):
         self.assertTrue(self.last_stats()["reused_graph"])
         self.assertEqual(sum(o.name.startswith(obj.name + "_QuadLayout") for o in bpy.data.objects), 1)
 
+    def test_uv_map_as_given_parameterization(self):
+        # The default cube's UVs (a net of six squares, subdivided) are periodic: across every seam the
+        # faces' UVs differ by a quarter turn and a shift. Used as the parameterization: 8 cones, 6 patches.
+        obj = subdivided_cube()
+        uv_name = obj.data.uv_layers.active.name
+        self.assertEqual(run_operator(output="NEW_OBJECT", parameterization_uv=uv_name), {"FINISHED"})
+        stats = self.last_stats()
+        self.assertTrue(stats["parameterization"]["given"])
+        self.assertLess(stats["parameterization"]["given_deviation"], 1e-5)
+        self.assertEqual(stats["field"]["count"], 8)
+        layout = bpy.data.objects.get(obj.name + "_QuadLayout")
+        self.assertEqual(len(set(patch_ids(layout.data))), 6)
+        # One face's UVs turned by 30 degrees: refused with the specific message, nothing written.
+        make_active(obj)
+        loops = obj.data.polygons[0].loop_indices
+        data = obj.data.uv_layers[uv_name].data
+        centre = data[loops[0]].uv.copy()
+        for i in loops:
+            d = data[i].uv - centre
+            data[i].uv = (centre.x + 0.866 * d.x - 0.5 * d.y, centre.y + 0.5 * d.x + 0.866 * d.y)
+        before = fingerprint(obj)
+        bpy.context.scene.quadmatch_last_run.stats_json = ""
+        with self.assertRaisesRegex(RuntimeError, "not a periodic parameterization"):
+            run_operator(output="IN_PLACE", parameterization_uv=uv_name)
+        self.assertEqual(fingerprint(obj), before)
+        with self.assertRaisesRegex(RuntimeError, "no UV map 'nothing'"):
+            run_operator(parameterization_uv="nothing")
+
     def test_in_place_keeps_materials_uvs_groups_attributes_and_sharp_marks(self):
         obj = subdivided_cube()
         mesh = obj.data
