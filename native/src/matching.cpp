@@ -290,8 +290,11 @@ MatchingResult solveMatching(const MatchingGraph& graph, const MatchingOptions& 
   graph.validate();
   if (!(options.timeLimit > 0)) throw InputError("matching time limit must be positive");
   MatchingResult result;
+  std::set<std::pair<int, int>> addedPair;  // conflict pairs whose rows are in the integer program
   auto finish = [&](MatchingStatus status) {
     result.status = status;
+    result.conflictRowPairs.clear();
+    for (const auto& [a, b] : addedPair) result.conflictRowPairs.push_back({a, b});
     std::sort(result.chosen.begin(), result.chosen.end());
     result.objective = matchingObjective(graph, result.chosen, options.alpha);
     result.timeS = since(start);
@@ -364,12 +367,15 @@ MatchingResult solveMatching(const MatchingGraph& graph, const MatchingOptions& 
   std::vector<std::vector<int>> cliques;
   std::vector<char> incumbent;
   double incumbentObjective = 0.0;
-  std::set<std::pair<int, int>> addedPair;
   auto addCliques = [&](const std::vector<std::array<int, 2>>& pairs) {
     for (auto [a, b] : pairs)
       if (addedPair.insert(std::minmax(a, b)).second) cliques.push_back(conflicts.clique(a, b));
   };
   addCliques(violated);
+  for (const auto& [a, b] : options.initialConflictRows)
+    if (a >= 0 && b >= 0 && size_t(a) < nEdges && size_t(b) < nEdges && a != b && conflicts.conflict(a, b) &&
+        addedPair.insert(std::minmax(a, b)).second)
+      cliques.push_back(conflicts.clique(a, b));
   {
     auto pairs = violated;
     for (int iteration = 0; iteration < 30 && !pairs.empty(); ++iteration) {

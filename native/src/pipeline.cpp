@@ -6,6 +6,8 @@
 
 #include <algorithm>
 #include <chrono>
+#include <map>
+#include <cstdio>
 #include <cmath>
 #include <tuple>
 #include <nlohmann/json.hpp>
@@ -188,6 +190,7 @@ void solveLayout(const SurfaceMesh& surface, const LayoutOptions& options, const
     matchingOptions.timeLimit = std::max(0.5, options.timeLimit - matchingSeconds);
     MatchingResult solved = solveMatching(graph, matchingOptions, context);
     matchingSeconds += solved.timeS;
+    matchingOptions.initialConflictRows = solved.conflictRowPairs;  // the next round starts with them
     if (round == 0 && solved.chosen.empty() && !solved.unmatchablePorts.empty() && !result.untraceableEdges.empty()) {
       // Without the untraceable candidates some port has no partner: give them back, so that the
       // user gets a layout (its ports without a separatrix make it fail validation, reported).
@@ -229,7 +232,23 @@ void solveLayout(const SurfaceMesh& surface, const LayoutOptions& options, const
     const bool done = curves.rejected.empty() && patches.valid;
     for (int e : curves.rejected) graph.edges[e].forbidden = true;
     // A non-quad patch: forbid the combination of the separatrices around it (a no-good row).
+    // A separatrix on the boundary of several bad patches (typically a long one that a near-diagonal
+    // neighbour crosses on both sides) is forbidden outright: one variable less is a far easier
+    // re-solve than no-goods, which drive the integer program into new conflicts. Each other bad
+    // patch gets its no-good.
+    std::map<int, int> badPatchesOfEdge;
+    for (const auto& around : patches.nonQuadBoundaries)
+      for (int e : around)
+        if (!graph.edges[e].fixed) ++badPatchesOfEdge[e];
+    int shared = -1, sharedCount = 1;
+    for (const auto& [e, count] : badPatchesOfEdge)
+      if (count > sharedCount) {
+        shared = e;
+        sharedCount = count;
+      }
+    if (shared >= 0) graph.edges[shared].forbidden = true;
     for (const auto& around : patches.nonQuadBoundaries) {
+      if (shared >= 0 && std::find(around.begin(), around.end(), shared) != around.end()) continue;
       std::vector<int> free;
       for (int e : around)
         if (!graph.edges[e].fixed) free.push_back(e);

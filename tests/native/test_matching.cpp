@@ -145,6 +145,16 @@ TEST(MatchingSuite, RandomInstancesMatchExhaustiveSearch) {
     EXPECT_EQ(checkMatching(g, r.chosen), "") << "instance " << instance;
     EXPECT_LE(r.lowerBound, r.objective + 1e-9);
     withConflictRounds += r.rounds > 0;
+    // A re-solve seeded with the rows the first solve needed finds the same optimum in at most as
+    // many rounds; seeded pairs that are not conflicts (here: every edge pair) must not constrain it.
+    MatchingOptions seeded = options;
+    seeded.initialConflictRows = r.conflictRowPairs;
+    for (int a = 0; a < int(g.edges.size()); ++a)
+      for (int b = a + 1; b < int(g.edges.size()); ++b) seeded.initialConflictRows.push_back({a, b});
+    const MatchingResult again = solveMatching(g, seeded, Context{});
+    ASSERT_EQ(again.status, MatchingStatus::Optimal) << "instance " << instance << ": " << again.message;
+    EXPECT_NEAR(again.objective, expected, 1e-9) << "instance " << instance;
+    EXPECT_LE(again.rounds, std::max(r.rounds, 1)) << "instance " << instance;
   }
   // The sample must exercise both paths.
   EXPECT_GT(withConflictRounds, 10);

@@ -42,6 +42,9 @@ struct MatchingGraph {
 struct MatchingOptions {
   double alpha = 5.0;
   double timeLimit = 60.0;  ///< wall-clock seconds for the whole solve
+  /// Conflict pairs whose rows go into the integer program from the start (a previous solve's
+  /// `conflictRowPairs`: a re-solve of the same graph then skips re-discovering them round by round).
+  std::vector<std::array<int, 2>> initialConflictRows;
 };
 
 enum class MatchingStatus { Optimal, Feasible, Infeasible, TimeLimit };
@@ -54,6 +57,7 @@ struct MatchingResult {
   double lowerBound = 0.0;        ///< proven lower bound of the optimum
   int rounds = 0;                 ///< integer-program solves (0: the blossom solution had no conflict)
   int conflictRows = 0;           ///< conflict rows added to the integer program
+  std::vector<std::array<int, 2>> conflictRowPairs;  ///< the pairs those rows came from
   std::vector<int> unmatchablePorts;  ///< when infeasible: ports that some maximum matching leaves uncovered
   std::string message;            ///< diagnosis for a user
   double timeS = 0.0;
