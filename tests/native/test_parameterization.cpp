@@ -257,9 +257,13 @@ TEST(ParameterizationSuite, ForcedVertexOnTheTorus) {
 }
 
 TEST(ParameterizationSuite, SharedMeshesWhenPresent) {
-  // Meshes whose singularities all get correct fans (see the issue notes for the ones that do not yet).
+  // Organic and CAD meshes, closed and with boundary: no triangle next to a singularity is flipped
+  // (the local stiffening rounds; the issue notes list the meshes with flips left, e.g. the ABC CAD
+  // meshes with needle triangles).
   for (const char* name : {"fertility.off", "bunny.off", "rockerarm_2500.obj", "fandisk_7k.off", "elk.off",
-                           "cup.off", "joint_coarse.off", "halftunnel_quad.off", "botijo_quad_miq.obj", "blade.off"}) {
+                           "cup.off", "joint_coarse.off", "halftunnel_quad.off", "botijo_quad_miq.obj", "blade.off",
+                           "kitten.off", "spot.obj", "hand.off", "bumpy_sphere.off", "rockerarm_1250.off",
+                           "anchor.off", "pinion.off", "couplingdown.off", "thingi_1146164.off"}) {
     const std::string path = sharedMesh(name);
     if (path.empty()) GTEST_SKIP() << "../shared/meshes not present";
     MeshArrays arrays = readMeshFile(path);
@@ -267,7 +271,7 @@ TEST(ParameterizationSuite, SharedMeshesWhenPresent) {
     expectExactTransitions(r, name);
     expectHolonomy(r, name);
     EXPECT_EQ(r.param.isolineConstraintError, 0.0) << name;
-    EXPECT_LE(r.param.flippedNearSingularities, 2u) << name;
-    EXPECT_LE(r.ports.countMismatches, 1u) << name;
+    EXPECT_EQ(r.param.flippedNearSingularities, 0u) << name;
+    EXPECT_EQ(r.ports.countMismatches, 0u) << name;
   }
 }
