@@ -371,7 +371,16 @@ MatchingResult solveMatching(const MatchingGraph& graph, const MatchingOptions& 
     for (auto [a, b] : pairs)
       if (addedPair.insert(std::minmax(a, b)).second) cliques.push_back(conflicts.clique(a, b));
   };
+  // The whole conflict neighbourhood of each edge in a violated pair: fewer rounds (each one a full
+  // CBC solve) for a somewhat larger program.
+  auto addNeighbourhoods = [&](const std::vector<std::array<int, 2>>& pairs) {
+    for (auto [a, b] : pairs)
+      for (int e : {a, b})
+        for (int n : conflicts.neighbours[e])
+          if (addedPair.insert(std::minmax(e, n)).second) cliques.push_back(conflicts.clique(std::min(e, n), std::max(e, n)));
+  };
   addCliques(violated);
+  addNeighbourhoods(violated);
   for (const auto& [a, b] : options.initialConflictRows)
     if (a >= 0 && b >= 0 && size_t(a) < nEdges && size_t(b) < nEdges && a != b && conflicts.conflict(a, b) &&
         addedPair.insert(std::minmax(a, b)).second)
@@ -394,6 +403,69 @@ MatchingResult solveMatching(const MatchingGraph& graph, const MatchingOptions& 
         addCliques(pairs);
       }
       context.checkCancelled();
+    }
+  }
+
+  // No cheap incumbent: repair the hint in the neighbourhood of what changed (its edges that are
+  // forbidden now or complete a no-good, and uncovered ports), keeping the rest of it fixed; the
+  // neighbourhood grows until that small program has a conflict-free solution.
+  if (!options.hint.empty()) {  // still a solution (e.g. only alpha changed): a start as it is
+    std::vector<int> hint = options.hint;
+    std::sort(hint.begin(), hint.end());
+    const bool inRange = std::all_of(hint.begin(), hint.end(), [&](int e) { return e >= 0 && size_t(e) < nEdges; });
+    if (inRange && checkMatching(graph, hint).empty() && !violatesNoGood(hint)) {
+      const double objective = matchingObjective(graph, hint, options.alpha);
+      if (incumbent.empty() || objective < incumbentObjective) {
+        incumbent = indicator(nEdges, hint);
+        incumbentObjective = objective;
+      }
+    }
+  }
+  if (incumbent.empty() && !options.hint.empty()) {
+    std::vector<char> keep(nEdges, 0), portCovered(graph.ports.size(), 0);
+    for (int e : options.hint)
+      if (e >= 0 && size_t(e) < nEdges && !graph.edges[e].forbidden) keep[e] = 1;
+    for (const auto& set : graph.noGoods)
+      if (!set.empty() && std::all_of(set.begin(), set.end(), [&](int e) { return keep[e] != 0; }))
+        for (int e : set) keep[e] = 0;
+    std::vector<std::vector<int>> portEdges(graph.ports.size());
+    for (size_t e = 0; e < nEdges; ++e)
+      if (!graph.edges[e].forbidden) {
+        portEdges[graph.edges[e].u].push_back(int(e));
+        portEdges[graph.edges[e].v].push_back(int(e));
+      }
+    for (size_t e = 0; e < nEdges; ++e)
+      if (keep[e]) portCovered[graph.edges[e].u] = portCovered[graph.edges[e].v] = 1;
+    std::vector<int> seeds;
+    for (size_t p = 0; p < graph.ports.size(); ++p)
+      if (!portCovered[p] && !graph.ports[p].isVirtual) seeds.push_back(int(p));
+    for (int depth = 2; depth <= 16 && !seeds.empty() && incumbent.empty(); depth *= 2) {
+      const double budget = 0.25 * (options.timeLimit - since(start));
+      if (budget <= 0.05) break;
+      std::vector<int> hops(graph.ports.size(), -1);
+      std::vector<int> queue = seeds;
+      for (int p : seeds) hops[p] = 0;
+      for (size_t k = 0; k < queue.size(); ++k) {
+        const int p = queue[k];
+        if (hops[p] >= depth) continue;
+        for (int e : portEdges[p])
+          for (int q : {graph.edges[e].u, graph.edges[e].v})
+            if (hops[q] < 0) {
+              hops[q] = hops[p] + 1;
+              queue.push_back(q);
+            }
+      }
+      MatchingGraph local = graph;
+      for (size_t e = 0; e < nEdges; ++e)
+        if (keep[e] && hops[graph.edges[e].u] < 0 && hops[graph.edges[e].v] < 0) local.edges[e].fixed = true;
+      MatchingOptions localOptions;
+      localOptions.alpha = options.alpha;
+      localOptions.timeLimit = budget;
+      const MatchingResult repaired = solveMatching(local, localOptions, context);
+      if (!repaired.chosen.empty()) {
+        incumbent = indicator(nEdges, repaired.chosen);
+        incumbentObjective = matchingObjective(graph, repaired.chosen, options.alpha);
+      }
     }
   }
 
@@ -429,15 +501,7 @@ MatchingResult solveMatching(const MatchingGraph& graph, const MatchingOptions& 
       break;  // time limit inside CBC with a conflict-free incumbent
     }
     addCliques(pairs);
-    // Also the whole conflict neighbourhood of each edge in a violated pair: fewer rounds (each one a
-    // full CBC solve) for a somewhat larger program.
-    for (auto [a, b] : pairs)
-      for (int e : {a, b})
-        for (int n : conflicts.neighbours[e])
-          if (!addedPair.count(std::minmax(e, n))) {
-            addedPair.insert(std::minmax(e, n));
-            cliques.push_back(conflicts.clique(std::min(e, n), std::max(e, n)));
-          }
+    addNeighbourhoods(pairs);
   }
   if (!incumbent.empty()) {
     result.chosen = chosenFrom(incumbent);

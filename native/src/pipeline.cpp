@@ -160,6 +160,8 @@ void solveLayout(const SurfaceMesh& surface, const LayoutOptions& options, const
                  LayoutResult& result) {
   if (!result.graph) throw InputError("solveLayout needs the graph stage's result");
   options.validate();
+  std::optional<std::vector<int>> previousChoice;
+  if (result.matching && !result.matching->chosen.empty()) previousChoice = result.matching->chosen;
   result.matching.reset();
   result.separatrices.reset();
   result.patches.reset();
@@ -178,6 +180,7 @@ void solveLayout(const SurfaceMesh& surface, const LayoutOptions& options, const
   MatchingOptions matchingOptions;
   matchingOptions.alpha = options.alpha;
   matchingOptions.timeLimit = options.timeLimit;
+  if (previousChoice) matchingOptions.hint = *previousChoice;  // a re-solve with another alpha
   double matchingSeconds = 0.0, layoutSeconds = 0.0;
   MatchingGraph graph = result.graph->graph;
   // Each round's layout is built and the best one kept: valid first, then fewest non-quad patches,
@@ -191,6 +194,7 @@ void solveLayout(const SurfaceMesh& surface, const LayoutOptions& options, const
     MatchingResult solved = solveMatching(graph, matchingOptions, context);
     matchingSeconds += solved.timeS;
     matchingOptions.initialConflictRows = solved.conflictRowPairs;  // the next round starts with them
+    if (!solved.chosen.empty()) matchingOptions.hint = solved.chosen;
     if (round == 0 && solved.chosen.empty() && !solved.unmatchablePorts.empty() && !result.untraceableEdges.empty()) {
       // Without the untraceable candidates some port has no partner: give them back, so that the
       // user gets a layout (its ports without a separatrix make it fail validation, reported).

@@ -57,7 +57,7 @@ double bruteForce(const MatchingGraph& g, double alpha) {
     }
     for (int e : incident[p]) {
       const int q = g.edges[e].u == p ? g.edges[e].v : g.edges[e].u;
-      if (matched[q] || g.edges[e].fixed || conflictsWithChosen(e)) continue;
+      if (matched[q] || g.edges[e].fixed || g.edges[e].forbidden || conflictsWithChosen(e)) continue;
       matched[p] = matched[q] = 1;
       chosen[e] = 1;
       cost += g.edgeWeight(size_t(e), alpha);
@@ -155,6 +155,35 @@ TEST(MatchingSuite, RandomInstancesMatchExhaustiveSearch) {
     ASSERT_EQ(again.status, MatchingStatus::Optimal) << "instance " << instance << ": " << again.message;
     EXPECT_NEAR(again.objective, expected, 1e-9) << "instance " << instance;
     EXPECT_LE(again.rounds, std::max(r.rounds, 1)) << "instance " << instance;
+    // Re-solves from a hint (the previous solution): another alpha, and one chosen edge forbidden,
+    // give the exhaustive optimum of the changed program.
+    MatchingOptions other = options;
+    other.alpha = alpha + 1.5;
+    other.hint = r.chosen;
+    const MatchingResult reweighted = solveMatching(g, other, Context{});
+    const double expectedOther = bruteForce(g, other.alpha);
+    ASSERT_EQ(reweighted.status, MatchingStatus::Optimal) << "instance " << instance << ": " << reweighted.message;
+    EXPECT_NEAR(reweighted.objective, expectedOther, 1e-9) << "instance " << instance;
+    MatchingGraph without = g;
+    int dropped = -1;
+    for (int e : r.chosen)
+      if (!without.edges[e].fixed) {
+        dropped = e;
+        break;
+      }
+    if (dropped < 0) continue;
+    without.edges[dropped].forbidden = true;
+    MatchingOptions hinted = options;
+    hinted.hint = r.chosen;
+    const MatchingResult repaired = solveMatching(without, hinted, Context{});
+    const double expectedWithout = bruteForce(without, alpha);
+    if (std::isinf(expectedWithout)) {
+      EXPECT_TRUE(repaired.chosen.empty()) << "instance " << instance;
+    } else {
+      ASSERT_EQ(repaired.status, MatchingStatus::Optimal) << "instance " << instance << ": " << repaired.message;
+      EXPECT_NEAR(repaired.objective, expectedWithout, 1e-9) << "instance " << instance;
+      EXPECT_EQ(checkMatching(without, repaired.chosen), "") << "instance " << instance;
+    }
   }
   // The sample must exercise both paths.
   EXPECT_GT(withConflictRounds, 10);

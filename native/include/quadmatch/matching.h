@@ -45,6 +45,10 @@ struct MatchingOptions {
   /// Conflict pairs whose rows go into the integer program from the start (a previous solve's
   /// `conflictRowPairs`: a re-solve of the same graph then skips re-discovering them round by round).
   std::vector<std::array<int, 2>> initialConflictRows;
+  /// A previous solution (edge ids), e.g. before an edge was forbidden or alpha changed: when no
+  /// cheap incumbent is found, its edges far from what changed are kept and only the neighbourhood
+  /// of the change is solved again, which gives the integer program a conflict-free start.
+  std::vector<int> hint;
 };
 
 enum class MatchingStatus { Optimal, Feasible, Infeasible, TimeLimit };
