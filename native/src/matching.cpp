@@ -440,7 +440,7 @@ MatchingResult solveMatching(const MatchingGraph& graph, const MatchingOptions& 
     for (size_t p = 0; p < graph.ports.size(); ++p)
       if (!portCovered[p] && !graph.ports[p].isVirtual) seeds.push_back(int(p));
     for (int depth = 2; depth <= 16 && !seeds.empty() && incumbent.empty(); depth *= 2) {
-      const double budget = 0.25 * (options.timeLimit - since(start));
+      const double budget = std::min(2.0, 0.1 * (options.timeLimit - since(start)));  // a start, not the solve
       if (budget <= 0.05) break;
       std::vector<int> hops(graph.ports.size(), -1);
       std::vector<int> queue = seeds;
