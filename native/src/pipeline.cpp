@@ -161,7 +161,11 @@ void solveLayout(const SurfaceMesh& surface, const LayoutOptions& options, const
   if (!result.graph) throw InputError("solveLayout needs the graph stage's result");
   options.validate();
   std::optional<std::vector<int>> previousChoice;
-  if (result.matching && !result.matching->chosen.empty()) previousChoice = result.matching->chosen;
+  std::vector<std::array<int, 2>> previousRows;
+  if (result.matching) {
+    if (!result.matching->chosen.empty()) previousChoice = result.matching->chosen;
+    previousRows = result.matching->conflictRowPairs;
+  }
   result.matching.reset();
   result.separatrices.reset();
   result.patches.reset();
@@ -181,6 +185,7 @@ void solveLayout(const SurfaceMesh& surface, const LayoutOptions& options, const
   matchingOptions.alpha = options.alpha;
   matchingOptions.timeLimit = options.timeLimit;
   if (previousChoice) matchingOptions.hint = *previousChoice;  // a re-solve with another alpha
+  matchingOptions.initialConflictRows = previousRows;
   double matchingSeconds = 0.0, layoutSeconds = 0.0;
   MatchingGraph graph = result.graph->graph;
   // Each round's layout is built and the best one kept: valid first, then fewest non-quad patches,
