@@ -1,18 +1,16 @@
 #include "quadmatch/pipeline.h"
 
-#include "quadmatch/given_parameterization.h"
-
 #include <sys/resource.h>
 
 #include <algorithm>
 #include <chrono>
 #include <map>
-#include <cstdio>
 #include <cmath>
 #include <tuple>
 #include <nlohmann/json.hpp>
 
 #include "quadmatch/errors.h"
+#include "quadmatch/given_parameterization.h"
 #include "quadmatch/matching.h"
 
 namespace quadmatch {
@@ -240,11 +238,10 @@ void solveLayout(const SurfaceMesh& surface, const LayoutOptions& options, const
     const bool better = !result.patches || score(patches, curves) < score(*result.patches, *result.separatrices);
     const bool done = curves.rejected.empty() && patches.valid;
     for (int e : curves.rejected) graph.edges[e].forbidden = true;
-    // A non-quad patch: forbid the combination of the separatrices around it (a no-good row).
-    // A separatrix on the boundary of several bad patches (typically a long one that a near-diagonal
+    // A non-quad patch: forbid the combination of the separatrices around it (a no-good row). But a
+    // separatrix on the boundary of several bad patches (typically a long one that a near-diagonal
     // neighbour crosses on both sides) is forbidden outright: one variable less is a far easier
-    // re-solve than no-goods, which drive the integer program into new conflicts. Each other bad
-    // patch gets its no-good.
+    // re-solve than no-goods, which drive the integer program into new conflicts.
     std::map<int, int> badPatchesOfEdge;
     for (const auto& around : patches.nonQuadBoundaries)
       for (int e : around)
