@@ -252,7 +252,7 @@ PatchLayout buildPatchLayout(const TriMesh& mesh, const Parameterization& param,
   // 2. Per face: split the triangle into convex cells along its chords; fan-triangulate the cells.
   std::vector<std::array<int, 3>> triangles;
   std::vector<int> triangleFace;
-  std::map<std::pair<int, int>, std::array<double, 2>> vertexUVInFace;  // (face, vertex id) -> uv
+  std::vector<std::array<std::array<double, 2>, 3>> triangleUV;  // its corners' uv in its face's chart
   for (auto f : mesh.faces()) {
     const auto h0 = f.halfedge();
     const Vec3 origin = mesh.point(h0.from());
@@ -370,9 +370,11 @@ PatchLayout buildPatchLayout(const TriMesh& mesh, const Parameterization& param,
       for (size_t i = 0; i < poly.nodes.size(); ++i)
         if (poly.label[i] >= 0)
           addLayout(poly.nodes[i].id, poly.nodes[(i + 1) % poly.nodes.size()].id, chordCurve[f.idx()][poly.label[i]]);
-      for (const Node& nd : poly.nodes) vertexUVInFace[{f.idx(), nd.id}] = uvAt(nd.x, nd.y);
+      std::vector<std::array<double, 2>> nodeUV;
+      for (const Node& nd : poly.nodes) nodeUV.push_back(uvAt(nd.x, nd.y));
       if (poly.nodes.size() == 3) {
         triangles.push_back({poly.nodes[0].id, poly.nodes[1].id, poly.nodes[2].id});
+        triangleUV.push_back({nodeUV[0], nodeUV[1], nodeUV[2]});
         triangleFace.push_back(f.idx());
         continue;
       }
@@ -384,9 +386,11 @@ PatchLayout buildPatchLayout(const TriMesh& mesh, const Parameterization& param,
       cx /= double(poly.nodes.size());
       cy /= double(poly.nodes.size());
       const int centre = registry.add(origin + e1 * cx + e2 * cy);
-      vertexUVInFace[{f.idx(), centre}] = uvAt(cx, cy);
+      const std::array<double, 2> centreUV = uvAt(cx, cy);
       for (size_t i = 0; i < poly.nodes.size(); ++i) {
-        triangles.push_back({centre, poly.nodes[i].id, poly.nodes[(i + 1) % poly.nodes.size()].id});
+        const size_t j = (i + 1) % poly.nodes.size();
+        triangles.push_back({centre, poly.nodes[i].id, poly.nodes[j].id});
+        triangleUV.push_back({centreUV, nodeUV[i], nodeUV[j]});
         triangleFace.push_back(f.idx());
       }
     }
@@ -396,6 +400,7 @@ PatchLayout buildPatchLayout(const TriMesh& mesh, const Parameterization& param,
   // 3. The split mesh.
   for (const Vec3& p : registry.positions) layout.mesh.add_vertex(p);
   size_t failedFaces = 0;
+  std::vector<int> outFaceTriangle;  // the triangle each face of the split mesh was made from
   for (size_t t = 0; t < triangles.size(); ++t) {
     const auto& tri = triangles[t];
     auto fh = layout.mesh.add_face(VertexHandle(tri[0]), VertexHandle(tri[1]), VertexHandle(tri[2]));
@@ -404,6 +409,7 @@ PatchLayout buildPatchLayout(const TriMesh& mesh, const Parameterization& param,
       continue;
     }
     layout.originalFace.push_back(triangleFace[t]);
+    outFaceTriangle.push_back(int(t));
   }
   auto& out = layout.mesh;
   layout.isLayoutEdge.assign(out.n_edges(), 0);
@@ -412,7 +418,11 @@ PatchLayout buildPatchLayout(const TriMesh& mesh, const Parameterization& param,
         e.is_boundary() || layoutPairs.count(std::minmax(e.v0().idx(), e.v1().idx())) ? 1 : 0;
   layout.cornerUV.assign(out.n_halfedges(), {0.0, 0.0});
   for (auto h : out.halfedges())
-    if (!h.is_boundary()) layout.cornerUV[h.idx()] = vertexUVInFace[{layout.originalFace[h.face().idx()], h.to().idx()}];
+    if (!h.is_boundary()) {
+      const int t = outFaceTriangle[h.face().idx()];
+      const int k = triangles[t][0] == h.to().idx() ? 0 : (triangles[t][1] == h.to().idx() ? 1 : 2);
+      layout.cornerUV[h.idx()] = triangleUV[t][k];
+    }
 
   // 4. Patches: faces connected across non-layout edges.
   layout.patchOfFace.assign(out.n_faces(), -1);
