@@ -115,8 +115,11 @@ void solveComponent(const TriMesh& mesh, const FaceFrames& frames, const CrossFi
   const double mu = options.curvatureAlignment / meanArea;
   const bool useGuidance = options.curvatureAlignment > 0 && guidance > 0;
 
+  // The lower triangle only (CHOLMOD reads that half of the Hermitian matrix), the diagonal summed
+  // per row.
   std::vector<Eigen::Triplet<Complex>> triplets;
-  triplets.reserve(size_t(nFree) * 7);
+  triplets.reserve(size_t(nFree) * 3);
+  std::vector<double> diagonal(static_cast<size_t>(nFree), 0.0);
   VectorC rhs = VectorC::Zero(nFree);
   VectorC mass = VectorC::Zero(nFree);
   double diagonalSum = 0.0;
@@ -129,10 +132,13 @@ void solveComponent(const TriMesh& mesh, const FaceFrames& frames, const CrossFi
       const double w = edgeWeight(mesh, frames, h, options.harmonicWeights);
       // Energy term w |z_g - rho z_f|^2 seen from row f: w z_f - w conj(rho) z_g.
       const Complex rho = pow4(frames.transport[h.idx()]);
-      triplets.emplace_back(lf, lf, w);
+      diagonal[lf] += w;
       diagonalSum += w;
-      if (lg >= 0) triplets.emplace_back(lf, lg, -w * std::conj(rho));
-      else rhs[lf] += w * std::conj(rho) * field.power[g];
+      if (lg >= 0) {
+        if (lf > lg) triplets.emplace_back(lf, lg, -w * std::conj(rho));
+      } else {
+        rhs[lf] += w * std::conj(rho) * field.power[g];
+      }
     }
     if (local[f] >= 0) mass[local[f]] = frames.area[f];
   }
@@ -145,14 +151,14 @@ void solveComponent(const TriMesh& mesh, const FaceFrames& frames, const CrossFi
       d += mu * weight[f] * frames.area[f];
       rhs[lf] += mu * weight[f] * frames.area[f] * target[f];
     }
-    triplets.emplace_back(lf, lf, d);
+    triplets.emplace_back(lf, lf, diagonal[lf] + d);
   }
   SparseC A(nFree, nFree);
   A.setFromTriplets(triplets.begin(), triplets.end());
   steps.end("assembly");
   // CHOLMOD's supernodal Cholesky of the complex Hermitian system (faster than Eigen's simplicial
   // LDLT from ~20k faces on, with an optimised BLAS).
-  Eigen::CholmodSupernodalLLT<SparseC> solver;
+  Eigen::CholmodSupernodalLLT<SparseC, Eigen::Lower> solver;
   useAmdOrdering(solver.cholmod());
   solver.compute(A);
   if (solver.info() != Eigen::Success) throw SolverError("cross field: factorization failed");
