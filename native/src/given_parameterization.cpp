@@ -137,15 +137,13 @@ GivenParameterization analyzeGivenUV(const SurfaceMesh& surface, const FaceFrame
     if (!(std::abs(area2) > 1e-12 * scale2 * scale2))
       throw InputError("the given uv maps face " + std::to_string(surface.triangleToInputFace[f.idx()]) +
                        " to a degenerate (zero-area) triangle: a parameterization must keep every face a triangle");
-    if (area2 < 0) ++given.flippedTriangles;
     Vec3 gu(0, 0, 0), gv(0, 0, 0);
     for (int k = 0; k < 3; ++k) {
       gu += fg.g[k] * c[k][0];
       gv += fg.g[k] * c[k][1];
     }
     given.gradients[f.idx()] = {gu, gv};
-    const Complex d = givenAxis(frames, f.idx(), gu, gv);
-    const Complex u = d / std::abs(d), u2 = u * u;
+    const Complex u = givenAxis(frames, f.idx(), gu, gv), u2 = u * u;  // unit
     given.power[f.idx()] = u2 * u2;
     for (int k = 0; k < 3; ++k) {
       worldLength += mesh.calc_edge_length(fg.corner[k]);

@@ -381,10 +381,13 @@ MatchingResult solveMatching(const MatchingGraph& graph, const MatchingOptions& 
   };
   addCliques(violated);
   addNeighbourhoods(violated);
-  for (const auto& [a, b] : options.initialConflictRows)
-    if (a >= 0 && b >= 0 && size_t(a) < nEdges && size_t(b) < nEdges && a != b && conflicts.conflict(a, b) &&
-        addedPair.insert(std::minmax(a, b)).second)
-      cliques.push_back(conflicts.clique(a, b));
+  {  // a previous solve's rows, as far as they are conflicts of this graph
+    std::vector<std::array<int, 2>> seeded;
+    for (const auto& [a, b] : options.initialConflictRows)
+      if (a >= 0 && b >= 0 && size_t(a) < nEdges && size_t(b) < nEdges && a != b && conflicts.conflict(a, b))
+        seeded.push_back({a, b});
+    addCliques(seeded);
+  }
   {
     auto pairs = violated;
     for (int iteration = 0; iteration < 30 && !pairs.empty(); ++iteration) {
@@ -406,9 +409,6 @@ MatchingResult solveMatching(const MatchingGraph& graph, const MatchingOptions& 
     }
   }
 
-  // No cheap incumbent: repair the hint in the neighbourhood of what changed (its edges that are
-  // forbidden now or complete a no-good, and uncovered ports), keeping the rest of it fixed; the
-  // neighbourhood grows until that small program has a conflict-free solution.
   if (!options.hint.empty()) {  // still a solution (e.g. only alpha changed): a start as it is
     std::vector<int> hint = options.hint;
     std::sort(hint.begin(), hint.end());
@@ -421,6 +421,9 @@ MatchingResult solveMatching(const MatchingGraph& graph, const MatchingOptions& 
       }
     }
   }
+  // No incumbent yet: repair the hint in the neighbourhood of what changed (its edges that are
+  // forbidden now or complete a no-good, and uncovered ports), keeping the rest of it fixed; the
+  // neighbourhood grows until that small program has a conflict-free solution.
   if (incumbent.empty() && !options.hint.empty()) {
     std::vector<char> keep(nEdges, 0), portCovered(graph.ports.size(), 0);
     for (int e : options.hint)

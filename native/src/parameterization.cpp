@@ -802,10 +802,11 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
     flipCount += flipScore(flipped[f]);
   }
 
-  // Local rounds: the free vertex unknowns within `rings` rings of the flipped faces are re-solved
-  // (every face depending on them enters; translations and everything else stay), the region grows
-  // when a round does not help; before giving up, one round with the 1-rings of the singularities
-  // next to flips as fans. The round with the fewest flips is kept.
+  // Local rounds: the free unknowns of the region within `rings` rings of the flipped faces (its
+  // vertices and the cut arcs through it) are re-solved, every face depending on them enters and the
+  // rest stays; the region grows when a round does not help. When the rounds run out or stall, the
+  // 1-rings of the singularities next to flips get fan targets, then a few more rounds. The round
+  // with the fewest flips is kept.
   Eigen::VectorXd bestZ = z;
   size_t bestFlipCount = flipCount;
   int maxRounds = 4 * std::max(0, options.stiffeningIterations);

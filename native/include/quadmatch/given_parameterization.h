@@ -36,7 +36,6 @@ struct GivenParameterization {
   std::vector<int> index4;                     ///< #V: index x 4 from the uv cone angles (4 - angle sum / 90 deg)
   double unit = 0.0;                           ///< world length of one uv unit (mean over the edges)
   double maxTransitionResidual = 0.0;          ///< largest relative misfit of an edge's quarter-turn transition
-  size_t flippedTriangles = 0;                 ///< uv triangles with negative orientation (reported, kept)
 };
 
 /// Validates per-halfedge uv (finite, no degenerate uv triangle, every interior edge a quarter turn
