@@ -23,6 +23,9 @@ target_include_directories(quadmatch_core PRIVATE ${LEMON_INCLUDE_DIRS})
 target_link_libraries(quadmatch_core
   PUBLIC OpenMeshCore Eigen3::Eigen nlohmann_json::nlohmann_json
   PRIVATE PkgConfig::CBC CHOLMOD::CHOLMOD)
+# Compiled into every program and module that links the core (not into the static library, whose
+# members are only pulled in for the core's own references): see the file for why.
+target_sources(quadmatch_core INTERFACE $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/src/serial_openmp.cpp>)
 
 add_executable(quadmatch cli/main.cpp)
 target_link_libraries(quadmatch PRIVATE quadmatch_core CLI11::CLI11)

@@ -1,4 +1,5 @@
 #include <cstdlib>
+#include <cstring>
 #include <unistd.h>
 // quadmatch command line: `info` prints intake statistics, `layout` runs the pipeline.
 // Exit codes: 0 success, 2 bad input (one line "error: ..." on stderr), 3 stage not implemented yet,
@@ -108,23 +109,35 @@ int runLayoutCommand(const LayoutArgs& args, qm::LayoutOptions options) {
   return code;
 }
 
-/// The solver stages touch hundreds of MB of fresh memory, and on virtual machines (this one) a 4 KiB
-/// page fault is expensive; glibc backs its heap with transparent huge pages only when told at
-/// start-up (tunable glibc.malloc.hugetlb). So the CLI re-executes itself once with it set: 20-30%
-/// off field + parameterization at 100k triangles here. Nothing changes if the exec fails.
-void preferHugePages(char** argv) {
+/// The process environment this machine wants, set before the libraries start (they read it only
+/// then), so the CLI re-executes itself once with it. Nothing the user set is overridden, and
+/// nothing changes if the exec fails.
+/// - The solver stages touch hundreds of MB of fresh memory, and on virtual machines (this one) a
+///   page fault is expensive: glibc backs its heap with transparent huge pages (glibc.malloc.hugetlb)
+///   and keeps freed blocks of up to 32 MB for reuse instead of returning them to the kernel
+///   (mmap_threshold, trim_threshold): 110k -> 3k page faults at 100k triangles.
+/// - OpenBLAS's idle worker threads spin on sched_yield between the small dense blocks of a sparse
+///   factorization: one BLAS thread is as fast here and leaves the other core free.
+void tuneProcessEnvironment(char** argv) {
+  if (std::getenv("QUADMATCH_TUNED")) return;
+  if (setenv("QUADMATCH_TUNED", "1", 1) != 0) return;
   const char* current = std::getenv("GLIBC_TUNABLES");
   std::string tunables = current ? current : "";
-  if (tunables.find("glibc.malloc.hugetlb") != std::string::npos) return;
-  tunables += std::string(tunables.empty() ? "" : ":") + "glibc.malloc.hugetlb=1:glibc.malloc.top_pad=67108864";
+  for (const char* tunable : {"glibc.malloc.hugetlb=1", "glibc.malloc.top_pad=67108864",
+                              "glibc.malloc.mmap_threshold=33554432", "glibc.malloc.trim_threshold=4294967296"}) {
+    const std::string name(tunable, std::strchr(tunable, '=') + 1);
+    if (tunables.find(name) != std::string::npos) continue;
+    tunables += std::string(tunables.empty() ? "" : ":") + tunable;
+  }
   if (setenv("GLIBC_TUNABLES", tunables.c_str(), 1) != 0) return;
+  setenv("OPENBLAS_NUM_THREADS", "1", 0);
   execv("/proc/self/exe", argv);
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
-  preferHugePages(argv);
+  tuneProcessEnvironment(argv);
   CLI::App app{"QuadMatch: perfect-matching quad layouts for manifold meshes"};
   app.require_subcommand(1);
 

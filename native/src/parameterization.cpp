@@ -760,10 +760,12 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
     for (int i = 0; i < nFree; ++i) meanDiagonal += H.coeff(i, i);
     meanDiagonal = nFree ? meanDiagonal / nFree : 1.0;
     for (int i = 0; i < nFree; ++i) H.coeffRef(i, i) += 1e-10 * meanDiagonal;
+    steps.end("global_hessian");
     Eigen::CholmodSupernodalLLT<Eigen::SparseMatrix<double>, Eigen::Lower> solver;
     useAmdOrdering(solver.cholmod());
     solver.compute(H);
     if (solver.info() != Eigen::Success) throw SolverError("parameterization: factorization failed");
+    steps.end("global_factorization");
     z = solver.solve(rhs);
     if (!z.allFinite()) throw SolverError("parameterization: the solve produced non-finite values");
   }
