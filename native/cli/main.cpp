@@ -113,9 +113,11 @@ int runLayoutCommand(const LayoutArgs& args, qm::LayoutOptions options) {
 /// then), so the CLI re-executes itself once with it. Nothing the user set is overridden, and
 /// nothing changes if the exec fails.
 /// - The solver stages touch hundreds of MB of fresh memory, and on virtual machines (this one) a
-///   page fault is expensive: glibc backs its heap with transparent huge pages (glibc.malloc.hugetlb)
-///   and keeps freed blocks of up to 32 MB for reuse instead of returning them to the kernel
-///   (mmap_threshold, trim_threshold): 110k -> 3k page faults at 100k triangles.
+///   page fault is expensive: glibc backs its heap with transparent huge pages (glibc.malloc.hugetlb),
+///   takes every block from that heap instead of mapping large ones on their own (mmap_max=0) and
+///   keeps freed memory for reuse instead of returning it to the kernel (trim_threshold), so the
+///   factors and matrices of one stage reuse the pages of the last: 110k -> 2.4k page faults and
+///   0.6 -> 0.06 s of kernel time at 100k triangles.
 /// - OpenBLAS's idle worker threads spin on sched_yield between the small dense blocks of a sparse
 ///   factorization: one BLAS thread is as fast here and leaves the other core free.
 void tuneProcessEnvironment(char** argv) {
@@ -124,7 +126,7 @@ void tuneProcessEnvironment(char** argv) {
   const char* current = std::getenv("GLIBC_TUNABLES");
   std::string tunables = current ? current : "";
   for (const char* tunable : {"glibc.malloc.hugetlb=1", "glibc.malloc.top_pad=67108864",
-                              "glibc.malloc.mmap_threshold=33554432", "glibc.malloc.trim_threshold=4294967296"}) {
+                              "glibc.malloc.mmap_max=0", "glibc.malloc.trim_threshold=4294967296"}) {
     const std::string name(tunable, std::strchr(tunable, '=') + 1);
     if (tunables.find(name) != std::string::npos) continue;
     tunables += std::string(tunables.empty() ? "" : ":") + tunable;
