@@ -755,7 +755,7 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
     for (int f = 0; f < nF; ++f) faceEnergy(f, quad, lin);
     Eigen::SparseMatrix<double> H(nFree, nFree);
     H.setFromTriplets(triplets.begin(), triplets.end());
-    triplets = {};
+    std::vector<Eigen::Triplet<double>>().swap(triplets);  // its memory back before the factorization
     double meanDiagonal = 0;
     for (int i = 0; i < nFree; ++i) meanDiagonal += H.coeff(i, i);
     meanDiagonal = nFree ? meanDiagonal / nFree : 1.0;
