@@ -9,6 +9,7 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <limits>
+#include <numeric>
 #include <map>
 #include <set>
 #include <sstream>
@@ -285,6 +286,41 @@ FewestConflicts fewestConflicts(const MatchingGraph& graph, const ConflictIndex&
 }
 }  // namespace
 
+/// Adds to the relaxation a row x(E(S)) <= (|S| - 1) / 2 for every connected component S of the
+/// fractional edges with an odd number of ports that x violates; returns how many.
+int addOddSetRows(const MatchingGraph& graph, const std::vector<double>& x, detail::MatchingRelaxation& relaxation) {
+  const int nPorts = int(graph.ports.size());
+  const size_t n = graph.ports.size();
+  std::vector<int> parent(n);
+  std::iota(parent.begin(), parent.end(), 0);
+  auto root = [&](int p) {
+    while (parent[p] != p) p = parent[p] = parent[parent[p]];
+    return p;
+  };
+  auto fractional = [](double v) { return v > 1e-7 && v < 1.0 - 1e-7; };
+  for (size_t e = 0; e < graph.edges.size(); ++e)
+    if (fractional(x[e])) parent[root(graph.edges[e].u)] = root(graph.edges[e].v);
+  std::vector<int> size(n, 0);
+  std::vector<double> inside(n, 0.0);
+  std::vector<std::vector<int>> edges(n);
+  for (int p = 0; p < nPorts; ++p) ++size[root(p)];
+  for (size_t e = 0; e < graph.edges.size(); ++e) {
+    const int r = root(graph.edges[e].u);
+    if (r != root(graph.edges[e].v) || size[r] < 3) continue;
+    inside[r] += x[e];
+    edges[r].push_back(int(e));
+  }
+  int added = 0;
+  for (int r = 0; r < nPorts; ++r) {
+    if (root(r) != r || size[r] % 2 == 0 || size[r] < 3) continue;
+    const double upper = double(size[r] - 1) / 2.0;
+    if (inside[r] <= upper + 1e-6) continue;
+    relaxation.addRow(edges[r], upper);
+    ++added;
+  }
+  return added;
+}
+
 MatchingResult solveMatching(const MatchingGraph& graph, const MatchingOptions& options, const Context& context) {
   const auto start = Clock::now();
   graph.validate();
@@ -472,6 +508,50 @@ MatchingResult solveMatching(const MatchingGraph& graph, const MatchingOptions& 
     }
   }
 
+  // Linear relaxation first (milliseconds a solve): an integral optimum that violates no conflict
+  // is the program's optimum, with no branch and bound; one that violates conflicts gets their rows
+  // (as a CBC round would) and is re-solved from the last basis. Odd-set rows cut off the
+  // half-integral odd cycles that keep a matching relaxation fractional. A fractional optimum ends
+  // this: CBC then starts with the same conflict rows it would have had.
+  {
+    detail::MatchingRelaxation relaxation(graph, weights);
+    size_t rowsInRelaxation = 0;
+    std::vector<double> x;
+    double objective = 0.0;
+    const int maxLinearRounds = 50;
+    for (int round = 0; round < maxLinearRounds && since(start) < options.timeLimit; ++round) {
+      relaxation.addCliques({cliques.begin() + long(rowsInRelaxation), cliques.end()});
+      rowsInRelaxation = cliques.size();
+      const auto status = relaxation.solve(x, objective);
+      ++result.linearRounds;
+      context.checkCancelled();
+      if (status == detail::MatchingRelaxation::Status::Infeasible) {
+        result.conflictRows = int(cliques.size());
+        result.message = "no conflict-free perfect matching exists (the linear relaxation is infeasible)";
+        return finish(MatchingStatus::Infeasible);
+      }
+      if (status != detail::MatchingRelaxation::Status::Optimal) break;
+      result.lowerBound = std::max(result.lowerBound, objective);
+      if (addOddSetRows(graph, x, relaxation) > 0) continue;
+      const bool integral = std::all_of(x.begin(), x.end(), [](double v) { return v < 1e-7 || v > 1.0 - 1e-7; });
+      if (!integral) break;
+      std::vector<char> chosenIndicator(nEdges, 0);
+      for (size_t e = 0; e < nEdges; ++e) chosenIndicator[e] = x[e] > 0.5;
+      const std::vector<int> chosen = chosenFrom(chosenIndicator);
+      const auto pairs = conflicts.violated(chosen);
+      if (!pairs.empty()) {
+        addCliques(pairs);
+        addNeighbourhoods(pairs);
+        continue;
+      }
+      result.chosen = chosen;
+      result.conflictRows = int(cliques.size());
+      result.lowerBound = matchingObjective(graph, result.chosen, options.alpha);
+      result.message = "optimal linear relaxation after " + std::to_string(result.linearRounds) + " rounds";
+      return finish(MatchingStatus::Optimal);
+    }
+  }
+
   // Lazy conflict rows: solve, add the violated conflicts, solve again.
   while (true) {
     const double remaining = options.timeLimit - since(start);
@@ -600,6 +680,7 @@ nlohmann::json matchingStats(const MatchingResult& result) {
           {"lower_bound", result.lowerBound},
           {"chosen_edges", result.chosen.size()},
           {"rounds", result.rounds},
+          {"linear_rounds", result.linearRounds},
           {"conflict_rows", result.conflictRows},
           {"unmatchable_ports", result.unmatchablePorts},
           {"message", result.message},

@@ -50,52 +50,91 @@ class SilenceStdout {
   int saved_ = -1;
 };
 
+/// The matching program's rows and bounds: one degree row per port (= 1, or <= 1 for a virtual
+/// port), sum x <= 1 per conflict clique, sum x <= |set| - 1 per no-good; fixed and forbidden edges
+/// as column bounds.
+struct ProgramRows {
+  CoinPackedMatrix matrix{false, 0, 0};
+  std::vector<double> rowLower, rowUpper, colLower, colUpper;
+
+  ProgramRows(const MatchingGraph& graph, const std::vector<std::vector<int>>& cliques) {
+    const int nCols = int(graph.edges.size());
+    std::vector<std::vector<int>> portEdges(graph.ports.size());
+    for (int e = 0; e < nCols; ++e) {
+      portEdges[graph.edges[e].u].push_back(e);
+      portEdges[graph.edges[e].v].push_back(e);
+    }
+    matrix.setDimensions(0, nCols);
+    for (size_t p = 0; p < graph.ports.size(); ++p)
+      if (!portEdges[p].empty()) add(portEdges[p], graph.ports[p].isVirtual ? 0.0 : 1.0, 1.0);
+    for (const auto& clique : cliques) add(clique, 0.0, 1.0);
+    for (const auto& set : graph.noGoods)
+      if (!set.empty()) add(set, 0.0, double(set.size()) - 1.0);
+    colLower.assign(size_t(nCols), 0.0);
+    colUpper.assign(size_t(nCols), 1.0);
+    for (int e = 0; e < nCols; ++e) {
+      if (graph.edges[e].fixed) colLower[e] = 1.0;
+      if (graph.edges[e].forbidden) colUpper[e] = 0.0;
+    }
+  }
+  void add(const std::vector<int>& edges, double lower, double upper) {
+    CoinPackedVector row;
+    for (int e : edges) row.insert(e, 1.0);
+    matrix.appendRow(row);
+    rowLower.push_back(lower);
+    rowUpper.push_back(upper);
+  }
+};
+
 }  // namespace
+
+struct MatchingRelaxation::Program {
+  OsiClpSolverInterface solver;
+  bool solvedOnce = false;
+};
+
+MatchingRelaxation::MatchingRelaxation(const MatchingGraph& graph, const std::vector<double>& weights)
+    : program_(std::make_unique<Program>()) {
+  ProgramRows rows(graph, {});
+  program_->solver.messageHandler()->setLogLevel(0);
+  program_->solver.loadProblem(rows.matrix, rows.colLower.data(), rows.colUpper.data(), weights.data(),
+                               rows.rowLower.data(), rows.rowUpper.data());
+}
+
+MatchingRelaxation::~MatchingRelaxation() = default;
+
+void MatchingRelaxation::addCliques(const std::vector<std::vector<int>>& cliques) {
+  for (const auto& clique : cliques) addRow(clique, 1.0);
+}
+
+void MatchingRelaxation::addRow(const std::vector<int>& edges, double upper) {
+  CoinPackedVector row;
+  for (int e : edges) row.insert(e, 1.0);
+  program_->solver.addRow(row, 0.0, upper);
+}
+
+MatchingRelaxation::Status MatchingRelaxation::solve(std::vector<double>& x, double& objective) {
+  OsiClpSolverInterface& solver = program_->solver;
+  if (program_->solvedOnce) solver.resolve();  // dual simplex from the last basis
+  else solver.initialSolve();
+  program_->solvedOnce = true;
+  if (solver.isProvenPrimalInfeasible()) return Status::Infeasible;
+  if (!solver.isProvenOptimal()) return Status::Failed;
+  const double* solution = solver.getColSolution();
+  x.assign(solution, solution + solver.getNumCols());
+  objective = solver.getObjValue();
+  return Status::Optimal;
+}
 
 IntegerProgramResult solveMatchingProgram(const MatchingGraph& graph, const std::vector<double>& weights,
                                           const std::vector<std::vector<int>>& cliques,
                                           const std::vector<char>* warmStart, double seconds) {
   const int nCols = int(graph.edges.size());
-  std::vector<std::vector<int>> portEdges(graph.ports.size());
-  for (int e = 0; e < nCols; ++e) {
-    portEdges[graph.edges[e].u].push_back(e);
-    portEdges[graph.edges[e].v].push_back(e);
-  }
-  CoinPackedMatrix matrix(false, 0, 0);
-  matrix.setDimensions(0, nCols);
-  std::vector<double> rowLower, rowUpper;
-  for (size_t p = 0; p < graph.ports.size(); ++p) {
-    if (portEdges[p].empty()) continue;
-    CoinPackedVector row;
-    for (int e : portEdges[p]) row.insert(e, 1.0);
-    matrix.appendRow(row);
-    rowLower.push_back(graph.ports[p].isVirtual ? 0.0 : 1.0);
-    rowUpper.push_back(1.0);
-  }
-  for (const auto& clique : cliques) {
-    CoinPackedVector row;
-    for (int e : clique) row.insert(e, 1.0);
-    matrix.appendRow(row);
-    rowLower.push_back(0.0);
-    rowUpper.push_back(1.0);
-  }
-  for (const auto& set : graph.noGoods) {  // sum x <= |set| - 1
-    if (set.empty()) continue;
-    CoinPackedVector row;
-    for (int e : set) row.insert(e, 1.0);
-    matrix.appendRow(row);
-    rowLower.push_back(0.0);
-    rowUpper.push_back(double(set.size()) - 1.0);
-  }
-  std::vector<double> colLower(nCols, 0.0), colUpper(nCols, 1.0);
-  for (int e = 0; e < nCols; ++e) {
-    if (graph.edges[e].fixed) colLower[e] = 1.0;
-    if (graph.edges[e].forbidden) colUpper[e] = 0.0;
-  }
-
+  const ProgramRows rows(graph, cliques);
   OsiClpSolverInterface solver;
   solver.messageHandler()->setLogLevel(0);
-  solver.loadProblem(matrix, colLower.data(), colUpper.data(), weights.data(), rowLower.data(), rowUpper.data());
+  solver.loadProblem(rows.matrix, rows.colLower.data(), rows.colUpper.data(), weights.data(), rows.rowLower.data(),
+                     rows.rowUpper.data());
   for (int e = 0; e < nCols; ++e) solver.setInteger(e);
 
   CbcModel model(solver);

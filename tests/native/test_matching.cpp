@@ -127,7 +127,7 @@ TEST(MatchingSuite, PaperToySquare) {
 
 TEST(MatchingSuite, RandomInstancesMatchExhaustiveSearch) {
   std::mt19937 rng(12345);
-  int withConflictRounds = 0, infeasible = 0;
+  int withConflictRounds = 0, byRelaxation = 0, infeasible = 0;
   for (int instance = 0; instance < 150; ++instance) {
     MatchingGraph g = randomGraph(rng, 4 + 2 * (instance % 4));
     const double alpha = (instance % 3) * 2.5;
@@ -145,6 +145,7 @@ TEST(MatchingSuite, RandomInstancesMatchExhaustiveSearch) {
     EXPECT_EQ(checkMatching(g, r.chosen), "") << "instance " << instance;
     EXPECT_LE(r.lowerBound, r.objective + 1e-9);
     withConflictRounds += r.rounds > 0;
+    byRelaxation += r.rounds == 0 && r.linearRounds > 0;
     // A re-solve seeded with the rows the first solve needed finds the same optimum in at most as
     // many rounds; seeded pairs that are not conflicts (here: every edge pair) must not constrain it.
     MatchingOptions seeded = options;
@@ -185,8 +186,9 @@ TEST(MatchingSuite, RandomInstancesMatchExhaustiveSearch) {
       EXPECT_EQ(checkMatching(without, repaired.chosen), "") << "instance " << instance;
     }
   }
-  // The sample must exercise both paths.
+  // The sample must exercise every path: CBC rounds, the linear relaxation alone, infeasibility.
   EXPECT_GT(withConflictRounds, 10);
+  EXPECT_GT(byRelaxation, 5);
   EXPECT_GT(infeasible, 3);
 }
 

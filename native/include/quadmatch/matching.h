@@ -3,6 +3,7 @@
 // one edge of each conflict pair, and fixed edges forced to 1. Independent of the geometry.
 #pragma once
 #include <array>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -60,6 +61,7 @@ struct MatchingResult {
   double objective = 0.0;         ///< of `chosen`
   double lowerBound = 0.0;        ///< proven lower bound of the optimum
   int rounds = 0;                 ///< integer-program solves (0: the blossom solution had no conflict)
+  int linearRounds = 0;           ///< linear-relaxation solves before (and instead of) those
   int conflictRows = 0;           ///< conflict rows added to the integer program
   std::vector<std::array<int, 2>> conflictRowPairs;  ///< the pairs those rows came from
   std::vector<int> unmatchablePorts;  ///< when infeasible: ports that some maximum matching leaves uncovered
@@ -98,6 +100,27 @@ struct IntegerProgramResult {
   double objective = 0.0;
   double bound = 0.0;
 };
+/// The matching program's linear relaxation (Clp), kept across rounds of added conflict rows: each
+/// re-solve starts from the last basis.
+class MatchingRelaxation {
+ public:
+  enum class Status { Optimal, Infeasible, Failed };
+  MatchingRelaxation(const MatchingGraph& graph, const std::vector<double>& weights);
+  ~MatchingRelaxation();
+  MatchingRelaxation(const MatchingRelaxation&) = delete;
+  MatchingRelaxation& operator=(const MatchingRelaxation&) = delete;
+  /// Rows sum x <= 1 over each clique.
+  void addCliques(const std::vector<std::vector<int>>& cliques);
+  /// Row sum x <= upper over the edges.
+  void addRow(const std::vector<int>& edges, double upper);
+  /// On Optimal: x per edge and the objective.
+  Status solve(std::vector<double>& x, double& objective);
+
+ private:
+  struct Program;
+  std::unique_ptr<Program> program_;
+};
+
 /// One CBC solve of the matching program with the given conflict cliques (each: sum x <= 1).
 IntegerProgramResult solveMatchingProgram(const MatchingGraph& graph, const std::vector<double>& weights,
                                           const std::vector<std::vector<int>>& cliques,
