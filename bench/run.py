@@ -7,6 +7,9 @@ into bench/results.md (+ bench/results.csv for the corpus):
     python3 bench/run.py alpha      [--model bunny.off]
     python3 bench/run.py quadriflow [--only ...]      (Blender: QuadMatch and QuadriFlow in one process)
     python3 bench/run.py gallery                      (docs/gallery/*.png, headless Workbench)
+    python3 bench/run.py targets    [--model fertility_14k.obj] [--repeat 7] [--cpu 1]
+                                      (the issues' 100k-triangle targets: the model midpoint-subdivided
+                                      once, every run pinned to one core; median and worst per stage)
     python3 bench/run.py all
 
 --cli PATH uses another quadmatch binary (default build/bin/quadmatch); --out DIR writes the
@@ -61,6 +64,9 @@ DEFAULT_CORPUS = [
     "armadillo_quad.obj", "dragon_quad.obj", "halftunnel_quad.off", "torus_quad.off",
     "double_torus_quaddominant.off",
 ]
+# The issues' performance targets at 100k triangles (seconds, per stage of the stats' timings).
+TARGETS = {"field": 0.5, "parameterization": 1.0, "total": 3.0}
+LAYOUT_STAGE = ("graph", "conflicts", "separatrix_check", "matching", "layout")
 COLUMNS = ["model", "face_type", "triangles", "singularities", "E_G", "I", "avg_sep_len", "base_complex", "patches",
            "valid", "non_quad", "rsd_pct", "distorted_corners", "uv_flipped", "p1_s", "layout_s", "field_param_s",
            "total_s", "peak_mb", "throughput_x", "exit"]
@@ -95,11 +101,11 @@ class Bench:
         self.store.write_text(json.dumps(self.results, indent=1))
         render(self.results, self.out)
 
-    def layout(self, mesh, extra=(), output=None, curves=None):
+    def layout(self, mesh, extra=(), output=None, curves=None, prefix=()):
         """One CLI run; returns (stats dict or None, exit code, wall seconds)."""
         with tempfile.TemporaryDirectory() as tmp:
             stats_path = Path(tmp) / "stats.json"
-            cmd = [str(self.cli), "layout", str(mesh), "--stats", str(stats_path), "--time-limit",
+            cmd = [*prefix, str(self.cli), "layout", str(mesh), "--stats", str(stats_path), "--time-limit",
                    str(self.time_limit), *extra]
             if output:
                 cmd += ["-o", str(output)]
@@ -158,6 +164,35 @@ class Bench:
             if len(xs) >= 2:
                 exponents[stage] = round(fit_slope(xs, ys), 2)
         self.results["scaling"] = {"model": model, "rows": rows, "exponents": exponents}
+        self.save()
+
+    def targets(self, model, repeat, cpu):
+        base = self.meshes / model
+        if not base.exists():
+            sys.exit(f"error: {base} not found")
+        runs = []
+        with tempfile.TemporaryDirectory() as tmp:
+            vertices, faces = subdivide(*read_off_or_obj(base))
+            path = Path(tmp) / "target.off"
+            write_off(path, vertices, faces)
+            output = Path(tmp) / "layout.obj"
+            pin = ["taskset", "-c", str(cpu)] if shutil.which("taskset") else []
+            for _ in range(repeat):
+                stats, code, wall = self.layout(path, output=output, prefix=pin)
+                t = (stats or {}).get("timings_s", {})
+                run = {stage: round(t.get(stage, 0.0), 3) for stage in TARGETS}
+                run["layout_stage"] = round(sum(t.get(k, 0.0) for k in LAYOUT_STAGE), 3)
+                run.update({"wall": round(wall, 3), "exit": code,
+                            "patches": ((stats or {}).get("layout") or {}).get("patches"),
+                            "valid": ((stats or {}).get("layout") or {}).get("valid")})
+                runs.append(run)
+                print(json.dumps(run), flush=True)
+        summary = {}
+        for stage in list(TARGETS) + ["layout_stage", "wall"]:
+            values = sorted(r[stage] for r in runs)
+            summary[stage] = {"median": values[len(values) // 2], "worst": values[-1]}
+        self.results["targets"] = {"model": model, "triangles": len(faces), "cpu": cpu, "repeat": repeat,
+                                   "runs": runs, "summary": summary}
         self.save()
 
     def alpha(self, model):
@@ -377,6 +412,14 @@ def render(results, out):
                          f" | {r.get('peak_mb')} | {r.get('patches')} | {r.get('valid')} | {r.get('exit')} |")
         lines += ["", "Growth exponents (time ~ triangles^k, least squares over the levels): " +
                   ", ".join(f"{k} {v}" for k, v in sc["exponents"].items()) + ".", ""]
+    tg = results.get("targets")
+    if tg:
+        lines += [f"## 100k-triangle targets ({tg['model']} midpoint-subdivided once: {tg['triangles']} triangles; "
+                  f"{tg['repeat']} runs pinned to core {tg['cpu']}, file to OBJ)", "",
+                  "| stage | target s | median s | worst s |", "|---|---|---|---|"]
+        for stage, entry in tg["summary"].items():
+            lines.append(f"| {stage} | {TARGETS.get(stage, '')} | {entry['median']} | {entry['worst']} |")
+        lines.append("")
     al = results.get("alpha")
     if al:
         lines += [f"## Alpha sweep ({al['model']}; the paper's Figure 9 in parentheses)", "",
@@ -398,12 +441,14 @@ def render(results, out):
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("section", choices=["corpus", "scaling", "alpha", "quadriflow", "gallery", "all"])
+    parser.add_argument("section", choices=["corpus", "scaling", "alpha", "quadriflow", "gallery", "targets", "all"])
     parser.add_argument("--meshes", default=str(SHARED))
     parser.add_argument("--only", default="")
     parser.add_argument("--time-limit", type=float, default=30)
     parser.add_argument("--model", default=None)
     parser.add_argument("--levels", type=int, default=4)
+    parser.add_argument("--repeat", type=int, default=7)
+    parser.add_argument("--cpu", type=int, default=1, help="core the targets section pins its runs to")
     parser.add_argument("--cli", default=None)
     parser.add_argument("--zip", default=None, help="add-on zip for the QuadriFlow comparison (default dist/)")
     parser.add_argument("--out", default=None)
@@ -420,6 +465,8 @@ def main():
         bench.quadriflow(only)
     if args.section in ("gallery", "all"):
         bench.gallery()
+    if args.section in ("targets", "all"):
+        bench.targets(args.model or "fertility_14k.obj", args.repeat, args.cpu)
 
 
 if __name__ == "__main__":

@@ -1011,6 +1011,13 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
     if (orient2d(param.cornerUV[h0.idx()], param.cornerUV[h1.idx()], param.cornerUV[h2.idx()]) <= 0) {
       ++param.flippedTriangles;
       if (nearSingular[f.idx()]) ++param.flippedNearSingularities;
+      for (auto h : {h0, h1, h2}) {
+        const VertexHandle v = mesh.to_vertex_handle(h);
+        if (singular[v.idx()] || (field.index4[v.idx()] != 0 && mesh.is_boundary(v))) {
+          ++param.flippedAtSingularities;
+          break;
+        }
+      }
     }
   }
   steps.end("checks");

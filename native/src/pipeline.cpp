@@ -366,6 +366,7 @@ nlohmann::json layoutStats(const SurfaceMesh& surface, const LayoutResult& resul
     const Parameterization& p = *result.parameterization;
     stats["parameterization"] = {{"flipped_triangles", p.flippedTriangles},
                                  {"flipped_near_singularities", p.flippedNearSingularities},
+                                 {"flipped_at_singularities", p.flippedAtSingularities},
                                  {"max_transition_error", p.maxTransitionError},
                                  {"isoline_constraint_error", p.isolineConstraintError},
                                  {"non_exact_constraints", p.nonExactConstraints},

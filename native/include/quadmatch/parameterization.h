@@ -51,7 +51,9 @@ struct Parameterization {
   std::vector<Complex> combed;             ///< #F: combed cross-field representative (u axis)
   std::vector<int> isolineCoordinate;      ///< #E: for feature edges, the coordinate (0 = u, 1 = v) that is constant; else -1
   size_t cutEdges = 0, arcs = 0;
-  size_t flippedTriangles = 0, flippedNearSingularities = 0;
+  size_t flippedTriangles = 0;
+  size_t flippedNearSingularities = 0;  ///< flipped triangles within two rings of a singularity
+  size_t flippedAtSingularities = 0;    ///< flipped triangles with a singularity as a corner (its 1-ring)
   size_t nonExactConstraints = 0;          ///< constraint rows without a unit pivot (should be 0)
   double maxTransitionError = 0.0;         ///< float check of the exact transitions (units)
   double isolineConstraintError = 0.0;     ///< largest deviation of a feature edge from its isoline (units)
