@@ -71,8 +71,7 @@ int runLayoutCommand(const LayoutArgs& args, qm::LayoutOptions options) {
     notImplemented = e.what();
     code = 3;
   }
-  const nlohmann::json stats = qm::layoutStats(surface, result);
-  if (!args.stats.empty()) writeJson(stats, args.stats);
+  const auto writeStart = std::chrono::steady_clock::now();
   if (!args.fieldOut.empty() && result.field) qm::writeFieldObj(surface.mesh, *result.field, args.fieldOut);
   if (!args.graphOut.empty() && result.graph) writeJson(qm::graphToJson(result.graph->graph), args.graphOut);
   if (!args.separatricesOut.empty() && result.graph) qm::writeSeparatricesObj(*result.graph, args.separatricesOut);
@@ -80,6 +79,10 @@ int runLayoutCommand(const LayoutArgs& args, qm::LayoutOptions options) {
   if (!args.output.empty() && result.patches) qm::writeLayoutObj(*result.patches, args.output);
   if (!args.uvOut.empty() && result.parameterization)
     qm::writeParameterizationObj(surface.mesh, *result.parameterization, args.uvOut);
+  nlohmann::json stats = qm::layoutStats(surface, result);
+  // The output files' time, beside the pipeline's total (which ends before them).
+  stats["timings_s"]["write"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - writeStart).count();
+  if (!args.stats.empty()) writeJson(stats, args.stats);
   if (code == 3) {
     std::cerr << "error: " << notImplemented << " (completed: " << qm::stageName(result.completed)
               << "; use --stop-after " << qm::stageName(result.completed) << ")\n";
