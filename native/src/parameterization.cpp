@@ -682,6 +682,7 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
   struct FanTarget {
     HalfedgeHandle ring, centre;  // corners of the ring vertex and of the singularity, same face
     double d[2];
+    double weight;
   };
   std::vector<FanTarget> fanTargets;
   std::vector<char> hasFan(mesh.n_vertices(), 0);
@@ -692,8 +693,8 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
       for (const auto& [b, cb] : cornerFree[2 * t.centre.idx() + c]) r.emplace_back(b, -cb);
       normalize(r);
       for (const auto& [a, ca] : r) {
-        for (const auto& [b, cb] : r) quad(a, b, fanWeight * double(ca) * double(cb) * invScale * invScale);
-        lin(a, fanWeight * t.d[c] * double(ca) * invScale);
+        for (const auto& [b, cb] : r) quad(a, b, t.weight * double(ca) * double(cb) * invScale * invScale);
+        lin(a, t.weight * t.d[c] * double(ca) * invScale);
       }
     }
   };
@@ -707,9 +708,10 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
     if (hasFan[centre.idx()] || mesh.is_boundary(centre)) return;
     for (auto e : mesh.ve_range(centre))
       if (features.isFeatureEdge[e.idx()]) return;  // feature isolines fix that ring already
-    // A ring vertex that is itself a singularity cannot be placed by this fan.
+    // A ring vertex that is itself a singularity is placed by this fan, so it cannot have a fan of
+    // its own (the two would prescribe the shared triangles differently).
     for (auto v : mesh.vv_range(centre))
-      if (field.index4[v.idx()] != 0) return;
+      if (hasFan[v.idx()]) return;
     hasFan[centre.idx()] = 1;
     ++param.fanRegularizedSingularities;
     std::vector<HalfedgeHandle> corners;  // around the singularity, CCW
@@ -718,23 +720,45 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
       corners.push_back(h);
       h = mesh.prev_halfedge_handle(mesh.opposite_halfedge_handle(h));
     } while (h != corners.front() && corners.size() < 1000);
-    double total3d = 0.0;
-    for (auto c : corners) total3d += cornerAngle(mesh, c);
+    // The cone's uv angle split in proportion to the 3D corner angles, each capped below a half turn
+    // (a needle's 170-degree corner at a valence-5 cone would get 212 degrees: a flipped fan); what
+    // the capped corners give up goes to the others in the same proportion.
     const double cone = (4 - field.index4[centre.idx()]) * M_PI / 2;
+    const double cap = 0.9 * M_PI;
+    std::vector<double> fanAngle(corners.size());
+    for (size_t k = 0; k < corners.size(); ++k) fanAngle[k] = cornerAngle(mesh, corners[k]);
+    std::vector<char> capped(corners.size(), 0);
+    for (size_t pass = 0; pass <= corners.size(); ++pass) {
+      double free3d = 0.0, left = cone;
+      for (size_t k = 0; k < corners.size(); ++k) {
+        if (capped[k]) left -= cap;
+        else free3d += cornerAngle(mesh, corners[k]);
+      }
+      bool newlyCapped = false;
+      for (size_t k = 0; k < corners.size(); ++k) {
+        if (capped[k]) continue;
+        fanAngle[k] = cornerAngle(mesh, corners[k]) * left / std::max(free3d, 1e-300);
+        if (fanAngle[k] > cap) capped[k] = newlyCapped = true;
+      }
+      for (size_t k = 0; k < corners.size(); ++k)
+        if (capped[k]) fanAngle[k] = cap;
+      if (!newlyCapped) break;
+    }
     // Reference: the first edge's angle to the combed field's u axis in the first face (the fan is
     // the field-aligned local map, with the cone angle spread over the ring).
     const int f0 = mesh.face_handle(corners[0]).idx();
     const Vec3 e0 = mesh.point(mesh.to_vertex_handle(mesh.next_halfedge_handle(corners[0]))) - mesh.point(centre);
     double phi = std::arg(frames.coordinate(f0, e0)) - std::arg(param.combed[f0]);
     int rotation = 0;  // quarter turns from the first face's chart to the current one
-    for (auto c : corners) {
-      const double alpha = cornerAngle(mesh, c) * cone / total3d;
+    for (size_t k = 0; k < corners.size(); ++k) {
+      const HalfedgeHandle c = corners[k];
+      const double alpha = fanAngle[k];
       const HalfedgeHandle right = mesh.next_halfedge_handle(c), left = mesh.prev_halfedge_handle(c);
       const double lr = mesh.calc_edge_length(mesh.edge_handle(right)) / param.h;
       const double ll = mesh.calc_edge_length(mesh.edge_handle(c)) / param.h;
       const double base = phi + rotation * M_PI / 2;
-      fanTargets.push_back({right, c, {lr * std::cos(base), lr * std::sin(base)}});
-      fanTargets.push_back({left, c, {ll * std::cos(base + alpha), ll * std::sin(base + alpha)}});
+      fanTargets.push_back({right, c, {lr * std::cos(base), lr * std::sin(base)}, fanWeight});
+      fanTargets.push_back({left, c, {ll * std::cos(base + alpha), ll * std::sin(base + alpha)}, fanWeight});
       phi += alpha;
       rotation = (rotation + quarterTurns[c.idx()]) % 4;
     }
@@ -818,38 +842,10 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
   std::vector<int> localIndex(static_cast<size_t>(nFree), -1);
   std::vector<int> ringOf(mesh.n_vertices(), -1);
   std::vector<char> inRegion(mesh.n_faces(), 0);
-  for (int round = 0; flipCount > 0 && !given; ++round) {
-    bool fanRound = false;
-    if (round >= maxRounds || stalledRounds >= 4) {
-      if (fansAdded) break;
-      fansAdded = true;
-      for (int f = 0; f < nF; ++f)
-        if (flipped[f] == 2)
-          for (auto v : mesh.fv_range(FaceHandle(f))) {
-            if (singular[v.idx()]) addFan(v);
-            for (auto w : mesh.vv_range(v))
-              if (singular[w.idx()]) addFan(w);
-          }
-      if (fanTargets.empty()) break;
-      fanRound = true;  // then a few more stiffening rounds with the fans in place
-      stalledRounds = 0;
-      maxRounds = round + 4;
-    }
-    // Region: vertices within `rings` rings of the flipped faces (and of the fans' centres).
-    std::vector<int> regionVertices;
-    for (int f = 0; f < nF; ++f)
-      if (flipped[f])
-        for (auto v : mesh.fv_range(FaceHandle(f)))
-          if (ringOf[v.idx()] < 0) {
-            ringOf[v.idx()] = 0;
-            regionVertices.push_back(v.idx());
-          }
-    for (const FanTarget& t : fanTargets)
-      for (auto v : {mesh.to_vertex_handle(t.ring), mesh.to_vertex_handle(t.centre)})
-        if (ringOf[v.idx()] < 0) {
-          ringOf[v.idx()] = 0;
-          regionVertices.push_back(v.idx());
-        }
+  // One local solve: the region within `rings` rings of the seed vertices; stiffened by its
+  // distortion first when asked.
+  auto solveRegion = [&](std::vector<int> regionVertices, int rings, bool stiffen) {
+    for (int v : regionVertices) ringOf[v] = 0;
     for (size_t k = 0; k < regionVertices.size(); ++k) {
       const int v = regionVertices[k];
       if (ringOf[v] >= rings) continue;
@@ -881,7 +877,7 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
           for (int c = 0; c < 2; ++c) addColumn(2 * nV + 2 * arcOfEdge[e.idx()] + c);
     }
     // Stiffen the region by its distortion (smoothed over face neighbours).
-    if (!fanRound) {
+    if (stiffen) {
       ++param.stiffeningRounds;
       std::vector<double> added(regionFaces.size());
       for (size_t i = 0; i < regionFaces.size(); ++i) {
@@ -927,6 +923,34 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
       measureFace(f);
       flipCount += flipScore(flipped[f]);
     }
+  };
+  for (int round = 0; flipCount > 0 && !given; ++round) {
+    bool fanRound = false;
+    if (round >= maxRounds || stalledRounds >= 4) {
+      if (fansAdded) break;
+      fansAdded = true;
+      for (int f = 0; f < nF; ++f)
+        if (flipped[f] == 2)
+          for (auto v : mesh.fv_range(FaceHandle(f))) {
+            if (singular[v.idx()]) addFan(v);
+            for (auto w : mesh.vv_range(v))
+              if (singular[w.idx()]) addFan(w);
+          }
+      if (fanTargets.empty()) break;
+      fanRound = true;  // then a few more stiffening rounds with the fans in place
+      stalledRounds = 0;
+      maxRounds = round + 4;
+    }
+    // Region: vertices within `rings` rings of the flipped faces (and of the fans' centres).
+    std::vector<int> seeds;
+    for (int f = 0; f < nF; ++f)
+      if (flipped[f])
+        for (auto v : mesh.fv_range(FaceHandle(f))) seeds.push_back(v.idx());
+    for (const FanTarget& t : fanTargets)
+      for (auto v : {mesh.to_vertex_handle(t.ring), mesh.to_vertex_handle(t.centre)}) seeds.push_back(v.idx());
+    std::sort(seeds.begin(), seeds.end());
+    seeds.erase(std::unique(seeds.begin(), seeds.end()), seeds.end());
+    solveRegion(std::move(seeds), rings, !fanRound);
     if (flipCount < bestFlipCount) {
       bestFlipCount = flipCount;
       bestZ = z;
@@ -936,8 +960,70 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
       ++stalledRounds;
     }
   }
-  steps.end("local_rounds");
   z = bestZ;  // the round with the fewest flips near singularities
+  // Ring repair: a singularity whose 1-ring is still flipped gets a fan (or its fan ten times the
+  // weight), solved over the two rings around it; kept when fewer 1-rings are flipped and no more
+  // triangles in all.
+  if (!given && flipCount > 0) {
+    for (int f = 0; f < nF; ++f) measureFace(f);
+    auto atSingularity = [&](int f, VertexHandle* where) {
+      for (auto v : mesh.fv_range(FaceHandle(f)))
+        if (singular[v.idx()]) {
+          if (where) *where = v;
+          return true;
+        }
+      return false;
+    };
+    auto ringFlips = [&]() {
+      size_t count = 0, all = 0;
+      for (int f = 0; f < nF; ++f)
+        if (flipped[f]) {
+          ++all;
+          count += atSingularity(f, nullptr);
+        }
+      return std::make_pair(count, all);
+    };
+    for (int pass = 0; pass < 4; ++pass) {
+      const auto [before, allBefore] = ringFlips();
+      if (before == 0) break;
+      std::vector<int> seeds;
+      for (int f = 0; f < nF; ++f) {
+        VertexHandle v;
+        if (!flipped[f] || !atSingularity(f, &v)) continue;
+        if (hasFan[v.idx()]) {
+          for (FanTarget& t : fanTargets)
+            if (mesh.to_vertex_handle(t.centre) == v) t.weight *= 10;
+        } else {
+          addFan(v);
+        }
+        seeds.push_back(v.idx());
+      }
+      std::sort(seeds.begin(), seeds.end());
+      seeds.erase(std::unique(seeds.begin(), seeds.end()), seeds.end());
+      const Eigen::VectorXd previous = z;
+      const auto previousFans = fanTargets;
+      const std::vector<double> previousStiffness = stiffness;
+      solveRegion(seeds, 4 + 2 * pass, false);
+      // What the fans pushed out of place, stiffened back (the fans stay).
+      for (int settle = 0; settle < 3 && ringFlips().second > ringFlips().first; ++settle) {
+        std::vector<int> flippedVertices;
+        for (int f = 0; f < nF; ++f)
+          if (flipped[f])
+            for (auto v : mesh.fv_range(FaceHandle(f))) flippedVertices.push_back(v.idx());
+        std::sort(flippedVertices.begin(), flippedVertices.end());
+        flippedVertices.erase(std::unique(flippedVertices.begin(), flippedVertices.end()), flippedVertices.end());
+        solveRegion(flippedVertices, 3, true);
+      }
+      const auto [after, allAfter] = ringFlips();
+      if (after < before && allAfter <= allBefore) continue;
+      z = previous;
+      fanTargets = previousFans;
+      stiffness = previousStiffness;
+      for (int f = 0; f < nF; ++f) measureFace(f);
+      break;
+    }
+  }
+  steps.end("local_rounds");
 
   // 7. Snap the free unknowns to the grid; everything else follows exactly in integers.
   double maxAbs = 1.0;

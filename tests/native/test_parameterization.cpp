@@ -258,12 +258,14 @@ TEST(ParameterizationSuite, ForcedVertexOnTheTorus) {
 
 TEST(ParameterizationSuite, SharedMeshesWhenPresent) {
   // Organic and CAD meshes, closed and with boundary: no triangle next to a singularity is flipped
-  // (the local stiffening rounds; the issue notes list the meshes with flips left, e.g. the ABC CAD
-  // meshes with needle triangles).
+  // (the local stiffening rounds and the ring repair; the issue notes list the meshes with flips
+  // left, e.g. the ABC CAD meshes with needle triangles).
   for (const char* name : {"fertility.off", "bunny.off", "rockerarm_2500.obj", "fandisk_7k.off", "elk.off",
                            "cup.off", "joint_coarse.off", "halftunnel_quad.off", "botijo_quad_miq.obj", "blade.off",
                            "kitten.off", "spot.obj", "hand.off", "bumpy_sphere.off", "rockerarm_1250.off",
-                           "anchor.off", "pinion.off", "couplingdown.off", "thingi_1146164.off"}) {
+                           "anchor.off", "pinion.off", "couplingdown.off", "thingi_1146164.off",
+                           // 1-ring flips the ring repair (fans solved over a few rings) removed:
+                           "elephant.obj", "casting.off", "bimba.obj"}) {
     const std::string path = sharedMesh(name);
     if (path.empty()) GTEST_SKIP() << "../shared/meshes not present";
     MeshArrays arrays = readMeshFile(path);
