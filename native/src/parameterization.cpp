@@ -912,10 +912,12 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
     H.setFromTriplets(triplets.begin(), triplets.end());
     for (int i = 0; i < n; ++i) H.coeffRef(i, i) += 1e-10;
     Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> local(H);
-    if (local.info() != Eigen::Success) throw SolverError("parameterization: local factorization failed");
-    const Eigen::VectorXd zLocal = local.solve(rhs);
-    if (!zLocal.allFinite()) throw SolverError("parameterization: a local solve produced non-finite values");
-    for (int i = 0; i < n; ++i) z[localColumns[i]] = zLocal[i];
+    Eigen::VectorXd zLocal;
+    if (local.info() == Eigen::Success) zLocal = local.solve(rhs);
+    // A region the solver cannot take (e.g. stiff fans against a needle triangle) is left as it was.
+    const bool solved = local.info() == Eigen::Success && zLocal.allFinite();
+    if (solved)
+      for (int i = 0; i < n; ++i) z[localColumns[i]] = zLocal[i];
     for (int col : localColumns) localIndex[col] = -1;
     for (int f : regionFaces) {
       inRegion[f] = 0;
@@ -923,6 +925,7 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
       measureFace(f);
       flipCount += flipScore(flipped[f]);
     }
+    return solved;
   };
   for (int round = 0; flipCount > 0 && !given; ++round) {
     bool fanRound = false;
@@ -950,7 +953,7 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
       for (auto v : {mesh.to_vertex_handle(t.ring), mesh.to_vertex_handle(t.centre)}) seeds.push_back(v.idx());
     std::sort(seeds.begin(), seeds.end());
     seeds.erase(std::unique(seeds.begin(), seeds.end()), seeds.end());
-    solveRegion(std::move(seeds), rings, !fanRound);
+    if (!solveRegion(std::move(seeds), rings, !fanRound)) break;
     if (flipCount < bestFlipCount) {
       bestFlipCount = flipCount;
       bestZ = z;
@@ -1003,19 +1006,19 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
       const Eigen::VectorXd previous = z;
       const auto previousFans = fanTargets;
       const std::vector<double> previousStiffness = stiffness;
-      solveRegion(seeds, 4 + 2 * pass, false);
+      bool solved = solveRegion(seeds, 4 + 2 * pass, false);
       // What the fans pushed out of place, stiffened back (the fans stay).
-      for (int settle = 0; settle < 3 && ringFlips().second > ringFlips().first; ++settle) {
+      for (int settle = 0; solved && settle < 3 && ringFlips().second > ringFlips().first; ++settle) {
         std::vector<int> flippedVertices;
         for (int f = 0; f < nF; ++f)
           if (flipped[f])
             for (auto v : mesh.fv_range(FaceHandle(f))) flippedVertices.push_back(v.idx());
         std::sort(flippedVertices.begin(), flippedVertices.end());
         flippedVertices.erase(std::unique(flippedVertices.begin(), flippedVertices.end()), flippedVertices.end());
-        solveRegion(flippedVertices, 3, true);
+        solved = solveRegion(flippedVertices, 3, true);
       }
       const auto [after, allAfter] = ringFlips();
-      if (after < before && allAfter <= allBefore) continue;
+      if (solved && after < before && allAfter <= allBefore) continue;
       z = previous;
       fanTargets = previousFans;
       stiffness = previousStiffness;
