@@ -704,64 +704,81 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
       quarterTurns[h.idx()] = arc.rotation;
       quarterTurns[mesh.opposite_halfedge_handle(h).idx()] = (4 - arc.rotation) % 4;
     }
-  auto addFan = [&](VertexHandle centre) {
-    if (hasFan[centre.idx()] || mesh.is_boundary(centre)) return;
+  // The corners (halfedges into the singularity, CCW) of an interior singularity's 1-ring that may
+  // get a fan; none when the ring has feature edges (their isolines fix it already) or a vertex with
+  // a fan of its own (the two would prescribe the shared triangles differently).
+  auto fanCorners = [&](VertexHandle centre) {
+    std::vector<HalfedgeHandle> corners;
+    if (hasFan[centre.idx()] || mesh.is_boundary(centre)) return corners;
     for (auto e : mesh.ve_range(centre))
-      if (features.isFeatureEdge[e.idx()]) return;  // feature isolines fix that ring already
-    // A ring vertex that is itself a singularity is placed by this fan, so it cannot have a fan of
-    // its own (the two would prescribe the shared triangles differently).
+      if (features.isFeatureEdge[e.idx()]) return corners;
     for (auto v : mesh.vv_range(centre))
-      if (hasFan[v.idx()]) return;
-    hasFan[centre.idx()] = 1;
-    ++param.fanRegularizedSingularities;
-    std::vector<HalfedgeHandle> corners;  // around the singularity, CCW
+      if (hasFan[v.idx()]) return corners;
     HalfedgeHandle h = mesh.opposite_halfedge_handle(mesh.halfedge_handle(centre));
     do {
       corners.push_back(h);
       h = mesh.prev_halfedge_handle(mesh.opposite_halfedge_handle(h));
     } while (h != corners.front() && corners.size() < 1000);
-    // The cone's uv angle split in proportion to the 3D corner angles, each capped below a half turn
-    // (a needle's 170-degree corner at a valence-5 cone would get 212 degrees: a flipped fan); what
-    // the capped corners give up goes to the others in the same proportion.
-    const double cone = (4 - field.index4[centre.idx()]) * M_PI / 2;
+    return corners;
+  };
+  // The cone's uv angle split in proportion to the weights, each share capped below a half turn (a
+  // needle's 170-degree corner at a valence-5 cone would get 212 degrees: a flipped fan); what the
+  // capped corners give up goes to the others in the same proportion.
+  auto spreadCone = [](const std::vector<double>& weights, double cone) {
     const double cap = 0.9 * M_PI;
-    std::vector<double> fanAngle(corners.size());
-    for (size_t k = 0; k < corners.size(); ++k) fanAngle[k] = cornerAngle(mesh, corners[k]);
-    std::vector<char> capped(corners.size(), 0);
-    for (size_t pass = 0; pass <= corners.size(); ++pass) {
-      double free3d = 0.0, left = cone;
-      for (size_t k = 0; k < corners.size(); ++k) {
+    std::vector<double> angle(weights.size());
+    std::vector<char> capped(weights.size(), 0);
+    for (size_t pass = 0; pass <= weights.size(); ++pass) {
+      double freeWeight = 0.0, left = cone;
+      for (size_t k = 0; k < weights.size(); ++k) {
         if (capped[k]) left -= cap;
-        else free3d += cornerAngle(mesh, corners[k]);
+        else freeWeight += weights[k];
       }
       bool newlyCapped = false;
-      for (size_t k = 0; k < corners.size(); ++k) {
-        if (capped[k]) continue;
-        fanAngle[k] = cornerAngle(mesh, corners[k]) * left / std::max(free3d, 1e-300);
-        if (fanAngle[k] > cap) capped[k] = newlyCapped = true;
+      for (size_t k = 0; k < weights.size(); ++k) {
+        angle[k] = capped[k] ? cap : weights[k] * left / std::max(freeWeight, 1e-300);
+        if (!capped[k] && angle[k] > cap) capped[k] = newlyCapped = true;
       }
-      for (size_t k = 0; k < corners.size(); ++k)
-        if (capped[k]) fanAngle[k] = cap;
       if (!newlyCapped) break;
     }
-    // Reference: the first edge's angle to the combed field's u axis in the first face (the fan is
-    // the field-aligned local map, with the cone angle spread over the ring).
-    const int f0 = mesh.face_handle(corners[0]).idx();
-    const Vec3 e0 = mesh.point(mesh.to_vertex_handle(mesh.next_halfedge_handle(corners[0]))) - mesh.point(centre);
-    double phi = std::arg(frames.coordinate(f0, e0)) - std::arg(param.combed[f0]);
+    for (size_t k = 0; k < weights.size(); ++k) angle[k] = std::min(angle[k], cap);
+    return angle;
+  };
+  // Fan targets: the first ring edge at angle phi in the first face's chart, then per face k the uv
+  // angle angle[k] and the lengths of its two ring edges, carried through the charts' quarter turns.
+  auto pushFan = [&](VertexHandle centre, const std::vector<HalfedgeHandle>& corners, double phi,
+                     const std::vector<double>& angle, const std::vector<double>& rightLength,
+                     const std::vector<double>& leftLength, double weight) {
+    hasFan[centre.idx()] = 1;
+    ++param.fanRegularizedSingularities;
     int rotation = 0;  // quarter turns from the first face's chart to the current one
     for (size_t k = 0; k < corners.size(); ++k) {
       const HalfedgeHandle c = corners[k];
-      const double alpha = fanAngle[k];
       const HalfedgeHandle right = mesh.next_halfedge_handle(c), left = mesh.prev_halfedge_handle(c);
-      const double lr = mesh.calc_edge_length(mesh.edge_handle(right)) / param.h;
-      const double ll = mesh.calc_edge_length(mesh.edge_handle(c)) / param.h;
       const double base = phi + rotation * M_PI / 2;
-      fanTargets.push_back({right, c, {lr * std::cos(base), lr * std::sin(base)}, fanWeight});
-      fanTargets.push_back({left, c, {ll * std::cos(base + alpha), ll * std::sin(base + alpha)}, fanWeight});
-      phi += alpha;
+      const double lr = rightLength[k], ll = leftLength[k];
+      fanTargets.push_back({right, c, {lr * std::cos(base), lr * std::sin(base)}, weight});
+      fanTargets.push_back({left, c, {ll * std::cos(base + angle[k]), ll * std::sin(base + angle[k])}, weight});
+      phi += angle[k];
       rotation = (rotation + quarterTurns[c.idx()]) % 4;
     }
+  };
+  // The field-aligned local map: 3D corner angles spread over the cone, 3D lengths, the first edge
+  // at its angle to the combed field's u axis.
+  auto addFan = [&](VertexHandle centre) {
+    const std::vector<HalfedgeHandle> corners = fanCorners(centre);
+    if (corners.empty()) return;
+    std::vector<double> angle3d(corners.size()), rightLength(corners.size()), leftLength(corners.size());
+    for (size_t k = 0; k < corners.size(); ++k) {
+      angle3d[k] = cornerAngle(mesh, corners[k]);
+      rightLength[k] = mesh.calc_edge_length(mesh.edge_handle(mesh.next_halfedge_handle(corners[k]))) / param.h;
+      leftLength[k] = mesh.calc_edge_length(mesh.edge_handle(corners[k])) / param.h;
+    }
+    const double cone = (4 - field.index4[centre.idx()]) * M_PI / 2;
+    const int f0 = mesh.face_handle(corners[0]).idx();
+    const Vec3 e0 = mesh.point(mesh.to_vertex_handle(mesh.next_halfedge_handle(corners[0]))) - mesh.point(centre);
+    const double phi = std::arg(frames.coordinate(f0, e0)) - std::arg(param.combed[f0]);
+    pushFan(centre, corners, phi, spreadCone(angle3d, cone), rightLength, leftLength, fanWeight);
   };
 
   steps.end("setup");
@@ -801,6 +818,37 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
     double value = 0.0;
     for (const auto& [col, coef] : cornerFree[2 * h.idx() + c]) value += double(coef) * z[col];
     return value * invScale;
+  };
+  // A fan as close to the current map as positivity allows: its uv angles and lengths, with the
+  // folded or too narrow angles widened to a floor and the others narrowed in proportion (the 3D
+  // fan imposes a shape of its own, which the rings beyond must then absorb). Falls back to the 3D
+  // fan when the current angles do not add up to the cone (a triangle folded by more than a half turn).
+  auto addFanFromSolution = [&](VertexHandle centre, double weight) {
+    const std::vector<HalfedgeHandle> corners = fanCorners(centre);
+    if (corners.empty()) return;
+    const size_t n = corners.size();
+    const double cone = (4 - field.index4[centre.idx()]) * M_PI / 2;
+    std::vector<double> angle(n), rightLength(n), leftLength(n);
+    double phi = 0.0, total = 0.0;
+    for (size_t k = 0; k < n; ++k) {
+      const HalfedgeHandle c = corners[k], right = mesh.next_halfedge_handle(c), left = mesh.prev_halfedge_handle(c);
+      const double rx = cornerValue(right, 0) - cornerValue(c, 0), ry = cornerValue(right, 1) - cornerValue(c, 1);
+      const double lx = cornerValue(left, 0) - cornerValue(c, 0), ly = cornerValue(left, 1) - cornerValue(c, 1);
+      if (k == 0) phi = std::atan2(ry, rx);
+      angle[k] = std::remainder(std::atan2(ly, lx) - std::atan2(ry, rx), 2 * M_PI);
+      total += angle[k];
+      const double minRight = 0.3 * mesh.calc_edge_length(mesh.edge_handle(right)) / param.h;
+      const double minLeft = 0.3 * mesh.calc_edge_length(mesh.edge_handle(c)) / param.h;
+      rightLength[k] = std::max(std::hypot(rx, ry), minRight);
+      leftLength[k] = std::max(std::hypot(lx, ly), minLeft);
+    }
+    if (std::abs(total - cone) > 1e-6) {
+      addFan(centre);
+      return;
+    }
+    const double floor = 0.2 * cone / double(n);
+    for (double& a : angle) a = std::max(a, floor);
+    pushFan(centre, corners, phi, spreadCone(angle, cone), rightLength, leftLength, weight);
   };
   std::vector<char> flipped(mesh.n_faces(), 0);
   std::vector<double> distortion(mesh.n_faces(), 0.0);
@@ -964,9 +1012,10 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
     }
   }
   z = bestZ;  // the round with the fewest flips near singularities
-  // Ring repair: a singularity whose 1-ring is still flipped gets a fan (or its fan ten times the
-  // weight), solved over the two rings around it; kept when fewer 1-rings are flipped and no more
-  // triangles in all.
+  // Ring repair: a singularity whose 1-ring is still flipped gets a fan taken from the current map,
+  // or else one from the 3D ring (replacing any it had; stiffer each pass), solved over the rings
+  // around it, then what it pushed out of place stiffened back; kept when fewer 1-rings are flipped
+  // and no more triangles in all.
   if (!given && flipCount > 0) {
     for (int f = 0; f < nF; ++f) measureFace(f);
     auto atSingularity = [&](int f, VertexHandle* where) {
@@ -986,26 +1035,35 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
         }
       return std::make_pair(count, all);
     };
-    for (int pass = 0; pass < 4; ++pass) {
+    // One pass with fans from the current map or from the 3D ring; false (and everything as it
+    // was) when it does not help.
+    auto repairPass = [&](int pass, bool fromSolution) {
       const auto [before, allBefore] = ringFlips();
-      if (before == 0) break;
+      const Eigen::VectorXd previous = z;
+      const auto previousFans = fanTargets;
+      const auto previousHasFan = hasFan;
+      const size_t previousFanCount = param.fanRegularizedSingularities;
+      const std::vector<double> previousStiffness = stiffness;
+      const double weight = fanWeight * std::pow(10.0, pass + 1);
       std::vector<int> seeds;
       for (int f = 0; f < nF; ++f) {
         VertexHandle v;
         if (!flipped[f] || !atSingularity(f, &v)) continue;
-        if (hasFan[v.idx()]) {
-          for (FanTarget& t : fanTargets)
-            if (mesh.to_vertex_handle(t.centre) == v) t.weight *= 10;
+        if (std::find(seeds.begin(), seeds.end(), v.idx()) != seeds.end()) continue;
+        fanTargets.erase(std::remove_if(fanTargets.begin(), fanTargets.end(),
+                                        [&](const FanTarget& t) { return mesh.to_vertex_handle(t.centre) == v; }),
+                         fanTargets.end());
+        if (hasFan[v.idx()]) --param.fanRegularizedSingularities;
+        hasFan[v.idx()] = 0;
+        if (fromSolution) {
+          addFanFromSolution(v, weight);
         } else {
+          const size_t first = fanTargets.size();
           addFan(v);
+          for (size_t t = first; t < fanTargets.size(); ++t) fanTargets[t].weight = weight;
         }
         seeds.push_back(v.idx());
       }
-      std::sort(seeds.begin(), seeds.end());
-      seeds.erase(std::unique(seeds.begin(), seeds.end()), seeds.end());
-      const Eigen::VectorXd previous = z;
-      const auto previousFans = fanTargets;
-      const std::vector<double> previousStiffness = stiffness;
       bool solved = solveRegion(seeds, 4 + 2 * pass, false);
       // What the fans pushed out of place, stiffened back (the fans stay).
       for (int settle = 0; solved && settle < 3 && ringFlips().second > ringFlips().first; ++settle) {
@@ -1018,13 +1076,17 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
         solved = solveRegion(flippedVertices, 3, true);
       }
       const auto [after, allAfter] = ringFlips();
-      if (solved && after < before && allAfter <= allBefore) continue;
+      if (solved && after < before && allAfter <= allBefore) return true;
       z = previous;
       fanTargets = previousFans;
+      hasFan = previousHasFan;
+      param.fanRegularizedSingularities = previousFanCount;
       stiffness = previousStiffness;
       for (int f = 0; f < nF; ++f) measureFace(f);
-      break;
-    }
+      return false;
+    };
+    for (int pass = 0; pass < 4 && ringFlips().first > 0; ++pass)
+      if (!repairPass(pass, true) && !repairPass(pass, false)) break;
   }
   steps.end("local_rounds");
 

@@ -276,4 +276,13 @@ TEST(ParameterizationSuite, SharedMeshesWhenPresent) {
     EXPECT_EQ(r.param.flippedNearSingularities, 0u) << name;
     EXPECT_EQ(r.ports.countMismatches, 0u) << name;
   }
+  // Flips two rings out, none in a singularity's 1-ring.
+  for (const char* name : {"sharp_sphere.off", "cheese_genus133.off"}) {
+    const std::string path = sharedMesh(name);
+    if (path.empty()) GTEST_SKIP() << "../shared/meshes not present";
+    MeshArrays arrays = readMeshFile(path);
+    StageRun r = run(arrays);
+    expectExactTransitions(r, name);
+    EXPECT_EQ(r.param.flippedAtSingularities, 0u) << name;
+  }
 }
