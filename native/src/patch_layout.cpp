@@ -255,6 +255,18 @@ PatchLayout buildPatchLayout(const TriMesh& mesh, const Parameterization& param,
   std::vector<std::array<std::array<double, 2>, 3>> triangleUV;  // its corners' uv in its face's chart
   for (auto f : mesh.faces()) {
     const auto h0 = f.halfedge();
+    if (chords[f.idx()].empty() && splits[h0.edge().idx()].empty() && splits[h0.next().edge().idx()].empty() &&
+        splits[h0.prev().edge().idx()].empty()) {
+      // Most faces: no curve through them or their edges, the triangle as it is.
+      const auto h1 = h0.next(), h2 = h1.next();
+      auto cornerUnits = [&](HalfedgeHandle h) {
+        return std::array<double, 2>{param.toUnits(param.cornerUV[h.idx()][0]), param.toUnits(param.cornerUV[h.idx()][1])};
+      };
+      triangles.push_back({h0.from().idx(), h0.to().idx(), h1.to().idx()});
+      triangleUV.push_back({cornerUnits(h2), cornerUnits(h0), cornerUnits(h1)});
+      triangleFace.push_back(f.idx());
+      continue;
+    }
     const Vec3 origin = mesh.point(h0.from());
     const Vec3 n = mesh.calc_face_normal(f);
     const Vec3 e1 = (mesh.point(h0.to()) - origin).normalized();
@@ -461,14 +473,15 @@ PatchLayout buildPatchLayout(const TriMesh& mesh, const Parameterization& param,
       if (!h.is_boundary()) ++patchE[layout.patchOfFace[h.face().idx()]];
   }
   // Corners (incoming halfedges) joined across non-layout edges: each class is one wedge.
+  // Each corner links to at most one corner on either side of it around its vertex.
   std::vector<int> wedgeOf(out.n_halfedges(), -1);
-  std::vector<std::vector<int>> wedgeLink(out.n_halfedges());
+  std::vector<int> linkAcross(out.n_halfedges(), -1), linkBack(out.n_halfedges(), -1);
   for (auto h : out.halfedges()) {
     if (h.is_boundary()) continue;
     const auto spoke = h.next();  // leaves to(h), shared with the corner of the face across it
     if (!layout.isLayoutEdge[out.edge_handle(spoke).idx()] && !spoke.opp().is_boundary()) {
-      wedgeLink[h.idx()].push_back(spoke.opp().idx());
-      wedgeLink[spoke.opp().idx()].push_back(h.idx());
+      linkAcross[h.idx()] = spoke.opp().idx();
+      linkBack[spoke.opp().idx()] = h.idx();
     }
   }
   // A wedge is a patch corner when its two sides belong to different curves (a crossing, a curve
@@ -488,6 +501,7 @@ PatchLayout buildPatchLayout(const TriMesh& mesh, const Parameterization& param,
   std::vector<double> wedgeAngle;
   std::vector<int> wedgePatch;
   std::vector<char> wedgeOnLayout, wedgeIsCorner;
+  std::vector<int> stack, sides;
   for (auto seed : out.halfedges()) {
     if (seed.is_boundary() || wedgeOf[seed.idx()] >= 0) continue;
     const int w = int(wedgeAngle.size());
@@ -496,7 +510,8 @@ PatchLayout buildPatchLayout(const TriMesh& mesh, const Parameterization& param,
     bool onLayout = false;
     for (auto e : seed.to().edges()) onLayout = onLayout || layout.isLayoutEdge[e.idx()];
     wedgeOnLayout.push_back(onLayout);
-    std::vector<int> stack{seed.idx()}, sides;
+    stack.assign(1, seed.idx());
+    sides.clear();
     wedgeOf[seed.idx()] = w;
     while (!stack.empty()) {
       const auto h = OpenMesh::HalfedgeHandle(stack.back());
@@ -508,8 +523,8 @@ PatchLayout buildPatchLayout(const TriMesh& mesh, const Parameterization& param,
       const auto& b = layout.cornerUV[out.prev_halfedge_handle(h).idx()];
       const double ax = a[0] - p[0], ay = a[1] - p[1], bx = b[0] - p[0], by = b[1] - p[1];
       wedgeAngle[w] += std::atan2(ax * by - ay * bx, ax * bx + ay * by);
-      for (int g : wedgeLink[h.idx()])
-        if (wedgeOf[g] < 0) {
+      for (int g : {linkAcross[h.idx()], linkBack[h.idx()]})
+        if (g >= 0 && wedgeOf[g] < 0) {
           wedgeOf[g] = w;
           stack.push_back(g);
         }

@@ -184,7 +184,7 @@ void solveLayout(const SurfaceMesh& surface, const LayoutOptions& options, const
   matchingOptions.timeLimit = options.timeLimit;
   if (previousChoice) matchingOptions.hint = *previousChoice;  // a re-solve with another alpha
   matchingOptions.initialConflictRows = previousRows;
-  double matchingSeconds = 0.0, layoutSeconds = 0.0;
+  double matchingSeconds = 0.0, layoutSeconds = 0.0, traceSeconds = 0.0;
   MatchingGraph graph = result.graph->graph;
   // Each round's layout is built and the best one kept: valid first, then fewest non-quad patches,
   // then fewest rejected separatrices.
@@ -233,6 +233,7 @@ void solveLayout(const SurfaceMesh& surface, const LayoutOptions& options, const
     Stopwatch traceClock;
     SeparatrixGeometry curves = traceChosenSeparatrices(surface.mesh, *result.parameterization, *result.ports,
                                                         *result.graph, solved.chosen);
+    traceSeconds += traceClock.seconds();
     PatchLayout patches = buildPatchLayout(surface.mesh, *result.parameterization, curves, context);
     layoutSeconds += traceClock.seconds();
     const bool better = !result.patches || score(patches, curves) < score(*result.patches, *result.separatrices);
@@ -284,6 +285,8 @@ void solveLayout(const SurfaceMesh& surface, const LayoutOptions& options, const
     result.completed = Stage::Layout;
   }
   result.timings.emplace_back("layout", layoutClock.seconds() + layoutSeconds);
+  result.layoutSteps = {{"trace", traceSeconds}, {"split_and_patches", layoutSeconds - traceSeconds},
+                        {"uvs", layoutClock.seconds()}};
   context.report("layout", 0.95);
   if (!result.patches)
     result.failure = "no layout: the matching found no solution (" +
@@ -427,6 +430,7 @@ nlohmann::json layoutStats(const SurfaceMesh& surface, const LayoutResult& resul
                        {"split_mesh_faces", p.mesh.n_faces()},
                        {"bad_patches", badPatchesJson(p)},
                        {"time_s", timings.value("layout", 0.0)}};
+    stats["layout"]["steps_s"] = stepsJson(result.layoutSteps);
   }
   timings["total"] = total;
   stats["timings_s"] = timings;

@@ -69,6 +69,7 @@ struct LayoutResult {
   /// Set when the run stopped because the next stage does not exist yet.
   std::string notImplemented;
   std::vector<std::pair<std::string, double>> timings;  ///< stage name, seconds
+  StepSeconds layoutSteps;  ///< the layout stage's time: tracing, split + patches, UVs (all rounds)
 };
 
 /// Runs the stages up to options.stopAfter. Throws NotImplementedError when a requested stage does
