@@ -176,6 +176,26 @@ void solveLayout(const SurfaceMesh& surface, const LayoutOptions& options, const
   timings.erase(std::remove_if(timings.begin(), timings.end(),
                                [](const auto& t) { return t.first == "matching" || t.first == "layout"; }),
                 timings.end());
+  result.reusedSolve = false;
+  const auto solveKey = std::make_pair(options.alpha, options.timeLimit);
+  if (auto kept = result.solvedByAlpha.find(solveKey);
+      kept != result.solvedByAlpha.end() && options.stopAfter == Stage::Layout) {
+    const SolvedLayout& s = kept->second;
+    result.matching = s.matching;
+    result.separatrices = s.separatrices;
+    result.patches = s.patches;
+    result.matchingResolves = s.matchingResolves;
+    result.conflictsRelaxed = s.conflictsRelaxed;
+    result.violatedConflicts = s.violatedConflicts;
+    result.failure = s.failure;
+    result.completed = s.completed;
+    result.layoutSteps = s.layoutSteps;
+    result.reusedSolve = true;
+    timings.emplace_back("matching", 0.0);
+    timings.emplace_back("layout", 0.0);
+    context.report("layout", 0.95);
+    return;
+  }
   // Matching, then the geometry of the chosen separatrices and the patches; an edge that cannot be
   // traced is forbidden, a non-quad patch becomes a no-good, and the matching is solved again (a few
   // rounds, stopping when they stop improving).
@@ -291,6 +311,20 @@ void solveLayout(const SurfaceMesh& surface, const LayoutOptions& options, const
   if (!result.patches)
     result.failure = "no layout: the matching found no solution (" +
                      (result.matching ? result.matching->message : std::string("no graph")) + ")";
+  if (result.matching && result.matching->status == MatchingStatus::Optimal && result.completed == Stage::Layout) {
+    const size_t keep = 6;  // each holds a split mesh: a few alphas, the oldest dropped
+    long sequence = 0;
+    for (const auto& entry : result.solvedByAlpha) sequence = std::max(sequence, entry.second.sequence + 1);
+    if (result.solvedByAlpha.size() >= keep)
+      result.solvedByAlpha.erase(std::min_element(result.solvedByAlpha.begin(), result.solvedByAlpha.end(),
+                                                  [](const auto& a, const auto& b) {
+                                                    return a.second.sequence < b.second.sequence;
+                                                  }));
+    result.solvedByAlpha[solveKey] = {result.matching,          result.separatrices, result.patches,
+                                      result.matchingResolves,  result.conflictsRelaxed, result.violatedConflicts,
+                                      result.failure,           result.completed,       result.layoutSteps,
+                                      sequence};
+  }
 }
 
 nlohmann::json infoJson(const MeshInfo& info) {
@@ -413,6 +447,7 @@ nlohmann::json layoutStats(const SurfaceMesh& surface, const LayoutResult& resul
     stats["matching"]["resolves_after_rejection"] = result.matchingResolves;
     stats["matching"]["conflicts_relaxed"] = result.conflictsRelaxed;
     stats["matching"]["violated_conflicts"] = result.violatedConflicts;
+    stats["matching"]["reused_earlier_solve"] = result.reusedSolve;
   }
   if (result.separatrices && result.patches) {
     const PatchLayout& p = *result.patches;

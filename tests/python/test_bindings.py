@@ -165,3 +165,10 @@ class Session(unittest.TestCase):
         self.assertLess(resolve_seconds, 1.0)
         # Field and graph timings stay those of the first run; matching/layout are new.
         self.assertEqual(again["timings_s"]["field"], first["timings_s"]["field"])
+        self.assertFalse(again["matching"]["reused_earlier_solve"])
+        # Back to an alpha already solved: the kept solve, the same layout.
+        back = session.resolve(5.0)
+        self.assertTrue(back["matching"]["reused_earlier_solve"])
+        self.assertEqual(back["matching"]["objective"], first["matching"]["objective"])
+        self.assertEqual(back["layout"]["patches"], first["layout"]["patches"])
+        self.assertEqual(list(back["layout_mesh"]["patch"]), list(first["layout_mesh"]["patch"]))

@@ -48,6 +48,21 @@ struct LayoutOptions {
   void validate() const;
 };
 
+/// What solveLayout produces from the graph for one alpha: kept so that going back to an alpha
+/// already solved to optimality (a slider moved back and forth) costs nothing.
+struct SolvedLayout {
+  std::optional<MatchingResult> matching;
+  std::optional<SeparatrixGeometry> separatrices;
+  std::optional<PatchLayout> patches;
+  int matchingResolves = 0;
+  bool conflictsRelaxed = false;
+  size_t violatedConflicts = 0;
+  std::string failure;
+  Stage completed = Stage::Graph;
+  std::vector<std::pair<std::string, double>> layoutSteps;
+  long sequence = 0;  ///< when it was solved (the oldest is dropped first)
+};
+
 struct LayoutResult {
   std::optional<Features> features;
   std::optional<QuadStructure> quadStructure;      ///< set when the quads were used (pure quad input)
@@ -70,6 +85,10 @@ struct LayoutResult {
   std::string notImplemented;
   std::vector<std::pair<std::string, double>> timings;  ///< stage name, seconds
   StepSeconds layoutSteps;  ///< the layout stage's time: tracing, split + patches, UVs (all rounds)
+  /// Optimal solves of this graph by (alpha, time limit), the latest few; `reusedSolve` is set when
+  /// the last solveLayout took its result from there.
+  std::map<std::pair<double, double>, SolvedLayout> solvedByAlpha;
+  bool reusedSolve = false;
 };
 
 /// Runs the stages up to options.stopAfter. Throws NotImplementedError when a requested stage does
