@@ -8,6 +8,7 @@
 #include <numeric>
 
 #include "quadmatch/cholmod_ordering.h"
+#include "quadmatch/serial_openmp.h"
 #include "quadmatch/errors.h"
 
 namespace quadmatch {
@@ -160,7 +161,10 @@ void solveComponent(const TriMesh& mesh, const FaceFrames& frames, const CrossFi
   // LDLT from ~20k faces on, with an optimised BLAS).
   Eigen::CholmodSupernodalLLT<SparseC, Eigen::Lower> solver;
   useAmdOrdering(solver.cholmod());
-  solver.compute(A);
+  {
+    const SerialOpenMPRegions serial;
+    solver.compute(A);
+  }
   if (solver.info() != Eigen::Success) throw SolverError("cross field: factorization failed");
   steps.end("factorization");
   context.checkCancelled();

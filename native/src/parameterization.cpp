@@ -12,6 +12,7 @@
 #include <unordered_map>
 
 #include "quadmatch/cholmod_ordering.h"
+#include "quadmatch/serial_openmp.h"
 #include "quadmatch/errors.h"
 #include "quadmatch/given_parameterization.h"
 
@@ -804,7 +805,10 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
     steps.end("global_hessian");
     Eigen::CholmodSupernodalLLT<Eigen::SparseMatrix<double>, Eigen::Lower> solver;
     useAmdOrdering(solver.cholmod());
-    solver.compute(H);
+    {
+      const SerialOpenMPRegions serial;
+      solver.compute(H);
+    }
     if (solver.info() != Eigen::Success) throw SolverError("parameterization: factorization failed");
     steps.end("global_factorization");
     z = solver.solve(rhs);
