@@ -847,7 +847,9 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
       leftLength[k] = std::max(std::hypot(lx, ly), minLeft);
     }
     if (std::abs(total - cone) > 1e-6) {
+      const size_t first = fanTargets.size();
       addFan(centre);
+      for (size_t t = first; t < fanTargets.size(); ++t) fanTargets[t].weight = weight;
       return;
     }
     const double floor = 0.2 * cone / double(n);
