@@ -1021,7 +1021,7 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
   // Ring repair: a singularity whose 1-ring is still flipped gets a fan taken from the current map,
   // or else one from the 3D ring (replacing any it had; stiffer each pass), solved over the rings
   // around it, then what it pushed out of place stiffened back; kept when fewer 1-rings are flipped
-  // and no more triangles in all.
+  // and at most two more triangles elsewhere for each 1-ring flip removed.
   if (!given && flipCount > 0) {
     for (int f = 0; f < nF; ++f) measureFace(f);
     auto atSingularity = [&](int f, VertexHandle* where) {
@@ -1041,9 +1041,9 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
         }
       return std::make_pair(count, all);
     };
-    // One pass with fans from the current map or from the 3D ring; false (and everything as it
-    // was) when it does not help.
-    auto repairPass = [&](int pass, bool fromSolution) {
+    // One pass with fans from the current map or from the 3D ring, keeping or replacing the fans of
+    // the ring's vertices; false (and everything as it was) when it does not help.
+    auto repairPass = [&](int pass, bool fromSolution, bool dropRingFans) {
       const auto [before, allBefore] = ringFlips();
       const Eigen::VectorXd previous = z;
       const auto previousFans = fanTargets;
@@ -1056,11 +1056,17 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
         VertexHandle v;
         if (!flipped[f] || !atSingularity(f, &v)) continue;
         if (std::find(seeds.begin(), seeds.end(), v.idx()) != seeds.end()) continue;
-        fanTargets.erase(std::remove_if(fanTargets.begin(), fanTargets.end(),
-                                        [&](const FanTarget& t) { return mesh.to_vertex_handle(t.centre) == v; }),
-                         fanTargets.end());
-        if (hasFan[v.idx()]) --param.fanRegularizedSingularities;
-        hasFan[v.idx()] = 0;
+        // Its fan is replaced; with dropRingFans also those of its ring's vertices (they block one here).
+        std::vector<int> dropped{v.idx()};
+        if (dropRingFans)
+          for (auto w : mesh.vv_range(v)) dropped.push_back(w.idx());
+        for (int w : dropped) {
+          fanTargets.erase(std::remove_if(fanTargets.begin(), fanTargets.end(),
+                                          [&](const FanTarget& t) { return mesh.to_vertex_handle(t.centre).idx() == w; }),
+                           fanTargets.end());
+          if (hasFan[w]) --param.fanRegularizedSingularities;
+          hasFan[w] = 0;
+        }
         if (fromSolution) {
           addFanFromSolution(v, weight);
         } else {
@@ -1082,7 +1088,8 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
         solved = solveRegion(flippedVertices, 3, true);
       }
       const auto [after, allAfter] = ringFlips();
-      if (solved && after < before && allAfter <= allBefore) return true;
+      // Positivity around singularities first: each 1-ring flip removed may cost up to two elsewhere.
+      if (solved && after < before && allAfter - after <= allBefore - before + 2 * (before - after)) return true;
       z = previous;
       fanTargets = previousFans;
       hasFan = previousHasFan;
@@ -1092,7 +1099,9 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
       return false;
     };
     for (int pass = 0; pass < 4 && ringFlips().first > 0; ++pass)
-      if (!repairPass(pass, true) && !repairPass(pass, false)) break;
+      if (!repairPass(pass, true, false) && !repairPass(pass, false, false) && !repairPass(pass, true, true) &&
+          !repairPass(pass, false, true))
+        break;
   }
   steps.end("local_rounds");
 
