@@ -22,20 +22,6 @@ namespace quadmatch {
 // Exact grid arithmetic
 // ---------------------------------------------------------------------------------------------
 
-GridUV rotateQuarter(const GridUV& x, int turns) {
-  switch (((turns % 4) + 4) % 4) {
-    case 0: return x;
-    case 1: return {-x[1], x[0]};
-    case 2: return {-x[0], -x[1]};
-    default: return {x[1], -x[0]};
-  }
-}
-
-GridUV Transition::apply(const GridUV& x) const {
-  GridUV r = rotateQuarter(x, rotation);
-  return {r[0] + translation[0], r[1] + translation[1]};
-}
-
 Transition Transition::inverse() const {
   Transition inv;
   inv.rotation = (4 - rotation) % 4;
@@ -52,9 +38,6 @@ Transition Transition::compose(const Transition& other) const {
   return c;
 }
 
-__int128 orient2d(const GridUV& a, const GridUV& b, const GridUV& c) {
-  return __int128(b[0] - a[0]) * __int128(c[1] - a[1]) - __int128(b[1] - a[1]) * __int128(c[0] - a[0]);
-}
 
 namespace {
 

@@ -23,13 +23,24 @@ struct Transition {
   int rotation = 0;  ///< 0..3
   GridUV translation{0, 0};
 
-  GridUV apply(const GridUV& x) const;
+  GridUV apply(const GridUV& x) const;  // inline below: the tracing's innermost step
   Transition inverse() const;
   /// (this o other)(x) = this(other(x))
   Transition compose(const Transition& other) const;
   bool operator==(const Transition& o) const { return rotation == o.rotation && translation == o.translation; }
 };
-GridUV rotateQuarter(const GridUV& x, int turns);
+inline GridUV rotateQuarter(const GridUV& x, int turns) {
+  switch (((turns % 4) + 4) % 4) {
+    case 0: return x;
+    case 1: return {-x[1], x[0]};
+    case 2: return {-x[0], -x[1]};
+    default: return {x[1], -x[0]};
+  }
+}
+inline GridUV Transition::apply(const GridUV& x) const {
+  const GridUV r = rotateQuarter(x, rotation);
+  return {r[0] + translation[0], r[1] + translation[1]};
+}
 
 struct ParameterizationOptions {
   double sizing = 0.01;      ///< h as a fraction of the bounding diagonal: one parametric unit = h
@@ -72,6 +83,8 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
                                          const Context& context);
 
 /// Exact orientation (twice the signed area) of three grid points, as int128.
-__int128 orient2d(const GridUV& a, const GridUV& b, const GridUV& c);
+inline __int128 orient2d(const GridUV& a, const GridUV& b, const GridUV& c) {
+  return __int128(b[0] - a[0]) * __int128(c[1] - a[1]) - __int128(b[1] - a[1]) * __int128(c[0] - a[0]);
+}
 
 }  // namespace quadmatch
