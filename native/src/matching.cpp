@@ -286,11 +286,11 @@ FewestConflicts fewestConflicts(const MatchingGraph& graph, const ConflictIndex&
 }
 }  // namespace
 
+namespace {
 /// Adds to the relaxation a row x(E(S)) <= (|S| - 1) / 2 for every connected component S of the
 /// fractional edges with an odd number of ports that x violates; returns how many.
 int addOddSetRows(const MatchingGraph& graph, const std::vector<double>& x, detail::MatchingRelaxation& relaxation) {
-  const int nPorts = int(graph.ports.size());
-  const size_t n = graph.ports.size();
+  const int n = int(graph.ports.size());
   std::vector<int> parent(n);
   std::iota(parent.begin(), parent.end(), 0);
   auto root = [&](int p) {
@@ -303,7 +303,7 @@ int addOddSetRows(const MatchingGraph& graph, const std::vector<double>& x, deta
   std::vector<int> size(n, 0);
   std::vector<double> inside(n, 0.0);
   std::vector<std::vector<int>> edges(n);
-  for (int p = 0; p < nPorts; ++p) ++size[root(p)];
+  for (int p = 0; p < n; ++p) ++size[root(p)];
   for (size_t e = 0; e < graph.edges.size(); ++e) {
     const int r = root(graph.edges[e].u);
     if (r != root(graph.edges[e].v) || size[r] < 3) continue;
@@ -311,7 +311,7 @@ int addOddSetRows(const MatchingGraph& graph, const std::vector<double>& x, deta
     edges[r].push_back(int(e));
   }
   int added = 0;
-  for (int r = 0; r < nPorts; ++r) {
+  for (int r = 0; r < n; ++r) {
     if (root(r) != r || size[r] % 2 == 0 || size[r] < 3) continue;
     const double upper = double(size[r] - 1) / 2.0;
     if (inside[r] <= upper + 1e-6) continue;
@@ -320,6 +320,7 @@ int addOddSetRows(const MatchingGraph& graph, const std::vector<double>& x, deta
   }
   return added;
 }
+}  // namespace
 
 MatchingResult solveMatching(const MatchingGraph& graph, const MatchingOptions& options, const Context& context) {
   const auto start = Clock::now();

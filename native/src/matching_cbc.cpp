@@ -152,15 +152,14 @@ IntegerProgramResult solveMatchingProgram(const MatchingGraph& graph, const std:
   const std::string secondsArg = std::to_string(std::max(0.05, seconds));
   // Primal heuristics off: the MIP start (a repaired blossom matching) already gives an incumbent, and
   // CBC's heuristics took most of the time on these programs (Fertility 1.8 -> 0.8 s, Kitten 5.0 ->
-  // 1.1 s, Armadillo quad 16 -> 7 s, same optima); its cuts stay on (without them Elk took 6x longer)
-  // except probing, and no preprocessing: both only slowed these set-partitioning programs (whole
-  // matching solve, same optima: Fertility 0.50 -> 0.36 s, Kitten 0.88 -> 0.34 s, Elk 6.1 -> 3.1 s,
-  // Botijo-QC quad 1.0 -> 0.5 s). Of the cuts, only clique and Gomory cuts: the others cost more
-  // than they cut off (same optima; Fertility 0.19 -> 0.13 s, Kitten 0.37 -> 0.22 s, Botijo-QC
-  // 1.7 -> 0.44 s, Armadillo quad 17 -> 12 s, Elk 9 -> 6.8 s; every cut off: Elk 2x slower).
-  const char* argv[] = {"quadmatch", "-log", "0",     "-sec",   secondsArg.c_str(), "-heuristics", "off",
-                        "-probing",  "off",  "-preprocess", "off", "-cuts", "off", "-clique", "on",
-                        "-gomory",   "on",   "-solve", "-quit"};
+  // 1.1 s, Armadillo quad 16 -> 7 s, same optima). No preprocessing, and of the cuts only clique and
+  // Gomory cuts: the rest (probing most) cost more than they cut off on these set-partitioning
+  // programs (whole matching solve, same optima: Fertility 0.50 -> 0.13 s, Kitten 0.88 -> 0.22 s,
+  // Botijo-QC quad 1.7 -> 0.44 s, Armadillo quad 17 -> 12 s, Elk 9 -> 6.8 s; with every cut off Elk
+  // takes twice as long).
+  const char* argv[] = {"quadmatch", "-log",  "0",      "-sec",  secondsArg.c_str(), "-heuristics", "off",
+                        "-preprocess", "off", "-cuts", "off",   "-clique",           "on",          "-gomory",
+                        "on",        "-solve", "-quit"};
   {
     SilenceStdout quiet;
     CbcMain1(int(sizeof(argv) / sizeof(argv[0])), argv, model, noCallback, data);

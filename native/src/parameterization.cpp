@@ -749,7 +749,7 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
   };
   // The field-aligned local map: 3D corner angles spread over the cone, 3D lengths, the first edge
   // at its angle to the combed field's u axis.
-  auto addFan = [&](VertexHandle centre) {
+  auto addFan = [&](VertexHandle centre, double weight) {
     const std::vector<HalfedgeHandle> corners = fanCorners(centre);
     if (corners.empty()) return;
     std::vector<double> angle3d(corners.size()), rightLength(corners.size()), leftLength(corners.size());
@@ -762,7 +762,7 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
     const int f0 = mesh.face_handle(corners[0]).idx();
     const Vec3 e0 = mesh.point(mesh.to_vertex_handle(mesh.next_halfedge_handle(corners[0]))) - mesh.point(centre);
     const double phi = std::arg(frames.coordinate(f0, e0)) - std::arg(param.combed[f0]);
-    pushFan(centre, corners, phi, spreadCone(angle3d, cone), rightLength, leftLength, fanWeight);
+    pushFan(centre, corners, phi, spreadCone(angle3d, cone), rightLength, leftLength, weight);
   };
 
   steps.end("setup");
@@ -830,9 +830,7 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
       leftLength[k] = std::max(std::hypot(lx, ly), minLeft);
     }
     if (std::abs(total - cone) > 1e-6) {
-      const size_t first = fanTargets.size();
-      addFan(centre);
-      for (size_t t = first; t < fanTargets.size(); ++t) fanTargets[t].weight = weight;
+      addFan(centre, weight);
       return;
     }
     const double floor = 0.2 * cone / double(n);
@@ -879,6 +877,16 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
   std::vector<int> localIndex(static_cast<size_t>(nFree), -1);
   std::vector<int> ringOf(mesh.n_vertices(), -1);
   std::vector<char> inRegion(mesh.n_faces(), 0);
+  // The vertices of the flipped faces, sorted, each once.
+  auto flippedFaceVertices = [&]() {
+    std::vector<int> vertices;
+    for (int f = 0; f < nF; ++f)
+      if (flipped[f])
+        for (auto v : mesh.fv_range(FaceHandle(f))) vertices.push_back(v.idx());
+    std::sort(vertices.begin(), vertices.end());
+    vertices.erase(std::unique(vertices.begin(), vertices.end()), vertices.end());
+    return vertices;
+  };
   // One local solve: the region within `rings` rings of the seed vertices; stiffened by its
   // distortion first when asked.
   auto solveRegion = [&](std::vector<int> regionVertices, int rings, bool stiffen) {
@@ -972,9 +980,9 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
       for (int f = 0; f < nF; ++f)
         if (flipped[f] == 2)
           for (auto v : mesh.fv_range(FaceHandle(f))) {
-            if (singular[v.idx()]) addFan(v);
+            if (singular[v.idx()]) addFan(v, fanWeight);
             for (auto w : mesh.vv_range(v))
-              if (singular[w.idx()]) addFan(w);
+              if (singular[w.idx()]) addFan(w, fanWeight);
           }
       if (fanTargets.empty()) break;
       fanRound = true;  // then a few more stiffening rounds with the fans in place
@@ -982,10 +990,7 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
       maxRounds = round + 4;
     }
     // Region: vertices within `rings` rings of the flipped faces (and of the fans' centres).
-    std::vector<int> seeds;
-    for (int f = 0; f < nF; ++f)
-      if (flipped[f])
-        for (auto v : mesh.fv_range(FaceHandle(f))) seeds.push_back(v.idx());
+    std::vector<int> seeds = flippedFaceVertices();
     for (const FanTarget& t : fanTargets)
       for (auto v : {mesh.to_vertex_handle(t.ring), mesh.to_vertex_handle(t.centre)}) seeds.push_back(v.idx());
     std::sort(seeds.begin(), seeds.end());
@@ -1050,25 +1055,16 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
           if (hasFan[w]) --param.fanRegularizedSingularities;
           hasFan[w] = 0;
         }
-        if (fromSolution) {
-          addFanFromSolution(v, weight);
-        } else {
-          const size_t first = fanTargets.size();
-          addFan(v);
-          for (size_t t = first; t < fanTargets.size(); ++t) fanTargets[t].weight = weight;
-        }
+        if (fromSolution) addFanFromSolution(v, weight);
+        else addFan(v, weight);
         seeds.push_back(v.idx());
       }
       bool solved = solveRegion(seeds, 4 + 2 * pass, false);
       // What the fans pushed out of place, stiffened back (the fans stay).
-      for (int settle = 0; solved && settle < 3 && ringFlips().second > ringFlips().first; ++settle) {
-        std::vector<int> flippedVertices;
-        for (int f = 0; f < nF; ++f)
-          if (flipped[f])
-            for (auto v : mesh.fv_range(FaceHandle(f))) flippedVertices.push_back(v.idx());
-        std::sort(flippedVertices.begin(), flippedVertices.end());
-        flippedVertices.erase(std::unique(flippedVertices.begin(), flippedVertices.end()), flippedVertices.end());
-        solved = solveRegion(flippedVertices, 3, true);
+      for (int settle = 0; solved && settle < 3; ++settle) {
+        const auto [ring, all] = ringFlips();
+        if (all == ring) break;  // nothing flipped outside the 1-rings
+        solved = solveRegion(flippedFaceVertices(), 3, true);
       }
       const auto [after, allAfter] = ringFlips();
       // Positivity around singularities first: each 1-ring flip removed may cost up to two elsewhere.
