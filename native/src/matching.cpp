@@ -514,9 +514,9 @@ MatchingResult solveMatching(const MatchingGraph& graph, const MatchingOptions& 
   // (as a CBC round would) and is re-solved from the last basis. Odd-set rows cut off the
   // half-integral odd cycles that keep a matching relaxation fractional. A fractional optimum ends
   // this: CBC then starts with the same conflict rows it would have had.
+  detail::MatchingRelaxation relaxation(graph, weights);
+  size_t rowsInRelaxation = 0;
   {
-    detail::MatchingRelaxation relaxation(graph, weights);
-    size_t rowsInRelaxation = 0;
     std::vector<double> x;
     double objective = 0.0;
     const int maxLinearRounds = 50;
@@ -553,12 +553,30 @@ MatchingResult solveMatching(const MatchingGraph& graph, const MatchingOptions& 
     }
   }
 
-  // Lazy conflict rows: solve, add the violated conflicts, solve again.
+  // Conflict pairs the point x violates (x_a + x_b > 1), each grown to a clique; the ones new to the
+  // program are kept for later rounds.
+  const detail::MatchingRelaxation::RowSeparator separateConflicts = [&](const double* x) {
+    std::vector<std::vector<int>> rows;
+    for (size_t a = 0; a < nEdges; ++a) {
+      if (x[a] <= 0.5) continue;
+      for (int b : conflicts.neighbours[a])
+        if (x[a] + x[b] > 1.0 + 1e-6 && (x[b] <= 0.5 || int(a) < b)) {
+          rows.push_back(conflicts.clique(std::min(int(a), b), std::max(int(a), b)));
+          addCliques({{std::min(int(a), b), std::max(int(a), b)}});
+        }
+    }
+    return rows;
+  };
+  // Conflict rows inside CBC's search (lazy rows) and, should its solution still violate some,
+  // rounds: add the violated conflicts, solve again. Its objective is a lower bound all the same: every
+  // row it used holds for conflict-free matchings.
   while (true) {
     const double remaining = options.timeLimit - since(start);
     if (remaining <= 0) break;
+    relaxation.addCliques({cliques.begin() + long(rowsInRelaxation), cliques.end()});
+    rowsInRelaxation = cliques.size();
     detail::IntegerProgramResult round =
-        detail::solveMatchingProgram(graph, weights, cliques, incumbent.empty() ? nullptr : &incumbent, remaining);
+        relaxation.solveInteger(incumbent.empty() ? nullptr : &incumbent, remaining, separateConflicts);
     ++result.rounds;
     result.conflictRows = int(cliques.size());
     context.checkCancelled();

@@ -1,5 +1,6 @@
-// The only file that includes COIN-OR headers: one solve of the matching integer program through
-// the CBC driver (CbcMain0/CbcMain1), which adds cuts and heuristics a bare CbcModel lacks.
+// The only file that includes COIN-OR headers: the matching program's linear relaxation (Clp) and
+// its integer solve through the CBC driver (CbcMain0/CbcMain1), which adds cuts a bare CbcModel
+// lacks, with the conflict rows as a cut generator.
 #include <unistd.h>
 
 #include <cmath>
@@ -9,7 +10,10 @@
 #include <vector>
 
 #include "CbcModel.hpp"
+#include "CbcCutGenerator.hpp"
 #include "CbcSolver.hpp"
+#include "CglCutGenerator.hpp"
+#include "OsiRowCut.hpp"
 #include "CoinPackedMatrix.hpp"
 #include "CoinPackedVector.hpp"
 #include "OsiClpSolverInterface.hpp"
@@ -19,6 +23,35 @@ namespace quadmatch::detail {
 namespace {
 
 int noCallback(CbcModel*, int) { return 0; }
+
+/// The separator as a CGL cut generator: conflict rows found during the search instead of a new
+/// CBC run per round of them (Elk 7.5 -> 4.4 s, Armadillo quad 12.9 -> 4.2 s, horse quad 2.6 ->
+/// 0.8 s). Its rows hold everywhere, so they are global cuts. Not "must call again": looping every
+/// node's LP until no conflict is left cost more than the rounds it saves (Elk, Armadillo quad
+/// then ran out of 20 s).
+class LazyRows : public CglCutGenerator {
+ public:
+  LazyRows(const MatchingRelaxation::RowSeparator* separate, int nEdges) : separate_(separate), nEdges_(nEdges) {}
+  CglCutGenerator* clone() const override { return new LazyRows(*this); }
+  void generateCuts(const OsiSolverInterface& si, OsiCuts& cuts, const CglTreeInfo) override {
+    // CBC's small sub-searches run on a reduced copy whose columns are not the edges: nothing to say
+    // there (a solution they find still goes through the caller's conflict check).
+    if (si.getNumCols() != nEdges_) return;
+    for (const auto& row : (*separate_)(si.getColSolution())) {
+      const std::vector<double> ones(row.size(), 1.0);
+      OsiRowCut cut;
+      cut.setRow(int(row.size()), row.data(), ones.data());
+      cut.setLb(-COIN_DBL_MAX);
+      cut.setUb(1.0);
+      cut.setGloballyValid(true);
+      cuts.insert(cut);
+    }
+  }
+
+ private:
+  const MatchingRelaxation::RowSeparator* separate_;
+  int nEdges_;
+};
 
 /// Some CGL generators print with printf whatever the log level: keep them off our stdout (the CLI
 /// prints JSON there). The lock keeps two solves from fighting over the descriptor.
@@ -50,14 +83,13 @@ class SilenceStdout {
   int saved_ = -1;
 };
 
-/// The matching program's rows and bounds: one degree row per port (= 1, or <= 1 for a virtual
-/// port), sum x <= 1 per conflict clique, sum x <= |set| - 1 per no-good; fixed and forbidden edges
-/// as column bounds.
+/// The matching program's first rows and bounds: one degree row per port (= 1, or <= 1 for a
+/// virtual port), sum x <= |set| - 1 per no-good; fixed and forbidden edges as column bounds.
 struct ProgramRows {
   CoinPackedMatrix matrix{false, 0, 0};
   std::vector<double> rowLower, rowUpper, colLower, colUpper;
 
-  ProgramRows(const MatchingGraph& graph, const std::vector<std::vector<int>>& cliques) {
+  explicit ProgramRows(const MatchingGraph& graph) {
     const int nCols = int(graph.edges.size());
     std::vector<std::vector<int>> portEdges(graph.ports.size());
     for (int e = 0; e < nCols; ++e) {
@@ -67,7 +99,6 @@ struct ProgramRows {
     matrix.setDimensions(0, nCols);
     for (size_t p = 0; p < graph.ports.size(); ++p)
       if (!portEdges[p].empty()) add(portEdges[p], graph.ports[p].isVirtual ? 0.0 : 1.0, 1.0);
-    for (const auto& clique : cliques) add(clique, 0.0, 1.0);
     for (const auto& set : graph.noGoods)
       if (!set.empty()) add(set, 0.0, double(set.size()) - 1.0);
     colLower.assign(size_t(nCols), 0.0);
@@ -95,7 +126,7 @@ struct MatchingRelaxation::Program {
 
 MatchingRelaxation::MatchingRelaxation(const MatchingGraph& graph, const std::vector<double>& weights)
     : program_(std::make_unique<Program>()) {
-  ProgramRows rows(graph, {});
+  ProgramRows rows(graph);
   program_->solver.messageHandler()->setLogLevel(0);
   program_->solver.loadProblem(rows.matrix, rows.colLower.data(), rows.colUpper.data(), weights.data(),
                                rows.rowLower.data(), rows.rowUpper.data());
@@ -126,19 +157,17 @@ MatchingRelaxation::Status MatchingRelaxation::solve(std::vector<double>& x, dou
   return Status::Optimal;
 }
 
-IntegerProgramResult solveMatchingProgram(const MatchingGraph& graph, const std::vector<double>& weights,
-                                          const std::vector<std::vector<int>>& cliques,
-                                          const std::vector<char>* warmStart, double seconds) {
-  const int nCols = int(graph.edges.size());
-  const ProgramRows rows(graph, cliques);
-  OsiClpSolverInterface solver;
-  solver.messageHandler()->setLogLevel(0);
-  solver.loadProblem(rows.matrix, rows.colLower.data(), rows.colUpper.data(), weights.data(), rows.rowLower.data(),
-                     rows.rowUpper.data());
+IntegerProgramResult MatchingRelaxation::solveInteger(const std::vector<char>* warmStart, double seconds,
+                                                      const RowSeparator& separate) const {
+  OsiClpSolverInterface solver(program_->solver);
+  const int nCols = solver.getNumCols();
   for (int e = 0; e < nCols; ++e) solver.setInteger(e);
 
   CbcModel model(solver);
   model.setUseElapsedTime(true);
+  LazyRows lazyRows(&separate, nCols);
+  model.addCutGenerator(&lazyRows, 1, "conflicts", true, true);
+  model.cutGenerator(model.numberCutGenerators() - 1)->setGlobalCuts(true);
   CbcSolverUsefulData data;
   data.noPrinting_ = true;
   CbcMain0(model, data);

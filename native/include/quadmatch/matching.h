@@ -5,6 +5,7 @@
 #include <array>
 #include <memory>
 #include <string>
+#include <functional>
 #include <vector>
 
 #include <nlohmann/json_fwd.hpp>
@@ -115,16 +116,21 @@ class MatchingRelaxation {
   void addRow(const std::vector<int>& edges, double upper);
   /// On Optimal: x per edge and the objective.
   Status solve(std::vector<double>& x, double& objective);
+  /// Rows (each sum x <= 1 over its edges) that the point x, one value per edge, violates.
+  using RowSeparator = std::function<std::vector<std::vector<int>>(const double* x)>;
+  /// CBC on these rows (conflict cliques and odd-set rows alike) with every edge integer, from a copy
+  /// of the relaxation: the program itself stays linear for later rounds. `separate` is asked at
+  /// CBC's nodes and integer solutions for rows the point violates, which join the search as cuts
+  /// (lazy rows); a solution found by strong branching gets no cut pass, so the result may still
+  /// violate some: the caller checks it.
+  IntegerProgramResult solveInteger(const std::vector<char>* warmStart, double seconds,
+                                    const RowSeparator& separate) const;
 
  private:
   struct Program;
   std::unique_ptr<Program> program_;
 };
 
-/// One CBC solve of the matching program with the given conflict cliques (each: sum x <= 1).
-IntegerProgramResult solveMatchingProgram(const MatchingGraph& graph, const std::vector<double>& weights,
-                                          const std::vector<std::vector<int>>& cliques,
-                                          const std::vector<char>* warmStart, double seconds);
 }  // namespace detail
 
 }  // namespace quadmatch
