@@ -38,11 +38,11 @@ class LazyRows : public CglCutGenerator {
     // there (a solution they find still goes through the caller's conflict check).
     if (si.getNumCols() != nEdges_) return;
     for (const auto& row : (*separate_)(si.getColSolution())) {
-      const std::vector<double> ones(row.size(), 1.0);
+      const std::vector<double> ones(row.edges.size(), 1.0);
       OsiRowCut cut;
-      cut.setRow(int(row.size()), row.data(), ones.data());
+      cut.setRow(int(row.edges.size()), row.edges.data(), ones.data());
       cut.setLb(-COIN_DBL_MAX);
-      cut.setUb(1.0);
+      cut.setUb(row.upper);
       cut.setGloballyValid(true);
       cuts.insert(cut);
     }

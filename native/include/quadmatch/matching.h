@@ -116,8 +116,13 @@ class MatchingRelaxation {
   void addRow(const std::vector<int>& edges, double upper);
   /// On Optimal: x per edge and the objective.
   Status solve(std::vector<double>& x, double& objective);
-  /// Rows (each sum x <= 1 over its edges) that the point x, one value per edge, violates.
-  using RowSeparator = std::function<std::vector<std::vector<int>>(const double* x)>;
+  /// A row sum x <= upper over the edges.
+  struct Row {
+    std::vector<int> edges;
+    double upper = 1.0;
+  };
+  /// Rows that the point x, one value per edge, violates.
+  using RowSeparator = std::function<std::vector<Row>(const double* x)>;
   /// CBC on these rows (conflict cliques and odd-set rows alike) with every edge integer, from a copy
   /// of the relaxation: the program itself stays linear for later rounds. `separate` is asked at
   /// CBC's nodes and integer solutions for rows the point violates, which join the search as cuts
