@@ -573,19 +573,35 @@ MatchingResult solveMatching(const MatchingGraph& graph, const MatchingOptions& 
   // Conflict rows inside CBC's search (lazy rows) and, should its solution still violate some,
   // rounds: add the violated conflicts, solve again. Its objective is a lower bound all the same: every
   // row it used holds for conflict-free matchings.
+  // First without strong branching, for a short time: most programs are solved so in a fraction of
+  // the time (Fertility at alpha 2: 1.27 -> 0.30 s, at 50: 0.78 -> 0.11 s, Kitten at 50: 0.86 ->
+  // 0.31 s); the hard ones (Elk, Hand, Armadillo quad) need strong branching and get it, with the
+  // rows and the incumbent the quick search found.
+  bool strongBranching = false;
+  const double quickSeconds = std::min(1.0, 0.05 * options.timeLimit);
   while (true) {
     const double remaining = options.timeLimit - since(start);
     if (remaining <= 0) break;
     relaxation.addCliques({cliques.begin() + long(rowsInRelaxation), cliques.end()});
     rowsInRelaxation = cliques.size();
-    detail::IntegerProgramResult round =
-        relaxation.solveInteger(incumbent.empty() ? nullptr : &incumbent, remaining, separateConflicts);
+    const double seconds = strongBranching ? remaining : std::min(remaining, quickSeconds);
+    detail::IntegerProgramResult round = relaxation.solveInteger(incumbent.empty() ? nullptr : &incumbent, seconds,
+                                                                 separateConflicts, strongBranching);
     ++result.rounds;
     result.conflictRows = int(cliques.size());
     context.checkCancelled();
     if (round.provenInfeasible) {
       result.message = "no conflict-free perfect matching exists";
       return finish(MatchingStatus::Infeasible);
+    }
+    if (!round.provenOptimal && !strongBranching && since(start) < options.timeLimit) {
+      strongBranching = true;  // the quick search ran out of its time: keep what it found, go on
+      if (round.solved && conflicts.violated(chosenFrom(round.x)).empty() &&
+          (incumbent.empty() || round.objective < incumbentObjective)) {
+        incumbent = round.x;
+        incumbentObjective = round.objective;
+      }
+      continue;
     }
     if (!round.solved) break;
     const double bound = round.provenOptimal ? round.objective : round.bound;

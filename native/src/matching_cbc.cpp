@@ -158,7 +158,7 @@ MatchingRelaxation::Status MatchingRelaxation::solve(std::vector<double>& x, dou
 }
 
 IntegerProgramResult MatchingRelaxation::solveInteger(const std::vector<char>* warmStart, double seconds,
-                                                      const RowSeparator& separate) const {
+                                                      const RowSeparator& separate, bool strongBranching) const {
   OsiClpSolverInterface solver(program_->solver);
   const int nCols = solver.getNumCols();
   for (int e = 0; e < nCols; ++e) solver.setInteger(e);
@@ -188,7 +188,7 @@ IntegerProgramResult MatchingRelaxation::solveInteger(const std::vector<char>* w
   // takes twice as long).
   const char* argv[] = {"quadmatch", "-log",  "0",      "-sec",  secondsArg.c_str(), "-heuristics", "off",
                         "-preprocess", "off", "-cuts", "off",   "-clique",           "on",          "-gomory",
-                        "on",        "-solve", "-quit"};
+                        "on",        "-strong", strongBranching ? "5" : "0", "-solve", "-quit"};
   {
     SilenceStdout quiet;
     CbcMain1(int(sizeof(argv) / sizeof(argv[0])), argv, model, noCallback, data);

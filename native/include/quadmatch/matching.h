@@ -128,8 +128,10 @@ class MatchingRelaxation {
   /// CBC's nodes and integer solutions for rows the point violates, which join the search as cuts
   /// (lazy rows); a solution found by strong branching gets no cut pass, so the result may still
   /// violate some: the caller checks it.
-  IntegerProgramResult solveInteger(const std::vector<char>* warmStart, double seconds,
-                                    const RowSeparator& separate) const;
+  /// Without strong branching CBC's nodes are cheaper and every solution it takes gets the lazy
+  /// rows; with it, hard programs need far fewer nodes.
+  IntegerProgramResult solveInteger(const std::vector<char>* warmStart, double seconds, const RowSeparator& separate,
+                                    bool strongBranching) const;
 
  private:
   struct Program;
