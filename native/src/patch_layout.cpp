@@ -36,6 +36,7 @@ struct VertexRegistry {
   std::vector<Vec3> positions;
   std::map<std::pair<int, long long>, int> edgePoints;
   std::map<std::array<int, 3>, int> crossings;
+  std::vector<int> selfCrossings;  ///< crossings of two chords of the same curve
 
   int add(const Vec3& p) {
     positions.push_back(p);
@@ -358,6 +359,7 @@ PatchLayout buildPatchLayout(const TriMesh& mesh, const Parameterization& param,
             else {
               id = registry.add(origin + e1 * x + e2 * y);
               if (lab >= 0) registry.crossings[key] = id;
+              if (lab >= 0 && chordCurve[f.idx()][lab] == chordCurve[f.idx()][c]) registry.selfCrossings.push_back(id);
             }
             if (lab < 0) ++brokenSegments;  // a chord end that is not a boundary node: inconsistent input
             const Node X{id, x, y};
@@ -492,12 +494,26 @@ PatchLayout buildPatchLayout(const TriMesh& mesh, const Parameterization& param,
                                            out.to_vertex_handle(out.halfedge_handle(e, 0)).idx()));
     return it == layoutPairs.end() ? -2 : it->second;  // -2: boundary not on any curve
   };
-  std::vector<char> isCurveEnd(out.n_vertices(), 0);
+  // Also a corner: where a curve crosses itself (a long separatrix winding round a tube meets its own
+  // earlier part), which has the same curve on all four sides: inside a face, or at a point its path
+  // visits twice.
+  std::vector<char> isCurveEnd(out.n_vertices(), 0), isSelfCrossing(out.n_vertices(), 0);
+  for (int id : registry.selfCrossings) isSelfCrossing[id] = 1;
+  std::vector<int> pathPoints;
   for (const auto& curve : curves.curves)
     if (!curve.path.empty()) {
       isCurveEnd[pointId(curve.path.front())] = 1;
       isCurveEnd[pointId(curve.path.back())] = 1;
+      pathPoints.clear();
+      for (size_t k = 1; k + 1 < curve.path.size(); ++k) {
+        const int id = pointId(curve.path[k]);
+        if (pathPoints.empty() || pathPoints.back() != id) pathPoints.push_back(id);  // once per visit
+      }
+      std::sort(pathPoints.begin(), pathPoints.end());
+      for (size_t k = 1; k < pathPoints.size(); ++k)
+        if (pathPoints[k] == pathPoints[k - 1]) isSelfCrossing[pathPoints[k]] = 1;
     }
+  layout.selfCrossings = size_t(std::count(isSelfCrossing.begin(), isSelfCrossing.end(), 1));
   std::vector<double> wedgeAngle;
   std::vector<int> wedgePatch;
   std::vector<char> wedgeOnLayout, wedgeIsCorner;
@@ -530,7 +546,8 @@ PatchLayout buildPatchLayout(const TriMesh& mesh, const Parameterization& param,
         }
     }
     const bool differentSides = std::any_of(sides.begin(), sides.end(), [&](int c) { return c != sides.front(); });
-    wedgeIsCorner.push_back(onLayout && (differentSides || isCurveEnd[seed.to().idx()]));
+    wedgeIsCorner.push_back(onLayout &&
+                            (differentSides || isCurveEnd[seed.to().idx()] || isSelfCrossing[seed.to().idx()]));
   }
   layout.wedgeOfHalfedge = wedgeOf;
   layout.cornerOfHalfedge.assign(out.n_halfedges(), 0);

@@ -460,6 +460,7 @@ nlohmann::json layoutStats(const SurfaceMesh& surface, const LayoutResult& resul
                        {"corners", p.corners},
                        {"distorted_corners", p.distortedCorners},
                        {"kinks", p.kinks},
+                       {"self_crossings", p.selfCrossings},
                        {"rsd_angles_percent", p.rsdAnglesPercent},
                        {"uv_flipped", p.uvFlipped},
                        {"split_mesh_faces", p.mesh.n_faces()},

@@ -314,6 +314,21 @@ TEST(QuadInputSuite, SharedQuadMeshesGiveValidLayoutsCoarserThanBaseComplexAndSQ
   if (tested == 0) GTEST_SKIP() << "../shared/meshes not present";
 }
 
+// Armadillo's quad mesh: long separatrices that wind round the limbs cross themselves; each such
+// point is a corner of the four patches around it (it used to be missed: 11 "non-quad" patches).
+TEST(QuadInputSuite, SelfCrossingSeparatricesMakeCorners) {
+  const std::string path = sharedMesh("armadillo_quad.obj");
+  if (path.empty()) GTEST_SKIP() << "../shared/meshes not present";
+  SurfaceMesh surface = intakeMesh(readMeshFile(path));
+  LayoutResult r = layoutOf(surface);
+  ASSERT_TRUE(r.patches);
+  EXPECT_GT(r.patches->selfCrossings, 0u);
+  EXPECT_EQ(r.patches->kinks, 0u);
+  EXPECT_TRUE(r.patches->valid) << r.patches->nonQuadPatches << " non-quad patches";
+  EXPECT_EQ(r.patches->corners, 4 * r.patches->patches);
+  EXPECT_EQ(r.patches->uvFlipped, 0u);
+}
+
 // Several connected components in one mesh: each is laid out (a component without singularities
 // gets its own forced vertex), and patches never span components.
 TEST(QuadInputSuite, EveryConnectedComponentIsLaidOut) {

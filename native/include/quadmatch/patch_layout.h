@@ -21,6 +21,8 @@ struct PatchLayout {
   size_t distortedCorners = 0;
   /// Turns of more than 45 degrees along a patch side (should be 0: sides are straight in uv).
   size_t kinks = 0;
+  /// Points where a curve crosses itself (corners on all four sides, like any crossing).
+  size_t selfCrossings = 0;
   std::vector<char> cornerOfHalfedge;    ///< per halfedge of `mesh`: its corner wedge is a patch corner
   std::vector<int> wedgeOfHalfedge;      ///< per halfedge: the wedge (fan of corners between layout edges) of its corner
   double rsdAnglesPercent = 0.0;         ///< std/mean of patch corner angles in parameter space
