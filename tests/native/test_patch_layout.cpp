@@ -72,11 +72,11 @@ TEST(PatchLayoutSuite, FlatSquareAndLShape) {
   EXPECT_NEAR(area(lshape.patches->mesh), 3.0, 1e-9);
 }
 
-// (On finer spheres, e.g. resolution 8, the conflict set still misses illegal crossings and the
-// validation reports 3 non-quad patches: see the layout issue.)
+// (Finer spheres, resolutions 8 and 10, used to report 3 "non-quad" patches: self-crossing
+// separatrices, whose crossings the validation did not count as corners.)
 TEST(PatchLayoutSuite, SphereAndFrameAreValidQuadLayouts) {
   for (const auto& [name, shape, sharp] : std::vector<std::tuple<std::string, Shape, bool>>{
-           {"sphere", makeSphere(res(6)), false}, {"frame", makeFrame(res(3)), true}}) {
+           {"sphere", makeSphere(res(6)), false}, {"sphere8", makeSphere(res(8)), false}, {"sphere10", makeSphere(res(10)), false}, {"frame", makeFrame(res(3)), true}}) {
     LayoutResult r = layoutOf(shape, sharp);
     ASSERT_TRUE(r.patches) << name;
     EXPECT_TRUE(r.patches->valid) << name;
