@@ -6,6 +6,7 @@
 #include <chrono>
 #include <map>
 #include <cmath>
+#include <thread>
 #include <tuple>
 #include <nlohmann/json.hpp>
 
@@ -140,8 +141,18 @@ void runLayout(const SurfaceMesh& surface, const std::vector<int>& sharpEdges, c
   std::vector<int> triangles;
   for (size_t e = 0; e < result.graph->graph.edges.size(); ++e)
     if (result.graph->origins[e].kind == EdgeOrigin::Triangle) triangles.push_back(int(e));
-  const SeparatrixGeometry checked =
-      traceChosenSeparatrices(surface.mesh, *result.parameterization, *result.ports, *result.graph, triangles);
+  // The traces are independent: the second half on another thread (this machine has two cores).
+  auto traceRange = [&](size_t from, size_t to) {
+    const std::vector<int> part(triangles.begin() + long(from), triangles.begin() + long(to));
+    return traceChosenSeparatrices(surface.mesh, *result.parameterization, *result.ports, *result.graph, part);
+  };
+  const size_t half = triangles.size() / 2;
+  SeparatrixGeometry secondHalf;
+  std::thread helper([&] { secondHalf = traceRange(half, triangles.size()); });
+  SeparatrixGeometry checked = traceRange(0, half);
+  helper.join();
+  checked.rejected.insert(checked.rejected.end(), secondHalf.rejected.begin(), secondHalf.rejected.end());
+  for (const auto& [why, count] : secondHalf.rejectedBecause) checked.rejectedBecause[why] += count;
   for (int e : checked.rejected) result.graph->graph.edges[e].forbidden = true;
   result.untraceableEdges = checked.rejected;
   result.untraceableCandidates = checked.rejected.size();

@@ -7,6 +7,7 @@
 #include <tuple>
 #include <queue>
 #include <set>
+#include <thread>
 
 #include "quadmatch/errors.h"
 
@@ -526,10 +527,10 @@ SingularityGraph buildSingularityGraph(const TriMesh& mesh, const Features& feat
   // edge, lay the triangles of the edges with a leg on either isoline into the local frame and mark
   // pairs whose bases are parallel and whose hypotenuses cross.
   const auto conflictStart = std::chrono::steady_clock::now();
-  std::set<std::pair<int, int>> conflicts;
+  std::vector<std::pair<int, int>> conflicts;  // with repeats until sorted and made unique below
   for (auto [a, b] : twinConflicts)
     if (candidateEdgeId[a] != candidateEdgeId[b])
-      conflicts.insert(std::minmax(candidateEdgeId[a], candidateEdgeId[b]));
+      conflicts.push_back(std::minmax(candidateEdgeId[a], candidateEdgeId[b]));
   {
     // Items: the triangle candidates, then the closed and boundary separatrices as degenerate
     // triangles (height 0: the hypotenuse is the base itself), which a triangle's hypotenuse can
@@ -584,7 +585,10 @@ SingularityGraph buildSingularityGraph(const TriMesh& mesh, const Features& feat
       const int o3 = orient(b.p, b.q, a.p), o4 = orient(b.p, b.q, a.q);
       return o1 * o2 < 0 && o3 * o4 < 0;
     };
-    for (size_t h = 0; h < hits.size(); ++h) {
+    // Every other intersection on a second thread (they are independent; this machine has two
+    // cores), each with its own list.
+    auto scanHits = [&](size_t first, std::vector<std::pair<int, int>>& found, bool mayCancel) {
+     for (size_t h = first; h < hits.size(); h += 2) {
       const Hit& hit = hits[h];
       if (legs[hit.i].empty() || legs[hit.j].empty()) continue;
       const int64_t ySj = hit.jLeftOfI ? hit.lj : -hit.lj;
@@ -601,11 +605,24 @@ SingularityGraph buildSingularityGraph(const TriMesh& mesh, const Features& feat
         for (const Tri& b : onJ) {
           const int ea = itemEdge[a.edge], eb = itemEdge[b.edge];
           if (ea == eb || a.baseAlongX != b.baseAlongX) continue;
-          if (properCross(a, b)) conflicts.insert(std::minmax(ea, eb));
+          if (properCross(a, b)) found.push_back(std::minmax(ea, eb));
         }
-      if ((h & 1023) == 0) context.checkCancelled();
+      if (mayCancel && (h & 1023) == 0) context.checkCancelled();
+     }
+    };
+    std::vector<std::pair<int, int>> foundByHelper;
+    std::thread helper([&] { scanHits(1, foundByHelper, false); });
+    try {
+      scanHits(0, conflicts, true);
+    } catch (...) {
+      helper.join();
+      throw;
     }
+    helper.join();
+    conflicts.insert(conflicts.end(), foundByHelper.begin(), foundByHelper.end());
   }
+  std::sort(conflicts.begin(), conflicts.end());
+  conflicts.erase(std::unique(conflicts.begin(), conflicts.end()), conflicts.end());
   for (const auto& [a, b] : conflicts) result.graph.conflicts.push_back({a, b});
   result.conflictsTimeS = std::chrono::duration<double>(std::chrono::steady_clock::now() - conflictStart).count();
 
