@@ -572,9 +572,8 @@ MatchingResult solveMatching(const MatchingGraph& graph, const MatchingOptions& 
   };
   // Conflict rows inside CBC's search (lazy rows) and, should its solution still violate some,
   // rounds: add the violated conflicts, solve again. Its objective is a lower bound all the same: every
-  // row it used holds for conflict-free matchings.
-  // First without strong branching, for a short time: most programs are solved so in a fraction of
-  // the time (Fertility at alpha 2: 1.27 -> 0.30 s, at 50: 0.78 -> 0.11 s, Kitten at 50: 0.86 ->
+  // row it used holds for conflict-free matchings. The first search is without strong branching,
+  // for a short time: most programs are solved so in a fraction of the time (Fertility at alpha 2: 1.27 -> 0.30 s, at 50: 0.78 -> 0.11 s, Kitten at 50: 0.86 ->
   // 0.31 s); the hard ones (Elk, Hand, Armadillo quad) need strong branching and get it, with the
   // rows and the incumbent the quick search found.
   bool strongBranching = false;
@@ -586,7 +585,7 @@ MatchingResult solveMatching(const MatchingGraph& graph, const MatchingOptions& 
     rowsInRelaxation = cliques.size();
     const double seconds = strongBranching ? remaining : std::min(remaining, quickSeconds);
     detail::IntegerProgramResult round = relaxation.solveInteger(incumbent.empty() ? nullptr : &incumbent, seconds,
-                                                                 separateConflicts, strongBranching);
+                                                                 separateConflicts, strongBranching, context.cancel);
     ++result.rounds;
     result.conflictRows = int(cliques.size());
     context.checkCancelled();

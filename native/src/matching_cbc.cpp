@@ -3,6 +3,7 @@
 // lacks, with the conflict rows as a cut generator.
 #include <unistd.h>
 
+#include <atomic>
 #include <cmath>
 #include <cstdio>
 #include <mutex>
@@ -11,6 +12,7 @@
 
 #include "CbcModel.hpp"
 #include "CbcCutGenerator.hpp"
+#include "CbcEventHandler.hpp"
 #include "CbcSolver.hpp"
 #include "CglCutGenerator.hpp"
 #include "OsiRowCut.hpp"
@@ -81,6 +83,20 @@ class SilenceStdout {
   }
   std::lock_guard<std::mutex> lock_;
   int saved_ = -1;
+};
+
+/// Stops CBC's search at the next node once the caller's cancel flag is set (Blender's Cancel; a
+/// search can run for the whole time limit).
+class StopOnCancel : public CbcEventHandler {
+ public:
+  explicit StopOnCancel(const std::atomic<bool>* cancel) : cancel_(cancel) {}
+  CbcEventHandler* clone() const override { return new StopOnCancel(*this); }
+  CbcAction event(CbcEvent whichEvent) override {
+    return whichEvent == node && cancel_->load(std::memory_order_relaxed) ? stop : noAction;
+  }
+
+ private:
+  const std::atomic<bool>* cancel_;
 };
 
 /// The matching program's first rows and bounds: one degree row per port (= 1, or <= 1 for a
@@ -158,7 +174,8 @@ MatchingRelaxation::Status MatchingRelaxation::solve(std::vector<double>& x, dou
 }
 
 IntegerProgramResult MatchingRelaxation::solveInteger(const std::vector<char>* warmStart, double seconds,
-                                                      const RowSeparator& separate, bool strongBranching) const {
+                                                      const RowSeparator& separate, bool strongBranching,
+                                                      const std::atomic<bool>* cancel) const {
   OsiClpSolverInterface solver(program_->solver);
   const int nCols = solver.getNumCols();
   for (int e = 0; e < nCols; ++e) solver.setInteger(e);
@@ -168,6 +185,10 @@ IntegerProgramResult MatchingRelaxation::solveInteger(const std::vector<char>* w
   LazyRows lazyRows(&separate, nCols);
   model.addCutGenerator(&lazyRows, 1, "conflicts", true, true);
   model.cutGenerator(model.numberCutGenerators() - 1)->setGlobalCuts(true);
+  if (cancel) {
+    const StopOnCancel stopOnCancel(cancel);
+    model.passInEventHandler(&stopOnCancel);  // copied
+  }
   CbcSolverUsefulData data;
   data.noPrinting_ = true;
   CbcMain0(model, data);

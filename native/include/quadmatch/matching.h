@@ -5,6 +5,7 @@
 #include <array>
 #include <memory>
 #include <string>
+#include <atomic>
 #include <functional>
 #include <vector>
 
@@ -130,8 +131,9 @@ class MatchingRelaxation {
   /// violate some: the caller checks it.
   /// Without strong branching CBC's nodes are cheaper and every solution it takes gets the lazy
   /// rows; with it, hard programs need far fewer nodes.
+  /// `cancel` (may be null), once set, stops the search at its next node.
   IntegerProgramResult solveInteger(const std::vector<char>* warmStart, double seconds, const RowSeparator& separate,
-                                    bool strongBranching) const;
+                                    bool strongBranching, const std::atomic<bool>* cancel = nullptr) const;
 
  private:
   struct Program;
