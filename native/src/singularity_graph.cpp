@@ -60,6 +60,7 @@ struct Isoline {
   int face = -1;
   HalfedgeHandle entry;  ///< halfedge of `face` through which the line entered (invalid at the start)
   int64_t progress = 0;  ///< at the entry point
+  int stalledSteps = 0;  ///< faces crossed in a row without progress
   IsolineStop stop = IsolineStop::Running;
   bool onFeature = true;
   Transition chart;  ///< start chart -> chart of `face`
@@ -394,7 +395,16 @@ SingularityGraph buildSingularityGraph(const TriMesh& mesh, const Features& feat
 
     const HalfedgeHandle exitHalfedge = hs[exitEdge];
     const HalfedgeHandle across = mesh.opposite_halfedge_handle(exitHalfedge);
+    // A line that stops advancing (on CAD meshes it can go back and forth between faces that are
+    // degenerate in uv) would cross the same faces until the step guard, each step scanning a
+    // growing bucket: minutes instead of a second (Wheel, ABC 6). A fan around a vertex on the line
+    // is the longest legitimate run without progress.
+    iso.stalledSteps = exitProgress > iso.progress ? 0 : iso.stalledSteps + 1;
     iso.progress = std::max(exitProgress, iso.progress);
+    if (iso.stalledSteps > 1024) {
+      iso.stop = IsolineStop::Guard;
+      continue;
+    }
     if (mesh.is_boundary(across)) {
       iso.stop = IsolineStop::Boundary;
       CandidateEdge e;
@@ -642,6 +652,7 @@ SingularityGraph buildSingularityGraph(const TriMesh& mesh, const Features& feat
       case IsolineStop::Lmax: ++result.stoppedByLmax; break;
       case IsolineStop::Boundary: ++result.stoppedAtBoundary; break;
       case IsolineStop::Singularity: ++result.stoppedAtSingularity; break;
+      case IsolineStop::Guard: ++result.stoppedByGuard; break;
       default: break;
     }
     result.traces.push_back(std::move(trace));

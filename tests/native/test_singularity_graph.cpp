@@ -1,5 +1,6 @@
 #include <gtest/gtest.h>
 
+#include <chrono>
 #include <cmath>
 #include <random>
 #include <set>
@@ -122,6 +123,25 @@ TEST(SingularityGraphSuite, SharedMeshesWhenPresent) {
   for (size_t p = 0; p < r.ports.ports.size(); ++p) EXPECT_GT(degree[p], 0) << "port " << p;
   MatchingResult m = solveMatching(r.graph.graph, {}, Context{});
   EXPECT_EQ(m.status, MatchingStatus::Optimal) << m.message;
+}
+
+// Wheel (a CAD mesh): some isolines stop advancing between faces that are degenerate in uv. They
+// are stopped after a run of faces without progress instead of crossing the same faces until the
+// step guard while each step scans a growing list (the graph took many minutes; now seconds).
+TEST(SingularityGraphSuite, IsolinesThatStopAdvancingAreStopped) {
+  const std::string path = sharedMesh("wheel.off");
+  if (path.empty()) GTEST_SKIP() << "../shared/meshes not present";
+  Shape shape;
+  shape.arrays = readMeshFile(path);
+  const auto start = std::chrono::steady_clock::now();
+  GraphRun r = build(shape);
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  EXPECT_LT(seconds, 60.0);
+  EXPECT_GT(r.graph.stoppedByGuard, 0u);
+  EXPECT_LT(r.graph.stoppedByGuard, r.ports.ports.size() / 100);
+  EXPECT_EQ(r.graph.stoppedBySpiral + r.graph.stoppedByLmax + r.graph.stoppedAtBoundary + r.graph.stoppedAtSingularity +
+                r.graph.stoppedByGuard,
+            r.graph.traces.size());
 }
 
 TEST(SingularityGraphSuite, ChosenSeparatricesJoinTheirSingularities) {

@@ -49,6 +49,7 @@ struct SingularityGraph {
   std::vector<SeparatrixTrace> traces; ///< one per real port
   size_t virtualPorts = 0, fixedEdges = 0, intersections = 0;
   size_t stoppedBySpiral = 0, stoppedByLmax = 0, stoppedAtBoundary = 0, stoppedAtSingularity = 0;
+  size_t stoppedByGuard = 0;  ///< isolines that stopped advancing (degenerate faces in uv) or hit the step guard
   double averageSeparatrixLength = 0.0;
   double conflictsTimeS = 0.0;
 };
