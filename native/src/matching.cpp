@@ -563,8 +563,9 @@ MatchingResult solveMatching(const MatchingGraph& graph, const MatchingOptions& 
       if (x[a] <= 0.5) continue;
       for (int b : conflicts.neighbours[a])
         if (x[a] + x[b] > 1.0 + 1e-6 && (x[b] <= 0.5 || int(a) < b)) {
-          rows.push_back({conflicts.clique(std::min(int(a), b), std::max(int(a), b)), 1.0});
-          addCliques({{std::min(int(a), b), std::max(int(a), b)}});
+          const int lo = std::min(int(a), b), hi = std::max(int(a), b);
+          rows.push_back({conflicts.clique(lo, hi), 1.0});
+          addCliques({{lo, hi}});
         }
     }
     for (auto& row : oddSetRows(graph, x)) rows.push_back(std::move(row));
@@ -573,9 +574,9 @@ MatchingResult solveMatching(const MatchingGraph& graph, const MatchingOptions& 
   // Conflict rows inside CBC's search (lazy rows) and, should its solution still violate some,
   // rounds: add the violated conflicts, solve again. Its objective is a lower bound all the same: every
   // row it used holds for conflict-free matchings. The first search is without strong branching,
-  // for a short time: most programs are solved so in a fraction of the time (Fertility at alpha 2: 1.27 -> 0.30 s, at 50: 0.78 -> 0.11 s, Kitten at 50: 0.86 ->
-  // 0.31 s); the hard ones (Elk, Hand, Armadillo quad) need strong branching and get it, with the
-  // rows and the incumbent the quick search found.
+  // for a short time: most programs are solved so in a fraction of the time (Fertility at alpha 2:
+  // 1.27 -> 0.30 s, at 50: 0.78 -> 0.11 s, Kitten at 50: 0.86 -> 0.31 s); the hard ones (Elk, Hand,
+  // Armadillo quad) need strong branching and get it, with the rows and the incumbent it found.
   bool strongBranching = false;
   const double quickSeconds = std::min(1.0, 0.05 * options.timeLimit);
   while (true) {

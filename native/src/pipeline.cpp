@@ -6,12 +6,12 @@
 #include <chrono>
 #include <map>
 #include <cmath>
-#include <thread>
 #include <tuple>
 #include <nlohmann/json.hpp>
 
 #include "quadmatch/errors.h"
 #include "quadmatch/given_parameterization.h"
+#include "quadmatch/two_threads.h"
 #include "quadmatch/matching.h"
 
 namespace quadmatch {
@@ -141,18 +141,17 @@ void runLayout(const SurfaceMesh& surface, const std::vector<int>& sharpEdges, c
   std::vector<int> triangles;
   for (size_t e = 0; e < result.graph->graph.edges.size(); ++e)
     if (result.graph->origins[e].kind == EdgeOrigin::Triangle) triangles.push_back(int(e));
-  // The traces are independent: the second half on another thread (this machine has two cores).
-  auto traceRange = [&](size_t from, size_t to) {
-    const std::vector<int> part(triangles.begin() + long(from), triangles.begin() + long(to));
-    return traceChosenSeparatrices(surface.mesh, *result.parameterization, *result.ports, *result.graph, part);
-  };
-  const size_t half = triangles.size() / 2;
-  SeparatrixGeometry secondHalf;
-  std::thread helper([&] { secondHalf = traceRange(half, triangles.size()); });
-  SeparatrixGeometry checked = traceRange(0, half);
-  helper.join();
-  checked.rejected.insert(checked.rejected.end(), secondHalf.rejected.begin(), secondHalf.rejected.end());
-  for (const auto& [why, count] : secondHalf.rejectedBecause) checked.rejectedBecause[why] += count;
+  // The traces are independent: one half on each core.
+  SeparatrixGeometry halves[2];
+  onTwoThreads([&](int part) {
+    const auto middle = triangles.begin() + long(triangles.size() / 2);
+    const std::vector<int> edges = part == 0 ? std::vector<int>(triangles.begin(), middle)
+                                             : std::vector<int>(middle, triangles.end());
+    halves[part] = traceChosenSeparatrices(surface.mesh, *result.parameterization, *result.ports, *result.graph, edges);
+  });
+  SeparatrixGeometry& checked = halves[0];
+  checked.rejected.insert(checked.rejected.end(), halves[1].rejected.begin(), halves[1].rejected.end());
+  for (const auto& [why, count] : halves[1].rejectedBecause) checked.rejectedBecause[why] += count;
   for (int e : checked.rejected) result.graph->graph.edges[e].forbidden = true;
   result.untraceableEdges = checked.rejected;
   result.untraceableCandidates = checked.rejected.size();

@@ -7,9 +7,9 @@
 #include <tuple>
 #include <queue>
 #include <set>
-#include <thread>
 
 #include "quadmatch/errors.h"
+#include "quadmatch/two_threads.h"
 
 namespace quadmatch {
 namespace {
@@ -595,41 +595,32 @@ SingularityGraph buildSingularityGraph(const TriMesh& mesh, const Features& feat
       const int o3 = orient(b.p, b.q, a.p), o4 = orient(b.p, b.q, a.q);
       return o1 * o2 < 0 && o3 * o4 < 0;
     };
-    // Every other intersection on a second thread (they are independent; this machine has two
-    // cores), each with its own list.
-    auto scanHits = [&](size_t first, std::vector<std::pair<int, int>>& found, bool mayCancel) {
-     for (size_t h = first; h < hits.size(); h += 2) {
-      const Hit& hit = hits[h];
-      if (legs[hit.i].empty() || legs[hit.j].empty()) continue;
-      const int64_t ySj = hit.jLeftOfI ? hit.lj : -hit.lj;
-      std::vector<Tri> onI, onJ;
-      // Only triangles whose leg on the isoline reaches the intersection can cross there.
-      auto legLength = [&](int k, int isoId) {
-        return items[k].base == isoId ? items[k].lBase : items[k].lHeight;
-      };
-      for (int k : legs[hit.i])
-        if (legLength(k, hit.i) >= hit.li) onI.push_back(triangleOn(k, hit.i, true, hit.li, ySj));
-      for (int k : legs[hit.j])
-        if (legLength(k, hit.j) >= hit.lj) onJ.push_back(triangleOn(k, hit.j, false, hit.li, ySj));
-      for (const Tri& a : onI)
-        for (const Tri& b : onJ) {
-          const int ea = itemEdge[a.edge], eb = itemEdge[b.edge];
-          if (ea == eb || a.baseAlongX != b.baseAlongX) continue;
-          if (properCross(a, b)) found.push_back(std::minmax(ea, eb));
-        }
-      if (mayCancel && (h & 1023) == 0) context.checkCancelled();
-     }
-    };
-    std::vector<std::pair<int, int>> foundByHelper;
-    std::thread helper([&] { scanHits(1, foundByHelper, false); });
-    try {
-      scanHits(0, conflicts, true);
-    } catch (...) {
-      helper.join();
-      throw;
-    }
-    helper.join();
-    conflicts.insert(conflicts.end(), foundByHelper.begin(), foundByHelper.end());
+    // Every other intersection on each core (they are independent), each with its own list.
+    std::vector<std::pair<int, int>> found[2];
+    onTwoThreads([&](int part) {
+      for (size_t h = size_t(part); h < hits.size(); h += 2) {
+        const Hit& hit = hits[h];
+        if (legs[hit.i].empty() || legs[hit.j].empty()) continue;
+        const int64_t ySj = hit.jLeftOfI ? hit.lj : -hit.lj;
+        std::vector<Tri> onI, onJ;
+        // Only triangles whose leg on the isoline reaches the intersection can cross there.
+        auto legLength = [&](int k, int isoId) {
+          return items[k].base == isoId ? items[k].lBase : items[k].lHeight;
+        };
+        for (int k : legs[hit.i])
+          if (legLength(k, hit.i) >= hit.li) onI.push_back(triangleOn(k, hit.i, true, hit.li, ySj));
+        for (int k : legs[hit.j])
+          if (legLength(k, hit.j) >= hit.lj) onJ.push_back(triangleOn(k, hit.j, false, hit.li, ySj));
+        for (const Tri& a : onI)
+          for (const Tri& b : onJ) {
+            const int ea = itemEdge[a.edge], eb = itemEdge[b.edge];
+            if (ea == eb || a.baseAlongX != b.baseAlongX) continue;
+            if (properCross(a, b)) found[part].push_back(std::minmax(ea, eb));
+          }
+        if (part == 0 && (h & 1023) == 0) context.checkCancelled();  // the caller's thread only
+      }
+    });
+    for (const auto& list : found) conflicts.insert(conflicts.end(), list.begin(), list.end());
   }
   std::sort(conflicts.begin(), conflicts.end());
   conflicts.erase(std::unique(conflicts.begin(), conflicts.end()), conflicts.end());

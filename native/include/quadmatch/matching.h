@@ -3,10 +3,10 @@
 // one edge of each conflict pair, and fixed edges forced to 1. Independent of the geometry.
 #pragma once
 #include <array>
-#include <memory>
-#include <string>
 #include <atomic>
 #include <functional>
+#include <memory>
+#include <string>
 #include <vector>
 
 #include <nlohmann/json_fwd.hpp>
