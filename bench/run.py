@@ -67,6 +67,11 @@ DEFAULT_CORPUS = [
 # The issues' performance targets at 100k triangles (seconds, per stage of the stats' timings).
 TARGETS = {"field": 0.5, "parameterization": 1.0, "total": 3.0}
 LAYOUT_STAGE = ("graph", "conflicts", "separatrix_check", "matching", "layout")
+
+
+def layout_stage_seconds(t):
+    """The layout stage's wall time: its own clock when the stats have it (its parts overlap)."""
+    return t["layout_stage"] if "layout_stage" in t else sum(t.get(k, 0.0) for k in LAYOUT_STAGE)
 COLUMNS = ["model", "face_type", "triangles", "singularities", "E_G", "I", "avg_sep_len", "base_complex", "patches",
            "valid", "non_quad", "rsd_pct", "distorted_corners", "uv_flipped", "p1_s", "layout_s", "field_param_s",
            "total_s", "peak_mb", "throughput_x", "exit"]
@@ -181,7 +186,7 @@ class Bench:
                 stats, code, wall = self.layout(path, output=output, prefix=pin)
                 t = (stats or {}).get("timings_s", {})
                 run = {stage: round(t.get(stage, 0.0), 3) for stage in TARGETS}
-                run["layout_stage"] = round(sum(t.get(k, 0.0) for k in LAYOUT_STAGE), 3)
+                run["layout_stage"] = round(layout_stage_seconds(t), 3)
                 run.update({"wall": round(wall, 3), "exit": code,
                             "patches": ((stats or {}).get("layout") or {}).get("patches"),
                             "valid": ((stats or {}).get("layout") or {}).get("valid")})
@@ -264,7 +269,7 @@ def corpus_row(name, d, code, wall):
     if d is None:
         return {"model": name, "exit": code, "total_s": round(wall, 2)}
     t, g, lay = d["timings_s"], d.get("graph", {}), d.get("layout") or {}
-    layout_s = sum(t.get(k, 0) for k in ("graph", "conflicts", "separatrix_check", "matching", "layout"))
+    layout_s = layout_stage_seconds(t)
     row = {
         "model": name, "face_type": d["input"]["face_type"], "triangles": d["input"]["triangles"],
         "singularities": d.get("field", {}).get("count"), "E_G": g.get("edges"), "I": g.get("conflicts"),
@@ -352,8 +357,8 @@ def render(results, out):
              "Made by `python3 bench/run.py all` (sections can be re-run one by one). Machine: 2 cores, Debian 12; "
              "the paper: Java + CPLEX on a Core i7-2720. Paper values in parentheses where the model corresponds "
              "(resolutions differ except Fertility, so compare counts and per-triangle throughput, not raw "
-             "times). *layout_s* = graph + conflicts + candidate check + matching + layout, the paper's "
-             "\"Layout\" column; *throughput_x* = our triangles per layout-second over the paper's.", ""]
+             "times). *layout_s* = the wall time of graph + conflicts + candidate check + matching + layout "
+             "(the check runs beside the first matching solve), the paper's \"Layout\" column; *throughput_x* = our triangles per layout-second over the paper's.", ""]
     corpus = results.get("corpus")
     if corpus:
         rows = corpus["rows"]

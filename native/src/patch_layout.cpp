@@ -12,6 +12,7 @@
 #include <Eigen/SparseLU>
 
 #include "quadmatch/errors.h"
+#include "quadmatch/two_threads.h"
 
 namespace quadmatch {
 namespace {
@@ -238,8 +239,11 @@ PatchLayout buildPatchLayout(const TriMesh& mesh, const Parameterization& param,
   auto pointId = [&](const SurfacePoint& p) { return p.vertex >= 0 ? p.vertex : edgePointId(p.edge, p.t); };
 
   // Layout edges as vertex-id pairs, with the graph edge they belong to.
-  std::map<std::pair<int, int>, int> layoutPairs;
-  auto addLayout = [&](int a, int b, int curve) { layoutPairs[std::minmax(a, b)] = curve; };
+  struct LayoutPair {
+    int a, b, curve;
+  };
+  std::vector<LayoutPair> layoutPairs;  // in order: a pair given twice keeps its last curve
+  auto addLayout = [&](int a, int b, int curve) { layoutPairs.push_back({a, b, curve}); };
   for (const auto& seg : edgeSegments) {
     const auto h = mesh.halfedge_handle(EdgeHandle(seg.edge), 0);
     std::vector<std::pair<double, int>> along{{0.0, mesh.from_vertex_handle(h).idx()}, {1.0, mesh.to_vertex_handle(h).idx()}};
@@ -412,6 +416,9 @@ PatchLayout buildPatchLayout(const TriMesh& mesh, const Parameterization& param,
   context.checkCancelled();
 
   // 3. The split mesh.
+  // Sized up front (edges by Euler's formula, with room for boundaries and handles): no property
+  // array grows while the faces are added.
+  layout.mesh.reserve(registry.positions.size(), registry.positions.size() + triangles.size() + 64, triangles.size());
   for (const Vec3& p : registry.positions) layout.mesh.add_vertex(p);
   size_t failedFaces = 0;
   std::vector<int> outFaceTriangle;  // the triangle each face of the split mesh was made from
@@ -426,10 +433,18 @@ PatchLayout buildPatchLayout(const TriMesh& mesh, const Parameterization& param,
     outFaceTriangle.push_back(int(t));
   }
   auto& out = layout.mesh;
+  // The curve of each split-mesh edge (-1: none, -2: a boundary edge on no curve), found from the
+  // pairs' halfedges rather than a lookup per edge.
+  std::vector<int> curveOfEdge(out.n_edges(), -1);
+  for (const auto& pair : layoutPairs) {
+    const auto h = out.find_halfedge(VertexHandle(pair.a), VertexHandle(pair.b));
+    if (h.is_valid()) curveOfEdge[out.edge_handle(h).idx()] = pair.curve;
+  }
   layout.isLayoutEdge.assign(out.n_edges(), 0);
-  for (auto e : out.edges())
-    layout.isLayoutEdge[e.idx()] =
-        e.is_boundary() || layoutPairs.count(std::minmax(e.v0().idx(), e.v1().idx())) ? 1 : 0;
+  for (auto e : out.edges()) {
+    if (curveOfEdge[e.idx()] == -1 && e.is_boundary()) curveOfEdge[e.idx()] = -2;
+    layout.isLayoutEdge[e.idx()] = curveOfEdge[e.idx()] != -1;
+  }
   layout.cornerUV.assign(out.n_halfedges(), {0.0, 0.0});
   for (auto h : out.halfedges())
     if (!h.is_boundary()) {
@@ -489,11 +504,6 @@ PatchLayout buildPatchLayout(const TriMesh& mesh, const Parameterization& param,
   // A wedge is a patch corner when its two sides belong to different curves (a crossing, a curve
   // ending on another or on the boundary) or when a curve ends at its vertex (a singularity): the
   // combinatorial definition of a quad layout's corners. Its uv angle measures how distorted it is.
-  auto curveOfEdge = [&](OpenMesh::EdgeHandle e) {
-    auto it = layoutPairs.find(std::minmax(out.from_vertex_handle(out.halfedge_handle(e, 0)).idx(),
-                                           out.to_vertex_handle(out.halfedge_handle(e, 0)).idx()));
-    return it == layoutPairs.end() ? -2 : it->second;  // -2: boundary not on any curve
-  };
   // Also a corner: where a curve crosses itself (a long separatrix winding round a tube meets its own
   // earlier part), which has the same curve on all four sides: inside a face, or at a point its path
   // visits twice.
@@ -533,7 +543,7 @@ PatchLayout buildPatchLayout(const TriMesh& mesh, const Parameterization& param,
       const auto h = OpenMesh::HalfedgeHandle(stack.back());
       stack.pop_back();
       for (auto spoke : {out.edge_handle(h), out.edge_handle(out.next_halfedge_handle(h))})
-        if (layout.isLayoutEdge[spoke.idx()]) sides.push_back(curveOfEdge(spoke));
+        if (layout.isLayoutEdge[spoke.idx()]) sides.push_back(curveOfEdge[spoke.idx()]);
       const auto& p = layout.cornerUV[h.idx()];
       const auto& a = layout.cornerUV[out.next_halfedge_handle(h).idx()];
       const auto& b = layout.cornerUV[out.prev_halfedge_handle(h).idx()];
@@ -589,14 +599,13 @@ PatchLayout buildPatchLayout(const TriMesh& mesh, const Parameterization& param,
     layout.rsdAnglesPercent = 100.0 * std::sqrt(var) / mean;
   }
   // The graph edges around each bad patch: a combination the matching can be told to avoid.
-  {
+  if (!layout.badPatches.empty()) {
     std::vector<std::set<int>> around(layout.patches);
     for (auto e : out.edges()) {
-      auto it = layoutPairs.find(std::minmax(e.v0().idx(), e.v1().idx()));
-      if (it == layoutPairs.end()) continue;
+      if (curveOfEdge[e.idx()] < 0) continue;
       for (auto h : {e.h0(), e.h1()})
         if (!h.is_boundary() && badPatch[layout.patchOfFace[h.face().idx()]])
-          around[layout.patchOfFace[h.face().idx()]].insert(it->second);
+          around[layout.patchOfFace[h.face().idx()]].insert(curveOfEdge[e.idx()]);
     }
     for (size_t p = 0; p < layout.patches; ++p)
       if (badPatch[p]) layout.nonQuadBoundaries.emplace_back(around[p].begin(), around[p].end());
@@ -638,8 +647,10 @@ void computePatchUVs(const TriMesh& original, const Parameterization& param, Pat
   std::vector<int> sideOfHalfedge(mesh.n_halfedges(), -1);
   std::vector<double> sideLength(4 * layout.patches, 0.0);
   std::vector<char> seen(mesh.n_faces(), 0);
-  for (size_t p = 0; p < layout.patches; ++p) {
-    if (faces[p].empty()) continue;
+  // One patch: unfolded into one chart, its sides measured, mapped to the unit square. It touches
+  // only its own faces' and halfedges' entries, so the patches are split over the two cores.
+  auto developPatch = [&](size_t p) -> size_t {
+    if (faces[p].empty()) return 0;
     // Unfold: breadth-first over the patch's faces.
     std::vector<int> queue{faces[p][0]};
     seen[faces[p][0]] = 1;
@@ -665,7 +676,7 @@ void computePatchUVs(const TriMesh& original, const Parameterization& param, Pat
     for (int f : faces[p])
       for (auto h : mesh.fh_range(FaceHandle(f)))
         if (layout.isLayoutEdge[mesh.edge_handle(h).idx()]) start = h;
-    if (!ok || !start.is_valid()) continue;
+    if (!ok || !start.is_valid()) return 0;
     std::vector<std::array<double, 2>> cornerPositions;
     std::vector<HalfedgeHandle> loop;  // boundary corners in order (each: the wedge at to(h))
     HalfedgeHandle h = start;
@@ -680,7 +691,7 @@ void computePatchUVs(const TriMesh& original, const Parameterization& param, Pat
       h = next;
       if (h == start) break;
     }
-    if (cornerPositions.size() != 4) continue;
+    if (cornerPositions.size() != 4) return 0;
     {
       size_t first = 0;
       while (!layout.cornerOfHalfedge[loop[first].idx()]) ++first;
@@ -704,7 +715,7 @@ void computePatchUVs(const TriMesh& original, const Parameterization& param, Pat
     for (const auto& q : c) centre = {centre[0] + q[0] / 4, centre[1] + q[1] / 4};
     double extent = 0;
     for (const auto& q : c) extent = std::max({extent, std::abs(q[0] - centre[0]), std::abs(q[1] - centre[1])});
-    if (!(extent > 0)) continue;
+    if (!(extent > 0)) return 0;
     Eigen::Matrix<double, 8, 8> A;
     Eigen::Matrix<double, 8, 1> rhs;
     const double square[4][2] = {{0, 0}, {1, 0}, {1, 1}, {0, 1}};
@@ -744,8 +755,13 @@ void computePatchUVs(const TriMesh& original, const Parameterization& param, Pat
       embedInSquare(mesh, layout, faces[p], loop, position);
       flipped = flippedFaces();
     }
-    layout.uvFlipped += flipped;
-  }
+    return flipped;
+  };
+  size_t flippedOf[2] = {0, 0};
+  onTwoThreads([&](int part) {
+    for (size_t p = size_t(part); p < layout.patches; p += 2) flippedOf[part] += developPatch(p);
+  });
+  layout.uvFlipped += flippedOf[0] + flippedOf[1];
 
   // Seamless integer sizes (paper section 7): opposite sides of a patch and the two sides of a shared
   // boundary get one length, the rounded mean of their parametric lengths (at least 1).

@@ -3,6 +3,7 @@
 #include <sys/resource.h>
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <map>
 #include <cmath>
@@ -34,6 +35,54 @@ void requirePositive(double value, const char* name) {
   if (!(value > 0) || !std::isfinite(value))
     throw InputError(std::string("option ") + name + " must be a positive number, got " + std::to_string(value));
 }
+
+/// The straight separatrix of every triangle candidate, traced once: one whose line meets a
+/// singularity or the boundary is forbidden. The traces are independent, so they are done in small
+/// chunks by whichever thread calls run() (both cores, or the one the first matching solve leaves).
+class CandidateCheck {
+ public:
+  CandidateCheck(const SurfaceMesh& surface, const LayoutResult& result) : surface_(surface), result_(result) {
+    for (size_t e = 0; e < result.graph->graph.edges.size(); ++e)
+      if (result.graph->origins[e].kind == EdgeOrigin::Triangle) edges_.push_back(int(e));
+    chunks_.resize((edges_.size() + kChunk - 1) / kChunk);
+  }
+  /// Traces chunks until none is left; any number of threads may call it at once.
+  void run() {
+    for (size_t c = next_++; c < chunks_.size(); c = next_++) {
+      const auto first = edges_.begin() + long(c * kChunk);
+      const std::vector<int> edges(first, first + long(std::min(kChunk, edges_.size() - c * kChunk)));
+      chunks_[c] = traceChosenSeparatrices(surface_.mesh, *result_.parameterization, *result_.ports, *result_.graph,
+                                           edges, /*keepCurves=*/false);
+      finished_ = clock_.seconds();
+    }
+  }
+  /// After every run() returned: forbids the untraceable candidates in the stored graph and records
+  /// them, with the time the check took (start to its last chunk).
+  void apply(LayoutResult& result) const {
+    result.untraceableEdges.clear();
+    result.untraceableBecause.clear();
+    for (const auto& chunk : chunks_) {
+      result.untraceableEdges.insert(result.untraceableEdges.end(), chunk.rejected.begin(), chunk.rejected.end());
+      for (const auto& [why, count] : chunk.rejectedBecause) result.untraceableBecause[why] += count;
+    }
+    for (int e : result.untraceableEdges) result.graph->graph.edges[e].forbidden = true;
+    result.untraceableCandidates = result.untraceableEdges.size();
+    result.timings.emplace_back("separatrix_check", finished_.load());
+  }
+
+ private:
+  static constexpr size_t kChunk = 32;
+  const SurfaceMesh& surface_;
+  const LayoutResult& result_;
+  std::vector<int> edges_;
+  std::vector<SeparatrixGeometry> chunks_;
+  std::atomic<size_t> next_{0};
+  std::atomic<double> finished_{0.0};
+  Stopwatch clock_;
+};
+
+void solveLayoutWith(const SurfaceMesh& surface, const LayoutOptions& options, const Context& context,
+                     LayoutResult& result, CandidateCheck* pendingCheck, const Stopwatch& stageClock);
 }  // namespace
 
 const char* stageName(Stage stage) {
@@ -134,38 +183,31 @@ void runLayout(const SurfaceMesh& surface, const std::vector<int>& sharpEdges, c
                                        graphOptions, context);
   result.timings.emplace_back("graph", graphClock.seconds() - result.graph->conflictsTimeS);
   result.timings.emplace_back("conflicts", result.graph->conflictsTimeS);
-  // Every triangle candidate's straight separatrix is traced once here: one whose line meets a
-  // singularity or the boundary is forbidden before any matching, instead of being found chosen
-  // and forcing a re-solve.
-  Stopwatch checkClock;
-  std::vector<int> triangles;
-  for (size_t e = 0; e < result.graph->graph.edges.size(); ++e)
-    if (result.graph->origins[e].kind == EdgeOrigin::Triangle) triangles.push_back(int(e));
-  // The traces are independent: one half on each core.
-  SeparatrixGeometry halves[2];
-  onTwoThreads([&](int part) {
-    const auto middle = triangles.begin() + long(triangles.size() / 2);
-    const std::vector<int> edges = part == 0 ? std::vector<int>(triangles.begin(), middle)
-                                             : std::vector<int>(middle, triangles.end());
-    halves[part] = traceChosenSeparatrices(surface.mesh, *result.parameterization, *result.ports, *result.graph, edges);
-  });
-  SeparatrixGeometry& checked = halves[0];
-  checked.rejected.insert(checked.rejected.end(), halves[1].rejected.begin(), halves[1].rejected.end());
-  for (const auto& [why, count] : halves[1].rejectedBecause) checked.rejectedBecause[why] += count;
-  for (int e : checked.rejected) result.graph->graph.edges[e].forbidden = true;
-  result.untraceableEdges = checked.rejected;
-  result.untraceableCandidates = checked.rejected.size();
-  result.untraceableBecause = checked.rejectedBecause;
-  result.timings.emplace_back("separatrix_check", checkClock.seconds());
+  // The candidates' separatrix check (CandidateCheck) runs beside the first matching solve, which
+  // does not need it: an untraceable edge that the matching chose is forbidden and that solve done
+  // again (on the corpus none was chosen). Fertility's layout stage 0.285 -> 0.26 s.
+  CandidateCheck check(surface, result);
+  if (options.stopAfter == Stage::Graph) {
+    onTwoThreads([&](int) { check.run(); });
+    check.apply(result);
+    result.timings.emplace_back("layout_stage", graphClock.seconds());
+    result.completed = Stage::Graph;
+    context.report("graph", 0.6);
+    return;
+  }
   result.completed = Stage::Graph;
   context.report("graph", 0.6);
-  if (options.stopAfter == Stage::Graph) return;
-
-  solveLayout(surface, options, context, result);
+  solveLayoutWith(surface, options, context, result, &check, graphClock);
 }
 
 void solveLayout(const SurfaceMesh& surface, const LayoutOptions& options, const Context& context,
                  LayoutResult& result) {
+  solveLayoutWith(surface, options, context, result, nullptr, Stopwatch());
+}
+
+namespace {
+void solveLayoutWith(const SurfaceMesh& surface, const LayoutOptions& options, const Context& context,
+                     LayoutResult& result, CandidateCheck* pendingCheck, const Stopwatch& stageClock) {
   if (!result.graph) throw InputError("solveLayout needs the graph stage's result");
   options.validate();
   std::optional<std::vector<int>> previousChoice;
@@ -184,7 +226,9 @@ void solveLayout(const SurfaceMesh& surface, const LayoutOptions& options, const
   result.completed = Stage::Graph;
   auto& timings = result.timings;
   timings.erase(std::remove_if(timings.begin(), timings.end(),
-                               [](const auto& t) { return t.first == "matching" || t.first == "layout"; }),
+                               [](const auto& t) {
+                                 return t.first == "matching" || t.first == "layout" || t.first == "layout_stage";
+                               }),
                 timings.end());
   result.reusedSolve = false;
   const auto solveKey = std::make_pair(options.alpha, options.timeLimit);
@@ -201,8 +245,13 @@ void solveLayout(const SurfaceMesh& surface, const LayoutOptions& options, const
     result.completed = s.completed;
     result.layoutSteps = s.layoutSteps;
     result.reusedSolve = true;
+    if (pendingCheck) {  // (not on a first solve, but the stats must not miss it)
+      onTwoThreads([&](int) { pendingCheck->run(); });
+      pendingCheck->apply(result);
+    }
     timings.emplace_back("matching", 0.0);
     timings.emplace_back("layout", 0.0);
+    timings.emplace_back("layout_stage", stageClock.seconds());
     context.report("layout", 0.95);
     return;
   }
@@ -224,11 +273,35 @@ void solveLayout(const SurfaceMesh& surface, const LayoutOptions& options, const
   int roundsWithoutGain = 0;
   for (int round = 0; round < 6; ++round) {
     matchingOptions.timeLimit = std::max(0.5, options.timeLimit - matchingSeconds);
-    MatchingResult solved = solveMatching(graph, matchingOptions, context);
+    MatchingResult solved;
+    bool untraceableForbidden = true;  // in the graph that `solved` comes from
+    if (pendingCheck) {
+      // The first solve beside the candidate check; the thread done first helps with the check.
+      onTwoThreads([&](int part) {
+        if (part == 0) solved = solveMatching(graph, matchingOptions, context);
+        pendingCheck->run();
+      });
+      pendingCheck->apply(result);
+      pendingCheck = nullptr;
+      for (int e : result.untraceableEdges) graph.edges[e].forbidden = true;
+      untraceableForbidden = false;
+      std::vector<char> chosen(graph.edges.size(), 0);
+      for (int e : solved.chosen) chosen[e] = 1;
+      if (std::any_of(result.untraceableEdges.begin(), result.untraceableEdges.end(), [&](int e) { return chosen[e]; })) {
+        matchingSeconds += solved.timeS;
+        solved = solveMatching(graph, matchingOptions, context);
+        untraceableForbidden = true;
+        ++result.matchingResolves;
+      }
+    } else {
+      solved = solveMatching(graph, matchingOptions, context);
+    }
     matchingSeconds += solved.timeS;
     matchingOptions.initialConflictRows = solved.conflictRowPairs;  // the next round starts with them
     if (!solved.chosen.empty()) matchingOptions.hint = solved.chosen;
-    if (round == 0 && solved.chosen.empty() && !solved.unmatchablePorts.empty() && !result.untraceableEdges.empty()) {
+    // (Solved with the untraceable candidates allowed: giving them back cannot help.)
+    if (round == 0 && untraceableForbidden && solved.chosen.empty() && !solved.unmatchablePorts.empty() &&
+        !result.untraceableEdges.empty()) {
       // Without the untraceable candidates some port has no partner: give them back, so that the
       // user gets a layout (its ports without a separatrix make it fail validation, reported).
       for (int e : result.untraceableEdges) graph.edges[e].forbidden = false;
@@ -305,7 +378,10 @@ void solveLayout(const SurfaceMesh& surface, const LayoutOptions& options, const
   result.timings.emplace_back("matching", matchingSeconds);
   result.completed = Stage::Matching;
   context.report("matching", 0.8);
-  if (options.stopAfter == Stage::Matching) return;
+  if (options.stopAfter == Stage::Matching) {
+    result.timings.emplace_back("layout_stage", stageClock.seconds());
+    return;
+  }
 
   // Layout: the separatrices' geometry, the split mesh, the patches and their validation were built
   // with the matching above; what is left are the per-patch UVs and seamless sizes.
@@ -315,6 +391,7 @@ void solveLayout(const SurfaceMesh& surface, const LayoutOptions& options, const
     result.completed = Stage::Layout;
   }
   result.timings.emplace_back("layout", layoutClock.seconds() + layoutSeconds);
+  result.timings.emplace_back("layout_stage", stageClock.seconds());
   result.layoutSteps = {{"trace", traceSeconds}, {"split_and_patches", layoutSeconds - traceSeconds},
                         {"uvs", layoutClock.seconds()}};
   context.report("layout", 0.95);
@@ -336,6 +413,7 @@ void solveLayout(const SurfaceMesh& surface, const LayoutOptions& options, const
                                       sequence};
   }
 }
+}  // namespace
 
 nlohmann::json infoJson(const MeshInfo& info) {
   return {{"vertices", info.vertices},
@@ -375,11 +453,19 @@ nlohmann::json layoutStats(const SurfaceMesh& surface, const LayoutResult& resul
   stats["completed_stage"] = stageName(result.completed);
   if (!result.notImplemented.empty()) stats["not_implemented"] = result.notImplemented;
   if (!result.failure.empty()) stats["failure"] = result.failure;
+  // The total is wall time: the layout stage's parts overlap (the candidate check runs beside the
+  // first matching solve), so where the stage's own clock is given it counts instead of them.
+  const bool stageClocked = std::any_of(result.timings.begin(), result.timings.end(),
+                                        [](const auto& t) { return t.first == "layout_stage"; });
+  auto partOfStage = [](const std::string& name) {
+    return name == "graph" || name == "conflicts" || name == "separatrix_check" || name == "matching" ||
+           name == "layout";
+  };
   double total = 0.0;
   nlohmann::json timings = nlohmann::json::object();
   for (const auto& [name, seconds] : result.timings) {
     timings[name] = seconds;
-    total += seconds;
+    if (stageClocked ? !partOfStage(name) : name != "layout_stage") total += seconds;
   }
   if (result.quadStructure) {
     const QuadStructure& q = *result.quadStructure;

@@ -176,26 +176,31 @@ class StraightTracer {
 }  // namespace
 
 SeparatrixGeometry traceChosenSeparatrices(const TriMesh& mesh, const Parameterization& param, const PortSet& ports,
-                                           const SingularityGraph& graph, const std::vector<int>& chosen) {
+                                           const SingularityGraph& graph, const std::vector<int>& chosen,
+                                           bool keepCurves) {
   SeparatrixGeometry geometry;
   std::vector<char> singular(mesh.n_vertices(), 0);
   for (int v : ports.singularVertices) singular[v] = 1;
   StraightTracer tracer(mesh, param, singular);
+  LayoutCurve curve;  // reused when only the verdicts are kept
   for (int e : chosen) {
     const EdgeOrigin& origin = graph.origins[e];
-    LayoutCurve curve;
+    curve.points.clear();
+    curve.path.clear();
     curve.edge = e;
     const SeparatrixTrace& base = graph.traces[origin.baseIsoline];
     if (origin.kind != EdgeOrigin::Triangle) {
+      if (!keepCurves) continue;
       curve.points = base.polyline;
       curve.path = base.path;
       geometry.curves.push_back(std::move(curve));
       continue;
     }
-    // The corner m of the triangle lies on the base isoline at progress lBase.
-    const TraceStep* step = nullptr;
-    for (const TraceStep& s : base.steps)
-      if (s.progressIn <= origin.lBase) step = &s;
+    // The corner m of the triangle lies on the base isoline at progress lBase: in the last step that
+    // starts at or before it (the steps' progress never decreases).
+    const auto after = std::upper_bound(base.steps.begin(), base.steps.end(), origin.lBase,
+                                        [](int64_t l, const TraceStep& s) { return l < s.progressIn; });
+    const TraceStep* step = after == base.steps.begin() ? nullptr : &*(after - 1);
     const Port& port = ports.ports[origin.baseIsoline];
     const MatchingGraph::Edge& edge = graph.graph.edges[e];
     const int farPort = edge.u == origin.baseIsoline ? edge.v : edge.u;
@@ -217,7 +222,7 @@ SeparatrixGeometry traceChosenSeparatrices(const TriMesh& mesh, const Parameteri
       geometry.rejected.push_back(e);
       continue;
     }
-    geometry.curves.push_back(std::move(curve));
+    if (keepCurves) geometry.curves.push_back(std::move(curve));
   }
   const char* names[] = {"no_start_sector", "no_exit", "missed_target", "backward", "singularity_on_line",
                          "boundary", "guard"};

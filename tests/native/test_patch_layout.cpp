@@ -1,5 +1,9 @@
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <map>
+#include <nlohmann/json.hpp>
+
 #include "quadmatch/pipeline.h"
 #include "quadmatch/shapes.h"
 #include "test_helpers.h"
@@ -108,6 +112,53 @@ TEST(PatchLayoutSuite, EveryCandidateSeparatrixFindsItsStartSector) {
   runLayout(surface, {}, options, Context{}, r);
   EXPECT_EQ(r.untraceableBecause.count("no_start_sector"), 0u);
   EXPECT_LT(r.untraceableCandidates * 20, r.graph->graph.edges.size());  // a few missed targets at most
+}
+
+// The candidate check runs beside the first matching solve: its verdicts are the ones the graph
+// stage alone gives, no untraceable candidate is in the matching, and the stage's wall clock covers
+// its sequential parts while the check's time overlaps them.
+TEST(PatchLayoutSuite, CandidateCheckBesideTheFirstSolveGivesTheGraphStagesVerdicts) {
+  struct Case {
+    std::string name;
+    SurfaceMesh surface;
+    std::vector<int> sharp;
+  };
+  std::vector<Case> cases;
+  cases.push_back({"sphere", intakeMesh(makeSphere(res(8)).arrays), {}});
+  const Shape frame = makeFrame(res(4));
+  cases.push_back({"frame", intakeMesh(frame.arrays), {}});
+  cases.back().sharp = sharpEdgesToMeshEdges(cases.back().surface, frame.sharpEdges);
+  const std::string path = sharedMesh("rockerarm.obj");  // 9 untraceable candidates
+  if (!path.empty()) cases.push_back({"rockerarm", intakeMesh(readMeshFile(path)), {}});
+  size_t untraceable = 0;
+  for (const auto& [name, surface, sharp] : cases) {
+    LayoutOptions graphOnly;
+    graphOnly.stopAfter = Stage::Graph;
+    LayoutResult g, full;
+    runLayout(surface, sharp, graphOnly, Context{}, g);
+    runLayout(surface, sharp, LayoutOptions{}, Context{}, full);
+    ASSERT_TRUE(full.matching && full.patches) << name;
+    auto sorted = [](std::vector<int> v) { return std::sort(v.begin(), v.end()), v; };
+    EXPECT_EQ(sorted(g.untraceableEdges), sorted(full.untraceableEdges)) << name;
+    EXPECT_EQ(g.untraceableBecause, full.untraceableBecause) << name;
+    untraceable += full.untraceableEdges.size();
+    for (int e : full.untraceableEdges) {
+      EXPECT_TRUE(full.graph->graph.edges[e].forbidden) << name;
+      EXPECT_FALSE(std::binary_search(full.matching->chosen.begin(), full.matching->chosen.end(), e)) << name;
+    }
+    std::map<std::string, double> t(full.timings.begin(), full.timings.end());
+    ASSERT_TRUE(t.count("layout_stage") && t.count("separatrix_check")) << name;
+    const double sequential = t["graph"] + t["conflicts"] + t["matching"] + t["layout"];
+    EXPECT_GE(t["layout_stage"], sequential - 1e-3) << name;
+    EXPECT_LE(t["layout_stage"], sequential + t["separatrix_check"] + 0.05) << name;
+    double wall = 0.0;  // the stages before the graph, then the layout stage's own clock
+    for (const auto& [stage, seconds] : t)
+      if (stage != "graph" && stage != "conflicts" && stage != "separatrix_check" && stage != "matching" &&
+          stage != "layout")
+        wall += seconds;
+    EXPECT_NEAR(layoutStats(surface, full)["timings_s"]["total"].get<double>(), wall, 1e-9) << name;
+  }
+  if (!path.empty()) EXPECT_GT(untraceable, 0u);  // the check had something to find
 }
 
 // Seamless integer sizes: every quad patch gets integer side lengths >= 1; opposite sides share

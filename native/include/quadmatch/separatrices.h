@@ -23,7 +23,10 @@ struct SeparatrixGeometry {
   std::map<std::string, size_t> rejectedBecause;  ///< why (for the stats)
 };
 
+/// Traces the straight separatrix of every edge in `chosen`. With keepCurves false only the verdicts
+/// are wanted (the candidate check): `curves` stays empty.
 SeparatrixGeometry traceChosenSeparatrices(const TriMesh& mesh, const Parameterization& param, const PortSet& ports,
-                                           const SingularityGraph& graph, const std::vector<int>& chosen);
+                                           const SingularityGraph& graph, const std::vector<int>& chosen,
+                                           bool keepCurves = true);
 
 }  // namespace quadmatch
