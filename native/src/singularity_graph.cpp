@@ -186,7 +186,11 @@ SingularityGraph buildSingularityGraph(const TriMesh& mesh, const Features& feat
     iso.path.push_back(SurfacePoint::atVertex(port.vertex));
   }
 
-  std::vector<std::vector<Segment>> buckets(mesh.n_faces());
+  // The segments crossed so far, per face in the order they were added: one list threaded through
+  // one array (a vector per face cost an allocation for most of the faces crossed).
+  std::vector<Segment> segments;
+  std::vector<int> nextInFace;
+  std::vector<int> firstInFace(mesh.n_faces(), -1), lastInFace(mesh.n_faces(), -1);
   std::vector<Hit> hits;
   std::map<std::pair<int, int>, std::pair<int64_t, int64_t>> lastMeeting;  // spiral rule memory
   std::vector<CandidateEdge> closedEdges;                                 // exact hits, boundary hits
@@ -296,7 +300,8 @@ SingularityGraph buildSingularityGraph(const TriMesh& mesh, const Features& feat
 
     // Intersections with the other segments in this face (perturbed crossing point inside the face).
     const int faceOrientation = sign128(orient2d(q[0], q[1], q[2])) >= 0 ? 1 : -1;
-    for (const Segment& other : buckets[f.idx()]) {
+    for (int k = firstInFace[f.idx()]; k >= 0; k = nextInFace[k]) {
+      const Segment& other = segments[k];
       if (other.line.k == iso.line.k) continue;
       GridUV p;
       p[iso.line.k] = iso.line.c;
@@ -335,7 +340,11 @@ SingularityGraph buildSingularityGraph(const TriMesh& mesh, const Features& feat
       if (other.iso != id) hits.push_back(hit);
       spiralCheck(id, other.iso, li, lj);
     }
-    buckets[f.idx()].push_back({id, iso.line});
+    segments.push_back({id, iso.line});
+    nextInFace.push_back(-1);
+    const int added = int(segments.size()) - 1;
+    (lastInFace[f.idx()] >= 0 ? nextInFace[lastInFace[f.idx()]] : firstInFace[f.idx()]) = added;
+    lastInFace[f.idx()] = added;
 
     if (hitCorner >= 0 && hitProgress <= exitProgress + 1) {
       // Closed separatrix: find the port of w that points back along the line.
