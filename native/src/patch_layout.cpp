@@ -661,7 +661,7 @@ void computePatchUVs(const TriMesh& original, const Parameterization& param, Pat
       for (auto h : mesh.fh_range(f)) {
         if (mesh.is_boundary(mesh.opposite_halfedge_handle(h)) || layout.isLayoutEdge[mesh.edge_handle(h).idx()]) continue;
         const int g = mesh.opposite_face_handle(h).idx();
-        if (seen[g] || layout.patchOfFace[g] != int(p)) continue;
+        if (layout.patchOfFace[g] != int(p) || seen[g]) continue;  // (never another thread's patch)
         Transition t;  // chart(orig f) -> chart(orig g)
         const int of = layout.originalFace[f.idx()], og = layout.originalFace[g];
         if (of != og && !transitionBetween(of, og, t)) ok = false;

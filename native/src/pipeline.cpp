@@ -270,32 +270,42 @@ void solveLayoutWith(const SurfaceMesh& surface, const LayoutOptions& options, c
   auto score = [](const PatchLayout& p, const SeparatrixGeometry& g) {
     return std::make_tuple(p.valid ? 0 : 1, p.nonQuadPatches + p.nonDiskPatches, g.rejected.size());
   };
+  // The first solve, beside the candidate check (the thread done first helps with the check). When
+  // its matching has an untraceable edge, it is solved again without them (a re-solve from it); the
+  // first is kept if that finds nothing in the time left (the tracing then rejects the edge).
+  auto solveBesideCheck = [&](bool& untraceableForbidden) {
+    MatchingResult solved;
+    onTwoThreads([&](int part) {
+      if (part == 0) solved = solveMatching(graph, matchingOptions, context);
+      pendingCheck->run();
+    });
+    pendingCheck->apply(result);
+    pendingCheck = nullptr;
+    for (int e : result.untraceableEdges) graph.edges[e].forbidden = true;
+    untraceableForbidden = false;
+    std::vector<char> chosen(graph.edges.size(), 0);
+    for (int e : solved.chosen) chosen[e] = 1;
+    if (std::none_of(result.untraceableEdges.begin(), result.untraceableEdges.end(), [&](int e) { return chosen[e]; }))
+      return solved;
+    matchingOptions.timeLimit = std::max(0.5, options.timeLimit - solved.timeS);
+    matchingOptions.initialConflictRows = solved.conflictRowPairs;
+    matchingOptions.hint = solved.chosen;
+    MatchingResult again = solveMatching(graph, matchingOptions, context);
+    ++result.matchingResolves;
+    if (again.chosen.empty()) {
+      matchingSeconds += again.timeS;
+      return solved;
+    }
+    matchingSeconds += solved.timeS;
+    untraceableForbidden = true;
+    return again;
+  };
   int roundsWithoutGain = 0;
   for (int round = 0; round < 6; ++round) {
     matchingOptions.timeLimit = std::max(0.5, options.timeLimit - matchingSeconds);
-    MatchingResult solved;
     bool untraceableForbidden = true;  // in the graph that `solved` comes from
-    if (pendingCheck) {
-      // The first solve beside the candidate check; the thread done first helps with the check.
-      onTwoThreads([&](int part) {
-        if (part == 0) solved = solveMatching(graph, matchingOptions, context);
-        pendingCheck->run();
-      });
-      pendingCheck->apply(result);
-      pendingCheck = nullptr;
-      for (int e : result.untraceableEdges) graph.edges[e].forbidden = true;
-      untraceableForbidden = false;
-      std::vector<char> chosen(graph.edges.size(), 0);
-      for (int e : solved.chosen) chosen[e] = 1;
-      if (std::any_of(result.untraceableEdges.begin(), result.untraceableEdges.end(), [&](int e) { return chosen[e]; })) {
-        matchingSeconds += solved.timeS;
-        solved = solveMatching(graph, matchingOptions, context);
-        untraceableForbidden = true;
-        ++result.matchingResolves;
-      }
-    } else {
-      solved = solveMatching(graph, matchingOptions, context);
-    }
+    MatchingResult solved = pendingCheck ? solveBesideCheck(untraceableForbidden)
+                                         : solveMatching(graph, matchingOptions, context);
     matchingSeconds += solved.timeS;
     matchingOptions.initialConflictRows = solved.conflictRowPairs;  // the next round starts with them
     if (!solved.chosen.empty()) matchingOptions.hint = solved.chosen;
