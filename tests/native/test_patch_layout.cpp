@@ -130,6 +130,9 @@ TEST(PatchLayoutSuite, CandidateCheckBesideTheFirstSolveGivesTheGraphStagesVerdi
   cases.back().sharp = sharpEdgesToMeshEdges(cases.back().surface, frame.sharpEdges);
   const std::string path = sharedMesh("rockerarm.obj");  // 9 untraceable candidates
   if (!path.empty()) cases.push_back({"rockerarm", intakeMesh(readMeshFile(path)), {}});
+  // Rotor: the first solve, made before the verdicts, chooses an untraceable candidate and is done again.
+  const std::string rotor = sharedMesh("rotor.off");
+  if (!rotor.empty()) cases.push_back({"rotor", intakeMesh(readMeshFile(rotor)), {}});
   size_t untraceable = 0;
   for (const auto& [name, surface, sharp] : cases) {
     LayoutOptions graphOnly;
@@ -145,6 +148,11 @@ TEST(PatchLayoutSuite, CandidateCheckBesideTheFirstSolveGivesTheGraphStagesVerdi
     for (int e : full.untraceableEdges) {
       EXPECT_TRUE(full.graph->graph.edges[e].forbidden) << name;
       EXPECT_FALSE(std::binary_search(full.matching->chosen.begin(), full.matching->chosen.end(), e)) << name;
+    }
+    if (name == "rotor") {
+      EXPECT_GE(full.matchingResolves, 1) << name;
+      EXPECT_TRUE(full.patches->valid) << name;
+      EXPECT_TRUE(full.separatrices->rejected.empty()) << name;
     }
     std::map<std::string, double> t(full.timings.begin(), full.timings.end());
     ASSERT_TRUE(t.count("layout_stage") && t.count("separatrix_check")) << name;
