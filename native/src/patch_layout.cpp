@@ -524,6 +524,20 @@ PatchLayout buildPatchLayout(const TriMesh& mesh, const Parameterization& param,
         if (pathPoints[k] == pathPoints[k - 1]) isSelfCrossing[pathPoints[k]] = 1;
     }
   layout.selfCrossings = size_t(std::count(isSelfCrossing.begin(), isSelfCrossing.end(), 1));
+  // Each corner's uv angle (an atan2 per halfedge: the costly part of the wedges, on both cores).
+  std::vector<double> cornerAngleUV(out.n_halfedges(), 0.0);
+  onTwoThreads([&](int part) {
+    const size_t n = out.n_halfedges(), from = part == 0 ? 0 : n / 2, to = part == 0 ? n / 2 : n;
+    for (size_t k = from; k < to; ++k) {
+      const auto h = OpenMesh::HalfedgeHandle(int(k));
+      if (out.is_boundary(h)) continue;
+      const auto& p = layout.cornerUV[k];
+      const auto& a = layout.cornerUV[out.next_halfedge_handle(h).idx()];
+      const auto& b = layout.cornerUV[out.prev_halfedge_handle(h).idx()];
+      const double ax = a[0] - p[0], ay = a[1] - p[1], bx = b[0] - p[0], by = b[1] - p[1];
+      cornerAngleUV[k] = std::atan2(ax * by - ay * bx, ax * bx + ay * by);
+    }
+  });
   std::vector<double> wedgeAngle;
   std::vector<int> wedgePatch;
   std::vector<char> wedgeOnLayout, wedgeIsCorner;
@@ -544,11 +558,7 @@ PatchLayout buildPatchLayout(const TriMesh& mesh, const Parameterization& param,
       stack.pop_back();
       for (auto spoke : {out.edge_handle(h), out.edge_handle(out.next_halfedge_handle(h))})
         if (layout.isLayoutEdge[spoke.idx()]) sides.push_back(curveOfEdge[spoke.idx()]);
-      const auto& p = layout.cornerUV[h.idx()];
-      const auto& a = layout.cornerUV[out.next_halfedge_handle(h).idx()];
-      const auto& b = layout.cornerUV[out.prev_halfedge_handle(h).idx()];
-      const double ax = a[0] - p[0], ay = a[1] - p[1], bx = b[0] - p[0], by = b[1] - p[1];
-      wedgeAngle[w] += std::atan2(ax * by - ay * bx, ax * bx + ay * by);
+      wedgeAngle[w] += cornerAngleUV[h.idx()];
       for (int g : {linkAcross[h.idx()], linkBack[h.idx()]})
         if (g >= 0 && wedgeOf[g] < 0) {
           wedgeOf[g] = w;
