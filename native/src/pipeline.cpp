@@ -185,7 +185,7 @@ void runLayout(const SurfaceMesh& surface, const std::vector<int>& sharpEdges, c
   result.timings.emplace_back("conflicts", result.graph->conflictsTimeS);
   // The candidates' separatrix check (CandidateCheck) runs beside the first matching solve, which
   // does not need it: an untraceable edge that the matching chose is forbidden and that solve done
-  // again (of the 73 shared meshes only Rotor needs it). Fertility's layout stage 0.287 -> 0.255 s.
+  // again (rare: Rotor among the shared meshes). Fertility's layout stage 0.287 -> 0.255 s.
   CandidateCheck check(surface, result);
   if (options.stopAfter == Stage::Graph) {
     onTwoThreads([&](int) { check.run(); });
