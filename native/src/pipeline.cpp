@@ -183,6 +183,7 @@ void runLayout(const SurfaceMesh& surface, const std::vector<int>& sharpEdges, c
                                        graphOptions, context);
   result.timings.emplace_back("graph", graphClock.seconds() - result.graph->conflictsTimeS);
   result.timings.emplace_back("conflicts", result.graph->conflictsTimeS);
+  result.solvedByAlpha.clear();  // the solves kept are solves of this graph: none yet
   // The candidates' separatrix check (CandidateCheck) runs beside the first matching solve, which
   // does not need it: an untraceable edge that the matching chose is forbidden and that solve done
   // again (rare: Rotor among the shared meshes). Fertility's layout stage 0.287 -> 0.255 s.
@@ -245,10 +246,6 @@ void solveLayoutWith(const SurfaceMesh& surface, const LayoutOptions& options, c
     result.completed = s.completed;
     result.layoutSteps = s.layoutSteps;
     result.reusedSolve = true;
-    if (pendingCheck) {  // (not on a first solve, but the stats must not miss it)
-      onTwoThreads([&](int) { pendingCheck->run(); });
-      pendingCheck->apply(result);
-    }
     timings.emplace_back("matching", 0.0);
     timings.emplace_back("layout", 0.0);
     timings.emplace_back("layout_stage", stageClock.seconds());
