@@ -887,6 +887,45 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
     vertices.erase(std::unique(vertices.begin(), vertices.end()), vertices.end());
     return vertices;
   };
+  // Positivity rows: a face's uv area, linearized at the current map, at least a tenth of its 3D area
+  // (in units): coef . z >= bound, scaled to length units like the Poisson terms. Only active rows
+  // enter the local solves, as a stiff penalty on the bound; a proximal term keeps the step where the
+  // linearization holds.
+  struct PositivityRow {
+    std::vector<std::pair<int, double>> coef;  // over the free unknowns
+    double bound;
+    bool active;
+  };
+  std::vector<PositivityRow> positivityRows;
+  const double positivityWeight = 1e7;  // against O(1)-O(100) Poisson terms per face: hard in practice
+  double proximalWeight = 0.0;
+  auto positivityRow = [&](int f) {
+    const FaceGradient& fg = gradients[f];
+    double p[3][2];
+    for (int k = 0; k < 3; ++k)
+      for (int c = 0; c < 2; ++c) p[k][c] = cornerValue(fg.corner[k], c);
+    const double a[2] = {p[1][0] - p[0][0], p[1][1] - p[0][1]}, b[2] = {p[2][0] - p[0][0], p[2][1] - p[0][1]};
+    const double det = a[0] * b[1] - a[1] * b[0];
+    const double expected = 2 * frames.area[f] / (param.h * param.h);
+    const double scale = 1.0 / std::sqrt(expected);
+    // d det = da_x b_y - da_y b_x + a_x db_y - a_y db_x, with da = dp1 - dp0, db = dp2 - dp0.
+    const double partial[3][2] = {{a[1] - b[1], b[0] - a[0]}, {b[1], -b[0]}, {-a[1], a[0]}};
+    std::map<int, double> coef;
+    for (int k = 0; k < 3; ++k)
+      for (int c = 0; c < 2; ++c)
+        for (const auto& [col, cc] : cornerFree[2 * fg.corner[k].idx() + c])
+          coef[col] += partial[k][c] * double(cc) * invScale * scale;
+    double atZ = 0.0;
+    for (const auto& [col, value] : coef) atZ += value * z[col];
+    return PositivityRow{{coef.begin(), coef.end()}, (0.1 * expected - det) * scale + atZ, false};
+  };
+  auto positivityEnergy = [&](const PositivityRow& row, auto&& quad, auto&& lin) {
+    if (!row.active) return;
+    for (const auto& [a, ca] : row.coef) {
+      for (const auto& [b, cb] : row.coef) quad(a, b, positivityWeight * ca * cb);
+      lin(a, positivityWeight * row.bound * ca);
+    }
+  };
   // One local solve: the region within `rings` rings of the seed vertices; stiffened by its
   // distortion first when asked.
   auto solveRegion = [&](std::vector<int> regionVertices, int rings, bool stiffen) {
@@ -953,6 +992,12 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
     };
     for (int f : regionFaces) faceEnergy(f, quad, lin);
     for (const FanTarget& t : fanTargets) fanEnergy(t, quad, lin);
+    for (const PositivityRow& row : positivityRows) positivityEnergy(row, quad, lin);
+    if (proximalWeight > 0)
+      for (int col : localColumns) {
+        quad(col, col, proximalWeight);
+        lin(col, proximalWeight * z[col]);
+      }
     Eigen::SparseMatrix<double> H(n, n);
     H.setFromTriplets(triplets.begin(), triplets.end());
     for (int i = 0; i < n; ++i) H.coeffRef(i, i) += 1e-10;
@@ -1012,9 +1057,11 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
   // and at most two more triangles elsewhere for each 1-ring flip removed.
   if (!given && flipCount > 0) {
     for (int f = 0; f < nF; ++f) measureFace(f);
+    // Singularities, and boundary vertices whose index is not 0 (corners of the boundary).
+    auto special = [&](VertexHandle v) { return singular[v.idx()] || (field.index4[v.idx()] != 0 && mesh.is_boundary(v)); };
     auto atSingularity = [&](int f, VertexHandle* where) {
       for (auto v : mesh.fv_range(FaceHandle(f)))
-        if (singular[v.idx()]) {
+        if (special(v)) {
           if (where) *where = v;
           return true;
         }
@@ -1081,6 +1128,115 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
       if (!repairPass(pass, true, false) && !repairPass(pass, false, false) && !repairPass(pass, true, true) &&
           !repairPass(pass, false, true))
         break;
+    // Positivity pass, for the 1-rings still flipped (fans are equality targets, which a ring of
+    // needles or two singularities next to each other can make contradictory): the region around
+    // these singularities (and the ones next to them) is solved with every face it moves held at a
+    // positive area by positivity rows, linearized anew after each solve (sequential quadratic
+    // programming), each row in or out by an active set. A step that leaves more faces folded is
+    // taken back and its proximal term made stiffer (a trust region); one that helps relaxes it. Kept
+    // when it leaves fewer 1-rings flipped, by the same rule as the repair passes.
+    int solveBudget = 400;  // local solves over all passes (a badly folded map would take many more)
+    auto positivityPass = [&]() {
+      const auto [before, allBefore] = ringFlips();
+      const Eigen::VectorXd previous = z;
+      std::vector<int> centres;
+      for (int f = 0; f < nF; ++f)
+        if (flipped[f])
+          for (auto v : mesh.fv_range(FaceHandle(f)))
+            if (special(v)) centres.push_back(v.idx());
+      for (size_t i = 0, n = centres.size(); i < n; ++i)  // their rings share triangles
+        for (auto w : mesh.vv_range(VertexHandle(centres[i])))
+          if (special(w)) centres.push_back(w.idx());
+      std::sort(centres.begin(), centres.end());
+      centres.erase(std::unique(centres.begin(), centres.end()), centres.end());
+      const int rings = 4;
+      // Every face the region's unknowns move: those of its vertices and of the cut arcs through it
+      // (which reach along the whole arc).
+      std::vector<int> faces;
+      {
+        std::vector<int> ring(mesh.n_vertices(), -1), queue = centres;
+        std::vector<char> taken(mesh.n_faces(), 0);
+        for (int v : centres) ring[v] = 0;
+        auto takeColumn = [&](int var) {
+          const int col = freeIndex[var];
+          if (col < 0) return;
+          for (int i = columnFaceCount[col]; i < columnFaceCount[col + 1]; ++i)
+            if (!taken[columnFaces[i]]) {
+              taken[columnFaces[i]] = 1;
+              faces.push_back(columnFaces[i]);
+            }
+        };
+        for (size_t i = 0; i < queue.size(); ++i) {
+          const VertexHandle v(queue[i]);
+          for (int c = 0; c < 2; ++c) takeColumn(2 * v.idx() + c);
+          for (auto e : mesh.ve_range(v))
+            if (arcOfEdge[e.idx()] >= 0)
+              for (int c = 0; c < 2; ++c) takeColumn(2 * nV + 2 * arcOfEdge[e.idx()] + c);
+          if (ring[v.idx()] < rings)
+            for (auto w : mesh.vv_range(v))
+              if (ring[w.idx()] < 0) {
+                ring[w.idx()] = ring[v.idx()] + 1;
+                queue.push_back(w.idx());
+              }
+        }
+      }
+      auto foldedFaces = [&]() {
+        size_t folded = 0;
+        for (int f : faces) folded += flipped[f] != 0;
+        return folded;
+      };
+      // Violated rows join, rows the solution would meet on its own leave; true when any changed.
+      auto updateActiveSet = [&]() {
+        bool changed = false;
+        for (PositivityRow& row : positivityRows) {
+          double value = 0.0;
+          for (const auto& [a, c] : row.coef) value += c * z[a];
+          const bool join = !row.active && value < row.bound;
+          const bool leave = row.active && value > row.bound + 1e-9 * std::abs(row.bound);
+          if (join || leave) {
+            row.active = join;
+            changed = true;
+          }
+        }
+        return changed;
+      };
+      size_t bestFolded = foldedFaces();
+      Eigen::VectorXd best = z;
+      bool solved = true;
+      proximalWeight = 16.0;
+      for (int iteration = 0; solved && bestFolded > 0 && iteration < 20 && solveBudget > 0; ++iteration) {
+        positivityRows.clear();
+        for (int f : faces) positivityRows.push_back(positivityRow(f));
+        updateActiveSet();
+        solved = solveRegion(centres, rings, false);
+        --solveBudget;
+        for (int step = 0; solved && step < 30 && solveBudget > 0 && updateActiveSet(); ++step) {
+          solved = solveRegion(centres, rings, false);
+          --solveBudget;
+        }
+        const size_t folded = foldedFaces();
+        if (folded < bestFolded) {
+          bestFolded = folded;
+          best = z;
+          proximalWeight = std::max(0.25, proximalWeight / 2);
+        } else {
+          z = best;
+          for (int f : faces) measureFace(f);
+          proximalWeight *= 4;
+        }
+      }
+      positivityRows.clear();
+      proximalWeight = 0.0;
+      z = best;
+      for (int f : faces) measureFace(f);
+      const auto [after, allAfter] = ringFlips();
+      if (after < before && allAfter - after <= allBefore - before + 2 * (before - after)) return true;
+      z = previous;
+      for (int f : faces) measureFace(f);
+      return false;
+    };
+    for (int pass = 0; pass < 3 && solveBudget > 0 && ringFlips().first > 0; ++pass)
+      if (!positivityPass()) break;
   }
   steps.end("local_rounds");
 

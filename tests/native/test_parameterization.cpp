@@ -276,8 +276,10 @@ TEST(ParameterizationSuite, SharedMeshesWhenPresent) {
     EXPECT_EQ(r.param.flippedNearSingularities, 0u) << name;
     EXPECT_EQ(r.ports.countMismatches, 0u) << name;
   }
-  // Flips two rings out, none in a singularity's 1-ring.
-  for (const char* name : {"sharp_sphere.off", "cheese_genus133.off"}) {
+  // Flips two rings out, none in a singularity's 1-ring; the last six had 1-ring flips the fans could
+  // not remove (needles, singularities next to each other) and the positivity pass did.
+  for (const char* name : {"sharp_sphere.off", "cheese_genus133.off", "abc_00000003.off", "abc_00000007.off",
+                           "chassis_upright.off", "block.off", "bob_tri.obj", "turbine.off"}) {
     const std::string path = sharedMesh(name);
     if (path.empty()) GTEST_SKIP() << "../shared/meshes not present";
     MeshArrays arrays = readMeshFile(path);
