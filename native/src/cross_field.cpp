@@ -301,20 +301,65 @@ CrossField computeCrossField(const TriMesh& mesh, const FaceFrames& frames, cons
     curvatureGuidance(mesh, frames, options, (hi - lo).norm(), target, weight);
     steps.end("guidance");
     // Components are solved one by one (each needs its own anchor or eigenvector).
-    std::vector<int> component(nf, -1);
-    int nComponents = 0;
-    for (size_t seed = 0; seed < nf; ++seed) {
-      if (component[seed] >= 0) continue;
-      std::vector<int> faces{int(seed)};
-      component[seed] = nComponents;
-      for (size_t k = 0; k < faces.size(); ++k)
-        for (auto g : mesh.ff_range(OpenMesh::FaceHandle(faces[k])))
-          if (component[g.idx()] < 0) {
-            component[g.idx()] = nComponents;
-            faces.push_back(g.idx());
+    std::vector<std::vector<int>> components;
+    {
+      std::vector<char> seen(nf, 0);
+      for (size_t seed = 0; seed < nf; ++seed) {
+        if (seen[seed]) continue;
+        std::vector<int> faces{int(seed)};
+        seen[seed] = 1;
+        for (size_t k = 0; k < faces.size(); ++k)
+          for (auto g : mesh.ff_range(OpenMesh::FaceHandle(faces[k])))
+            if (!seen[g.idx()]) {
+              seen[g.idx()] = 1;
+              faces.push_back(g.idx());
+            }
+        components.push_back(std::move(faces));
+      }
+    }
+    for (const auto& faces : components) solveComponent(mesh, frames, options, faces, target, weight, field, context, steps);
+    // An interior vertex of index >= +1/2 (valence 2 or less) has no quad layout around it. Curvature
+    // guidance puts them where the directions it trusts wind round a point, e.g. a UV sphere's poles,
+    // whose thin triangles each have an anisotropic shape operator along the meridians (index +1);
+    // the smoothest field splits them into index +1/4 singularities. So the guidance is dropped
+    // around them, over a growing radius, and the field solved again.
+    // Kept only when it lowers the excess sum over such vertices of index4 - 1.
+    const double diagonal = (hi - lo).norm();
+    auto excess = [&](std::vector<Vec3>* centres) {
+      const std::vector<int> index4 = computeIndices(mesh, frames, field.power, nullptr);
+      int sum = 0;
+      for (auto v : mesh.vertices())
+        if (index4[v.idx()] >= 2 && !mesh.is_boundary(v)) {
+          sum += index4[v.idx()] - 1;
+          if (centres) centres->push_back(mesh.point(v));
+        }
+      return sum;
+    };
+    for (double radius : {0.1, 0.2, 0.4}) {
+      std::vector<Vec3> centres;
+      const int before = excess(&centres);
+      if (centres.empty()) break;
+      const std::vector<Complex> previousPower = field.power;
+      const std::vector<double> previousWeight = weight;
+      size_t dropped = 0;
+      for (auto f : mesh.faces()) {
+        if (weight[f.idx()] == 0) continue;
+        const Vec3 c = mesh.calc_face_centroid(f);
+        for (const Vec3& p : centres)
+          if ((c - p).norm() < radius * diagonal) {
+            weight[f.idx()] = 0;
+            ++dropped;
+            break;
           }
-      solveComponent(mesh, frames, options, faces, target, weight, field, context, steps);
-      ++nComponents;
+      }
+      if (dropped == 0) continue;
+      for (const auto& faces : components) solveComponent(mesh, frames, options, faces, target, weight, field, context, steps);
+      if (excess(nullptr) < before) {
+        field.guidanceDroppedFaces += dropped;
+      } else {
+        field.power = previousPower;
+        weight = previousWeight;
+      }
     }
   }
   field.direction.resize(nf);

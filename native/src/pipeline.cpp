@@ -402,9 +402,20 @@ void solveLayoutWith(const SurfaceMesh& surface, const LayoutOptions& options, c
   result.layoutSteps = {{"trace", traceSeconds}, {"split_and_patches", layoutSeconds - traceSeconds},
                         {"uvs", layoutClock.seconds()}};
   context.report("layout", 0.95);
-  if (!result.patches)
+  if (!result.patches) {
     result.failure = "no layout: the matching found no solution (" +
                      (result.matching ? result.matching->message : std::string("no graph")) + ")";
+    // The likely cause when the field has one: a singularity no quad layout can surround.
+    if (result.field)
+      for (const Singularity& s : result.field->singularities)
+        if (!s.boundary && s.index4 >= 2) {
+          result.failure += "; the cross field has a singularity of index +" + std::to_string(s.index4) +
+                            "/4 at vertex " + std::to_string(s.vertex) + " (valence " + std::to_string(s.valence) +
+                            ": no quad layout can surround it): try a curvature alignment of 0 (CLI: "
+                            "--curvature-alignment 0) or a more even triangulation there";
+          break;
+        }
+  }
   if (result.matching && result.matching->status == MatchingStatus::Optimal && result.completed == Stage::Layout) {
     const size_t keep = 6;  // each holds a split mesh: a few alphas, the oldest dropped
     long sequence = 0;
@@ -499,6 +510,7 @@ nlohmann::json layoutStats(const SurfaceMesh& surface, const LayoutResult& resul
                       {"constrained_faces", std::count(field.constrained.begin(), field.constrained.end(), 1)},
                       {"conflicting_constraint_faces", field.conflictingConstraintFaces},
                       {"max_index_residual", field.maxIndexResidual},
+                      {"guidance_dropped_faces", field.guidanceDroppedFaces},
                       {"time_s", timings.value("field", 0.0)}};
     stats["field"]["steps_s"] = stepsJson(field.stepSeconds);
   }

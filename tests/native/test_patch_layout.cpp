@@ -31,8 +31,54 @@ double area(const TriMesh& mesh) {
   return a;
 }
 
+// A UV sphere as Blender's "Add > UV Sphere" makes it: `segments` meridians, `rings` bands, a vertex
+// at each pole with a fan of thin triangles, the other bands as quads split along one diagonal.
+Shape makeUVSphere(int segments, int rings) {
+  Shape shape;
+  auto& a = shape.arrays;
+  a.vertices.push_back({0, 0, 1});
+  for (int j = 1; j < rings; ++j)
+    for (int i = 0; i < segments; ++i) {
+      const double theta = M_PI * j / rings, phi = 2 * M_PI * i / segments;
+      a.vertices.push_back({std::sin(theta) * std::cos(phi), std::sin(theta) * std::sin(phi), std::cos(theta)});
+    }
+  a.vertices.push_back({0, 0, -1});
+  const int south = int(a.vertices.size()) - 1;
+  auto at = [&](int j, int i) { return 1 + (j - 1) * segments + (i % segments); };
+  auto triangle = [&](int x, int y, int z) {
+    a.faceSizes.push_back(3);
+    a.faceIndices.insert(a.faceIndices.end(), {x, y, z});
+  };
+  for (int i = 0; i < segments; ++i) triangle(0, at(1, i), at(1, i + 1));
+  for (int j = 1; j < rings - 1; ++j)
+    for (int i = 0; i < segments; ++i) {
+      triangle(at(j, i), at(j + 1, i), at(j + 1, i + 1));
+      triangle(at(j, i), at(j + 1, i + 1), at(j, i + 1));
+    }
+  for (int i = 0; i < segments; ++i) triangle(south, at(rings - 1, i + 1), at(rings - 1, i));
+  return shape;
+}
 
 }  // namespace
+
+// The curvature guidance of a UV sphere's thin pole triangles winds once round each pole (index +1,
+// valence 0: no quad layout, and the solve used to end in "no layout"). The guidance is dropped
+// around them and the field splits them into index +1/4 singularities: a cube-like layout.
+TEST(PatchLayoutSuite, UVSphereGetsEightCubeCornersAndAValidLayout) {
+  for (auto [segments, rings] : {std::pair{32, 16}, std::pair{32, 8}, std::pair{64, 16}}) {
+    LayoutResult r = layoutOf(makeUVSphere(segments, rings));
+    const std::string name = std::to_string(segments) + "x" + std::to_string(rings);
+    ASSERT_TRUE(r.field && r.patches) << name;
+    EXPECT_GT(r.field->guidanceDroppedFaces, 0u) << name;
+    EXPECT_EQ(r.field->singularities.size(), 8u) << name;
+    for (const auto& singularity : r.field->singularities) EXPECT_EQ(singularity.index4, 1) << name;
+    EXPECT_EQ(r.parameterization->flippedAtSingularities, 0u) << name;
+    EXPECT_TRUE(r.patches->valid) << name << ": " << r.patches->nonQuadPatches << " non-quad patches";
+    EXPECT_GE(r.patches->patches, 6u) << name;
+    EXPECT_EQ(r.patches->corners, 4 * r.patches->patches) << name;
+    EXPECT_EQ(r.patches->uvFlipped, 0u) << name;
+  }
+}
 
 TEST(PatchLayoutSuite, CubeHasSixPatchesOnePerFace) {
   Shape cube = makeCube(res(4, true));
