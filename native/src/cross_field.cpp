@@ -318,19 +318,26 @@ CrossField computeCrossField(const TriMesh& mesh, const FaceFrames& frames, cons
       }
     }
     for (const auto& faces : components) solveComponent(mesh, frames, options, faces, target, weight, field, context, steps);
-    // An interior vertex of index >= +1/2 (valence 2 or less) has no quad layout around it. Curvature
-    // guidance puts them where the directions it trusts wind round a point, e.g. a UV sphere's poles,
-    // whose thin triangles each have an anisotropic shape operator along the meridians (index +1);
-    // the smoothest field splits them into index +1/4 singularities. So the guidance is dropped
-    // around them, over a growing radius, and the field solved again.
-    // Kept only when it lowers the excess sum over such vertices of index4 - 1.
+    // An interior vertex of index >= +3/4 (valence 1 or 0) has no quad layout around it (valence 2,
+    // a crease's tip, has one: two patches meet there at half turns). Curvature guidance puts such
+    // vertices where the directions it trusts wind round a point, e.g. a UV sphere's poles, whose
+    // thin triangles each have an anisotropic shape operator along the meridians (index +1); the
+    // smoothest field splits them into index +1/4 singularities. So the guidance is dropped around
+    // them, over a growing radius, and the field solved again; kept only when it lowers the sum over
+    // such vertices of index4 - 2. Vertices on feature curves are left alone (the features fix the
+    // field there).
+    auto onFeature = [&](OpenMesh::VertexHandle v) {
+      for (auto e : mesh.ve_range(v))
+        if (features.isFeatureEdge[e.idx()]) return true;
+      return false;
+    };
     const double diagonal = (hi - lo).norm();
     auto excess = [&](std::vector<Vec3>* centres) {
       const std::vector<int> index4 = computeIndices(mesh, frames, field.power, nullptr);
       int sum = 0;
       for (auto v : mesh.vertices())
-        if (index4[v.idx()] >= 2 && !mesh.is_boundary(v)) {
-          sum += index4[v.idx()] - 1;
+        if (index4[v.idx()] >= 3 && !mesh.is_boundary(v) && !onFeature(v)) {
+          sum += index4[v.idx()] - 2;
           if (centres) centres->push_back(mesh.point(v));
         }
       return sum;

@@ -408,7 +408,7 @@ void solveLayoutWith(const SurfaceMesh& surface, const LayoutOptions& options, c
     // The likely cause when the field has one: a singularity no quad layout can surround.
     if (result.field)
       for (const Singularity& s : result.field->singularities)
-        if (!s.boundary && s.index4 >= 2) {
+        if (!s.boundary && s.index4 >= 3) {
           result.failure += "; the cross field has a singularity of index +" + std::to_string(s.index4) +
                             "/4 at vertex " + std::to_string(s.vertex) + " (valence " + std::to_string(s.valence) +
                             ": no quad layout can surround it): try a curvature alignment of 0 (CLI: "
