@@ -100,7 +100,7 @@ double edgeWeight(const TriMesh& mesh, const FaceFrames& frames, OpenMesh::Halfe
 void solveComponent(const TriMesh& mesh, const FaceFrames& frames, const CrossFieldOptions& options,
                     const std::vector<int>& faces, const std::vector<Complex>& target,
                     const std::vector<double>& weight, CrossField& field, const Context& context,
-                    StepTimer& steps) {
+                    StepTimer& steps, const std::vector<double>* edgeScale = nullptr) {
   std::vector<int> local(mesh.n_faces(), -1);
   int nFree = 0;
   bool anyConstrained = false;
@@ -130,7 +130,8 @@ void solveComponent(const TriMesh& mesh, const FaceFrames& frames, const CrossFi
       const int g = mesh.opposite_face_handle(h).idx();
       const int lf = local[f], lg = local[g];
       if (lf < 0) continue;  // rows only for free faces
-      const double w = edgeWeight(mesh, frames, h, options.harmonicWeights);
+      const double w = edgeWeight(mesh, frames, h, options.harmonicWeights) *
+                       (edgeScale ? (*edgeScale)[mesh.edge_handle(h).idx()] : 1.0);
       // Energy term w |z_g - rho z_f|^2 seen from row f: w z_f - w conj(rho) z_g.
       const Complex rho = pow4(frames.transport[h.idx()]);
       diagonal[lf] += w;
@@ -368,6 +369,34 @@ CrossField computeCrossField(const TriMesh& mesh, const FaceFrames& frames, cons
         weight = previousWeight;
       }
     }
+    // Where that is not enough (a fan of needles round a vertex: turning by 2 pi / n across each of
+    // its n spokes costs little, even for the smoothest field), the guidance is dropped around them
+    // and their spokes are made stiffer, ten times each round, so that the field turns round the
+    // fan's rim instead. The round with the lowest sum is kept.
+    std::vector<double> edgeScale(mesh.n_edges(), 1.0);
+    int best = excess(nullptr);
+    std::vector<Complex> bestPower = field.power;
+    for (int round = 0; round < 4 && best > 0; ++round) {
+      const std::vector<int> index4 = computeIndices(mesh, frames, field.power, nullptr);
+      std::vector<Vec3> centres;
+      for (auto v : mesh.vertices())
+        if (index4[v.idx()] >= 3 && !mesh.is_boundary(v) && !onFeature(v)) {
+          centres.push_back(mesh.point(v));
+          for (auto e : mesh.ve_range(v)) edgeScale[e.idx()] *= 10.0;
+        }
+      for (auto f : mesh.faces())
+        for (const Vec3& p : centres)
+          if ((mesh.calc_face_centroid(f) - p).norm() < 0.2 * diagonal) weight[f.idx()] = 0;
+      for (const auto& faces : components)
+        solveComponent(mesh, frames, options, faces, target, weight, field, context, steps, &edgeScale);
+      const int now = excess(nullptr);
+      if (now < best) {
+        best = now;
+        bestPower = field.power;
+        field.stiffenedFans = size_t(round + 1);
+      }
+    }
+    field.power = bestPower;
   }
   field.direction.resize(nf);
   for (size_t f = 0; f < nf; ++f) field.direction[f] = std::polar(1.0, std::arg(field.power[f]) / 4.0);

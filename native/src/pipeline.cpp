@@ -511,6 +511,7 @@ nlohmann::json layoutStats(const SurfaceMesh& surface, const LayoutResult& resul
                       {"conflicting_constraint_faces", field.conflictingConstraintFaces},
                       {"max_index_residual", field.maxIndexResidual},
                       {"guidance_dropped_faces", field.guidanceDroppedFaces},
+                      {"stiffened_fan_rounds", field.stiffenedFans},
                       {"time_s", timings.value("field", 0.0)}};
     stats["field"]["steps_s"] = stepsJson(field.stepSeconds);
   }

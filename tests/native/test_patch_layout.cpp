@@ -63,13 +63,15 @@ Shape makeUVSphere(int segments, int rings) {
 
 // The curvature guidance of a UV sphere's thin pole triangles winds once round each pole (index +1,
 // valence 0: no quad layout, and the solve used to end in "no layout"). The guidance is dropped
-// around them and the field splits them into index +1/4 singularities: a cube-like layout.
+// around them (and where the poles' fans are very thin, 128 x 12, their spokes made stiffer) and the
+// field splits them into index +1/4 singularities: a cube-like layout.
 TEST(PatchLayoutSuite, UVSphereGetsEightCubeCornersAndAValidLayout) {
-  for (auto [segments, rings] : {std::pair{32, 16}, std::pair{32, 8}, std::pair{64, 16}}) {
+  for (auto [segments, rings] : {std::pair{32, 16}, std::pair{32, 8}, std::pair{64, 16}, std::pair{128, 12}}) {
     LayoutResult r = layoutOf(makeUVSphere(segments, rings));
     const std::string name = std::to_string(segments) + "x" + std::to_string(rings);
     ASSERT_TRUE(r.field && r.patches) << name;
-    EXPECT_GT(r.field->guidanceDroppedFaces, 0u) << name;
+    EXPECT_TRUE(r.field->guidanceDroppedFaces > 0 || r.field->stiffenedFans > 0) << name;
+    if (segments == 128) EXPECT_GT(r.field->stiffenedFans, 0u) << name;
     EXPECT_EQ(r.field->singularities.size(), 8u) << name;
     for (const auto& singularity : r.field->singularities) EXPECT_EQ(singularity.index4, 1) << name;
     EXPECT_EQ(r.parameterization->flippedAtSingularities, 0u) << name;

@@ -35,6 +35,7 @@ struct CrossField {
   std::vector<int> index4;         ///< #V: index x 4 (boundary vertices: 2 - quarter turns of their corner)
   std::vector<Singularity> singularities;
   int indexSum4 = 0;               ///< equals 4 x Euler characteristic (Poincare-Hopf)
+  size_t stiffenedFans = 0;  ///< rounds (x10 each) of stiffer spokes round index >= +3/4 vertices in the field kept
   size_t guidanceDroppedFaces = 0;  ///< faces whose curvature guidance was dropped around an index >= +3/4 vertex (valence 1 or 0)
   double maxIndexResidual = 0.0;   ///< largest distance of an index argument from an integer (should be ~1e-12)
   size_t conflictingConstraintFaces = 0;  ///< faces with two feature edges that disagree (left free)
