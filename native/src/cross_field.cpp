@@ -386,7 +386,7 @@ CrossField computeCrossField(const TriMesh& mesh, const FaceFrames& frames, cons
         }
       for (auto f : mesh.faces())
         for (const Vec3& p : centres)
-          if ((mesh.calc_face_centroid(f) - p).norm() < 0.2 * diagonal) weight[f.idx()] = 0;
+          if ((mesh.calc_face_centroid(f) - p).norm() < 0.1 * double(1 << round) * diagonal) weight[f.idx()] = 0;
       for (const auto& faces : components)
         solveComponent(mesh, frames, options, faces, target, weight, field, context, steps, &edgeScale);
       const int now = excess(nullptr);

@@ -1136,7 +1136,7 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
     // taken back and its proximal term made stiffer (a trust region); one that helps relaxes it. Kept
     // when it leaves fewer 1-rings flipped, by the same rule as the repair passes.
     int solveBudget = 400;  // local solves over all passes (a badly folded map would take many more)
-    auto positivityPass = [&]() {
+    auto positivityPass = [&](bool dropFans) {
       const auto [before, allBefore] = ringFlips();
       const Eigen::VectorXd previous = z;
       std::vector<int> centres;
@@ -1149,6 +1149,18 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
           if (special(w)) centres.push_back(w.idx());
       std::sort(centres.begin(), centres.end());
       centres.erase(std::unique(centres.begin(), centres.end()), centres.end());
+      // With dropFans their fans give way (pins that may be what holds a ring folded).
+      const auto previousFans = fanTargets;
+      const auto previousHasFan = hasFan;
+      const size_t previousFanCount = param.fanRegularizedSingularities;
+      for (int v : centres) {
+        if (!dropFans) break;
+        fanTargets.erase(std::remove_if(fanTargets.begin(), fanTargets.end(),
+                                        [&](const FanTarget& t) { return mesh.to_vertex_handle(t.centre).idx() == v; }),
+                         fanTargets.end());
+        if (hasFan[v]) --param.fanRegularizedSingularities;
+        hasFan[v] = 0;
+      }
       const int rings = 4;
       // Every face the region's unknowns move: those of its vertices and of the cut arcs through it
       // (which reach along the whole arc).
@@ -1232,11 +1244,14 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
       const auto [after, allAfter] = ringFlips();
       if (after < before && allAfter - after <= allBefore - before + 2 * (before - after)) return true;
       z = previous;
+      fanTargets = previousFans;
+      hasFan = previousHasFan;
+      param.fanRegularizedSingularities = previousFanCount;
       for (int f : faces) measureFace(f);
       return false;
     };
     for (int pass = 0; pass < 3 && solveBudget > 0 && ringFlips().first > 0; ++pass)
-      if (!positivityPass()) break;
+      if (!positivityPass(false) && !positivityPass(true)) break;
   }
   steps.end("local_rounds");
 

@@ -276,10 +276,13 @@ TEST(ParameterizationSuite, SharedMeshesWhenPresent) {
     EXPECT_EQ(r.param.flippedNearSingularities, 0u) << name;
     EXPECT_EQ(r.ports.countMismatches, 0u) << name;
   }
-  // Flips two rings out, none in a singularity's 1-ring; the last six had 1-ring flips the fans could
-  // not remove (needles, singularities next to each other) and the positivity pass did.
+  // Flips two rings out, none in a singularity's 1-ring. From ABC 3 on they had 1-ring flips the fans
+  // could not remove (needles, singularities next to each other) and the positivity pass did; ABC 5,
+  // 6 and 8 had index +1 vertices in their fields (cone angle 0: no positive map exists), which the
+  // field now splits.
   for (const char* name : {"sharp_sphere.off", "cheese_genus133.off", "abc_00000003.off", "abc_00000007.off",
-                           "chassis_upright.off", "block.off", "bob_tri.obj", "turbine.off"}) {
+                           "chassis_upright.off", "block.off", "bob_tri.obj", "turbine.off",
+                           "sword_quad_dominant.obj", "abc_00000005.off", "abc_00000006.off", "abc_00000008.off"}) {
     const std::string path = sharedMesh(name);
     if (path.empty()) GTEST_SKIP() << "../shared/meshes not present";
     MeshArrays arrays = readMeshFile(path);
