@@ -343,9 +343,11 @@ CrossField computeCrossField(const TriMesh& mesh, const FaceFrames& frames, cons
         }
       return sum;
     };
+    int left = 0;  // the excess the loop leaves
     for (double radius : {0.1, 0.2, 0.4}) {
       std::vector<Vec3> centres;
       const int before = excess(&centres);
+      left = before;
       if (centres.empty()) break;
       const std::vector<Complex> previousPower = field.power;
       const std::vector<double> previousWeight = weight;
@@ -362,8 +364,10 @@ CrossField computeCrossField(const TriMesh& mesh, const FaceFrames& frames, cons
       }
       if (dropped == 0) continue;
       for (const auto& faces : components) solveComponent(mesh, frames, options, faces, target, weight, field, context, steps);
-      if (excess(nullptr) < before) {
+      const int after = excess(nullptr);
+      if (after < before) {
         field.guidanceDroppedFaces += dropped;
+        left = after;
       } else {
         field.power = previousPower;
         weight = previousWeight;
@@ -374,7 +378,7 @@ CrossField computeCrossField(const TriMesh& mesh, const FaceFrames& frames, cons
     // and their spokes are made stiffer, ten times each round, so that the field turns round the
     // fan's rim instead. The round with the lowest sum is kept.
     std::vector<double> edgeScale(mesh.n_edges(), 1.0);
-    int best = excess(nullptr);
+    int best = left;
     std::vector<Complex> bestPower = field.power;
     for (int round = 0; round < 4 && best > 0; ++round) {
       const std::vector<int> index4 = computeIndices(mesh, frames, field.power, nullptr);
