@@ -14,6 +14,9 @@ def look_at(scene, center, radius, elevation_deg, azimuth_deg, distance=2.7):
     e, a = math.radians(elevation_deg), math.radians(azimuth_deg)
     camera.location = center + Vector((math.cos(e) * math.cos(a), math.cos(e) * math.sin(a), math.sin(e))) * radius * distance
     camera.rotation_euler = (center - camera.location).to_track_quat("-Z", "Y").to_euler()
+    # Clip planes from the model's size (the defaults, 0.1 to 100, lose a CAD part a few cm across).
+    camera.data.clip_start = radius * distance * 0.01
+    camera.data.clip_end = radius * distance * 10.0
     scene.camera = camera
     return camera
 
