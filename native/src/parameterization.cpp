@@ -1217,6 +1217,7 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
       bool solved = true;
       proximalWeight = 16.0;
       for (int iteration = 0; solved && bestFolded > 0 && iteration < 20 && solveBudget > 0; ++iteration) {
+        context.checkCancelled();
         positivityRows.clear();
         for (int f : faces) positivityRows.push_back(positivityRow(f));
         updateActiveSet();
@@ -1242,7 +1243,10 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
       z = best;
       for (int f : faces) measureFace(f);
       const auto [after, allAfter] = ringFlips();
-      if (after < before && allAfter - after <= allBefore - before + 2 * (before - after)) return true;
+      if (after < before && allAfter - after <= allBefore - before + 2 * (before - after)) {
+        ++param.positivityPasses;
+        return true;
+      }
       z = previous;
       fanTargets = previousFans;
       hasFan = previousHasFan;

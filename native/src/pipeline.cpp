@@ -531,6 +531,7 @@ nlohmann::json layoutStats(const SurfaceMesh& surface, const LayoutResult& resul
                                  {"forced_vertices", result.ports ? result.ports->forcedVertices : std::vector<int>{}},
                                  {"stiffening_rounds", p.stiffeningRounds},
                                  {"fan_regularized_singularities", p.fanRegularizedSingularities},
+                                 {"positivity_passes", p.positivityPasses},
                                  {"given", p.given},
                                  {"given_deviation", p.givenDeviation},
                                  {"h", p.h},

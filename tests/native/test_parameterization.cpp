@@ -289,5 +289,7 @@ TEST(ParameterizationSuite, SharedMeshesWhenPresent) {
     StageRun r = run(arrays);
     expectExactTransitions(r, name);
     EXPECT_EQ(r.param.flippedAtSingularities, 0u) << name;
+    if (std::string(name) == "bob_tri.obj" || std::string(name) == "turbine.off")
+      EXPECT_GT(r.param.positivityPasses, 0u) << name;  // the fans alone left them flipped
   }
 }
