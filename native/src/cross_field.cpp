@@ -183,6 +183,14 @@ void solveComponent(const TriMesh& mesh, const FaceFrames& frames, const CrossFi
       z = next / norm;
     }
   }
+  // With stiffened spokes: the eigenvector may wind round a fan at almost no cost by shrinking there
+  // (a vortex core); iterations on unit values per face make that winding pay for itself.
+  if (edgeScale)
+    for (int it = 0; it < 20; ++it) {
+      VectorC unitField(nFree);
+      for (int i = 0; i < nFree; ++i) unitField[i] = unit(z[i]);
+      z = solver.solve(mass.cwiseProduct(unitField) + ((anyConstrained || useGuidance) ? rhs : VectorC::Zero(nFree)));
+    }
   for (int f : faces)
     if (local[f] >= 0) field.power[f] = unit(z[local[f]]);
   steps.end("solve");
@@ -373,9 +381,10 @@ CrossField computeCrossField(const TriMesh& mesh, const FaceFrames& frames, cons
         weight = previousWeight;
       }
     }
-    // Where that is not enough (a fan of needles round a vertex: turning by 2 pi / n across each of
-    // its n spokes costs little, even for the smoothest field), the guidance is dropped around them
-    // and their spokes are made stiffer, ten times each round, so that the field turns round the
+    // Where that is not enough (a fan of needles round a vertex: the relaxed field, complex values
+    // rather than unit ones, winds round it at almost no cost by shrinking there, even when it is the
+    // smoothest), the guidance is dropped around them, their spokes are made stiffer, ten times each
+    // round, and the solve is repeated on unit values per face, so that the field turns round the
     // fan's rim instead. The round with the lowest sum is kept.
     std::vector<double> edgeScale(mesh.n_edges(), 1.0);
     int best = left;

@@ -278,11 +278,12 @@ TEST(ParameterizationSuite, SharedMeshesWhenPresent) {
   }
   // Flips two rings out, none in a singularity's 1-ring. From ABC 3 on they had 1-ring flips the fans
   // could not remove (needles, singularities next to each other) and the positivity pass did; ABC 5,
-  // 6 and 8 had index +1 vertices in their fields (cone angle 0: no positive map exists), which the
-  // field now splits.
+  // 6, 8 and 9 had index +1 vertices in their fields (cone angle 0: no positive map exists), which
+  // the field now splits.
   for (const char* name : {"sharp_sphere.off", "cheese_genus133.off", "abc_00000003.off", "abc_00000007.off",
                            "chassis_upright.off", "block.off", "bob_tri.obj", "turbine.off",
-                           "sword_quad_dominant.obj", "abc_00000005.off", "abc_00000006.off", "abc_00000008.off"}) {
+                           "sword_quad_dominant.obj", "abc_00000005.off", "abc_00000006.off", "abc_00000008.off",
+                           "abc_00000009.off"}) {
     const std::string path = sharedMesh(name);
     if (path.empty()) GTEST_SKIP() << "../shared/meshes not present";
     MeshArrays arrays = readMeshFile(path);
