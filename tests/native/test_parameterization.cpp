@@ -1,6 +1,8 @@
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <filesystem>
+#include <iostream>
 
 #include "quadmatch/given_parameterization.h"
 #include "quadmatch/intake.h"
@@ -293,4 +295,36 @@ TEST(ParameterizationSuite, SharedMeshesWhenPresent) {
     if (std::string(name) == "bob_tri.obj" || std::string(name) == "turbine.off")
       EXPECT_GT(r.param.positivityPasses, 0u) << name;  // the fans alone left them flipped
   }
+}
+
+// The requirement, over every closed mesh in ../shared/meshes that intake accepts (pure quad
+// meshes are laid out from their own exact unit-square charts, so the triangle or mixed ones are the
+// ones solved here): no flipped triangle in a singularity's 1-ring. The flips elsewhere are summed.
+TEST(ParameterizationSuite, NoFlippedOneRingOnAnyClosedSharedMesh) {
+  const std::string folder = std::string(QUADMATCH_SHARED_MESHES);
+  if (!std::filesystem::exists(folder)) GTEST_SKIP() << "../shared/meshes not present";
+  std::vector<std::string> paths;
+  for (const auto& entry : std::filesystem::directory_iterator(folder)) {
+    const std::string ext = entry.path().extension().string();
+    if (ext == ".off" || ext == ".obj") paths.push_back(entry.path().string());
+  }
+  std::sort(paths.begin(), paths.end());
+  size_t solved = 0, flippedElsewhere = 0;
+  for (const std::string& path : paths) {
+    MeshArrays arrays;
+    SurfaceMesh surface;
+    try {
+      arrays = readMeshFile(path);
+      surface = intakeMesh(arrays);
+    } catch (const InputError&) {
+      continue;  // refused with its message (non-manifold Buddha, Beetle coarse): not a closed manifold mesh
+    }
+    if (surface.info.boundaryEdges > 0 || surface.info.faceType == FaceType::Quad) continue;
+    StageRun r = run(arrays);
+    EXPECT_EQ(r.param.flippedAtSingularities, 0u) << path;
+    flippedElsewhere += r.param.flippedTriangles;
+    ++solved;
+  }
+  EXPECT_GE(solved, 40u);  // the shared set has 50 or so
+  std::cout << solved << " closed triangle/mixed meshes, " << flippedElsewhere << " flipped triangles away from singularities in all\n";
 }
