@@ -183,13 +183,15 @@ void solveComponent(const TriMesh& mesh, const FaceFrames& frames, const CrossFi
       z = next / norm;
     }
   }
-  // With stiffened spokes: the eigenvector may wind round a fan at almost no cost by shrinking there
-  // (a vortex core); iterations on unit values per face make that winding pay for itself.
+  // With stiffened spokes: the relaxed field may wind round a fan at almost no cost by shrinking
+  // there (a vortex core); iterations on unit values per face make that winding pay for itself (the
+  // mass in units of the mean face area, like the other terms: the same for any scale of the mesh).
+  const double unitWeight = 1e-2;  // small: it decides only where the relaxed field has shrunk
   if (edgeScale)
     for (int it = 0; it < 20; ++it) {
       VectorC unitField(nFree);
-      for (int i = 0; i < nFree; ++i) unitField[i] = unit(z[i]);
-      z = solver.solve(mass.cwiseProduct(unitField) + ((anyConstrained || useGuidance) ? rhs : VectorC::Zero(nFree)));
+      for (int i = 0; i < nFree; ++i) unitField[i] = unit(z[i]) * (unitWeight * mass[i].real() / meanArea);
+      z = solver.solve(unitField + ((anyConstrained || useGuidance) ? rhs : VectorC::Zero(nFree)));
     }
   for (int f : faces)
     if (local[f] >= 0) field.power[f] = unit(z[local[f]]);
