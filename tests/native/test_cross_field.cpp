@@ -235,3 +235,19 @@ TEST(CrossFieldSuite, GivenFieldReplacesTheSolve) {
   constant.givenField.assign(flat.info.faces, {0.0, 0.0, 1.0});
   EXPECT_INPUT_ERROR(runLayout(flat, {}, constant, Context{}, c), "normal to the face");
 }
+
+// A UV sphere with very thin pole fans (128 x 12): dropping the guidance alone leaves index +1 at
+// the poles; the stiffened spokes and unit-value iterations split them into the cube's 8 corners,
+// and the result does not depend on the mesh's scale or position.
+TEST(CrossFieldSuite, NeedleFanPolesSplitIntoEightCornersAtAnyScale) {
+  const Shape sphere = makeUVSphere(128, 12);
+  Shape scaled = sphere;
+  for (auto& p : scaled.arrays.vertices) p = {1000.0 * p[0] + 7.0, 1000.0 * p[1] - 3.0, 1000.0 * p[2] + 11.0};
+  FieldRun a = runField(sphere, false), b = runField(scaled, false);
+  for (const FieldRun* r : {&a, &b}) {
+    EXPECT_GT(r->field.stiffenedFans, 0u);
+    EXPECT_EQ(r->field.singularities.size(), 8u);
+    for (const auto& s : r->field.singularities) EXPECT_EQ(s.index4, 1);
+  }
+  EXPECT_EQ(singularSet(a.field), singularSet(b.field));
+}

@@ -31,34 +31,6 @@ double area(const TriMesh& mesh) {
   return a;
 }
 
-// A UV sphere as Blender's "Add > UV Sphere" makes it: `segments` meridians, `rings` bands, a vertex
-// at each pole with a fan of thin triangles, the other bands as quads split along one diagonal.
-Shape makeUVSphere(int segments, int rings) {
-  Shape shape;
-  auto& a = shape.arrays;
-  a.vertices.push_back({0, 0, 1});
-  for (int j = 1; j < rings; ++j)
-    for (int i = 0; i < segments; ++i) {
-      const double theta = M_PI * j / rings, phi = 2 * M_PI * i / segments;
-      a.vertices.push_back({std::sin(theta) * std::cos(phi), std::sin(theta) * std::sin(phi), std::cos(theta)});
-    }
-  a.vertices.push_back({0, 0, -1});
-  const int south = int(a.vertices.size()) - 1;
-  auto at = [&](int j, int i) { return 1 + (j - 1) * segments + (i % segments); };
-  auto triangle = [&](int x, int y, int z) {
-    a.faceSizes.push_back(3);
-    a.faceIndices.insert(a.faceIndices.end(), {x, y, z});
-  };
-  for (int i = 0; i < segments; ++i) triangle(0, at(1, i), at(1, i + 1));
-  for (int j = 1; j < rings - 1; ++j)
-    for (int i = 0; i < segments; ++i) {
-      triangle(at(j, i), at(j + 1, i), at(j + 1, i + 1));
-      triangle(at(j, i), at(j + 1, i + 1), at(j, i + 1));
-    }
-  for (int i = 0; i < segments; ++i) triangle(south, at(rings - 1, i + 1), at(rings - 1, i));
-  return shape;
-}
-
 }  // namespace
 
 // The curvature guidance of a UV sphere's thin pole triangles winds once round each pole (index +1,
