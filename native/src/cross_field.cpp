@@ -343,41 +343,47 @@ CrossField computeCrossField(const TriMesh& mesh, const FaceFrames& frames, cons
       return false;
     };
     const double diagonal = (hi - lo).norm();
-    auto excess = [&](std::vector<Vec3>* centres) {
+    // Such vertices (into `centres`) and the sum of their index4 - 2.
+    auto excess = [&](std::vector<OpenMesh::VertexHandle>& centres) {
       const std::vector<int> index4 = computeIndices(mesh, frames, field.power, nullptr);
+      centres.clear();
       int sum = 0;
       for (auto v : mesh.vertices())
         if (index4[v.idx()] >= 3 && !mesh.is_boundary(v) && !onFeature(v)) {
           sum += index4[v.idx()] - 2;
-          if (centres) centres->push_back(mesh.point(v));
+          centres.push_back(v);
         }
       return sum;
     };
-    int left = 0;  // the excess the loop leaves
-    for (double radius : {0.1, 0.2, 0.4}) {
-      std::vector<Vec3> centres;
-      const int before = excess(&centres);
-      left = before;
-      if (centres.empty()) break;
-      const std::vector<Complex> previousPower = field.power;
-      const std::vector<double> previousWeight = weight;
+    // Zero guidance within `radius` of the centres; the number of faces that had some.
+    auto dropGuidance = [&](const std::vector<OpenMesh::VertexHandle>& centres, double radius) {
       size_t dropped = 0;
       for (auto f : mesh.faces()) {
         if (weight[f.idx()] == 0) continue;
         const Vec3 c = mesh.calc_face_centroid(f);
-        for (const Vec3& p : centres)
-          if ((c - p).norm() < radius * diagonal) {
+        for (auto v : centres)
+          if ((c - mesh.point(v)).norm() < radius) {
             weight[f.idx()] = 0;
             ++dropped;
             break;
           }
       }
+      return dropped;
+    };
+    std::vector<OpenMesh::VertexHandle> centres, next;
+    int current = excess(centres);
+    for (double radius : {0.1, 0.2, 0.4}) {
+      if (centres.empty()) break;
+      const std::vector<Complex> previousPower = field.power;
+      const std::vector<double> previousWeight = weight;
+      const size_t dropped = dropGuidance(centres, radius * diagonal);
       if (dropped == 0) continue;
       for (const auto& faces : components) solveComponent(mesh, frames, options, faces, target, weight, field, context, steps);
-      const int after = excess(nullptr);
-      if (after < before) {
+      const int after = excess(next);
+      if (after < current) {
         field.guidanceDroppedFaces += dropped;
-        left = after;
+        current = after;
+        centres.swap(next);
       } else {
         field.power = previousPower;
         weight = previousWeight;
@@ -389,22 +395,15 @@ CrossField computeCrossField(const TriMesh& mesh, const FaceFrames& frames, cons
     // round, and the solve is repeated on unit values per face, so that the field turns round the
     // fan's rim instead. The round with the lowest sum is kept.
     std::vector<double> edgeScale(mesh.n_edges(), 1.0);
-    int best = left;
+    int best = current;
     std::vector<Complex> bestPower = field.power;
     for (int round = 0; round < 4 && best > 0; ++round) {
-      const std::vector<int> index4 = computeIndices(mesh, frames, field.power, nullptr);
-      std::vector<Vec3> centres;
-      for (auto v : mesh.vertices())
-        if (index4[v.idx()] >= 3 && !mesh.is_boundary(v) && !onFeature(v)) {
-          centres.push_back(mesh.point(v));
-          for (auto e : mesh.ve_range(v)) edgeScale[e.idx()] *= 10.0;
-        }
-      for (auto f : mesh.faces())
-        for (const Vec3& p : centres)
-          if ((mesh.calc_face_centroid(f) - p).norm() < 0.1 * double(1 << round) * diagonal) weight[f.idx()] = 0;
+      for (auto v : centres)
+        for (auto e : mesh.ve_range(v)) edgeScale[e.idx()] *= 10.0;
+      dropGuidance(centres, 0.1 * double(1 << round) * diagonal);
       for (const auto& faces : components)
         solveComponent(mesh, frames, options, faces, target, weight, field, context, steps, &edgeScale);
-      const int now = excess(nullptr);
+      const int now = excess(centres);
       if (now < best) {
         best = now;
         bestPower = field.power;

@@ -358,6 +358,8 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
   std::vector<char> singular(mesh.n_vertices(), 0);
   for (const auto& s : field.singularities)
     if (!s.boundary) singular[s.vertex] = 1;
+  // Singularities, and boundary vertices whose index is not 0 (corners of the boundary).
+  auto special = [&](VertexHandle v) { return singular[v.idx()] || (field.index4[v.idx()] != 0 && mesh.is_boundary(v)); };
 
   // 1. Combing, cut graph, arcs.
   std::vector<char> inTree;
@@ -635,8 +637,7 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
   std::vector<double> stiffness(mesh.n_faces(), 1.0);
   std::vector<char> nearSingular(mesh.n_faces(), 0);
   for (auto v : mesh.vertices()) {
-    bool special = singular[v.idx()] || (field.index4[v.idx()] != 0 && v.is_boundary());
-    if (!special) continue;
+    if (!special(v)) continue;
     for (auto w : mesh.vv_range(v))
       for (auto f : mesh.vf_range(w)) nearSingular[f.idx()] = 1;
   }
@@ -763,6 +764,26 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
     const Vec3 e0 = mesh.point(mesh.to_vertex_handle(mesh.next_halfedge_handle(corners[0]))) - mesh.point(centre);
     const double phi = std::arg(frames.coordinate(f0, e0)) - std::arg(param.combed[f0]);
     pushFan(centre, corners, phi, spreadCone(angle3d, cone), rightLength, leftLength, weight);
+  };
+
+  // A singularity's fan given up; and the fans as they are, to be put back when a pass is not kept.
+  auto dropFan = [&](int centre) {
+    fanTargets.erase(std::remove_if(fanTargets.begin(), fanTargets.end(),
+                                    [&](const FanTarget& t) { return mesh.to_vertex_handle(t.centre).idx() == centre; }),
+                     fanTargets.end());
+    if (hasFan[centre]) --param.fanRegularizedSingularities;
+    hasFan[centre] = 0;
+  };
+  struct FanState {
+    std::vector<FanTarget> targets;
+    std::vector<char> hasFan;
+    size_t count;
+  };
+  auto saveFans = [&]() { return FanState{fanTargets, hasFan, param.fanRegularizedSingularities}; };
+  auto restoreFans = [&](const FanState& state) {
+    fanTargets = state.targets;
+    hasFan = state.hasFan;
+    param.fanRegularizedSingularities = state.count;
   };
 
   steps.end("setup");
@@ -926,9 +947,13 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
       lin(a, positivityWeight * row.bound * ca);
     }
   };
-  // One local solve: the region within `rings` rings of the seed vertices; stiffened by its
-  // distortion first when asked.
-  auto solveRegion = [&](std::vector<int> regionVertices, int rings, bool stiffen) {
+  // A local region: the vertices within `rings` rings of the seeds; its unknowns are their free
+  // positions and the free translations of the cut arcs through them (singularities move with
+  // those: their positions are functions of them); its faces are every face those unknowns move.
+  struct Region {
+    std::vector<int> columns, faces;
+  };
+  auto regionOf = [&](std::vector<int> regionVertices, int rings) {
     for (int v : regionVertices) ringOf[v] = 0;
     for (size_t k = 0; k < regionVertices.size(); ++k) {
       const int v = regionVertices[k];
@@ -939,18 +964,16 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
           regionVertices.push_back(w.idx());
         }
     }
-    // Local unknowns: the free positions of the region's vertices and the free translations of the
-    // cut arcs through it (singularities move with those: their positions are functions of them).
-    std::vector<int> localColumns, regionFaces;
+    Region region;
     auto addColumn = [&](int var) {
       const int col = freeIndex[var];
       if (col < 0 || localIndex[col] >= 0) return;
-      localIndex[col] = int(localColumns.size());
-      localColumns.push_back(col);
+      localIndex[col] = int(region.columns.size());
+      region.columns.push_back(col);
       for (int i = columnFaceCount[col]; i < columnFaceCount[col + 1]; ++i)
         if (!inRegion[columnFaces[i]]) {
           inRegion[columnFaces[i]] = 1;
-          regionFaces.push_back(columnFaces[i]);
+          region.faces.push_back(columnFaces[i]);
         }
     };
     for (int v : regionVertices) {
@@ -960,6 +983,15 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
         if (arcOfEdge[e.idx()] >= 0)
           for (int c = 0; c < 2; ++c) addColumn(2 * nV + 2 * arcOfEdge[e.idx()] + c);
     }
+    for (int col : region.columns) localIndex[col] = -1;
+    for (int f : region.faces) inRegion[f] = 0;
+    return region;
+  };
+  // One local solve over a region, the rest held at z; stiffened by its distortion first when asked.
+  auto solveOn = [&](const Region& region, bool stiffen) {
+    const std::vector<int>& localColumns = region.columns;
+    const std::vector<int>& regionFaces = region.faces;
+    for (size_t i = 0; i < localColumns.size(); ++i) localIndex[localColumns[i]] = int(i);
     // Stiffen the region by its distortion (smoothed over face neighbours).
     if (stiffen) {
       ++param.stiffeningRounds;
@@ -1010,12 +1042,14 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
       for (int i = 0; i < n; ++i) z[localColumns[i]] = zLocal[i];
     for (int col : localColumns) localIndex[col] = -1;
     for (int f : regionFaces) {
-      inRegion[f] = 0;
       flipCount -= flipScore(flipped[f]);
       measureFace(f);
       flipCount += flipScore(flipped[f]);
     }
     return solved;
+  };
+  auto solveRegion = [&](std::vector<int> seeds, int rings, bool stiffen) {
+    return solveOn(regionOf(std::move(seeds), rings), stiffen);
   };
   for (int round = 0; flipCount > 0 && !given; ++round) {
     bool fanRound = false;
@@ -1057,8 +1091,6 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
   // and at most two more triangles elsewhere for each 1-ring flip removed.
   if (!given && flipCount > 0) {
     for (int f = 0; f < nF; ++f) measureFace(f);
-    // Singularities, and boundary vertices whose index is not 0 (corners of the boundary).
-    auto special = [&](VertexHandle v) { return singular[v.idx()] || (field.index4[v.idx()] != 0 && mesh.is_boundary(v)); };
     auto atSingularity = [&](int f, VertexHandle* where) {
       for (auto v : mesh.fv_range(FaceHandle(f)))
         if (special(v)) {
@@ -1081,9 +1113,7 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
     auto repairPass = [&](int pass, bool fromSolution, bool dropRingFans) {
       const auto [before, allBefore] = ringFlips();
       const Eigen::VectorXd previous = z;
-      const auto previousFans = fanTargets;
-      const auto previousHasFan = hasFan;
-      const size_t previousFanCount = param.fanRegularizedSingularities;
+      const FanState previousFans = saveFans();
       const std::vector<double> previousStiffness = stiffness;
       const double weight = fanWeight * std::pow(10.0, pass + 1);
       std::vector<int> seeds;
@@ -1095,13 +1125,7 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
         std::vector<int> dropped{v.idx()};
         if (dropRingFans)
           for (auto w : mesh.vv_range(v)) dropped.push_back(w.idx());
-        for (int w : dropped) {
-          fanTargets.erase(std::remove_if(fanTargets.begin(), fanTargets.end(),
-                                          [&](const FanTarget& t) { return mesh.to_vertex_handle(t.centre).idx() == w; }),
-                           fanTargets.end());
-          if (hasFan[w]) --param.fanRegularizedSingularities;
-          hasFan[w] = 0;
-        }
+        for (int w : dropped) dropFan(w);
         if (fromSolution) addFanFromSolution(v, weight);
         else addFan(v, weight);
         seeds.push_back(v.idx());
@@ -1117,9 +1141,7 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
       // Positivity around singularities first: each 1-ring flip removed may cost up to two elsewhere.
       if (solved && after < before && allAfter - after <= allBefore - before + 2 * (before - after)) return true;
       z = previous;
-      fanTargets = previousFans;
-      hasFan = previousHasFan;
-      param.fanRegularizedSingularities = previousFanCount;
+      restoreFans(previousFans);
       stiffness = previousStiffness;
       for (int f = 0; f < nF; ++f) measureFace(f);
       return false;
@@ -1150,48 +1172,12 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
       std::sort(centres.begin(), centres.end());
       centres.erase(std::unique(centres.begin(), centres.end()), centres.end());
       // With dropFans their fans give way (pins that may be what holds a ring folded).
-      const auto previousFans = fanTargets;
-      const auto previousHasFan = hasFan;
-      const size_t previousFanCount = param.fanRegularizedSingularities;
-      for (int v : centres) {
-        if (!dropFans) break;
-        fanTargets.erase(std::remove_if(fanTargets.begin(), fanTargets.end(),
-                                        [&](const FanTarget& t) { return mesh.to_vertex_handle(t.centre).idx() == v; }),
-                         fanTargets.end());
-        if (hasFan[v]) --param.fanRegularizedSingularities;
-        hasFan[v] = 0;
-      }
-      const int rings = 4;
-      // Every face the region's unknowns move: those of its vertices and of the cut arcs through it
-      // (which reach along the whole arc).
-      std::vector<int> faces;
-      {
-        std::vector<int> ring(mesh.n_vertices(), -1), queue = centres;
-        std::vector<char> taken(mesh.n_faces(), 0);
-        for (int v : centres) ring[v] = 0;
-        auto takeColumn = [&](int var) {
-          const int col = freeIndex[var];
-          if (col < 0) return;
-          for (int i = columnFaceCount[col]; i < columnFaceCount[col + 1]; ++i)
-            if (!taken[columnFaces[i]]) {
-              taken[columnFaces[i]] = 1;
-              faces.push_back(columnFaces[i]);
-            }
-        };
-        for (size_t i = 0; i < queue.size(); ++i) {
-          const VertexHandle v(queue[i]);
-          for (int c = 0; c < 2; ++c) takeColumn(2 * v.idx() + c);
-          for (auto e : mesh.ve_range(v))
-            if (arcOfEdge[e.idx()] >= 0)
-              for (int c = 0; c < 2; ++c) takeColumn(2 * nV + 2 * arcOfEdge[e.idx()] + c);
-          if (ring[v.idx()] < rings)
-            for (auto w : mesh.vv_range(v))
-              if (ring[w.idx()] < 0) {
-                ring[w.idx()] = ring[v.idx()] + 1;
-                queue.push_back(w.idx());
-              }
-        }
-      }
+      const FanState previousFans = saveFans();
+      if (dropFans)
+        for (int v : centres) dropFan(v);
+      // The region's faces are every face its unknowns move (along the whole of each cut arc through it).
+      const Region region = regionOf(centres, 4);
+      const std::vector<int>& faces = region.faces;
       auto foldedFaces = [&]() {
         size_t folded = 0;
         for (int f : faces) folded += flipped[f] != 0;
@@ -1221,10 +1207,10 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
         positivityRows.clear();
         for (int f : faces) positivityRows.push_back(positivityRow(f));
         updateActiveSet();
-        solved = solveRegion(centres, rings, false);
+        solved = solveOn(region, false);
         --solveBudget;
         for (int step = 0; solved && step < 30 && solveBudget > 0 && updateActiveSet(); ++step) {
-          solved = solveRegion(centres, rings, false);
+          solved = solveOn(region, false);
           --solveBudget;
         }
         const size_t folded = foldedFaces();
@@ -1248,9 +1234,7 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
         return true;
       }
       z = previous;
-      fanTargets = previousFans;
-      hasFan = previousHasFan;
-      param.fanRegularizedSingularities = previousFanCount;
+      restoreFans(previousFans);
       for (int f : faces) measureFace(f);
       return false;
     };
@@ -1333,7 +1317,7 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
       if (nearSingular[f.idx()]) ++param.flippedNearSingularities;
       for (auto h : {h0, h1, h2}) {
         const VertexHandle v = mesh.to_vertex_handle(h);
-        if (singular[v.idx()] || (field.index4[v.idx()] != 0 && mesh.is_boundary(v))) {
+        if (special(v)) {
           ++param.flippedAtSingularities;
           break;
         }
