@@ -55,6 +55,17 @@ class QUADMATCH_OT_layout(bpy.types.Operator):
     time_limit: bpy.props.FloatProperty(
         name="Time limit (s)", default=60.0, min=0.1, soft_max=600.0,
         description="Time allowed for the matching solve")
+    field_guidance: bpy.props.EnumProperty(
+        name="Field follows", default="AUTO",
+        items=(("AUTO", "Automatic", "The smoothed surface where the surface's own curvature is noise (a scan or "
+                                     "sculpt), else the surface itself; if the layout is not valid, the other"),
+               ("SURFACE", "Surface", "The surface's own curvature (CAD parts, clean meshes)"),
+               ("SMOOTHED", "Smoothed surface", "The curvature of a copy smoothed over Field smoothing: bumps "
+                                                "smaller than that neither turn the layout nor add patches")),
+        description="What the cross field, and so the layout, is aligned to")
+    field_smoothing: bpy.props.FloatProperty(
+        name="Field smoothing", default=0.01, min=0.0, max=0.2, precision=3,
+        description="Distance the smoothed copy is smoothed over, as a fraction of the bounding-box diagonal")
     use_sharp: bpy.props.BoolProperty(
         name="Use marked sharp edges", default=True,
         description="Edges marked sharp are hard constraints of the layout")
@@ -130,12 +141,14 @@ class QUADMATCH_OT_layout(bpy.types.Operator):
         options = {
             "alpha": self.alpha, "rho": self.rho, "sizing": self.sizing, "lmax_factor": self.lmax_factor,
             "time_limit": self.time_limit, "sharp_angle": self.sharp_angle,
+            "field_guidance": self.field_guidance.lower(), "field_smoothing": self.field_smoothing,
         }
         if self.parameterization_uv:
             options["given_uv"] = mesh_io.read_uv_map(source, self.parameterization_uv)
         key = (obj.name, mesh_io.mesh_fingerprint(source), self.use_sharp, self.use_seams,
                self.use_material_boundaries, self.use_face_sets, self.use_modifiers, self.rho, self.sizing,
-               self.lmax_factor, self.time_limit, self.sharp_angle, self.parameterization_uv,
+               self.lmax_factor, self.time_limit, self.sharp_angle, self.field_guidance, self.field_smoothing,
+               self.parameterization_uv,
                hash(options["given_uv"].tobytes()) if "given_uv" in options else None)
         session = _session_cache["session"] if _session_cache["key"] == key else None
         self._cache_key = key

@@ -46,11 +46,12 @@ void printInfo(const qm::MeshInfo& info, bool asJson) {
 }
 
 struct LayoutArgs {
-  std::string mesh, output, stats, sharpEdgesFile, fieldIn, uvIn, stopAfter = "layout", fieldOut, uvOut, graphOut, separatricesOut, curvesOut;
+  std::string mesh, output, stats, sharpEdgesFile, fieldIn, uvIn, stopAfter = "layout", fieldGuidance = "auto", fieldOut, uvOut, graphOut, separatricesOut, curvesOut;
 };
 
 int runLayoutCommand(const LayoutArgs& args, qm::LayoutOptions options) {
   options.stopAfter = qm::parseStage(args.stopAfter);
+  options.field.guidance = qm::parseFieldGuidance(args.fieldGuidance);
   options.validate();
   auto start = std::chrono::steady_clock::now();
   const qm::MeshArrays arrays = qm::readMeshFile(args.mesh);
@@ -169,6 +170,13 @@ int main(int argc, char** argv) {
   layout->add_option("--field-in", args.fieldIn, "given cross field: one 3D direction per input face per line");
   layout->add_option("--uv-in", args.uvIn,
                      "given periodic parameterization: an OBJ with the mesh's faces and a vt per corner (e.g. --uv-out's)");
+  layout->add_option("--field-guidance", args.fieldGuidance,
+                     "field aligns to: auto (the smoothed copy's field when the surface's curvature disagrees with "
+                     "it, e.g. a scan; on an invalid layout the other is tried), surface, smoothed")
+      ->capture_default_str();
+  layout->add_option("--field-smoothing", options.field.smoothingScale,
+                     "field: follow the surface smoothed over this fraction of the bounding diagonal (0 = off)")
+      ->capture_default_str();
   layout->add_option("--curvature-alignment", options.field.curvatureAlignment, "field: curvature vs smoothness")
       ->capture_default_str();
   layout->add_flag("!--no-quad-structure", options.useQuadStructure,

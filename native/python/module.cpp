@@ -112,6 +112,8 @@ qm::LayoutOptions optionsFromDict(const py::dict& d) {
     else if (key == "time_limit") o.timeLimit = number();
     else if (key == "sharp_angle") o.features.sharpAngleDeg = number();
     else if (key == "curvature_alignment") o.field.curvatureAlignment = number();
+    else if (key == "field_smoothing") o.field.smoothingScale = number();
+    else if (key == "field_guidance") o.field.guidance = qm::parseFieldGuidance(py::str(value));
     else if (key == "stop_after") o.stopAfter = qm::parseStage(py::str(value));
     else if (key == "use_quad_structure") {
       if (!py::isinstance<py::bool_>(value)) throw py::type_error("option 'use_quad_structure' must be a bool");
@@ -120,7 +122,7 @@ qm::LayoutOptions optionsFromDict(const py::dict& d) {
     else
       throw py::value_error("unknown option '" + key +
                             "' (known: alpha, rho, sizing, lmax_factor, time_limit, sharp_angle, "
-                            "curvature_alignment, stop_after, use_quad_structure, given_uv)");
+                            "curvature_alignment, field_smoothing, field_guidance, stop_after, use_quad_structure, given_uv)");
   }
   return o;
 }

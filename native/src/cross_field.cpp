@@ -1,6 +1,7 @@
 #include "quadmatch/cross_field.h"
 
 #include <Eigen/CholmodSupport>
+#include <Eigen/LU>
 #include <Eigen/Sparse>
 #include <Eigen/SparseCholesky>
 #include <algorithm>
@@ -88,6 +89,37 @@ void curvatureGuidance(const TriMesh& mesh, const FaceFrames& frames, const Cros
     weight[f.idx()] = std::clamp(anisotropy / t - 1.0, 0.0, 1.0);
     if (weight[f.idx()] > 0) target[f.idx()] = unit(line * line);
   }
+}
+
+/// The field of `copy` (the same connectivity, moved vertices) carried face by face to `mesh` by the
+/// affine map between the two triangles, which agrees on their shared edges: both arms mapped, their
+/// 4th powers averaged. Zero (no value) where the copy's triangle has collapsed.
+std::vector<Complex> carryField(const TriMesh& copy, const FaceFrames& copyFrames, const std::vector<Complex>& power,
+                                const TriMesh& mesh, const FaceFrames& frames, size_t& collapsed) {
+  std::vector<Complex> carried(mesh.n_faces(), Complex(0, 0));
+  collapsed = 0;
+  for (auto f : mesh.faces()) {
+    const int fi = f.idx();
+    const auto h = f.halfedge();
+    auto edges = [&](const TriMesh& m, const FaceFrames& fr) {
+      const Vec3 p0 = m.point(h.from());
+      const Complex a = fr.coordinate(fi, m.point(h.to()) - p0), b = fr.coordinate(fi, m.point(h.next().to()) - p0);
+      Eigen::Matrix2d e;
+      e << a.real(), b.real(), a.imag(), b.imag();
+      return e;
+    };
+    const Eigen::Matrix2d from = edges(copy, copyFrames), to = edges(mesh, frames);
+    if (!(std::abs(from.determinant()) > 1e-8 * std::abs(to.determinant()))) {
+      ++collapsed;
+      continue;
+    }
+    const Eigen::Matrix2d map = to * from.inverse();
+    const Complex d = std::polar(1.0, std::arg(power[fi]) / 4.0);
+    const Eigen::Vector2d a = map * Eigen::Vector2d(d.real(), d.imag());
+    const Eigen::Vector2d b = map * Eigen::Vector2d(-d.imag(), d.real());
+    carried[fi] = unit(pow4(unit(Complex(a.x(), a.y()))) + pow4(unit(Complex(b.x(), b.y()))));
+  }
+  return carried;
 }
 
 double edgeWeight(const TriMesh& mesh, const FaceFrames& frames, OpenMesh::HalfedgeHandle h, bool harmonic) {
@@ -286,6 +318,8 @@ CrossField computeCrossField(const TriMesh& mesh, const FaceFrames& frames, cons
                              const std::vector<Complex>* given) {
   const size_t nf = mesh.n_faces();
   if (options.curvatureAlignment < 0) throw InputError("curvature alignment must be >= 0");
+  if (!(options.smoothingScale >= 0) || !(options.smoothedAlignment >= 0) || !(options.stableCurvatureDegrees >= 0))
+    throw InputError("field smoothing, its alignment and the stable curvature angle must be >= 0");
   CrossField field;
   StepTimer steps(field.stepSeconds);
   field.power.assign(nf, Complex(1.0, 0.0));
@@ -301,16 +335,43 @@ CrossField computeCrossField(const TriMesh& mesh, const FaceFrames& frames, cons
     }
   } else {
     constrainFeatureFaces(mesh, frames, features, field);
-    // Bounding diagonal for the scale-free reliability test.
-    Vec3 lo = mesh.point(OpenMesh::VertexHandle(0)), hi = lo;
-    for (auto v : mesh.vertices()) {
-      lo.minimize(mesh.point(v));
-      hi.maximize(mesh.point(v));
-    }
+    const double diagonal = boundingDiagonal(mesh);  // for the scale-free reliability test
     std::vector<Complex> target;
     std::vector<double> weight;
-    curvatureGuidance(mesh, frames, options, (hi - lo).norm(), target, weight);
+    CrossFieldOptions solveOptions = options;
+    curvatureGuidance(mesh, frames, options, diagonal, target, weight);
     steps.end("guidance");
+    if (options.guidance != FieldGuidance::Surface && options.smoothingScale > 0) {
+      // Paper 3.1: the field follows "stable principal curvatures". On a scan, the per-face curvature
+      // is mostly noise with strong anisotropy, and every bump of the surface turns a field that
+      // follows it (Dragon: 600 vertices with angle defects over 45 degrees). So the field is also
+      // solved on a copy smoothed by mean curvature flow, and carried back to the surface.
+      const double scale = options.smoothingScale * diagonal;
+      const TriMesh copy = meanCurvatureFlowCopy(mesh, scale * scale, 4);
+      const FaceFrames copyFrames = computeFaceFrames(copy);
+      CrossFieldOptions onCopy = options;
+      onCopy.guidance = FieldGuidance::Surface;
+      const CrossField copyField = computeCrossField(copy, copyFrames, features, onCopy, context);
+      field.smoothedCopySingularities = copyField.singularities.size();
+      std::vector<Complex> carried = carryField(copy, copyFrames, copyField.power, mesh, frames, field.collapsedFaces);
+      // How far the surface's own trusted directions are from the copy's (area-weighted mean angle).
+      double sum = 0, weightSum = 0;
+      for (size_t f = 0; f < nf; ++f)
+        if (weight[f] > 0 && std::abs(carried[f]) > 0 && !field.constrained[f]) {
+          const double w = weight[f] * frames.area[f];
+          sum += w * std::abs(std::arg(target[f] / carried[f])) / 4.0;
+          weightSum += w;
+        }
+      field.curvatureDisagreementDeg = weightSum > 0 ? sum / weightSum * 180.0 / M_PI : 0.0;
+      if (options.guidance == FieldGuidance::SmoothedCopy ||
+          field.curvatureDisagreementDeg > options.stableCurvatureDegrees) {
+        field.followsSmoothedCopy = true;
+        target = std::move(carried);
+        for (size_t f = 0; f < nf; ++f) weight[f] = std::abs(target[f]) > 0 ? 1.0 : 0.0;
+        solveOptions.curvatureAlignment = options.smoothedAlignment;
+      }
+      steps.end("smoothed copy");
+    }
     // Components are solved one by one (each needs its own anchor or eigenvector).
     std::vector<std::vector<int>> components;
     {
@@ -328,7 +389,7 @@ CrossField computeCrossField(const TriMesh& mesh, const FaceFrames& frames, cons
         components.push_back(std::move(faces));
       }
     }
-    for (const auto& faces : components) solveComponent(mesh, frames, options, faces, target, weight, field, context, steps);
+    for (const auto& faces : components) solveComponent(mesh, frames, solveOptions, faces, target, weight, field, context, steps);
     // An interior vertex of index >= +3/4 (valence 1 or 0) has no quad layout around it (valence 2,
     // a crease's tip, has one: two patches meet there at half turns). Curvature guidance puts such
     // vertices where the directions it trusts wind round a point, e.g. a UV sphere's poles, whose
@@ -342,7 +403,6 @@ CrossField computeCrossField(const TriMesh& mesh, const FaceFrames& frames, cons
         if (features.isFeatureEdge[e.idx()]) return true;
       return false;
     };
-    const double diagonal = (hi - lo).norm();
     // Such vertices (into `centres`) and the sum of their index4 - 2.
     auto excess = [&](std::vector<OpenMesh::VertexHandle>& centres) {
       const std::vector<int> index4 = computeIndices(mesh, frames, field.power, nullptr);
@@ -378,7 +438,7 @@ CrossField computeCrossField(const TriMesh& mesh, const FaceFrames& frames, cons
       const std::vector<double> previousWeight = weight;
       const size_t dropped = dropGuidance(centres, radius * diagonal);
       if (dropped == 0) continue;
-      for (const auto& faces : components) solveComponent(mesh, frames, options, faces, target, weight, field, context, steps);
+      for (const auto& faces : components) solveComponent(mesh, frames, solveOptions, faces, target, weight, field, context, steps);
       const int after = excess(next);
       if (after < current) {
         field.guidanceDroppedFaces += dropped;
@@ -402,7 +462,7 @@ CrossField computeCrossField(const TriMesh& mesh, const FaceFrames& frames, cons
         for (auto e : mesh.ve_range(v)) edgeScale[e.idx()] *= 10.0;
       dropGuidance(centres, 0.1 * double(1 << round) * diagonal);
       for (const auto& faces : components)
-        solveComponent(mesh, frames, options, faces, target, weight, field, context, steps, &edgeScale);
+        solveComponent(mesh, frames, solveOptions, faces, target, weight, field, context, steps, &edgeScale);
       const int now = excess(centres);
       if (now < best) {
         best = now;

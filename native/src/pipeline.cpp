@@ -83,6 +83,8 @@ class CandidateCheck {
 
 void solveLayoutWith(const SurfaceMesh& surface, const LayoutOptions& options, const Context& context,
                      LayoutResult& result, CandidateCheck* pendingCheck, const Stopwatch& stageClock);
+void runLayoutOnce(const SurfaceMesh& surface, const std::vector<int>& sharpEdges, const LayoutOptions& options,
+                   const Context& context, LayoutResult& result);
 }  // namespace
 
 const char* stageName(Stage stage) {
@@ -102,6 +104,13 @@ Stage parseStage(const std::string& name) {
   throw InputError("unknown stage '" + name + "': use read, field, parameterization, graph, matching or layout");
 }
 
+FieldGuidance parseFieldGuidance(const std::string& name) {
+  if (name == "auto") return FieldGuidance::Auto;
+  if (name == "surface") return FieldGuidance::Surface;
+  if (name == "smoothed") return FieldGuidance::SmoothedCopy;
+  throw InputError("unknown field guidance '" + name + "': use auto, surface or smoothed");
+}
+
 void LayoutOptions::validate() const {
   if (!(alpha >= 0) || !std::isfinite(alpha)) throw InputError("option alpha must be >= 0, got " + std::to_string(alpha));
   if (!(rho > 1)) throw InputError("option rho must be > 1, got " + std::to_string(rho));
@@ -112,10 +121,56 @@ void LayoutOptions::validate() const {
   if (features.sharpAngleDeg < 0 || features.sharpAngleDeg >= 180)
     throw InputError("option sharp-angle must be in [0, 180) degrees (0 = off)");
   if (field.curvatureAlignment < 0) throw InputError("option curvature-alignment must be >= 0");
+  if (!(field.smoothingScale >= 0) || field.smoothingScale > 1)
+    throw InputError("option field-smoothing is a fraction of the bounding diagonal and must be in [0, 1]");
+  if (field.guidance == FieldGuidance::SmoothedCopy && field.smoothingScale == 0)
+    throw InputError("field guidance 'smoothed' needs a field smoothing above 0");
 }
 
 void runLayout(const SurfaceMesh& surface, const std::vector<int>& sharpEdges, const LayoutOptions& options,
                const Context& context, LayoutResult& result) {
+  const size_t givenTimings = result.timings.size();  // the caller's (e.g. "read")
+  Stopwatch firstClock;
+  runLayoutOnce(surface, sharpEdges, options, context, result);
+  // The field's guidance (the surface's curvature or its smoothed copy's field) was chosen by how
+  // far the two disagree; neither choice gives a valid layout on every mesh. When the layout is not
+  // valid, the other guidance gets a try and the better layout is kept (valid first, then fewer bad
+  // patches): over the 71 readable shared meshes 57 valid layouts with the first choice, 64 with both.
+  // (An alpha re-solve, solveLayout, then works on the kept result's graph.)
+  if (options.stopAfter != Stage::Layout || options.field.guidance != FieldGuidance::Auto || !result.field ||
+      result.field->curvatureDisagreementDeg < 0 || (result.patches && result.patches->valid))
+    return;
+  const double firstSeconds = firstClock.seconds();
+  LayoutOptions other = options;
+  other.field.guidance = result.field->followsSmoothedCopy ? FieldGuidance::Surface : FieldGuidance::SmoothedCopy;
+  // The two matchings share the time limit (the second gets at least a tenth of it).
+  double firstMatching = 0;
+  for (const auto& [name, seconds] : result.timings)
+    if (name == "matching") firstMatching += seconds;
+  other.timeLimit = std::max(0.1 * options.timeLimit, options.timeLimit - firstMatching);
+  LayoutResult second;
+  second.timings.assign(result.timings.begin(), result.timings.begin() + long(givenTimings));
+  Stopwatch secondClock;
+  runLayoutOnce(surface, sharpEdges, other, context, second);
+  auto badness = [](const LayoutResult& r) {
+    if (!r.patches) return std::make_pair(2, size_t(0));
+    return std::make_pair(r.patches->valid ? 0 : 1, r.patches->nonQuadPatches + r.patches->nonDiskPatches);
+  };
+  const bool keepSecond = badness(second) < badness(result);
+  const double discardedSeconds = keepSecond ? firstSeconds : secondClock.seconds();
+  if (keepSecond) {
+    const double disagreement = result.field->curvatureDisagreementDeg;
+    result = std::move(second);
+    if (result.field->curvatureDisagreementDeg < 0) result.field->curvatureDisagreementDeg = disagreement;
+  }
+  result.otherGuidanceTried = true;
+  result.otherGuidanceKept = keepSecond;
+  result.timings.emplace_back("other_guidance", discardedSeconds);
+}
+
+namespace {
+void runLayoutOnce(const SurfaceMesh& surface, const std::vector<int>& sharpEdges, const LayoutOptions& options,
+                   const Context& context, LayoutResult& result) {
   options.validate();
   result.completed = Stage::Read;
   if (options.stopAfter == Stage::Read) return;
@@ -200,6 +255,8 @@ void runLayout(const SurfaceMesh& surface, const std::vector<int>& sharpEdges, c
   context.report("graph", 0.6);
   solveLayoutWith(surface, options, context, result, &check, graphClock);
 }
+
+}  // namespace
 
 void solveLayout(const SurfaceMesh& surface, const LayoutOptions& options, const Context& context,
                  LayoutResult& result) {
@@ -512,6 +569,12 @@ nlohmann::json layoutStats(const SurfaceMesh& surface, const LayoutResult& resul
                       {"max_index_residual", field.maxIndexResidual},
                       {"guidance_dropped_faces", field.guidanceDroppedFaces},
                       {"stiffened_fan_rounds", field.stiffenedFans},
+                      {"guidance", field.followsSmoothedCopy ? "smoothed copy" : "surface"},
+                      {"curvature_disagreement_deg", field.curvatureDisagreementDeg},
+                      {"smoothed_copy_singularities", field.smoothedCopySingularities},
+                      {"collapsed_faces", field.collapsedFaces},
+                      {"other_guidance_tried", result.otherGuidanceTried},
+                      {"other_guidance_kept", result.otherGuidanceKept},
                       {"time_s", timings.value("field", 0.0)}};
     stats["field"]["steps_s"] = stepsJson(field.stepSeconds);
   }

@@ -243,11 +243,58 @@ TEST(CrossFieldSuite, NeedleFanPolesSplitIntoEightCornersAtAnyScale) {
   const Shape sphere = makeUVSphere(128, 12);
   Shape scaled = sphere;
   for (auto& p : scaled.arrays.vertices) p = {1000.0 * p[0] + 7.0, 1000.0 * p[1] - 3.0, 1000.0 * p[2] + 11.0};
-  FieldRun a = runField(sphere, false), b = runField(scaled, false);
-  for (const FieldRun* r : {&a, &b}) {
-    EXPECT_GT(r->field.stiffenedFans, 0u);
+  CrossFieldOptions surfaceGuided;
+  surfaceGuided.guidance = FieldGuidance::Surface;
+  FieldRun a = runField(sphere, false, surfaceGuided), b = runField(scaled, false, surfaceGuided);
+  FieldRun c = runField(sphere, false), d = runField(scaled, false);  // either guidance (Auto)
+  for (const FieldRun* r : {&a, &b, &c, &d}) {
+    if (r == &a || r == &b) EXPECT_GT(r->field.stiffenedFans, 0u);
     EXPECT_EQ(r->field.singularities.size(), 8u);
     for (const auto& s : r->field.singularities) EXPECT_EQ(s.index4, 1);
   }
   EXPECT_EQ(singularSet(a.field), singularSet(b.field));
+  EXPECT_EQ(singularSet(c.field), singularSet(d.field));
+}
+
+// A scan-like surface: a sphere whose vertices are moved along the normal by noise. Its per-face
+// curvature is mostly noise, so the field follows the smoothed copy's (Auto), close to the sphere's
+// 8 corners, while the surface's own curvature gives many more singularities. A clean ellipsoid and
+// a cube with sharp edges keep their own guidance (nothing to disagree with), so they are unchanged.
+TEST(CrossFieldSuite, NoisySurfaceFollowsItsSmoothedCopy) {
+  const int n = 16;
+  Shape noisy = makeSphere(res(n));
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  const double edge = 2.0 / n * 0.6;  // about the sphere's mean edge length
+  for (auto& p : noisy.arrays.vertices) {
+    const double r = std::sqrt(p[0] * p[0] + p[1] * p[1] + p[2] * p[2]);
+    const double s = 1.0 + 0.5 * edge * u(rng) / r;
+    p = {p[0] * s, p[1] * s, p[2] * s};
+  }
+  CrossFieldOptions own;
+  own.guidance = FieldGuidance::Surface;
+  FieldRun withOwn = runField(noisy, false, own);
+  FieldRun automatic = runField(noisy, false);
+  EXPECT_FALSE(withOwn.field.followsSmoothedCopy);
+  EXPECT_TRUE(automatic.field.followsSmoothedCopy);
+  EXPECT_GT(automatic.field.curvatureDisagreementDeg, own.stableCurvatureDegrees);
+  EXPECT_EQ(automatic.field.indexSum4, 8);
+  EXPECT_EQ(automatic.field.collapsedFaces, 0u);
+  // Measured: 68 with the surface's own curvature, 12 with the copy's (a smoothing over 0.01 of the
+  // diagonal is half an edge here, so a few noise singularities are left).
+  EXPECT_LE(automatic.field.singularities.size(), 16u);
+  EXPECT_GE(withOwn.field.singularities.size(), 4 * automatic.field.singularities.size())
+      << "the noise's curvature should make many more singularities";
+
+  Shape ellipsoid = makeSphere(res(10));
+  for (auto& p : ellipsoid.arrays.vertices) p = {p[0], 1.5 * p[1], 2.2 * p[2]};
+  for (const Shape& clean : {ellipsoid, makeCube(res(5))}) {
+    FieldRun a = runField(clean, true), s = runField(clean, true, own);
+    EXPECT_FALSE(a.field.followsSmoothedCopy);
+    EXPECT_LT(a.field.curvatureDisagreementDeg, own.stableCurvatureDegrees);
+    EXPECT_EQ(singularSet(a.field), singularSet(s.field));
+  }
+  CrossFieldOptions bad;
+  bad.smoothingScale = -1;
+  EXPECT_THROW(runField(ellipsoid, true, bad), InputError);
 }

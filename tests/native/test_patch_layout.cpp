@@ -12,9 +12,8 @@ using namespace quadmatch;
 
 namespace {
 
-LayoutResult layoutOf(const Shape& shape, bool sharp = true) {
+LayoutResult layoutOf(const Shape& shape, bool sharp = true, const LayoutOptions& options = {}) {
   SurfaceMesh surface = intakeMesh(shape.arrays);
-  LayoutOptions options;
   LayoutResult result;
   try {
     runLayout(surface, sharp ? sharpEdgesToMeshEdges(surface, shape.sharpEdges) : std::vector<int>{}, options, Context{},
@@ -36,22 +35,29 @@ double area(const TriMesh& mesh) {
 // The curvature guidance of a UV sphere's thin pole triangles winds once round each pole (index +1,
 // valence 0: no quad layout, and the solve used to end in "no layout"). The guidance is dropped
 // around them (and where the poles' fans are very thin, 128 x 12, their spokes made stiffer) and the
-// field splits them into index +1/4 singularities: a cube-like layout.
+// field splits them into index +1/4 singularities: a cube-like layout. The same with either guidance
+// (the repair then acts on the smoothed copy's field).
 TEST(PatchLayoutSuite, UVSphereGetsEightCubeCornersAndAValidLayout) {
-  for (auto [segments, rings] : {std::pair{32, 16}, std::pair{32, 8}, std::pair{64, 16}, std::pair{128, 12}}) {
-    LayoutResult r = layoutOf(makeUVSphere(segments, rings));
-    const std::string name = std::to_string(segments) + "x" + std::to_string(rings);
-    ASSERT_TRUE(r.field && r.patches) << name;
-    EXPECT_TRUE(r.field->guidanceDroppedFaces > 0 || r.field->stiffenedFans > 0) << name;
-    if (segments == 128) EXPECT_GT(r.field->stiffenedFans, 0u) << name;
-    EXPECT_EQ(r.field->singularities.size(), 8u) << name;
-    for (const auto& singularity : r.field->singularities) EXPECT_EQ(singularity.index4, 1) << name;
-    EXPECT_EQ(r.parameterization->flippedAtSingularities, 0u) << name;
-    EXPECT_TRUE(r.patches->valid) << name << ": " << r.patches->nonQuadPatches << " non-quad patches";
-    EXPECT_GE(r.patches->patches, 6u) << name;
-    EXPECT_EQ(r.patches->corners, 4 * r.patches->patches) << name;
-    EXPECT_EQ(r.patches->uvFlipped, 0u) << name;
-  }
+  for (FieldGuidance guidance : {FieldGuidance::Surface, FieldGuidance::Auto})
+    for (auto [segments, rings] : {std::pair{32, 16}, std::pair{32, 8}, std::pair{64, 16}, std::pair{128, 12}}) {
+      LayoutOptions options;
+      options.field.guidance = guidance;
+      LayoutResult r = layoutOf(makeUVSphere(segments, rings), true, options);
+      const std::string name = std::to_string(segments) + "x" + std::to_string(rings) +
+                               (guidance == FieldGuidance::Auto ? " auto" : " surface");
+      ASSERT_TRUE(r.field && r.patches) << name;
+      if (guidance == FieldGuidance::Surface) {
+        EXPECT_TRUE(r.field->guidanceDroppedFaces > 0 || r.field->stiffenedFans > 0) << name;
+        if (segments == 128) EXPECT_GT(r.field->stiffenedFans, 0u) << name;
+      }
+      EXPECT_EQ(r.field->singularities.size(), 8u) << name;
+      for (const auto& singularity : r.field->singularities) EXPECT_EQ(singularity.index4, 1) << name;
+      EXPECT_EQ(r.parameterization->flippedAtSingularities, 0u) << name;
+      EXPECT_TRUE(r.patches->valid) << name << ": " << r.patches->nonQuadPatches << " non-quad patches";
+      EXPECT_GE(r.patches->patches, 6u) << name;
+      EXPECT_EQ(r.patches->corners, 4 * r.patches->patches) << name;
+      EXPECT_EQ(r.patches->uvFlipped, 0u) << name;
+    }
 }
 
 TEST(PatchLayoutSuite, CubeHasSixPatchesOnePerFace) {

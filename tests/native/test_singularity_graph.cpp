@@ -25,12 +25,12 @@ struct GraphRun {
   SingularityGraph graph;
 };
 
-GraphRun build(const Shape& shape, bool sharp = true, GraphOptions options = {}) {
+GraphRun build(const Shape& shape, bool sharp = true, GraphOptions options = {}, CrossFieldOptions fieldOptions = {}) {
   GraphRun r;
   r.surface = intakeMesh(shape.arrays);
   r.features = detectFeatures(r.surface.mesh, sharp ? sharpEdgesToMeshEdges(r.surface, shape.sharpEdges) : std::vector<int>{}, {});
   const FaceFrames frames = computeFaceFrames(r.surface.mesh);
-  r.field = computeCrossField(r.surface.mesh, frames, r.features, {}, Context{});
+  r.field = computeCrossField(r.surface.mesh, frames, r.features, fieldOptions, Context{});
   r.param = computeParameterization(r.surface.mesh, frames, r.features, r.field, {}, Context{});
   r.ports = computePorts(r.surface.mesh, r.field, r.param);
   options.diagonal = r.surface.info.bboxDiagonal;
@@ -127,14 +127,17 @@ TEST(SingularityGraphSuite, SharedMeshesWhenPresent) {
 
 // Wheel (a CAD mesh): some isolines stop advancing between faces that are degenerate in uv. They
 // are stopped after a run of faces without progress instead of crossing the same faces until the
-// step guard while each step scans a growing list (the graph took many minutes; now seconds).
+// step guard while each step scans a growing list (the graph took many minutes; now seconds). With
+// the field guided by the surface's own curvature (the smoothed copy's field has no such faces).
 TEST(SingularityGraphSuite, IsolinesThatStopAdvancingAreStopped) {
   const std::string path = sharedMesh("wheel.off");
   if (path.empty()) GTEST_SKIP() << "../shared/meshes not present";
   Shape shape;
   shape.arrays = readMeshFile(path);
   const auto start = std::chrono::steady_clock::now();
-  GraphRun r = build(shape);
+  CrossFieldOptions surfaceGuided;
+  surfaceGuided.guidance = FieldGuidance::Surface;
+  GraphRun r = build(shape, true, {}, surfaceGuided);
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   EXPECT_LT(seconds, 60.0);
   EXPECT_GT(r.graph.stoppedByGuard, 0u);

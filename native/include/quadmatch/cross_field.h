@@ -12,6 +12,8 @@
 
 namespace quadmatch {
 
+enum class FieldGuidance { Auto, Surface, SmoothedCopy };
+
 struct CrossFieldOptions {
   /// Weight of curvature alignment against smoothness (dimensionless; 0 = smoothest field).
   double curvatureAlignment = 0.01;
@@ -19,6 +21,17 @@ struct CrossFieldOptions {
   double reliableAnisotropy = 1.0;
   /// Connection weights 3|E|^2/(A_f + A_g) (better on irregular meshes) instead of 1.
   bool harmonicWeights = true;
+  /// What the field aligns to: the surface's own curvature, or the field of a copy of the surface
+  /// smoothed over smoothingScale (its stable curvature), or (Auto) the copy's where the surface's
+  /// curvature directions disagree with it by more than stableCurvatureDegrees on average (a scan's
+  /// noise), else the surface's own (CAD parts, clean meshes).
+  FieldGuidance guidance = FieldGuidance::Auto;
+  /// Distance the copy is smoothed over (mean curvature flow), as a fraction of the bounding
+  /// diagonal: detail smaller than it neither turns the field nor makes singularities. 0 = no copy.
+  double smoothingScale = 0.01;
+  /// Weight of the alignment to the copy's field (as curvatureAlignment, which then acts on the copy).
+  double smoothedAlignment = 0.3;
+  double stableCurvatureDegrees = 8.0;
 };
 
 struct Singularity {
@@ -36,7 +49,11 @@ struct CrossField {
   std::vector<Singularity> singularities;
   int indexSum4 = 0;               ///< equals 4 x Euler characteristic (Poincare-Hopf)
   size_t stiffenedFans = 0;  ///< rounds (x10 each) of stiffer spokes round index >= +3/4 vertices in the field kept
-  size_t guidanceDroppedFaces = 0;  ///< faces whose curvature guidance was dropped around an index >= +3/4 vertex (valence 1 or 0)
+  size_t guidanceDroppedFaces = 0;
+  bool followsSmoothedCopy = false;       ///< aligned to the smoothed copy's field (else the surface's curvature)
+  double curvatureDisagreementDeg = -1;  ///< mean angle between the two guidances (-1: not compared)
+  size_t smoothedCopySingularities = 0;  ///< singularities of the field on the smoothed copy
+  size_t collapsedFaces = 0;             ///< faces (nearly) collapsed in the smoothed copy: no guidance there  ///< faces whose curvature guidance was dropped around an index >= +3/4 vertex (valence 1 or 0)
   double maxIndexResidual = 0.0;   ///< largest distance of an index argument from an integer (should be ~1e-12)
   size_t conflictingConstraintFaces = 0;  ///< faces with two feature edges that disagree (left free)
   StepSeconds stepSeconds;                ///< where the time went, in order

@@ -53,4 +53,12 @@ struct SurfacePoint {
 /// Interior angle of the face of halfedge h at the vertex h points to.
 double cornerAngle(const TriMesh& mesh, OpenMesh::HalfedgeHandle h);
 
+/// Diagonal of the mesh's bounding box.
+double boundingDiagonal(const TriMesh& mesh);
+
+/// A copy of the mesh (same connectivity) smoothed by implicit mean curvature flow for `time` (a
+/// squared length), in `steps` backward-Euler steps with the cotan Laplacian (negative weights
+/// clamped to 0) and lumped mass of each step's surface.
+TriMesh meanCurvatureFlowCopy(const TriMesh& mesh, double time, int steps);
+
 }  // namespace quadmatch

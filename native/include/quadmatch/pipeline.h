@@ -24,6 +24,8 @@ enum class Stage { Read, Field, Parameterization, Graph, Matching, Layout };
 const char* stageName(Stage stage);
 /// Parses "read", "field", ...; throws InputError naming the valid stages.
 Stage parseStage(const std::string& name);
+/// Parses "auto", "surface" or "smoothed"; throws InputError naming them.
+FieldGuidance parseFieldGuidance(const std::string& name);
 
 struct LayoutOptions {
   double alpha = 5.0;        ///< weight of the triangle height against its base (paper eq. 1)
@@ -89,6 +91,9 @@ struct LayoutResult {
   /// the last solveLayout took its result from there.
   std::map<std::pair<double, double>, SolvedLayout> solvedByAlpha;
   bool reusedSolve = false;
+  /// The layout with the field's first guidance was not valid, so the other was tried (and kept).
+  bool otherGuidanceTried = false;
+  bool otherGuidanceKept = false;
 };
 
 /// Runs the stages up to options.stopAfter. Throws NotImplementedError when a requested stage does
