@@ -6,6 +6,7 @@
 #include <Eigen/SparseCholesky>
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <numeric>
 
 #include "quadmatch/cholmod_ordering.h"
@@ -322,6 +323,7 @@ CrossField computeCrossField(const TriMesh& mesh, const FaceFrames& frames, cons
     throw InputError("field smoothing, its alignment and the stable curvature angle must be >= 0");
   CrossField field;
   StepTimer steps(field.stepSeconds);
+  std::vector<int> finalIndex4;  // index x 4 of field.power when last computed (empty: not known)
   field.power.assign(nf, Complex(1.0, 0.0));
   field.constrained.assign(nf, 0);
   if (given) {
@@ -347,12 +349,14 @@ CrossField computeCrossField(const TriMesh& mesh, const FaceFrames& frames, cons
       // follows it (Dragon: 600 vertices with angle defects over 45 degrees). So the field is also
       // solved on a copy smoothed by mean curvature flow, and carried back to the surface.
       const double scale = options.smoothingScale * diagonal;
-      const TriMesh copy = meanCurvatureFlowCopy(mesh, scale * scale, 4);
+      const TriMesh copy = meanCurvatureFlowCopy(mesh, scale * scale, std::getenv("QM_STEPS") ? std::atoi(std::getenv("QM_STEPS")) : 4);
       const FaceFrames copyFrames = computeFaceFrames(copy);
+      steps.end("smoothing flow");
       CrossFieldOptions onCopy = options;
       onCopy.guidance = FieldGuidance::Surface;
       const CrossField copyField = computeCrossField(copy, copyFrames, features, onCopy, context);
       field.smoothedCopySingularities = copyField.singularities.size();
+      steps.end("copy field");
       std::vector<Complex> carried = carryField(copy, copyFrames, copyField.power, mesh, frames, field.collapsedFaces);
       // How far the surface's own trusted directions are from the copy's (area-weighted mean angle).
       double sum = 0, weightSum = 0;
@@ -370,7 +374,7 @@ CrossField computeCrossField(const TriMesh& mesh, const FaceFrames& frames, cons
         for (size_t f = 0; f < nf; ++f) weight[f] = std::abs(target[f]) > 0 ? 1.0 : 0.0;
         solveOptions.curvatureAlignment = options.smoothedAlignment;
       }
-      steps.end("smoothed copy");
+      steps.end("carry and compare");
     }
     // Components are solved one by one (each needs its own anchor or eigenvector).
     std::vector<std::vector<int>> components;
@@ -405,7 +409,7 @@ CrossField computeCrossField(const TriMesh& mesh, const FaceFrames& frames, cons
     };
     // Such vertices (into `centres`) and the sum of their index4 - 2.
     auto excess = [&](std::vector<OpenMesh::VertexHandle>& centres) {
-      const std::vector<int> index4 = computeIndices(mesh, frames, field.power, nullptr);
+      std::vector<int> index4 = computeIndices(mesh, frames, field.power, &field.maxIndexResidual);
       centres.clear();
       int sum = 0;
       for (auto v : mesh.vertices())
@@ -413,6 +417,7 @@ CrossField computeCrossField(const TriMesh& mesh, const FaceFrames& frames, cons
           sum += index4[v.idx()] - 2;
           centres.push_back(v);
         }
+      finalIndex4 = std::move(index4);
       return sum;
     };
     // Zero guidance within `radius` of the centres; the number of faces that had some.
@@ -447,6 +452,7 @@ CrossField computeCrossField(const TriMesh& mesh, const FaceFrames& frames, cons
       } else {
         field.power = previousPower;
         weight = previousWeight;
+        finalIndex4.clear();
       }
     }
     // Where that is not enough (a fan of needles round a vertex: the relaxed field, complex values
@@ -470,12 +476,17 @@ CrossField computeCrossField(const TriMesh& mesh, const FaceFrames& frames, cons
         field.stiffenedFans = size_t(round + 1);
       }
     }
-    field.power = bestPower;
+    if (field.power != bestPower) {  // the last round solved was not kept: its indices are not these
+      field.power = bestPower;
+      finalIndex4.clear();
+    }
   }
   field.direction.resize(nf);
   for (size_t f = 0; f < nf; ++f) field.direction[f] = std::polar(1.0, std::arg(field.power[f]) / 4.0);
 
-  setIndices(mesh, computeIndices(mesh, frames, field.power, &field.maxIndexResidual), field);
+  // (The solve's last index computation is of this field unless a later round was not kept.)
+  if (finalIndex4.empty()) finalIndex4 = computeIndices(mesh, frames, field.power, &field.maxIndexResidual);
+  setIndices(mesh, std::move(finalIndex4), field);
   steps.end("indices");
   return field;
 }

@@ -2,6 +2,8 @@
 
 #include <Eigen/CholmodSupport>
 #include <Eigen/Sparse>
+#include <algorithm>
+#include <array>
 #include <cmath>
 
 #include "quadmatch/cholmod_ordering.h"
@@ -74,57 +76,87 @@ double boundingDiagonal(const TriMesh& mesh) {
 }
 
 TriMesh meanCurvatureFlowCopy(const TriMesh& mesh, double time, int steps) {
-  TriMesh smooth = mesh;
   const int nv = int(mesh.n_vertices());
   const double dt = time / std::max(steps, 1);
-  // Every step's matrix has the mesh's pattern: one symbolic analysis, a numeric factorization per step.
+  std::vector<Vec3> x(nv);
+  for (auto v : mesh.vertices()) x[v.idx()] = mesh.point(v);
+  // Corners per face (vertex and the edge opposite it), and the matrix's fixed pattern: the lower
+  // triangle of M + dt L, each column's diagonal first. Built once, refilled each step.
+  std::vector<std::array<int, 3>> faceVertex(mesh.n_faces()), faceEdge(mesh.n_faces());
+  for (auto f : mesh.faces()) {
+    int k = 0;
+    for (auto h : f.halfedges()) {
+      faceVertex[f.idx()][k] = h.from().idx();
+      faceEdge[f.idx()][(k + 2) % 3] = h.edge().idx();  // opposite the corner at h.to()'s successor
+      ++k;
+    }
+  }
+  std::vector<Eigen::Triplet<double>> pattern;
+  pattern.reserve(mesh.n_edges() + nv);
+  for (int i = 0; i < nv; ++i) pattern.emplace_back(i, i, 1.0);
+  for (auto e : mesh.edges()) {
+    const int i = e.v0().idx(), j = e.v1().idx();
+    pattern.emplace_back(std::max(i, j), std::min(i, j), 1.0);
+  }
+  Eigen::SparseMatrix<double> A(nv, nv);
+  A.setFromTriplets(pattern.begin(), pattern.end());
+  // Position of each entry in A's value array: the diagonal per vertex, the off-diagonal per edge.
+  std::vector<int> diagonalSlot(nv), edgeSlot(mesh.n_edges());
+  auto slot = [&](int row, int col) {
+    const int* rows = A.innerIndexPtr();
+    const int begin = A.outerIndexPtr()[col], end = A.outerIndexPtr()[col + 1];
+    return int(std::lower_bound(rows + begin, rows + end, row) - rows);
+  };
+  for (int i = 0; i < nv; ++i) diagonalSlot[i] = slot(i, i);
+  for (auto e : mesh.edges()) {
+    const int i = e.v0().idx(), j = e.v1().idx();
+    edgeSlot[e.idx()] = slot(std::max(i, j), std::min(i, j));
+  }
   Eigen::CholmodSupernodalLLT<Eigen::SparseMatrix<double>, Eigen::Lower> solver;
   useAmdOrdering(solver.cholmod());
+  std::vector<double> mass(nv), weight(mesh.n_edges());
+  Eigen::MatrixXd rhs(nv, 3);
   for (int step = 0; step < steps; ++step) {
-    // (M + dt L) x = M x0: M lumped (a third of the adjacent areas), L the cotan Laplacian.
-    std::vector<Eigen::Triplet<double>> triplets;
-    triplets.reserve(4 * smooth.n_edges() + nv);
-    std::vector<double> mass(nv, 0.0);
-    for (auto f : smooth.faces()) {
-      const double third = smooth.calc_face_area(f) / 3.0;
-      for (auto v : f.vertices()) mass[v.idx()] += third;
-    }
-    for (auto e : smooth.edges()) {
-      double w = 0;
-      for (int side = 0; side < 2; ++side) {
-        const auto h = e.halfedge(side);
-        if (h.is_boundary()) continue;
-        const Vec3 c = smooth.point(h.next().to());
-        const Vec3 a = smooth.point(h.from()) - c, b = smooth.point(h.to()) - c;
-        w += 0.5 * dot(a, b) / std::max(cross(a, b).norm(), 1e-300);
+    // (M + dt L) x = M x0: M lumped (a third of the adjacent areas), L the cotan Laplacian with its
+    // negative weights clamped to 0 (positive definite on obtuse meshes).
+    std::fill(mass.begin(), mass.end(), 0.0);
+    std::fill(weight.begin(), weight.end(), 0.0);
+    for (size_t f = 0; f < faceVertex.size(); ++f) {
+      const auto& v = faceVertex[f];
+      const double doubleArea = cross(x[v[1]] - x[v[0]], x[v[2]] - x[v[0]]).norm();
+      if (!(doubleArea > 0)) continue;  // a collapsed face adds neither mass nor stiffness
+      for (int k = 0; k < 3; ++k) {
+        mass[v[k]] += doubleArea / 6.0;
+        const Vec3 a = x[v[(k + 1) % 3]] - x[v[k]], b = x[v[(k + 2) % 3]] - x[v[k]];
+        weight[faceEdge[f][k]] += 0.5 * dot(a, b) / doubleArea;  // cot of the corner at v[k], halved
       }
-      w = dt * std::max(w, 0.0);  // clamped: keeps the system positive definite on obtuse meshes
-      const int i = e.v0().idx(), j = e.v1().idx();
-      triplets.emplace_back(std::max(i, j), std::min(i, j), -w);
-      triplets.emplace_back(i, i, w);
-      triplets.emplace_back(j, j, w);
     }
     double meanMass = 0;
     for (double m : mass) meanMass += m;
     meanMass = std::max(meanMass / std::max(nv, 1), 1e-300);
-    Eigen::MatrixXd rhs(nv, 3);
+    double* values = A.valuePtr();
     for (int i = 0; i < nv; ++i) {
       const double m = std::max(mass[i], 1e-9 * meanMass);  // an isolated vertex stays where it is
-      triplets.emplace_back(i, i, m);
-      const Vec3 p = smooth.point(OpenMesh::VertexHandle(i));
-      for (int k = 0; k < 3; ++k) rhs(i, k) = m * p[k];
+      values[diagonalSlot[i]] = m;
+      for (int k = 0; k < 3; ++k) rhs(i, k) = m * x[i][k];
     }
-    Eigen::SparseMatrix<double> A(nv, nv);
-    A.setFromTriplets(triplets.begin(), triplets.end());
+    for (auto e : mesh.edges()) {
+      const double w = dt * std::max(weight[e.idx()], 0.0);
+      values[edgeSlot[e.idx()]] = -w;
+      values[diagonalSlot[e.v0().idx()]] += w;
+      values[diagonalSlot[e.v1().idx()]] += w;
+    }
     {
       const SerialOpenMPRegions serial;
       if (step == 0) solver.analyzePattern(A);
       solver.factorize(A);
     }
     if (solver.info() != Eigen::Success) throw SolverError("mean curvature flow: factorization failed");
-    const Eigen::MatrixXd x = solver.solve(rhs);
-    for (int i = 0; i < nv; ++i) smooth.set_point(OpenMesh::VertexHandle(i), Vec3(x(i, 0), x(i, 1), x(i, 2)));
+    const Eigen::MatrixXd solved = solver.solve(rhs);
+    for (int i = 0; i < nv; ++i) x[i] = Vec3(solved(i, 0), solved(i, 1), solved(i, 2));
   }
+  TriMesh smooth = mesh;
+  for (auto v : smooth.vertices()) smooth.set_point(v, x[v.idx()]);
   return smooth;
 }
 

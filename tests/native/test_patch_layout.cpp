@@ -228,3 +228,48 @@ TEST(PatchLayoutSuite, SeamlessIntegerSizesAgreeAcrossEveryPatchSide) {
     EXPECT_GT(shared, 0u);
   }
 }
+
+// The field's first guidance does not give a valid layout on every mesh; the other is then tried and
+// the better layout kept. Fertility (the 12k-vertex one) follows its smoothed copy first, whose
+// layout has non-quad patches, and the surface's own curvature gives a valid one; Bob goes the other
+// way. The stats say so, the caller's timings stay, and the discarded run's time is in the total.
+TEST(PatchLayoutSuite, OtherFieldGuidanceIsTriedWhenTheLayoutIsNotValid) {
+  struct Case {
+    const char* mesh;
+    bool firstFollowsCopy;
+  };
+  size_t ran = 0;
+  for (const Case& c : {Case{"fertility.off", true}, Case{"bob_tri.obj", false}}) {
+    const std::string path = sharedMesh(c.mesh);
+    if (path.empty()) continue;
+    const SurfaceMesh surface = intakeMesh(readMeshFile(path));
+    LayoutOptions options;
+    options.timeLimit = 20;
+    LayoutResult first;
+    options.field.guidance = c.firstFollowsCopy ? FieldGuidance::SmoothedCopy : FieldGuidance::Surface;
+    runLayout(surface, {}, options, Context{}, first);
+    ASSERT_TRUE(first.patches) << c.mesh;
+    EXPECT_FALSE(first.patches->valid) << c.mesh << ": the first guidance alone (the reason for the retry)";
+
+    LayoutResult result;
+    result.timings.emplace_back("read", 0.5);
+    options.field.guidance = FieldGuidance::Auto;
+    runLayout(surface, {}, options, Context{}, result);
+    ASSERT_TRUE(result.field && result.patches) << c.mesh;
+    EXPECT_TRUE(result.otherGuidanceTried) << c.mesh;
+    EXPECT_TRUE(result.otherGuidanceKept) << c.mesh;
+    EXPECT_EQ(result.field->followsSmoothedCopy, !c.firstFollowsCopy) << c.mesh;
+    EXPECT_GT(result.field->curvatureDisagreementDeg, 0) << c.mesh;
+    EXPECT_TRUE(result.patches->valid) << c.mesh;
+    EXPECT_EQ(result.patches->corners, 4 * result.patches->patches) << c.mesh;
+    const nlohmann::json stats = layoutStats(surface, result);
+    EXPECT_EQ(stats["field"]["other_guidance_kept"], true) << c.mesh;
+    EXPECT_EQ(stats["timings_s"]["read"], 0.5) << c.mesh;
+    EXPECT_GT(stats["timings_s"]["other_guidance"].get<double>(), 0.0) << c.mesh;
+    EXPECT_GE(stats["timings_s"]["total"].get<double>(),
+              stats["timings_s"]["other_guidance"].get<double>() + stats["timings_s"]["field"].get<double>())
+        << c.mesh;
+    ++ran;
+  }
+  if (ran == 0) GTEST_SKIP() << "../shared/meshes not present";
+}
