@@ -6,7 +6,6 @@
 #include <Eigen/SparseCholesky>
 #include <algorithm>
 #include <cmath>
-#include <cstdlib>
 #include <numeric>
 
 #include "quadmatch/cholmod_ordering.h"
@@ -349,7 +348,7 @@ CrossField computeCrossField(const TriMesh& mesh, const FaceFrames& frames, cons
       // follows it (Dragon: 600 vertices with angle defects over 45 degrees). So the field is also
       // solved on a copy smoothed by mean curvature flow, and carried back to the surface.
       const double scale = options.smoothingScale * diagonal;
-      const TriMesh copy = meanCurvatureFlowCopy(mesh, scale * scale, std::getenv("QM_STEPS") ? std::atoi(std::getenv("QM_STEPS")) : 4);
+      const TriMesh copy = meanCurvatureFlowCopy(mesh, scale * scale, 4);  // 1 step: 3 valid layouts fewer
       const FaceFrames copyFrames = computeFaceFrames(copy);
       steps.end("smoothing flow");
       CrossFieldOptions onCopy = options;
