@@ -151,7 +151,17 @@ void runLayout(const SurfaceMesh& surface, const std::vector<int>& sharpEdges, c
   LayoutResult second;
   second.timings.assign(result.timings.begin(), result.timings.begin() + long(givenTimings));
   Stopwatch secondClock;
-  runLayoutOnce(surface, sharpEdges, other, context, second);
+  try {
+    runLayoutOnce(surface, sharpEdges, other, context, second);
+  } catch (const CancelledError&) {
+    throw;
+  } catch (const std::exception& e) {
+    // The other guidance failed outright (e.g. a solver error): the first layout stands, reported.
+    result.otherGuidanceTried = true;
+    result.otherGuidanceError = e.what();
+    result.timings.emplace_back("other_guidance", secondClock.seconds());
+    return;
+  }
   auto badness = [](const LayoutResult& r) {
     if (!r.patches) return std::make_pair(2, size_t(0));
     return std::make_pair(r.patches->valid ? 0 : 1, r.patches->nonQuadPatches + r.patches->nonDiskPatches);
@@ -575,6 +585,7 @@ nlohmann::json layoutStats(const SurfaceMesh& surface, const LayoutResult& resul
                       {"collapsed_faces", field.collapsedFaces},
                       {"other_guidance_tried", result.otherGuidanceTried},
                       {"other_guidance_kept", result.otherGuidanceKept},
+                      {"other_guidance_error", result.otherGuidanceError},
                       {"time_s", timings.value("field", 0.0)}};
     stats["field"]["steps_s"] = stepsJson(field.stepSeconds);
   }

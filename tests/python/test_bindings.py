@@ -88,6 +88,25 @@ class Pipeline(unittest.TestCase):
         for key in ("input", "field", "timings_s", "peak_memory_mb"):
             self.assertIn(key, stats)
 
+    def test_field_guidance_option(self):
+        # A noisy sphere (vertices moved along the normal): Automatic follows the smoothed copy, and
+        # "surface" forces the surface's own curvature; a wrong value names the valid ones.
+        shape = qm.make_shape("sphere", resolution=12)
+        v = np.array(shape["vertices"], dtype=np.float64)
+        rng = np.random.default_rng(3)
+        v *= (1.0 + 0.05 * rng.uniform(-1, 1, len(v)))[:, None]
+        faces = (shape["face_sizes"], shape["face_indices"])
+        auto = qm.run_layout(v, faces, None, {"stop_after": "field"})
+        own = qm.run_layout(v, faces, None, {"stop_after": "field", "field_guidance": "surface"})
+        self.assertEqual(auto["field"]["guidance"], "smoothed copy")
+        self.assertGreater(auto["field"]["curvature_disagreement_deg"], 8.0)
+        self.assertEqual(own["field"]["guidance"], "surface")
+        self.assertLess(auto["field"]["count"], own["field"]["count"])
+        with self.assertRaisesRegex(ValueError, "auto, surface or smoothed"):
+            qm.run_layout(v, faces, None, {"field_guidance": "noisy"})
+        with self.assertRaisesRegex(ValueError, "field-smoothing"):
+            qm.run_layout(v, faces, None, {"field_smoothing": -0.5})
+
     def test_stop_after_read(self):
         v, faces, sharp = cube()
         stats = qm.run_layout(v, faces, sharp, {"stop_after": "read"})

@@ -94,6 +94,7 @@ struct LayoutResult {
   /// The layout with the field's first guidance was not valid, so the other was tried (and kept).
   bool otherGuidanceTried = false;
   bool otherGuidanceKept = false;
+  std::string otherGuidanceError;  ///< why the other guidance's run failed outright (empty: it did not)
 };
 
 /// Runs the stages up to options.stopAfter. Throws NotImplementedError when a requested stage does
