@@ -348,7 +348,7 @@ CrossField computeCrossField(const TriMesh& mesh, const FaceFrames& frames, cons
       // follows it (Dragon: 600 vertices with angle defects over 45 degrees). So the field is also
       // solved on a copy smoothed by mean curvature flow, and carried back to the surface.
       const double scale = options.smoothingScale * diagonal;
-      const TriMesh copy = meanCurvatureFlowCopy(mesh, scale * scale, 4);  // 1 step: 3 valid layouts fewer
+      const TriMesh copy = meanCurvatureFlowCopy(mesh, scale * scale, 4);  // 64 valid layouts (1 step: 61, 2: 63)
       const FaceFrames copyFrames = computeFaceFrames(copy);
       steps.end("smoothing flow");
       CrossFieldOptions onCopy = options;

@@ -1,6 +1,7 @@
 // Stage 1: a smooth per-face cross field (power-4 complex representation), aligned to principal
-// curvature directions where they are reliable and hard-aligned to feature edges, with the exact
-// integer singularity index of every vertex.
+// curvature directions where they are reliable (the surface's own, or on a scan those of a smoothed
+// copy, through that copy's field) and hard-aligned to feature edges, with the exact integer
+// singularity index of every vertex.
 #pragma once
 #include <array>
 #include <cstdint>
