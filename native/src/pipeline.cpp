@@ -151,8 +151,13 @@ void runLayout(const SurfaceMesh& surface, const std::vector<int>& sharpEdges, c
   LayoutResult second;
   second.timings.assign(result.timings.begin(), result.timings.begin() + long(givenTimings));
   Stopwatch secondClock;
+  Context retryContext = context;  // the progress says that this is the second pass
+  if (context.progress)
+    retryContext.progress = [&context](const std::string& stage, double fraction) {
+      context.progress(stage + " (other field guidance)", fraction);
+    };
   try {
-    runLayoutOnce(surface, sharpEdges, other, context, second);
+    runLayoutOnce(surface, sharpEdges, other, retryContext, second);
   } catch (const CancelledError&) {
     throw;
   } catch (const std::exception& e) {

@@ -232,7 +232,8 @@ TEST(PatchLayoutSuite, SeamlessIntegerSizesAgreeAcrossEveryPatchSide) {
 // The field's first guidance does not give a valid layout on every mesh; the other is then tried and
 // the better layout kept. Fertility (the 12k-vertex one) follows its smoothed copy first, whose
 // layout has non-quad patches, and the surface's own curvature gives a valid one; Bob goes the other
-// way. The stats say so, the caller's timings stay, and the discarded run's time is in the total.
+// way. The stats say so, the caller's timings stay, the discarded run's time is in the total, and the
+// progress names the second pass.
 TEST(PatchLayoutSuite, OtherFieldGuidanceIsTriedWhenTheLayoutIsNotValid) {
   struct Case {
     const char* mesh;
@@ -254,7 +255,11 @@ TEST(PatchLayoutSuite, OtherFieldGuidanceIsTriedWhenTheLayoutIsNotValid) {
     LayoutResult result;
     result.timings.emplace_back("read", 0.5);
     options.field.guidance = FieldGuidance::Auto;
-    runLayout(surface, {}, options, Context{}, result);
+    std::vector<std::string> stages;
+    Context context;
+    context.progress = [&](const std::string& stage, double) { stages.push_back(stage); };
+    runLayout(surface, {}, options, context, result);
+    EXPECT_NE(std::find(stages.begin(), stages.end(), "field (other field guidance)"), stages.end()) << c.mesh;
     ASSERT_TRUE(result.field && result.patches) << c.mesh;
     EXPECT_TRUE(result.otherGuidanceTried) << c.mesh;
     EXPECT_TRUE(result.otherGuidanceKept) << c.mesh;
