@@ -117,7 +117,9 @@ std::vector<Complex> carryField(const TriMesh& copy, const FaceFrames& copyFrame
     const Complex d = std::polar(1.0, std::arg(power[fi]) / 4.0);
     const Eigen::Vector2d a = map * Eigen::Vector2d(d.real(), d.imag());
     const Eigen::Vector2d b = map * Eigen::Vector2d(-d.imag(), d.real());
-    carried[fi] = unit(pow4(unit(Complex(a.x(), a.y()))) + pow4(unit(Complex(b.x(), b.y()))));
+    const Complex value = unit(pow4(unit(Complex(a.x(), a.y()))) + pow4(unit(Complex(b.x(), b.y()))));
+    if (std::isfinite(value.real()) && std::isfinite(value.imag())) carried[fi] = value;
+    else ++collapsed;  // a degenerate copy triangle (or its field): no guidance here
   }
   return carried;
 }
