@@ -87,7 +87,7 @@ TriMesh meanCurvatureFlowCopy(const TriMesh& mesh, double time, int steps) {
     int k = 0;
     for (auto h : f.halfedges()) {
       faceVertex[f.idx()][k] = h.from().idx();
-      faceEdge[f.idx()][(k + 2) % 3] = h.edge().idx();  // opposite the corner at h.to()'s successor
+      faceEdge[f.idx()][(k + 2) % 3] = h.edge().idx();  // h runs from corner k to k + 1: opposite k + 2
       ++k;
     }
   }

@@ -340,12 +340,7 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
   if (!(options.sizing > 0 && options.sizing <= 1)) throw InputError("sizing must be in (0, 1]");
   const int nV = int(mesh.n_vertices());
   Parameterization param;
-  Vec3 lo = mesh.point(VertexHandle(0)), hi = lo;
-  for (auto v : mesh.vertices()) {
-    lo.minimize(mesh.point(v));
-    hi.maximize(mesh.point(v));
-  }
-  param.h = options.sizing * (hi - lo).norm();
+  param.h = options.sizing * boundingDiagonal(mesh);
   const bool given = !options.givenGradients.empty();
   if (given) {
     if (options.givenGradients.size() != mesh.n_faces() || !(options.givenUnit > 0))
