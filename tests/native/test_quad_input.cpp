@@ -105,9 +105,9 @@ IndependentBaseComplex walkEdgeLoops(const std::vector<std::array<int32_t, 4>>& 
   return result;
 }
 
-LayoutResult layoutOf(const SurfaceMesh& surface, const std::vector<int>& sharp = {}) {
+LayoutResult layoutOf(const SurfaceMesh& surface, const std::vector<int>& sharp = {}, double timeLimit = 20) {
   LayoutOptions options;
-  options.timeLimit = 20;
+  options.timeLimit = timeLimit;
   LayoutResult result;
   runLayout(surface, sharp, options, Context{}, result);
   return result;
@@ -316,11 +316,13 @@ TEST(QuadInputSuite, SharedQuadMeshesGiveValidLayoutsCoarserThanBaseComplexAndSQ
 
 // Armadillo's quad mesh: long separatrices that wind round the limbs cross themselves; each such
 // point is a corner of the four patches around it (it used to be missed: 11 "non-quad" patches).
+// The matching's optimum takes 4-21 s from run to run on this VM (CBC's search follows wall-clock
+// budgets), so the test gives it the CLI's default 60 s: it is about the corners, not the speed.
 TEST(QuadInputSuite, SelfCrossingSeparatricesMakeCorners) {
   const std::string path = sharedMesh("armadillo_quad.obj");
   if (path.empty()) GTEST_SKIP() << "../shared/meshes not present";
   SurfaceMesh surface = intakeMesh(readMeshFile(path));
-  LayoutResult r = layoutOf(surface);
+  LayoutResult r = layoutOf(surface, {}, 60);
   ASSERT_TRUE(r.patches);
   EXPECT_GT(r.patches->selfCrossings, 0u);
   EXPECT_EQ(r.patches->kinks, 0u);
