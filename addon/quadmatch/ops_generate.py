@@ -21,7 +21,10 @@ def _summary(stats):
         lines.append(f"Singularities: {field['count']} (index sum x4 = {field['index_sum4']})")
         lines.append(f"Feature edges: {field['feature_edges']}")
     if stats.get("graph"):
-        lines.append(f"Graph: {stats['graph']['edges']} edges, {stats['graph']['conflicts']} conflicts")
+        graph = stats["graph"]
+        grown = " (grown without the spiral stop: the first graph had no perfect matching)" \
+            if graph.get("spiral_stop_lifted_kept") else ""
+        lines.append(f"Graph: {graph['edges']} edges, {graph['conflicts']} conflicts{grown}")
     if stats.get("matching"):
         lines.append(f"Matching: {stats['matching']['status']}, {stats['matching']['chosen_edges']} separatrices")
     if stats.get("layout"):

@@ -161,6 +161,8 @@ int main(int argc, char** argv) {
   layout->add_option("--stats", args.stats, "write the stats JSON here");
   layout->add_option("--alpha", options.alpha, "weight of triangle height vs base (paper eq. 1)")->capture_default_str();
   layout->add_option("--rho", options.rho, "spiral stop ratio")->capture_default_str();
+  layout->add_flag("!--keep-spiral-stop", options.liftSpiralStop,
+                   "when the graph has no conflict-free perfect matching, do not grow it again without the spiral stop");
   layout->add_option("--sizing", options.sizing, "parametric unit as a fraction of the bounding diagonal")
       ->capture_default_str();
   layout->add_option("--lmax-factor", options.lmaxFactor, "Lmax = factor x diagonal / h")->capture_default_str();

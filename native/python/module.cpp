@@ -115,6 +115,10 @@ qm::LayoutOptions optionsFromDict(const py::dict& d) {
     else if (key == "field_smoothing") o.field.smoothingScale = number();
     else if (key == "field_guidance") o.field.guidance = qm::parseFieldGuidance(py::str(value));
     else if (key == "stop_after") o.stopAfter = qm::parseStage(py::str(value));
+    else if (key == "lift_spiral_stop") {
+      if (!py::isinstance<py::bool_>(value)) throw py::type_error("option 'lift_spiral_stop' must be a bool");
+      o.liftSpiralStop = value.cast<bool>();
+    }
     else if (key == "use_quad_structure") {
       if (!py::isinstance<py::bool_>(value)) throw py::type_error("option 'use_quad_structure' must be a bool");
       o.useQuadStructure = value.cast<bool>();
@@ -122,7 +126,7 @@ qm::LayoutOptions optionsFromDict(const py::dict& d) {
     else
       throw py::value_error("unknown option '" + key +
                             "' (known: alpha, rho, sizing, lmax_factor, time_limit, sharp_angle, "
-                            "curvature_alignment, field_smoothing, field_guidance, stop_after, use_quad_structure, given_uv)");
+                            "curvature_alignment, field_smoothing, field_guidance, stop_after, lift_spiral_stop, use_quad_structure, given_uv)");
   }
   return o;
 }

@@ -81,10 +81,50 @@ class CandidateCheck {
   Stopwatch clock_;
 };
 
+/// `liftFollows`: a graph without the spiral stop will be tried if this one has no conflict-free
+/// perfect matching, so a proven infeasible one gets only the fallback layout, not the rounds of
+/// no-goods (they would spend the time that graph needs).
 void solveLayoutWith(const SurfaceMesh& surface, const LayoutOptions& options, const Context& context,
-                     LayoutResult& result, CandidateCheck* pendingCheck, const Stopwatch& stageClock);
+                     LayoutResult& result, CandidateCheck* pendingCheck, const Stopwatch& stageClock,
+                     bool liftFollows = false);
 void runLayoutOnce(const SurfaceMesh& surface, const std::vector<int>& sharpEdges, const LayoutOptions& options,
                    const Context& context, LayoutResult& result);
+void buildGraphAndSolve(const SurfaceMesh& surface, const LayoutOptions& options, const GraphOptions& graphOptions,
+                        const Context& context, LayoutResult& result);
+/// Seconds spent in the matching so far (at most: a discarded attempt counts whole).
+double matchingSecondsOf(const LayoutResult& result);
+/// When `result`'s first matching proved its graph has no conflict-free perfect matching: the graph
+/// grown without the spiral stop, solved in the matching time left, and kept if its layout is better.
+void liftSpiralStop(const SurfaceMesh& surface, const LayoutOptions& options, double matchingSpentElsewhere,
+                    const Context& context, LayoutResult& result);
+bool partOfLayoutStage(const std::string& name) {
+  return name == "graph" || name == "conflicts" || name == "separatrix_check" || name == "matching" ||
+         name == "layout";
+}
+/// Wall seconds of the timings from `first` on: the layout stage's parts overlap (the candidate
+/// check runs beside the first matching solve), so where the stage's own clock is given it counts
+/// instead of them.
+double runSeconds(const std::vector<std::pair<std::string, double>>& timings, size_t first = 0) {
+  const bool stageClocked = std::any_of(timings.begin() + long(first), timings.end(),
+                                        [](const auto& t) { return t.first == "layout_stage"; });
+  double total = 0.0;
+  for (size_t k = first; k < timings.size(); ++k) {
+    const auto& [name, seconds] = timings[k];
+    if (stageClocked ? !partOfLayoutStage(name) : name != "layout_stage") total += seconds;
+  }
+  return total;
+}
+double timingOf(const LayoutResult& result, const std::string& name) {
+  double total = 0.0;
+  for (const auto& [n, seconds] : result.timings)
+    if (n == name) total += seconds;
+  return total;
+}
+/// Which of two runs' layouts is better: valid first, then fewer bad patches (no layout is worst).
+std::pair<int, size_t> layoutBadness(const LayoutResult& r) {
+  if (!r.patches) return std::make_pair(2, size_t(0));
+  return std::make_pair(r.patches->valid ? 0 : 1, r.patches->nonQuadPatches + r.patches->nonDiskPatches);
+}
 }  // namespace
 
 const char* stageName(Stage stage) {
@@ -130,57 +170,65 @@ void LayoutOptions::validate() const {
 void runLayout(const SurfaceMesh& surface, const std::vector<int>& sharpEdges, const LayoutOptions& options,
                const Context& context, LayoutResult& result) {
   const size_t givenTimings = result.timings.size();  // the caller's (e.g. "read")
-  Stopwatch firstClock;
   runLayoutOnce(surface, sharpEdges, options, context, result);
-  // The field's guidance (the surface's curvature or its smoothed copy's field) was chosen by how
-  // far the two disagree; neither choice gives a valid layout on every mesh. When the layout is not
-  // valid, the other guidance gets a try and the better layout is kept (valid first, then fewer bad
-  // patches): over the 71 readable shared meshes 57 valid layouts with the first choice, 64 with both.
-  // (An alpha re-solve, solveLayout, then works on the kept result's graph.)
-  if (options.stopAfter != Stage::Layout || options.field.guidance != FieldGuidance::Auto || !result.field ||
-      result.field->curvatureDisagreementDeg < 0 || (result.patches && result.patches->valid))
-    return;
-  const double firstSeconds = firstClock.seconds();
-  LayoutOptions other = options;
-  other.field.guidance = result.field->followsSmoothedCopy ? FieldGuidance::Surface : FieldGuidance::SmoothedCopy;
-  // The two matchings share the time limit (the second gets at least a tenth of it).
-  double firstMatching = 0;
-  for (const auto& [name, seconds] : result.timings)
-    if (name == "matching") firstMatching += seconds;
-  other.timeLimit = std::max(0.1 * options.timeLimit, options.timeLimit - firstMatching);
-  LayoutResult second;
-  second.timings.assign(result.timings.begin(), result.timings.begin() + long(givenTimings));
-  Stopwatch secondClock;
-  Context retryContext = context;  // the progress says that this is the second pass
-  if (context.progress)
-    retryContext.progress = [&context](const std::string& stage, double fraction) {
-      context.progress(stage + " (other field guidance)", fraction);
-    };
-  try {
-    runLayoutOnce(surface, sharpEdges, other, retryContext, second);
-  } catch (const CancelledError&) {
-    throw;
-  } catch (const std::exception& e) {
-    // The other guidance failed outright (e.g. a solver error): the first layout stands, reported.
-    result.otherGuidanceTried = true;
-    result.otherGuidanceError = e.what();
-    result.timings.emplace_back("other_guidance", secondClock.seconds());
-    return;
+  auto valid = [](const LayoutResult& r) { return r.patches && r.patches->valid; };
+  if (options.stopAfter != Stage::Layout || valid(result)) return;
+  // Not valid. Two remedies, in this order (the first changes less):
+  // 1. The field's guidance (the surface's curvature or its smoothed copy's field) was chosen by how
+  //    far the two disagree; neither choice gives a valid layout on every mesh. The other guidance
+  //    gets a try: over the 71 readable shared meshes 57 valid layouts with the first choice, 64
+  //    with both.
+  // 2. Where a graph has no conflict-free perfect matching, it is grown without the spiral stop
+  //    (liftSpiralStop): the first guidance's graph first, then the other's (ABC 3, Sword).
+  //    Trying it before the other guidance gave valid layouts that were far worse (Hand 362
+  //    patches against 115 with the other guidance).
+  // The better layout is kept (valid first, then fewer bad patches); all runs share the matching's
+  // time limit (each gets at least a tenth of it). An alpha re-solve (solveLayout) then works on
+  // the kept run's graph.
+  std::optional<LayoutResult> second;  // the other guidance's run
+  std::string secondError;
+  double failedSecondSeconds = 0;
+  if (options.field.guidance == FieldGuidance::Auto && result.field && result.field->curvatureDisagreementDeg >= 0) {
+    LayoutOptions other = options;
+    other.field.guidance = result.field->followsSmoothedCopy ? FieldGuidance::Surface : FieldGuidance::SmoothedCopy;
+    other.timeLimit = std::max(0.1 * options.timeLimit, options.timeLimit - matchingSecondsOf(result));
+    Context retryContext = context;  // the progress says that this is the second pass
+    if (context.progress)
+      retryContext.progress = [&context](const std::string& stage, double fraction) {
+        context.progress(stage + " (other field guidance)", fraction);
+      };
+    second.emplace();
+    second->timings.assign(result.timings.begin(), result.timings.begin() + long(givenTimings));
+    Stopwatch secondClock;
+    try {
+      runLayoutOnce(surface, sharpEdges, other, retryContext, *second);
+    } catch (const CancelledError&) {
+      throw;
+    } catch (const std::exception& e) {
+      secondError = e.what();  // e.g. a solver error: the first layout stands, reported
+      failedSecondSeconds = secondClock.seconds();
+      second.reset();
+    }
   }
-  auto badness = [](const LayoutResult& r) {
-    if (!r.patches) return std::make_pair(2, size_t(0));
-    return std::make_pair(r.patches->valid ? 0 : 1, r.patches->nonQuadPatches + r.patches->nonDiskPatches);
-  };
-  const bool keepSecond = badness(second) < badness(result);
-  const double discardedSeconds = keepSecond ? firstSeconds : secondClock.seconds();
+  if (!(second && valid(*second))) {
+    liftSpiralStop(surface, options, second ? matchingSecondsOf(*second) : 0.0, context, result);
+    if (second && !valid(result))
+      liftSpiralStop(surface, options, matchingSecondsOf(result), context, *second);
+  }
+  const bool keepSecond = second && layoutBadness(*second) < layoutBadness(result);
   if (keepSecond) {
     const double disagreement = result.field->curvatureDisagreementDeg;
-    result = std::move(second);
+    std::swap(result, *second);
     if (result.field->curvatureDisagreementDeg < 0) result.field->curvatureDisagreementDeg = disagreement;
   }
-  result.otherGuidanceTried = true;
-  result.otherGuidanceKept = keepSecond;
-  result.timings.emplace_back("other_guidance", discardedSeconds);
+  if (second || !secondError.empty()) {
+    result.otherGuidanceTried = true;
+    result.otherGuidanceKept = keepSecond;
+    result.otherGuidanceError = secondError;
+    // The discarded run's time (its field, parameterization, graphs and matchings) stays counted.
+    result.timings.emplace_back("other_guidance",
+                                second ? runSeconds(second->timings, givenTimings) : failedSecondSeconds);
+  }
 }
 
 namespace {
@@ -244,11 +292,96 @@ void runLayoutOnce(const SurfaceMesh& surface, const std::vector<int>& sharpEdge
   context.report("parameterization", 0.35);
   if (options.stopAfter == Stage::Parameterization) return;
 
-  Stopwatch graphClock;
   GraphOptions graphOptions;
   graphOptions.rho = options.rho;
   graphOptions.lmaxFactor = options.lmaxFactor;
   graphOptions.diagonal = surface.info.bboxDiagonal;
+  buildGraphAndSolve(surface, options, graphOptions, context, result);
+}
+
+double matchingSecondsOf(const LayoutResult& result) {
+  double seconds = 0;
+  for (const auto& [name, s] : result.timings)
+    if (name == "matching" || name == "lifted_spiral_stop") seconds += s;  // (the latter: at most)
+  return seconds;
+}
+
+void liftSpiralStop(const SurfaceMesh& surface, const LayoutOptions& options, double matchingSpentElsewhere,
+                    const Context& context, LayoutResult& result) {
+  if (!options.liftSpiralStop || result.matchingInfeasibleBecause.empty() || !result.graph || result.spiralStopLifted)
+    return;
+  // The graph with the spiral stop has no conflict-free perfect matching. The paper stops an
+  // isoline when it starts to spiral (eq. 2-3) to keep G small, and names its first approach, every
+  // isoline grown to Lmax, as the one that "will produce enough edges in G": that graph is built
+  // and solved, and the better layout kept. The typical cause (Sword): a close 3-5 pair on a
+  // cylinder, whose isolines come back after one turn with a pitch of a few hundredths, so one of
+  // its ports keeps a single candidate, which conflicts with every candidate of another port.
+  const auto graphEntry = std::find_if(result.timings.begin(), result.timings.end(),
+                                       [](const auto& t) { return t.first == "graph"; });
+  double firstSeconds = 0;  // the graph with the spiral stop, to its layout
+  for (const auto& [name, seconds] : result.timings)
+    if (name == "layout_stage") firstSeconds += seconds;
+  LayoutOptions grownOptions = options;
+  grownOptions.timeLimit =
+      std::max(0.1 * options.timeLimit, options.timeLimit - matchingSecondsOf(result) - matchingSpentElsewhere);
+  GraphOptions lmaxOnly;
+  lmaxOnly.rho = 0;  // no spiral stop
+  lmaxOnly.lmaxFactor = options.lmaxFactor;
+  lmaxOnly.diagonal = surface.info.bboxDiagonal;
+  LayoutResult grown;
+  grown.features = std::move(result.features);
+  grown.field = std::move(result.field);
+  grown.quadStructure = std::move(result.quadStructure);
+  grown.parameterization = std::move(result.parameterization);
+  grown.ports = std::move(result.ports);
+  grown.timings.assign(result.timings.begin(), graphEntry);
+  grown.otherGuidanceTried = result.otherGuidanceTried;
+  grown.otherGuidanceKept = result.otherGuidanceKept;
+  grown.otherGuidanceError = result.otherGuidanceError;
+  for (const auto& t : result.timings)
+    if (t.first == "other_guidance" || t.first == "lifted_spiral_stop") grown.timings.push_back(t);
+  auto giveBack = [&] {
+    result.features = std::move(grown.features);
+    result.field = std::move(grown.field);
+    result.quadStructure = std::move(grown.quadStructure);
+    result.parameterization = std::move(grown.parameterization);
+    result.ports = std::move(grown.ports);
+  };
+  Context grownContext = context;
+  if (context.progress)
+    grownContext.progress = [&context](const std::string& stage, double fraction) {
+      context.progress(stage + " (without the spiral stop)", fraction);
+    };
+  Stopwatch grownClock;
+  try {
+    buildGraphAndSolve(surface, grownOptions, lmaxOnly, grownContext, grown);
+  } catch (const CancelledError&) {
+    giveBack();
+    throw;
+  } catch (const std::exception& e) {
+    giveBack();  // the first layout stands
+    result.spiralStopLifted = true;
+    result.spiralStopMatching = result.matchingInfeasibleBecause + " (the graph without it failed: " + e.what() + ")";
+    result.timings.emplace_back("lifted_spiral_stop", grownClock.seconds());
+    return;
+  }
+  const bool keepGrown = layoutBadness(grown) < layoutBadness(result);
+  const std::string firstDiagnosis = result.matchingInfeasibleBecause;
+  if (keepGrown) {
+    result = std::move(grown);
+    result.timings.emplace_back("lifted_spiral_stop", firstSeconds);  // the discarded attempt
+  } else {
+    giveBack();
+    result.timings.emplace_back("lifted_spiral_stop", grownClock.seconds());
+  }
+  result.spiralStopLifted = true;
+  result.spiralStopLiftedKept = keepGrown;
+  result.spiralStopMatching = firstDiagnosis;
+}
+
+void buildGraphAndSolve(const SurfaceMesh& surface, const LayoutOptions& options, const GraphOptions& graphOptions,
+                        const Context& context, LayoutResult& result) {
+  Stopwatch graphClock;
   result.graph = buildSingularityGraph(surface.mesh, *result.features, *result.parameterization, *result.ports,
                                        graphOptions, context);
   result.timings.emplace_back("graph", graphClock.seconds() - result.graph->conflictsTimeS);
@@ -268,7 +401,7 @@ void runLayoutOnce(const SurfaceMesh& surface, const std::vector<int>& sharpEdge
   }
   result.completed = Stage::Graph;
   context.report("graph", 0.6);
-  solveLayoutWith(surface, options, context, result, &check, graphClock);
+  solveLayoutWith(surface, options, context, result, &check, graphClock, options.liftSpiralStop && graphOptions.rho > 0);
 }
 
 }  // namespace
@@ -280,7 +413,8 @@ void solveLayout(const SurfaceMesh& surface, const LayoutOptions& options, const
 
 namespace {
 void solveLayoutWith(const SurfaceMesh& surface, const LayoutOptions& options, const Context& context,
-                     LayoutResult& result, CandidateCheck* pendingCheck, const Stopwatch& stageClock) {
+                     LayoutResult& result, CandidateCheck* pendingCheck, const Stopwatch& stageClock,
+                     bool liftFollows) {
   if (!result.graph) throw InputError("solveLayout needs the graph stage's result");
   options.validate();
   std::optional<std::vector<int>> previousChoice;
@@ -296,6 +430,7 @@ void solveLayoutWith(const SurfaceMesh& surface, const LayoutOptions& options, c
   result.conflictsRelaxed = false;
   result.violatedConflicts = 0;
   result.failure.clear();
+  result.matchingInfeasibleBecause.clear();
   result.completed = Stage::Graph;
   auto& timings = result.timings;
   timings.erase(std::remove_if(timings.begin(), timings.end(),
@@ -391,6 +526,8 @@ void solveLayoutWith(const SurfaceMesh& surface, const LayoutOptions& options, c
         solved = std::move(retry);
       }
     }
+    if (round == 0 && solved.chosen.empty() && solved.status == MatchingStatus::Infeasible)
+      result.matchingInfeasibleBecause = solved.message;
     if (solved.chosen.empty() && !graph.conflicts.empty() && solved.unmatchablePorts.empty() && round == 0) {
       // No conflict-free perfect matching (or none found in time): fall back to the matching that
       // violates the fewest conflicts, so the user gets a layout; validation reports its non-quad patches.
@@ -451,7 +588,7 @@ void solveLayoutWith(const SurfaceMesh& surface, const LayoutOptions& options, c
     } else if (++roundsWithoutGain >= 2) {
       break;  // the no-goods are not leading anywhere (e.g. a flip in the parameterization)
     }
-    if (done || result.patches->valid) break;
+    if (done || result.patches->valid || (liftFollows && !result.matchingInfeasibleBecause.empty())) break;
     ++result.matchingResolves;
   }
   result.timings.emplace_back("matching", matchingSeconds);
@@ -543,20 +680,11 @@ nlohmann::json layoutStats(const SurfaceMesh& surface, const LayoutResult& resul
   stats["completed_stage"] = stageName(result.completed);
   if (!result.notImplemented.empty()) stats["not_implemented"] = result.notImplemented;
   if (!result.failure.empty()) stats["failure"] = result.failure;
-  // The total is wall time: the layout stage's parts overlap (the candidate check runs beside the
-  // first matching solve), so where the stage's own clock is given it counts instead of them.
-  const bool stageClocked = std::any_of(result.timings.begin(), result.timings.end(),
-                                        [](const auto& t) { return t.first == "layout_stage"; });
-  auto partOfStage = [](const std::string& name) {
-    return name == "graph" || name == "conflicts" || name == "separatrix_check" || name == "matching" ||
-           name == "layout";
-  };
-  double total = 0.0;
+  // The total is wall time (runSeconds). A name given more than once (a discarded attempt's time,
+  // added at each attempt) is shown summed.
+  const double total = runSeconds(result.timings);
   nlohmann::json timings = nlohmann::json::object();
-  for (const auto& [name, seconds] : result.timings) {
-    timings[name] = seconds;
-    if (stageClocked ? !partOfStage(name) : name != "layout_stage") total += seconds;
-  }
+  for (const auto& [name, seconds] : result.timings) timings[name] = timings.value(name, 0.0) + seconds;
   if (result.quadStructure) {
     const QuadStructure& q = *result.quadStructure;
     stats["quad"] = {{"used", true},
@@ -637,7 +765,10 @@ nlohmann::json layoutStats(const SurfaceMesh& surface, const LayoutResult& resul
                       {"time_s", timings.value("graph", 0.0)},
                       {"conflicts_time_s", g.conflictsTimeS},
                       {"untraceable_candidates", result.untraceableCandidates},
-                      {"untraceable_because", result.untraceableBecause}};
+                      {"untraceable_because", result.untraceableBecause},
+                      {"spiral_stop_lifted", result.spiralStopLifted},
+                      {"spiral_stop_lifted_kept", result.spiralStopLiftedKept},
+                      {"spiral_stop_matching", result.spiralStopMatching}};
   }
   if (result.matching) {
     stats["matching"] = matchingStats(*result.matching);

@@ -246,6 +246,7 @@ TEST(PatchLayoutSuite, OtherFieldGuidanceIsTriedWhenTheLayoutIsNotValid) {
     const SurfaceMesh surface = intakeMesh(readMeshFile(path));
     LayoutOptions options;
     options.timeLimit = 20;
+    options.liftSpiralStop = false;  // the first guidance alone, without the other remedy
     LayoutResult first;
     options.field.guidance = c.firstFollowsCopy ? FieldGuidance::SmoothedCopy : FieldGuidance::Surface;
     runLayout(surface, {}, options, Context{}, first);
@@ -277,4 +278,84 @@ TEST(PatchLayoutSuite, OtherFieldGuidanceIsTriedWhenTheLayoutIsNotValid) {
     ++ran;
   }
   if (ran == 0) GTEST_SKIP() << "../shared/meshes not present";
+}
+
+// When the graph with the spiral stop has no conflict-free perfect matching (proven: on ABC 3, 47
+// ports cannot all be matched), the graph is grown without it (every isoline to Lmax) and solved
+// again; that layout is kept when it is better, and the stats say so.
+TEST(PatchLayoutSuite, GraphIsGrownWithoutTheSpiralStopWhenItHasNoPerfectMatching) {
+  const std::string path = sharedMesh("abc_00000003.off");
+  if (path.empty()) GTEST_SKIP() << "../shared/meshes not present";
+  const SurfaceMesh surface = intakeMesh(readMeshFile(path));
+  LayoutOptions options;
+  options.timeLimit = 20;
+  options.field.guidance = FieldGuidance::Surface;
+  options.stopAfter = Stage::Matching;  // the lift is for the layout stage only: this shows the first graph
+  LayoutResult first;
+  runLayout(surface, {}, options, Context{}, first);
+  ASSERT_TRUE(first.matching && first.graph);
+  EXPECT_NE(first.matchingInfeasibleBecause.find("cannot all be matched"), std::string::npos);
+  EXPECT_FALSE(first.matching->unmatchablePorts.empty());
+  EXPECT_GT(first.graph->stoppedBySpiral, 0u);
+  EXPECT_FALSE(first.spiralStopLifted);
+
+  options.stopAfter = Stage::Layout;
+  LayoutResult result;
+  runLayout(surface, {}, options, Context{}, result);
+  ASSERT_TRUE(result.patches && result.graph);
+  EXPECT_TRUE(result.spiralStopLifted);
+  EXPECT_TRUE(result.spiralStopLiftedKept);
+  EXPECT_EQ(result.graph->stoppedBySpiral, 0u);
+  EXPECT_GT(result.graph->graph.edges.size(), first.graph->graph.edges.size());
+  EXPECT_TRUE(result.patches->valid);
+  EXPECT_EQ(result.patches->nonQuadPatches, 0u);
+  EXPECT_EQ(result.patches->corners, 4 * result.patches->patches);
+  EXPECT_EQ(result.patches->uvFlipped, 0u);
+  EXPECT_EQ(checkMatching(result.graph->graph, result.matching->chosen), "");
+  const nlohmann::json stats = layoutStats(surface, result);
+  EXPECT_EQ(stats["graph"]["spiral_stop_lifted_kept"], true);
+  EXPECT_NE(stats["graph"]["spiral_stop_matching"].get<std::string>().find("cannot all be matched"), std::string::npos);
+  EXPECT_GT(stats["timings_s"]["lifted_spiral_stop"].get<double>(), 0.0);
+  // An alpha re-solve works on the kept (grown) graph.
+  options.alpha = 10;
+  solveLayout(surface, options, Context{}, result);
+  ASSERT_TRUE(result.patches);
+  EXPECT_TRUE(result.patches->valid);
+}
+
+// Sword (quad-dominant, 58 singularities in the smoothed copy's field, which Automatic picks): a
+// close 3-5 pair on the handle leaves a port with a single candidate, which conflicts with every
+// candidate of another port, and the other guidance's graph has no perfect matching either. The
+// first guidance's graph grown without the spiral stop gives the valid layout; the discarded
+// runs' time stays counted.
+TEST(PatchLayoutSuite, FirstGuidancesGraphIsGrownWhenNeitherGuidanceHasAPerfectMatching) {
+  const std::string path = sharedMesh("sword_quad_dominant.obj");
+  if (path.empty()) GTEST_SKIP() << "../shared/meshes not present";
+  const SurfaceMesh surface = intakeMesh(readMeshFile(path));
+  LayoutOptions options;  // the CLI's defaults: Automatic, 60 s
+  std::vector<std::string> stages;
+  Context context;
+  context.progress = [&](const std::string& stage, double) { stages.push_back(stage); };
+  LayoutResult result;
+  runLayout(surface, {}, options, context, result);
+  ASSERT_TRUE(result.field && result.patches && result.graph);
+  EXPECT_TRUE(result.field->followsSmoothedCopy);
+  EXPECT_TRUE(result.otherGuidanceTried);
+  EXPECT_FALSE(result.otherGuidanceKept);
+  EXPECT_TRUE(result.spiralStopLifted);
+  EXPECT_TRUE(result.spiralStopLiftedKept);
+  EXPECT_NE(result.spiralStopMatching.find("no conflict-free perfect matching exists"), std::string::npos)
+      << result.spiralStopMatching;
+  EXPECT_EQ(result.graph->stoppedBySpiral, 0u);
+  EXPECT_TRUE(result.patches->valid);
+  EXPECT_EQ(result.patches->corners, 4 * result.patches->patches);
+  EXPECT_EQ(result.patches->uvFlipped, 0u);
+  EXPECT_NE(std::find(stages.begin(), stages.end(), "graph (other field guidance)"), stages.end());
+  EXPECT_NE(std::find(stages.begin(), stages.end(), "graph (without the spiral stop)"), stages.end());
+  const nlohmann::json stats = layoutStats(surface, result);
+  const double discarded = stats["timings_s"]["other_guidance"].get<double>() +
+                           stats["timings_s"]["lifted_spiral_stop"].get<double>();
+  EXPECT_GT(stats["timings_s"]["other_guidance"].get<double>(), 0.0);
+  EXPECT_GT(stats["timings_s"]["lifted_spiral_stop"].get<double>(), 0.0);
+  EXPECT_GE(stats["timings_s"]["total"].get<double>(), discarded + stats["timings_s"]["layout_stage"].get<double>());
 }

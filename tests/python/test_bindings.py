@@ -107,6 +107,19 @@ class Pipeline(unittest.TestCase):
         with self.assertRaisesRegex(ValueError, "field-smoothing"):
             qm.run_layout(v, faces, None, {"field_smoothing": -0.5})
 
+    def test_lift_spiral_stop_option(self):
+        # The cube's graph has a perfect matching: nothing to lift, with the option on or off; the
+        # stats say so. The option takes a bool only.
+        v, faces, sharp = cube()
+        for lift in (True, False):
+            stats = qm.run_layout(v, faces, sharp, {"lift_spiral_stop": lift})
+            self.assertTrue(stats["layout"]["valid"])
+            self.assertFalse(stats["graph"]["spiral_stop_lifted"])
+            self.assertEqual(stats["graph"]["spiral_stop_matching"], "")
+            self.assertNotIn("lifted_spiral_stop", stats["timings_s"])
+        with self.assertRaisesRegex(TypeError, "lift_spiral_stop"):
+            qm.run_layout(v, faces, sharp, {"lift_spiral_stop": 1})
+
     def test_stop_after_read(self):
         v, faces, sharp = cube()
         stats = qm.run_layout(v, faces, sharp, {"stop_after": "read"})

@@ -30,6 +30,9 @@ FieldGuidance parseFieldGuidance(const std::string& name);
 struct LayoutOptions {
   double alpha = 5.0;        ///< weight of the triangle height against its base (paper eq. 1)
   double rho = 10.0;         ///< spiral stop ratio (paper eq. 2-3)
+  /// When the graph with the spiral stop has no conflict-free perfect matching (proven) and the
+  /// layout is not valid: grow it again without the spiral stop, every isoline to Lmax, and solve.
+  bool liftSpiralStop = true;
   double sizing = 0.01;      ///< parametric unit h as a fraction of the bounding diagonal
   double lmaxFactor = 3.0;   ///< Lmax = lmaxFactor x diagonal / h
   double timeLimit = 60.0;   ///< seconds for the matching solve
@@ -95,6 +98,15 @@ struct LayoutResult {
   bool otherGuidanceTried = false;
   bool otherGuidanceKept = false;
   std::string otherGuidanceError;  ///< why the other guidance's run failed outright (empty: it did not)
+  /// Set when the last solve's first matching proved that the graph has no conflict-free perfect
+  /// matching (some port cannot be matched, or the conflicts make the linear relaxation
+  /// infeasible): the matching's diagnosis. Empty otherwise.
+  std::string matchingInfeasibleBecause;
+  /// So the graph was grown again without the spiral stop (every isoline to Lmax) and solved; kept
+  /// when its layout was better. `spiralStopMatching`: the diagnosis with the spiral stop.
+  bool spiralStopLifted = false;
+  bool spiralStopLiftedKept = false;
+  std::string spiralStopMatching;
 };
 
 /// Runs the stages up to options.stopAfter. Throws NotImplementedError when a requested stage does
