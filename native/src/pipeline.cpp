@@ -668,8 +668,12 @@ nlohmann::json stepsJson(const StepSeconds& steps) {
 
 nlohmann::json badPatchesJson(const PatchLayout& layout) {
   nlohmann::json list = nlohmann::json::array();
-  for (const auto& b : layout.badPatches)
+  // (nonQuadBoundaries lists the same patches in the same order: the graph edges around each.)
+  for (size_t k = 0; k < layout.badPatches.size(); ++k) {
+    const auto& b = layout.badPatches[k];
     list.push_back({{"patch", b.patch}, {"corners", b.corners}, {"euler", b.euler}, {"distorted_angles_deg", b.distortedAngles}});
+    if (k < layout.nonQuadBoundaries.size()) list.back()["separatrices"] = layout.nonQuadBoundaries[k];
+  }
   return list;
 }
 }  // namespace

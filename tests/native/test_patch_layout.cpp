@@ -252,6 +252,16 @@ TEST(PatchLayoutSuite, OtherFieldGuidanceIsTriedWhenTheLayoutIsNotValid) {
     runLayout(surface, {}, options, Context{}, first);
     ASSERT_TRUE(first.patches) << c.mesh;
     EXPECT_FALSE(first.patches->valid) << c.mesh << ": the first guidance alone (the reason for the retry)";
+    {  // the stats name the separatrices round each bad patch: chosen edges of the matching
+      const nlohmann::json badPatches = layoutStats(surface, first)["layout"]["bad_patches"];
+      ASSERT_FALSE(badPatches.empty()) << c.mesh;
+      const std::vector<int>& chosen = first.matching->chosen;
+      for (const auto& bad : badPatches) {
+        ASSERT_TRUE(bad.contains("separatrices")) << c.mesh;
+        EXPECT_FALSE(bad["separatrices"].empty()) << c.mesh;
+        for (int e : bad["separatrices"]) EXPECT_TRUE(std::binary_search(chosen.begin(), chosen.end(), e)) << c.mesh;
+      }
+    }
 
     LayoutResult result;
     result.timings.emplace_back("read", 0.5);
