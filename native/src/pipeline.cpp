@@ -81,12 +81,8 @@ class CandidateCheck {
   Stopwatch clock_;
 };
 
-/// `liftFollows`: a graph without the spiral stop will be tried if this one has no conflict-free
-/// perfect matching, so a proven infeasible one gets only the fallback layout, not the rounds of
-/// no-goods (they would spend the time that graph needs).
 void solveLayoutWith(const SurfaceMesh& surface, const LayoutOptions& options, const Context& context,
-                     LayoutResult& result, CandidateCheck* pendingCheck, const Stopwatch& stageClock,
-                     bool liftFollows = false);
+                     LayoutResult& result, CandidateCheck* pendingCheck, const Stopwatch& stageClock);
 void runLayoutOnce(const SurfaceMesh& surface, const std::vector<int>& sharpEdges, const LayoutOptions& options,
                    const Context& context, LayoutResult& result);
 void buildGraphAndSolve(const SurfaceMesh& surface, const LayoutOptions& options, const GraphOptions& graphOptions,
@@ -112,12 +108,6 @@ double runSeconds(const std::vector<std::pair<std::string, double>>& timings, si
     const auto& [name, seconds] = timings[k];
     if (stageClocked ? !partOfLayoutStage(name) : name != "layout_stage") total += seconds;
   }
-  return total;
-}
-double timingOf(const LayoutResult& result, const std::string& name) {
-  double total = 0.0;
-  for (const auto& [n, seconds] : result.timings)
-    if (n == name) total += seconds;
   return total;
 }
 /// Which of two runs' layouts is better: valid first, then fewer bad patches (no layout is worst).
@@ -401,7 +391,7 @@ void buildGraphAndSolve(const SurfaceMesh& surface, const LayoutOptions& options
   }
   result.completed = Stage::Graph;
   context.report("graph", 0.6);
-  solveLayoutWith(surface, options, context, result, &check, graphClock, options.liftSpiralStop && graphOptions.rho > 0);
+  solveLayoutWith(surface, options, context, result, &check, graphClock);
 }
 
 }  // namespace
@@ -413,8 +403,7 @@ void solveLayout(const SurfaceMesh& surface, const LayoutOptions& options, const
 
 namespace {
 void solveLayoutWith(const SurfaceMesh& surface, const LayoutOptions& options, const Context& context,
-                     LayoutResult& result, CandidateCheck* pendingCheck, const Stopwatch& stageClock,
-                     bool liftFollows) {
+                     LayoutResult& result, CandidateCheck* pendingCheck, const Stopwatch& stageClock) {
   if (!result.graph) throw InputError("solveLayout needs the graph stage's result");
   options.validate();
   std::optional<std::vector<int>> previousChoice;
@@ -540,8 +529,7 @@ void solveLayoutWith(const SurfaceMesh& surface, const LayoutOptions& options, c
         fallback.message = "conflicts relaxed (" + fallback.message + "): " + solved.message;
         solved = std::move(fallback);
         result.conflictsRelaxed = true;
-        result.violatedConflicts = violations;
-        graph.conflicts.clear();  // later rounds work on the no-goods of the non-quad patches
+        result.violatedConflicts = violations;  // (no rounds follow: see the end of the loop)
       }
     }
     if (round > 0 && solved.chosen.empty()) break;  // nothing better: keep the previous round
@@ -588,7 +576,10 @@ void solveLayoutWith(const SurfaceMesh& surface, const LayoutOptions& options, c
     } else if (++roundsWithoutGain >= 2) {
       break;  // the no-goods are not leading anywhere (e.g. a flip in the parameterization)
     }
-    if (done || result.patches->valid || (liftFollows && !result.matchingInfeasibleBecause.empty())) break;
+    // After the fallback that violates conflicts, no-good rounds never gave a valid layout (five runs
+    // over the shared meshes: Armadillo, Cheese, Dragon, Hand, Sword, ...): the time they took (up to
+    // the whole limit) goes to the other remedies instead (the other guidance, the grown graph).
+    if (done || result.patches->valid || result.conflictsRelaxed) break;
     ++result.matchingResolves;
   }
   result.timings.emplace_back("matching", matchingSeconds);
