@@ -92,7 +92,7 @@ double matchingSecondsOf(const LayoutResult& result);
 /// When `result`'s first matching proved its graph has no conflict-free perfect matching: the graph
 /// grown without the spiral stop, solved in the matching time left, and kept if its layout is better.
 void liftSpiralStop(const SurfaceMesh& surface, const LayoutOptions& options, double matchingSpentElsewhere,
-                    const Context& context, LayoutResult& result);
+                    double maxSeconds, const Context& context, LayoutResult& result);
 bool partOfLayoutStage(const std::string& name) {
   return name == "graph" || name == "conflicts" || name == "separatrix_check" || name == "matching" ||
          name == "layout";
@@ -114,6 +114,12 @@ double runSeconds(const std::vector<std::pair<std::string, double>>& timings, si
 std::pair<int, size_t> layoutBadness(const LayoutResult& r) {
   if (!r.patches) return std::make_pair(2, size_t(0));
   return std::make_pair(r.patches->valid ? 0 : 1, r.patches->nonQuadPatches + r.patches->nonDiskPatches);
+}
+/// The same, then the lower matching objective (the paper's energy: total separatrix length, in
+/// the same parametric unit for both fields), for two runs with different fields.
+std::tuple<int, size_t, double> layoutRank(const LayoutResult& r) {
+  const auto [invalid, bad] = layoutBadness(r);
+  return {invalid, bad, r.matching ? r.matching->objective : 0.0};
 }
 }  // namespace
 
@@ -169,12 +175,12 @@ void runLayout(const SurfaceMesh& surface, const std::vector<int>& sharpEdges, c
   //    gets a try: over the 71 readable shared meshes 57 valid layouts with the first choice, 64
   //    with both.
   // 2. Where a graph has no conflict-free perfect matching, it is grown without the spiral stop
-  //    (liftSpiralStop): the first guidance's graph first, then the other's (ABC 3, Sword).
-  //    Trying it before the other guidance gave valid layouts that were far worse (Hand 362
-  //    patches against 115 with the other guidance).
-  // The better layout is kept (valid first, then fewer bad patches); all runs share the matching's
-  // time limit (each gets at least a tenth of it). An alpha re-solve (solveLayout) then works on
-  // the kept run's graph.
+  //    (liftSpiralStop): the first guidance's graph first, then, if neither layout is valid, the
+  //    other's (ABC 3, Sword). Trying it instead of the other guidance gave valid layouts that were
+  //    far worse (Hand 362 patches against 115 with the other guidance).
+  // The better layout is kept (valid first, then fewer bad patches, then the lower matching
+  // objective); all runs share the matching's time limit (each gets at least a tenth of it). An
+  // alpha re-solve (solveLayout) then works on the kept run's graph.
   std::optional<LayoutResult> second;  // the other guidance's run
   std::string secondError;
   double failedSecondSeconds = 0;
@@ -200,12 +206,13 @@ void runLayout(const SurfaceMesh& surface, const std::vector<int>& sharpEdges, c
       second.reset();
     }
   }
-  if (!(second && valid(*second))) {
-    liftSpiralStop(surface, options, second ? matchingSecondsOf(*second) : 0.0, context, result);
-    if (second && !valid(result))
-      liftSpiralStop(surface, options, matchingSecondsOf(result), context, *second);
-  }
-  const bool keepSecond = second && layoutBadness(*second) < layoutBadness(result);
+  // (Also when the other guidance's layout is valid: the first guidance's grown graph may give a
+  // shorter one, Elk 356 -> 273 patches; then in a quarter of the time limit at most.)
+  const double liftSeconds = second && valid(*second) ? 0.25 * options.timeLimit : options.timeLimit;
+  liftSpiralStop(surface, options, second ? matchingSecondsOf(*second) : 0.0, liftSeconds, context, result);
+  if (second && !valid(result) && !valid(*second))
+    liftSpiralStop(surface, options, matchingSecondsOf(result), options.timeLimit, context, *second);
+  const bool keepSecond = second && layoutRank(*second) < layoutRank(result);
   if (keepSecond) {
     const double disagreement = result.field->curvatureDisagreementDeg;
     std::swap(result, *second);
@@ -297,7 +304,7 @@ double matchingSecondsOf(const LayoutResult& result) {
 }
 
 void liftSpiralStop(const SurfaceMesh& surface, const LayoutOptions& options, double matchingSpentElsewhere,
-                    const Context& context, LayoutResult& result) {
+                    double maxSeconds, const Context& context, LayoutResult& result) {
   if (!options.liftSpiralStop || result.matchingInfeasibleBecause.empty() || !result.graph || result.spiralStopLifted)
     return;
   // The graph with the spiral stop has no conflict-free perfect matching. The paper stops an
@@ -312,8 +319,8 @@ void liftSpiralStop(const SurfaceMesh& surface, const LayoutOptions& options, do
   for (const auto& [name, seconds] : result.timings)
     if (name == "layout_stage") firstSeconds += seconds;
   LayoutOptions grownOptions = options;
-  grownOptions.timeLimit =
-      std::max(0.1 * options.timeLimit, options.timeLimit - matchingSecondsOf(result) - matchingSpentElsewhere);
+  grownOptions.timeLimit = std::min(
+      maxSeconds, std::max(0.1 * options.timeLimit, options.timeLimit - matchingSecondsOf(result) - matchingSpentElsewhere));
   GraphOptions lmaxOnly;
   lmaxOnly.rho = 0;  // no spiral stop
   lmaxOnly.lmaxFactor = options.lmaxFactor;

@@ -369,3 +369,34 @@ TEST(PatchLayoutSuite, FirstGuidancesGraphIsGrownWhenNeitherGuidanceHasAPerfectM
   EXPECT_GT(stats["timings_s"]["lifted_spiral_stop"].get<double>(), 0.0);
   EXPECT_GE(stats["timings_s"]["total"].get<double>(), discarded + stats["timings_s"]["layout_stage"].get<double>());
 }
+
+// Elk (shared, 3290 triangles): Automatic follows the smoothed copy, whose graph has no
+// conflict-free perfect matching; the surface's field gives a valid layout. The first guidance's
+// graph grown without the spiral stop is tried too, and its valid layout kept because its matching
+// objective (the total separatrix length) is lower than the surface's.
+TEST(PatchLayoutSuite, GrownGraphIsKeptOverTheOtherGuidanceWhenItsLayoutIsShorter) {
+  const std::string path = sharedMesh("elk.off");
+  if (path.empty()) GTEST_SKIP() << "../shared/meshes not present";
+  const SurfaceMesh surface = intakeMesh(readMeshFile(path));
+  LayoutOptions options;
+  options.timeLimit = 20;
+  options.field.guidance = FieldGuidance::Surface;
+  LayoutResult own;
+  runLayout(surface, {}, options, Context{}, own);
+  ASSERT_TRUE(own.patches && own.matching);
+  EXPECT_TRUE(own.patches->valid);
+  EXPECT_FALSE(own.spiralStopLifted);  // its graph has a perfect matching: nothing to lift
+
+  options.field.guidance = FieldGuidance::Auto;
+  LayoutResult result;
+  runLayout(surface, {}, options, Context{}, result);
+  ASSERT_TRUE(result.field && result.patches && result.matching);
+  EXPECT_TRUE(result.field->followsSmoothedCopy);
+  EXPECT_TRUE(result.otherGuidanceTried);
+  EXPECT_FALSE(result.otherGuidanceKept);
+  EXPECT_TRUE(result.spiralStopLiftedKept);
+  EXPECT_TRUE(result.patches->valid);
+  EXPECT_EQ(result.patches->corners, 4 * result.patches->patches);
+  EXPECT_LT(result.matching->objective, own.matching->objective);
+  EXPECT_LT(result.patches->patches, own.patches->patches);
+}
