@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <map>
+#include <optional>
 #include <nlohmann/json.hpp>
 
 #include "quadmatch/pipeline.h"
@@ -22,6 +23,13 @@ LayoutResult layoutOf(const Shape& shape, bool sharp = true, const LayoutOptions
     ADD_FAILURE() << "a stage is not implemented";
   }
   return result;
+}
+
+/// A shared mesh as a surface, or nothing when ../shared/meshes is not present.
+std::optional<SurfaceMesh> sharedSurface(const std::string& name) {
+  const std::string path = sharedMesh(name);
+  if (path.empty()) return std::nullopt;
+  return intakeMesh(readMeshFile(path));
 }
 
 double area(const TriMesh& mesh) {
@@ -294,9 +302,9 @@ TEST(PatchLayoutSuite, OtherFieldGuidanceIsTriedWhenTheLayoutIsNotValid) {
 // ports cannot all be matched), the graph is grown without it (every isoline to Lmax) and solved
 // again; that layout is kept when it is better, and the stats say so.
 TEST(PatchLayoutSuite, GraphIsGrownWithoutTheSpiralStopWhenItHasNoPerfectMatching) {
-  const std::string path = sharedMesh("abc_00000003.off");
-  if (path.empty()) GTEST_SKIP() << "../shared/meshes not present";
-  const SurfaceMesh surface = intakeMesh(readMeshFile(path));
+  const std::optional<SurfaceMesh> shared = sharedSurface("abc_00000003.off");
+  if (!shared) GTEST_SKIP() << "../shared/meshes not present";
+  const SurfaceMesh& surface = *shared;
   LayoutOptions options;
   options.timeLimit = 20;
   options.field.guidance = FieldGuidance::Surface;
@@ -339,9 +347,9 @@ TEST(PatchLayoutSuite, GraphIsGrownWithoutTheSpiralStopWhenItHasNoPerfectMatchin
 // first guidance's graph grown without the spiral stop gives the valid layout; the discarded
 // runs' time stays counted.
 TEST(PatchLayoutSuite, FirstGuidancesGraphIsGrownWhenNeitherGuidanceHasAPerfectMatching) {
-  const std::string path = sharedMesh("sword_quad_dominant.obj");
-  if (path.empty()) GTEST_SKIP() << "../shared/meshes not present";
-  const SurfaceMesh surface = intakeMesh(readMeshFile(path));
+  const std::optional<SurfaceMesh> shared = sharedSurface("sword_quad_dominant.obj");
+  if (!shared) GTEST_SKIP() << "../shared/meshes not present";
+  const SurfaceMesh& surface = *shared;
   LayoutOptions options;  // the CLI's defaults: Automatic, 60 s
   std::vector<std::string> stages;
   Context context;
@@ -375,9 +383,9 @@ TEST(PatchLayoutSuite, FirstGuidancesGraphIsGrownWhenNeitherGuidanceHasAPerfectM
 // graph grown without the spiral stop is tried too, and its valid layout kept because its matching
 // objective (the total separatrix length) is lower than the surface's.
 TEST(PatchLayoutSuite, GrownGraphIsKeptOverTheOtherGuidanceWhenItsLayoutIsShorter) {
-  const std::string path = sharedMesh("elk.off");
-  if (path.empty()) GTEST_SKIP() << "../shared/meshes not present";
-  const SurfaceMesh surface = intakeMesh(readMeshFile(path));
+  const std::optional<SurfaceMesh> shared = sharedSurface("elk.off");
+  if (!shared) GTEST_SKIP() << "../shared/meshes not present";
+  const SurfaceMesh& surface = *shared;
   LayoutOptions options;
   options.timeLimit = 20;
   options.field.guidance = FieldGuidance::Surface;
