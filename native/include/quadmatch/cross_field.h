@@ -50,11 +50,11 @@ struct CrossField {
   std::vector<Singularity> singularities;
   int indexSum4 = 0;               ///< equals 4 x Euler characteristic (Poincare-Hopf)
   size_t stiffenedFans = 0;  ///< rounds (x10 each) of stiffer spokes round index >= +3/4 vertices in the field kept
-  size_t guidanceDroppedFaces = 0;
+  size_t guidanceDroppedFaces = 0;  ///< faces whose curvature guidance was dropped around an index >= +3/4 vertex (valence 1 or 0)
   bool followsSmoothedCopy = false;       ///< aligned to the smoothed copy's field (else the surface's curvature)
   double curvatureDisagreementDeg = -1;  ///< mean angle between the two guidances (-1: not compared)
   size_t smoothedCopySingularities = 0;  ///< singularities of the field on the smoothed copy
-  size_t collapsedFaces = 0;             ///< faces (nearly) collapsed in the smoothed copy: no guidance there  ///< faces whose curvature guidance was dropped around an index >= +3/4 vertex (valence 1 or 0)
+  size_t collapsedFaces = 0;             ///< faces (nearly) collapsed in the smoothed copy: no guidance there
   double maxIndexResidual = 0.0;   ///< largest distance of an index argument from an integer (should be ~1e-12)
   size_t conflictingConstraintFaces = 0;  ///< faces with two feature edges that disagree (left free)
   StepSeconds stepSeconds;                ///< where the time went, in order
