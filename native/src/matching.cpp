@@ -7,12 +7,16 @@
 #include <chrono>
 #include <cmath>
 #include <fstream>
+#include <functional>
 #include <nlohmann/json.hpp>
 #include <limits>
 #include <numeric>
+#include <random>
 #include <map>
 #include <set>
 #include <sstream>
+#include <thread>
+#include <tuple>
 
 #include "quadmatch/errors.h"
 
@@ -182,6 +186,14 @@ std::vector<char> indicator(size_t n, const std::vector<int>& chosen) {
   return x;
 }
 
+/// Whether the chosen edges contain every edge of some no-good set.
+bool completesNoGood(const MatchingGraph& graph, const std::vector<int>& chosen) {
+  const std::vector<char> x = indicator(graph.edges.size(), chosen);
+  for (const auto& set : graph.noGoods)
+    if (!set.empty() && std::all_of(set.begin(), set.end(), [&](int e) { return x[e] != 0; })) return true;
+  return false;
+}
+
 std::vector<int> chosenFrom(const std::vector<char>& x) {
   std::vector<int> chosen;
   for (size_t e = 0; e < x.size(); ++e)
@@ -237,7 +249,8 @@ struct FewestConflicts {
 /// violated pairs (then the lowest objective). Stops at a conflict-free one or after `seconds`.
 FewestConflicts fewestConflicts(const MatchingGraph& graph, const ConflictIndex& conflicts,
                                 const std::vector<double>& weights, double alpha, double seconds,
-                                const Context& context) {
+                                const Context& context,
+                                const std::function<bool(const std::vector<int>&)>& improved = {}) {
   const auto start = Clock::now();
   const size_t nEdges = graph.edges.size();
   double meanWeight = 0.0;
@@ -263,9 +276,11 @@ FewestConflicts fewestConflicts(const MatchingGraph& graph, const ConflictIndex&
     const auto violated = conflicts.violated(solved.chosen);
     const double objective = matchingObjective(graph, solved.chosen, alpha);
     if (violated.size() < best.violations || (violated.size() == best.violations && objective < bestObjective)) {
+      const bool fewer = violated.size() < best.violations;
       best.violations = violated.size();
       bestObjective = objective;
       best.chosen = solved.chosen;
+      if (fewer && !violated.empty() && improved && improved(best.chosen)) break;
     }
     if (violated.empty()) break;
     // Subgradient step: raise the multipliers of violated pairs, let the satisfied ones decay.
@@ -287,6 +302,212 @@ FewestConflicts fewestConflicts(const MatchingGraph& graph, const ConflictIndex&
 }  // namespace
 
 namespace {
+/// Tabu search for a conflict-free perfect matching, from a perfect matching that violates conflict
+/// pairs. A move takes out one edge of a violated pair and covers its two ports again along an
+/// alternating path of at most `maxAdded` new edges (each new edge may take a port from its mate,
+/// whose other port is then covered next); of all such paths the one leaving the fewest violated
+/// pairs (then the least weight) is taken, even when it is worse, and the edges it took out stay
+/// out for a while. This is the integer program's missing start on graphs where CBC finds no
+/// conflict-free matching in time (Stanford Bunny, Armadillo): most violated pairs are undone by
+/// swapping two to four separatrices. The conflict-free matching found is then made lighter by the
+/// same paths. Returns it, or an empty vector.
+std::vector<int> repairConflictsWith(const MatchingGraph& graph, const ConflictIndex& conflicts,
+                                     const std::vector<double>& weights, const std::vector<int>& start, double seconds,
+                                     const std::function<bool(const std::vector<int>&)>& violatesNoGood,
+                                     const Context& context) {
+  const auto begin = Clock::now();
+  const size_t nEdges = graph.edges.size(), nPorts = graph.ports.size();
+  // Paths of 3 new edges left Armadillo's graphs stuck at 1-2 violated pairs; 4 with the 6 least
+  // conflicting candidates per port repair them.
+  constexpr int maxAdded = 4, branching = 6, tenure = 5;
+  std::vector<std::vector<int>> portEdges(nPorts);
+  for (size_t e = 0; e < nEdges; ++e)
+    if (!graph.edges[e].forbidden) {
+      portEdges[graph.edges[e].u].push_back(int(e));
+      portEdges[graph.edges[e].v].push_back(int(e));
+    }
+  std::vector<int> mateEdge(nPorts, -1), hits(nEdges, 0);  // hits: chosen edges conflicting with e
+  std::vector<char> in(nEdges, 0);
+  long violations = 0;
+  double weight = 0.0;
+  auto add = [&](int e) {
+    in[e] = 1;
+    mateEdge[graph.edges[e].u] = mateEdge[graph.edges[e].v] = e;
+    for (int n : conflicts.neighbours[e]) ++hits[n];
+    violations += hits[e];
+    weight += weights[e];
+  };
+  auto remove = [&](int e) {
+    in[e] = 0;
+    mateEdge[graph.edges[e].u] = mateEdge[graph.edges[e].v] = -1;
+    for (int n : conflicts.neighbours[e]) --hits[n];
+    violations -= hits[e];
+    weight -= weights[e];
+  };
+  for (int e : start) add(e);
+
+  // A move is a list of signed steps: +e added, ~e removed, applied in order.
+  std::vector<int> steps, bestSteps;
+  bool found = false;
+  long bestViolations = 0;
+  double bestWeight = 0.0;
+  std::vector<long> tabuUntil(nEdges, -1);
+  long iteration = 0;
+  auto other = [&](int e, int p) { return graph.edges[e].u == p ? graph.edges[e].v : graph.edges[e].u; };
+  auto consider = [&]() {
+    if (!found || violations < bestViolations || (violations == bestViolations && weight < bestWeight)) {
+      found = true;
+      bestSteps = steps;
+      bestViolations = violations;
+      bestWeight = weight;
+    }
+  };
+  // Covers the uncovered real ports in `open` (at most two), `added` new edges so far.
+  std::function<void(std::array<int, 2>, int)> search = [&](std::array<int, 2> open, int added) {
+    if (open[0] < 0) std::swap(open[0], open[1]);
+    if (open[0] < 0) return consider();
+    if (added == maxAdded) return;
+    const int p = open[0];
+    std::vector<std::tuple<int, double, int>> candidates;  // (hits after taking it, weight, edge)
+    for (int x : portEdges[p]) {
+      if (in[x] || tabuUntil[x] > iteration) continue;
+      const int q = other(x, p), m = mateEdge[q];
+      if (m >= 0 && graph.edges[m].fixed) continue;
+      candidates.emplace_back(hits[x] - (m >= 0 && conflicts.conflict(x, m) ? 1 : 0), weights[x], x);
+    }
+    const size_t keep = std::min<size_t>(candidates.size(), branching);
+    std::partial_sort(candidates.begin(), candidates.begin() + long(keep), candidates.end());
+    for (size_t k = 0; k < keep; ++k) {
+      const int x = std::get<2>(candidates[k]), q = other(x, p), m = mateEdge[q];
+      std::array<int, 2> next = {open[1] == q ? -1 : open[1], -1};
+      if (m >= 0) {
+        const int r = other(m, q);
+        remove(m);
+        steps.push_back(~m);
+        if (!graph.ports[r].isVirtual) next[1] = r;
+      }
+      add(x);
+      steps.push_back(x);
+      search(next, added + 1);
+      steps.pop_back();
+      remove(x);
+      if (m >= 0) {
+        steps.pop_back();
+        add(m);
+      }
+    }
+  };
+
+  // Descent on the weight from a conflict-free matching: an edge taken out and its ports covered
+  // again by the lightest conflict-free path, kept when lighter; passes until none is.
+  auto improve = [&](std::vector<int> chosen) {
+    std::fill(tabuUntil.begin(), tabuUntil.end(), -1);
+    for (bool better = true; better && since(begin) < seconds;) {
+      better = false;
+      for (int e : chosen) {
+        if (!in[e] || graph.edges[e].fixed) continue;
+        const double current = weight;
+        remove(e);
+        steps.assign(1, ~e);
+        found = false;
+        const long saved = tabuUntil[e];
+        tabuUntil[e] = std::numeric_limits<long>::max();
+        const int a = graph.edges[e].u, b = graph.edges[e].v;
+        search({graph.ports[a].isVirtual ? -1 : a, graph.ports[b].isVirtual ? -1 : b}, 0);
+        tabuUntil[e] = saved;
+        add(e);
+        if (!found || bestViolations != 0 || bestWeight >= current - 1e-9) continue;
+        for (int step : bestSteps) step >= 0 ? add(step) : remove(~step);
+        std::vector<int> next;
+        for (size_t f = 0; f < nEdges; ++f)
+          if (in[f]) next.push_back(int(f));
+        if (violatesNoGood(next)) {  // undo
+          for (auto it = bestSteps.rbegin(); it != bestSteps.rend(); ++it) *it >= 0 ? remove(*it) : add(~*it);
+          continue;
+        }
+        better = true;
+      }
+      chosen.clear();
+      for (size_t f = 0; f < nEdges; ++f)
+        if (in[f]) chosen.push_back(int(f));
+    }
+    return chosen;
+  };
+  std::mt19937 random(12345u);
+  while (since(begin) < seconds) {
+    if (violations == 0) {
+      std::vector<int> chosen;
+      for (size_t e = 0; e < nEdges; ++e)
+        if (in[e]) chosen.push_back(int(e));
+      if (!violatesNoGood(chosen)) return improve(chosen);
+    }
+    if ((++iteration & 63) == 0) context.checkCancelled();
+    std::vector<int> candidates;  // chosen edges in a violated pair (or any, in a no-good)
+    for (size_t e = 0; e < nEdges; ++e)
+      if (in[e] && !graph.edges[e].fixed && (hits[e] > 0 || violations == 0)) candidates.push_back(int(e));
+    if (candidates.empty()) break;
+    const int e = candidates[random() % candidates.size()];
+    remove(e);
+    tabuUntil[e] = iteration + tenure + long(random() % (2 * tenure));
+    steps.assign(1, ~e);
+    bestSteps.clear();
+    found = false;
+    const int a = graph.edges[e].u, b = graph.edges[e].v;
+    search({graph.ports[a].isVirtual ? -1 : a, graph.ports[b].isVirtual ? -1 : b}, 0);
+    for (size_t k = 1; k < bestSteps.size(); ++k) {  // its first step, taking e out, is done
+      const int step = bestSteps[k];
+      if (step >= 0) {
+        add(step);
+      } else {
+        remove(~step);
+        tabuUntil[~step] = iteration + tenure + long(random() % (2 * tenure));
+      }
+    }
+    if (!found) add(e);  // no way round it: e goes back
+  }
+  return {};
+}
+}  // namespace
+
+namespace {
+/// Work on a helper thread with its own cancellation flag: take() (or the destructor, on every
+/// other way out of the caller) stops it and waits for it. Any exception ends the work with an
+/// empty result: this is a heuristic beside the solve, never a reason for it to fail.
+class BackgroundRepair {
+ public:
+  explicit BackgroundRepair(std::function<std::vector<int>(const Context&)> work)
+      : thread_([this, work = std::move(work)] {
+          try {
+            Context helper;
+            helper.cancel = &stop_;
+            result_ = work(helper);
+            if (!result_.empty()) found_ = true;
+          } catch (...) {
+            result_.clear();
+          }
+        }) {}
+  ~BackgroundRepair() { stop(); }
+  /// Set once the work has returned a non-empty result.
+  const std::atomic<bool>* found() const { return &found_; }
+  BackgroundRepair(const BackgroundRepair&) = delete;
+  BackgroundRepair& operator=(const BackgroundRepair&) = delete;
+  /// The result; `wait`: let the work finish (it has its own time limit) instead of stopping it.
+  std::vector<int> take(bool wait) {
+    if (!wait) stop_ = true;
+    if (thread_.joinable()) thread_.join();
+    return std::move(result_);
+  }
+
+ private:
+  void stop() {
+    stop_ = true;
+    if (thread_.joinable()) thread_.join();
+  }
+  std::atomic<bool> stop_{false}, found_{false};
+  std::vector<int> result_;
+  std::thread thread_;  // last: it starts once the members it uses exist
+};
+
 /// A row x(E(S)) <= (|S| - 1) / 2 for every connected component S of the fractional edges with an
 /// odd number of ports that x violates (a blossom inequality: it holds for every matching).
 std::vector<detail::MatchingRelaxation::Row> oddSetRows(const MatchingGraph& graph, const double* x) {
@@ -386,12 +607,7 @@ MatchingResult solveMatching(const MatchingGraph& graph, const MatchingOptions& 
     return finish(MatchingStatus::Infeasible);
   }
   result.lowerBound = matchingObjective(graph, first.chosen, options.alpha);
-  auto violatesNoGood = [&](const std::vector<int>& chosen) {
-    std::vector<char> x = indicator(nEdges, chosen);
-    for (const auto& set : graph.noGoods)
-      if (!set.empty() && std::all_of(set.begin(), set.end(), [&](int e) { return x[e] != 0; })) return true;
-    return false;
-  };
+  auto violatesNoGood = [&](const std::vector<int>& chosen) { return completesNoGood(graph, chosen); };
   auto violated = conflicts.violated(first.chosen);
   if (violated.empty() && !violatesNoGood(first.chosen)) {
     result.chosen = first.chosen;
@@ -578,6 +794,7 @@ MatchingResult solveMatching(const MatchingGraph& graph, const MatchingOptions& 
   // 1.27 -> 0.30 s, at 50: 0.78 -> 0.11 s, Kitten at 50: 0.86 -> 0.31 s); the hard ones (Elk, Hand,
   // Armadillo quad) need strong branching and get it, with the rows and the incumbent it found.
   bool strongBranching = false;
+  std::unique_ptr<BackgroundRepair> background;  // stopped and joined on every way out
   const double quickSeconds = std::min(1.0, 0.05 * options.timeLimit);
   while (true) {
     const double remaining = options.timeLimit - since(start);
@@ -585,11 +802,21 @@ MatchingResult solveMatching(const MatchingGraph& graph, const MatchingOptions& 
     relaxation.addCliques({cliques.begin() + long(rowsInRelaxation), cliques.end()});
     rowsInRelaxation = cliques.size();
     const double seconds = strongBranching ? remaining : std::min(remaining, quickSeconds);
-    detail::IntegerProgramResult round = relaxation.solveInteger(incumbent.empty() ? nullptr : &incumbent, seconds,
-                                                                 separateConflicts, strongBranching, context.cancel);
+    detail::IntegerProgramResult round =
+        relaxation.solveInteger(incumbent.empty() ? nullptr : &incumbent, seconds, separateConflicts, strongBranching,
+                                context.cancel, background ? background->found() : nullptr);
     ++result.rounds;
     result.conflictRows = int(cliques.size());
     context.checkCancelled();
+    if (round.interrupted && !(round.solved && conflicts.violated(chosenFrom(round.x)).empty())) {
+      // The local search found a conflict-free matching and CBC none: CBC starts again from it,
+      // with the rows it has found so far.
+      incumbent = indicator(nEdges, background->take(/*wait=*/true));
+      incumbentObjective = matchingObjective(graph, chosenFrom(incumbent), options.alpha);
+      result.localSearchFound = true;
+      background.reset();
+      continue;
+    }
     if (round.provenInfeasible) {
       result.message = "no conflict-free perfect matching exists";
       return finish(MatchingStatus::Infeasible);
@@ -600,6 +827,23 @@ MatchingResult solveMatching(const MatchingGraph& graph, const MatchingOptions& 
           (incumbent.empty() || round.objective < incumbentObjective)) {
         incumbent = round.x;
         incumbentObjective = round.objective;
+      }
+      if (incumbent.empty() && !background) {
+        // Still no conflict-free start: on the second core while CBC searches on, the Lagrangian
+        // heuristic's matchings, each time one violates fewer pairs, go to the local search for a
+        // second each (Stanford Bunny, Armadillo: CBC alone found none in 20 s; this finds one in
+        // 0.1-7 s), and CBC is started again from what it finds. Run before CBC instead, it took
+        // time that CBC needs on others (Hand: 13-25 s to its optimum).
+        const double seconds = options.timeLimit - since(start);
+        background = std::make_unique<BackgroundRepair>([&graph, &conflicts, &weights, violatesNoGood, seconds,
+                                                         alpha = options.alpha](const Context& helper) {
+          std::vector<int> repaired;
+          fewestConflicts(graph, conflicts, weights, alpha, seconds, helper, [&](const std::vector<int>& from) {
+            repaired = repairConflictsWith(graph, conflicts, weights, from, 1.0, violatesNoGood, helper);
+            return !repaired.empty();
+          });
+          return repaired;
+        });
       }
       continue;
     }
@@ -624,6 +868,14 @@ MatchingResult solveMatching(const MatchingGraph& graph, const MatchingOptions& 
     addCliques(pairs);
     addNeighbourhoods(pairs);
   }
+  if (background && incumbent.empty()) {  // CBC stopped without a solution: the local search may have one
+    const std::vector<int> repaired = background->take(/*wait=*/true);
+    if (!repaired.empty()) {
+      incumbent = indicator(nEdges, repaired);
+      incumbentObjective = matchingObjective(graph, repaired, options.alpha);
+      result.localSearchFound = true;
+    }
+  }
   if (!incumbent.empty()) {
     result.chosen = chosenFrom(incumbent);
     result.message = "time limit reached; best conflict-free solution returned";
@@ -633,6 +885,18 @@ MatchingResult solveMatching(const MatchingGraph& graph, const MatchingOptions& 
   return finish(MatchingStatus::TimeLimit);
 }
 
+
+std::vector<int> detail::repairConflicts(const MatchingGraph& graph, const std::vector<int>& start, double alpha,
+                                         double seconds, const Context& context) {
+  graph.validate();
+  std::vector<double> weights(graph.edges.size());
+  for (size_t e = 0; e < graph.edges.size(); ++e) weights[e] = graph.edgeWeight(e, alpha);
+  const std::string problem = checkMatching(graph, start);
+  if (!problem.empty() && problem.rfind("conflicting", 0) != 0 && problem.rfind("all edges of forbidden", 0) != 0)
+    throw InputError("the start of the conflict repair is not a perfect matching: " + problem);
+  auto violatesNoGood = [&](const std::vector<int>& chosen) { return completesNoGood(graph, chosen); };
+  return repairConflictsWith(graph, ConflictIndex(graph), weights, start, seconds, violatesNoGood, context);
+}
 
 MatchingResult solveMatchingFewestConflicts(const MatchingGraph& graph, const MatchingOptions& options,
                                             const Context& context, size_t* violatedConflicts) {
@@ -720,6 +984,7 @@ nlohmann::json matchingStats(const MatchingResult& result) {
           {"rounds", result.rounds},
           {"linear_rounds", result.linearRounds},
           {"conflict_rows", result.conflictRows},
+          {"local_search_found", result.localSearchFound},
           {"unmatchable_ports", result.unmatchablePorts},
           {"message", result.message},
           {"time_s", result.timeS}};

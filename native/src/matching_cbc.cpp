@@ -85,18 +85,23 @@ class SilenceStdout {
   int saved_ = -1;
 };
 
-/// Stops CBC's search at the next node once the caller's cancel flag is set (Blender's Cancel; a
-/// search can run for the whole time limit).
+/// Stops CBC's search at the next node once the caller's cancel flag or its interrupt flag is set
+/// (Blender's Cancel, or a start found elsewhere; a search can run for the whole time limit).
 class StopOnCancel : public CbcEventHandler {
  public:
-  explicit StopOnCancel(const std::atomic<bool>* cancel) : cancel_(cancel) {}
+  StopOnCancel(const std::atomic<bool>* cancel, const std::atomic<bool>* interrupt)
+      : cancel_(cancel), interrupt_(interrupt) {}
   CbcEventHandler* clone() const override { return new StopOnCancel(*this); }
   CbcAction event(CbcEvent whichEvent) override {
-    return whichEvent == node && cancel_->load(std::memory_order_relaxed) ? stop : noAction;
+    if (whichEvent != node) return noAction;
+    const bool set = (cancel_ && cancel_->load(std::memory_order_relaxed)) ||
+                     (interrupt_ && interrupt_->load(std::memory_order_relaxed));
+    return set ? stop : noAction;
   }
 
  private:
   const std::atomic<bool>* cancel_;
+  const std::atomic<bool>* interrupt_;
 };
 
 /// The matching program's first rows and bounds: one degree row per port (= 1, or <= 1 for a
@@ -175,7 +180,8 @@ MatchingRelaxation::Status MatchingRelaxation::solve(std::vector<double>& x, dou
 
 IntegerProgramResult MatchingRelaxation::solveInteger(const std::vector<char>* warmStart, double seconds,
                                                       const RowSeparator& separate, bool strongBranching,
-                                                      const std::atomic<bool>* cancel) const {
+                                                      const std::atomic<bool>* cancel,
+                                                      const std::atomic<bool>* interrupt) const {
   OsiClpSolverInterface solver(program_->solver);
   const int nCols = solver.getNumCols();
   for (int e = 0; e < nCols; ++e) solver.setInteger(e);
@@ -185,8 +191,8 @@ IntegerProgramResult MatchingRelaxation::solveInteger(const std::vector<char>* w
   LazyRows lazyRows(&separate, nCols);
   model.addCutGenerator(&lazyRows, 1, "conflicts", true, true);
   model.cutGenerator(model.numberCutGenerators() - 1)->setGlobalCuts(true);
-  if (cancel) {
-    const StopOnCancel stopOnCancel(cancel);
+  if (cancel || interrupt) {
+    const StopOnCancel stopOnCancel(cancel, interrupt);
     model.passInEventHandler(&stopOnCancel);  // copied
   }
   CbcSolverUsefulData data;
@@ -220,6 +226,7 @@ IntegerProgramResult MatchingRelaxation::solveInteger(const std::vector<char>* w
   result.provenInfeasible = model.isProvenInfeasible();
   result.timeLimitReached = model.maximumSecondsReached();
   result.bound = model.getBestPossibleObjValue();
+  result.interrupted = interrupt && interrupt->load() && !result.provenOptimal && !result.provenInfeasible;
   if (const double* x = model.bestSolution()) {
     result.solved = true;
     result.x.resize(size_t(nCols));

@@ -321,3 +321,49 @@ TEST(MatchingSuite, NoGoodSetsAreAvoided) {
   EXPECT_EQ(checkMatching(g, r.chosen), "");
   EXPECT_NE(checkMatching(g, {0, 1}), "");
 }
+
+// The local search behind solveMatching's conflict-free start, on its own: four ports with three
+// perfect matchings, two of which violate a conflict; from the cheapest (conflicting) one it must
+// reach the only conflict-free one, and with all three conflicting it must give up.
+TEST(MatchingSuite, ConflictRepairReachesTheConflictFreeMatching) {
+  MatchingGraph g;
+  g.ports.resize(4);
+  g.edges = {edge(0, 1, 1), edge(2, 3, 1), edge(0, 2, 5), edge(1, 3, 5), edge(0, 3, 9), edge(1, 2, 9)};
+  g.conflicts = {{0, 1}, {2, 3}};
+  const std::vector<int> repaired = detail::repairConflicts(g, {0, 1}, 5.0, 1.0, Context{});
+  EXPECT_EQ(repaired, (std::vector<int>{4, 5}));
+  EXPECT_EQ(checkMatching(g, repaired), "");
+  g.conflicts.push_back({4, 5});
+  EXPECT_TRUE(detail::repairConflicts(g, {0, 1}, 5.0, 0.2, Context{}).empty());
+  // A start that is not a perfect matching is an input error, not a silent result.
+  EXPECT_THROW(detail::repairConflicts(g, {0}, 5.0, 0.2, Context{}), InputError);
+}
+
+// On random graphs with virtual ports, fixed edges and conflicts, from the fewest-conflicts
+// matching: whatever the repair returns is a valid conflict-free matching, it gives up exactly
+// when exhaustive search finds no conflict-free perfect matching, and it finds one on most of the
+// others.
+TEST(MatchingSuite, ConflictRepairIsValidOnRandomGraphs) {
+  std::mt19937 rng(11);
+  int feasible = 0, repairedCount = 0, started = 0;
+  for (int trial = 0; trial < 150; ++trial) {
+    const MatchingGraph g = randomGraph(rng, 6 + trial % 7);
+    if (g.edges.empty()) continue;
+    MatchingOptions options;
+    options.timeLimit = 0.2;
+    const MatchingResult start = solveMatchingFewestConflicts(g, options, Context{});
+    if (start.chosen.empty()) continue;
+    ++started;
+    const bool exists = std::isfinite(bruteForce(g, options.alpha));
+    const std::vector<int> repaired = detail::repairConflicts(g, start.chosen, options.alpha, 0.05, Context{});
+    if (!repaired.empty()) {
+      EXPECT_TRUE(exists) << "trial " << trial;
+      EXPECT_EQ(checkMatching(g, repaired), "") << "trial " << trial;
+      ++repairedCount;
+    }
+    feasible += exists;
+  }
+  EXPECT_GT(started, 60);
+  EXPECT_GT(feasible, 20);
+  EXPECT_GE(repairedCount, feasible * 8 / 10) << repairedCount << " of " << feasible;
+}

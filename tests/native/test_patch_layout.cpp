@@ -408,3 +408,26 @@ TEST(PatchLayoutSuite, GrownGraphIsKeptOverTheOtherGuidanceWhenItsLayoutIsShorte
   EXPECT_LT(result.matching->objective, own.matching->objective);
   EXPECT_LT(result.patches->patches, own.patches->patches);
 }
+
+// Stanford Bunny (shared, 200 singularities in the smoothed copy's field): CBC finds no
+// conflict-free perfect matching of its graph within 20 s on its own. The local search beside it,
+// started from the Lagrangian heuristic's matchings, finds one within a second or so, and the
+// layout is valid (before, the matching with the fewest violated conflicts left non-quad patches).
+TEST(PatchLayoutSuite, LocalSearchFindsAConflictFreeMatchingWhereCbcFindsNone) {
+  const std::optional<SurfaceMesh> shared = sharedSurface("stanford_bunny.obj");
+  if (!shared) GTEST_SKIP() << "../shared/meshes not present";
+  LayoutOptions options;
+  options.timeLimit = 20;
+  LayoutResult result;
+  runLayout(*shared, {}, options, Context{}, result);
+  ASSERT_TRUE(result.patches && result.graph && result.matching);
+  EXPECT_TRUE(result.matching->localSearchFound);
+  EXPECT_FALSE(result.conflictsRelaxed);
+  EXPECT_EQ(checkMatching(result.graph->graph, result.matching->chosen), "");
+  EXPECT_GE(result.matching->objective, result.matching->lowerBound - 1e-6);
+  EXPECT_TRUE(result.patches->valid);
+  EXPECT_EQ(result.patches->nonQuadPatches, 0u);
+  EXPECT_EQ(result.patches->corners, 4 * result.patches->patches);
+  EXPECT_EQ(result.patches->uvFlipped, 0u);
+  EXPECT_EQ(layoutStats(*shared, result)["matching"]["local_search_found"], true);
+}

@@ -67,12 +67,15 @@ struct MatchingResult {
   int conflictRows = 0;           ///< conflict rows added to the integer program
   std::vector<std::array<int, 2>> conflictRowPairs;  ///< the pairs those rows came from
   std::vector<int> unmatchablePorts;  ///< when infeasible: ports that some maximum matching leaves uncovered
+  bool localSearchFound = false;  ///< CBC found no conflict-free start; the local search beside it did
   std::string message;            ///< diagnosis for a user
   double timeS = 0.0;
 };
 
 /// Blossom first (optimal when it violates no conflict); otherwise lazy conflict rows with CBC,
 /// warm-started from a repaired blossom solution, until no conflict is violated or time runs out.
+/// When that start and a short search find no conflict-free solution, the local search
+/// `detail::repairConflicts` looks for one on a second thread beside CBC; CBC goes on from it.
 MatchingResult solveMatching(const MatchingGraph& graph, const MatchingOptions& options, const Context& context);
 
 /// When no conflict-free perfect matching exists (or none is found in time): a perfect matching that
@@ -93,11 +96,19 @@ MatchingGraph readGraphFile(const std::string& path);
 nlohmann::json matchingStats(const MatchingResult& result);
 
 namespace detail {
+/// The local search solveMatching runs beside CBC: from a perfect matching `start`
+/// that may violate conflict pairs, a conflict-free perfect matching (no no-good complete), or an
+/// empty vector when none is found within `seconds`. Throws InputError when `start` is not a
+/// perfect matching of the graph.
+std::vector<int> repairConflicts(const MatchingGraph& graph, const std::vector<int>& start, double alpha,
+                                 double seconds, const Context& context);
+
 struct IntegerProgramResult {
   bool solved = false;        ///< an integer solution was found
   bool provenOptimal = false;
   bool provenInfeasible = false;
   bool timeLimitReached = false;
+  bool interrupted = false;   ///< stopped early by the interrupt flag
   std::vector<char> x;        ///< per edge
   double objective = 0.0;
   double bound = 0.0;
@@ -131,9 +142,11 @@ class MatchingRelaxation {
   /// violate some: the caller checks it.
   /// Without strong branching CBC's nodes are cheaper and every solution it takes gets the lazy
   /// rows; with it, hard programs need far fewer nodes.
-  /// `cancel` (may be null), once set, stops the search at its next node.
+  /// `cancel` and `interrupt` (either may be null), once set, stop the search at its next node;
+  /// `interrupted` in the result tells the second.
   IntegerProgramResult solveInteger(const std::vector<char>* warmStart, double seconds, const RowSeparator& separate,
-                                    bool strongBranching, const std::atomic<bool>* cancel = nullptr) const;
+                                    bool strongBranching, const std::atomic<bool>* cancel = nullptr,
+                                    const std::atomic<bool>* interrupt = nullptr) const;
 
  private:
   struct Program;
