@@ -314,12 +314,13 @@ namespace {
 std::vector<int> repairConflictsWith(const MatchingGraph& graph, const ConflictIndex& conflicts,
                                      const std::vector<double>& weights, const std::vector<int>& start, double seconds,
                                      const std::function<bool(const std::vector<int>&)>& violatesNoGood,
-                                     const Context& context) {
+                                     const Context& context, unsigned seed = 12345u) {
   const auto begin = Clock::now();
   const size_t nEdges = graph.edges.size(), nPorts = graph.ports.size();
-  // Paths of 3 new edges left Armadillo's graphs stuck at 1-2 violated pairs; 4 with the 6 least
-  // conflicting candidates per port repair them.
-  constexpr int maxAdded = 4, branching = 6, tenure = 5;
+  // Paths of up to 4 new edges, from the 6 least conflicting (then lightest) candidates per port;
+  // deeper ones when the search is stuck (below).
+  constexpr int tenure = 5;
+  int maxAdded = 4, branching = 6;
   std::vector<std::vector<int>> portEdges(nPorts);
   for (size_t e = 0; e < nEdges; ++e)
     if (!graph.edges[e].forbidden) {
@@ -433,7 +434,8 @@ std::vector<int> repairConflictsWith(const MatchingGraph& graph, const ConflictI
     }
     return chosen;
   };
-  std::mt19937 random(12345u);
+  std::mt19937 random(seed);
+  long fewest = violations, lastGain = 0;  // the fewest violated pairs so far, and since which move
   while (since(begin) < seconds) {
     if (violations == 0) {
       std::vector<int> chosen;
@@ -447,6 +449,11 @@ std::vector<int> repairConflictsWith(const MatchingGraph& graph, const ConflictI
       if (in[e] && !graph.edges[e].fixed && (hits[e] > 0 || violations == 0)) candidates.push_back(int(e));
     if (candidates.empty()) break;
     const int e = candidates[random() % candidates.size()];
+    // Stuck at a few violated pairs (Armadillo: 1-2 after 3000 moves, from every start): every
+    // fourth move searches paths of up to 6 new edges, 4 candidates per port.
+    const bool deep = violations <= 4 && iteration - lastGain > 200 && (iteration & 3) == 0;
+    maxAdded = deep ? 6 : 4;
+    branching = deep ? 4 : 6;
     remove(e);
     tabuUntil[e] = iteration + tenure + long(random() % (2 * tenure));
     steps.assign(1, ~e);
@@ -464,6 +471,10 @@ std::vector<int> repairConflictsWith(const MatchingGraph& graph, const ConflictI
       }
     }
     if (!found) add(e);  // no way round it: e goes back
+    if (violations < fewest) {
+      fewest = violations;
+      lastGain = iteration;
+    }
   }
   return {};
 }
@@ -837,11 +848,18 @@ MatchingResult solveMatching(const MatchingGraph& graph, const MatchingOptions& 
         const double seconds = options.timeLimit - since(start);
         background = std::make_unique<BackgroundRepair>([&graph, &conflicts, &weights, violatesNoGood, seconds,
                                                          alpha = options.alpha](const Context& helper) {
+          const auto begin = Clock::now();
           std::vector<int> repaired;
-          fewestConflicts(graph, conflicts, weights, alpha, seconds, helper, [&](const std::vector<int>& from) {
-            repaired = repairConflictsWith(graph, conflicts, weights, from, 1.0, violatesNoGood, helper);
-            return !repaired.empty();
-          });
+          const FewestConflicts best =
+              fewestConflicts(graph, conflicts, weights, alpha, seconds, helper, [&](const std::vector<int>& from) {
+                repaired = repairConflictsWith(graph, conflicts, weights, from, 1.0, violatesNoGood, helper);
+                return !repaired.empty();
+              });
+          // The heuristic's iterations are over: new searches, each from its best matching with
+          // other random choices, until one succeeds or the time is up.
+          for (unsigned seed = 1; repaired.empty() && !best.chosen.empty() && since(begin) < seconds; ++seed)
+            repaired = repairConflictsWith(graph, conflicts, weights, best.chosen, std::min(2.0, seconds - since(begin)),
+                                           violatesNoGood, helper, seed);
           return repaired;
         });
       }
