@@ -302,6 +302,13 @@ FewestConflicts fewestConflicts(const MatchingGraph& graph, const ConflictIndex&
 }  // namespace
 
 namespace {
+/// A perfect matching of the graph's ports (fixed edges in, forbidden ones out) that may still
+/// violate conflict pairs or complete a no-good: what the local search can start from.
+bool structurallyPerfect(const MatchingGraph& graph, const std::vector<int>& chosen) {
+  const std::string problem = checkMatching(graph, chosen);
+  return problem.empty() || problem.rfind("conflicting", 0) == 0 || problem.rfind("all edges of forbidden", 0) == 0;
+}
+
 /// Tabu search for a conflict-free perfect matching, from a perfect matching that violates conflict
 /// pairs. A move takes out one edge of a violated pair and covers its two ports again along an
 /// alternating path of at most `maxAdded` new edges (each new edge may take a port from its mate,
@@ -444,9 +451,14 @@ std::vector<int> repairConflictsWith(const MatchingGraph& graph, const ConflictI
       if (!violatesNoGood(chosen)) return improve(chosen);
     }
     if ((++iteration & 63) == 0) context.checkCancelled();
-    std::vector<int> candidates;  // chosen edges in a violated pair (or any, in a no-good)
+    std::vector<int> candidates;  // chosen edges in a violated pair, or else in a complete no-good
     for (size_t e = 0; e < nEdges; ++e)
-      if (in[e] && !graph.edges[e].fixed && (hits[e] > 0 || violations == 0)) candidates.push_back(int(e));
+      if (in[e] && !graph.edges[e].fixed && hits[e] > 0) candidates.push_back(int(e));
+    if (violations == 0)
+      for (const auto& set : graph.noGoods)
+        if (!set.empty() && std::all_of(set.begin(), set.end(), [&](int f) { return in[f] != 0; }))
+          for (int f : set)
+            if (!graph.edges[f].fixed) candidates.push_back(f);
     if (candidates.empty()) break;
     const int e = candidates[random() % candidates.size()];
     // Stuck at a few violated pairs (Armadillo: 1-2 after 3000 moves, from every start): every
@@ -846,10 +858,16 @@ MatchingResult solveMatching(const MatchingGraph& graph, const MatchingOptions& 
         // 0.1-7 s), and CBC is started again from what it finds. Run before CBC instead, it took
         // time that CBC needs on others (Hand: 13-25 s to its optimum).
         const double seconds = options.timeLimit - since(start);
-        background = std::make_unique<BackgroundRepair>([&graph, &conflicts, &weights, violatesNoGood, seconds,
+        std::vector<int> hint = options.hint;
+        std::sort(hint.begin(), hint.end());
+        if (!structurallyPerfect(graph, hint)) hint.clear();  // e.g. an edge of it is forbidden now
+        background = std::make_unique<BackgroundRepair>([&graph, &conflicts, &weights, violatesNoGood, seconds, hint,
                                                          alpha = options.alpha](const Context& helper) {
           const auto begin = Clock::now();
           std::vector<int> repaired;
+          // A re-solve's hint (the last solution, e.g. before a no-good was added) is the nearest start.
+          if (!hint.empty()) repaired = repairConflictsWith(graph, conflicts, weights, hint, 1.0, violatesNoGood, helper);
+          if (!repaired.empty()) return repaired;
           const FewestConflicts best =
               fewestConflicts(graph, conflicts, weights, alpha, seconds, helper, [&](const std::vector<int>& from) {
                 repaired = repairConflictsWith(graph, conflicts, weights, from, 1.0, violatesNoGood, helper);
@@ -909,9 +927,8 @@ std::vector<int> detail::repairConflicts(const MatchingGraph& graph, const std::
   graph.validate();
   std::vector<double> weights(graph.edges.size());
   for (size_t e = 0; e < graph.edges.size(); ++e) weights[e] = graph.edgeWeight(e, alpha);
-  const std::string problem = checkMatching(graph, start);
-  if (!problem.empty() && problem.rfind("conflicting", 0) != 0 && problem.rfind("all edges of forbidden", 0) != 0)
-    throw InputError("the start of the conflict repair is not a perfect matching: " + problem);
+  if (!structurallyPerfect(graph, start))
+    throw InputError("the start of the conflict repair is not a perfect matching: " + checkMatching(graph, start));
   auto violatesNoGood = [&](const std::vector<int>& chosen) { return completesNoGood(graph, chosen); };
   return repairConflictsWith(graph, ConflictIndex(graph), weights, start, seconds, violatesNoGood, context);
 }

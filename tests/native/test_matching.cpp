@@ -337,6 +337,13 @@ TEST(MatchingSuite, ConflictRepairReachesTheConflictFreeMatching) {
   EXPECT_TRUE(detail::repairConflicts(g, {0, 1}, 5.0, 0.2, Context{}).empty());
   // A start that is not a perfect matching is an input error, not a silent result.
   EXPECT_THROW(detail::repairConflicts(g, {0}, 5.0, 0.2, Context{}), InputError);
+  // A conflict-free start that completes a no-good (a re-solve after a non-quad patch) is moved off
+  // it, to the lighter of the two other matchings.
+  g.conflicts.clear();
+  g.noGoods = {{0, 1}};
+  const std::vector<int> offNoGood = detail::repairConflicts(g, {0, 1}, 5.0, 1.0, Context{});
+  EXPECT_EQ(offNoGood, (std::vector<int>{2, 3}));
+  EXPECT_EQ(checkMatching(g, offNoGood), "");
 }
 
 // On random graphs with virtual ports, fixed edges and conflicts, from the fewest-conflicts
