@@ -1,6 +1,9 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <thread>
 #include <map>
 #include <optional>
 #include <nlohmann/json.hpp>
@@ -430,4 +433,32 @@ TEST(PatchLayoutSuite, LocalSearchFindsAConflictFreeMatchingWhereCbcFindsNone) {
   EXPECT_EQ(result.patches->corners, 4 * result.patches->patches);
   EXPECT_EQ(result.patches->uvFlipped, 0u);
   EXPECT_EQ(layoutStats(*shared, result)["matching"]["local_search_found"], true);
+}
+
+// A cancel while CBC and the local search beside it run (Stanford Bunny's matching, a few seconds
+// in) stops both promptly: the run throws CancelledError instead of going on to the time limit.
+TEST(PatchLayoutSuite, CancelStopsTheMatchingAndTheLocalSearchBesideIt) {
+  const std::optional<SurfaceMesh> shared = sharedSurface("stanford_bunny.obj");
+  if (!shared) GTEST_SKIP() << "../shared/meshes not present";
+  LayoutOptions options;
+  options.timeLimit = 20;
+  std::atomic<bool> cancel{false}, inMatching{false};
+  Context context;
+  context.cancel = &cancel;
+  context.progress = [&](const std::string& stage, double fraction) {
+    if (stage == "graph" && fraction >= 0.6) inMatching = true;  // the graph is done: the matching starts
+  };
+  const auto start = std::chrono::steady_clock::now();
+  std::thread canceller([&] {
+    while (!inMatching && std::chrono::steady_clock::now() - start < std::chrono::seconds(30))
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    std::this_thread::sleep_for(std::chrono::seconds(3));  // past the quick search: the local search runs
+    cancel = true;
+  });
+  LayoutResult result;
+  EXPECT_THROW(runLayout(*shared, {}, options, context, result), CancelledError);
+  canceller.join();
+  EXPECT_TRUE(inMatching);
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  EXPECT_LT(seconds, 12.0);  // the matching alone has 20 s
 }
