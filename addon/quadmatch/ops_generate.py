@@ -26,7 +26,10 @@ def _summary(stats):
             if graph.get("spiral_stop_lifted_kept") else ""
         lines.append(f"Graph: {graph['edges']} edges, {graph['conflicts']} conflicts{grown}")
     if stats.get("matching"):
-        lines.append(f"Matching: {stats['matching']['status']}, {stats['matching']['chosen_edges']} separatrices")
+        matching = stats["matching"]
+        searched = " (from the local search: CBC found no conflict-free start; a longer time limit may give fewer patches)" \
+            if matching.get("local_search_found") else ""
+        lines.append(f"Matching: {matching['status']}, {matching['chosen_edges']} separatrices{searched}")
     if stats.get("layout"):
         layout = stats["layout"]
         lines.append(f"Patches: {layout['patches']} ({'valid' if layout['valid'] else 'NOT valid'}), "
