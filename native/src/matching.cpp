@@ -441,6 +441,17 @@ std::vector<int> repairConflictsWith(const MatchingGraph& graph, const ConflictI
     }
     return chosen;
   };
+  // Real ports the start leaves uncovered (a hint whose forbidden edges were taken out) are covered
+  // first, each along the path that violates the fewest pairs.
+  for (size_t p = 0; p < nPorts; ++p) {
+    if (mateEdge[p] >= 0 || graph.ports[p].isVirtual) continue;
+    steps.clear();
+    bestSteps.clear();
+    found = false;
+    search({int(p), -1}, 0);
+    if (!found) return {};
+    for (int step : bestSteps) step >= 0 ? add(step) : remove(~step);
+  }
   std::mt19937 random(seed);
   long fewest = violations, lastGain = 0;  // the fewest violated pairs so far, and since which move
   while (since(begin) < seconds) {
@@ -663,9 +674,34 @@ MatchingResult solveMatching(const MatchingGraph& graph, const MatchingOptions& 
         seeded.push_back({a, b});
     addCliques(seeded);
   }
+  // A re-solve (separatrices rejected, a no-good added, another alpha) is usually a few swaps away
+  // from its hint: the local search from the hint without its forbidden edges, for a moment, before
+  // the blossom repairs below (each a blossom solve: on Dragon they used up a short re-solve's time).
+  // (A hint that is still a solution, e.g. after only alpha changed, is taken as it is, below.)
+  if (!options.hint.empty() && !checkMatching(graph, options.hint).empty()) {
+    std::vector<int> kept;
+    std::vector<char> portUsed(graph.ports.size(), 0), isKept(nEdges, 0);
+    for (int e : options.hint)
+      if (e >= 0 && size_t(e) < nEdges && !graph.edges[e].forbidden && !portUsed[graph.edges[e].u] &&
+          !portUsed[graph.edges[e].v]) {
+        portUsed[graph.edges[e].u] = portUsed[graph.edges[e].v] = 1;
+        isKept[e] = 1;
+        kept.push_back(e);
+      }
+    bool fixedKept = true;
+    for (size_t e = 0; e < nEdges; ++e) fixedKept = fixedKept && (!graph.edges[e].fixed || isKept[e]);
+    const double budget = std::min(0.5, 0.5 * (options.timeLimit - since(start)));
+    if (fixedKept && budget > 0) {
+      const std::vector<int> repaired = repairConflictsWith(graph, conflicts, weights, kept, budget, violatesNoGood, context);
+      if (!repaired.empty()) {
+        incumbent = indicator(nEdges, repaired);
+        incumbentObjective = matchingObjective(graph, repaired, options.alpha);
+      }
+    }
+  }
   {
     auto pairs = violated;
-    for (int iteration = 0; iteration < 30 && !pairs.empty(); ++iteration) {
+    for (int iteration = 0; iteration < 30 && !pairs.empty() && incumbent.empty(); ++iteration) {
       for (auto [a, b] : pairs) {
         int drop = weights[a] >= weights[b] ? a : b;
         if (graph.edges[drop].fixed) drop = drop == a ? b : a;
