@@ -406,6 +406,22 @@ std::vector<int> repairConflictsWith(const MatchingGraph& graph, const ConflictI
     }
   };
 
+  // With e just taken out: the best way to cover its ports again (`found`, `bestSteps`, the first
+  // of which is ~e).
+  auto searchWithout = [&](int e) {
+    steps.assign(1, ~e);
+    bestSteps.clear();
+    found = false;
+    const int a = graph.edges[e].u, b = graph.edges[e].v;
+    search({graph.ports[a].isVirtual ? -1 : a, graph.ports[b].isVirtual ? -1 : b}, 0);
+  };
+  auto chosenNow = [&]() {
+    std::vector<int> chosen;
+    for (size_t e = 0; e < nEdges; ++e)
+      if (in[e]) chosen.push_back(int(e));
+    return chosen;
+  };
+
   // Descent on the weight from a conflict-free matching: an edge taken out and its ports covered
   // again by the lightest conflict-free path, kept when lighter; passes until none is.
   auto improve = [&](std::vector<int> chosen) {
@@ -416,28 +432,20 @@ std::vector<int> repairConflictsWith(const MatchingGraph& graph, const ConflictI
         if (!in[e] || graph.edges[e].fixed) continue;
         const double current = weight;
         remove(e);
-        steps.assign(1, ~e);
-        found = false;
         const long saved = tabuUntil[e];
         tabuUntil[e] = std::numeric_limits<long>::max();
-        const int a = graph.edges[e].u, b = graph.edges[e].v;
-        search({graph.ports[a].isVirtual ? -1 : a, graph.ports[b].isVirtual ? -1 : b}, 0);
+        searchWithout(e);
         tabuUntil[e] = saved;
         add(e);
         if (!found || bestViolations != 0 || bestWeight >= current - 1e-9) continue;
         for (int step : bestSteps) step >= 0 ? add(step) : remove(~step);
-        std::vector<int> next;
-        for (size_t f = 0; f < nEdges; ++f)
-          if (in[f]) next.push_back(int(f));
-        if (violatesNoGood(next)) {  // undo
+        if (violatesNoGood(chosenNow())) {  // undo
           for (auto it = bestSteps.rbegin(); it != bestSteps.rend(); ++it) *it >= 0 ? remove(*it) : add(~*it);
           continue;
         }
         better = true;
       }
-      chosen.clear();
-      for (size_t f = 0; f < nEdges; ++f)
-        if (in[f]) chosen.push_back(int(f));
+      chosen = chosenNow();
     }
     return chosen;
   };
@@ -456,9 +464,7 @@ std::vector<int> repairConflictsWith(const MatchingGraph& graph, const ConflictI
   long fewest = violations, lastGain = 0;  // the fewest violated pairs so far, and since which move
   while (since(begin) < seconds) {
     if (violations == 0) {
-      std::vector<int> chosen;
-      for (size_t e = 0; e < nEdges; ++e)
-        if (in[e]) chosen.push_back(int(e));
+      const std::vector<int> chosen = chosenNow();
       if (!violatesNoGood(chosen)) return improve(chosen);
     }
     if ((++iteration & 63) == 0) context.checkCancelled();
@@ -479,11 +485,7 @@ std::vector<int> repairConflictsWith(const MatchingGraph& graph, const ConflictI
     branching = deep ? 4 : 6;
     remove(e);
     tabuUntil[e] = iteration + tenure + long(random() % (2 * tenure));
-    steps.assign(1, ~e);
-    bestSteps.clear();
-    found = false;
-    const int a = graph.edges[e].u, b = graph.edges[e].v;
-    search({graph.ports[a].isVirtual ? -1 : a, graph.ports[b].isVirtual ? -1 : b}, 0);
+    searchWithout(e);
     for (size_t k = 1; k < bestSteps.size(); ++k) {  // its first step, taking e out, is done
       const int step = bestSteps[k];
       if (step >= 0) {
