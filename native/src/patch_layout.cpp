@@ -311,10 +311,13 @@ PatchLayout buildPatchLayout(const TriMesh& mesh, const Parameterization& param,
     }
     double scale = 0;
     for (const auto& nd : boundary.nodes) scale = std::max(scale, std::abs(nd.x) + std::abs(nd.y));
-    const double tolerance = 1e-12 * scale * scale;
     std::vector<Polygon> cells{boundary};
     for (size_t c = 0; c < chords[f.idx()].size(); ++c) {
       const Node A = node(pointId(chords[f.idx()][c].first)), B = node(pointId(chords[f.idx()][c].second));
+      // A node is on the chord's line within 1e-12 of the face's size. The side test's cross product
+      // is that distance times the chord's length: a chord that cuts a corner a few 1e-9 across (a
+      // curve passing a vertex) must still split it off, or the patches leak round the vertex.
+      const double tolerance = 1e-12 * scale * std::hypot(B.x - A.x, B.y - A.y);
       std::vector<Polygon> next;
       for (const Polygon& poly : cells) {
         const size_t m = poly.nodes.size();

@@ -113,6 +113,51 @@ TEST(PatchLayoutSuite, FlatSquareAndLShape) {
   EXPECT_NEAR(area(lshape.patches->mesh), 3.0, 1e-9);
 }
 
+// A curve that passes a vertex 1e-9 away cuts the corners of the triangles there by a chord of that
+// length. The split used to compare the side test's cross product (distance x chord length) with
+// the face's size squared: such a chord did not split its corner off, and the two sides of the
+// curve were one patch, joined round the vertex (Cheese: 9 octagons, on both sides of a separatrix
+// along a crease through mesh vertices).
+TEST(PatchLayoutSuite, CurvePassingAVertexAtAHairsBreadthStillSplitsTheSquare) {
+  const Shape shape = makeSquare(res(4));
+  SurfaceMesh surface = intakeMesh(shape.arrays);
+  LayoutOptions options;
+  options.stopAfter = Stage::Parameterization;
+  LayoutResult result;
+  runLayout(surface, {}, options, Context{}, result);
+  ASSERT_TRUE(result.parameterization);
+  const TriMesh& mesh = surface.mesh;
+  for (double offset : {1e-9, -1e-9, 1e-7, 0.0013}) {
+    // The straight line y = y0 across the square: its crossings with the mesh edges, left to right
+    // (vertices sit on y = k/4, so the line passes the row y = 1/2 at `offset`).
+    const double y0 = 0.5 + offset;
+    std::vector<std::pair<double, SurfacePoint>> crossings;
+    for (auto e : mesh.edges()) {
+      const auto h = mesh.halfedge_handle(e, 0);
+      const Vec3 a = mesh.point(mesh.from_vertex_handle(h)), b = mesh.point(mesh.to_vertex_handle(h));
+      if ((a[1] - y0) * (b[1] - y0) >= 0) continue;
+      const double t = (y0 - a[1]) / (b[1] - a[1]);
+      crossings.push_back({a[0] + t * (b[0] - a[0]), SurfacePoint{-1, e.idx(), t}});
+    }
+    std::sort(crossings.begin(), crossings.end(), [](const auto& p, const auto& q) { return p.first < q.first; });
+    SeparatrixGeometry curves;
+    LayoutCurve curve;
+    curve.edge = 0;  // (a graph edge id: -1 would be no curve)
+    for (const auto& [x, point] : crossings) {
+      curve.path.push_back(point);
+      curve.points.push_back(point.position(mesh));
+    }
+    curves.curves.push_back(curve);
+    const PatchLayout layout = buildPatchLayout(mesh, *result.parameterization, curves, Context{});
+    ASSERT_EQ(layout.patches, 2u) << "offset " << offset;
+    std::vector<double> patchArea(2, 0.0);
+    for (auto f : layout.mesh.faces()) patchArea[layout.patchOfFace[f.idx()]] += layout.mesh.calc_face_area(f);
+    std::sort(patchArea.begin(), patchArea.end());
+    EXPECT_NEAR(patchArea[0], 0.5 - std::abs(offset), 1e-12) << "offset " << offset;
+    EXPECT_NEAR(patchArea[1], 0.5 + std::abs(offset), 1e-12) << "offset " << offset;
+  }
+}
+
 // (Finer spheres, resolutions 8 and 10, used to report 3 "non-quad" patches: self-crossing
 // separatrices, whose crossings the validation did not count as corners.)
 TEST(PatchLayoutSuite, SphereAndFrameAreValidQuadLayouts) {
