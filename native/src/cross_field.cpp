@@ -232,6 +232,88 @@ void solveComponent(const TriMesh& mesh, const FaceFrames& frames, const CrossFi
   steps.end("solve");
 }
 
+/// The faces round boundary vertex v from its first boundary edge to its last, in order, with each
+/// face's corner angle at v and the direction of the spoke its corner starts from (v to y, the face's
+/// own frame). Empty for a vertex that is not on the boundary.
+struct FanCorner {
+  int face;
+  double angle;
+  Complex startSpoke;  ///< unit, in the face's frame
+};
+std::vector<FanCorner> boundaryFan(const TriMesh& mesh, const FaceFrames& frames, OpenMesh::VertexHandle v) {
+  std::vector<FanCorner> fan;
+  OpenMesh::HalfedgeHandle g;  // outgoing, with a face, its edge on the boundary
+  for (auto h : mesh.voh_range(v))
+    if (!mesh.is_boundary(h) && mesh.is_boundary(mesh.opposite_halfedge_handle(h))) g = h;
+  for (size_t guard = 0; g.is_valid() && guard < mesh.valence(v); ++guard) {
+    const int f = mesh.face_handle(g).idx();
+    const OpenMesh::HalfedgeHandle in = mesh.prev_halfedge_handle(g);  // x -> v
+    fan.push_back({f, cornerAngle(mesh, in), unit(frames.coordinate(f, mesh.point(mesh.to_vertex_handle(g)) - mesh.point(v)))});
+    const OpenMesh::HalfedgeHandle nextOut = mesh.opposite_halfedge_handle(in);  // v -> x
+    if (mesh.is_boundary(nextOut)) break;
+    g = nextOut;
+  }
+  return fan;
+}
+
+/// A boundary corner sharper than the field's turn (a thin plate's tip, a 30-60-90 triangle's 60
+/// degree corner) can come out of the smoothest field with no quarter turn at all: index +1/2, a cusp
+/// of valence 1 that no quad layout has (its one port cannot be matched: no layout). Its fan gets the
+/// field turning evenly from one boundary edge's direction to the other's by (angle - k quarter
+/// turns), k >= 1 (the nearest, at least one), as fixed values; the field is solved again and kept
+/// when the sum over such cusps of index4 - 1 went down and no interior vertex of index >= +3/4 came.
+void openBoundaryCusps(const TriMesh& mesh, const FaceFrames& frames, const CrossFieldOptions& options,
+                       const std::vector<std::vector<int>>& components, const std::vector<Complex>& target,
+                       const std::vector<double>& weight, CrossField& field, std::vector<int>& index4,
+                       const Context& context, StepTimer& steps) {
+  if (index4.empty()) index4 = computeIndices(mesh, frames, field.power, &field.maxIndexResidual);
+  auto cuspExcess = [&](const std::vector<int>& indices, std::vector<OpenMesh::VertexHandle>* cusps) {
+    int sum = 0;
+    for (auto v : mesh.vertices()) {
+      const int k = indices[v.idx()];
+      if (mesh.is_boundary(v) && k >= 2) {
+        sum += k - 1;
+        if (cusps) cusps->push_back(v);
+      } else if (!mesh.is_boundary(v) && k >= 3) {
+        sum += 1000 * (k - 2);  // an interior vertex without a layout is worse than any cusp
+      }
+    }
+    return sum;
+  };
+  std::vector<OpenMesh::VertexHandle> cusps;
+  const int before = cuspExcess(index4, &cusps);
+  if (cusps.empty()) return;
+  const std::vector<Complex> previousPower = field.power;
+  const std::vector<char> previousConstrained = field.constrained;
+  for (auto v : cusps) {
+    const std::vector<FanCorner> fan = boundaryFan(mesh, frames, v);
+    double total = 0.0;
+    for (const FanCorner& c : fan) total += c.angle;
+    if (fan.empty() || !(total > 0)) continue;
+    const double quarterTurns = std::max(1.0, std::round(total / (M_PI / 2)));
+    const double turn = (total - quarterTurns * M_PI / 2) / total;  // field rotation per radian of the fan
+    double start = 0.0;
+    for (const FanCorner& c : fan) {
+      const double middle = start + c.angle / 2;
+      // The field at the corner's middle: turned by turn x middle from the first boundary edge, which
+      // lies at -start from this corner's first spoke.
+      field.power[c.face] = pow4(c.startSpoke * std::polar(1.0, turn * middle - start));
+      field.constrained[c.face] = 1;
+      start += c.angle;
+    }
+  }
+  for (const auto& faces : components) solveComponent(mesh, frames, options, faces, target, weight, field, context, steps);
+  std::vector<int> after = computeIndices(mesh, frames, field.power, &field.maxIndexResidual);
+  if (cuspExcess(after, nullptr) < before) {
+    field.openedBoundaryCusps = cusps.size();
+    index4 = std::move(after);
+  } else {
+    field.power = previousPower;
+    field.constrained = previousConstrained;
+    index4 = computeIndices(mesh, frames, field.power, &field.maxIndexResidual);
+  }
+}
+
 }  // namespace
 
 std::vector<int> computeIndices(const TriMesh& mesh, const FaceFrames& frames, const std::vector<Complex>& power,
@@ -481,6 +563,7 @@ CrossField computeCrossField(const TriMesh& mesh, const FaceFrames& frames, cons
       field.power = bestPower;
       finalIndex4.clear();
     }
+    openBoundaryCusps(mesh, frames, solveOptions, components, target, weight, field, finalIndex4, context, steps);
   }
   field.direction.resize(nf);
   for (size_t f = 0; f < nf; ++f) field.direction[f] = std::polar(1.0, std::arg(field.power[f]) / 4.0);

@@ -298,3 +298,22 @@ TEST(CrossFieldSuite, NoisySurfaceFollowsItsSmoothedCopy) {
   bad.smoothingScale = -1;
   EXPECT_THROW(runField(ellipsoid, true, bad), InputError);
 }
+
+// A boundary corner sharper than the field's turn: the smoothest field made a flat 30-60-90
+// triangle's 30 degree corner a cusp (index +1/2, valence 1: its one port has no partner, and the
+// layout failed with "no perfect matching"). Its fan now turns the field by angle - a quarter turn:
+// every boundary vertex has index <= +1/4, the sum still 4 x 1.
+TEST(CrossFieldSuite, SharpBoundaryCornersBecomeQuadCornersNotCusps) {
+  for (double width : {std::sqrt(3.0), 1.2, 3.0}) {
+    FieldRun r = runField(makeFlatTriangle(width, 20));
+    EXPECT_EQ(r.field.indexSum4, 4) << "width " << width;
+    EXPECT_GE(r.field.openedBoundaryCusps, 1u) << "width " << width;
+    for (const Singularity& s : r.field.singularities) {
+      EXPECT_LE(s.index4, 1) << "width " << width << ": vertex " << s.vertex << " has index " << s.index4 << "/4";
+      EXPECT_GE(s.valence, 2) << "width " << width << ": vertex " << s.vertex;
+    }
+    // A right angle is no cusp: the square's field is left as it was.
+    FieldRun square = runField(makeSquare(res(6)));
+    EXPECT_EQ(square.field.openedBoundaryCusps, 0u);
+  }
+}

@@ -64,3 +64,23 @@ inline quadmatch::Shape makeUVSphere(int segments, int rings) {
   for (int i = 0; i < segments; ++i) triangle(south, at(rings - 1, i + 1), at(rings - 1, i));
   return shape;
 }
+
+// A flat right triangle (0,0), (width,0), (0,1) with a barycentric grid of n cells per side: its
+// corner at (width,0) is atan(1/width) (30 degrees for width sqrt 3), the one at (0,1) the rest.
+inline quadmatch::Shape makeFlatTriangle(double width, int n) {
+  quadmatch::Shape shape;
+  auto& a = shape.arrays;
+  auto at = [n](int i, int j) { return i * (n + 1) - i * (i - 1) / 2 + j; };  // row i holds n + 1 - i vertices
+  for (int i = 0; i <= n; ++i)
+    for (int j = 0; j <= n - i; ++j) a.vertices.push_back({width * i / n, double(j) / n, 0.0});
+  auto triangle = [&](int x, int y, int z) {
+    a.faceSizes.push_back(3);
+    a.faceIndices.insert(a.faceIndices.end(), {x, y, z});
+  };
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n - i; ++j) {
+      triangle(at(i, j), at(i + 1, j), at(i, j + 1));
+      if (i + j + 1 < n) triangle(at(i + 1, j), at(i + 1, j + 1), at(i, j + 1));
+    }
+  return shape;
+}

@@ -158,6 +158,19 @@ TEST(PatchLayoutSuite, CurvePassingAVertexAtAHairsBreadthStillSplitsTheSquare) {
   }
 }
 
+// Flat triangles with a 40, 30 or 18 degree corner: a valid pure-quad layout (before the cusp repair
+// of the field, "no layout").
+TEST(PatchLayoutSuite, FlatTrianglesWithSharpCornersGetAValidLayout) {
+  for (double width : {1.2, std::sqrt(3.0), 3.0}) {
+    LayoutResult r = layoutOf(makeFlatTriangle(width, 20));
+    ASSERT_TRUE(r.patches) << "width " << width << ": " << r.failure;
+    EXPECT_TRUE(r.patches->valid) << "width " << width;
+    EXPECT_EQ(r.patches->nonQuadPatches, 0u) << "width " << width;
+    EXPECT_EQ(r.patches->uvFlipped, 0u) << "width " << width;
+    EXPECT_NEAR(area(r.patches->mesh), width / 2, 1e-9) << "width " << width;
+  }
+}
+
 // (Finer spheres, resolutions 8 and 10, used to report 3 "non-quad" patches: self-crossing
 // separatrices, whose crossings the validation did not count as corners.)
 TEST(PatchLayoutSuite, SphereAndFrameAreValidQuadLayouts) {
