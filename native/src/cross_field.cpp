@@ -256,41 +256,50 @@ std::vector<FanCorner> boundaryFan(const TriMesh& mesh, const FaceFrames& frames
   return fan;
 }
 
-/// A boundary corner sharper than the field's turn (a thin plate's tip, a 30-60-90 triangle's 60
-/// degree corner) can come out of the smoothest field with no quarter turn at all: index +1/2, a cusp
-/// of valence 1 that no quad layout has (its one port cannot be matched: no layout). Its fan gets the
-/// field turning evenly from one boundary edge's direction to the other's by (angle - k quarter
-/// turns), k >= 1 (the nearest, at least one), as fixed values; the field is solved again and kept
-/// when the sum over such cusps of index4 - 1 went down and no interior vertex of index >= +3/4 came.
-void openBoundaryCusps(const TriMesh& mesh, const FaceFrames& frames, const CrossFieldOptions& options,
+/// Boundary corners the smoothest field leaves without a quad corner:
+/// - a corner sharper than the field's turn (a thin plate's tip, a 30-60-90 triangle's 30 degree
+///   corner) can come out with no quarter turn at all: index +1/2, a cusp of valence 1 that no quad
+///   layout has (its one port cannot be matched: no layout);
+/// - an ear, a boundary vertex with a single triangle, left straight (two quarter turns or more):
+///   its triangle's corner there is a half turn in the parameterization, so the triangle collapses
+///   onto the boundary isoline, and a separatrix along the boundary cuts a sliver off (Beetle).
+/// Their fans get the field turning evenly from one boundary edge's direction to the other's by
+/// (angle - k quarter turns), k the nearest count but at least one (an ear: one), as fixed values;
+/// the field is solved again and kept when the sum of their excess went down and no interior vertex
+/// of index >= +3/4 came.
+void repairBoundaryCorners(const TriMesh& mesh, const FaceFrames& frames, const CrossFieldOptions& options,
                        const std::vector<std::vector<int>>& components, const std::vector<Complex>& target,
                        const std::vector<double>& weight, CrossField& field, std::vector<int>& index4,
                        const Context& context, StepTimer& steps) {
   if (index4.empty()) index4 = computeIndices(mesh, frames, field.power, &field.maxIndexResidual);
-  auto cuspExcess = [&](const std::vector<int>& indices, std::vector<OpenMesh::VertexHandle>* cusps) {
+  auto isEar = [&](OpenMesh::VertexHandle v) {
+    return mesh.is_boundary(v) && std::distance(mesh.cvf_begin(v), mesh.cvf_end(v)) == 1;
+  };
+  auto cornerExcess = [&](const std::vector<int>& indices, std::vector<OpenMesh::VertexHandle>* corners) {
     int sum = 0;
     for (auto v : mesh.vertices()) {
       const int k = indices[v.idx()];
-      if (mesh.is_boundary(v) && k >= 2) {
-        sum += k - 1;
-        if (cusps) cusps->push_back(v);
+      const int excess = !mesh.is_boundary(v) ? 0 : (k >= 2 ? k - 1 : (isEar(v) && k <= 0 ? 1 - k : 0));
+      if (excess > 0) {
+        sum += excess;
+        if (corners) corners->push_back(v);
       } else if (!mesh.is_boundary(v) && k >= 3) {
         sum += 1000 * (k - 2);  // an interior vertex without a layout is worse than any cusp
       }
     }
     return sum;
   };
-  std::vector<OpenMesh::VertexHandle> cusps;
-  const int before = cuspExcess(index4, &cusps);
-  if (cusps.empty()) return;
+  std::vector<OpenMesh::VertexHandle> corners;
+  const int before = cornerExcess(index4, &corners);
+  if (corners.empty()) return;
   const std::vector<Complex> previousPower = field.power;
   const std::vector<char> previousConstrained = field.constrained;
-  for (auto v : cusps) {
+  for (auto v : corners) {
     const std::vector<FanCorner> fan = boundaryFan(mesh, frames, v);
     double total = 0.0;
     for (const FanCorner& c : fan) total += c.angle;
     if (fan.empty() || !(total > 0)) continue;
-    const double quarterTurns = std::max(1.0, std::round(total / (M_PI / 2)));
+    const double quarterTurns = isEar(v) ? 1.0 : std::max(1.0, std::round(total / (M_PI / 2)));
     const double turn = (total - quarterTurns * M_PI / 2) / total;  // field rotation per radian of the fan
     double start = 0.0;
     for (const FanCorner& c : fan) {
@@ -304,8 +313,8 @@ void openBoundaryCusps(const TriMesh& mesh, const FaceFrames& frames, const Cros
   }
   for (const auto& faces : components) solveComponent(mesh, frames, options, faces, target, weight, field, context, steps);
   std::vector<int> after = computeIndices(mesh, frames, field.power, &field.maxIndexResidual);
-  if (cuspExcess(after, nullptr) < before) {
-    field.openedBoundaryCusps = cusps.size();
+  if (cornerExcess(after, nullptr) < before) {
+    field.repairedBoundaryCorners = corners.size();
     index4 = std::move(after);
   } else {
     field.power = previousPower;
@@ -563,7 +572,7 @@ CrossField computeCrossField(const TriMesh& mesh, const FaceFrames& frames, cons
       field.power = bestPower;
       finalIndex4.clear();
     }
-    openBoundaryCusps(mesh, frames, solveOptions, components, target, weight, field, finalIndex4, context, steps);
+    repairBoundaryCorners(mesh, frames, solveOptions, components, target, weight, field, finalIndex4, context, steps);
   }
   field.direction.resize(nf);
   for (size_t f = 0; f < nf; ++f) field.direction[f] = std::polar(1.0, std::arg(field.power[f]) / 4.0);

@@ -714,7 +714,7 @@ nlohmann::json layoutStats(const SurfaceMesh& surface, const LayoutResult& resul
                       {"max_index_residual", field.maxIndexResidual},
                       {"guidance_dropped_faces", field.guidanceDroppedFaces},
                       {"stiffened_fan_rounds", field.stiffenedFans},
-                      {"opened_boundary_cusps", field.openedBoundaryCusps},
+                      {"repaired_boundary_corners", field.repairedBoundaryCorners},
                       {"guidance", field.followsSmoothedCopy ? "smoothed copy" : "surface"},
                       {"curvature_disagreement_deg", field.curvatureDisagreementDeg},
                       {"smoothed_copy_singularities", field.smoothedCopySingularities},

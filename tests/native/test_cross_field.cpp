@@ -307,13 +307,46 @@ TEST(CrossFieldSuite, SharpBoundaryCornersBecomeQuadCornersNotCusps) {
   for (double width : {std::sqrt(3.0), 1.2, 3.0}) {
     FieldRun r = runField(makeFlatTriangle(width, 20));
     EXPECT_EQ(r.field.indexSum4, 4) << "width " << width;
-    EXPECT_GE(r.field.openedBoundaryCusps, 1u) << "width " << width;
+    EXPECT_GE(r.field.repairedBoundaryCorners, 1u) << "width " << width;
     for (const Singularity& s : r.field.singularities) {
       EXPECT_LE(s.index4, 1) << "width " << width << ": vertex " << s.vertex << " has index " << s.index4 << "/4";
       EXPECT_GE(s.valence, 2) << "width " << width << ": vertex " << s.vertex;
     }
     // A right angle is no cusp: the square's field is left as it was.
     FieldRun square = runField(makeSquare(res(6)));
-    EXPECT_EQ(square.field.openedBoundaryCusps, 0u);
+    EXPECT_EQ(square.field.repairedBoundaryCorners, 0u);
   }
+}
+
+// An ear: a boundary vertex with a single triangle, where the boundary bends by 20 degrees. The
+// smoothest field leaves it straight, so its triangle's corner there is a half turn in the
+// parameterization and the triangle collapses onto the boundary isoline (Beetle: two such, and a
+// separatrix along the boundary cut a sliver patch off at each). It is made a quad corner instead.
+TEST(CrossFieldSuite, EarTrianglesOnTheBoundaryDoNotCollapse) {
+  Shape shape = makeSquare(res(4));
+  auto& a = shape.arrays;
+  auto vertexAt = [&](double x, double y) {
+    for (size_t v = 0; v < a.vertices.size(); ++v)
+      if (std::abs(a.vertices[v][0] - x) < 1e-12 && std::abs(a.vertices[v][1] - y) < 1e-12) return int(v);
+    return -1;
+  };
+  const int left = vertexAt(0.25, 0.0), right = vertexAt(0.5, 0.0);
+  ASSERT_GE(left, 0);
+  ASSERT_GE(right, 0);
+  a.vertices.push_back({0.375, -0.125 * std::tan(10.0 * M_PI / 180.0), 0.0});  // the boundary bends 20 degrees there
+  a.faceSizes.push_back(3);
+  a.faceIndices.insert(a.faceIndices.end(), {right, left, int(a.vertices.size()) - 1});
+  FieldRun r = runField(shape);
+  EXPECT_EQ(r.field.indexSum4, 4);
+  EXPECT_GE(r.field.repairedBoundaryCorners, 1u);
+  const int ear = r.surface.inputToVertex[a.vertices.size() - 1];
+  EXPECT_EQ(r.field.index4[ear], 1) << "the ear's vertex is a quad corner";
+
+  SurfaceMesh surface = intakeMesh(shape.arrays);
+  LayoutResult result;
+  runLayout(surface, {}, LayoutOptions{}, Context{}, result);
+  ASSERT_TRUE(result.parameterization);
+  EXPECT_EQ(result.parameterization->flippedTriangles, 0u) << "no triangle collapsed or folded";
+  ASSERT_TRUE(result.patches) << result.failure;
+  EXPECT_TRUE(result.patches->valid);
 }

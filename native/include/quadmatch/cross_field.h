@@ -57,7 +57,7 @@ struct CrossField {
   size_t collapsedFaces = 0;             ///< faces (nearly) collapsed in the smoothed copy: no guidance there
   double maxIndexResidual = 0.0;   ///< largest distance of an index argument from an integer (should be ~1e-12)
   size_t conflictingConstraintFaces = 0;  ///< faces with two feature edges that disagree (left free)
-  size_t openedBoundaryCusps = 0;  ///< boundary corners the smoothest field made cusps (valence 1), turned into quad corners
+  size_t repairedBoundaryCorners = 0;  ///< boundary cusps (valence 1) and straight ears (one triangle) the field turned into quad corners
   StepSeconds stepSeconds;                ///< where the time went, in order
 };
 
