@@ -469,6 +469,10 @@ SingularityGraph buildSingularityGraph(const TriMesh& mesh, const Features& feat
         // C1: the far end uses the port one quarter turn towards the base.
         const int farPort = neighbourPort(other, otherLeft ? -1 : 1);
         if (farPort < 0 || portSet.ports[farPort].vertex == portSet.ports[base].vertex) continue;
+        // Nor ends one with a height at a port tangent to the boundary (paper 5: only the ports
+        // pointing inside collect): its straight line would enter the corner obliquely and split its
+        // quarter turn into two wedges (Beetle: a 20 degree one, a 3-corner patch).
+        if (portSet.ports[farPort].kind == PortKind::BoundaryTangent && lh > 0) continue;
         CandidateEdge e;
         e.base = base;
         e.height = other;

@@ -78,6 +78,29 @@ TEST(SingularityGraphSuite, LShapeUsesVirtualPortsForTheConcaveCorner) {
   EXPECT_EQ(checkMatching(r.graph.graph, m.chosen), "");
 }
 
+// Paper 5: "for singularities lying on boundary curves, we collect only candidates for the ports
+// pointing inside the surface". A candidate with a height that ends at a port tangent to the
+// boundary runs into the corner obliquely: its straight line splits the corner's quarter turn into
+// two wedges (on Beetle a 20 degree one, a 3-corner patch). Only separatrices along the boundary
+// (height 0) end at tangent ports.
+TEST(SingularityGraphSuite, NoOddCandidateEndsAtAPortTangentToTheBoundary) {
+  for (const auto& [name, shape] : std::vector<std::pair<std::string, Shape>>{
+           {"lshape", makeLShape(res(4))}, {"triangle", makeFlatTriangle(1.2, 20)}, {"square", makeSquare(res(5, true, 0.2))}}) {
+    GraphRun r = build(shape);
+    const auto& g = r.graph.graph;
+    size_t tangentEnds = 0;
+    for (const auto& e : g.edges)
+      for (int port : {e.u, e.v}) {
+        if (port >= int(r.ports.ports.size()) || r.ports.ports[port].kind != PortKind::BoundaryTangent) continue;
+        ++tangentEnds;
+        EXPECT_EQ(e.lHeight, 0.0) << name << ": an edge with a height ends at tangent port " << port;
+      }
+    EXPECT_GT(tangentEnds, 0u) << name;
+    MatchingResult m = solveMatching(g, {}, Context{});
+    EXPECT_EQ(m.status, MatchingStatus::Optimal) << name << ": " << m.message;
+  }
+}
+
 TEST(SingularityGraphSuite, EveryPortHasAnEdgeAndMatchingIsFeasible) {
   for (const auto& [name, shape] : std::vector<std::pair<std::string, Shape>>{
            {"sphere", makeSphere(res(8))}, {"frame", makeFrame(res(3))}, {"cube", makeCube(res(3))}}) {
