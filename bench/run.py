@@ -64,6 +64,10 @@ DEFAULT_CORPUS = [
     "armadillo_quad.obj", "dragon_quad.obj", "halftunnel_quad.off", "torus_quad.off",
     "double_torus_quaddominant.off",
 ]
+# Paper 6, "Adding constraints": sharp-edge constraints are added on CAD models ("we did not add any
+# sharp edge constraints for the Casting model"). Of Table 2's models Joint is such a part: its creases
+# are marked sharp by angle, as a user marks a CAD part's in Blender (840 edges at 30, 45 or 60 degrees).
+CORPUS_OPTIONS = {"joint.obj": ["--sharp-angle", "60"]}
 # The issues' performance targets at 100k triangles (seconds, per stage of the stats' timings).
 TARGETS = {"field": 0.5, "parameterization": 1.0, "total": 3.0}
 LAYOUT_STAGE = ("graph", "conflicts", "separatrix_check", "matching", "layout")
@@ -72,7 +76,7 @@ LAYOUT_STAGE = ("graph", "conflicts", "separatrix_check", "matching", "layout")
 def layout_stage_seconds(t):
     """The layout stage's wall time: its own clock when the stats have it (its parts overlap)."""
     return t["layout_stage"] if "layout_stage" in t else sum(t.get(k, 0.0) for k in LAYOUT_STAGE)
-COLUMNS = ["model", "face_type", "triangles", "singularities", "E_G", "I", "avg_sep_len", "base_complex", "patches",
+COLUMNS = ["model", "options", "face_type", "triangles", "singularities", "E_G", "I", "avg_sep_len", "base_complex", "patches",
            "valid", "non_quad", "rsd_pct", "distorted_corners", "uv_flipped", "p1_s", "layout_s", "field_param_s",
            "total_s", "peak_mb", "throughput_x", "exit"]
 GALLERY = [  # file, title, extra CLI options, render options
@@ -80,7 +84,7 @@ GALLERY = [  # file, title, extra CLI options, render options
     ("fandisk.off", "Fandisk (CAD, sharp features by angle)", ["--sharp-angle", "40"], ["--view", "35", "-120"]),
     ("rockerarm.obj", "RockerArm (genus 1)", [], ["--view", "55", "30"]),
     ("bunny.off", "Bunny (with boundary holes)", [], ["--yup", "--view", "15", "-70"]),
-    ("joint.obj", "Joint (CAD)", [], ["--view", "30", "40"]),
+    ("joint.obj", "Joint (CAD, sharp features by angle)", CORPUS_OPTIONS["joint.obj"], ["--view", "30", "40"]),
     ("cup.off", "Cup (with boundary)", [], ["--yup", "--view", "35", "30"]),
     ("fertility_quad.off", "Fertility, quad input (2271 base patches)", [], ["--yup", "--view", "20", "-60"]),
     ("fandisk_quads.off", "Fandisk, quad input (408 base patches)", [], ["--view", "35", "-120"]),
@@ -127,8 +131,10 @@ class Bench:
         names = only or [n for n in DEFAULT_CORPUS if (self.meshes / n).exists()]
         rows = []
         for name in names:
-            stats, code, wall = self.layout(self.meshes / name)
+            options = CORPUS_OPTIONS.get(name, [])
+            stats, code, wall = self.layout(self.meshes / name, extra=options)
             row = corpus_row(name, stats, code, wall)
+            row["options"] = " ".join(options)
             rows.append(row)
             print(json.dumps(row), flush=True)
         self.results["corpus"] = {"time_limit": self.time_limit, "rows": rows}
@@ -358,7 +364,7 @@ def render(results, out):
              "the paper: Java + CPLEX on a Core i7-2720. Paper values in parentheses where the model corresponds "
              "(resolutions differ except Fertility, so compare counts and per-triangle throughput, not raw "
              "times). *layout_s* = the wall time of graph + conflicts + candidate check + matching + layout "
-             "(the check runs beside the first matching solve), the paper's \"Layout\" column; *throughput_x* = our triangles per layout-second over the paper's.", ""]
+             "(the check runs beside the first matching solve), the paper's \"Layout\" column; *throughput_x* = our triangles per layout-second over the paper's; *options* = the row's CLI options (Joint: its creases marked sharp by angle, as the paper does on CAD models).", ""]
     corpus = results.get("corpus")
     if corpus:
         rows = corpus["rows"]
