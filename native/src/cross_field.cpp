@@ -268,9 +268,9 @@ std::vector<FanCorner> boundaryFan(const TriMesh& mesh, const FaceFrames& frames
 /// the field is solved again and kept when the sum of their excess went down and no interior vertex
 /// of index >= +3/4 came.
 void repairBoundaryCorners(const TriMesh& mesh, const FaceFrames& frames, const CrossFieldOptions& options,
-                       const std::vector<std::vector<int>>& components, const std::vector<Complex>& target,
-                       const std::vector<double>& weight, CrossField& field, std::vector<int>& index4,
-                       const Context& context, StepTimer& steps) {
+                           const std::vector<std::vector<int>>& components, const std::vector<Complex>& target,
+                           const std::vector<double>& weight, CrossField& field, std::vector<int>& index4,
+                           const Context& context, StepTimer& steps) {
   if (index4.empty()) index4 = computeIndices(mesh, frames, field.power, &field.maxIndexResidual);
   auto isEar = [&](OpenMesh::VertexHandle v) {
     return mesh.is_boundary(v) && std::distance(mesh.cvf_begin(v), mesh.cvf_end(v)) == 1;

@@ -45,7 +45,7 @@ struct Singularity {
 struct CrossField {
   std::vector<Complex> power;      ///< #F: unit z_f = u_f^4 in the face frame
   std::vector<Complex> direction;  ///< #F: principal 4th root u_f (one arm of the cross)
-  std::vector<char> constrained;   ///< #F: fixed by a feature edge
+  std::vector<char> constrained;   ///< #F: fixed by a feature edge (or by a repaired boundary corner's fan)
   std::vector<int> index4;         ///< #V: index x 4 (boundary vertices: 2 - quarter turns of their corner)
   std::vector<Singularity> singularities;
   int indexSum4 = 0;               ///< equals 4 x Euler characteristic (Poincare-Hopf)
