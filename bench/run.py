@@ -76,9 +76,9 @@ LAYOUT_STAGE = ("graph", "conflicts", "separatrix_check", "matching", "layout")
 def layout_stage_seconds(t):
     """The layout stage's wall time: its own clock when the stats have it (its parts overlap)."""
     return t["layout_stage"] if "layout_stage" in t else sum(t.get(k, 0.0) for k in LAYOUT_STAGE)
-COLUMNS = ["model", "options", "face_type", "triangles", "singularities", "E_G", "I", "avg_sep_len", "base_complex", "patches",
+COLUMNS = ["model", "face_type", "triangles", "singularities", "E_G", "I", "avg_sep_len", "base_complex", "patches",
            "valid", "non_quad", "rsd_pct", "distorted_corners", "uv_flipped", "p1_s", "layout_s", "field_param_s",
-           "total_s", "peak_mb", "throughput_x", "exit"]
+           "total_s", "peak_mb", "throughput_x", "exit", "options"]
 GALLERY = [  # file, title, extra CLI options, render options
     ("fertility_14k.obj", "Fertility (organic, genus 4)", [], ["--yup", "--view", "20", "-60"]),
     ("fandisk.off", "Fandisk (CAD, sharp features by angle)", ["--sharp-angle", "60"], ["--view", "35", "-120"]),
