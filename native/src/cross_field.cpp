@@ -242,16 +242,11 @@ struct FanCorner {
 };
 std::vector<FanCorner> boundaryFan(const TriMesh& mesh, const FaceFrames& frames, OpenMesh::VertexHandle v) {
   std::vector<FanCorner> fan;
-  OpenMesh::HalfedgeHandle g;  // outgoing, with a face, its edge on the boundary
-  for (auto h : mesh.voh_range(v))
-    if (!mesh.is_boundary(h) && mesh.is_boundary(mesh.opposite_halfedge_handle(h))) g = h;
-  for (size_t guard = 0; g.is_valid() && guard < mesh.valence(v); ++guard) {
-    const int f = mesh.face_handle(g).idx();
-    const OpenMesh::HalfedgeHandle in = mesh.prev_halfedge_handle(g);  // x -> v
-    fan.push_back({f, cornerAngle(mesh, in), unit(frames.coordinate(f, mesh.point(mesh.to_vertex_handle(g)) - mesh.point(v)))});
-    const OpenMesh::HalfedgeHandle nextOut = mesh.opposite_halfedge_handle(in);  // v -> x
-    if (mesh.is_boundary(nextOut)) break;
-    g = nextOut;
+  if (!mesh.is_boundary(v)) return fan;
+  for (const auto h : cornersCCW(mesh, v)) {  // h: x -> v; its corner starts at the spoke v -> y = next(h)
+    const int f = mesh.face_handle(h).idx();
+    const Vec3 spoke = mesh.point(mesh.to_vertex_handle(mesh.next_halfedge_handle(h))) - mesh.point(v);
+    fan.push_back({f, cornerAngle(mesh, h), unit(frames.coordinate(f, spoke))});
   }
   return fan;
 }
@@ -294,6 +289,7 @@ void repairBoundaryCorners(const TriMesh& mesh, const FaceFrames& frames, const 
   if (corners.empty()) return;
   const std::vector<Complex> previousPower = field.power;
   const std::vector<char> previousConstrained = field.constrained;
+  const double previousResidual = field.maxIndexResidual;
   for (auto v : corners) {
     const std::vector<FanCorner> fan = boundaryFan(mesh, frames, v);
     double total = 0.0;
@@ -317,9 +313,9 @@ void repairBoundaryCorners(const TriMesh& mesh, const FaceFrames& frames, const 
     field.repairedBoundaryCorners = corners.size();
     index4 = std::move(after);
   } else {
-    field.power = previousPower;
+    field.power = previousPower;  // index4 is still this field's
     field.constrained = previousConstrained;
-    index4 = computeIndices(mesh, frames, field.power, &field.maxIndexResidual);
+    field.maxIndexResidual = previousResidual;
   }
 }
 

@@ -65,6 +65,22 @@ double cornerAngle(const TriMesh& mesh, OpenMesh::HalfedgeHandle h) {
   return std::atan2(cross(a, b).norm(), dot(a, b));
 }
 
+std::vector<OpenMesh::HalfedgeHandle> cornersCCW(const TriMesh& mesh, OpenMesh::VertexHandle v) {
+  std::vector<OpenMesh::HalfedgeHandle> corners;
+  OpenMesh::HalfedgeHandle start = mesh.opposite_halfedge_handle(mesh.halfedge_handle(v));
+  if (mesh.is_boundary(v))
+    while (!mesh.is_boundary(mesh.opposite_halfedge_handle(mesh.next_halfedge_handle(start))))
+      start = mesh.opposite_halfedge_handle(mesh.next_halfedge_handle(start));
+  OpenMesh::HalfedgeHandle h = start;
+  do {
+    corners.push_back(h);
+    const OpenMesh::HalfedgeHandle opp = mesh.opposite_halfedge_handle(h);
+    if (mesh.is_boundary(opp)) break;
+    h = mesh.prev_halfedge_handle(opp);
+  } while (h != start);
+  return corners;
+}
+
 double boundingDiagonal(const TriMesh& mesh) {
   if (mesh.n_vertices() == 0) return 0.0;
   Vec3 lo = mesh.point(OpenMesh::VertexHandle(0)), hi = lo;

@@ -320,7 +320,6 @@ bool structurallyPerfect(const MatchingGraph& graph, const std::vector<int>& cho
 /// same paths. Returns it, or an empty vector.
 std::vector<int> repairConflictsWith(const MatchingGraph& graph, const ConflictIndex& conflicts,
                                      const std::vector<double>& weights, const std::vector<int>& start, double seconds,
-                                     const std::function<bool(const std::vector<int>&)>& violatesNoGood,
                                      const Context& context, unsigned seed = 12345u) {
   const auto begin = Clock::now();
   const size_t nEdges = graph.edges.size(), nPorts = graph.ports.size();
@@ -415,6 +414,9 @@ std::vector<int> repairConflictsWith(const MatchingGraph& graph, const ConflictI
     const int a = graph.edges[e].u, b = graph.edges[e].v;
     search({graph.ports[a].isVirtual ? -1 : a, graph.ports[b].isVirtual ? -1 : b}, 0);
   };
+  auto apply = [&](const std::vector<int>& move) {
+    for (int step : move) step >= 0 ? add(step) : remove(~step);
+  };
   auto chosenNow = [&]() {
     std::vector<int> chosen;
     for (size_t e = 0; e < nEdges; ++e)
@@ -438,8 +440,8 @@ std::vector<int> repairConflictsWith(const MatchingGraph& graph, const ConflictI
         tabuUntil[e] = saved;
         add(e);
         if (!found || bestViolations != 0 || bestWeight >= current - 1e-9) continue;
-        for (int step : bestSteps) step >= 0 ? add(step) : remove(~step);
-        if (violatesNoGood(chosenNow())) {  // undo
+        apply(bestSteps);
+        if (completesNoGood(graph, chosenNow())) {  // undo
           for (auto it = bestSteps.rbegin(); it != bestSteps.rend(); ++it) *it >= 0 ? remove(*it) : add(~*it);
           continue;
         }
@@ -458,14 +460,14 @@ std::vector<int> repairConflictsWith(const MatchingGraph& graph, const ConflictI
     found = false;
     search({int(p), -1}, 0);
     if (!found) return {};
-    for (int step : bestSteps) step >= 0 ? add(step) : remove(~step);
+    apply(bestSteps);
   }
   std::mt19937 random(seed);
   long fewest = violations, lastGain = 0;  // the fewest violated pairs so far, and since which move
   while (since(begin) < seconds) {
     if (violations == 0) {
       const std::vector<int> chosen = chosenNow();
-      if (!violatesNoGood(chosen)) return improve(chosen);
+      if (!completesNoGood(graph, chosen)) return improve(chosen);
     }
     if ((++iteration & 63) == 0) context.checkCancelled();
     std::vector<int> candidates;  // chosen edges in a violated pair, or else in a complete no-good
@@ -694,7 +696,7 @@ MatchingResult solveMatching(const MatchingGraph& graph, const MatchingOptions& 
     for (size_t e = 0; e < nEdges; ++e) fixedKept = fixedKept && (!graph.edges[e].fixed || isKept[e]);
     const double budget = std::min(0.5, 0.5 * (options.timeLimit - since(start)));
     if (fixedKept && budget > 0) {
-      const std::vector<int> repaired = repairConflictsWith(graph, conflicts, weights, kept, budget, violatesNoGood, context);
+      const std::vector<int> repaired = repairConflictsWith(graph, conflicts, weights, kept, budget, context);
       if (!repaired.empty()) {
         incumbent = indicator(nEdges, repaired);
         incumbentObjective = matchingObjective(graph, repaired, options.alpha);
@@ -899,23 +901,23 @@ MatchingResult solveMatching(const MatchingGraph& graph, const MatchingOptions& 
         std::vector<int> hint = options.hint;
         std::sort(hint.begin(), hint.end());
         if (!structurallyPerfect(graph, hint)) hint.clear();  // e.g. an edge of it is forbidden now
-        background = std::make_unique<BackgroundRepair>([&graph, &conflicts, &weights, violatesNoGood, seconds, hint,
+        background = std::make_unique<BackgroundRepair>([&graph, &conflicts, &weights, seconds, hint,
                                                          alpha = options.alpha](const Context& helper) {
           const auto begin = Clock::now();
           std::vector<int> repaired;
           // A re-solve's hint (the last solution, e.g. before a no-good was added) is the nearest start.
-          if (!hint.empty()) repaired = repairConflictsWith(graph, conflicts, weights, hint, 1.0, violatesNoGood, helper);
+          if (!hint.empty()) repaired = repairConflictsWith(graph, conflicts, weights, hint, 1.0, helper);
           if (!repaired.empty()) return repaired;
           const FewestConflicts best =
               fewestConflicts(graph, conflicts, weights, alpha, seconds, helper, [&](const std::vector<int>& from) {
-                repaired = repairConflictsWith(graph, conflicts, weights, from, 1.0, violatesNoGood, helper);
+                repaired = repairConflictsWith(graph, conflicts, weights, from, 1.0, helper);
                 return !repaired.empty();
               });
           // The heuristic's iterations are over: new searches, each from its best matching with
           // other random choices, until one succeeds or the time is up.
           for (unsigned seed = 1; repaired.empty() && !best.chosen.empty() && since(begin) < seconds; ++seed)
             repaired = repairConflictsWith(graph, conflicts, weights, best.chosen, std::min(2.0, seconds - since(begin)),
-                                           violatesNoGood, helper, seed);
+                                           helper, seed);
           return repaired;
         });
       }
@@ -967,8 +969,7 @@ std::vector<int> detail::repairConflicts(const MatchingGraph& graph, const std::
   for (size_t e = 0; e < graph.edges.size(); ++e) weights[e] = graph.edgeWeight(e, alpha);
   if (!structurallyPerfect(graph, start))
     throw InputError("the start of the conflict repair is not a perfect matching: " + checkMatching(graph, start));
-  auto violatesNoGood = [&](const std::vector<int>& chosen) { return completesNoGood(graph, chosen); };
-  return repairConflictsWith(graph, ConflictIndex(graph), weights, start, seconds, violatesNoGood, context);
+  return repairConflictsWith(graph, ConflictIndex(graph), weights, start, seconds, context);
 }
 
 MatchingResult solveMatchingFewestConflicts(const MatchingGraph& graph, const MatchingOptions& options,

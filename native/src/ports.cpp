@@ -14,24 +14,6 @@ __int128 cross2(const GridUV& a, const GridUV& b) { return __int128(a[0]) * b[1]
 __int128 dot2(const GridUV& a, const GridUV& b) { return __int128(a[0]) * b[0] + __int128(a[1]) * b[1]; }
 GridUV minus(const GridUV& a, const GridUV& b) { return {a[0] - b[0], a[1] - b[1]}; }
 
-/// Corners (incoming halfedges) around v in CCW order; for a boundary vertex from the first face
-/// (after the outgoing boundary edge) to the last.
-std::vector<HalfedgeHandle> cornersCCW(const TriMesh& mesh, VertexHandle v) {
-  std::vector<HalfedgeHandle> corners;
-  HalfedgeHandle start = mesh.opposite_halfedge_handle(mesh.halfedge_handle(v));
-  if (mesh.is_boundary(v))
-    while (!mesh.is_boundary(mesh.opposite_halfedge_handle(mesh.next_halfedge_handle(start))))
-      start = mesh.opposite_halfedge_handle(mesh.next_halfedge_handle(start));
-  HalfedgeHandle h = start;
-  do {
-    corners.push_back(h);
-    const HalfedgeHandle opp = mesh.opposite_halfedge_handle(h);
-    if (mesh.is_boundary(opp)) break;
-    h = mesh.prev_halfedge_handle(opp);
-  } while (h != start);
-  return corners;
-}
-
 void addVertexPorts(const TriMesh& mesh, const Parameterization& param, int v, int expected, PortSet& set) {
   const auto corners = cornersCCW(mesh, VertexHandle(v));
   const bool boundary = mesh.is_boundary(VertexHandle(v));

@@ -53,6 +53,10 @@ struct SurfacePoint {
 /// Interior angle of the face of halfedge h at the vertex h points to.
 double cornerAngle(const TriMesh& mesh, OpenMesh::HalfedgeHandle h);
 
+/// Corners (incoming halfedges) around v in CCW order; for a boundary vertex from the first face
+/// (after the outgoing boundary edge) to the last.
+std::vector<OpenMesh::HalfedgeHandle> cornersCCW(const TriMesh& mesh, OpenMesh::VertexHandle v);
+
 /// Diagonal of the mesh's bounding box.
 double boundingDiagonal(const TriMesh& mesh);
 
