@@ -232,75 +232,127 @@ void solveComponent(const TriMesh& mesh, const FaceFrames& frames, const CrossFi
   steps.end("solve");
 }
 
-/// The faces round boundary vertex v from its first boundary edge to its last, in order, with each
-/// face's corner angle at v and the direction of the spoke its corner starts from (v to y, the face's
-/// own frame). Empty for a vertex that is not on the boundary.
+/// One corner of a sector: its face, its angle at the vertex and the direction of the spoke it starts
+/// from (the face's own frame).
 struct FanCorner {
   int face;
   double angle;
   Complex startSpoke;  ///< unit, in the face's frame
 };
-std::vector<FanCorner> boundaryFan(const TriMesh& mesh, const FaceFrames& frames, OpenMesh::VertexHandle v) {
-  std::vector<FanCorner> fan;
-  if (!mesh.is_boundary(v)) return fan;
-  for (const auto h : cornersCCW(mesh, v)) {  // h: x -> v; its corner starts at the spoke v -> y = next(h)
-    const int f = mesh.face_handle(h).idx();
-    const Vec3 spoke = mesh.point(mesh.to_vertex_handle(mesh.next_halfedge_handle(h))) - mesh.point(v);
-    fan.push_back({f, cornerAngle(mesh, h), unit(frames.coordinate(f, spoke))});
-  }
-  return fan;
-}
 
-/// Boundary corners the smoothest field leaves without a quad corner:
-/// - a corner sharper than the field's turn (a thin plate's tip, a 30-60-90 triangle's 30 degree
-///   corner) can come out with no quarter turn at all: index +1/2, a cusp of valence 1 that no quad
-///   layout has (its one port cannot be matched: no layout);
-/// - an ear, a boundary vertex with a single triangle, left straight (two quarter turns or more):
-///   its triangle's corner there is a half turn in the parameterization, so the triangle collapses
-///   onto the boundary isoline, and a separatrix along the boundary cuts a sliver off (Beetle).
-/// Their fans get the field turning evenly from one boundary edge's direction to the other's by
-/// (angle - k quarter turns), k the nearest count but at least one (an ear: one), as fixed values;
-/// the field is solved again and kept when the sum of their excess went down and no interior vertex
-/// of index >= +3/4 came.
-void repairBoundaryCorners(const TriMesh& mesh, const FaceFrames& frames, const CrossFieldOptions& options,
-                           const std::vector<std::vector<int>>& components, const std::vector<Complex>& target,
-                           const std::vector<double>& weight, CrossField& field, std::vector<int>& index4,
-                           const Context& context, StepTimer& steps) {
-  if (index4.empty()) index4 = computeIndices(mesh, frames, field.power, &field.maxIndexResidual);
-  auto isEar = [&](OpenMesh::VertexHandle v) {
-    return mesh.is_boundary(v) && std::distance(mesh.cvf_begin(v), mesh.cvf_end(v)) == 1;
+/// A sector of a vertex on feature curves: its corners, in CCW order, from one feature spoke (or
+/// boundary edge) to the next.
+struct Sector {
+  OpenMesh::VertexHandle vertex;
+  std::vector<FanCorner> corners;
+  double angle = 0.0;     ///< sum of the corner angles
+  int quarterTurns = 0;   ///< the field's corner between its two spokes, in quarter turns
+  bool wholeBoundaryFan = false;  ///< a boundary vertex without sharp edges: its fan is one sector
+};
+
+/// The sectors of every vertex with a feature edge (a boundary vertex without sharp edges has one,
+/// its whole fan), each with the field's quarter turns between its spokes: the sector's angle less
+/// the field's rotation across its inner spokes, with both end spokes snapped to their nearest arm (as
+/// computeIndices does with boundary edges, so that a boundary vertex's one sector has 2 - index).
+std::vector<Sector> featureSectors(const TriMesh& mesh, const FaceFrames& frames, const Features& features,
+                                   const std::vector<Complex>& power) {
+  std::vector<Sector> sectors;
+  auto isFeature = [&](OpenMesh::HalfedgeHandle h) { return features.isFeatureEdge[mesh.edge_handle(h).idx()] != 0; };
+  auto snapResidual = [&](int face, const Vec3& spoke) {
+    const double psi = std::arg(frames.coordinate(face, spoke)) - std::arg(power[face]) / 4.0;
+    return psi - std::round(psi / (M_PI / 2)) * (M_PI / 2);
   };
-  auto cornerExcess = [&](const std::vector<int>& indices, std::vector<OpenMesh::VertexHandle>* corners) {
-    int sum = 0;
-    for (auto v : mesh.vertices()) {
-      const int k = indices[v.idx()];
-      const int excess = !mesh.is_boundary(v) ? 0 : (k >= 2 ? k - 1 : (isEar(v) && k <= 0 ? 1 - k : 0));
-      if (excess > 0) {
-        sum += excess;
-        if (corners) corners->push_back(v);
-      } else if (!mesh.is_boundary(v) && k >= 3) {
-        sum += 1000 * (k - 2);  // an interior vertex without a layout is worse than any cusp
+  for (auto v : mesh.vertices()) {
+    // h: x -> v; its corner runs CCW from the spoke v -> y = to(next(h)) to the spoke v -> x.
+    const std::vector<OpenMesh::HalfedgeHandle> ring = cornersCCW(mesh, v);
+    if (ring.empty()) continue;
+    const size_t n = ring.size();
+    size_t first = n;  // a corner whose start spoke is a feature edge
+    for (size_t i = 0; i < n && first == n; ++i)
+      if (isFeature(mesh.next_halfedge_handle(ring[i]))) first = i;
+    if (first == n) continue;
+    Sector sector;
+    double rotation = 0.0, startResidual = 0.0;
+    for (size_t k = 0; k < n; ++k) {
+      const auto h = ring[(first + k) % n];
+      const int f = mesh.face_handle(h).idx();
+      const Vec3 p = mesh.point(v);
+      const Vec3 startSpoke = mesh.point(mesh.to_vertex_handle(mesh.next_halfedge_handle(h))) - p;
+      if (sector.corners.empty()) {
+        sector.vertex = v;
+        startResidual = snapResidual(f, startSpoke);
+      }
+      sector.corners.push_back({f, cornerAngle(mesh, h), unit(frames.coordinate(f, startSpoke))});
+      sector.angle += sector.corners.back().angle;
+      const auto across = mesh.opposite_halfedge_handle(h);  // the end spoke v -> x
+      if (mesh.is_boundary(across) || isFeature(h)) {
+        const double endResidual = snapResidual(f, mesh.point(mesh.from_vertex_handle(h)) - p);
+        sector.quarterTurns =
+            int(std::lround((sector.angle - rotation + startResidual - endResidual) / (M_PI / 2)));
+        sector.wholeBoundaryFan = sector.corners.size() == n && mesh.is_boundary(v);
+        sectors.push_back(std::move(sector));
+        sector = Sector();
+        rotation = 0.0;
+      } else {
+        const int g = mesh.face_handle(across).idx();
+        rotation += std::arg(power[g] / (pow4(frames.transport[h.idx()]) * power[f])) / 4.0;
       }
     }
+  }
+  return sectors;
+}
+
+/// Corners between feature curves the smoothest field leaves without a quad corner:
+/// - a sector sharper than the field's turn (a thin plate's tip, a 30-60-90 triangle's 30 degree
+///   corner, a crease leaving another at 30 degrees, like Fandisk's blends) can come out with no
+///   quarter turn at all: its two feature curves are then the same isoline, and the triangles between
+///   them collapse (on a boundary, index +1/2: a cusp of valence 1 that no quad layout has);
+/// - an ear, a boundary vertex with a single triangle, left straight (two quarter turns or more):
+///   the triangle's corner is a half turn in the parameterization, so it collapses onto the boundary
+///   isoline, and a separatrix along it cuts a sliver off (Beetle).
+/// Their faces get the field turning evenly from one spoke's direction to the other's by (angle - k
+/// quarter turns), k the nearest count but at least one (one triangle: one), as fixed values; the
+/// field is solved again and kept when the sum of their excess went down and no interior vertex of
+/// index >= +3/4 came.
+void repairFeatureCorners(const TriMesh& mesh, const FaceFrames& frames, const Features& features,
+                          const CrossFieldOptions& options, const std::vector<std::vector<int>>& components,
+                          const std::vector<Complex>& target, const std::vector<double>& weight, CrossField& field,
+                          std::vector<int>& index4, const Context& context, StepTimer& steps) {
+  if (index4.empty()) index4 = computeIndices(mesh, frames, field.power, &field.maxIndexResidual);
+  // Between sharp edges a single triangle with a half turn is left alone: a sliver along a straight
+  // crease. Needles between two sharp edges are repaired: Fandisk's blend crease starts with two, of
+  // 14 and 19 degrees. (The cost: on Block at 45 degrees, 85 needles of 5-20 degrees between its
+  // tessellation's sharp edges, repaired, leave no layout where there was one.)
+  auto sectorExcess = [](const Sector& s) {
+    if (!s.wholeBoundaryFan) return s.quarterTurns <= 0 ? 1 - s.quarterTurns : 0;
+    return s.quarterTurns <= 0 ? 1 - s.quarterTurns : (s.corners.size() == 1 && s.quarterTurns >= 2 ? s.quarterTurns - 1 : 0);
+  };
+  auto excess = [&](const std::vector<Complex>& power, const std::vector<int>& indices, std::vector<Sector>* bad) {
+    int sum = 0;
+    for (Sector& s : featureSectors(mesh, frames, features, power))
+      if (const int e = sectorExcess(s); e > 0) {
+        sum += e;
+        if (bad) bad->push_back(std::move(s));
+      }
+    for (auto v : mesh.vertices())
+      if (!mesh.is_boundary(v) && indices[v.idx()] >= 3)
+        sum += 1000 * (indices[v.idx()] - 2);  // an interior vertex without a layout is worse than any cusp
     return sum;
   };
-  std::vector<OpenMesh::VertexHandle> corners;
-  const int before = cornerExcess(index4, &corners);
-  if (corners.empty()) return;
+  std::vector<Sector> bad;
+  const int before = excess(field.power, index4, &bad);
+  if (bad.empty()) return;
   const std::vector<Complex> previousPower = field.power;
   const std::vector<char> previousConstrained = field.constrained;
   const double previousResidual = field.maxIndexResidual;
-  for (auto v : corners) {
-    const std::vector<FanCorner> fan = boundaryFan(mesh, frames, v);
-    double total = 0.0;
-    for (const FanCorner& c : fan) total += c.angle;
-    if (fan.empty() || !(total > 0)) continue;
-    const double quarterTurns = isEar(v) ? 1.0 : std::max(1.0, std::round(total / (M_PI / 2)));
-    const double turn = (total - quarterTurns * M_PI / 2) / total;  // field rotation per radian of the fan
+  for (const Sector& s : bad) {
+    if (!(s.angle > 0)) continue;
+    const double quarterTurns = s.corners.size() == 1 ? 1.0 : std::max(1.0, std::round(s.angle / (M_PI / 2)));
+    const double turn = (s.angle - quarterTurns * M_PI / 2) / s.angle;  // field rotation per radian of the sector
     double start = 0.0;
-    for (const FanCorner& c : fan) {
+    for (const FanCorner& c : s.corners) {
       const double middle = start + c.angle / 2;
-      // The field at the corner's middle: turned by turn x middle from the first boundary edge, which
+      // The field at the corner's middle: turned by turn x middle from the sector's first spoke, which
       // lies at -start from this corner's first spoke.
       field.power[c.face] = pow4(c.startSpoke * std::polar(1.0, turn * middle - start));
       field.constrained[c.face] = 1;
@@ -309,8 +361,13 @@ void repairBoundaryCorners(const TriMesh& mesh, const FaceFrames& frames, const 
   }
   for (const auto& faces : components) solveComponent(mesh, frames, options, faces, target, weight, field, context, steps);
   std::vector<int> after = computeIndices(mesh, frames, field.power, &field.maxIndexResidual);
-  if (cornerExcess(after, nullptr) < before) {
-    field.repairedBoundaryCorners = corners.size();
+  if (excess(field.power, after, nullptr) < before) {
+    std::vector<char> seen(mesh.n_vertices(), 0);
+    for (const Sector& s : bad)
+      if (!seen[s.vertex.idx()]) {
+        seen[s.vertex.idx()] = 1;
+        ++(mesh.is_boundary(s.vertex) ? field.repairedBoundaryCorners : field.repairedSharpCorners);
+      }
     index4 = std::move(after);
   } else {
     field.power = previousPower;  // index4 is still this field's
@@ -568,7 +625,7 @@ CrossField computeCrossField(const TriMesh& mesh, const FaceFrames& frames, cons
       field.power = bestPower;
       finalIndex4.clear();
     }
-    repairBoundaryCorners(mesh, frames, solveOptions, components, target, weight, field, finalIndex4, context, steps);
+    repairFeatureCorners(mesh, frames, features, solveOptions, components, target, weight, field, finalIndex4, context, steps);
   }
   field.direction.resize(nf);
   for (size_t f = 0; f < nf; ++f) field.direction[f] = std::polar(1.0, std::arg(field.power[f]) / 4.0);

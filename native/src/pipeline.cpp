@@ -715,6 +715,7 @@ nlohmann::json layoutStats(const SurfaceMesh& surface, const LayoutResult& resul
                       {"guidance_dropped_faces", field.guidanceDroppedFaces},
                       {"stiffened_fan_rounds", field.stiffenedFans},
                       {"repaired_boundary_corners", field.repairedBoundaryCorners},
+                      {"repaired_sharp_corners", field.repairedSharpCorners},
                       {"guidance", field.followsSmoothedCopy ? "smoothed copy" : "surface"},
                       {"curvature_disagreement_deg", field.curvatureDisagreementDeg},
                       {"smoothed_copy_singularities", field.smoothedCopySingularities},

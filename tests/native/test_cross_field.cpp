@@ -350,3 +350,27 @@ TEST(CrossFieldSuite, EarTrianglesOnTheBoundaryDoNotCollapse) {
   ASSERT_TRUE(result.patches) << result.failure;
   EXPECT_TRUE(result.patches->valid);
 }
+
+// A crease leaving another at a sharp angle (Fandisk's blends, marked by angle, leave its 90 degree
+// creases at about 30 degrees): a flat disk with sharp spokes at 0 and 180 degrees, through the
+// centre, and one at 15 or 30. The smoothest field follows all three with no turn at the centre
+// (index 0), so the sector between the two close spokes has no quarter turn: both spokes are the same
+// isoline, and its triangles collapse. The sector now gets a quarter turn, the centre index -1/4
+// (sectors of 1, 2 and 2 quarter turns). At 60 degrees the field already turns by a quarter in it and
+// in the 120 degree sector next to it: nothing to repair.
+TEST(CrossFieldSuite, CreaseLeavingAnotherAtASharpAngleGetsAQuadCorner) {
+  for (int spoke : {1, 2, 4}) {  // 15, 30 and 60 degrees
+    FieldRun r = runField(makePolarDisk(24, 8, {0, spoke, 12}));
+    const int centre = r.surface.inputToVertex[0];
+    EXPECT_EQ(r.field.indexSum4, 4) << "spoke " << spoke;
+    EXPECT_LT(r.field.maxIndexResidual, 1e-6);
+    if (spoke < 4) {
+      EXPECT_EQ(r.field.repairedSharpCorners, 1u) << "spoke " << spoke;
+      EXPECT_EQ(r.field.index4[centre], -1) << "spoke " << spoke;
+    } else {
+      EXPECT_EQ(r.field.repairedSharpCorners, 0u);
+      EXPECT_EQ(r.field.index4[centre], 0) << "sectors of 1, 1 and 2 quarter turns";
+    }
+    EXPECT_EQ(r.field.repairedBoundaryCorners, 0u) << "the rim is smooth";
+  }
+}

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <filesystem>
 #include <string>
+#include <vector>
 
 #include "quadmatch/errors.h"
 #include "quadmatch/shapes.h"
@@ -82,5 +83,34 @@ inline quadmatch::Shape makeFlatTriangle(double width, int n) {
       triangle(at(i, j), at(i + 1, j), at(i, j + 1));
       if (i + j + 1 < n) triangle(at(i + 1, j), at(i + 1, j + 1), at(i, j + 1));
     }
+  return shape;
+}
+
+// A flat unit disk as a polar grid: a centre vertex (input index 0), `rings` rings of `spokes`
+// vertices each (ring j at radius j / rings, vertex i at angle 360 i / spokes degrees), the centre's
+// fan and the bands between rings split along one diagonal, so every spoke is a chain of edges.
+// `sharpSpokes` lists the spokes to mark sharp, from the centre to the rim.
+inline quadmatch::Shape makePolarDisk(int spokes, int rings, const std::vector<int>& sharpSpokes) {
+  quadmatch::Shape shape;
+  auto& a = shape.arrays;
+  a.vertices.push_back({0, 0, 0});
+  for (int j = 1; j <= rings; ++j)
+    for (int i = 0; i < spokes; ++i) {
+      const double r = double(j) / rings, phi = 2 * M_PI * i / spokes;
+      a.vertices.push_back({r * std::cos(phi), r * std::sin(phi), 0.0});
+    }
+  auto at = [&](int j, int i) { return j == 0 ? 0 : 1 + (j - 1) * spokes + (i % spokes); };
+  auto triangle = [&](int x, int y, int z) {
+    a.faceSizes.push_back(3);
+    a.faceIndices.insert(a.faceIndices.end(), {x, y, z});
+  };
+  for (int i = 0; i < spokes; ++i) triangle(0, at(1, i), at(1, i + 1));
+  for (int j = 1; j < rings; ++j)
+    for (int i = 0; i < spokes; ++i) {
+      triangle(at(j, i), at(j + 1, i), at(j + 1, i + 1));
+      triangle(at(j, i), at(j + 1, i + 1), at(j, i + 1));
+    }
+  for (int i : sharpSpokes)
+    for (int j = 0; j < rings; ++j) shape.sharpEdges.push_back({at(j, i), at(j + 1, i)});
   return shape;
 }

@@ -171,6 +171,21 @@ TEST(PatchLayoutSuite, FlatTrianglesWithSharpCornersGetAValidLayout) {
   }
 }
 
+// The layout of the disk whose creases meet at 15 and 30 degrees (CrossFieldSuite's
+// CreaseLeavingAnotherAtASharpAngleGetsAQuadCorner): the collapsed sector had folded the
+// parameterization (flipped triangles) and left a non-quad patch or no layout.
+TEST(PatchLayoutSuite, CreasesMeetingAtASharpAngleGetAValidLayout) {
+  for (int spoke : {1, 2, 4}) {
+    LayoutResult r = layoutOf(makePolarDisk(24, 8, {0, spoke, 12}));
+    ASSERT_TRUE(r.parameterization && r.patches) << "spoke " << spoke << ": " << r.failure;
+    EXPECT_EQ(r.parameterization->flippedTriangles, 0u) << "spoke " << spoke;
+    EXPECT_TRUE(r.patches->valid) << "spoke " << spoke;
+    EXPECT_EQ(r.patches->nonQuadPatches, 0u) << "spoke " << spoke;
+    EXPECT_EQ(r.patches->corners, 4 * r.patches->patches) << "spoke " << spoke;
+    EXPECT_EQ(r.patches->uvFlipped, 0u) << "spoke " << spoke;
+  }
+}
+
 // (Finer spheres, resolutions 8 and 10, used to report 3 "non-quad" patches: self-crossing
 // separatrices, whose crossings the validation did not count as corners.)
 TEST(PatchLayoutSuite, SphereAndFrameAreValidQuadLayouts) {

@@ -45,7 +45,7 @@ struct Singularity {
 struct CrossField {
   std::vector<Complex> power;      ///< #F: unit z_f = u_f^4 in the face frame
   std::vector<Complex> direction;  ///< #F: principal 4th root u_f (one arm of the cross)
-  std::vector<char> constrained;   ///< #F: fixed by a feature edge (or by a repaired boundary corner's fan)
+  std::vector<char> constrained;   ///< #F: fixed by a feature edge (or by a repaired corner's sector)
   std::vector<int> index4;         ///< #V: index x 4 (boundary vertices: 2 - quarter turns of their corner)
   std::vector<Singularity> singularities;
   int indexSum4 = 0;               ///< equals 4 x Euler characteristic (Poincare-Hopf)
@@ -58,6 +58,7 @@ struct CrossField {
   double maxIndexResidual = 0.0;   ///< largest distance of an index argument from an integer (should be ~1e-12)
   size_t conflictingConstraintFaces = 0;  ///< faces with two feature edges that disagree (left free)
   size_t repairedBoundaryCorners = 0;  ///< boundary cusps (valence 1) and straight ears (one triangle) the field turned into quad corners
+  size_t repairedSharpCorners = 0;     ///< interior vertices where sharp edges meet with a sector the field left without a quarter turn
   StepSeconds stepSeconds;                ///< where the time went, in order
 };
 
