@@ -5,6 +5,7 @@
 #include <Eigen/CholmodSupport>
 #include <limits>
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <deque>
 #include <map>
@@ -162,9 +163,11 @@ class DyadicElimination {
 
   bool isPivot(int var) const { return isPivot_[var]; }
 
-  /// Every unknown as a combination of free unknowns (coefficients scaled by kScale). Throws when a
-  /// product leaves the dyadic grid (cannot happen for the pivots `add` accepts up to 4, in practice).
-  std::vector<Row> expansions() const {
+  /// Every unknown as a combination of free unknowns (coefficients scaled by kScale). Empty, with the
+  /// unknown in `inexact`, when a product leaves the dyadic grid: chains of pivots 2 or 4 (rotation
+  /// centres forced through feature rows), on CAD meshes with thousands of sharp edges.
+  std::vector<Row> expansions(int& inexact) const {
+    inexact = -1;
     std::vector<Row> full(expr_.size());
     for (size_t v = 0; v < expr_.size(); ++v)
       if (!isPivot_[v]) full[v] = {{int(v), kScale}};
@@ -173,7 +176,10 @@ class DyadicElimination {
       Row out;
       for (const auto& [var, c] : expr_[*it])
         for (const auto& [free, d] : full[var]) {
-          if ((c * d) % kScale != 0) throw SolverError("parameterization: inexact constraint elimination");
+          if ((c * d) % kScale != 0) {
+            inexact = *it;
+            return {};
+          }
           out.emplace_back(free, c * d / kScale);
         }
       normalize(out);
@@ -349,6 +355,7 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
     param.given = true;
   }
   StepTimer steps(param.stepSeconds);
+  const auto started = std::chrono::steady_clock::now();
 
   std::vector<char> singular(mesh.n_vertices(), 0);
   for (const auto& s : field.singularities)
@@ -572,7 +579,14 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
       if (!elimination.add(Row{{2 * gauge + k, 1}}, [](int) { return 0; })) ++param.nonExactConstraints;
     gauged[c] = 1;
   }
-  const std::vector<Row> expansion = elimination.expansions();
+  int inexact = -1;
+  const std::vector<Row> expansion = elimination.expansions(inexact);
+  if (inexact >= 0) {
+    const int vertex = inexact < 2 * nV ? inexact / 2 : mesh.to_vertex_handle(arcs[(inexact - 2 * nV) / 2].forward[0]).idx();
+    throw InputError("the sharp edges constrain the parameterization more than it can keep exactly (" +
+                     std::to_string(isolineRows.size()) + " feature edges kept as isolines; near vertex " + std::to_string(vertex) +
+                     ", where feature curves and singularities meet): mark fewer edges sharp (a larger sharp angle)");
+  }
   std::vector<int> freeIndex(static_cast<size_t>(nVars), -1);
   int nFree = 0;
   for (int var = 0; var < nVars; ++var)
@@ -816,6 +830,15 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
   context.checkCancelled();
 
   steps.end("global_solve");
+  // The flip repairs below get a time budget: 10 times the set-up and global solve, at least 20 s
+  // (the shared meshes need at most 5.5 s: Wheel with surface guidance). On a CAD mesh with thousands
+  // of sharp edges (Wheel at 60 degrees) every region reaches along cut arcs over most of the mesh,
+  // and the rounds took a minute; past the budget no more local solves start, and the best map so
+  // far is kept.
+  const auto localDeadline =
+      std::chrono::steady_clock::now() +
+      std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(
+          std::max(20.0, 10.0 * std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count())));
   // Flips (float) and MIQ-style distortion of one face under z.
   auto cornerValue = [&](HalfedgeHandle h, int c) {
     double value = 0.0;
@@ -984,6 +1007,10 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
   };
   // One local solve over a region, the rest held at z; stiffened by its distortion first when asked.
   auto solveOn = [&](const Region& region, bool stiffen) {
+    if (std::chrono::steady_clock::now() > localDeadline) {
+      param.localRoundsOutOfTime = true;
+      return false;  // as a region the solver cannot take: everything stays as it was
+    }
     const std::vector<int>& localColumns = region.columns;
     const std::vector<int>& regionFaces = region.faces;
     for (size_t i = 0; i < localColumns.size(); ++i) localIndex[localColumns[i]] = int(i);

@@ -743,6 +743,7 @@ nlohmann::json layoutStats(const SurfaceMesh& surface, const LayoutResult& resul
                                  {"stiffening_rounds", p.stiffeningRounds},
                                  {"fan_regularized_singularities", p.fanRegularizedSingularities},
                                  {"positivity_passes", p.positivityPasses},
+                                 {"local_rounds_out_of_time", p.localRoundsOutOfTime},
                                  {"given", p.given},
                                  {"given_deviation", p.givenDeviation},
                                  {"h", p.h},

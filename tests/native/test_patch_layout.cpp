@@ -535,3 +535,16 @@ TEST(PatchLayoutSuite, CancelStopsTheMatchingAndTheLocalSearchBesideIt) {
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   EXPECT_LT(seconds, 12.0);  // the matching alone has 20 s
 }
+
+// Wheel with every edge above 30 degrees sharp (14,169 of its 83,835 edges, a tessellation's): the
+// exact elimination of the feature rows cannot keep them all (chains of forced rotation centres).
+// That was an internal error (exit 4); it is now an input error that says what to do.
+TEST(PatchLayoutSuite, TooManySharpEdgesForAnExactParameterizationIsAnInputError) {
+  const std::optional<SurfaceMesh> shared = sharedSurface("wheel.off");
+  if (!shared) GTEST_SKIP() << "../shared/meshes not present";
+  LayoutOptions options;
+  options.features.sharpAngleDeg = 30;
+  options.stopAfter = Stage::Parameterization;
+  LayoutResult result;
+  EXPECT_INPUT_ERROR(runLayout(*shared, {}, options, Context{}, result), "mark fewer edges sharp");
+}

@@ -71,6 +71,7 @@ struct Parameterization {
   int stiffeningRounds = 0;
   size_t fanRegularizedSingularities = 0;  ///< singularities whose 1-ring was pulled into a fan (flips left)
   size_t positivityPasses = 0;  ///< positivity passes kept (1-rings the fans left flipped, re-solved with positive areas)
+  bool localRoundsOutOfTime = false;  ///< the flip repairs stopped at their time budget (the best map so far kept)
   StepSeconds stepSeconds;  ///< where the time went, in order
   bool given = false;             ///< reproduces a given parameterization
   double givenDeviation = 0.0;    ///< largest uv edge difference from the given one (units; 0 up to the grid)
