@@ -34,6 +34,19 @@ Complex edgeDirection(const TriMesh& mesh, const FaceFrames& frames, OpenMesh::H
   return unit(frames.coordinate(mesh.face_handle(h).idx(), e));
 }
 
+/// The angle from the nearest arm of face's cross to `direction` (in (-45, 45] degrees).
+double armResidual(const FaceFrames& frames, const std::vector<Complex>& power, int face, const Vec3& direction) {
+  const double psi = std::arg(frames.coordinate(face, direction)) - std::arg(power[face]) / 4.0;
+  return psi - std::round(psi / (M_PI / 2)) * (M_PI / 2);
+}
+
+/// The 4-field's turn (4 x the arms') crossing from face(h) to face(opp h), beyond the transport.
+double fieldTurnAcross(const TriMesh& mesh, const FaceFrames& frames, const std::vector<Complex>& power,
+                       OpenMesh::HalfedgeHandle h) {
+  const Complex zf = power[mesh.face_handle(h).idx()], zg = power[mesh.opposite_face_handle(h).idx()];
+  return std::arg(zg / (pow4(frames.transport[h.idx()]) * zf));
+}
+
 /// Hard constraints: every face with a feature edge gets one cross arm along it. Faces whose feature
 /// edges disagree (not a multiple of 90 degrees apart) stay free.
 void constrainFeatureFaces(const TriMesh& mesh, const FaceFrames& frames, const Features& features, CrossField& field) {
@@ -258,10 +271,6 @@ std::vector<Sector> featureSectors(const TriMesh& mesh, const FaceFrames& frames
                                    const std::vector<Complex>& power) {
   std::vector<Sector> sectors;
   auto isFeature = [&](OpenMesh::HalfedgeHandle h) { return features.isFeatureEdge[mesh.edge_handle(h).idx()] != 0; };
-  auto snapResidual = [&](int face, const Vec3& spoke) {
-    const double psi = std::arg(frames.coordinate(face, spoke)) - std::arg(power[face]) / 4.0;
-    return psi - std::round(psi / (M_PI / 2)) * (M_PI / 2);
-  };
   for (auto v : mesh.vertices()) {
     // h: x -> v; its corner runs CCW from the spoke v -> y = to(next(h)) to the spoke v -> x.
     const std::vector<OpenMesh::HalfedgeHandle> ring = cornersCCW(mesh, v);
@@ -273,20 +282,20 @@ std::vector<Sector> featureSectors(const TriMesh& mesh, const FaceFrames& frames
     if (first == n) continue;
     Sector sector;
     double rotation = 0.0, startResidual = 0.0;
+    const Vec3 p = mesh.point(v);
     for (size_t k = 0; k < n; ++k) {
       const auto h = ring[(first + k) % n];
       const int f = mesh.face_handle(h).idx();
-      const Vec3 p = mesh.point(v);
       const Vec3 startSpoke = mesh.point(mesh.to_vertex_handle(mesh.next_halfedge_handle(h))) - p;
       if (sector.corners.empty()) {
         sector.vertex = v;
-        startResidual = snapResidual(f, startSpoke);
+        startResidual = armResidual(frames, power, f, startSpoke);
       }
       sector.corners.push_back({f, cornerAngle(mesh, h), unit(frames.coordinate(f, startSpoke))});
       sector.angle += sector.corners.back().angle;
       const auto across = mesh.opposite_halfedge_handle(h);  // the end spoke v -> x
       if (mesh.is_boundary(across) || isFeature(h)) {
-        const double endResidual = snapResidual(f, mesh.point(mesh.from_vertex_handle(h)) - p);
+        const double endResidual = armResidual(frames, power, f, mesh.point(mesh.from_vertex_handle(h)) - p);
         sector.quarterTurns =
             int(std::lround((sector.angle - rotation + startResidual - endResidual) / (M_PI / 2)));
         sector.wholeBoundaryFan = sector.corners.size() == n && mesh.is_boundary(v);
@@ -294,8 +303,7 @@ std::vector<Sector> featureSectors(const TriMesh& mesh, const FaceFrames& frames
         sector = Sector();
         rotation = 0.0;
       } else {
-        const int g = mesh.face_handle(across).idx();
-        rotation += std::arg(power[g] / (pow4(frames.transport[h.idx()]) * power[f])) / 4.0;
+        rotation += fieldTurnAcross(mesh, frames, power, h) / 4.0;
       }
     }
   }
@@ -388,8 +396,7 @@ std::vector<int> computeIndices(const TriMesh& mesh, const FaceFrames& frames, c
     if (!e.is_boundary()) continue;
     auto h = e.h0().is_boundary() ? e.h1() : e.h0();  // interior side; the face is on its left
     const Vec3 d = mesh.point(h.to()) - mesh.point(h.from());
-    const double psi = std::arg(frames.coordinate(h.face().idx(), d)) - std::arg(power[h.face().idx()]) / 4.0;
-    const double residual = psi - std::round(psi / (M_PI / 2)) * (M_PI / 2);
+    const double residual = armResidual(frames, power, h.face().idx(), d);
     boundaryShift[h.from().idx()] += residual;  // first edge of from()'s fan
     boundaryShift[h.to().idx()] -= residual;    // last edge of to()'s fan
   }
@@ -401,8 +408,7 @@ std::vector<int> computeIndices(const TriMesh& mesh, const FaceFrames& frames, c
       if (!h.is_boundary()) angleSum += cornerAngle(mesh, h);
       if (h.edge().is_boundary()) continue;
       // Crossing h from face(h) to face(opp h) turns counter-clockwise about v.
-      const Complex zf = power[h.face().idx()], zg = power[h.opp().face().idx()];
-      rotation += std::arg(zg / (pow4(frames.transport[h.idx()]) * zf));
+      rotation += fieldTurnAcross(mesh, frames, power, h);
     }
     double x;
     if (v.is_boundary()) {
