@@ -81,7 +81,7 @@ COLUMNS = ["model", "face_type", "triangles", "singularities", "E_G", "I", "avg_
            "total_s", "peak_mb", "throughput_x", "exit", "options"]
 GALLERY = [  # file, title, extra CLI options, render options
     ("fertility_14k.obj", "Fertility (organic, genus 4)", [], ["--yup", "--view", "20", "-60"]),
-    ("fandisk.off", "Fandisk (CAD, sharp features by angle)", ["--sharp-angle", "60"], ["--view", "35", "-120"]),
+    ("fandisk.off", "Fandisk (CAD, sharp features by angle)", ["--sharp-angle", "30"], ["--view", "35", "-120"]),
     ("rockerarm.obj", "RockerArm (genus 1)", [], ["--view", "55", "30"]),
     ("bunny.off", "Bunny (with boundary holes)", [], ["--yup", "--view", "15", "-70"]),
     ("joint.obj", "Joint (CAD, sharp features by angle)", CORPUS_OPTIONS["joint.obj"], ["--view", "30", "40"]),
