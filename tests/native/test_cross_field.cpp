@@ -374,3 +374,45 @@ TEST(CrossFieldSuite, CreaseLeavingAnotherAtASharpAngleGetsAQuadCorner) {
     EXPECT_EQ(r.field.repairedBoundaryCorners, 0u) << "the rim is smooth";
   }
 }
+
+// A sliver along a straight crease: a flat grid with a sharp row, where one crease edge is replaced
+// by two through a vertex 1/100 of a cell above it, with a triangle of almost 180 degrees below. Its
+// sector between the two sharp edges has a half turn, as a straight crease should: it is not a
+// corner, and the repair leaves it alone (made a quad corner, it would distort everything round it).
+TEST(CrossFieldSuite, SliverAlongAStraightCreaseIsNotMadeACorner) {
+  const int n = 8, row = 4, cell = 3;
+  Shape shape;
+  auto& a = shape.arrays;
+  auto at = [&](int i, int j) { return j * (n + 1) + i; };
+  for (int j = 0; j <= n; ++j)
+    for (int i = 0; i <= n; ++i) a.vertices.push_back({double(i) / n, double(j) / n, 0.0});
+  const int sliver = int(a.vertices.size());
+  a.vertices.push_back({(cell + 0.5) / n, (row + 0.01) / n, 0.0});
+  auto triangle = [&](int x, int y, int z) {
+    a.faceSizes.push_back(3);
+    a.faceIndices.insert(a.faceIndices.end(), {x, y, z});
+  };
+  for (int j = 0; j < n; ++j)
+    for (int i = 0; i < n; ++i) {
+      const int p = at(i, j), q = at(i + 1, j), r = at(i + 1, j + 1), s = at(i, j + 1);
+      if (i == cell && j == row) {  // the triangle above the crease edge p-q, split round the sliver
+        triangle(p, q, sliver);
+        triangle(p, sliver, r);
+        triangle(sliver, q, r);
+      } else {
+        triangle(p, q, r);
+      }
+      triangle(p, r, s);
+    }
+  for (int i = 0; i < n; ++i)
+    if (i == cell) {
+      shape.sharpEdges.push_back({at(i, row), sliver});
+      shape.sharpEdges.push_back({sliver, at(i + 1, row)});
+    } else {
+      shape.sharpEdges.push_back({at(i, row), at(i + 1, row)});
+    }
+  FieldRun r = runField(shape);
+  EXPECT_EQ(r.field.indexSum4, 4);
+  EXPECT_EQ(r.field.repairedSharpCorners, 0u);
+  EXPECT_EQ(r.field.index4[r.surface.inputToVertex[sliver]], 0) << "the sliver's vertex is regular";
+}
