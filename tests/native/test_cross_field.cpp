@@ -334,8 +334,7 @@ TEST(CrossFieldSuite, EarTrianglesOnTheBoundaryDoNotCollapse) {
   ASSERT_GE(left, 0);
   ASSERT_GE(right, 0);
   a.vertices.push_back({0.375, -0.125 * std::tan(10.0 * M_PI / 180.0), 0.0});  // the boundary bends 20 degrees there
-  a.faceSizes.push_back(3);
-  a.faceIndices.insert(a.faceIndices.end(), {right, left, int(a.vertices.size()) - 1});
+  addTriangle(a, right, left, int(a.vertices.size()) - 1);
   FieldRun r = runField(shape);
   EXPECT_EQ(r.field.indexSum4, 4);
   EXPECT_GE(r.field.repairedBoundaryCorners, 1u);
@@ -388,10 +387,7 @@ TEST(CrossFieldSuite, SliverAlongAStraightCreaseIsNotMadeACorner) {
     for (int i = 0; i <= n; ++i) a.vertices.push_back({double(i) / n, double(j) / n, 0.0});
   const int sliver = int(a.vertices.size());
   a.vertices.push_back({(cell + 0.5) / n, (row + 0.01) / n, 0.0});
-  auto triangle = [&](int x, int y, int z) {
-    a.faceSizes.push_back(3);
-    a.faceIndices.insert(a.faceIndices.end(), {x, y, z});
-  };
+  auto triangle = [&](int x, int y, int z) { addTriangle(a, x, y, z); };
   for (int j = 0; j < n; ++j)
     for (int i = 0; i < n; ++i) {
       const int p = at(i, j), q = at(i + 1, j), r = at(i + 1, j + 1), s = at(i, j + 1);

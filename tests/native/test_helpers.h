@@ -38,6 +38,12 @@ inline quadmatch::ShapeOptions res(int n, bool randomDiagonals = false, double j
   return o;
 }
 
+/// Appends the triangle (x, y, z), counter-clockwise, to the mesh arrays.
+inline void addTriangle(quadmatch::MeshArrays& a, int x, int y, int z) {
+  a.faceSizes.push_back(3);
+  a.faceIndices.insert(a.faceIndices.end(), {x, y, z});
+}
+
 // A UV sphere as Blender's "Add > UV Sphere" makes it: `segments` meridians, `rings` bands, a vertex
 // at each pole with a fan of thin triangles, the other bands as quads split along one diagonal.
 inline quadmatch::Shape makeUVSphere(int segments, int rings) {
@@ -52,10 +58,7 @@ inline quadmatch::Shape makeUVSphere(int segments, int rings) {
   a.vertices.push_back({0, 0, -1});
   const int south = int(a.vertices.size()) - 1;
   auto at = [&](int j, int i) { return 1 + (j - 1) * segments + (i % segments); };
-  auto triangle = [&](int x, int y, int z) {
-    a.faceSizes.push_back(3);
-    a.faceIndices.insert(a.faceIndices.end(), {x, y, z});
-  };
+  auto triangle = [&](int x, int y, int z) { addTriangle(a, x, y, z); };
   for (int i = 0; i < segments; ++i) triangle(0, at(1, i), at(1, i + 1));
   for (int j = 1; j < rings - 1; ++j)
     for (int i = 0; i < segments; ++i) {
@@ -74,10 +77,7 @@ inline quadmatch::Shape makeFlatTriangle(double width, int n) {
   auto at = [n](int i, int j) { return i * (n + 1) - i * (i - 1) / 2 + j; };  // row i holds n + 1 - i vertices
   for (int i = 0; i <= n; ++i)
     for (int j = 0; j <= n - i; ++j) a.vertices.push_back({width * i / n, double(j) / n, 0.0});
-  auto triangle = [&](int x, int y, int z) {
-    a.faceSizes.push_back(3);
-    a.faceIndices.insert(a.faceIndices.end(), {x, y, z});
-  };
+  auto triangle = [&](int x, int y, int z) { addTriangle(a, x, y, z); };
   for (int i = 0; i < n; ++i)
     for (int j = 0; j < n - i; ++j) {
       triangle(at(i, j), at(i + 1, j), at(i, j + 1));
@@ -100,10 +100,7 @@ inline quadmatch::Shape makePolarDisk(int spokes, int rings, const std::vector<i
       a.vertices.push_back({r * std::cos(phi), r * std::sin(phi), 0.0});
     }
   auto at = [&](int j, int i) { return j == 0 ? 0 : 1 + (j - 1) * spokes + (i % spokes); };
-  auto triangle = [&](int x, int y, int z) {
-    a.faceSizes.push_back(3);
-    a.faceIndices.insert(a.faceIndices.end(), {x, y, z});
-  };
+  auto triangle = [&](int x, int y, int z) { addTriangle(a, x, y, z); };
   for (int i = 0; i < spokes; ++i) triangle(0, at(1, i), at(1, i + 1));
   for (int j = 1; j < rings; ++j)
     for (int i = 0; i < spokes; ++i) {

@@ -209,8 +209,7 @@ TEST(QuadInputSuite, QuadDominantInputTakesTheTrianglePipeline) {
   a.faceSizes[0] = 3;
   a.faceIndices.erase(a.faceIndices.begin(), a.faceIndices.begin() + 4);
   a.faceIndices.insert(a.faceIndices.begin(), {q[0], q[1], q[2]});
-  a.faceSizes.push_back(3);
-  a.faceIndices.insert(a.faceIndices.end(), {q[0], q[2], q[3]});
+  addTriangle(a, q[0], q[2], q[3]);
   SurfaceMesh surface = intakeMesh(a);
   EXPECT_EQ(surface.info.faceType, FaceType::Mixed);
   EXPECT_FALSE(isPureQuad(surface));

@@ -57,7 +57,7 @@ struct CrossField {
   size_t collapsedFaces = 0;             ///< faces (nearly) collapsed in the smoothed copy: no guidance there
   double maxIndexResidual = 0.0;   ///< largest distance of an index argument from an integer (should be ~1e-12)
   size_t conflictingConstraintFaces = 0;  ///< faces with two feature edges that disagree (left free)
-  size_t repairedBoundaryCorners = 0;  ///< boundary cusps (valence 1) and straight ears (one triangle) the field turned into quad corners
+  size_t repairedBoundaryCorners = 0;  ///< boundary vertices (cusps, straight ears, sectors beside a sharp edge) the field turned into quad corners
   size_t repairedSharpCorners = 0;     ///< interior vertices where sharp edges meet with a sector the field left without a quarter turn
   StepSeconds stepSeconds;                ///< where the time went, in order
 };
