@@ -4,6 +4,7 @@ add_library(quadmatch_core STATIC
   src/shapes.cpp
   src/geometry.cpp
   src/features.cpp
+  src/refinement.cpp
   src/cross_field.cpp
   src/parameterization.cpp
   src/given_parameterization.cpp

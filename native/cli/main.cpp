@@ -62,6 +62,7 @@ int runLayoutCommand(const LayoutArgs& args, qm::LayoutOptions options) {
   if (!args.fieldIn.empty()) options.givenField = qm::readDirectionFile(args.fieldIn);
   if (!args.uvIn.empty())
     options.givenUV = qm::cornerUVsOnHalfedges(surface, arrays, qm::readCornerUVs(args.uvIn, arrays));
+  qm::prepareSurface(surface, sharp, options);
   qm::LayoutResult result;
   result.timings.emplace_back("read", std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
   int code = 0;
@@ -183,6 +184,9 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   layout->add_flag("!--no-quad-structure", options.useQuadStructure,
                    "pure quad input: solve field and parameterization on the triangulation instead of using the quads");
+  layout->add_flag("!--no-feature-split", options.splitFeatureEdges,
+                   "keep edges between two sharp or boundary vertices whole (they are split at their midpoints so "
+                   "that no triangle has to collapse onto a straight crease)");
   layout->add_option("--stop-after", args.stopAfter, "read|field|parameterization|graph|matching|layout")
       ->capture_default_str();
   layout->add_option("--time-limit", options.timeLimit, "seconds for the matching solve")->capture_default_str();

@@ -123,10 +123,14 @@ qm::LayoutOptions optionsFromDict(const py::dict& d) {
       if (!py::isinstance<py::bool_>(value)) throw py::type_error("option 'use_quad_structure' must be a bool");
       o.useQuadStructure = value.cast<bool>();
     }
+    else if (key == "split_feature_edges") {
+      if (!py::isinstance<py::bool_>(value)) throw py::type_error("option 'split_feature_edges' must be a bool");
+      o.splitFeatureEdges = value.cast<bool>();
+    }
     else
       throw py::value_error("unknown option '" + key +
                             "' (known: alpha, rho, sizing, lmax_factor, time_limit, sharp_angle, "
-                            "curvature_alignment, field_smoothing, field_guidance, stop_after, lift_spiral_stop, use_quad_structure, given_uv)");
+                            "curvature_alignment, field_smoothing, field_guidance, stop_after, lift_spiral_stop, use_quad_structure, split_feature_edges, given_uv)");
   }
   return o;
 }
@@ -191,6 +195,7 @@ struct Session {
     surface = qm::intakeMesh(arrays);
     std::vector<int> sharp = qm::sharpEdgesToMeshEdges(surface, pairs);
     if (!givenUV.empty()) options.givenUV = qm::cornerUVsOnHalfedges(surface, arrays, givenUV);
+    qm::prepareSurface(surface, sharp, options);
     result = qm::LayoutResult{};
     result.timings.emplace_back("read", std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
     try {
@@ -250,7 +255,7 @@ struct Session {
       if (!seams.empty()) std::memcpy(seam.mutable_data(), seams.data(), seams.size() * sizeof(seams[0]));
       // Provenance for carrying the user's attributes over: the input polygon, the input vertices of
       // the original triangle and each corner's barycentric weights in it.
-      const qm::SourceCorners source = qm::computeSourceCorners(surface.mesh, pl);
+      const qm::SourceCorners source = qm::computeSourceCorners(surface.mesh, pl, surface.intakeTriangle);
       py::array_t<int32_t> sourceFace(nf), sourceVertices({nf, py::ssize_t(3)});
       py::array_t<double> sourceWeights({nf, py::ssize_t(3), py::ssize_t(3)});
       auto sf = sourceFace.mutable_unchecked<1>();

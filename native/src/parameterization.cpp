@@ -47,6 +47,10 @@ using OpenMesh::FaceHandle;
 using OpenMesh::HalfedgeHandle;
 using OpenMesh::VertexHandle;
 
+// Hessian entries the Poisson solve may assemble (16 bytes each as triplets: 2.4 GB at most). The
+// corpus needs 2e4 to 1e8 (Block with its 30 degree edges sharp).
+constexpr double kHessianTermBudget = 1.5e8;
+
 // 2x2 integer matrices (quarter turns with signs, and sums of them).
 using Mat2 = std::array<long long, 4>;  // row-major
 Mat2 identity2() { return {1, 0, 0, 1}; }
@@ -162,12 +166,17 @@ class DyadicElimination {
   }
 
   bool isPivot(int var) const { return isPivot_[var]; }
+  size_t pivots() const { return order_.size(); }
 
   /// Every unknown as a combination of free unknowns (coefficients scaled by kScale). Empty, with the
   /// unknown in `inexact`, when a product leaves the dyadic grid: chains of pivots 2 or 4 (rotation
   /// centres forced through feature rows), on CAD meshes with thousands of sharp edges.
-  std::vector<Row> expansions(int& inexact) const {
+  /// `termBudget` bounds the total length of the expansions: when the rows couple the unknowns
+  /// densely (a chain of features round a handle feeding every closure), the expansion fills in
+  /// quadratically; it then stops and returns empty with `inexact` = -1.
+  std::vector<Row> expansions(int& inexact, size_t termBudget) const {
     inexact = -1;
+    size_t terms = 0;
     std::vector<Row> full(expr_.size());
     for (size_t v = 0; v < expr_.size(); ++v)
       if (!isPivot_[v]) full[v] = {{int(v), kScale}};
@@ -183,6 +192,8 @@ class DyadicElimination {
           out.emplace_back(free, c * d / kScale);
         }
       normalize(out);
+      terms += out.size();
+      if (terms > termBudget) return {};
       full[*it] = std::move(out);
     }
     return full;
@@ -580,7 +591,16 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
     gauged[c] = 1;
   }
   int inexact = -1;
-  const std::vector<Row> expansion = elimination.expansions(inexact);
+  // Typical meshes need a few terms per unknown; 64 per unknown (and 4M at least) is ample.
+  const size_t termBudget = std::max<size_t>(64 * size_t(nVars), size_t(1) << 22);
+  const std::vector<Row> expansion = elimination.expansions(inexact, termBudget);
+  auto tooDenselyCoupled = [&](const std::string& what) {
+    return InputError("the sharp edges couple the parameterization's unknowns too densely (" + std::to_string(isolineRows.size()) +
+                      " feature edges kept as isolines; " + what + "): mark fewer edges sharp (a larger sharp angle)");
+  };
+  if (expansion.empty() && inexact < 0 && nVars > 0)
+    throw tooDenselyCoupled(std::to_string(elimination.pivots()) + " unknowns eliminated into over " +
+                            std::to_string(termBudget) + " terms");
   if (inexact >= 0) {
     const int vertex = inexact < 2 * nV ? inexact / 2 : mesh.to_vertex_handle(arcs[(inexact - 2 * nV) / 2].forward[0]).idx();
     throw InputError("the sharp edges constrain the parameterization more than it can keep exactly (" +
@@ -621,6 +641,23 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
           for (const auto& term : cornerFree[2 * h.idx() + c]) columnFaces[fill[term.first]++] = mesh.face_handle(h).idx();
   }
   const double invScale = 1.0 / double(DyadicElimination::kScale);
+  // The energy's Hessian has, per face and component, (terms of its three corners)^2 entries: where
+  // the eliminated unknowns depend on hundreds of free ones (Wheel with its 30 degree edges split:
+  // 2.3e9, 36 GB), the assembly would exhaust memory; it is refused while it is cheap to count.
+  double hessianTerms = 0;
+  size_t longestCorner = 0;
+  for (auto f : mesh.faces())
+    for (int c = 0; c < 2; ++c) {
+      size_t n = 0;
+      for (auto h : mesh.fh_range(f)) {
+        n += cornerFree[2 * h.idx() + c].size();
+        longestCorner = std::max(longestCorner, cornerFree[2 * h.idx() + c].size());
+      }
+      hessianTerms += double(n) * double(n);
+    }
+  if (hessianTerms > kHessianTermBudget)
+    throw tooDenselyCoupled("a corner depends on up to " + std::to_string(longestCorner) + " unknowns; the energy would need " +
+                            std::to_string(int64_t(hessianTerms)) + " terms");
   context.checkCancelled();
 
   steps.end("corner_rows");

@@ -810,7 +810,8 @@ void computePatchUVs(const TriMesh& original, const Parameterization& param, Pat
   }
 }
 
-SourceCorners computeSourceCorners(const TriMesh& original, const PatchLayout& layout) {
+SourceCorners computeSourceCorners(const TriMesh& original, const PatchLayout& layout,
+                                   const std::vector<std::array<int32_t, 3>>& intakeTriangle) {
   const auto& mesh = layout.mesh;
   SourceCorners source;
   source.triangleVertices.resize(mesh.n_faces());
@@ -819,10 +820,9 @@ SourceCorners computeSourceCorners(const TriMesh& original, const PatchLayout& l
     const FaceHandle of(layout.originalFace[f.idx()]);
     std::array<Vec3, 3> p;
     int k = 0;
-    for (auto v : original.fv_range(of)) {
-      source.triangleVertices[f.idx()][k] = v.idx();
-      p[k++] = original.point(v);
-    }
+    for (auto v : original.fv_range(of)) source.triangleVertices[f.idx()][k++] = v.idx();
+    if (!intakeTriangle.empty()) source.triangleVertices[f.idx()] = intakeTriangle[of.idx()];  // (split edges)
+    for (k = 0; k < 3; ++k) p[k] = original.point(OpenMesh::VertexHandle(source.triangleVertices[f.idx()][k]));
     // Barycentric weights by areas in the triangle's plane (split vertices lie on it).
     const Vec3 e1 = p[1] - p[0], e2 = p[2] - p[0];
     const double d11 = dot(e1, e1), d12 = dot(e1, e2), d22 = dot(e2, e2), det = d11 * d22 - d12 * d12;

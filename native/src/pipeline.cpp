@@ -14,6 +14,7 @@
 #include "quadmatch/given_parameterization.h"
 #include "quadmatch/two_threads.h"
 #include "quadmatch/matching.h"
+#include "quadmatch/refinement.h"
 
 namespace quadmatch {
 
@@ -161,6 +162,11 @@ void LayoutOptions::validate() const {
     throw InputError("option field-smoothing is a fraction of the bounding diagonal and must be in [0, 1]");
   if (field.guidance == FieldGuidance::SmoothedCopy && field.smoothingScale == 0)
     throw InputError("field guidance 'smoothed' needs a field smoothing above 0");
+}
+
+void prepareSurface(SurfaceMesh& surface, const std::vector<int>& sharpEdges, const LayoutOptions& options) {
+  if (options.splitFeatureEdges && options.givenUV.empty())
+    splitEdgesBetweenFeatures(surface, sharpEdges, options.features);
 }
 
 void runLayout(const SurfaceMesh& surface, const std::vector<int>& sharpEdges, const LayoutOptions& options,
@@ -653,6 +659,7 @@ nlohmann::json infoJson(const MeshInfo& info) {
           {"euler_characteristic", info.eulerCharacteristic},
           {"genus", info.genus},
           {"bbox_diagonal", info.bboxDiagonal},
+          {"feature_split_edges", info.featureSplitEdges},
           {"warnings", info.warnings}};
 }
 

@@ -111,3 +111,31 @@ inline quadmatch::Shape makePolarDisk(int spokes, int rings, const std::vector<i
     for (int j = 0; j < rings; ++j) shape.sharpEdges.push_back({at(j, i), at(j + 1, i)});
   return shape;
 }
+
+// A closed cylinder of radius 1 as a CAD exporter tessellates it: `rings` bands of `segments` quads
+// split along one diagonal, and each end disc fanned from one of its rim vertices, with no vertex
+// inside (every cap triangle has its three vertices on the rim). The two rims are marked sharp.
+inline quadmatch::Shape makeFannedCylinder(int segments, int rings, double height) {
+  quadmatch::Shape shape;
+  auto& a = shape.arrays;
+  for (int j = 0; j <= rings; ++j)
+    for (int i = 0; i < segments; ++i) {
+      const double phi = 2 * M_PI * i / segments;
+      a.vertices.push_back({std::cos(phi), std::sin(phi), height * j / rings});
+    }
+  auto at = [&](int j, int i) { return j * segments + i % segments; };
+  for (int j = 0; j < rings; ++j)
+    for (int i = 0; i < segments; ++i) {
+      addTriangle(a, at(j, i), at(j, i + 1), at(j + 1, i + 1));
+      addTriangle(a, at(j, i), at(j + 1, i + 1), at(j + 1, i));
+    }
+  for (int i = 1; i + 1 < segments; ++i) {
+    addTriangle(a, at(0, 0), at(0, i + 1), at(0, i));
+    addTriangle(a, at(rings, 0), at(rings, i), at(rings, i + 1));
+  }
+  for (int i = 0; i < segments; ++i) {
+    shape.sharpEdges.push_back({at(0, i), at(0, i + 1)});
+    shape.sharpEdges.push_back({at(rings, i), at(rings, i + 1)});
+  }
+  return shape;
+}

@@ -1,6 +1,8 @@
 #include <gtest/gtest.h>
 
+#include "quadmatch/features.h"
 #include "quadmatch/intake.h"
+#include "quadmatch/refinement.h"
 #include "quadmatch/shapes.h"
 #include "test_helpers.h"
 
@@ -171,4 +173,66 @@ TEST(IntakeSuite, SharedMeshesWhenPresent) {
   if (!beetle.empty()) EXPECT_INPUT_ERROR(intakeMesh(readMeshFile(beetle)), "non-manifold edge");
   const std::string buddha = sharedMesh("buddha.off");
   if (!buddha.empty()) EXPECT_INPUT_ERROR(intakeMesh(readMeshFile(buddha)), "non-manifold vertex");
+}
+
+// The split before the field: every edge between two feature vertices that is not a feature itself
+// gets a midpoint; the kept edges keep their indices (the sharp edges still name the rims), and each
+// triangle knows the intake triangle it lies in, for carrying attributes back.
+TEST(IntakeSuite, EdgesBetweenFeatureVerticesAreSplitAtTheirMidpoints) {
+  const int segments = 12;
+  const Shape cylinder = makeFannedCylinder(segments, 3, 1.0);
+  SurfaceMesh s = intakeMesh(cylinder.arrays);
+  const SurfaceMesh before = s;
+  const std::vector<int> sharp = sharpEdgesToMeshEdges(s, cylinder.sharpEdges);
+  const size_t split = splitEdgesBetweenFeatures(s, sharp, FeatureOptions{});
+  EXPECT_EQ(split, size_t(2 * (segments - 3)));  // each cap's inner fan edges
+  EXPECT_EQ(s.info.featureSplitEdges, split);
+  EXPECT_EQ(s.mesh.n_vertices(), before.mesh.n_vertices() + split);
+  EXPECT_EQ(s.mesh.n_faces(), before.mesh.n_faces() + 2 * split);
+  ASSERT_EQ(s.intakeTriangle.size(), s.mesh.n_faces());
+  ASSERT_EQ(s.triangleToInputFace.size(), s.mesh.n_faces());
+  EXPECT_EQ(std::count(s.vertexToInput.begin(), s.vertexToInput.end(), -1), std::ptrdiff_t(split));
+  for (int e : sharp) {  // still the rim edges: both ends at z = 0 or both at z = 1, on the unit circle
+    const auto edge = OpenMesh::make_smart(s.mesh.edge_handle(e), s.mesh);
+    const Vec3 a = s.mesh.point(edge.v0()), b = s.mesh.point(edge.v1());
+    EXPECT_EQ(a[2], b[2]);
+    EXPECT_NEAR(a[0] * a[0] + a[1] * a[1], 1.0, 1e-12);
+    EXPECT_NEAR(b[0] * b[0] + b[1] * b[1], 1.0, 1e-12);
+  }
+  // Nothing left to split, and the area is the same.
+  const Features features = detectFeatures(s.mesh, sharp, FeatureOptions{});
+  std::vector<char> onFeature(s.mesh.n_vertices(), 0);
+  for (auto e : s.mesh.edges())
+    if (features.isFeatureEdge[e.idx()]) onFeature[e.v0().idx()] = onFeature[e.v1().idx()] = 1;
+  for (auto e : s.mesh.edges())
+    EXPECT_FALSE(!features.isFeatureEdge[e.idx()] && onFeature[e.v0().idx()] && onFeature[e.v1().idx()])
+        << "edge " << e.idx() << " joins two feature vertices";
+  double areaBefore = 0, areaAfter = 0;
+  for (auto f : before.mesh.faces()) areaBefore += before.mesh.calc_face_area(f);
+  for (auto f : s.mesh.faces()) areaAfter += s.mesh.calc_face_area(f);
+  EXPECT_NEAR(areaAfter, areaBefore, 1e-12 * areaBefore);
+  // Each triangle lies in its intake triangle: its vertices are convex combinations of that one's.
+  for (auto f : s.mesh.faces()) {
+    const auto& t = s.intakeTriangle[f.idx()];
+    const Vec3 p0 = before.mesh.point(OpenMesh::VertexHandle(t[0])), e1 = before.mesh.point(OpenMesh::VertexHandle(t[1])) - p0,
+               e2 = before.mesh.point(OpenMesh::VertexHandle(t[2])) - p0;
+    const Vec3 n = cross(e1, e2);
+    for (auto v : s.mesh.fv_range(f)) {
+      const Vec3 x = s.mesh.point(v) - p0;
+      EXPECT_NEAR(dot(x, n), 0.0, 1e-12) << "face " << f.idx();
+      const double a = dot(cross(x, e2), n) / n.sqrnorm(), b = dot(cross(e1, x), n) / n.sqrnorm();
+      EXPECT_GE(a, -1e-12);
+      EXPECT_GE(b, -1e-12);
+      EXPECT_LE(a + b, 1 + 1e-12) << "face " << f.idx();
+    }
+  }
+  // A flat square's corner triangles have two boundary edges; their third edge joins two boundary
+  // vertices and is split. A pure quad grid is left alone.
+  SurfaceMesh square = intakeMesh(makeSquare(res(4)).arrays);
+  EXPECT_GT(splitEdgesBetweenFeatures(square, {}, FeatureOptions{}), 0u);
+  ShapeOptions quads = res(4);
+  quads.quads = true;
+  SurfaceMesh quadGrid = intakeMesh(makeSquare(quads).arrays);
+  EXPECT_EQ(splitEdgesBetweenFeatures(quadGrid, {}, FeatureOptions{}), 0u);
+  EXPECT_TRUE(quadGrid.intakeTriangle.empty());
 }

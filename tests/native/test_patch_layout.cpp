@@ -18,10 +18,11 @@ namespace {
 
 LayoutResult layoutOf(const Shape& shape, bool sharp = true, const LayoutOptions& options = {}) {
   SurfaceMesh surface = intakeMesh(shape.arrays);
+  const std::vector<int> sharpEdges = sharp ? sharpEdgesToMeshEdges(surface, shape.sharpEdges) : std::vector<int>{};
+  prepareSurface(surface, sharpEdges, options);  // as the CLI and the add-on do
   LayoutResult result;
   try {
-    runLayout(surface, sharp ? sharpEdgesToMeshEdges(surface, shape.sharpEdges) : std::vector<int>{}, options, Context{},
-              result);
+    runLayout(surface, sharpEdges, options, Context{}, result);
   } catch (const NotImplementedError&) {
     ADD_FAILURE() << "a stage is not implemented";
   }
@@ -183,6 +184,28 @@ TEST(PatchLayoutSuite, CreasesMeetingAtASharpAngleGetAValidLayout) {
     EXPECT_EQ(r.patches->nonQuadPatches, 0u) << "spoke " << spoke;
     EXPECT_EQ(r.patches->corners, 4 * r.patches->patches) << "spoke " << spoke;
     EXPECT_EQ(r.patches->uvFlipped, 0u) << "spoke " << spoke;
+  }
+}
+
+// A cylinder whose end discs are fanned from rim vertices (as CAD exporters tessellate them): the
+// field puts four quad corners on each sharp rim, and a cap triangle with its three vertices on one
+// straight side had to collapse onto it. Without the midpoints of the cap's inner edges, 8 to 20
+// flipped triangles and 10 patches, not a valid layout; with them the 6 patches of a drum.
+TEST(PatchLayoutSuite, CylinderWithFannedCapsGetsSixPatches) {
+  for (int segments : {16, 24, 48}) {
+    const Shape cylinder = makeFannedCylinder(segments, 6, 1.0);
+    LayoutResult r = layoutOf(cylinder);
+    ASSERT_TRUE(r.parameterization && r.patches) << segments << ": " << r.failure;
+    EXPECT_EQ(r.parameterization->flippedTriangles, 0u) << segments;
+    EXPECT_TRUE(r.patches->valid) << segments;
+    EXPECT_EQ(r.patches->patches, 6u) << segments;
+    EXPECT_EQ(r.patches->uvFlipped, 0u) << segments;
+    EXPECT_NEAR(area(r.patches->mesh), area(intakeMesh(cylinder.arrays).mesh), 1e-9) << segments;
+    LayoutOptions whole;
+    whole.splitFeatureEdges = false;
+    LayoutResult unsplit = layoutOf(cylinder, true, whole);
+    ASSERT_TRUE(unsplit.parameterization) << segments;
+    EXPECT_GT(unsplit.parameterization->flippedTriangles, 0u) << segments << ": the split is what makes it valid";
   }
 }
 
@@ -547,4 +570,12 @@ TEST(PatchLayoutSuite, TooManySharpEdgesForAnExactParameterizationIsAnInputError
   options.stopAfter = Stage::Parameterization;
   LayoutResult result;
   EXPECT_INPUT_ERROR(runLayout(*shared, {}, options, Context{}, result), "mark fewer edges sharp");
+  // With the edges between its sharp vertices split, the system stays exact but couples densely: a
+  // corner depends on hundreds of unknowns, and the energy would need 36 GB. Refused up front.
+  SurfaceMesh split = *shared;
+  prepareSurface(split, {}, options);
+  EXPECT_GT(split.info.featureSplitEdges, 0u);
+  const auto start = std::chrono::steady_clock::now();
+  EXPECT_INPUT_ERROR(runLayout(split, {}, options, Context{}, result), "too densely");
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(), 30.0);
 }

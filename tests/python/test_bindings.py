@@ -143,6 +143,38 @@ class Pipeline(unittest.TestCase):
         with self.assertRaisesRegex(ValueError, "one uv per face corner"):
             qm.run_layout(v, (sizes, idx), None, {"given_uv": uv[:-1]})
 
+    def test_split_feature_edges_option_and_provenance(self):
+        # A cylinder whose end discs are fanned from a rim vertex (no vertex inside), rims sharp.
+        segments, rings = 16, 4
+        ring = np.arange(segments)
+        phi = 2 * np.pi * ring / segments
+        v = np.array([(np.cos(a), np.sin(a), j / rings) for j in range(rings + 1) for a in phi])
+        at = lambda j, i: j * segments + i % segments  # noqa: E731
+        tris = [t for j in range(rings) for i in range(segments)
+                for t in ((at(j, i), at(j, i + 1), at(j + 1, i + 1)), (at(j, i), at(j + 1, i + 1), at(j + 1, i)))]
+        tris += [(at(0, 0), at(0, i + 1), at(0, i)) for i in range(1, segments - 1)]
+        tris += [(at(rings, 0), at(rings, i), at(rings, i + 1)) for i in range(1, segments - 1)]
+        tris = np.array(tris, dtype=np.int32)
+        sharp = np.array([(at(j, i), at(j, i + 1)) for j in (0, rings) for i in range(segments)], dtype=np.int32)
+        split = qm.run_layout(v, tris, sharp, {})
+        self.assertEqual(split["input"]["feature_split_edges"], 2 * (segments - 3))
+        self.assertTrue(split["layout"]["valid"])
+        self.assertEqual(split["layout"]["patches"], 6)
+        whole = qm.run_layout(v, tris, sharp, {"split_feature_edges": False, "stop_after": "parameterization"})
+        self.assertEqual(whole["input"]["feature_split_edges"], 0)
+        self.assertGreater(whole["parameterization"]["flipped_triangles"], 0)
+        with self.assertRaisesRegex(TypeError, "split_feature_edges"):
+            qm.run_layout(v, tris, sharp, {"split_feature_edges": 1})
+        # Provenance names input triangles and input vertices only; the weights give back every
+        # layout vertex (the split's midpoints and the curves' points alike).
+        mesh = split["layout_mesh"]
+        face, corners, weights = mesh["source_face"], mesh["source_vertices"], mesh["source_weights"]
+        self.assertTrue(np.all((face >= 0) & (face < len(tris))))
+        np.testing.assert_array_equal(np.sort(corners, axis=1), np.sort(tris[face], axis=1))
+        np.testing.assert_allclose(weights.sum(axis=2), 1.0, atol=1e-12)
+        rebuilt = np.einsum("fkc,fcx->fkx", weights, v[corners])
+        np.testing.assert_allclose(rebuilt, mesh["vertices"][mesh["triangles"]], atol=1e-9)
+
     def test_cancel_before_start(self):
         v, faces, sharp = cube()
         token = qm.CancelToken()

@@ -25,6 +25,7 @@ struct MeshInfo {
   long eulerCharacteristic = 0;  ///< V - E + F of the polygon mesh (equal to that of the triangulation)
   long genus = 0;                ///< sum over components of (2 - boundary loops - chi) / 2
   double bboxDiagonal = 0.0;
+  size_t featureSplitEdges = 0;       ///< edges between feature vertices split before the field (refinement.h)
   std::vector<std::string> warnings;  ///< repairs that were done
 };
 
@@ -36,6 +37,9 @@ struct SurfaceMesh {
   std::vector<int32_t> vertexToInput;        ///< #V: input index of each kept vertex
   std::vector<int32_t> inputToVertex;        ///< #input vertices: kept index, or -1 when dropped
   std::vector<int32_t> componentOfFace;      ///< #triangles: connected component id
+  /// After edges were split (refinement.h): per triangle, the vertices of the intake triangle it
+  /// lies in. Empty: the triangles are the intake's own.
+  std::vector<std::array<int32_t, 3>> intakeTriangle;
   /// When the input is pure quad: each quad's vertices (kept numbering), CCW, starting at the corner
   /// where its diagonal starts. Its two triangles are 2q and 2q+1 in `mesh`, split along corner 0 to 2.
   std::vector<std::array<int32_t, 4>> quads;

@@ -59,6 +59,8 @@ struct SourceCorners {
   std::vector<std::array<int, 3>> triangleVertices;          ///< per split face: the original triangle's vertices
   std::vector<std::array<std::array<double, 3>, 3>> weights;  ///< per split face, per corner: barycentric weights
 };
-SourceCorners computeSourceCorners(const TriMesh& original, const PatchLayout& layout);
+/// `intakeTriangle` (SurfaceMesh's, when edges were split): the weights are then in those triangles.
+SourceCorners computeSourceCorners(const TriMesh& original, const PatchLayout& layout,
+                                   const std::vector<std::array<int32_t, 3>>& intakeTriangle = {});
 
 }  // namespace quadmatch

@@ -48,6 +48,8 @@ struct LayoutOptions {
   /// halfedge of the triangulated mesh (given_parameterization.h; empty: solve).
   std::vector<std::array<double, 2>> givenUV;
   Stage stopAfter = Stage::Layout;
+  /// Split the edges between feature vertices before the field (refinement.h; prepareSurface).
+  bool splitFeatureEdges = true;
 
   /// Throws InputError for an option out of its range.
   void validate() const;
@@ -108,6 +110,11 @@ struct LayoutResult {
   bool spiralStopLiftedKept = false;
   std::string spiralStopMatching;
 };
+
+/// Prepares the intake's surface for runLayout, in place: with options.splitFeatureEdges (and no
+/// given parameterization, which is tied to the intake's triangles) the edges between feature
+/// vertices are split (refinement.h). The CLI and the Python module call it after intake.
+void prepareSurface(SurfaceMesh& surface, const std::vector<int>& sharpEdges, const LayoutOptions& options);
 
 /// Runs the stages up to options.stopAfter. Throws NotImplementedError when a requested stage does
 /// not exist yet, after recording what was done in `result` (so the caller can still write stats).
