@@ -117,7 +117,10 @@ void writeSeparatricesObj(const SingularityGraph& graph, const std::string& path
 
 void writeCurvesObj(const SeparatrixGeometry& geometry, const std::string& path) {
   std::vector<std::pair<std::string, const std::vector<Vec3>*>> lines;
-  for (const auto& curve : geometry.curves) lines.emplace_back("separatrix_" + std::to_string(curve.edge), &curve.points);
+  for (const auto& curve : geometry.curves)
+    lines.emplace_back(curve.closed ? "feature_loop_" + std::to_string(kFeatureLoopCurve - curve.edge)
+                                    : "separatrix_" + std::to_string(curve.edge),
+                       &curve.points);
   writePolylines(path, "QuadMatch layout curves: the chosen separatrices", lines);
 }
 

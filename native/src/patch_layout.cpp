@@ -515,8 +515,10 @@ PatchLayout buildPatchLayout(const TriMesh& mesh, const Parameterization& param,
   std::vector<int> pathPoints;
   for (const auto& curve : curves.curves)
     if (!curve.path.empty()) {
-      isCurveEnd[pointId(curve.path.front())] = 1;
-      isCurveEnd[pointId(curve.path.back())] = 1;
+      if (!curve.closed) {
+        isCurveEnd[pointId(curve.path.front())] = 1;
+        isCurveEnd[pointId(curve.path.back())] = 1;
+      }
       pathPoints.clear();
       for (size_t k = 1; k + 1 < curve.path.size(); ++k) {
         const int id = pointId(curve.path[k]);

@@ -506,6 +506,8 @@ void solveLayoutWith(const SurfaceMesh& surface, const LayoutOptions& options, c
     untraceableForbidden = true;
     return again;
   };
+  const std::vector<LayoutCurve> featureLoops =
+      result.features ? closedFeatureLoops(surface.mesh, *result.features, *result.ports) : std::vector<LayoutCurve>{};
   int roundsWithoutGain = 0;
   for (int round = 0; round < 6; ++round) {
     matchingOptions.timeLimit = std::max(0.5, options.timeLimit - matchingSeconds);
@@ -555,6 +557,27 @@ void solveLayoutWith(const SurfaceMesh& surface, const LayoutOptions& options, c
                                                         *result.graph, solved.chosen);
     traceSeconds += traceClock.seconds();
     PatchLayout patches = buildPatchLayout(surface.mesh, *result.parameterization, curves, context);
+    if (!featureLoops.empty() && patches.valid) {
+      // The closed creases without singularities as curves too, where the layout stays valid and no
+      // corner gets distorted: a loop is an isoline, so it crosses a diagonal separatrix at a skewed
+      // angle (Joint's hole rims, all taken: RSD 5.2 -> 15.6 %). All at once first, else one by one.
+      auto withLoops = [&](const SeparatrixGeometry& base, const std::vector<LayoutCurve>& loops) {
+        SeparatrixGeometry g = base;
+        g.curves.insert(g.curves.end(), loops.begin(), loops.end());
+        return g;
+      };
+      auto tryLoops = [&](const std::vector<LayoutCurve>& loops) {
+        SeparatrixGeometry g = withLoops(curves, loops);
+        PatchLayout cut = buildPatchLayout(surface.mesh, *result.parameterization, g, context);
+        if (!cut.valid || cut.distortedCorners > patches.distortedCorners) return false;
+        cut.featureLoops = patches.featureLoops + loops.size();
+        curves = std::move(g);
+        patches = std::move(cut);
+        return true;
+      };
+      if (!tryLoops(featureLoops) && featureLoops.size() > 1)
+        for (const LayoutCurve& loop : featureLoops) tryLoops({loop});
+    }
     layoutSeconds += traceClock.seconds();
     const bool better = !result.patches || score(patches, curves) < score(*result.patches, *result.separatrices);
     const bool done = curves.rejected.empty() && patches.valid;
@@ -801,6 +824,7 @@ nlohmann::json layoutStats(const SurfaceMesh& surface, const LayoutResult& resul
                        {"distorted_corners", p.distortedCorners},
                        {"kinks", p.kinks},
                        {"self_crossings", p.selfCrossings},
+                       {"feature_loops", p.featureLoops},
                        {"rsd_angles_percent", p.rsdAnglesPercent},
                        {"uv_flipped", p.uvFlipped},
                        {"split_mesh_faces", p.mesh.n_faces()},

@@ -231,4 +231,52 @@ SeparatrixGeometry traceChosenSeparatrices(const TriMesh& mesh, const Parameteri
   return geometry;
 }
 
+std::vector<LayoutCurve> closedFeatureLoops(const TriMesh& mesh, const Features& features, const PortSet& ports) {
+  std::vector<char> portVertex(mesh.n_vertices(), 0);
+  for (const Port& port : ports.ports) portVertex[port.vertex] = 1;
+  std::vector<int> sharpDegree(mesh.n_vertices(), 0);
+  std::vector<char> onBoundary(mesh.n_vertices(), 0);
+  for (auto e : mesh.edges()) {
+    if (features.isSharpEdge[e.idx()]) ++sharpDegree[e.v0().idx()], ++sharpDegree[e.v1().idx()];
+    if (e.is_boundary()) onBoundary[e.v0().idx()] = onBoundary[e.v1().idx()] = 1;
+  }
+  std::vector<LayoutCurve> loops;
+  std::vector<char> visited(mesh.n_edges(), 0);
+  for (auto seed : mesh.edges()) {
+    if (!features.isSharpEdge[seed.idx()] || visited[seed.idx()]) continue;
+    // Walk the chain of sharp edges from seed.v0() through seed until it closes or meets a vertex that
+    // is not a plain loop vertex.
+    LayoutCurve loop;
+    loop.closed = true;
+    bool simple = true;
+    auto keep = [&](OpenMesh::SmartVertexHandle v) {
+      if (portVertex[v.idx()] || sharpDegree[v.idx()] != 2 || onBoundary[v.idx()]) simple = false;
+      loop.path.push_back(SurfacePoint::atVertex(v.idx()));
+      loop.points.push_back(mesh.point(v));
+    };
+    const auto start = seed.v0();
+    auto edge = seed;
+    auto v = start;
+    keep(v);
+    while (true) {
+      visited[edge.idx()] = 1;
+      v = edge.v0() == v ? edge.v1() : edge.v0();
+      keep(v);
+      if (v == start || !simple) break;
+      OpenMesh::SmartEdgeHandle next;
+      for (auto e : v.edges())
+        if (features.isSharpEdge[e.idx()] && e != edge) next = e;
+      if (!next.is_valid() || visited[next.idx()]) {
+        simple = false;
+        break;
+      }
+      edge = next;
+    }
+    if (!simple || v != start) continue;  // (the rest of an open chain is walked from its own seeds)
+    loop.edge = kFeatureLoopCurve - int(loops.size());
+    loops.push_back(std::move(loop));
+  }
+  return loops;
+}
+
 }  // namespace quadmatch

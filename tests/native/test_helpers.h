@@ -114,14 +114,17 @@ inline quadmatch::Shape makePolarDisk(int spokes, int rings, const std::vector<i
 
 // A closed cylinder of radius 1 as a CAD exporter tessellates it: `rings` bands of `segments` quads
 // split along one diagonal, and each end disc fanned from one of its rim vertices, with no vertex
-// inside (every cap triangle has its three vertices on the rim). The two rims are marked sharp.
-inline quadmatch::Shape makeFannedCylinder(int segments, int rings, double height) {
+// inside (every cap triangle has its three vertices on the rim). The two rims are marked sharp. With
+// a `bulge` (and an even number of rings) it is a barrel of two frustums, radius 1 + bulge at its
+// middle ring, whose crease there is marked sharp too.
+inline quadmatch::Shape makeFannedCylinder(int segments, int rings, double height, double bulge = 0.0) {
   quadmatch::Shape shape;
   auto& a = shape.arrays;
   for (int j = 0; j <= rings; ++j)
     for (int i = 0; i < segments; ++i) {
       const double phi = 2 * M_PI * i / segments;
-      a.vertices.push_back({std::cos(phi), std::sin(phi), height * j / rings});
+      const double r = 1.0 + bulge * (1.0 - std::abs(2.0 * j / rings - 1.0));
+      a.vertices.push_back({r * std::cos(phi), r * std::sin(phi), height * j / rings});
     }
   auto at = [&](int j, int i) { return j * segments + i % segments; };
   for (int j = 0; j < rings; ++j)
@@ -136,6 +139,7 @@ inline quadmatch::Shape makeFannedCylinder(int segments, int rings, double heigh
   for (int i = 0; i < segments; ++i) {
     shape.sharpEdges.push_back({at(0, i), at(0, i + 1)});
     shape.sharpEdges.push_back({at(rings, i), at(rings, i + 1)});
+    if (bulge != 0.0) shape.sharpEdges.push_back({at(rings / 2, i), at(rings / 2, i + 1)});
   }
   return shape;
 }

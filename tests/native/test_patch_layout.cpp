@@ -36,6 +36,21 @@ std::optional<SurfaceMesh> sharedSurface(const std::string& name) {
   return intakeMesh(readMeshFile(path));
 }
 
+/// Edges of the split mesh whose two faces' normals are more than `degrees` apart but which lie
+/// inside one patch (a crease running through a patch); `sharp` counts all such edges.
+size_t sharpEdgesInsidePatches(const PatchLayout& p, double degrees, size_t* sharp = nullptr) {
+  size_t inside = 0, all = 0;
+  for (auto e : p.mesh.edges()) {
+    if (e.is_boundary()) continue;
+    const Vec3 n0 = p.mesh.calc_face_normal(e.h0().face()), n1 = p.mesh.calc_face_normal(e.h1().face());
+    if (dot(n0, n1) > std::cos(degrees * M_PI / 180)) continue;
+    ++all;
+    inside += p.patchOfFace[e.h0().face().idx()] == p.patchOfFace[e.h1().face().idx()];
+  }
+  if (sharp) *sharp = all;
+  return inside;
+}
+
 double area(const TriMesh& mesh) {
   double a = 0;
   for (auto f : mesh.faces()) a += mesh.calc_face_area(f);
@@ -187,18 +202,23 @@ TEST(PatchLayoutSuite, CreasesMeetingAtASharpAngleGetAValidLayout) {
   }
 }
 
-// A cylinder whose end discs are fanned from rim vertices (as CAD exporters tessellate them): the
-// field puts four quad corners on each sharp rim, and a cap triangle with its three vertices on one
-// straight side had to collapse onto it. Without the midpoints of the cap's inner edges, 8 to 20
-// flipped triangles and 10 patches, not a valid layout; with them the 6 patches of a drum.
-TEST(PatchLayoutSuite, CylinderWithFannedCapsGetsSixPatches) {
+// A cylinder whose end discs are fanned from rim vertices (as CAD exporters tessellate them): a cap
+// triangle with its three vertices on one straight side of the rim had to collapse onto it. Without
+// the midpoints of the cap's inner edges, 8 to 20 flipped triangles and 10 patches, not a valid
+// layout. With them the field's quad corners lie inside the caps, and each cap is a disc inside a
+// ring of 4 patches; the rims, closed creases without singularities, bound patches of their own
+// (before, the ring's patches ran over the rim down the sides): 14 patches.
+TEST(PatchLayoutSuite, CylinderWithFannedCapsGetsAValidLayoutBoundedByItsRims) {
   for (int segments : {16, 24, 48}) {
     const Shape cylinder = makeFannedCylinder(segments, 6, 1.0);
     LayoutResult r = layoutOf(cylinder);
     ASSERT_TRUE(r.parameterization && r.patches) << segments << ": " << r.failure;
     EXPECT_EQ(r.parameterization->flippedTriangles, 0u) << segments;
     EXPECT_TRUE(r.patches->valid) << segments;
-    EXPECT_EQ(r.patches->patches, 6u) << segments;
+    EXPECT_EQ(r.patches->featureLoops, 2u) << segments;
+    EXPECT_EQ(r.patches->patches, 14u) << segments;
+    EXPECT_EQ(r.patches->corners, 4 * r.patches->patches) << segments;
+    EXPECT_EQ(sharpEdgesInsidePatches(*r.patches, 45), 0u) << segments;
     EXPECT_EQ(r.patches->uvFlipped, 0u) << segments;
     EXPECT_NEAR(area(r.patches->mesh), area(intakeMesh(cylinder.arrays).mesh), 1e-9) << segments;
     LayoutOptions whole;
@@ -207,6 +227,26 @@ TEST(PatchLayoutSuite, CylinderWithFannedCapsGetsSixPatches) {
     ASSERT_TRUE(unsplit.parameterization) << segments;
     EXPECT_GT(unsplit.parameterization->flippedTriangles, 0u) << segments << ": the split is what makes it valid";
   }
+}
+
+// A crease loop that no singularity lies on (a barrel's sharp middle ring, and its rims: the quad
+// corners are inside the caps, as on the cylinder above) is no edge of G. It used to run through
+// the side patches; it is laid out as a curve of its own, which cuts each of them in two: the
+// cylinder's 14 patches and 4 more, every sharp edge on a patch boundary.
+TEST(PatchLayoutSuite, CreaseLoopWithoutSingularitiesBoundsPatches) {
+  const Shape barrel = makeFannedCylinder(24, 8, 1.5, 0.3);
+  LayoutResult r = layoutOf(barrel);
+  ASSERT_TRUE(r.patches && r.separatrices) << r.failure;
+  const PatchLayout& p = *r.patches;
+  EXPECT_TRUE(p.valid);
+  EXPECT_EQ(p.featureLoops, 3u);
+  EXPECT_EQ(p.patches, 18u);
+  EXPECT_EQ(p.corners, 4 * p.patches);
+  EXPECT_EQ(p.uvFlipped, 0u);
+  // Faces across the crease (normals apart by its 33 degrees) are in different patches.
+  size_t sharp = 0;
+  EXPECT_EQ(sharpEdgesInsidePatches(p, 20, &sharp), 0u);
+  EXPECT_GT(sharp, 0u);
 }
 
 // (Finer spheres, resolutions 8 and 10, used to report 3 "non-quad" patches: self-crossing

@@ -159,7 +159,8 @@ class Pipeline(unittest.TestCase):
         split = qm.run_layout(v, tris, sharp, {})
         self.assertEqual(split["input"]["feature_split_edges"], 2 * (segments - 3))
         self.assertTrue(split["layout"]["valid"])
-        self.assertEqual(split["layout"]["patches"], 6)
+        self.assertEqual(split["layout"]["patches"], 14)  # caps: a disc in a ring of 4; the rims bound patches
+        self.assertEqual(split["layout"]["feature_loops"], 2)
         whole = qm.run_layout(v, tris, sharp, {"split_feature_edges": False, "stop_after": "parameterization"})
         self.assertEqual(whole["input"]["feature_split_edges"], 0)
         self.assertGreater(whole["parameterization"]["flipped_triangles"], 0)

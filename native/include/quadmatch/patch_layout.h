@@ -23,6 +23,8 @@ struct PatchLayout {
   size_t kinks = 0;
   /// Points where a curve crosses itself (corners on all four sides, like any crossing).
   size_t selfCrossings = 0;
+  /// Closed feature loops without singularities laid out as curves of their own (separatrices.h).
+  size_t featureLoops = 0;
   std::vector<char> cornerOfHalfedge;    ///< per halfedge of `mesh`: its corner wedge is a patch corner
   std::vector<int> wedgeOfHalfedge;      ///< per halfedge: the wedge (fan of corners between layout edges) of its corner
   double rsdAnglesPercent = 0.0;         ///< std/mean of patch corner angles in parameter space

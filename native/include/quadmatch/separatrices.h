@@ -7,12 +7,14 @@
 #include <string>
 #include <vector>
 
+#include "quadmatch/features.h"
 #include "quadmatch/singularity_graph.h"
 
 namespace quadmatch {
 
 struct LayoutCurve {
-  int edge = -1;                ///< graph edge id
+  int edge = -1;                ///< graph edge id (a closed feature loop: kFeatureLoopCurve - k)
+  bool closed = false;          ///< ends where it starts, through no corner (a closed feature loop)
   std::vector<Vec3> points;     ///< on the surface
   std::vector<SurfacePoint> path;  ///< the same points as mesh locations
 };
@@ -28,5 +30,16 @@ struct SeparatrixGeometry {
 SeparatrixGeometry traceChosenSeparatrices(const TriMesh& mesh, const Parameterization& param, const PortSet& ports,
                                            const SingularityGraph& graph, const std::vector<int>& chosen,
                                            bool keepCurves = true);
+
+/// Curve id of the first closed feature loop (the k-th is kFeatureLoopCurve - k; -1 and -2 mean no
+/// curve and the boundary in the layout's edge labels).
+constexpr int kFeatureLoopCurve = -3;
+
+/// The closed loops of sharp edges that no port lies on (a spool's rims, a crease round a barrel):
+/// every vertex on two sharp edges and on no boundary. Only creases between singularities become
+/// fixed edges of G (paper 6), so these would run through patches; each is an exact isoline, and it
+/// is added to the layout as a curve of its own when that keeps the layout valid. Loops with a vertex
+/// on more than two sharp edges (creases that meet) are left out.
+std::vector<LayoutCurve> closedFeatureLoops(const TriMesh& mesh, const Features& features, const PortSet& ports);
 
 }  // namespace quadmatch
