@@ -586,7 +586,7 @@ PatchLayout buildPatchLayout(const TriMesh& mesh, const Parameterization& param,
     else if (wedgeOnLayout[w] && std::abs(wedgeAngle[w] - M_PI) > M_PI / 4) ++kinks[wedgePatch[w]];
   }
   std::vector<double> cornerAngles;
-  std::vector<char> badPatch(layout.patches, 0);
+  std::vector<char> badPatch(layout.patches, 0), flawedPatch(layout.patches, 0);
   for (size_t p = 0; p < layout.patches; ++p) {
     const long euler = patchV[p] - patchE[p] + patchF[p];
     if (euler != 1) ++layout.nonDiskPatches;
@@ -604,7 +604,16 @@ PatchLayout buildPatchLayout(const TriMesh& mesh, const Parameterization& param,
       badPatch[p] = 1;
       layout.badPatches.push_back({int(p), corners, int(euler), distorted});
     }
+    if (!distorted.empty()) flawedPatch[p] = 1;
   }
+  for (auto e : out.edges())
+    if (curveOfEdge[e.idx()] != -1 && curveOfEdge[e.idx()] != -2)
+      for (auto h : {e.h0(), e.h1()})
+        if (!h.is_boundary() && (flawedPatch[layout.patchOfFace[h.face().idx()]] || badPatch[layout.patchOfFace[h.face().idx()]]))
+          layout.curvesOfFlawedPatches.push_back(curveOfEdge[e.idx()]);
+  std::sort(layout.curvesOfFlawedPatches.begin(), layout.curvesOfFlawedPatches.end());
+  layout.curvesOfFlawedPatches.erase(std::unique(layout.curvesOfFlawedPatches.begin(), layout.curvesOfFlawedPatches.end()),
+                                     layout.curvesOfFlawedPatches.end());
   if (!cornerAngles.empty()) {
     double mean = 0, var = 0;
     for (double a : cornerAngles) mean += a;

@@ -556,27 +556,34 @@ void solveLayoutWith(const SurfaceMesh& surface, const LayoutOptions& options, c
     SeparatrixGeometry curves = traceChosenSeparatrices(surface.mesh, *result.parameterization, *result.ports,
                                                         *result.graph, solved.chosen);
     traceSeconds += traceClock.seconds();
-    PatchLayout patches = buildPatchLayout(surface.mesh, *result.parameterization, curves, context);
-    if (!featureLoops.empty() && patches.valid) {
-      // The closed creases without singularities as curves too, where the layout stays valid and no
-      // corner gets distorted: a loop is an isoline, so it crosses a diagonal separatrix at a skewed
-      // angle (Joint's hole rims, all taken: RSD 5.2 -> 15.6 %). All at once first, else one by one.
-      auto withLoops = [&](const SeparatrixGeometry& base, const std::vector<LayoutCurve>& loops) {
-        SeparatrixGeometry g = base;
-        g.curves.insert(g.curves.end(), loops.begin(), loops.end());
-        return g;
-      };
-      auto tryLoops = [&](const std::vector<LayoutCurve>& loops) {
-        SeparatrixGeometry g = withLoops(curves, loops);
-        PatchLayout cut = buildPatchLayout(surface.mesh, *result.parameterization, g, context);
-        if (!cut.valid || cut.distortedCorners > patches.distortedCorners) return false;
-        cut.featureLoops = patches.featureLoops + loops.size();
-        curves = std::move(g);
-        patches = std::move(cut);
-        return true;
-      };
-      if (!tryLoops(featureLoops) && featureLoops.size() > 1)
-        for (const LayoutCurve& loop : featureLoops) tryLoops({loop});
+    // The closed creases without singularities are curves too, where the layout is valid with them
+    // and no patch they bound is flawed: a loop is an isoline, so it crosses a diagonal separatrix at
+    // a skew angle (Joint's hole rims, all taken: RSD 5.2 -> 15.6 %). All at once first, then up
+    // to twice more without the loops that bound a flawed patch (each try costs a layout). When the layout has
+    // flawed patches of its own, a valid try is kept if it has no more distorted corners than none.
+    std::optional<std::pair<PatchLayout, SeparatrixGeometry>> withLoops, validTry;
+    std::vector<LayoutCurve> loops = featureLoops;
+    for (int attempt = 0; attempt < 3 && !loops.empty() && !withLoops; ++attempt) {
+      SeparatrixGeometry g = curves;
+      g.curves.insert(g.curves.end(), loops.begin(), loops.end());
+      PatchLayout cut = buildPatchLayout(surface.mesh, *result.parameterization, g, context);
+      if (!cut.valid) break;
+      cut.featureLoops = loops.size();
+      std::vector<LayoutCurve> unsuspected;
+      for (const LayoutCurve& loop : loops)
+        if (!std::binary_search(cut.curvesOfFlawedPatches.begin(), cut.curvesOfFlawedPatches.end(), loop.edge))
+          unsuspected.push_back(loop);
+      const bool clean = unsuspected.size() == loops.size();
+      if (clean) withLoops.emplace(std::move(cut), std::move(g));
+      else if (!validTry) validTry.emplace(std::move(cut), std::move(g));
+      loops = std::move(unsuspected);
+    }
+    PatchLayout patches = withLoops ? std::move(withLoops->first)
+                                    : buildPatchLayout(surface.mesh, *result.parameterization, curves, context);
+    if (withLoops) curves = std::move(withLoops->second);
+    else if (validTry && patches.valid && validTry->first.distortedCorners <= patches.distortedCorners) {
+      patches = std::move(validTry->first);
+      curves = std::move(validTry->second);
     }
     layoutSeconds += traceClock.seconds();
     const bool better = !result.patches || score(patches, curves) < score(*result.patches, *result.separatrices);

@@ -25,6 +25,9 @@ struct PatchLayout {
   size_t selfCrossings = 0;
   /// Closed feature loops without singularities laid out as curves of their own (separatrices.h).
   size_t featureLoops = 0;
+  /// The curves (LayoutCurve::edge) on the boundary of a patch that is not a quad disk or has a
+  /// distorted corner, sorted: which of the curves to suspect.
+  std::vector<int> curvesOfFlawedPatches;
   std::vector<char> cornerOfHalfedge;    ///< per halfedge of `mesh`: its corner wedge is a patch corner
   std::vector<int> wedgeOfHalfedge;      ///< per halfedge: the wedge (fan of corners between layout edges) of its corner
   double rsdAnglesPercent = 0.0;         ///< std/mean of patch corner angles in parameter space
