@@ -1383,6 +1383,18 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
       }
     }
   }
+  for (auto v : mesh.vertices()) {
+    if (!special(v) || mesh.is_boundary(v)) continue;
+    double total = 0.0;
+    for (auto c : mesh.vih_range(v)) {  // the corner at v of c's face, from its next to its previous vertex
+      const GridUV& p = param.cornerUV[c.idx()];
+      const GridUV& a = param.cornerUV[mesh.next_halfedge_handle(c).idx()];
+      const GridUV& b = param.cornerUV[mesh.prev_halfedge_handle(c).idx()];
+      const double ax = double(a[0] - p[0]), ay = double(a[1] - p[1]), bx = double(b[0] - p[0]), by = double(b[1] - p[1]);
+      total += std::atan2(ax * by - ay * bx, ax * bx + ay * by);
+    }
+    if (std::abs(total - (4 - field.index4[v.idx()]) * M_PI / 2) > M_PI) ++param.windingDefects;
+  }
   steps.end("checks");
   return param;
 }

@@ -111,6 +111,7 @@ TEST(ParameterizationSuite, AnalyticMeshesAreExact) {
       expectPorts(r, name);
       EXPECT_EQ(r.param.isolineConstraintError, 0.0) << name;
       EXPECT_EQ(r.param.flippedNearSingularities, 0u) << name;
+      EXPECT_EQ(r.param.windingDefects, 0u) << name;
     }
   }
 }
@@ -309,7 +310,7 @@ TEST(ParameterizationSuite, NoFlippedOneRingOnAnyClosedSharedMesh) {
     if (ext == ".off" || ext == ".obj") paths.push_back(entry.path().string());
   }
   std::sort(paths.begin(), paths.end());
-  size_t solved = 0, flippedElsewhere = 0;
+  size_t solved = 0, flippedElsewhere = 0, windingDefects = 0;
   for (const std::string& path : paths) {
     MeshArrays arrays;
     SurfaceMesh surface;
@@ -322,9 +323,14 @@ TEST(ParameterizationSuite, NoFlippedOneRingOnAnyClosedSharedMesh) {
     if (surface.info.boundaryEdges > 0 || surface.info.faceType == FaceType::Quad) continue;
     StageRun r = run(arrays);
     EXPECT_EQ(r.param.flippedAtSingularities, 0u) << path;
+    // A 1-ring that wraps a full turn short of its cone (no flip shows it) has 4 ports too few or too
+    // many: each such vertex is one the port count flags (ABC 3: 2 of them).
+    EXPECT_LE(r.param.windingDefects, r.ports.countMismatches) << path;
+    windingDefects += r.param.windingDefects;
     flippedElsewhere += r.param.flippedTriangles;
     ++solved;
   }
   EXPECT_GE(solved, 40u);  // the shared set has 50 or so
-  std::cout << solved << " closed triangle/mixed meshes, " << flippedElsewhere << " flipped triangles away from singularities in all\n";
+  std::cout << solved << " closed triangle/mixed meshes, " << flippedElsewhere
+            << " flipped triangles away from singularities in all, " << windingDefects << " winding defects\n";
 }

@@ -65,6 +65,9 @@ struct Parameterization {
   size_t flippedTriangles = 0;
   size_t flippedNearSingularities = 0;  ///< flipped triangles within two rings of a singularity
   size_t flippedAtSingularities = 0;    ///< flipped triangles with a singularity as a corner (its 1-ring)
+  /// Interior singularities whose 1-ring does not wrap round its cone (uv angle sum off by a full
+  /// turn, e.g. 90 instead of 450 degrees) although no triangle of it is flipped: its ports are wrong.
+  size_t windingDefects = 0;
   size_t nonExactConstraints = 0;          ///< constraint rows without a unit pivot (should be 0)
   double maxTransitionError = 0.0;         ///< float check of the exact transitions (units)
   double isolineConstraintError = 0.0;     ///< largest deviation of a feature edge from its isoline (units)
