@@ -831,8 +831,9 @@ SourceCorners computeSourceCorners(const TriMesh& original, const PatchLayout& l
     const FaceHandle of(layout.originalFace[f.idx()]);
     std::array<Vec3, 3> p;
     int k = 0;
-    for (auto v : original.fv_range(of)) source.triangleVertices[f.idx()][k++] = v.idx();
     if (!intakeTriangle.empty()) source.triangleVertices[f.idx()] = intakeTriangle[of.idx()];  // (split edges)
+    else
+      for (auto v : original.fv_range(of)) source.triangleVertices[f.idx()][k++] = v.idx();
     for (k = 0; k < 3; ++k) p[k] = original.point(OpenMesh::VertexHandle(source.triangleVertices[f.idx()][k]));
     // Barycentric weights by areas in the triangle's plane (split vertices lie on it).
     const Vec3 e1 = p[1] - p[0], e2 = p[2] - p[0];

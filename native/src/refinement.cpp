@@ -18,39 +18,33 @@ size_t splitEdgesBetweenFeatures(SurfaceMesh& surface, const std::vector<int>& s
       toSplit.push_back(e);
   if (toSplit.empty()) return 0;
 
-  // Each triangle's intake triangle travels with it through the splits (split_copy copies face
-  // properties to the new faces); the kept edges keep their handles.
-  OpenMesh::FPropHandleT<std::array<int32_t, 3>> origin;
-  mesh.add_property(origin);
-  for (auto f : mesh.faces()) {
-    std::array<int32_t, 3> vertices{};
-    int k = 0;
-    for (auto v : mesh.fv_range(f)) vertices[k++] = v.idx();
-    mesh.property(origin, f) = surface.intakeTriangle.empty() ? vertices : surface.intakeTriangle[f.idx()];
-  }
-  std::vector<int32_t> inputFace = surface.triangleToInputFace, component = surface.componentOfFace;
-  OpenMesh::FPropHandleT<int32_t> inputFaceOf, componentOf;
-  mesh.add_property(inputFaceOf);
-  mesh.add_property(componentOf);
-  for (auto f : mesh.faces()) {
-    mesh.property(inputFaceOf, f) = inputFace[f.idx()];
-    mesh.property(componentOf, f) = component[f.idx()];
-  }
+  // Each triangle remembers the face it was split from (split_copy copies face properties to the
+  // new faces; the kept faces and edges keep their handles); the per-triangle maps follow from it.
+  OpenMesh::FPropHandleT<int32_t> splitFrom;
+  mesh.add_property(splitFrom);
+  for (auto f : mesh.faces()) mesh.property(splitFrom, f) = f.idx();
+  if (surface.intakeTriangle.empty())
+    for (auto f : mesh.faces()) {
+      std::array<int32_t, 3> vertices{};
+      int k = 0;
+      for (auto v : mesh.fv_range(f)) vertices[k++] = v.idx();
+      surface.intakeTriangle.push_back(vertices);
+    }
   for (auto e : toSplit) {
     const Vec3 mid = 0.5 * (mesh.point(e.v0()) + mesh.point(e.v1()));
     mesh.split_copy(e, mesh.add_vertex(mid));
   }
+  for (std::vector<int32_t>* perTriangle : {&surface.triangleToInputFace, &surface.componentOfFace})
+    perTriangle->resize(mesh.n_faces());
   surface.intakeTriangle.resize(mesh.n_faces());
-  surface.triangleToInputFace.resize(mesh.n_faces());
-  surface.componentOfFace.resize(mesh.n_faces());
-  for (auto f : mesh.faces()) {
-    surface.intakeTriangle[f.idx()] = mesh.property(origin, f);
-    surface.triangleToInputFace[f.idx()] = mesh.property(inputFaceOf, f);
-    surface.componentOfFace[f.idx()] = mesh.property(componentOf, f);
+  for (auto f : mesh.faces()) {  // new faces come after every face they were split from
+    const int from = mesh.property(splitFrom, f);
+    if (from == f.idx()) continue;
+    surface.intakeTriangle[f.idx()] = surface.intakeTriangle[from];
+    surface.triangleToInputFace[f.idx()] = surface.triangleToInputFace[from];
+    surface.componentOfFace[f.idx()] = surface.componentOfFace[from];
   }
-  mesh.remove_property(origin);
-  mesh.remove_property(inputFaceOf);
-  mesh.remove_property(componentOf);
+  mesh.remove_property(splitFrom);
   surface.vertexToInput.resize(mesh.n_vertices(), -1);
   surface.info.featureSplitEdges += toSplit.size();
   return toSplit.size();
