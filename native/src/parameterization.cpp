@@ -934,22 +934,20 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
   // Flips near singularities count first (the paper needs positive orientation there), others next.
   auto flipScore = [](char flag) { return flag == 2 ? size_t(1) << 32 : size_t(flag); };
   size_t flipCount = 0;  // sum of flipScore
-  for (int f = 0; f < nF; ++f) {
-    measureFace(f);
-    flipCount += flipScore(flipped[f]);
-  }
+  auto measureAllFaces = [&]() {
+    flipCount = 0;
+    for (int f = 0; f < nF; ++f) {
+      measureFace(f);
+      flipCount += flipScore(flipped[f]);
+    }
+  };
+  measureAllFaces();
 
   // Local rounds: the free unknowns of the region within `rings` rings of the flipped faces (its
   // vertices and the cut arcs through it) are re-solved, every face depending on them enters and the
   // rest stays; the region grows when a round does not help. When the rounds run out or stall, the
   // 1-rings of the singularities next to flips get fan targets, then a few more rounds. The round
   // with the fewest flips is kept.
-  Eigen::VectorXd bestZ = z;
-  size_t bestFlipCount = flipCount;
-  int maxRounds = 4 * std::max(0, options.stiffeningIterations);
-  int rings = 3;
-  int stalledRounds = 0;
-  bool fansAdded = false;
   std::vector<int> localIndex(static_cast<size_t>(nFree), -1);
   std::vector<int> ringOf(mesh.n_vertices(), -1);
   std::vector<char> inRegion(mesh.n_faces(), 0);
@@ -1110,195 +1108,273 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
   auto solveRegion = [&](std::vector<int> seeds, int rings, bool stiffen) {
     return solveOn(regionOf(std::move(seeds), rings), stiffen);
   };
-  for (int round = 0; flipCount > 0 && !given; ++round) {
-    bool fanRound = false;
-    if (round >= maxRounds || stalledRounds >= 4) {
-      if (fansAdded) break;
-      fansAdded = true;
-      for (int f = 0; f < nF; ++f)
-        if (flipped[f] == 2)
-          for (auto v : mesh.fv_range(FaceHandle(f))) {
-            if (singular[v.idx()]) addFan(v, fanWeight);
-            for (auto w : mesh.vv_range(v))
-              if (singular[w.idx()]) addFan(w, fanWeight);
+  // A singularity's 1-ring can end up wrapping a full turn short of its cone, even with every triangle
+  // positive (Fandisk at 45 degrees: valence-5 rings at 90 instead of 450 degrees, left so by the
+  // rounds that unfolded them); no flip shows it and its ports come out wrong. Mended after the
+  // repairs below.
+  auto ringTurn = [&](VertexHandle v) {
+    double total = 0.0;
+    for (auto c : mesh.vih_range(v)) {
+      const HalfedgeHandle a = mesh.next_halfedge_handle(c), b = mesh.prev_halfedge_handle(c);
+      const double ax = cornerValue(a, 0) - cornerValue(c, 0), ay = cornerValue(a, 1) - cornerValue(c, 1);
+      const double bx = cornerValue(b, 0) - cornerValue(c, 0), by = cornerValue(b, 1) - cornerValue(c, 1);
+      total += std::atan2(ax * by - ay * bx, ax * bx + ay * by);
+    }
+    return total;
+  };
+  auto ringFlipped = [&](VertexHandle v) {
+    for (auto f : mesh.vf_range(v))
+      if (flipped[f.idx()]) return true;
+    return false;
+  };
+  auto windingDefectCentres = [&]() {
+    std::vector<int> centres;
+    for (auto v : mesh.vertices())
+      if (singular[v.idx()] && !mesh.is_boundary(v) &&
+          std::abs(ringTurn(v) - (4 - field.index4[v.idx()]) * M_PI / 2) > M_PI)
+        centres.push_back(v.idx());
+    return centres;
+  };
+  // The flip repairs below, as one step: run once, and again after the winding repair.
+  auto repairFlips = [&]() {
+    Eigen::VectorXd bestZ = z;
+    size_t bestFlipCount = flipCount;
+    int maxRounds = 4 * std::max(0, options.stiffeningIterations);
+    int rings = 3;
+    int stalledRounds = 0;
+    bool fansAdded = false;
+    for (int round = 0; flipCount > 0 && !given; ++round) {
+      bool fanRound = false;
+      if (round >= maxRounds || stalledRounds >= 4) {
+        if (fansAdded) break;
+        fansAdded = true;
+        for (int f = 0; f < nF; ++f)
+          if (flipped[f] == 2)
+            for (auto v : mesh.fv_range(FaceHandle(f))) {
+              if (singular[v.idx()]) addFan(v, fanWeight);
+              for (auto w : mesh.vv_range(v))
+                if (singular[w.idx()]) addFan(w, fanWeight);
+            }
+        if (fanTargets.empty()) break;
+        fanRound = true;  // then a few more stiffening rounds with the fans in place
+        stalledRounds = 0;
+        maxRounds = round + 4;
+      }
+      // Region: vertices within `rings` rings of the flipped faces (and of the fans' centres).
+      std::vector<int> seeds = flippedFaceVertices();
+      for (const FanTarget& t : fanTargets)
+        for (auto v : {mesh.to_vertex_handle(t.ring), mesh.to_vertex_handle(t.centre)}) seeds.push_back(v.idx());
+      std::sort(seeds.begin(), seeds.end());
+      seeds.erase(std::unique(seeds.begin(), seeds.end()), seeds.end());
+      if (!solveRegion(std::move(seeds), rings, !fanRound)) break;
+      if (flipCount < bestFlipCount) {
+        bestFlipCount = flipCount;
+        bestZ = z;
+        stalledRounds = 0;
+      } else {
+        rings += 2;  // a round that did not help: look further out next time
+        ++stalledRounds;
+      }
+    }
+    z = bestZ;  // the round with the fewest flips near singularities
+    // Ring repair: a singularity whose 1-ring is still flipped gets a fan taken from the current map,
+    // or else one from the 3D ring (replacing any it had; stiffer each pass), solved over the rings
+    // around it, then what it pushed out of place stiffened back; kept when fewer 1-rings are flipped
+    // and at most two more triangles elsewhere for each 1-ring flip removed.
+    if (!given && flipCount > 0) {
+      for (int f = 0; f < nF; ++f) measureFace(f);
+      auto atSingularity = [&](int f, VertexHandle* where) {
+        for (auto v : mesh.fv_range(FaceHandle(f)))
+          if (special(v)) {
+            if (where) *where = v;
+            return true;
           }
-      if (fanTargets.empty()) break;
-      fanRound = true;  // then a few more stiffening rounds with the fans in place
-      stalledRounds = 0;
-      maxRounds = round + 4;
-    }
-    // Region: vertices within `rings` rings of the flipped faces (and of the fans' centres).
-    std::vector<int> seeds = flippedFaceVertices();
-    for (const FanTarget& t : fanTargets)
-      for (auto v : {mesh.to_vertex_handle(t.ring), mesh.to_vertex_handle(t.centre)}) seeds.push_back(v.idx());
-    std::sort(seeds.begin(), seeds.end());
-    seeds.erase(std::unique(seeds.begin(), seeds.end()), seeds.end());
-    if (!solveRegion(std::move(seeds), rings, !fanRound)) break;
-    if (flipCount < bestFlipCount) {
-      bestFlipCount = flipCount;
-      bestZ = z;
-      stalledRounds = 0;
-    } else {
-      rings += 2;  // a round that did not help: look further out next time
-      ++stalledRounds;
-    }
-  }
-  z = bestZ;  // the round with the fewest flips near singularities
-  // Ring repair: a singularity whose 1-ring is still flipped gets a fan taken from the current map,
-  // or else one from the 3D ring (replacing any it had; stiffer each pass), solved over the rings
-  // around it, then what it pushed out of place stiffened back; kept when fewer 1-rings are flipped
-  // and at most two more triangles elsewhere for each 1-ring flip removed.
-  if (!given && flipCount > 0) {
-    for (int f = 0; f < nF; ++f) measureFace(f);
-    auto atSingularity = [&](int f, VertexHandle* where) {
-      for (auto v : mesh.fv_range(FaceHandle(f)))
-        if (special(v)) {
-          if (where) *where = v;
+        return false;
+      };
+      auto ringFlips = [&]() {
+        size_t count = 0, all = 0;
+        for (int f = 0; f < nF; ++f)
+          if (flipped[f]) {
+            ++all;
+            count += atSingularity(f, nullptr);
+          }
+        return std::make_pair(count, all);
+      };
+      // One pass with fans from the current map or from the 3D ring, keeping or replacing the fans of
+      // the ring's vertices; false (and everything as it was) when it does not help.
+      auto repairPass = [&](int pass, bool fromSolution, bool dropRingFans) {
+        const auto [before, allBefore] = ringFlips();
+        const Eigen::VectorXd previous = z;
+        const FanState previousFans = saveFans();
+        const std::vector<double> previousStiffness = stiffness;
+        const double weight = fanWeight * std::pow(10.0, pass + 1);
+        std::vector<int> seeds;
+        for (int f = 0; f < nF; ++f) {
+          VertexHandle v;
+          if (!flipped[f] || !atSingularity(f, &v)) continue;
+          if (std::find(seeds.begin(), seeds.end(), v.idx()) != seeds.end()) continue;
+          // Its fan is replaced; with dropRingFans also those of its ring's vertices (they block one here).
+          std::vector<int> dropped{v.idx()};
+          if (dropRingFans)
+            for (auto w : mesh.vv_range(v)) dropped.push_back(w.idx());
+          for (int w : dropped) dropFan(w);
+          if (fromSolution) addFanFromSolution(v, weight);
+          else addFan(v, weight);
+          seeds.push_back(v.idx());
+        }
+        bool solved = solveRegion(seeds, 4 + 2 * pass, false);
+        // What the fans pushed out of place, stiffened back (the fans stay).
+        for (int settle = 0; solved && settle < 3; ++settle) {
+          const auto [ring, all] = ringFlips();
+          if (all == ring) break;  // nothing flipped outside the 1-rings
+          solved = solveRegion(flippedFaceVertices(), 3, true);
+        }
+        const auto [after, allAfter] = ringFlips();
+        // Positivity around singularities first: each 1-ring flip removed may cost up to two elsewhere.
+        if (solved && after < before && allAfter - after <= allBefore - before + 2 * (before - after)) return true;
+        z = previous;
+        restoreFans(previousFans);
+        stiffness = previousStiffness;
+        for (int f = 0; f < nF; ++f) measureFace(f);
+        return false;
+      };
+      for (int pass = 0; pass < 4 && ringFlips().first > 0; ++pass)
+        if (!repairPass(pass, true, false) && !repairPass(pass, false, false) && !repairPass(pass, true, true) &&
+            !repairPass(pass, false, true))
+          break;
+      // Positivity pass, for the 1-rings still flipped (fans are equality targets, which a ring of
+      // needles or two singularities next to each other can make contradictory): the region around
+      // these singularities (and the ones next to them) is solved with every face it moves held at a
+      // positive area by positivity rows, linearized anew after each solve (sequential quadratic
+      // programming), each row in or out by an active set. A step that leaves more faces folded is
+      // taken back and its proximal term made stiffer (a trust region); one that helps relaxes it. Kept
+      // when it leaves fewer 1-rings flipped, by the same rule as the repair passes.
+      int solveBudget = 400;  // local solves over all passes (a badly folded map would take many more)
+      auto positivityPass = [&](bool dropFans) {
+        const auto [before, allBefore] = ringFlips();
+        const Eigen::VectorXd previous = z;
+        std::vector<int> centres;
+        for (int f = 0; f < nF; ++f)
+          if (flipped[f])
+            for (auto v : mesh.fv_range(FaceHandle(f)))
+              if (special(v)) centres.push_back(v.idx());
+        for (size_t i = 0, n = centres.size(); i < n; ++i)  // their rings share triangles
+          for (auto w : mesh.vv_range(VertexHandle(centres[i])))
+            if (special(w)) centres.push_back(w.idx());
+        std::sort(centres.begin(), centres.end());
+        centres.erase(std::unique(centres.begin(), centres.end()), centres.end());
+        // With dropFans their fans give way (pins that may be what holds a ring folded).
+        const FanState previousFans = saveFans();
+        if (dropFans)
+          for (int v : centres) dropFan(v);
+        // The region's faces are every face its unknowns move (along the whole of each cut arc through it).
+        const Region region = regionOf(centres, 4);
+        const std::vector<int>& faces = region.faces;
+        auto foldedFaces = [&]() {
+          size_t folded = 0;
+          for (int f : faces) folded += flipped[f] != 0;
+          return folded;
+        };
+        // Violated rows join, rows the solution would meet on its own leave; true when any changed.
+        auto updateActiveSet = [&]() {
+          bool changed = false;
+          for (PositivityRow& row : positivityRows) {
+            double value = 0.0;
+            for (const auto& [a, c] : row.coef) value += c * z[a];
+            const bool join = !row.active && value < row.bound;
+            const bool leave = row.active && value > row.bound + 1e-9 * std::abs(row.bound);
+            if (join || leave) {
+              row.active = join;
+              changed = true;
+            }
+          }
+          return changed;
+        };
+        size_t bestFolded = foldedFaces();
+        Eigen::VectorXd best = z;
+        bool solved = true;
+        proximalWeight = 16.0;
+        for (int iteration = 0; solved && bestFolded > 0 && iteration < 20 && solveBudget > 0; ++iteration) {
+          context.checkCancelled();
+          positivityRows.clear();
+          for (int f : faces) positivityRows.push_back(positivityRow(f));
+          updateActiveSet();
+          solved = solveOn(region, false);
+          --solveBudget;
+          for (int step = 0; solved && step < 30 && solveBudget > 0 && updateActiveSet(); ++step) {
+            solved = solveOn(region, false);
+            --solveBudget;
+          }
+          const size_t folded = foldedFaces();
+          if (folded < bestFolded) {
+            bestFolded = folded;
+            best = z;
+            proximalWeight = std::max(0.25, proximalWeight / 2);
+          } else {
+            z = best;
+            for (int f : faces) measureFace(f);
+            proximalWeight *= 4;
+          }
+        }
+        positivityRows.clear();
+        proximalWeight = 0.0;
+        z = best;
+        for (int f : faces) measureFace(f);
+        const auto [after, allAfter] = ringFlips();
+        if (after < before && allAfter - after <= allBefore - before + 2 * (before - after)) {
+          ++param.positivityPasses;
           return true;
         }
-      return false;
+        z = previous;
+        restoreFans(previousFans);
+        for (int f : faces) measureFace(f);
+        return false;
+      };
+      for (int pass = 0; pass < 3 && solveBudget > 0 && ringFlips().first > 0; ++pass)
+        if (!positivityPass(false) && !positivityPass(true)) break;
+    }
+  };
+  repairFlips();
+  // Winding repair: each singularity whose ring still misses its cone gets the 3D fan with the exact
+  // cone (replacing any fan it had), the rings around it are re-solved and the flip repairs run again.
+  // Kept when fewer rings miss their cone, no more 1-rings are flipped, and at most 4 more triangles
+  // are flipped for each ring mended (a wrong cone costs the layout its quads; a flip away from the
+  // singularities does not). Applied before the rounds instead, to every ring that misses its cone
+  // right after the global solve (41 of the 73 shared meshes have one, mostly rings with flips that
+  // the rounds mend anyway), it changed most of the corpus and broke Wheel's layout.
+  if (!given) {
+    measureAllFaces();
+    const std::vector<int> defects = windingDefectCentres();
+    auto flippedOneRings = [&]() {
+      size_t count = 0;
+      for (auto v : mesh.vertices())
+        if (special(v)) count += ringFlipped(v);
+      return count;
     };
-    auto ringFlips = [&]() {
-      size_t count = 0, all = 0;
-      for (int f = 0; f < nF; ++f)
-        if (flipped[f]) {
-          ++all;
-          count += atSingularity(f, nullptr);
-        }
-      return std::make_pair(count, all);
-    };
-    // One pass with fans from the current map or from the 3D ring, keeping or replacing the fans of
-    // the ring's vertices; false (and everything as it was) when it does not help.
-    auto repairPass = [&](int pass, bool fromSolution, bool dropRingFans) {
-      const auto [before, allBefore] = ringFlips();
+    auto allFlips = [&]() { return (flipCount >> 32) + (flipCount & 0xffffffffu); };
+    if (!defects.empty()) {
       const Eigen::VectorXd previous = z;
       const FanState previousFans = saveFans();
       const std::vector<double> previousStiffness = stiffness;
-      const double weight = fanWeight * std::pow(10.0, pass + 1);
-      std::vector<int> seeds;
-      for (int f = 0; f < nF; ++f) {
-        VertexHandle v;
-        if (!flipped[f] || !atSingularity(f, &v)) continue;
-        if (std::find(seeds.begin(), seeds.end(), v.idx()) != seeds.end()) continue;
-        // Its fan is replaced; with dropRingFans also those of its ring's vertices (they block one here).
-        std::vector<int> dropped{v.idx()};
-        if (dropRingFans)
-          for (auto w : mesh.vv_range(v)) dropped.push_back(w.idx());
-        for (int w : dropped) dropFan(w);
-        if (fromSolution) addFanFromSolution(v, weight);
-        else addFan(v, weight);
-        seeds.push_back(v.idx());
+      const size_t ringsBefore = flippedOneRings(), flipsBefore = allFlips();
+      for (int v : defects) {
+        dropFan(v);
+        addFan(VertexHandle(v), fanWeight);
       }
-      bool solved = solveRegion(seeds, 4 + 2 * pass, false);
-      // What the fans pushed out of place, stiffened back (the fans stay).
-      for (int settle = 0; solved && settle < 3; ++settle) {
-        const auto [ring, all] = ringFlips();
-        if (all == ring) break;  // nothing flipped outside the 1-rings
-        solved = solveRegion(flippedFaceVertices(), 3, true);
+      const bool solved = solveRegion(defects, 3, false);
+      if (solved) repairFlips();
+      measureAllFaces();  // the repairs end on their best map, not on the last one measured
+      const size_t left = windingDefectCentres().size();
+      const size_t mended = defects.size() - std::min(defects.size(), left);
+      if (solved && left < defects.size() && flippedOneRings() <= ringsBefore &&
+          allFlips() <= flipsBefore + 4 * mended) {
+        param.windingRepairs = mended;
+      } else {
+        z = previous;
+        restoreFans(previousFans);
+        stiffness = previousStiffness;
       }
-      const auto [after, allAfter] = ringFlips();
-      // Positivity around singularities first: each 1-ring flip removed may cost up to two elsewhere.
-      if (solved && after < before && allAfter - after <= allBefore - before + 2 * (before - after)) return true;
-      z = previous;
-      restoreFans(previousFans);
-      stiffness = previousStiffness;
-      for (int f = 0; f < nF; ++f) measureFace(f);
-      return false;
-    };
-    for (int pass = 0; pass < 4 && ringFlips().first > 0; ++pass)
-      if (!repairPass(pass, true, false) && !repairPass(pass, false, false) && !repairPass(pass, true, true) &&
-          !repairPass(pass, false, true))
-        break;
-    // Positivity pass, for the 1-rings still flipped (fans are equality targets, which a ring of
-    // needles or two singularities next to each other can make contradictory): the region around
-    // these singularities (and the ones next to them) is solved with every face it moves held at a
-    // positive area by positivity rows, linearized anew after each solve (sequential quadratic
-    // programming), each row in or out by an active set. A step that leaves more faces folded is
-    // taken back and its proximal term made stiffer (a trust region); one that helps relaxes it. Kept
-    // when it leaves fewer 1-rings flipped, by the same rule as the repair passes.
-    int solveBudget = 400;  // local solves over all passes (a badly folded map would take many more)
-    auto positivityPass = [&](bool dropFans) {
-      const auto [before, allBefore] = ringFlips();
-      const Eigen::VectorXd previous = z;
-      std::vector<int> centres;
-      for (int f = 0; f < nF; ++f)
-        if (flipped[f])
-          for (auto v : mesh.fv_range(FaceHandle(f)))
-            if (special(v)) centres.push_back(v.idx());
-      for (size_t i = 0, n = centres.size(); i < n; ++i)  // their rings share triangles
-        for (auto w : mesh.vv_range(VertexHandle(centres[i])))
-          if (special(w)) centres.push_back(w.idx());
-      std::sort(centres.begin(), centres.end());
-      centres.erase(std::unique(centres.begin(), centres.end()), centres.end());
-      // With dropFans their fans give way (pins that may be what holds a ring folded).
-      const FanState previousFans = saveFans();
-      if (dropFans)
-        for (int v : centres) dropFan(v);
-      // The region's faces are every face its unknowns move (along the whole of each cut arc through it).
-      const Region region = regionOf(centres, 4);
-      const std::vector<int>& faces = region.faces;
-      auto foldedFaces = [&]() {
-        size_t folded = 0;
-        for (int f : faces) folded += flipped[f] != 0;
-        return folded;
-      };
-      // Violated rows join, rows the solution would meet on its own leave; true when any changed.
-      auto updateActiveSet = [&]() {
-        bool changed = false;
-        for (PositivityRow& row : positivityRows) {
-          double value = 0.0;
-          for (const auto& [a, c] : row.coef) value += c * z[a];
-          const bool join = !row.active && value < row.bound;
-          const bool leave = row.active && value > row.bound + 1e-9 * std::abs(row.bound);
-          if (join || leave) {
-            row.active = join;
-            changed = true;
-          }
-        }
-        return changed;
-      };
-      size_t bestFolded = foldedFaces();
-      Eigen::VectorXd best = z;
-      bool solved = true;
-      proximalWeight = 16.0;
-      for (int iteration = 0; solved && bestFolded > 0 && iteration < 20 && solveBudget > 0; ++iteration) {
-        context.checkCancelled();
-        positivityRows.clear();
-        for (int f : faces) positivityRows.push_back(positivityRow(f));
-        updateActiveSet();
-        solved = solveOn(region, false);
-        --solveBudget;
-        for (int step = 0; solved && step < 30 && solveBudget > 0 && updateActiveSet(); ++step) {
-          solved = solveOn(region, false);
-          --solveBudget;
-        }
-        const size_t folded = foldedFaces();
-        if (folded < bestFolded) {
-          bestFolded = folded;
-          best = z;
-          proximalWeight = std::max(0.25, proximalWeight / 2);
-        } else {
-          z = best;
-          for (int f : faces) measureFace(f);
-          proximalWeight *= 4;
-        }
-      }
-      positivityRows.clear();
-      proximalWeight = 0.0;
-      z = best;
-      for (int f : faces) measureFace(f);
-      const auto [after, allAfter] = ringFlips();
-      if (after < before && allAfter - after <= allBefore - before + 2 * (before - after)) {
-        ++param.positivityPasses;
-        return true;
-      }
-      z = previous;
-      restoreFans(previousFans);
-      for (int f : faces) measureFace(f);
-      return false;
-    };
-    for (int pass = 0; pass < 3 && solveBudget > 0 && ringFlips().first > 0; ++pass)
-      if (!positivityPass(false) && !positivityPass(true)) break;
+    }
   }
   steps.end("local_rounds");
 

@@ -776,6 +776,7 @@ nlohmann::json layoutStats(const SurfaceMesh& surface, const LayoutResult& resul
                                  {"ports", result.ports ? result.ports->ports.size() : 0},
                                  {"port_count_mismatches", result.ports ? result.ports->countMismatches : 0},
                                  {"winding_defects", p.windingDefects},
+                                 {"winding_repairs", p.windingRepairs},
                                  {"forced_vertex", result.ports ? result.ports->forcedVertex : -1},
                                  {"forced_vertices", result.ports ? result.ports->forcedVertices : std::vector<int>{}},
                                  {"stiffening_rounds", p.stiffeningRounds},

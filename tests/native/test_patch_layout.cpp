@@ -270,6 +270,28 @@ TEST(PatchLayoutSuite, CreaseLoopsThatWouldSkewCornersAreLeftOut) {
   EXPECT_LT(r.patches->rsdAnglesPercent, 7.32 + 3);
 }
 
+// Fandisk with every edge over 45 degrees sharp: the global solve leaves three valence-5 rings that,
+// every triangle positive, wrap 90 instead of 450 degrees; their ports came out as 1 instead of 5 and
+// the layout had 8-corner patches. The winding repair gives them their cone back before the rounds.
+TEST(PatchLayoutSuite, RingsThatMissTheirConeAreMendedBeforeTheLayout) {
+  const std::optional<SurfaceMesh> shared = sharedSurface("fandisk.off");
+  if (!shared) GTEST_SKIP() << "../shared/meshes not present";
+  SurfaceMesh surface = *shared;
+  LayoutOptions options;
+  options.features.sharpAngleDeg = 45;
+  prepareSurface(surface, {}, options);
+  LayoutResult r;
+  runLayout(surface, {}, options, Context{}, r);
+  ASSERT_TRUE(r.parameterization && r.ports && r.patches);
+  EXPECT_GE(r.parameterization->windingRepairs, 1u);
+  EXPECT_EQ(r.parameterization->windingDefects, 0u);
+  EXPECT_EQ(r.parameterization->flippedAtSingularities, 0u);
+  EXPECT_EQ(r.ports->countMismatches, 0u);
+  EXPECT_TRUE(r.patches->valid);
+  EXPECT_EQ(r.patches->nonQuadPatches, 0u);
+  EXPECT_EQ(r.patches->corners, 4 * r.patches->patches);
+}
+
 // (Finer spheres, resolutions 8 and 10, used to report 3 "non-quad" patches: self-crossing
 // separatrices, whose crossings the validation did not count as corners.)
 TEST(PatchLayoutSuite, SphereAndFrameAreValidQuadLayouts) {

@@ -66,8 +66,10 @@ struct Parameterization {
   size_t flippedNearSingularities = 0;  ///< flipped triangles within two rings of a singularity
   size_t flippedAtSingularities = 0;    ///< flipped triangles with a singularity as a corner (its 1-ring)
   /// Interior singularities whose 1-ring does not wrap round its cone (uv angle sum off by a full
-  /// turn, e.g. 90 instead of 450 degrees) although no triangle of it is flipped: its ports are wrong.
+  /// turn, e.g. 90 instead of 450 degrees), whether or not a triangle of it is flipped (with every
+  /// triangle positive no flip count shows it): its ports are wrong.
   size_t windingDefects = 0;
+  size_t windingRepairs = 0;  ///< rings the winding repair brought to their cone (fan with the exact cone)
   size_t nonExactConstraints = 0;          ///< constraint rows without a unit pivot (should be 0)
   double maxTransitionError = 0.0;         ///< float check of the exact transitions (units)
   double isolineConstraintError = 0.0;     ///< largest deviation of a feature edge from its isoline (units)
