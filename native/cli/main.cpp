@@ -185,8 +185,9 @@ int main(int argc, char** argv) {
   layout->add_flag("!--no-quad-structure", options.useQuadStructure,
                    "pure quad input: solve field and parameterization on the triangulation instead of using the quads");
   layout->add_flag("!--no-feature-split", options.splitFeatureEdges,
-                   "keep edges between two sharp or boundary vertices whole (they are split at their midpoints so "
-                   "that no triangle has to collapse onto a straight crease)");
+                   "keep the triangles as they are: by default edges between two sharp or boundary vertices are "
+                   "split at their midpoints (so that no triangle has to collapse onto a straight crease), and so "
+                   "are the inner edges of a region between creases with too few vertices for its singularities");
   layout->add_option("--stop-after", args.stopAfter, "read|field|parameterization|graph|matching|layout")
       ->capture_default_str();
   layout->add_option("--time-limit", options.timeLimit, "seconds for the matching solve")->capture_default_str();

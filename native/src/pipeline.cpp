@@ -165,8 +165,10 @@ void LayoutOptions::validate() const {
 }
 
 void prepareSurface(SurfaceMesh& surface, const std::vector<int>& sharpEdges, const LayoutOptions& options) {
-  if (options.splitFeatureEdges && options.givenUV.empty())
+  if (options.splitFeatureEdges && options.givenUV.empty()) {
     splitEdgesBetweenFeatures(surface, sharpEdges, options.features);
+    splitRegionsShortOfVertices(surface, sharpEdges, options.features);
+  }
 }
 
 void runLayout(const SurfaceMesh& surface, const std::vector<int>& sharpEdges, const LayoutOptions& options,
@@ -690,6 +692,7 @@ nlohmann::json infoJson(const MeshInfo& info) {
           {"genus", info.genus},
           {"bbox_diagonal", info.bboxDiagonal},
           {"feature_split_edges", info.featureSplitEdges},
+          {"region_split_edges", info.regionSplitEdges},
           {"warnings", info.warnings}};
 }
 

@@ -66,7 +66,18 @@ class Contract(unittest.TestCase):
     def test_given_parameterization_file(self):
         with tempfile.TemporaryDirectory() as tmp:
             uv, stats = Path(tmp) / "uv.obj", Path(tmp) / "stats.json"
-            result = run("layout", DATA / "tetra.obj", "--stop-after", "parameterization", "--uv-out", uv)
+            # The tetrahedron's 4 vertices are too few for its 8 quarter turns of index, so by default
+            # its edges are split (the uv file is then that mesh: given back as the mesh, it works).
+            split = Path(tmp) / "split.obj"
+            result = run("layout", DATA / "tetra.obj", "--stop-after", "parameterization", "--uv-out", split,
+                         "--stats", stats)
+            self.assertEqual(result.returncode, 0, result.stderr)
+            self.assertEqual(json.loads(stats.read_text())["input"]["region_split_edges"], 6)
+            result = run("layout", split, "--uv-in", split, "--stop-after", "parameterization", "--stats", stats)
+            self.assertEqual(result.returncode, 0, result.stderr)
+            self.assertTrue(json.loads(stats.read_text())["parameterization"]["given"])
+            result = run("layout", DATA / "tetra.obj", "--stop-after", "parameterization", "--uv-out", uv,
+                         "--no-feature-split")
             self.assertEqual(result.returncode, 0, result.stderr)
             result = run("layout", DATA / "tetra.obj", "--uv-in", uv, "--stop-after", "parameterization",
                          "--stats", stats)

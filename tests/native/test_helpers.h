@@ -116,8 +116,10 @@ inline quadmatch::Shape makePolarDisk(int spokes, int rings, const std::vector<i
 // split along one diagonal, and each end disc fanned from one of its rim vertices, with no vertex
 // inside (every cap triangle has its three vertices on the rim). The two rims are marked sharp. With
 // a `bulge` (and an even number of rings) it is a barrel of two frustums, radius 1 + bulge at its
-// middle ring, whose crease there is marked sharp too.
-inline quadmatch::Shape makeFannedCylinder(int segments, int rings, double height, double bulge = 0.0) {
+// middle ring, whose crease there is marked sharp too. With `centreFans` each disc is fanned from a
+// vertex at its centre instead (its only vertex inside).
+inline quadmatch::Shape makeFannedCylinder(int segments, int rings, double height, double bulge = 0.0,
+                                           bool centreFans = false) {
   quadmatch::Shape shape;
   auto& a = shape.arrays;
   for (int j = 0; j <= rings; ++j)
@@ -132,9 +134,19 @@ inline quadmatch::Shape makeFannedCylinder(int segments, int rings, double heigh
       addTriangle(a, at(j, i), at(j, i + 1), at(j + 1, i + 1));
       addTriangle(a, at(j, i), at(j + 1, i + 1), at(j + 1, i));
     }
-  for (int i = 1; i + 1 < segments; ++i) {
-    addTriangle(a, at(0, 0), at(0, i + 1), at(0, i));
-    addTriangle(a, at(rings, 0), at(rings, i), at(rings, i + 1));
+  if (centreFans) {
+    const int bottom = int(a.vertices.size()), top = bottom + 1;
+    a.vertices.push_back({0.0, 0.0, 0.0});
+    a.vertices.push_back({0.0, 0.0, height});
+    for (int i = 0; i < segments; ++i) {
+      addTriangle(a, bottom, at(0, i + 1), at(0, i));
+      addTriangle(a, top, at(rings, i), at(rings, i + 1));
+    }
+  } else {
+    for (int i = 1; i + 1 < segments; ++i) {
+      addTriangle(a, at(0, 0), at(0, i + 1), at(0, i));
+      addTriangle(a, at(rings, 0), at(rings, i), at(rings, i + 1));
+    }
   }
   for (int i = 0; i < segments; ++i) {
     shape.sharpEdges.push_back({at(0, i), at(0, i + 1)});

@@ -236,3 +236,45 @@ TEST(IntakeSuite, EdgesBetweenFeatureVerticesAreSplitAtTheirMidpoints) {
   EXPECT_EQ(splitEdgesBetweenFeatures(quadGrid, {}, FeatureOptions{}), 0u);
   EXPECT_TRUE(quadGrid.intakeTriangle.empty());
 }
+
+// A region between creases must hold the index its sides leave it (4 chi minus the corners' quarter
+// turns): a disc inside a round sharp rim +4 quarter turns, i.e. four +1/4 singularities. Fanned from
+// one centre vertex it has room for one, which the field then makes +4/4 (valence 0); its spokes are
+// split, which gives it 1 + segments inner vertices. Regions with room are left alone.
+TEST(IntakeSuite, RegionsBetweenCreasesShortOfInnerVerticesAreRefined) {
+  const int segments = 12;
+  const Shape cylinder = makeFannedCylinder(segments, 3, 1.0, 0.0, true);
+  SurfaceMesh s = intakeMesh(cylinder.arrays);
+  const std::vector<int> sharp = sharpEdgesToMeshEdges(s, cylinder.sharpEdges);
+  EXPECT_EQ(splitEdgesBetweenFeatures(s, sharp, FeatureOptions{}), 0u);  // no edge joins two rim vertices
+  const SurfaceMesh before = s;
+  const size_t split = splitRegionsShortOfVertices(s, sharp, FeatureOptions{});
+  EXPECT_EQ(split, size_t(2 * segments));  // the spokes of both caps, once
+  EXPECT_EQ(s.info.regionSplitEdges, split);
+  EXPECT_EQ(s.mesh.n_vertices(), before.mesh.n_vertices() + split);
+  ASSERT_EQ(s.intakeTriangle.size(), s.mesh.n_faces());
+  double areaBefore = 0, areaAfter = 0;
+  for (auto f : before.mesh.faces()) areaBefore += before.mesh.calc_face_area(f);
+  for (auto f : s.mesh.faces()) areaAfter += s.mesh.calc_face_area(f);
+  EXPECT_NEAR(areaAfter, areaBefore, 1e-12 * areaBefore);
+  for (int e : sharp) {  // the rims are still the sharp edges
+    const auto edge = OpenMesh::make_smart(s.mesh.edge_handle(e), s.mesh);
+    EXPECT_EQ(s.mesh.point(edge.v0())[2], s.mesh.point(edge.v1())[2]);
+  }
+  EXPECT_EQ(splitRegionsShortOfVertices(s, sharp, FeatureOptions{}), 0u);  // nothing short any more
+
+  // Room enough: a cube's faces (four right-angled corners each: index 0), a sphere (+8, hundreds of
+  // vertices), a flat square (its corners), the rim-fanned cylinder once its rim edges are split.
+  const Shape cube = makeCube(res(2));
+  SurfaceMesh cubeSurface = intakeMesh(cube.arrays);
+  EXPECT_EQ(splitRegionsShortOfVertices(cubeSurface, sharpEdgesToMeshEdges(cubeSurface, cube.sharpEdges), FeatureOptions{}), 0u);
+  SurfaceMesh sphere = intakeMesh(makeSphere(res(4)).arrays);
+  EXPECT_EQ(splitRegionsShortOfVertices(sphere, {}, FeatureOptions{}), 0u);
+  SurfaceMesh square = intakeMesh(makeSquare(res(4)).arrays);
+  EXPECT_EQ(splitRegionsShortOfVertices(square, {}, FeatureOptions{}), 0u);
+  const Shape rimFanned = makeFannedCylinder(segments, 3, 1.0);
+  SurfaceMesh rimSurface = intakeMesh(rimFanned.arrays);
+  const std::vector<int> rimSharp = sharpEdgesToMeshEdges(rimSurface, rimFanned.sharpEdges);
+  splitEdgesBetweenFeatures(rimSurface, rimSharp, FeatureOptions{});
+  EXPECT_EQ(splitRegionsShortOfVertices(rimSurface, rimSharp, FeatureOptions{}), 0u);
+}

@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include "quadmatch/pipeline.h"
+#include "quadmatch/refinement.h"
 #include "quadmatch/shapes.h"
 #include "test_helpers.h"
 
@@ -226,6 +227,38 @@ TEST(PatchLayoutSuite, CylinderWithFannedCapsGetsAValidLayoutBoundedByItsRims) {
     LayoutResult unsplit = layoutOf(cylinder, true, whole);
     ASSERT_TRUE(unsplit.parameterization) << segments;
     EXPECT_GT(unsplit.parameterization->flippedTriangles, 0u) << segments << ": the split is what makes it valid";
+  }
+}
+
+// The same cylinder with each cap fanned from a centre vertex: the field had only that vertex for the
+// cap's +1 of index and made it a valence-0 singularity, no layout. With the cap's spokes split the
+// cap holds four +1/4 singularities: with 32 segments a disc in five patches on each cap, four round
+// the side.
+TEST(PatchLayoutSuite, CapFannedFromItsCentreGetsRoomForItsSingularities) {
+  for (int segments : {12, 32}) {
+    const Shape cylinder = makeFannedCylinder(segments, 4, 1.0, 0.0, true);
+    LayoutResult r = layoutOf(cylinder);
+    ASSERT_TRUE(r.field && r.parameterization && r.patches) << segments << ": " << r.failure;
+    for (const auto& singularity : r.field->singularities) EXPECT_LT(singularity.index4, 4) << segments;
+    EXPECT_EQ(r.parameterization->flippedTriangles, 0u) << segments;
+    EXPECT_TRUE(r.patches->valid) << segments;
+    // (With 12 segments 24 patches: a 12-gon's four singularities can only sit on its spokes'
+    // midpoints, half way out, and each cap takes 10 patches.)
+    if (segments == 32) EXPECT_EQ(r.patches->patches, 14u);
+    EXPECT_EQ(r.patches->corners, 4 * r.patches->patches) << segments;
+    EXPECT_EQ(sharpEdgesInsidePatches(*r.patches, 45), 0u) << segments;
+    EXPECT_EQ(r.patches->uvFlipped, 0u) << segments;
+    // Without the region split (the feature split alone) the cap centre is a +4/4 singularity.
+    SurfaceMesh surface = intakeMesh(cylinder.arrays);
+    const std::vector<int> sharp = sharpEdgesToMeshEdges(surface, cylinder.sharpEdges);
+    splitEdgesBetweenFeatures(surface, sharp, LayoutOptions{}.features);
+    LayoutResult unsplit;
+    runLayout(surface, sharp, LayoutOptions{}, Context{}, unsplit);
+    ASSERT_TRUE(unsplit.field) << segments;
+    size_t valenceZero = 0;
+    for (const auto& singularity : unsplit.field->singularities) valenceZero += singularity.index4 >= 4;
+    EXPECT_EQ(valenceZero, 2u) << segments << ": the region split is what makes room";
+    EXPECT_FALSE(unsplit.patches && unsplit.patches->valid) << segments;
   }
 }
 
@@ -656,9 +689,14 @@ TEST(PatchLayoutSuite, TooManySharpEdgesForAnExactParameterizationIsAnInputError
   // With the edges between its sharp vertices split, the system stays exact but couples densely: a
   // corner depends on hundreds of unknowns, and the energy would need 36 GB. Refused up front.
   SurfaceMesh split = *shared;
-  prepareSurface(split, {}, options);
+  splitEdgesBetweenFeatures(split, {}, options.features);
   EXPECT_GT(split.info.featureSplitEdges, 0u);
   const auto start = std::chrono::steady_clock::now();
   EXPECT_INPUT_ERROR(runLayout(split, {}, options, Context{}, result), "too densely");
   EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(), 30.0);
+  // With its short regions split too (as prepareSurface does) the rows no longer stay exact: refused.
+  SurfaceMesh prepared = *shared;
+  prepareSurface(prepared, {}, options);
+  EXPECT_GT(prepared.info.regionSplitEdges, 0u);
+  EXPECT_INPUT_ERROR(runLayout(prepared, {}, options, Context{}, result), "mark fewer edges sharp");
 }

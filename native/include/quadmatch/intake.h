@@ -26,6 +26,7 @@ struct MeshInfo {
   long genus = 0;                ///< sum over components of (2 - boundary loops - chi) / 2
   double bboxDiagonal = 0.0;
   size_t featureSplitEdges = 0;       ///< edges between feature vertices split before the field (refinement.h)
+  size_t regionSplitEdges = 0;        ///< edges split in regions short of inner vertices (refinement.h)
   std::vector<std::string> warnings;  ///< repairs that were done
 };
 

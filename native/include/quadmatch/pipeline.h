@@ -48,7 +48,8 @@ struct LayoutOptions {
   /// halfedge of the triangulated mesh (given_parameterization.h; empty: solve).
   std::vector<std::array<double, 2>> givenUV;
   Stage stopAfter = Stage::Layout;
-  /// Split the edges between feature vertices before the field (refinement.h; prepareSurface).
+  /// Split the edges between feature vertices, and those of regions between features short of inner
+  /// vertices, before the field (refinement.h; prepareSurface).
   bool splitFeatureEdges = true;
 
   /// Throws InputError for an option out of its range.
@@ -113,7 +114,8 @@ struct LayoutResult {
 
 /// Prepares the intake's surface for runLayout, in place: with options.splitFeatureEdges (and no
 /// given parameterization, which is tied to the intake's triangles) the edges between feature
-/// vertices are split (refinement.h). The CLI and the Python module call it after intake.
+/// vertices are split, then the inner edges of regions between features that have too few vertices
+/// for the index they must hold (refinement.h). The CLI and the Python module call it after intake.
 void prepareSurface(SurfaceMesh& surface, const std::vector<int>& sharpEdges, const LayoutOptions& options);
 
 /// Runs the stages up to options.stopAfter. Throws NotImplementedError when a requested stage does

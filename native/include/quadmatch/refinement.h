@@ -1,5 +1,6 @@
 // Mesh preparation between intake and the field: edges that join two vertices of feature curves
-// (sharp or boundary) without being on one are split at their midpoints.
+// (sharp or boundary) without being on one are split at their midpoints; then so are the inner
+// edges of regions between features that have too few vertices for their singularities.
 //
 // Why: the parameterization keeps every feature curve on an isoline, straight between the quad
 // corners the field gives it. A CAD tessellation has triangles whose three vertices all lie on
@@ -25,5 +26,14 @@ namespace quadmatch {
 /// Pure quad input is left alone (its quads are used as they are). Returns the number of edges split.
 size_t splitEdgesBetweenFeatures(SurfaceMesh& surface, const std::vector<int>& sharpEdges,
                                  const FeatureOptions& options);
+
+/// A region between features that must hold more quarter turns of index than it has vertices inside
+/// (a flat disc fanned from one centre vertex inside a sharp rim needs +4: four +1/4 singularities,
+/// and with one vertex the field puts +4/4 on it, a valence-0 vertex no quad layout can surround; ABC
+/// 5 and 9 at 30 degrees) has the edges at its inner vertices split at their midpoints (all its inner
+/// edges when it has none), up to three times. Same maps and guarantees as splitEdgesBetweenFeatures;
+/// counted in info.regionSplitEdges. Returns the number of edges split.
+size_t splitRegionsShortOfVertices(SurfaceMesh& surface, const std::vector<int>& sharpEdges,
+                                   const FeatureOptions& options);
 
 }  // namespace quadmatch
