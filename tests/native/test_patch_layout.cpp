@@ -30,6 +30,16 @@ LayoutResult layoutOf(const Shape& shape, bool sharp = true, const LayoutOptions
   return result;
 }
 
+/// The layout of `surface` with every edge above the angle sharp, prepared in place as the CLI does.
+LayoutResult layoutWithSharpAngle(SurfaceMesh& surface, double sharpAngleDeg) {
+  LayoutOptions options;
+  options.features.sharpAngleDeg = sharpAngleDeg;
+  prepareSurface(surface, {}, options);
+  LayoutResult result;
+  runLayout(surface, {}, options, Context{}, result);
+  return result;
+}
+
 /// A shared mesh as a surface, or nothing when ../shared/meshes is not present.
 std::optional<SurfaceMesh> sharedSurface(const std::string& name) {
   const std::string path = sharedMesh(name);
@@ -289,11 +299,7 @@ TEST(PatchLayoutSuite, CreaseLoopsThatWouldSkewCornersAreLeftOut) {
   const std::optional<SurfaceMesh> shared = sharedSurface("joint.obj");
   if (!shared) GTEST_SKIP() << "../shared/meshes not present";
   SurfaceMesh surface = *shared;
-  LayoutOptions options;
-  options.features.sharpAngleDeg = 60;
-  prepareSurface(surface, {}, options);
-  LayoutResult r;
-  runLayout(surface, {}, options, Context{}, r);
+  const LayoutResult r = layoutWithSharpAngle(surface, 60);
   ASSERT_TRUE(r.patches && r.features && r.ports);
   EXPECT_TRUE(r.patches->valid);
   EXPECT_EQ(closedFeatureLoops(surface.mesh, *r.features, *r.ports).size(), 4u);
@@ -303,18 +309,14 @@ TEST(PatchLayoutSuite, CreaseLoopsThatWouldSkewCornersAreLeftOut) {
   EXPECT_LT(r.patches->rsdAnglesPercent, 7.32 + 3);
 }
 
-// Fandisk with every edge over 45 degrees sharp: the global solve leaves three valence-5 rings that,
+// Fandisk with every edge over 45 degrees sharp: the flip repairs leave two valence-5 rings that,
 // every triangle positive, wrap 90 instead of 450 degrees; their ports came out as 1 instead of 5 and
-// the layout had 8-corner patches. The winding repair gives them their cone back before the rounds.
+// the layout had 8-corner patches. The winding repair gives them their cone back.
 TEST(PatchLayoutSuite, RingsThatMissTheirConeAreMendedBeforeTheLayout) {
   const std::optional<SurfaceMesh> shared = sharedSurface("fandisk.off");
   if (!shared) GTEST_SKIP() << "../shared/meshes not present";
   SurfaceMesh surface = *shared;
-  LayoutOptions options;
-  options.features.sharpAngleDeg = 45;
-  prepareSurface(surface, {}, options);
-  LayoutResult r;
-  runLayout(surface, {}, options, Context{}, r);
+  const LayoutResult r = layoutWithSharpAngle(surface, 45);
   ASSERT_TRUE(r.parameterization && r.ports && r.patches);
   EXPECT_GE(r.parameterization->windingRepairs, 1u);
   EXPECT_EQ(r.parameterization->windingDefects, 0u);
