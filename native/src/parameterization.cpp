@@ -871,11 +871,11 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
   // (the shared meshes need at most 5.5 s: Wheel with surface guidance). On a CAD mesh with thousands
   // of sharp edges (Wheel at 60 degrees) every region reaches along cut arcs over most of the mesh,
   // and the rounds took a minute; past the budget no more local solves start, and the best map so
-  // far is kept.
-  const auto localDeadline =
-      std::chrono::steady_clock::now() +
-      std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(
-          std::max(20.0, 10.0 * std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count())));
+  // far is kept. (The winding repair gets a quarter of the budget more: a ring off its cone costs the
+  // layout its quads.)
+  const auto localBudget = std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(
+      std::max(20.0, 10.0 * std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count())));
+  auto localDeadline = std::chrono::steady_clock::now() + localBudget;
   // Flips (float) and MIQ-style distortion of one face under z.
   auto cornerValue = [&](HalfedgeHandle h, int c) {
     double value = 0.0;
@@ -1353,6 +1353,7 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
     };
     auto allFlips = [&]() { return (flipCount >> 32) + (flipCount & 0xffffffffu); };
     if (!defects.empty()) {
+      localDeadline = std::max(localDeadline, std::chrono::steady_clock::now() + localBudget / 4);
       const Eigen::VectorXd previous = z;
       const FanState previousFans = saveFans();
       const std::vector<double> previousStiffness = stiffness;
