@@ -7,6 +7,9 @@ into bench/results.md (+ bench/results.csv for the corpus):
     python3 bench/run.py alpha      [--model bunny.off]
     python3 bench/run.py quadriflow [--only ...]      (Blender: QuadMatch and QuadriFlow in one process)
     python3 bench/run.py gallery                      (docs/gallery/*.png, headless Workbench)
+    python3 bench/run.py cad        [--angles 30,45] [--run-timeout 60] [--jobs 2] [--only ...]
+                                      (the CAD-like meshes with every edge above each angle marked sharp,
+                                      as Blender's Select Sharp Edges does: how many get a valid layout)
     python3 bench/run.py targets    [--model fertility_14k.obj] [--repeat 7] [--cpu 1]
                                       (the issues' 100k-triangle targets: the model midpoint-subdivided
                                       once, every run pinned to one core; median and worst per stage)
@@ -18,6 +21,7 @@ shown beside ours where the models correspond.
 """
 
 import argparse
+import concurrent.futures
 import csv
 import json
 import math
@@ -68,6 +72,14 @@ DEFAULT_CORPUS = [
 # sharp edge constraints for the Casting model"). Of Table 2's models Joint is such a part: its creases
 # are marked sharp by angle, as a user marks a CAD part's in Blender (840 edges at 30, 45 or 60 degrees).
 CORPUS_OPTIONS = {"joint.obj": ["--sharp-angle", "60"]}
+# The shared meshes that are CAD parts (or CAD-like tessellations), for the sweep over sharp angles.
+CAD_MESHES = [
+    "abc_00000003.off", "abc_00000005.off", "abc_00000006.off", "abc_00000007.off", "abc_00000008.off",
+    "abc_00000009.off", "anchor.off", "blade.off", "block.off", "chassis_upright.off", "couplingdown.off", "cup.off",
+    "deckel.off", "fandisk.off", "fandisk_7k.off", "joint.obj", "joint_coarse.off", "mech_holes_shark.off",
+    "modular_universal_joint.off", "part.off", "pinion.off", "rotor.off", "screwdriver.off", "sharp_sphere.off",
+    "spool.off", "thingi_1146164.off", "turbine.off", "wheel.off",
+]
 # The issues' performance targets at 100k triangles (seconds, per stage of the stats' timings).
 TARGETS = {"field": 0.5, "parameterization": 1.0, "total": 3.0}
 LAYOUT_STAGE = ("graph", "conflicts", "separatrix_check", "matching", "layout")
@@ -110,8 +122,9 @@ class Bench:
         self.store.write_text(json.dumps(self.results, indent=1))
         render(self.results, self.out)
 
-    def layout(self, mesh, extra=(), output=None, curves=None, prefix=()):
-        """One CLI run; returns (stats dict or None, exit code, wall seconds)."""
+    def layout(self, mesh, extra=(), output=None, curves=None, prefix=(), timeout=3600):
+        """One CLI run; returns (stats dict or None, exit code, wall seconds, last stderr line); exit
+        code 124 when it ran past `timeout` seconds."""
         with tempfile.TemporaryDirectory() as tmp:
             stats_path = Path(tmp) / "stats.json"
             cmd = [*prefix, str(self.cli), "layout", str(mesh), "--stats", str(stats_path), "--time-limit",
@@ -121,10 +134,14 @@ class Bench:
             if curves:
                 cmd += ["--curves", str(curves)]
             start = time.perf_counter()
-            proc = subprocess.run(cmd, capture_output=True, text=True, timeout=3600)
+            try:
+                proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
+                code, error = proc.returncode, (proc.stderr.strip().splitlines() or [""])[-1]
+            except subprocess.TimeoutExpired:
+                code, error = 124, f"ran past {timeout:g} s"
             wall = time.perf_counter() - start
             stats = json.loads(stats_path.read_text()) if stats_path.exists() else None
-            return stats, proc.returncode, wall
+            return stats, code, wall, error
 
     # --- sections -------------------------------------------------------------------------------
     def corpus(self, only):
@@ -132,7 +149,7 @@ class Bench:
         rows = []
         for name in names:
             options = CORPUS_OPTIONS.get(name, [])
-            stats, code, wall = self.layout(self.meshes / name, extra=options)
+            stats, code, wall, _ = self.layout(self.meshes / name, extra=options)
             row = corpus_row(name, stats, code, wall)
             row["options"] = " ".join(options)
             rows.append(row)
@@ -145,6 +162,38 @@ class Bench:
                 writer.writerow({k: row.get(k, "") for k in COLUMNS})
         self.save()
 
+    def cad(self, only, angles, run_timeout, jobs):
+        names = only or [n for n in CAD_MESHES if (self.meshes / n).exists()]
+        tasks = [(name, angle) for angle in angles for name in names]
+
+        def run(task):
+            name, angle = task
+            stats, code, wall, error = self.layout(self.meshes / name, ["--sharp-angle", f"{angle:g}"],
+                                                   timeout=run_timeout)
+            lay = (stats or {}).get("layout") or {}
+            inp = (stats or {}).get("input") or {}
+            return {"model": name, "angle": angle, "exit": code, "wall_s": round(wall, 1),
+                    "patches": lay.get("patches"), "valid": bool(lay.get("valid")),
+                    "rsd_pct": round(lay.get("rsd_angles_percent", 0), 1) if lay else None,
+                    "feature_split_edges": inp.get("feature_split_edges"),
+                    "region_split_edges": inp.get("region_split_edges"),
+                    "error": "" if lay.get("valid") else
+                    f"not valid: {lay.get('non_quad_patches')} of {lay.get('patches')} patches not quads" if lay else
+                    error[:160]}
+
+        rows = []
+        with concurrent.futures.ThreadPoolExecutor(max_workers=max(1, jobs)) as pool:
+            for row in pool.map(run, tasks):
+                rows.append(row)
+                print(json.dumps(row), flush=True)
+        previous = self.results.get("cad")
+        if only and previous and previous["angles"] == angles:  # re-ran some: the others' rows stay
+            fresh = {(r["model"], r["angle"]): r for r in rows}
+            rows = [fresh.pop((r["model"], r["angle"]), r) for r in previous["rows"]] + list(fresh.values())
+        self.results["cad"] = {"time_limit": self.time_limit, "run_timeout": run_timeout, "jobs": jobs,
+                               "angles": angles, "rows": rows}
+        self.save()
+
     def scaling(self, model, levels):
         base = self.meshes / model
         if not base.exists():
@@ -155,7 +204,7 @@ class Bench:
             for level in range(levels):
                 path = Path(tmp) / f"level{level}.off"
                 write_off(path, vertices, faces)
-                stats, code, wall = self.layout(path)
+                stats, code, wall, _ = self.layout(path)
                 t = (stats or {}).get("timings_s", {})
                 row = {"level": level, "triangles": len(faces), "exit": code, "wall_s": round(wall, 2),
                        "peak_mb": round((stats or {}).get("peak_memory_mb", 0)),
@@ -189,7 +238,7 @@ class Bench:
             output = Path(tmp) / "layout.obj"
             pin = ["taskset", "-c", str(cpu)] if shutil.which("taskset") else []
             for _ in range(repeat):
-                stats, code, wall = self.layout(path, output=output, prefix=pin)
+                stats, code, wall, _ = self.layout(path, output=output, prefix=pin)
                 t = (stats or {}).get("timings_s", {})
                 run = {stage: round(t.get(stage, 0.0), 3) for stage in TARGETS}
                 run["layout_stage"] = round(layout_stage_seconds(t), 3)
@@ -209,7 +258,7 @@ class Bench:
     def alpha(self, model):
         rows = []
         for alpha in sorted(PAPER_ALPHA):
-            stats, code, wall = self.layout(self.meshes / model, ["--alpha", str(alpha)])
+            stats, code, wall, _ = self.layout(self.meshes / model, ["--alpha", str(alpha)])
             lay = (stats or {}).get("layout") or {}
             rows.append({"alpha": alpha, "patches": lay.get("patches"), "valid": lay.get("valid"),
                          "rsd_pct": round(lay.get("rsd_angles_percent", 0), 2), "exit": code,
@@ -248,7 +297,7 @@ class Bench:
                 if not (self.meshes / name).exists():
                     continue
                 layout_obj, curves = Path(tmp) / "layout.obj", Path(tmp) / "curves.obj"
-                stats, code, _ = self.layout(self.meshes / name, extra, output=layout_obj, curves=curves)
+                stats, code, _, _ = self.layout(self.meshes / name, extra, output=layout_obj, curves=curves)
                 if code != 0 or not layout_obj.exists():
                     print(f"skip {name}: exit {code}")
                     continue
@@ -440,6 +489,29 @@ def render(results, out):
             lines.append(f"| {r['alpha']} | {cell(r['patches'], p[0])} | {cell(r['rsd_pct'], p[1])} | "
                          f"{r['valid']} | {r['matching_s']} |")
         lines.append("")
+    cad = results.get("cad")
+    if cad:
+        angles = cad["angles"]
+        lines += [f"## CAD parts with every edge above an angle marked sharp (matching limit {cad['time_limit']:g} s, "
+                  f"{cad['run_timeout']:g} s per run, {cad['jobs']} runs at a time)", "",
+                  "Patches (RSD %) of valid layouts; otherwise why not. As a user gets them with Blender's Select "
+                  "Sharp Edges at that angle, or the add-on's Auto-sharp angle.", "",
+                  "| model | " + " | ".join(f"{a:g} degrees" for a in angles) + " |", "|---|" + "---|" * len(angles)]
+        by = {(r["model"], r["angle"]): r for r in cad["rows"]}
+        for name in dict.fromkeys(r["model"] for r in cad["rows"]):
+            cells = []
+            for a in angles:
+                r = by.get((name, a))
+                if not r:
+                    cells.append("")
+                elif r["valid"]:
+                    cells.append(f"{r['patches']} ({r['rsd_pct']}), {r['wall_s']} s")
+                else:
+                    cells.append(f"exit {r['exit']}: {r['error'].replace('|', '/')[:90]}")
+            lines.append(f"| {name} | " + " | ".join(cells) + " |")
+        counts = ", ".join(f"{sum(1 for r in cad['rows'] if r['angle'] == a and r['valid'])} of "
+                           f"{sum(1 for r in cad['rows'] if r['angle'] == a)} at {a:g} degrees" for a in angles)
+        lines += ["", f"Valid layouts: {counts}.", ""]
     ga = results.get("gallery")
     if ga:
         lines += ["## Gallery", "", "Pictures in `docs/gallery/` (made by `python3 bench/run.py gallery`).", ""]
@@ -452,7 +524,8 @@ def render(results, out):
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("section", choices=["corpus", "scaling", "alpha", "quadriflow", "gallery", "targets", "all"])
+    parser.add_argument("section", choices=["corpus", "scaling", "alpha", "quadriflow", "gallery", "targets", "cad",
+                                            "all"])
     parser.add_argument("--meshes", default=str(SHARED))
     parser.add_argument("--only", default="")
     parser.add_argument("--time-limit", type=float, default=30)
@@ -463,6 +536,9 @@ def main():
     parser.add_argument("--cli", default=None)
     parser.add_argument("--zip", default=None, help="add-on zip for the QuadriFlow comparison (default dist/)")
     parser.add_argument("--out", default=None)
+    parser.add_argument("--angles", default="30,45", help="cad: the sharp angles, degrees")
+    parser.add_argument("--run-timeout", type=float, default=60, help="cad: wall seconds per run")
+    parser.add_argument("--jobs", type=int, default=2, help="cad: runs at a time")
     args = parser.parse_args()
     bench = Bench(args)
     only = [n for n in args.only.split(",") if n]
@@ -478,6 +554,8 @@ def main():
         bench.gallery()
     if args.section in ("targets", "all"):
         bench.targets(args.model or "fertility_14k.obj", args.repeat, args.cpu)
+    if args.section in ("cad", "all"):
+        bench.cad(only, [float(a) for a in args.angles.split(",") if a], args.run_timeout, args.jobs)
 
 
 if __name__ == "__main__":

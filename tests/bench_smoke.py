@@ -18,7 +18,12 @@ with tempfile.TemporaryDirectory() as tmp:
                    stdout=subprocess.DEVNULL)
     subprocess.run([sys.executable, runner, "alpha", "--model", "sphere.obj", *common], check=True,
                    stdout=subprocess.DEVNULL)
+    subprocess.run([sys.executable, runner, "cad", "--only", "cube.obj", "--angles", "30,200", *common], check=True,
+                   stdout=subprocess.DEVNULL)
     results = json.loads((out / "results.json").read_text())
+    cad = {r["angle"]: r for r in results["cad"]["rows"]}
+    assert cad[30]["valid"] and cad[30]["patches"] == 6, cad
+    assert cad[200]["exit"] == 2 and "sharp-angle" in cad[200]["error"], cad  # out of range: a clear input error
     rows = {r["model"]: r for r in results["corpus"]["rows"]}
     assert rows["cube.obj"]["face_type"] == "quad" and rows["cube.obj"]["base_complex"] == 6, rows["cube.obj"]
     assert rows["cube.obj"]["patches"] == 6 and rows["cube.obj"]["valid"], rows["cube.obj"]
@@ -26,5 +31,6 @@ with tempfile.TemporaryDirectory() as tmp:
     assert len(results["alpha"]["rows"]) == 7
     table = (out / "results.md").read_text()
     assert "| cube.obj | quad |" in table and "## Alpha sweep" in table, table
+    assert "## CAD parts" in table and "| cube.obj | 6 (" in table, table
     assert (out / "results.csv").read_text().startswith("model,")
 print("bench smoke: ok")
