@@ -650,7 +650,9 @@ void solveLayoutWith(const SurfaceMesh& surface, const LayoutOptions& options, c
   if (!result.patches) {
     result.failure = "no layout: the matching found no solution (" +
                      (result.matching ? result.matching->message : std::string("no graph")) + ")";
-    // The likely cause when the field has one: a singularity no quad layout can surround.
+    // The likely cause when the field has one: a singularity no quad layout can surround; else,
+    // singularities whose ports are wrong because the parameterization folds or wraps round them.
+    bool explained = false;
     if (result.field)
       for (const Singularity& s : result.field->singularities)
         if (!s.boundary && s.index4 >= 3) {
@@ -658,8 +660,22 @@ void solveLayoutWith(const SurfaceMesh& surface, const LayoutOptions& options, c
                             "/4 at vertex " + std::to_string(s.vertex) + " (valence " + std::to_string(s.valence) +
                             ": no quad layout can surround it): try a curvature alignment of 0 (CLI: "
                             "--curvature-alignment 0) or a more even triangulation there";
+          explained = true;
           break;
         }
+    if (!explained && result.ports && result.ports->countMismatches > 0 && result.parameterization) {
+      const Features& features = *result.features;
+      result.failure += "; " + std::to_string(result.ports->countMismatches) +
+                        " singularities have the wrong number of ports (the parameterization folds or wraps "
+                        "wrongly round them, " +
+                        std::to_string(result.parameterization->flippedTriangles) + " flipped triangles)";
+      result.failure += features.userSharp + features.angleSharp > 0
+                            ? ": the " + std::to_string(features.userSharp + features.angleSharp) +
+                                  " sharp edges constrain it more than it can follow; mark fewer edges sharp "
+                                  "(a larger sharp angle)"
+                            : ": try a more even triangulation or a curvature alignment of 0 (CLI: "
+                              "--curvature-alignment 0)";
+    }
   }
   if (result.matching && result.matching->status == MatchingStatus::Optimal && result.completed == Stage::Layout) {
     const size_t keep = 6;  // each holds a split mesh: a few alphas, the oldest dropped

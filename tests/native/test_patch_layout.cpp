@@ -309,6 +309,24 @@ TEST(PatchLayoutSuite, CreaseLoopsThatWouldSkewCornersAreLeftOut) {
   EXPECT_LT(r.patches->rsdAnglesPercent, 7.32 + 3);
 }
 
+// When no layout exists because singularities have wrong port counts (Spool at 30 degrees without the
+// feature split: its rim-fanned caps fold), the error says so and what to do, beside the ports.
+TEST(PatchLayoutSuite, NoLayoutFromWrongPortCountsSaysWhatToDo) {
+  const std::optional<SurfaceMesh> shared = sharedSurface("spool.off");
+  if (!shared) GTEST_SKIP() << "../shared/meshes not present";
+  LayoutOptions options;
+  options.features.sharpAngleDeg = 30;
+  options.splitFeatureEdges = false;
+  LayoutResult r;
+  runLayout(*shared, {}, options, Context{}, r);
+  ASSERT_TRUE(r.ports);
+  EXPECT_GT(r.ports->countMismatches, 0u);
+  ASSERT_FALSE(r.patches);
+  EXPECT_NE(r.failure.find("ports cannot all be matched"), std::string::npos) << r.failure;
+  EXPECT_NE(r.failure.find("singularities have the wrong number of ports"), std::string::npos) << r.failure;
+  EXPECT_NE(r.failure.find("mark fewer edges sharp"), std::string::npos) << r.failure;
+}
+
 // Fandisk with every edge over 45 degrees sharp: the flip repairs leave two valence-5 rings that,
 // every triangle positive, wrap 90 instead of 450 degrees; their ports came out as 1 instead of 5 and
 // the layout had 8-corner patches. The winding repair gives them their cone back.
