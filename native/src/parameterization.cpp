@@ -1357,6 +1357,8 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
       const Eigen::VectorXd previous = z;
       const FanState previousFans = saveFans();
       const std::vector<double> previousStiffness = stiffness;
+      const int previousStiffeningRounds = param.stiffeningRounds;
+      const size_t previousPositivityPasses = param.positivityPasses;
       const size_t ringsBefore = flippedOneRings(), flipsBefore = allFlips();
       for (int v : defects) {
         dropFan(v);
@@ -1371,9 +1373,11 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
           allFlips() <= flipsBefore + 4 * mended) {
         param.windingRepairs = mended;
       } else {
-        z = previous;
+        z = previous;  // and the counters: the stats describe the map that is kept
         restoreFans(previousFans);
         stiffness = previousStiffness;
+        param.stiffeningRounds = previousStiffeningRounds;
+        param.positivityPasses = previousPositivityPasses;
       }
     }
   }
