@@ -47,6 +47,19 @@ using OpenMesh::FaceHandle;
 using OpenMesh::HalfedgeHandle;
 using OpenMesh::VertexHandle;
 
+/// The uv angle round an interior vertex: the signed angles of its corners (a flipped one counts
+/// negative), each from its face's next vertex to its previous one. `edgeUV(c, h)` is the uv of the
+/// edge from the corner at c to the corner at h, in c's face.
+template <class EdgeUV>
+double ringAngleSum(const TriMesh& mesh, VertexHandle v, EdgeUV&& edgeUV) {
+  double total = 0.0;
+  for (auto c : mesh.vih_range(v)) {
+    const std::array<double, 2> a = edgeUV(c, mesh.next_halfedge_handle(c)), b = edgeUV(c, mesh.prev_halfedge_handle(c));
+    total += std::atan2(a[0] * b[1] - a[1] * b[0], a[0] * b[0] + a[1] * b[1]);
+  }
+  return total;
+}
+
 // Hessian entries the Poisson solve may assemble (16 bytes each as triplets: 2.4 GB at most). The
 // corpus needs 2e4 to 1e8 (Block with its 30 degree edges sharp).
 constexpr double kHessianTermBudget = 1.5e8;
@@ -1113,14 +1126,9 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
   // rounds that unfolded them); no flip shows it and its ports come out wrong. Mended after the
   // repairs below.
   auto ringTurn = [&](VertexHandle v) {
-    double total = 0.0;
-    for (auto c : mesh.vih_range(v)) {
-      const HalfedgeHandle a = mesh.next_halfedge_handle(c), b = mesh.prev_halfedge_handle(c);
-      const double ax = cornerValue(a, 0) - cornerValue(c, 0), ay = cornerValue(a, 1) - cornerValue(c, 1);
-      const double bx = cornerValue(b, 0) - cornerValue(c, 0), by = cornerValue(b, 1) - cornerValue(c, 1);
-      total += std::atan2(ax * by - ay * bx, ax * bx + ay * by);
-    }
-    return total;
+    return ringAngleSum(mesh, v, [&](HalfedgeHandle c, HalfedgeHandle h) {
+      return std::array<double, 2>{cornerValue(h, 0) - cornerValue(c, 0), cornerValue(h, 1) - cornerValue(c, 1)};
+    });
   };
   auto ringFlipped = [&](VertexHandle v) {
     for (auto f : mesh.vf_range(v))
@@ -1466,14 +1474,10 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
   }
   for (auto v : mesh.vertices()) {
     if (!special(v) || mesh.is_boundary(v)) continue;
-    double total = 0.0;
-    for (auto c : mesh.vih_range(v)) {  // the corner at v of c's face, from its next to its previous vertex
-      const GridUV& p = param.cornerUV[c.idx()];
-      const GridUV& a = param.cornerUV[mesh.next_halfedge_handle(c).idx()];
-      const GridUV& b = param.cornerUV[mesh.prev_halfedge_handle(c).idx()];
-      const double ax = double(a[0] - p[0]), ay = double(a[1] - p[1]), bx = double(b[0] - p[0]), by = double(b[1] - p[1]);
-      total += std::atan2(ax * by - ay * bx, ax * bx + ay * by);
-    }
+    const double total = ringAngleSum(mesh, v, [&](HalfedgeHandle c, HalfedgeHandle h) {
+      const GridUV &from = param.cornerUV[c.idx()], &to = param.cornerUV[h.idx()];
+      return std::array<double, 2>{double(to[0] - from[0]), double(to[1] - from[1])};
+    });
     if (std::abs(total - (4 - field.index4[v.idx()]) * M_PI / 2) > M_PI) ++param.windingDefects;
   }
   steps.end("checks");

@@ -663,7 +663,8 @@ void solveLayoutWith(const SurfaceMesh& surface, const LayoutOptions& options, c
           explained = true;
           break;
         }
-    if (!explained && result.ports && result.ports->countMismatches > 0 && result.parameterization) {
+    if (!explained && result.ports && result.ports->countMismatches > 0 && result.parameterization &&
+        result.features) {
       const Features& features = *result.features;
       result.failure += "; " + std::to_string(result.ports->countMismatches) +
                         " singularities have the wrong number of ports (the parameterization folds or wraps "
