@@ -182,6 +182,9 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   layout->add_option("--curvature-alignment", options.field.curvatureAlignment, "field: curvature vs smoothness")
       ->capture_default_str();
+  layout->add_option("--smoothed-alignment", options.field.smoothedAlignment,
+                     "field: weight of the smoothed copy's field vs smoothness, where the field follows the copy")
+      ->capture_default_str();
   layout->add_flag("!--no-quad-structure", options.useQuadStructure,
                    "pure quad input: solve field and parameterization on the triangulation instead of using the quads");
   layout->add_flag("!--no-feature-split", options.splitFeatureEdges,

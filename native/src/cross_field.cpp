@@ -137,6 +137,143 @@ std::vector<Complex> carryField(const TriMesh& copy, const FaceFrames& copyFrame
   return carried;
 }
 
+/// Angle defect (2 pi less the corner angles; pi less them on the boundary) of every vertex.
+std::vector<double> angleDefects(const TriMesh& mesh) {
+  std::vector<double> defect(mesh.n_vertices());
+  for (auto v : mesh.vertices()) {
+    double sum = 0;
+    for (auto h : mesh.vih_range(v))
+      if (!mesh.is_boundary(h)) sum += cornerAngle(mesh, h);
+    defect[v.idx()] = (mesh.is_boundary(v) ? M_PI : 2.0 * M_PI) - sum;
+  }
+  return defect;
+}
+
+/// Angle defects for the smoothness energy: each inner vertex's defect beyond +-limit (a spike of a
+/// coarse or noisy mesh: a vertex sharper than that forces a singularity on any smooth field) taken
+/// off and spread by heat diffusion for `time`; the total curvature is kept. Vertices on features
+/// keep theirs (the features fix the field there). `spread` counts the vertices taken off.
+std::vector<double> defectsWithSpikesSpread(const TriMesh& mesh, const std::vector<char>& featureVertex,
+                                            double limit, double time, size_t& spread) {
+  std::vector<double> defect = angleDefects(mesh);
+  std::vector<double> spike(defect.size(), 0.0);
+  spread = 0;
+  for (auto v : mesh.vertices())
+    if (!mesh.is_boundary(v) && !featureVertex[v.idx()] && std::abs(defect[v.idx()]) > limit) {
+      spike[v.idx()] = defect[v.idx()] - std::copysign(limit, defect[v.idx()]);
+      ++spread;
+    }
+  if (spread == 0) return defect;
+  const std::vector<double> diffused = diffuseVertexQuantity(mesh, spike, time);
+  for (size_t v = 0; v < defect.size(); ++v) defect[v] += diffused[v] - spike[v];
+  return defect;
+}
+
+/// The surface's transport turned edge by edge so that its holonomy round every inner vertex is the
+/// given defect instead of the surface's own. The turn is the smallest one (uniform weights) with
+/// the required circulation: omega(w->v) = u_v - u_w with L u = the defect change, u = 0 on the
+/// boundary and at one vertex of each closed component. Indices are still taken with the surface's
+/// own transport; only the smoothness energy sees this one.
+std::vector<Complex> transportWithDefects(const TriMesh& mesh, const FaceFrames& frames,
+                                          const std::vector<double>& defect) {
+  const std::vector<double> own = angleDefects(mesh);
+  const int nv = int(mesh.n_vertices());
+  // Unknowns: inner vertices, less one per closed component (its Laplacian is singular; the
+  // changes sum to 0 there, so holding one vertex loses nothing).
+  std::vector<int> unknown(nv, -1);
+  {
+    std::vector<char> seen(nv, 0), held(nv, 0);
+    for (auto seed : mesh.vertices()) {
+      if (seen[seed.idx()]) continue;
+      std::vector<int> stack{seed.idx()};
+      seen[seed.idx()] = 1;
+      bool closed = true;
+      while (!stack.empty()) {
+        const auto v = OpenMesh::VertexHandle(stack.back());
+        stack.pop_back();
+        if (mesh.is_boundary(v)) closed = false;
+        for (auto w : mesh.vv_range(v))
+          if (!seen[w.idx()]) {
+            seen[w.idx()] = 1;
+            stack.push_back(w.idx());
+          }
+      }
+      if (closed) held[seed.idx()] = 1;
+    }
+    int n = 0;
+    for (auto v : mesh.vertices())
+      if (!mesh.is_boundary(v) && !held[v.idx()]) unknown[v.idx()] = n++;
+  }
+  const int n = *std::max_element(unknown.begin(), unknown.end()) + 1;
+  std::vector<Complex> transport = frames.transport;
+  if (n <= 0) return transport;
+  std::vector<Eigen::Triplet<double>> triplets;
+  Eigen::VectorXd change = Eigen::VectorXd::Zero(n);
+  for (auto v : mesh.vertices()) {
+    const int i = unknown[v.idx()];
+    if (i < 0) continue;
+    change[i] = defect[v.idx()] - own[v.idx()];
+    double degree = 0;
+    for (auto w : mesh.vv_range(v)) {
+      degree += 1;
+      if (unknown[w.idx()] >= 0) triplets.emplace_back(i, unknown[w.idx()], -1.0);
+    }
+    triplets.emplace_back(i, i, degree);
+  }
+  Eigen::SparseMatrix<double> L(n, n);
+  L.setFromTriplets(triplets.begin(), triplets.end());
+  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> solver(L);
+  if (solver.info() != Eigen::Success) throw SolverError("cross field: curvature transport factorization failed");
+  const Eigen::VectorXd solved = solver.solve(change);
+  std::vector<double> u(nv, 0.0);
+  for (int v = 0; v < nv; ++v)
+    if (unknown[v] >= 0) u[v] = solved[unknown[v]];
+  for (auto h : mesh.halfedges()) {
+    if (mesh.is_boundary(mesh.edge_handle(h))) continue;
+    // h crosses from face(h) into face(opp h); round to_vertex(h) CCW the crossings are the
+    // halfedges into it, so this adds (L u)_v to its holonomy.
+    transport[h.idx()] *= std::polar(1.0, u[mesh.to_vertex_handle(h).idx()] - u[mesh.from_vertex_handle(h).idx()]);
+  }
+  return transport;
+}
+
+/// The copy's field (its values in the copy's face frames, both frames along the face's first
+/// halfedge) turned face by face by phi_f so that it is as smooth under `transport` as it is on the
+/// copy under the copy's: phi_g - phi_f = arg(transport / copy transport) across every edge, in the
+/// least-squares sense (exact on a sphere; on higher genus the loops' mismatch is spread evenly),
+/// leaving out the edges of triangles that collapsed in the copy (no value in `carried`).
+std::vector<Complex> copyFieldUnderTransport(const TriMesh& mesh, const std::vector<Complex>& transport,
+                                             const FaceFrames& copyFrames, const std::vector<Complex>& copyPower,
+                                             const std::vector<Complex>& carried) {
+  const int nf = int(mesh.n_faces());
+  std::vector<Eigen::Triplet<double>> triplets;
+  Eigen::VectorXd rhs = Eigen::VectorXd::Zero(nf);
+  std::vector<double> diagonal(nf, 1e-8);
+  for (auto h : mesh.halfedges()) {
+    if (mesh.is_boundary(mesh.edge_handle(h))) continue;
+    const int f = mesh.face_handle(h).idx(), g = mesh.opposite_face_handle(h).idx();
+    if (f > g) continue;  // each edge once
+    if (std::abs(carried[f]) == 0 || std::abs(carried[g]) == 0) continue;  // a collapsed copy triangle
+    const double a = std::arg(transport[h.idx()] / copyFrames.transport[h.idx()]);
+    // (phi_g - phi_f - a)^2
+    diagonal[f] += 1;
+    diagonal[g] += 1;
+    triplets.emplace_back(f, g, -1.0);
+    triplets.emplace_back(g, f, -1.0);
+    rhs[g] += a;
+    rhs[f] -= a;
+  }
+  for (int f = 0; f < nf; ++f) triplets.emplace_back(f, f, diagonal[f]);
+  Eigen::SparseMatrix<double> A(nf, nf);
+  A.setFromTriplets(triplets.begin(), triplets.end());
+  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> solver(A);
+  if (solver.info() != Eigen::Success) throw SolverError("cross field: copy field gauge factorization failed");
+  const Eigen::VectorXd phi = solver.solve(rhs);
+  std::vector<Complex> power(nf);
+  for (int f = 0; f < nf; ++f) power[f] = copyPower[f] * std::polar(1.0, 4.0 * phi[f]);
+  return power;
+}
+
 double edgeWeight(const TriMesh& mesh, const FaceFrames& frames, OpenMesh::HalfedgeHandle h, bool harmonic) {
   if (!harmonic) return 1.0;
   const double len2 = mesh.calc_edge_sqr_length(h);
@@ -470,8 +607,9 @@ CrossField computeCrossField(const TriMesh& mesh, const FaceFrames& frames, cons
                              const std::vector<Complex>* given) {
   const size_t nf = mesh.n_faces();
   if (options.curvatureAlignment < 0) throw InputError("curvature alignment must be >= 0");
-  if (!(options.smoothingScale >= 0) || !(options.smoothedAlignment >= 0) || !(options.stableCurvatureDegrees >= 0))
-    throw InputError("field smoothing, its alignment and the stable curvature angle must be >= 0");
+  if (!(options.smoothingScale >= 0) || !(options.smoothedAlignment >= 0) || !(options.stableCurvatureDegrees >= 0) ||
+      !(options.spikeDefectDegrees > 0))
+    throw InputError("field smoothing, its alignment and the stable curvature angle must be >= 0, the spike defect angle > 0");
   CrossField field;
   StepTimer steps(field.stepSeconds);
   std::vector<int> finalIndex4;  // index x 4 of field.power when last computed (empty: not known)
@@ -492,6 +630,7 @@ CrossField computeCrossField(const TriMesh& mesh, const FaceFrames& frames, cons
     std::vector<Complex> target;
     std::vector<double> weight;
     CrossFieldOptions solveOptions = options;
+    FaceFrames solveFrames = frames;  // frames with the transport the smoothness energy uses
     curvatureGuidance(mesh, frames, options, diagonal, target, weight);
     steps.end("guidance");
     if (options.guidance != FieldGuidance::Surface && options.smoothingScale > 0) {
@@ -524,6 +663,19 @@ CrossField computeCrossField(const TriMesh& mesh, const FaceFrames& frames, cons
         target = std::move(carried);
         for (size_t f = 0; f < nf; ++f) weight[f] = std::abs(target[f]) > 0 ? 1.0 : 0.0;
         solveOptions.curvatureAlignment = options.smoothedAlignment;
+        // A coarse or noisy mesh has vertices so sharp that any field smooth on it winds round
+        // them (Dragon: 600 vertices with defects over 45 degrees, 642 singularities). Their
+        // excess curvature is spread for the smoothness energy (a turned transport), and the
+        // copy's field, turned to be as smooth under that transport as on the copy, is the target.
+        std::vector<char> featureVertex(mesh.n_vertices(), 0);
+        for (auto e : mesh.edges())
+          if (features.isFeatureEdge[e.idx()]) featureVertex[e.v0().idx()] = featureVertex[e.v1().idx()] = 1;
+        const std::vector<double> defect = defectsWithSpikesSpread(
+            mesh, featureVertex, options.spikeDefectDegrees * M_PI / 180.0, 4.0 * scale * scale, field.spreadSpikeVertices);
+        if (field.spreadSpikeVertices > 0) solveFrames.transport = transportWithDefects(mesh, frames, defect);
+        const std::vector<Complex> turned = copyFieldUnderTransport(mesh, solveFrames.transport, copyFrames, copyField.power, target);
+        for (size_t f = 0; f < nf; ++f)
+          if (std::abs(target[f]) > 0) target[f] = turned[f];  // no value where the copy has collapsed
       }
       steps.end("carry and compare");
     }
@@ -544,7 +696,7 @@ CrossField computeCrossField(const TriMesh& mesh, const FaceFrames& frames, cons
         components.push_back(std::move(faces));
       }
     }
-    for (const auto& faces : components) solveComponent(mesh, frames, solveOptions, faces, target, weight, field, context, steps);
+    for (const auto& faces : components) solveComponent(mesh, solveFrames, solveOptions, faces, target, weight, field, context, steps);
     // An interior vertex of index >= +3/4 (valence 1 or 0) has no quad layout around it (valence 2,
     // a crease's tip, has one: two patches meet there at half turns). Curvature guidance puts such
     // vertices where the directions it trusts wind round a point, e.g. a UV sphere's poles, whose
@@ -594,7 +746,7 @@ CrossField computeCrossField(const TriMesh& mesh, const FaceFrames& frames, cons
       const std::vector<double> previousWeight = weight;
       const size_t dropped = dropGuidance(centres, radius * diagonal);
       if (dropped == 0) continue;
-      for (const auto& faces : components) solveComponent(mesh, frames, solveOptions, faces, target, weight, field, context, steps);
+      for (const auto& faces : components) solveComponent(mesh, solveFrames, solveOptions, faces, target, weight, field, context, steps);
       const int after = excess(next);
       if (after < current) {
         field.guidanceDroppedFaces += dropped;
@@ -619,7 +771,7 @@ CrossField computeCrossField(const TriMesh& mesh, const FaceFrames& frames, cons
         for (auto e : mesh.ve_range(v)) edgeScale[e.idx()] *= 10.0;
       dropGuidance(centres, 0.1 * double(1 << round) * diagonal);
       for (const auto& faces : components)
-        solveComponent(mesh, frames, solveOptions, faces, target, weight, field, context, steps, &edgeScale);
+        solveComponent(mesh, solveFrames, solveOptions, faces, target, weight, field, context, steps, &edgeScale);
       const int now = excess(centres);
       if (now < best) {
         best = now;

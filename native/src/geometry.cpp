@@ -91,14 +91,13 @@ double boundingDiagonal(const TriMesh& mesh) {
   return (hi - lo).norm();
 }
 
-TriMesh meanCurvatureFlowCopy(const TriMesh& mesh, double time, int steps) {
-  const int nv = int(mesh.n_vertices());
-  const double dt = time / std::max(steps, 1);
-  std::vector<Vec3> x(nv);
-  for (auto v : mesh.vertices()) x[v.idx()] = mesh.point(v);
-  // Corners per face (vertex and the edge opposite it), and the matrix's fixed pattern: the lower
-  // triangle of M + dt L, each column's diagonal first. Built once, refilled each step.
-  std::vector<std::array<int, 3>> faceVertex(mesh.n_faces()), faceEdge(mesh.n_faces());
+namespace {
+
+/// Corners per face (vertex and the edge opposite it).
+void faceCorners(const TriMesh& mesh, std::vector<std::array<int, 3>>& faceVertex,
+                 std::vector<std::array<int, 3>>& faceEdge) {
+  faceVertex.resize(mesh.n_faces());
+  faceEdge.resize(mesh.n_faces());
   for (auto f : mesh.faces()) {
     int k = 0;
     for (auto h : f.halfedges()) {
@@ -107,6 +106,75 @@ TriMesh meanCurvatureFlowCopy(const TriMesh& mesh, double time, int steps) {
       ++k;
     }
   }
+}
+
+/// Lumped mass (a third of the adjacent areas) per vertex and cotan weight (unclamped) per edge of
+/// the surface with vertex positions x.
+void massAndCotanWeights(const std::vector<std::array<int, 3>>& faceVertex,
+                         const std::vector<std::array<int, 3>>& faceEdge, const std::vector<Vec3>& x,
+                         std::vector<double>& mass, std::vector<double>& weight) {
+  std::fill(mass.begin(), mass.end(), 0.0);
+  std::fill(weight.begin(), weight.end(), 0.0);
+  for (size_t f = 0; f < faceVertex.size(); ++f) {
+    const auto& v = faceVertex[f];
+    const double doubleArea = cross(x[v[1]] - x[v[0]], x[v[2]] - x[v[0]]).norm();
+    if (!(doubleArea > 0)) continue;  // a collapsed face adds neither mass nor stiffness
+    for (int k = 0; k < 3; ++k) {
+      mass[v[k]] += doubleArea / 6.0;
+      const Vec3 a = x[v[(k + 1) % 3]] - x[v[k]], b = x[v[(k + 2) % 3]] - x[v[k]];
+      weight[faceEdge[f][k]] += 0.5 * dot(a, b) / doubleArea;  // cot of the corner at v[k], halved
+    }
+  }
+}
+
+}  // namespace
+
+std::vector<double> diffuseVertexQuantity(const TriMesh& mesh, const std::vector<double>& amount, double time) {
+  const int nv = int(mesh.n_vertices());
+  std::vector<std::array<int, 3>> faceVertex, faceEdge;
+  faceCorners(mesh, faceVertex, faceEdge);
+  std::vector<Vec3> x(nv);
+  for (auto v : mesh.vertices()) x[v.idx()] = mesh.point(v);
+  std::vector<double> mass(nv), weight(mesh.n_edges());
+  massAndCotanWeights(faceVertex, faceEdge, x, mass, weight);
+  double meanMass = 0;
+  for (double m : mass) meanMass += m;
+  meanMass = std::max(meanMass / std::max(nv, 1), 1e-300);
+  // (M + t L) y = amount (y: the amount per area after the flow), then M y: the total is kept
+  // because L's columns sum to zero.
+  std::vector<Eigen::Triplet<double>> triplets;
+  triplets.reserve(3 * mesh.n_edges() + nv);
+  for (int i = 0; i < nv; ++i) {
+    mass[i] = std::max(mass[i], 1e-9 * meanMass);
+    triplets.emplace_back(i, i, mass[i]);
+  }
+  for (auto e : mesh.edges()) {
+    const double w = time * std::max(weight[e.idx()], 0.0);
+    const int i = e.v0().idx(), j = e.v1().idx();
+    triplets.emplace_back(i, j, -w);
+    triplets.emplace_back(j, i, -w);
+    triplets.emplace_back(i, i, w);
+    triplets.emplace_back(j, j, w);
+  }
+  Eigen::SparseMatrix<double> A(nv, nv);
+  A.setFromTriplets(triplets.begin(), triplets.end());
+  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> solver(A);
+  if (solver.info() != Eigen::Success) throw SolverError("diffusion: factorization failed");
+  const Eigen::VectorXd y = solver.solve(Eigen::Map<const Eigen::VectorXd>(amount.data(), nv));
+  std::vector<double> spread(nv);
+  for (int i = 0; i < nv; ++i) spread[i] = mass[i] * y[i];
+  return spread;
+}
+
+TriMesh meanCurvatureFlowCopy(const TriMesh& mesh, double time, int steps) {
+  const int nv = int(mesh.n_vertices());
+  const double dt = time / std::max(steps, 1);
+  std::vector<Vec3> x(nv);
+  for (auto v : mesh.vertices()) x[v.idx()] = mesh.point(v);
+  // Corners per face (vertex and the edge opposite it), and the matrix's fixed pattern: the lower
+  // triangle of M + dt L, each column's diagonal first. Built once, refilled each step.
+  std::vector<std::array<int, 3>> faceVertex, faceEdge;
+  faceCorners(mesh, faceVertex, faceEdge);
   std::vector<Eigen::Triplet<double>> pattern;
   pattern.reserve(mesh.n_edges() + nv);
   for (int i = 0; i < nv; ++i) pattern.emplace_back(i, i, 1.0);
@@ -135,18 +203,7 @@ TriMesh meanCurvatureFlowCopy(const TriMesh& mesh, double time, int steps) {
   for (int step = 0; step < steps; ++step) {
     // (M + dt L) x = M x0: M lumped (a third of the adjacent areas), L the cotan Laplacian with its
     // negative weights clamped to 0 (positive definite on obtuse meshes).
-    std::fill(mass.begin(), mass.end(), 0.0);
-    std::fill(weight.begin(), weight.end(), 0.0);
-    for (size_t f = 0; f < faceVertex.size(); ++f) {
-      const auto& v = faceVertex[f];
-      const double doubleArea = cross(x[v[1]] - x[v[0]], x[v[2]] - x[v[0]]).norm();
-      if (!(doubleArea > 0)) continue;  // a collapsed face adds neither mass nor stiffness
-      for (int k = 0; k < 3; ++k) {
-        mass[v[k]] += doubleArea / 6.0;
-        const Vec3 a = x[v[(k + 1) % 3]] - x[v[k]], b = x[v[(k + 2) % 3]] - x[v[k]];
-        weight[faceEdge[f][k]] += 0.5 * dot(a, b) / doubleArea;  // cot of the corner at v[k], halved
-      }
-    }
+    massAndCotanWeights(faceVertex, faceEdge, x, mass, weight);
     double meanMass = 0;
     for (double m : mass) meanMass += m;
     meanMass = std::max(meanMass / std::max(nv, 1), 1e-300);

@@ -158,6 +158,8 @@ void LayoutOptions::validate() const {
   if (features.sharpAngleDeg < 0 || features.sharpAngleDeg >= 180)
     throw InputError("option sharp-angle must be in [0, 180) degrees (0 = off)");
   if (field.curvatureAlignment < 0) throw InputError("option curvature-alignment must be >= 0");
+  if (!(field.smoothedAlignment >= 0) || !std::isfinite(field.smoothedAlignment))
+    throw InputError("option smoothed-alignment must be >= 0");
   if (!(field.smoothingScale >= 0) || field.smoothingScale > 1)
     throw InputError("option field-smoothing is a fraction of the bounding diagonal and must be in [0, 1]");
   if (field.guidance == FieldGuidance::SmoothedCopy && field.smoothingScale == 0)
@@ -776,6 +778,7 @@ nlohmann::json layoutStats(const SurfaceMesh& surface, const LayoutResult& resul
                       {"guidance", field.followsSmoothedCopy ? "smoothed copy" : "surface"},
                       {"curvature_disagreement_deg", field.curvatureDisagreementDeg},
                       {"smoothed_copy_singularities", field.smoothedCopySingularities},
+                      {"spread_spike_vertices", field.spreadSpikeVertices},
                       {"collapsed_faces", field.collapsedFaces},
                       {"other_guidance_tried", result.otherGuidanceTried},
                       {"other_guidance_kept", result.otherGuidanceKept},

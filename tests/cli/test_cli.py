@@ -131,20 +131,22 @@ class Contract(unittest.TestCase):
             self.assertTrue(uvs and all(-1e-9 <= u <= 1 + 1e-9 and -1e-9 <= v <= 1 + 1e-9 for u, v in uvs))
 
     def test_keep_spiral_stop(self):
-        # ABC 3 (shared): with the spiral stop 47 ports have no partner; the default grows the graph
-        # without it and gets a valid layout, --keep-spiral-stop reports the failure (exit 1).
+        # ABC 3 (shared), its field following its own curvature: with the spiral stop 47 ports have
+        # no partner; the default grows the graph without it and gets a valid layout,
+        # --keep-spiral-stop reports the failure (exit 1). (The guidance is fixed: with `auto`, the
+        # smoothed copy's field, tried after the failure, has a layout with the spiral stop.)
         mesh = SHARED / "abc_00000003.off"
         if not mesh.exists():
             self.skipTest("../shared/meshes not present")
         with tempfile.TemporaryDirectory() as tmp:
             stats = Path(tmp) / "stats.json"
-            result = run("layout", mesh, "--stats", stats)
+            result = run("layout", mesh, "--field-guidance", "surface", "--stats", stats)
             self.assertEqual(result.returncode, 0, result.stderr)
             data = json.loads(stats.read_text())
             self.assertTrue(data["layout"]["valid"])
             self.assertTrue(data["graph"]["spiral_stop_lifted_kept"])
             self.assertIn("cannot all be matched", data["graph"]["spiral_stop_matching"])
-            result = run("layout", mesh, "--keep-spiral-stop", "--stats", stats)
+            result = run("layout", mesh, "--field-guidance", "surface", "--keep-spiral-stop", "--stats", stats)
             self.assertEqual(result.returncode, 1, result.stderr)
             self.assertIn("cannot all be matched", result.stderr)
             data = json.loads(stats.read_text())

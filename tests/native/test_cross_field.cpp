@@ -299,6 +299,67 @@ TEST(CrossFieldSuite, NoisySurfaceFollowsItsSmoothedCopy) {
   EXPECT_THROW(runField(ellipsoid, true, bad), InputError);
 }
 
+TEST(CrossFieldSuite, DiffusionKeepsTheTotalAndSpreadsASpike) {
+  const SurfaceMesh sphere = intakeMesh(makeSphere(res(12)).arrays);
+  const TriMesh& mesh = sphere.mesh;
+  std::vector<double> amount(mesh.n_vertices(), 0.0);
+  amount[7] = 1.0;
+  const double diagonal = boundingDiagonal(mesh);
+  const std::vector<double> spread = diffuseVertexQuantity(mesh, amount, std::pow(0.05 * diagonal, 2));
+  double total = 0;
+  for (double a : spread) {
+    total += a;
+    EXPECT_GE(a, -1e-12);
+  }
+  EXPECT_NEAR(total, 1.0, 1e-9);
+  EXPECT_LT(spread[7], 0.5);
+  EXPECT_EQ(std::max_element(spread.begin(), spread.end()) - spread.begin(), 7);
+  for (auto w : mesh.vv_range(OpenMesh::VertexHandle(7))) EXPECT_GT(spread[w.idx()], 0.01);
+  // No time: nothing moves.
+  const std::vector<double> same = diffuseVertexQuantity(mesh, amount, 0.0);
+  EXPECT_NEAR(same[7], 1.0, 1e-9);
+}
+
+// A scan's spikes: single vertices pushed out or in by a few edge lengths are cones so sharp (defects
+// far beyond 45 degrees) that every field smooth under the surface's transport winds round them.
+// Where the field follows the smoothed copy, their defect beyond 22.5 degrees is spread over the
+// smoothing scale for the smoothness energy; indices are still the surface's (Poincare-Hopf holds).
+TEST(CrossFieldSuite, SpikesOfANoisySurfaceMakeNoSingularities) {
+  const int n = 24;
+  Shape spiky = makeSphere(res(n));
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  const double edge = 2.0 / n * 0.6;
+  int pushed = 0;
+  for (size_t i = 0; i < spiky.arrays.vertices.size(); ++i) {
+    auto& p = spiky.arrays.vertices[i];
+    const double r = std::sqrt(p[0] * p[0] + p[1] * p[1] + p[2] * p[2]);
+    double s = 1.0 + 0.3 * edge * u(rng) / r;  // noise: the field follows the smoothed copy
+    if (i % 61 == 5) {
+      s += (pushed++ % 2 ? -1.5 : 2.5) * edge / r;  // a spike out, a pit in
+    }
+    p = {p[0] * s, p[1] * s, p[2] * s};
+  }
+  CrossFieldOptions options;
+  options.smoothingScale = 0.04;  // two edge lengths: the copy has no spikes
+  CrossFieldOptions noSpread = options;
+  noSpread.spikeDefectDegrees = 1e6;
+  FieldRun spread = runField(spiky, false, options), kept = runField(spiky, false, noSpread);
+  ASSERT_TRUE(spread.field.followsSmoothedCopy);
+  ASSERT_TRUE(kept.field.followsSmoothedCopy);
+  EXPECT_EQ(kept.field.spreadSpikeVertices, 0u);
+  EXPECT_GE(spread.field.spreadSpikeVertices, size_t(pushed));
+  EXPECT_EQ(spread.field.indexSum4, 8);
+  EXPECT_EQ(kept.field.indexSum4, 8);
+  int singularSpikes = 0;
+  for (const auto& x : kept.field.singularities) singularSpikes += x.vertex % 61 == 5;
+  // Measured: 57 spikes and pits; 112 singularities without the spread (38 at the spikes
+  // themselves), 10 with it; the copy's field has 8.
+  EXPECT_GE(singularSpikes, pushed / 3) << "the spikes should force singularities on a field smooth on the surface";
+  EXPECT_LE(spread.field.singularities.size(), 16u);
+  EXPECT_GE(kept.field.singularities.size(), 5 * spread.field.singularities.size());
+}
+
 // A boundary corner sharper than the field's turn: the smoothest field made a flat 30-60-90
 // triangle's 30 degree corner a cusp (index +1/2, valence 1: its one port has no partner, and the
 // layout failed with "no perfect matching"). Its fan now turns the field by angle - a quarter turn:

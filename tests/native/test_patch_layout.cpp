@@ -644,17 +644,20 @@ TEST(PatchLayoutSuite, GrownGraphIsKeptOverTheOtherGuidanceWhenItsLayoutIsShorte
   EXPECT_LT(result.patches->patches, own.patches->patches);
 }
 
-// Stanford Bunny (shared, 200 singularities in the smoothed copy's field): CBC finds no
-// conflict-free perfect matching of its graph within 20 s on its own. The local search beside it,
-// started from the Lagrangian heuristic's matchings, finds one within a second or so, and the
-// layout is valid (before, the matching with the fewest violated conflicts left non-quad patches).
+// Mech holes shark (shared; 116 singularities, 2,936 patches): CBC's repaired blossom start and
+// short search find no conflict-free perfect matching of its graph; the local search beside it,
+// started from the Lagrangian heuristic's matchings, finds one, CBC goes on from it, and the layout
+// is valid. (Stanford Bunny was this case until the field spread the spikes of its scan: 200 -> 186
+// singularities, and CBC now finds its matching alone.)
 TEST(PatchLayoutSuite, LocalSearchFindsAConflictFreeMatchingWhereCbcFindsNone) {
-  const std::optional<SurfaceMesh> shared = sharedSurface("stanford_bunny.obj");
+  const std::optional<SurfaceMesh> shared = sharedSurface("mech_holes_shark.off");
   if (!shared) GTEST_SKIP() << "../shared/meshes not present";
   LayoutOptions options;
   options.timeLimit = 20;
+  SurfaceMesh surface = *shared;
+  prepareSurface(surface, {}, options);  // as the CLI: its holes' rims get their midpoints
   LayoutResult result;
-  runLayout(*shared, {}, options, Context{}, result);
+  runLayout(surface, {}, options, Context{}, result);
   ASSERT_TRUE(result.patches && result.graph && result.matching);
   EXPECT_TRUE(result.matching->localSearchFound);
   EXPECT_FALSE(result.conflictsRelaxed);
@@ -664,16 +667,18 @@ TEST(PatchLayoutSuite, LocalSearchFindsAConflictFreeMatchingWhereCbcFindsNone) {
   EXPECT_EQ(result.patches->nonQuadPatches, 0u);
   EXPECT_EQ(result.patches->corners, 4 * result.patches->patches);
   EXPECT_EQ(result.patches->uvFlipped, 0u);
-  EXPECT_EQ(layoutStats(*shared, result)["matching"]["local_search_found"], true);
+  EXPECT_EQ(layoutStats(surface, result)["matching"]["local_search_found"], true);
 }
 
-// A cancel while CBC and the local search beside it run (Stanford Bunny's matching, a few seconds
-// in) stops both promptly: the run throws CancelledError instead of going on to the time limit.
+// A cancel while CBC and the local search beside it run (Mech holes shark's matching, 6-8 s in all,
+// 2 s in) stops both promptly: the run throws CancelledError instead of going on to the end.
 TEST(PatchLayoutSuite, CancelStopsTheMatchingAndTheLocalSearchBesideIt) {
-  const std::optional<SurfaceMesh> shared = sharedSurface("stanford_bunny.obj");
+  const std::optional<SurfaceMesh> shared = sharedSurface("mech_holes_shark.off");
   if (!shared) GTEST_SKIP() << "../shared/meshes not present";
   LayoutOptions options;
   options.timeLimit = 20;
+  SurfaceMesh surface = *shared;
+  prepareSurface(surface, {}, options);  // as the CLI: its holes' rims get their midpoints
   std::atomic<bool> cancel{false}, inMatching{false};
   Context context;
   context.cancel = &cancel;
@@ -684,11 +689,11 @@ TEST(PatchLayoutSuite, CancelStopsTheMatchingAndTheLocalSearchBesideIt) {
   std::thread canceller([&] {
     while (!inMatching && std::chrono::steady_clock::now() - start < std::chrono::seconds(30))
       std::this_thread::sleep_for(std::chrono::milliseconds(10));
-    std::this_thread::sleep_for(std::chrono::seconds(3));  // past the quick search: the local search runs
+    std::this_thread::sleep_for(std::chrono::seconds(2));  // past the quick search: the local search runs
     cancel = true;
   });
   LayoutResult result;
-  EXPECT_THROW(runLayout(*shared, {}, options, context, result), CancelledError);
+  EXPECT_THROW(runLayout(surface, {}, options, context, result), CancelledError);
   canceller.join();
   EXPECT_TRUE(inMatching);
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
@@ -696,8 +701,10 @@ TEST(PatchLayoutSuite, CancelStopsTheMatchingAndTheLocalSearchBesideIt) {
 }
 
 // Wheel with every edge above 30 degrees sharp (14,169 of its 83,835 edges, a tessellation's): the
-// exact elimination of the feature rows cannot keep them all (chains of forced rotation centres).
-// That was an internal error (exit 4); it is now an input error that says what to do.
+// system couples densely (a corner depends on hundreds of unknowns: the energy would need 2e9 terms,
+// 36 GB) and is refused up front; with the edges between sharp vertices split, the exact elimination
+// of the feature rows cannot keep them all (chains of forced rotation centres). Both were internal
+// failures (an OOM kill, exit 4); both are input errors that say what to do.
 TEST(PatchLayoutSuite, TooManySharpEdgesForAnExactParameterizationIsAnInputError) {
   const std::optional<SurfaceMesh> shared = sharedSurface("wheel.off");
   if (!shared) GTEST_SKIP() << "../shared/meshes not present";
@@ -705,16 +712,14 @@ TEST(PatchLayoutSuite, TooManySharpEdgesForAnExactParameterizationIsAnInputError
   options.features.sharpAngleDeg = 30;
   options.stopAfter = Stage::Parameterization;
   LayoutResult result;
-  EXPECT_INPUT_ERROR(runLayout(*shared, {}, options, Context{}, result), "mark fewer edges sharp");
-  // With the edges between its sharp vertices split, the system stays exact but couples densely: a
-  // corner depends on hundreds of unknowns, and the energy would need 36 GB. Refused up front.
+  const auto start = std::chrono::steady_clock::now();
+  EXPECT_INPUT_ERROR(runLayout(*shared, {}, options, Context{}, result), "too densely ");  // ... mark fewer edges sharp
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(), 30.0);
   SurfaceMesh split = *shared;
   splitEdgesBetweenFeatures(split, {}, options.features);
   EXPECT_GT(split.info.featureSplitEdges, 0u);
-  const auto start = std::chrono::steady_clock::now();
-  EXPECT_INPUT_ERROR(runLayout(split, {}, options, Context{}, result), "too densely");
-  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(), 30.0);
-  // With its short regions split too (as prepareSurface does) the rows no longer stay exact: refused.
+  EXPECT_INPUT_ERROR(runLayout(split, {}, options, Context{}, result), "more than it can keep exactly");
+  // With its short regions split too (as prepareSurface does): refused as well.
   SurfaceMesh prepared = *shared;
   prepareSurface(prepared, {}, options);
   EXPECT_GT(prepared.info.regionSplitEdges, 0u);

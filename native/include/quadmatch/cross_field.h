@@ -33,6 +33,9 @@ struct CrossFieldOptions {
   /// Weight of the alignment to the copy's field (as curvatureAlignment, which then acts on the copy).
   double smoothedAlignment = 0.3;
   double stableCurvatureDegrees = 8.0;
+  /// Where the field follows the smoothed copy: an inner vertex's angle defect beyond this (a spike
+  /// of a coarse or noisy mesh) is spread over the smoothing scale for the smoothness energy.
+  double spikeDefectDegrees = 22.5;
 };
 
 struct Singularity {
@@ -54,6 +57,7 @@ struct CrossField {
   bool followsSmoothedCopy = false;       ///< aligned to the smoothed copy's field (else the surface's curvature)
   double curvatureDisagreementDeg = -1;  ///< mean angle between the two guidances (-1: not compared)
   size_t smoothedCopySingularities = 0;  ///< singularities of the field on the smoothed copy
+  size_t spreadSpikeVertices = 0;        ///< vertices whose defect beyond spikeDefectDegrees was spread
   size_t collapsedFaces = 0;             ///< faces (nearly) collapsed in the smoothed copy: no guidance there
   double maxIndexResidual = 0.0;   ///< largest distance of an index argument from an integer (should be ~1e-12)
   size_t conflictingConstraintFaces = 0;  ///< faces with two feature edges that disagree (left free)

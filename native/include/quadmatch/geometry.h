@@ -65,4 +65,9 @@ double boundingDiagonal(const TriMesh& mesh);
 /// clamped to 0) and lumped mass of each step's surface.
 TriMesh meanCurvatureFlowCopy(const TriMesh& mesh, double time, int steps);
 
+/// A per-vertex amount (e.g. angle defects) spread by one backward-Euler step of heat diffusion for
+/// `time` (a squared length), cotan Laplacian with negative weights clamped, lumped mass; the total
+/// is kept.
+std::vector<double> diffuseVertexQuantity(const TriMesh& mesh, const std::vector<double>& amount, double time);
+
 }  // namespace quadmatch
