@@ -149,13 +149,18 @@ std::vector<double> angleDefects(const TriMesh& mesh) {
   return defect;
 }
 
-/// Angle defects for the smoothness energy: each inner vertex's defect beyond +-limit (a spike of a
-/// coarse or noisy mesh: a vertex sharper than that forces a singularity on any smooth field) taken
-/// off and spread by heat diffusion for `time`; the total curvature is kept. Vertices on features
-/// keep theirs (the features fix the field there). `spread` counts the vertices taken off.
-std::vector<double> defectsWithSpikesSpread(const TriMesh& mesh, const std::vector<char>& featureVertex,
-                                            double limit, double time, size_t& spread) {
-  std::vector<double> defect = angleDefects(mesh);
+/// The surface's transport turned edge by edge for the smoothness energy: each inner vertex's angle
+/// defect beyond +-limit (a spike of a coarse or noisy mesh: a vertex that sharp forces a
+/// singularity on any field smooth under the surface's own transport) is taken off and spread by
+/// heat diffusion for `time`, and the curvature the diffusion moves along an edge turns the
+/// transport across it. The holonomy round every inner vertex is then its defect after the spread
+/// (a vertex's change is the net flow along its edges; the total is kept). Vertices on features
+/// are not taken off (the features fix the field there). `spread` counts the vertices taken off;
+/// none: the transport is unchanged. Indices are still taken with the surface's own transport.
+std::vector<Complex> transportWithSpikesSpread(const TriMesh& mesh, const FaceFrames& frames,
+                                               const std::vector<char>& featureVertex, double limit,
+                                               double time, size_t& spread) {
+  const std::vector<double> defect = angleDefects(mesh);
   std::vector<double> spike(defect.size(), 0.0);
   spread = 0;
   for (auto v : mesh.vertices())
@@ -163,76 +168,19 @@ std::vector<double> defectsWithSpikesSpread(const TriMesh& mesh, const std::vect
       spike[v.idx()] = defect[v.idx()] - std::copysign(limit, defect[v.idx()]);
       ++spread;
     }
-  if (spread == 0) return defect;
-  const std::vector<double> diffused = diffuseVertexQuantity(mesh, spike, time);
-  for (size_t v = 0; v < defect.size(); ++v) defect[v] += diffused[v] - spike[v];
-  return defect;
-}
-
-/// The surface's transport turned edge by edge so that its holonomy round every inner vertex is the
-/// given defect instead of the surface's own. The turn is the smallest one (uniform weights) with
-/// the required circulation: omega(w->v) = u_v - u_w with L u = the defect change, u = 0 on the
-/// boundary and at one vertex of each closed component. Indices are still taken with the surface's
-/// own transport; only the smoothness energy sees this one.
-std::vector<Complex> transportWithDefects(const TriMesh& mesh, const FaceFrames& frames,
-                                          const std::vector<double>& defect) {
-  const std::vector<double> own = angleDefects(mesh);
-  const int nv = int(mesh.n_vertices());
-  // Unknowns: inner vertices, less one per closed component (its Laplacian is singular; the
-  // changes sum to 0 there, so holding one vertex loses nothing).
-  std::vector<int> unknown(nv, -1);
-  {
-    std::vector<char> seen(nv, 0), held(nv, 0);
-    for (auto seed : mesh.vertices()) {
-      if (seen[seed.idx()]) continue;
-      std::vector<int> stack{seed.idx()};
-      seen[seed.idx()] = 1;
-      bool closed = true;
-      while (!stack.empty()) {
-        const auto v = OpenMesh::VertexHandle(stack.back());
-        stack.pop_back();
-        if (mesh.is_boundary(v)) closed = false;
-        for (auto w : mesh.vv_range(v))
-          if (!seen[w.idx()]) {
-            seen[w.idx()] = 1;
-            stack.push_back(w.idx());
-          }
-      }
-      if (closed) held[seed.idx()] = 1;
-    }
-    int n = 0;
-    for (auto v : mesh.vertices())
-      if (!mesh.is_boundary(v) && !held[v.idx()]) unknown[v.idx()] = n++;
-  }
-  const int n = *std::max_element(unknown.begin(), unknown.end()) + 1;
   std::vector<Complex> transport = frames.transport;
-  if (n <= 0) return transport;
-  std::vector<Eigen::Triplet<double>> triplets;
-  Eigen::VectorXd change = Eigen::VectorXd::Zero(n);
-  for (auto v : mesh.vertices()) {
-    const int i = unknown[v.idx()];
-    if (i < 0) continue;
-    change[i] = defect[v.idx()] - own[v.idx()];
-    double degree = 0;
-    for (auto w : mesh.vv_range(v)) {
-      degree += 1;
-      if (unknown[w.idx()] >= 0) triplets.emplace_back(i, unknown[w.idx()], -1.0);
-    }
-    triplets.emplace_back(i, i, degree);
-  }
-  Eigen::SparseMatrix<double> L(n, n);
-  L.setFromTriplets(triplets.begin(), triplets.end());
-  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> solver(L);
-  if (solver.info() != Eigen::Success) throw SolverError("cross field: curvature transport factorization failed");
-  const Eigen::VectorXd solved = solver.solve(change);
-  std::vector<double> u(nv, 0.0);
-  for (int v = 0; v < nv; ++v)
-    if (unknown[v] >= 0) u[v] = solved[unknown[v]];
+  if (spread == 0) return transport;
+  // Uniform weights: the flow is then the smallest turn with these holonomies (large turns across
+  // single edges would change their matchings and make singularity pairs).
+  const VertexDiffusion diffusion = diffuseVertexQuantity(mesh, spike, time, true);
   for (auto h : mesh.halfedges()) {
     if (mesh.is_boundary(mesh.edge_handle(h))) continue;
     // h crosses from face(h) into face(opp h); round to_vertex(h) CCW the crossings are the
-    // halfedges into it, so this adds (L u)_v to its holonomy.
-    transport[h.idx()] *= std::polar(1.0, u[mesh.to_vertex_handle(h).idx()] - u[mesh.from_vertex_handle(h).idx()]);
+    // halfedges into it, so the flow into it along h adds to its holonomy.
+    const auto e = mesh.edge_handle(h);
+    const double flow = diffusion.edgeFlow[e.idx()];
+    const double into = h == mesh.halfedge_handle(e, 0) ? flow : -flow;  // the flow runs along halfedge 0
+    transport[h.idx()] *= std::polar(1.0, into);
   }
   return transport;
 }
@@ -266,9 +214,8 @@ std::vector<Complex> copyFieldUnderTransport(const TriMesh& mesh, const std::vec
   for (int f = 0; f < nf; ++f) triplets.emplace_back(f, f, diagonal[f]);
   Eigen::SparseMatrix<double> A(nf, nf);
   A.setFromTriplets(triplets.begin(), triplets.end());
-  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> solver(A);
-  if (solver.info() != Eigen::Success) throw SolverError("cross field: copy field gauge factorization failed");
-  const Eigen::VectorXd phi = solver.solve(rhs);
+  Eigen::VectorXd phi;
+  if (!solveSymmetricPositive(A, rhs, phi)) throw SolverError("cross field: copy field gauge factorization failed");
   std::vector<Complex> power(nf);
   for (int f = 0; f < nf; ++f) power[f] = copyPower[f] * std::polar(1.0, 4.0 * phi[f]);
   return power;
@@ -657,6 +604,7 @@ CrossField computeCrossField(const TriMesh& mesh, const FaceFrames& frames, cons
           weightSum += w;
         }
       field.curvatureDisagreementDeg = weightSum > 0 ? sum / weightSum * 180.0 / M_PI : 0.0;
+      steps.end("carry and compare");
       if (options.guidance == FieldGuidance::SmoothedCopy ||
           field.curvatureDisagreementDeg > options.stableCurvatureDegrees) {
         field.followsSmoothedCopy = true;
@@ -670,14 +618,14 @@ CrossField computeCrossField(const TriMesh& mesh, const FaceFrames& frames, cons
         std::vector<char> featureVertex(mesh.n_vertices(), 0);
         for (auto e : mesh.edges())
           if (features.isFeatureEdge[e.idx()]) featureVertex[e.v0().idx()] = featureVertex[e.v1().idx()] = 1;
-        const std::vector<double> defect = defectsWithSpikesSpread(
-            mesh, featureVertex, options.spikeDefectDegrees * M_PI / 180.0, 4.0 * scale * scale, field.spreadSpikeVertices);
-        if (field.spreadSpikeVertices > 0) solveFrames.transport = transportWithDefects(mesh, frames, defect);
+        solveFrames.transport = transportWithSpikesSpread(mesh, frames, featureVertex, options.spikeDefectDegrees * M_PI / 180.0,
+                                                          4.0 * scale * scale, field.spreadSpikeVertices);
+        steps.end("spread spikes");
         const std::vector<Complex> turned = copyFieldUnderTransport(mesh, solveFrames.transport, copyFrames, copyField.power, target);
         for (size_t f = 0; f < nf; ++f)
           if (std::abs(target[f]) > 0) target[f] = turned[f];  // no value where the copy has collapsed
+        steps.end("turn the copy's field");
       }
-      steps.end("carry and compare");
     }
     // Components are solved one by one (each needs its own anchor or eigenvector).
     std::vector<std::vector<int>> components;

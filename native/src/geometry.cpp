@@ -129,7 +129,8 @@ void massAndCotanWeights(const std::vector<std::array<int, 3>>& faceVertex,
 
 }  // namespace
 
-std::vector<double> diffuseVertexQuantity(const TriMesh& mesh, const std::vector<double>& amount, double time) {
+VertexDiffusion diffuseVertexQuantity(const TriMesh& mesh, const std::vector<double>& amount, double time,
+                                      bool uniformWeights) {
   const int nv = int(mesh.n_vertices());
   std::vector<std::array<int, 3>> faceVertex, faceEdge;
   faceCorners(mesh, faceVertex, faceEdge);
@@ -137,6 +138,7 @@ std::vector<double> diffuseVertexQuantity(const TriMesh& mesh, const std::vector
   for (auto v : mesh.vertices()) x[v.idx()] = mesh.point(v);
   std::vector<double> mass(nv), weight(mesh.n_edges());
   massAndCotanWeights(faceVertex, faceEdge, x, mass, weight);
+  if (uniformWeights) std::fill(weight.begin(), weight.end(), kUniformDiffusionWeight);
   double meanMass = 0;
   for (double m : mass) meanMass += m;
   meanMass = std::max(meanMass / std::max(nv, 1), 1e-300);
@@ -158,12 +160,20 @@ std::vector<double> diffuseVertexQuantity(const TriMesh& mesh, const std::vector
   }
   Eigen::SparseMatrix<double> A(nv, nv);
   A.setFromTriplets(triplets.begin(), triplets.end());
-  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> solver(A);
-  if (solver.info() != Eigen::Success) throw SolverError("diffusion: factorization failed");
-  const Eigen::VectorXd y = solver.solve(Eigen::Map<const Eigen::VectorXd>(amount.data(), nv));
-  std::vector<double> spread(nv);
-  for (int i = 0; i < nv; ++i) spread[i] = mass[i] * y[i];
-  return spread;
+  Eigen::VectorXd y;
+  if (!solveSymmetricPositive(A, Eigen::Map<const Eigen::VectorXd>(amount.data(), nv), y))
+    throw SolverError("diffusion: factorization failed");
+  VertexDiffusion result;
+  result.spread.resize(nv);
+  for (int i = 0; i < nv; ++i) result.spread[i] = mass[i] * y[i];
+  // M y = amount - t L y: what each vertex lost went along its edges, t w_e (y_i - y_j) from i to j.
+  result.edgeFlow.resize(mesh.n_edges());
+  for (auto e : mesh.edges()) {
+    const auto h = mesh.halfedge_handle(e, 0);
+    result.edgeFlow[e.idx()] = time * std::max(weight[e.idx()], 0.0) *
+                               (y[mesh.from_vertex_handle(h).idx()] - y[mesh.to_vertex_handle(h).idx()]);
+  }
+  return result;
 }
 
 TriMesh meanCurvatureFlowCopy(const TriMesh& mesh, double time, int steps) {

@@ -305,7 +305,8 @@ TEST(CrossFieldSuite, DiffusionKeepsTheTotalAndSpreadsASpike) {
   std::vector<double> amount(mesh.n_vertices(), 0.0);
   amount[7] = 1.0;
   const double diagonal = boundingDiagonal(mesh);
-  const std::vector<double> spread = diffuseVertexQuantity(mesh, amount, std::pow(0.05 * diagonal, 2));
+  const VertexDiffusion diffusion = diffuseVertexQuantity(mesh, amount, std::pow(0.05 * diagonal, 2));
+  const std::vector<double>& spread = diffusion.spread;
   double total = 0;
   for (double a : spread) {
     total += a;
@@ -315,8 +316,16 @@ TEST(CrossFieldSuite, DiffusionKeepsTheTotalAndSpreadsASpike) {
   EXPECT_LT(spread[7], 0.5);
   EXPECT_EQ(std::max_element(spread.begin(), spread.end()) - spread.begin(), 7);
   for (auto w : mesh.vv_range(OpenMesh::VertexHandle(7))) EXPECT_GT(spread[w.idx()], 0.01);
+  // Every vertex's change is the net flow along its edges.
+  std::vector<double> inflow(mesh.n_vertices(), 0.0);
+  for (auto e : mesh.edges()) {
+    const auto h = mesh.halfedge_handle(e, 0);
+    inflow[mesh.to_vertex_handle(h).idx()] += diffusion.edgeFlow[e.idx()];
+    inflow[mesh.from_vertex_handle(h).idx()] -= diffusion.edgeFlow[e.idx()];
+  }
+  for (auto v : mesh.vertices()) EXPECT_NEAR(spread[v.idx()] - amount[v.idx()], inflow[v.idx()], 1e-12);
   // No time: nothing moves.
-  const std::vector<double> same = diffuseVertexQuantity(mesh, amount, 0.0);
+  const std::vector<double> same = diffuseVertexQuantity(mesh, amount, 0.0).spread;
   EXPECT_NEAR(same[7], 1.0, 1e-9);
 }
 

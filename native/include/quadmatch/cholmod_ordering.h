@@ -1,6 +1,11 @@
 // Fill-reducing ordering for the CHOLMOD factorizations of the field and parameterization stages.
 #pragma once
+#include <Eigen/CholmodSupport>
+#include <Eigen/Sparse>
 #include <cholmod.h>
+#include <stdexcept>
+
+#include "quadmatch/serial_openmp.h"
 
 namespace quadmatch {
 
@@ -9,6 +14,20 @@ namespace quadmatch {
 inline void useAmdOrdering(cholmod_common& common) {
   common.nmethods = 1;
   common.method[0].ordering = CHOLMOD_AMD;
+}
+
+/// Solves A x = b for a symmetric positive definite A (its lower triangle is read) with CHOLMOD's
+/// supernodal Cholesky; false when the factorization fails.
+inline bool solveSymmetricPositive(const Eigen::SparseMatrix<double>& A, const Eigen::VectorXd& b, Eigen::VectorXd& x) {
+  Eigen::CholmodSupernodalLLT<Eigen::SparseMatrix<double>, Eigen::Lower> solver;
+  useAmdOrdering(solver.cholmod());
+  {
+    const SerialOpenMPRegions serial;
+    solver.compute(A);
+  }
+  if (solver.info() != Eigen::Success) return false;
+  x = solver.solve(b);
+  return true;
 }
 
 }  // namespace quadmatch

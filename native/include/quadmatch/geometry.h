@@ -65,9 +65,20 @@ double boundingDiagonal(const TriMesh& mesh);
 /// clamped to 0) and lumped mass of each step's surface.
 TriMesh meanCurvatureFlowCopy(const TriMesh& mesh, double time, int steps);
 
+struct VertexDiffusion {
+  std::vector<double> spread;    ///< #V: the amount after the diffusion (the same total)
+  std::vector<double> edgeFlow;  ///< #E: the amount that went along the edge, along its halfedge 0
+};
+
+/// Edge weight of the uniform Laplacian in diffuseVertexQuantity: the cotan weight of an edge
+/// between two equilateral triangles, so that both diffuse alike on a regular mesh.
+constexpr double kUniformDiffusionWeight = 0.57735026918962576;
+
 /// A per-vertex amount (e.g. angle defects) spread by one backward-Euler step of heat diffusion for
-/// `time` (a squared length), cotan Laplacian with negative weights clamped, lumped mass; the total
-/// is kept.
-std::vector<double> diffuseVertexQuantity(const TriMesh& mesh, const std::vector<double>& amount, double time);
+/// `time` (a squared length), lumped mass, with the cotan Laplacian (negative weights clamped) or
+/// the uniform one. Each vertex's change is exactly the net flow along its edges; with uniform
+/// weights that flow is also the smallest (least squares) one that makes those changes.
+VertexDiffusion diffuseVertexQuantity(const TriMesh& mesh, const std::vector<double>& amount, double time,
+                                      bool uniformWeights = false);
 
 }  // namespace quadmatch
