@@ -577,7 +577,8 @@ CrossField computeCrossField(const TriMesh& mesh, const FaceFrames& frames, cons
     std::vector<Complex> target;
     std::vector<double> weight;
     CrossFieldOptions solveOptions = options;
-    FaceFrames solveFrames = frames;  // frames with the transport the smoothness energy uses
+    FaceFrames turnedFrames;                   // the frames with a turned transport, when there is one
+    const FaceFrames* solveFrames = &frames;  // the frames whose transport the smoothness energy uses
     curvatureGuidance(mesh, frames, options, diagonal, target, weight);
     steps.end("guidance");
     if (options.guidance != FieldGuidance::Surface && options.smoothingScale > 0) {
@@ -618,10 +619,17 @@ CrossField computeCrossField(const TriMesh& mesh, const FaceFrames& frames, cons
         std::vector<char> featureVertex(mesh.n_vertices(), 0);
         for (auto e : mesh.edges())
           if (features.isFeatureEdge[e.idx()]) featureVertex[e.v0().idx()] = featureVertex[e.v1().idx()] = 1;
-        solveFrames.transport = transportWithSpikesSpread(mesh, frames, featureVertex, options.spikeDefectDegrees * M_PI / 180.0,
-                                                          4.0 * scale * scale, field.spreadSpikeVertices);
+        std::vector<Complex> transport = transportWithSpikesSpread(
+            mesh, frames, featureVertex, options.spikeDefectDegrees * M_PI / 180.0, 4.0 * scale * scale,
+            field.spreadSpikeVertices);
+        if (field.spreadSpikeVertices > 0) {
+          turnedFrames = frames;
+          turnedFrames.transport = std::move(transport);
+          solveFrames = &turnedFrames;
+        }
         steps.end("spread spikes");
-        const std::vector<Complex> turned = copyFieldUnderTransport(mesh, solveFrames.transport, copyFrames, copyField.power, target);
+        const std::vector<Complex> turned =
+            copyFieldUnderTransport(mesh, solveFrames->transport, copyFrames, copyField.power, target);
         for (size_t f = 0; f < nf; ++f)
           if (std::abs(target[f]) > 0) target[f] = turned[f];  // no value where the copy has collapsed
         steps.end("turn the copy's field");
@@ -644,7 +652,7 @@ CrossField computeCrossField(const TriMesh& mesh, const FaceFrames& frames, cons
         components.push_back(std::move(faces));
       }
     }
-    for (const auto& faces : components) solveComponent(mesh, solveFrames, solveOptions, faces, target, weight, field, context, steps);
+    for (const auto& faces : components) solveComponent(mesh, *solveFrames, solveOptions, faces, target, weight, field, context, steps);
     // An interior vertex of index >= +3/4 (valence 1 or 0) has no quad layout around it (valence 2,
     // a crease's tip, has one: two patches meet there at half turns). Curvature guidance puts such
     // vertices where the directions it trusts wind round a point, e.g. a UV sphere's poles, whose
@@ -694,7 +702,7 @@ CrossField computeCrossField(const TriMesh& mesh, const FaceFrames& frames, cons
       const std::vector<double> previousWeight = weight;
       const size_t dropped = dropGuidance(centres, radius * diagonal);
       if (dropped == 0) continue;
-      for (const auto& faces : components) solveComponent(mesh, solveFrames, solveOptions, faces, target, weight, field, context, steps);
+      for (const auto& faces : components) solveComponent(mesh, *solveFrames, solveOptions, faces, target, weight, field, context, steps);
       const int after = excess(next);
       if (after < current) {
         field.guidanceDroppedFaces += dropped;
@@ -719,7 +727,7 @@ CrossField computeCrossField(const TriMesh& mesh, const FaceFrames& frames, cons
         for (auto e : mesh.ve_range(v)) edgeScale[e.idx()] *= 10.0;
       dropGuidance(centres, 0.1 * double(1 << round) * diagonal);
       for (const auto& faces : components)
-        solveComponent(mesh, solveFrames, solveOptions, faces, target, weight, field, context, steps, &edgeScale);
+        solveComponent(mesh, *solveFrames, solveOptions, faces, target, weight, field, context, steps, &edgeScale);
       const int now = excess(centres);
       if (now < best) {
         best = now;
