@@ -106,6 +106,13 @@ class Pipeline(unittest.TestCase):
             qm.run_layout(v, faces, None, {"field_guidance": "noisy"})
         with self.assertRaisesRegex(ValueError, "field-smoothing"):
             qm.run_layout(v, faces, None, {"field_smoothing": -0.5})
+        with self.assertRaisesRegex(ValueError, "smoothed-alignment"):
+            qm.run_layout(v, faces, None, {"smoothed_alignment": -1})
+        # The copy's field as the target, 100 times as strongly: still a field with Poincare-Hopf.
+        strong = qm.run_layout(v, faces, None, {"stop_after": "field", "smoothed_alignment": 30.0})
+        self.assertEqual(strong["field"]["guidance"], "smoothed copy")
+        self.assertEqual(strong["field"]["index_sum4"], auto["field"]["index_sum4"])
+        self.assertIn("spread_spike_vertices", strong["field"])
 
     def test_lift_spiral_stop_option(self):
         # The cube's graph has a perfect matching: nothing to lift, with the option on or off; the
