@@ -5,6 +5,7 @@
 #include <sstream>
 
 #include "quadmatch/errors.h"
+#include "quadmatch/geometry.h"
 
 namespace quadmatch {
 
@@ -161,7 +162,7 @@ GivenParameterization analyzeGivenUV(const SurfaceMesh& surface, const FaceFrame
     const CornerUV& prev = uv[h.prev().idx()];
     const CornerUV& next = uv[h.next().idx()];
     const double ax = next[0] - c[0], ay = next[1] - c[1], bx = prev[0] - c[0], by = prev[1] - c[1];
-    coneAngle[h.to().idx()] += std::atan2(ax * by - ay * bx, ax * bx + ay * by);
+    coneAngle[h.to().idx()] += signedAngle(ax, ay, bx, by);
   }
   given.index4.assign(mesh.n_vertices(), 0);
   for (auto v : mesh.vertices())

@@ -15,6 +15,7 @@
 #include "quadmatch/cholmod_ordering.h"
 #include "quadmatch/serial_openmp.h"
 #include "quadmatch/errors.h"
+#include "quadmatch/geometry.h"
 #include "quadmatch/given_parameterization.h"
 
 namespace quadmatch {
@@ -55,7 +56,7 @@ double ringAngleSum(const TriMesh& mesh, VertexHandle v, EdgeUV&& edgeUV) {
   double total = 0.0;
   for (auto c : mesh.vih_range(v)) {
     const std::array<double, 2> a = edgeUV(c, mesh.next_halfedge_handle(c)), b = edgeUV(c, mesh.prev_halfedge_handle(c));
-    total += std::atan2(a[0] * b[1] - a[1] * b[0], a[0] * b[0] + a[1] * b[1]);
+    total += signedAngle(a[0], a[1], b[0], b[1]);
   }
   return total;
 }

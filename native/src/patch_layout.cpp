@@ -12,6 +12,7 @@
 #include <Eigen/SparseLU>
 
 #include "quadmatch/errors.h"
+#include "quadmatch/geometry.h"
 #include "quadmatch/two_threads.h"
 
 namespace quadmatch {
@@ -112,7 +113,7 @@ void embedInSquare(const TriMesh& mesh, PatchLayout& layout, const std::vector<i
         const auto xk = position(other == mesh.next_halfedge_handle(g) ? mesh.prev_halfedge_handle(g)
                                                                        : mesh.next_halfedge_handle(g));
         const double ax = xj[0] - xi[0], ay = xj[1] - xi[1], bx = xk[0] - xi[0], by = xk[1] - xi[1];
-        const double angle = std::abs(std::atan2(ax * by - ay * bx, ax * bx + ay * by));
+        const double angle = std::abs(signedAngle(ax, ay, bx, by));
         const double len = std::max(std::hypot(ax, ay), 1e-300);
         const double weight = (angle > 1e-9 && angle < M_PI - 1e-9 ? std::tan(angle / 2) : 1e-3) / len;
         entries.emplace_back(i, i, weight);
@@ -540,7 +541,7 @@ PatchLayout buildPatchLayout(const TriMesh& mesh, const Parameterization& param,
       const auto& a = layout.cornerUV[out.next_halfedge_handle(h).idx()];
       const auto& b = layout.cornerUV[out.prev_halfedge_handle(h).idx()];
       const double ax = a[0] - p[0], ay = a[1] - p[1], bx = b[0] - p[0], by = b[1] - p[1];
-      cornerAngleUV[k] = std::atan2(ax * by - ay * bx, ax * bx + ay * by);
+      cornerAngleUV[k] = signedAngle(ax, ay, bx, by);
     }
   });
   std::vector<double> wedgeAngle;

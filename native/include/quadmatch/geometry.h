@@ -4,6 +4,7 @@
 #pragma once
 #include <algorithm>
 #include <array>
+#include <cmath>
 #include <complex>
 #include <vector>
 
@@ -49,6 +50,11 @@ struct SurfacePoint {
     return vertex >= 0 ? vertex == o.vertex : (edge == o.edge && std::abs(t - o.t) < 1e-12);
   }
 };
+
+/// Signed angle from the plane vector a to b, in (-pi, pi] (counterclockwise positive).
+inline double signedAngle(double ax, double ay, double bx, double by) {
+  return std::atan2(ax * by - ay * bx, ax * bx + ay * by);
+}
 
 /// Interior angle of the face of halfedge h at the vertex h points to.
 double cornerAngle(const TriMesh& mesh, OpenMesh::HalfedgeHandle h);
