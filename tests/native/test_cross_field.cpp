@@ -367,6 +367,20 @@ TEST(CrossFieldSuite, SpikesOfANoisySurfaceMakeNoSingularities) {
   EXPECT_GE(singularSpikes, pushed / 3) << "the spikes should force singularities on a field smooth on the surface";
   EXPECT_LE(spread.field.singularities.size(), 16u);
   EXPECT_GE(kept.field.singularities.size(), 5 * spread.field.singularities.size());
+
+  // Two components, one with a boundary (a face taken out: a disc): each is spread and solved on its
+  // own, Poincare-Hopf holds for both together (4 x (2 + 1)), no spike is left singular.
+  Shape two = spiky;
+  const int32_t offset = int32_t(spiky.arrays.vertices.size());
+  for (auto p : spiky.arrays.vertices) two.arrays.vertices.push_back({p[0] + 3.0, p[1], p[2]});
+  for (size_t f = 1; f < spiky.arrays.faceSizes.size(); ++f) two.arrays.faceSizes.push_back(spiky.arrays.faceSizes[f]);
+  for (size_t k = size_t(spiky.arrays.faceSizes[0]); k < spiky.arrays.faceIndices.size(); ++k)
+    two.arrays.faceIndices.push_back(spiky.arrays.faceIndices[k] + offset);
+  FieldRun both = runField(two, false, options);
+  ASSERT_TRUE(both.field.followsSmoothedCopy);
+  EXPECT_EQ(both.field.indexSum4, 12);
+  EXPECT_GE(both.field.spreadSpikeVertices, 2 * spread.field.spreadSpikeVertices - 6);
+  EXPECT_LE(both.field.singularities.size(), 2 * spread.field.singularities.size() + 8);
 }
 
 // A boundary corner sharper than the field's turn: the smoothest field made a flat 30-60-90
