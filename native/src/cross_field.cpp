@@ -616,11 +616,8 @@ CrossField computeCrossField(const TriMesh& mesh, const FaceFrames& frames, cons
         // them (Dragon: 600 vertices with defects over 45 degrees, 642 singularities). Their
         // excess curvature is spread for the smoothness energy (a turned transport), and the
         // copy's field, turned to be as smooth under that transport as on the copy, is the target.
-        std::vector<char> featureVertex(mesh.n_vertices(), 0);
-        for (auto e : mesh.edges())
-          if (features.isFeatureEdge[e.idx()]) featureVertex[e.v0().idx()] = featureVertex[e.v1().idx()] = 1;
         std::vector<Complex> transport = transportWithSpikesSpread(
-            mesh, frames, featureVertex, options.spikeDefectDegrees * M_PI / 180.0, 4.0 * scale * scale,
+            mesh, frames, verticesOnFeatures(mesh, features), options.spikeDefectDegrees * M_PI / 180.0, 4.0 * scale * scale,
             field.spreadSpikeVertices);
         if (field.spreadSpikeVertices > 0) {
           turnedFrames = frames;

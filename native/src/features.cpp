@@ -46,4 +46,11 @@ Features detectFeatures(const TriMesh& mesh, const std::vector<int>& userSharpEd
   return features;
 }
 
+std::vector<char> verticesOnFeatures(const TriMesh& mesh, const Features& features) {
+  std::vector<char> onFeature(mesh.n_vertices(), 0);
+  for (auto e : mesh.edges())
+    if (features.isFeatureEdge[e.idx()]) onFeature[e.v0().idx()] = onFeature[e.v1().idx()] = 1;
+  return onFeature;
+}
+
 }  // namespace quadmatch

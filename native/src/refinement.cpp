@@ -9,13 +9,6 @@ namespace quadmatch {
 
 namespace {
 
-std::vector<char> verticesOnFeatures(const TriMesh& mesh, const Features& features) {
-  std::vector<char> onFeature(mesh.n_vertices(), 0);
-  for (auto e : mesh.edges())
-    if (features.isFeatureEdge[e.idx()]) onFeature[e.v0().idx()] = onFeature[e.v1().idx()] = 1;
-  return onFeature;
-}
-
 /// Splits the given edges (none a feature) at their midpoints, keeping the surface's maps.
 void splitAtMidpoints(SurfaceMesh& surface, const std::vector<OpenMesh::SmartEdgeHandle>& toSplit) {
   TriMesh& mesh = surface.mesh;

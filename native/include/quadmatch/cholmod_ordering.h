@@ -3,7 +3,6 @@
 #include <Eigen/CholmodSupport>
 #include <Eigen/Sparse>
 #include <cholmod.h>
-#include <stdexcept>
 
 #include "quadmatch/serial_openmp.h"
 

@@ -20,6 +20,9 @@ struct Features {
 /// Combines the user's sharp edges (mesh edge indices), the angle threshold and the boundary.
 Features detectFeatures(const TriMesh& mesh, const std::vector<int>& userSharpEdges, const FeatureOptions& options);
 
+/// #V: 1 for the end vertices of feature edges (sharp or boundary).
+std::vector<char> verticesOnFeatures(const TriMesh& mesh, const Features& features);
+
 /// Signed dihedral angle of an interior edge (0 for a flat edge, > 0 convex), radians.
 double dihedralAngle(const TriMesh& mesh, OpenMesh::EdgeHandle edge);
 
