@@ -317,10 +317,13 @@ bool structurallyPerfect(const MatchingGraph& graph, const std::vector<int>& cho
 /// out for a while. This is the integer program's missing start on graphs where CBC finds no
 /// conflict-free matching in time (Stanford Bunny, Armadillo): most violated pairs are undone by
 /// swapping two to four separatrices. The conflict-free matching found is then made lighter by the
-/// same paths. Returns it, or an empty vector.
+/// same paths. Returns it, or an empty vector: after `seconds`, or earlier once `stallSeconds` have
+/// passed without fewer violated pairs (a search that still gains goes on: Cheese needs 2.5 s from
+/// 72 violated pairs, gaining all the way, and failed in every 1 s search).
 std::vector<int> repairConflictsWith(const MatchingGraph& graph, const ConflictIndex& conflicts,
                                      const std::vector<double>& weights, const std::vector<int>& start, double seconds,
-                                     const Context& context, unsigned seed = 12345u) {
+                                     const Context& context, unsigned seed = 12345u,
+                                     double stallSeconds = std::numeric_limits<double>::infinity()) {
   const auto begin = Clock::now();
   const size_t nEdges = graph.edges.size(), nPorts = graph.ports.size();
   // Paths of up to 4 new edges, from the 6 least conflicting (then lightest) candidates per port;
@@ -335,10 +338,13 @@ std::vector<int> repairConflictsWith(const MatchingGraph& graph, const ConflictI
     }
   std::vector<int> mateEdge(nPorts, -1), hits(nEdges, 0);  // hits: chosen edges conflicting with e
   std::vector<char> in(nEdges, 0);
+  std::vector<int> chosenList, slot(nEdges, -1);  // the chosen edges, and where each is in that list
   long violations = 0;
   double weight = 0.0;
   auto add = [&](int e) {
     in[e] = 1;
+    slot[e] = int(chosenList.size());
+    chosenList.push_back(e);
     mateEdge[graph.edges[e].u] = mateEdge[graph.edges[e].v] = e;
     for (int n : conflicts.neighbours[e]) ++hits[n];
     violations += hits[e];
@@ -346,6 +352,9 @@ std::vector<int> repairConflictsWith(const MatchingGraph& graph, const ConflictI
   };
   auto remove = [&](int e) {
     in[e] = 0;
+    slot[chosenList.back()] = slot[e];
+    chosenList[size_t(slot[e])] = chosenList.back();
+    chosenList.pop_back();
     mateEdge[graph.edges[e].u] = mateEdge[graph.edges[e].v] = -1;
     for (int n : conflicts.neighbours[e]) --hits[n];
     violations -= hits[e];
@@ -418,9 +427,8 @@ std::vector<int> repairConflictsWith(const MatchingGraph& graph, const ConflictI
     for (int step : move) step >= 0 ? add(step) : remove(~step);
   };
   auto chosenNow = [&]() {
-    std::vector<int> chosen;
-    for (size_t e = 0; e < nEdges; ++e)
-      if (in[e]) chosen.push_back(int(e));
+    std::vector<int> chosen = chosenList;
+    std::sort(chosen.begin(), chosen.end());
     return chosen;
   };
 
@@ -464,15 +472,17 @@ std::vector<int> repairConflictsWith(const MatchingGraph& graph, const ConflictI
   }
   std::mt19937 random(seed);
   long fewest = violations, lastGain = 0;  // the fewest violated pairs so far, and since which move
-  while (since(begin) < seconds) {
+  double lastGainSeconds = since(begin);
+  for (double now = lastGainSeconds; now < seconds && now - lastGainSeconds < stallSeconds; now = since(begin)) {
     if (violations == 0) {
       const std::vector<int> chosen = chosenNow();
       if (!completesNoGood(graph, chosen)) return improve(chosen);
     }
     if ((++iteration & 63) == 0) context.checkCancelled();
     std::vector<int> candidates;  // chosen edges in a violated pair, or else in a complete no-good
-    for (size_t e = 0; e < nEdges; ++e)
-      if (in[e] && !graph.edges[e].fixed && hits[e] > 0) candidates.push_back(int(e));
+    for (int e : chosenList)
+      if (!graph.edges[e].fixed && hits[e] > 0) candidates.push_back(e);
+    std::sort(candidates.begin(), candidates.end());  // the random pick independent of the list's order
     if (violations == 0)
       for (const auto& set : graph.noGoods)
         if (!set.empty() && std::all_of(set.begin(), set.end(), [&](int f) { return in[f] != 0; }))
@@ -501,6 +511,7 @@ std::vector<int> repairConflictsWith(const MatchingGraph& graph, const ConflictI
     if (violations < fewest) {
       fewest = violations;
       lastGain = iteration;
+      lastGainSeconds = since(begin);
     }
   }
   return {};
@@ -893,9 +904,9 @@ MatchingResult solveMatching(const MatchingGraph& graph, const MatchingOptions& 
       }
       if (incumbent.empty() && !background) {
         // Still no conflict-free start: on the second core while CBC searches on, the Lagrangian
-        // heuristic's matchings, each time one violates fewer pairs, go to the local search for a
-        // second each (Stanford Bunny, Armadillo: CBC alone found none in 20 s; this finds one in
-        // 0.1-7 s), and CBC is started again from what it finds. Run before CBC instead, it took
+        // heuristic's matchings, each time one violates fewer pairs, go to the local search, which
+        // goes on as long as it gains (Stanford Bunny, Armadillo: CBC alone found none in 20 s; this
+        // finds one in 0.1-7 s), and CBC is started again from what it finds. Run before CBC instead, it took
         // time that CBC needs on others (Hand: 13-25 s to its optimum).
         const double seconds = options.timeLimit - since(start);
         std::vector<int> hint = options.hint;
@@ -910,14 +921,16 @@ MatchingResult solveMatching(const MatchingGraph& graph, const MatchingOptions& 
           if (!repaired.empty()) return repaired;
           const FewestConflicts best =
               fewestConflicts(graph, conflicts, weights, alpha, seconds, helper, [&](const std::vector<int>& from) {
-                repaired = repairConflictsWith(graph, conflicts, weights, from, 1.0, helper);
+                // Each search goes on while it gains (but stops 1 s after its last gain).
+                repaired = repairConflictsWith(graph, conflicts, weights, from, seconds - since(begin), helper,
+                                               12345u, 1.0);
                 return !repaired.empty();
               });
           // The heuristic's iterations are over: new searches, each from its best matching with
           // other random choices, until one succeeds or the time is up.
           for (unsigned seed = 1; repaired.empty() && !best.chosen.empty() && since(begin) < seconds; ++seed)
-            repaired = repairConflictsWith(graph, conflicts, weights, best.chosen, std::min(2.0, seconds - since(begin)),
-                                           helper, seed);
+            repaired = repairConflictsWith(graph, conflicts, weights, best.chosen, seconds - since(begin), helper, seed,
+                                           2.0);
           return repaired;
         });
       }

@@ -670,6 +670,29 @@ TEST(PatchLayoutSuite, LocalSearchFindsAConflictFreeMatchingWhereCbcFindsNone) {
   EXPECT_EQ(layoutStats(surface, result)["matching"]["local_search_found"], true);
 }
 
+// Cheese (genus 133, about 2100 singularities on the smoothed copy's field): the Lagrangian
+// heuristic's best matchings violate 70-110 conflict pairs, and the local search from one needs about
+// 2.5 s, gaining all the way, to a conflict-free matching. Cut at 1 s a search, it found none in 60 s
+// (85 pairs left violated, 315 non-quad patches).
+TEST(PatchLayoutSuite, LocalSearchGoesOnWhileItGains) {
+  const std::optional<SurfaceMesh> shared = sharedSurface("cheese_genus133.off");
+  if (!shared) GTEST_SKIP() << "../shared/meshes not present";
+  LayoutOptions options;
+  options.timeLimit = 20;
+  options.field.guidance = FieldGuidance::SmoothedCopy;  // as auto picks for it, without the second run
+  LayoutResult result;
+  runLayout(*shared, {}, options, Context{}, result);
+  ASSERT_TRUE(result.patches && result.graph && result.matching);
+  EXPECT_GT(result.field->singularities.size(), 1000u);
+  EXPECT_TRUE(result.matching->localSearchFound);
+  EXPECT_FALSE(result.conflictsRelaxed);
+  EXPECT_EQ(checkMatching(result.graph->graph, result.matching->chosen), "");
+  EXPECT_TRUE(result.patches->valid);
+  EXPECT_EQ(result.patches->nonQuadPatches, 0u);
+  EXPECT_EQ(result.patches->corners, 4 * result.patches->patches);
+  EXPECT_EQ(result.patches->uvFlipped, 0u);
+}
+
 // A cancel while CBC and the local search beside it run (Mech holes shark's matching, 6-8 s in all,
 // 2 s in) stops both promptly: the run throws CancelledError instead of going on to the end.
 TEST(PatchLayoutSuite, CancelStopsTheMatchingAndTheLocalSearchBesideIt) {
