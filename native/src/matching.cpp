@@ -241,16 +241,19 @@ namespace {
 struct FewestConflicts {
   std::vector<int> chosen;  ///< empty when no perfect matching exists
   size_t violations = 0;
+  int steps = 0;  ///< blossom solves
   std::vector<int> unmatchablePorts;
 };
 
 /// Lagrangian heuristic for the conflict pairs: blossom solves with the weights raised by the
 /// multipliers of pairs found violated (subgradient steps), keeping the matching with the fewest
-/// violated pairs (then the lowest objective). Stops at a conflict-free one or after `seconds`.
+/// violated pairs (then the lowest objective). Stops at a conflict-free one, after `seconds`, or once
+/// `stallIterations` have passed without fewer violated pairs.
 FewestConflicts fewestConflicts(const MatchingGraph& graph, const ConflictIndex& conflicts,
                                 const std::vector<double>& weights, double alpha, double seconds,
                                 const Context& context,
-                                const std::function<bool(const std::vector<int>&)>& improved = {}) {
+                                const std::function<bool(const std::vector<int>&)>& improved = {},
+                                int stallIterations = std::numeric_limits<int>::max()) {
   const auto start = Clock::now();
   const size_t nEdges = graph.edges.size();
   double meanWeight = 0.0;
@@ -261,13 +264,16 @@ FewestConflicts fewestConflicts(const MatchingGraph& graph, const ConflictIndex&
   FewestConflicts best;
   best.violations = std::numeric_limits<size_t>::max();
   double bestObjective = 0.0, step = meanWeight;
-  for (int iteration = 0; iteration < 400 && since(start) < seconds; ++iteration) {
+  int lastGain = 0;  // the iteration that found the fewest violated pairs so far
+  for (int iteration = 0; iteration < 400 && since(start) < seconds && iteration - lastGain <= stallIterations;
+       ++iteration) {
     double maxWeight = 0.0;
     for (size_t e = 0; e < nEdges; ++e) maxWeight = std::max(maxWeight, std::abs(weights[e] + penalty[e]));
     const double scale = maxWeight > 0 ? std::ldexp(1.0, 30) / maxWeight : 1.0;
     std::vector<long long> intWeights(nEdges);
     for (size_t e = 0; e < nEdges; ++e) intWeights[e] = std::llround((weights[e] + penalty[e]) * scale);
     BlossomResult solved = blossomMatching(graph, intWeights, excluded);
+    ++best.steps;
     context.checkCancelled();
     if (!solved.perfect) {
       best.unmatchablePorts = solved.unmatchablePorts;
@@ -277,6 +283,7 @@ FewestConflicts fewestConflicts(const MatchingGraph& graph, const ConflictIndex&
     const double objective = matchingObjective(graph, solved.chosen, alpha);
     if (violated.size() < best.violations || (violated.size() == best.violations && objective < bestObjective)) {
       const bool fewer = violated.size() < best.violations;
+      if (fewer) lastGain = iteration;
       best.violations = violated.size();
       bestObjective = objective;
       best.chosen = solved.chosen;
@@ -993,9 +1000,13 @@ MatchingResult solveMatchingFewestConflicts(const MatchingGraph& graph, const Ma
   std::vector<double> weights(graph.edges.size());
   for (size_t e = 0; e < graph.edges.size(); ++e) weights[e] = graph.edgeWeight(e, options.alpha);
   const ConflictIndex conflicts(graph);
-  FewestConflicts best = fewestConflicts(graph, conflicts, weights, options.alpha, options.timeLimit, context);
+  // Stopped 100 steps after the last gain: Elk's graph (proven to have no conflict-free matching)
+  // had its fewest, 1 pair, at step 58 and spent 2.2 s on 340 more steps.
+  FewestConflicts best =
+      fewestConflicts(graph, conflicts, weights, options.alpha, options.timeLimit, context, {}, 100);
   result.chosen = best.chosen;
   result.unmatchablePorts = best.unmatchablePorts;
+  result.heuristicSteps = best.steps;
   result.status = result.chosen.empty() ? MatchingStatus::Infeasible : MatchingStatus::Feasible;
   result.objective = matchingObjective(graph, result.chosen, options.alpha);
   result.message = result.chosen.empty() ? "no perfect matching exists"
@@ -1072,6 +1083,7 @@ nlohmann::json matchingStats(const MatchingResult& result) {
           {"linear_rounds", result.linearRounds},
           {"conflict_rows", result.conflictRows},
           {"local_search_found", result.localSearchFound},
+          {"heuristic_steps", result.heuristicSteps},
           {"unmatchable_ports", result.unmatchablePorts},
           {"message", result.message},
           {"time_s", result.timeS}};

@@ -346,6 +346,43 @@ TEST(MatchingSuite, ConflictRepairReachesTheConflictFreeMatching) {
   EXPECT_EQ(checkMatching(g, offNoGood), "");
 }
 
+// Two squares of ports, each of whose two perfect matchings violates a conflict pair: the heuristic
+// has its fewest (2 pairs) at once and stops 100 steps later instead of running all 400 (Elk's first
+// graph: 2.2 s spent after its fewest). Where a conflict-free matching exists it stops there.
+TEST(MatchingSuite, FewestConflictsStopsWhenItNoLongerGains) {
+  MatchingGraph g;
+  g.ports.resize(8);
+  for (int s = 0; s < 2; ++s) {
+    const int p = 4 * s, e = 4 * s;
+    g.edges.push_back(edge(p, p + 1, 1.0));
+    g.edges.push_back(edge(p + 2, p + 3, 1.0));
+    g.edges.push_back(edge(p, p + 2, 2.0));
+    g.edges.push_back(edge(p + 1, p + 3, 2.0));
+    g.conflicts.push_back({e, e + 1});
+    g.conflicts.push_back({e + 2, e + 3});
+  }
+  MatchingOptions options;
+  options.timeLimit = 60;
+  size_t violated = 0;
+  const MatchingResult relaxed = solveMatchingFewestConflicts(g, options, Context{}, &violated);
+  EXPECT_EQ(violated, 2u);
+  EXPECT_EQ(relaxed.status, MatchingStatus::Feasible);
+  EXPECT_EQ(relaxed.chosen.size(), 4u);
+  EXPECT_EQ(checkMatching(g, relaxed.chosen).rfind("conflicting", 0), 0u);  // perfect, two pairs violated
+  EXPECT_EQ(relaxed.heuristicSteps, 101);  // step 0 had the fewest; steps 1-100 brought none fewer
+  EXPECT_EQ(matchingStats(relaxed)["heuristic_steps"], 101);
+
+  g.conflicts.pop_back();  // the second square's crossing matching is free now
+  const MatchingResult free = solveMatchingFewestConflicts(g, options, Context{}, &violated);
+  EXPECT_EQ(violated, 1u);  // the first square still violates one
+  EXPECT_LT(free.heuristicSteps, 101 + 50);
+  g.conflicts.erase(g.conflicts.begin() + 1);  // and the first's too
+  const MatchingResult none = solveMatchingFewestConflicts(g, options, Context{}, &violated);
+  EXPECT_EQ(violated, 0u);
+  EXPECT_EQ(checkMatching(g, none.chosen), "");
+  EXPECT_LT(none.heuristicSteps, 101);
+}
+
 // On random graphs with virtual ports, fixed edges and conflicts, from the fewest-conflicts
 // matching: whatever the repair returns is a valid conflict-free matching, it gives up exactly
 // when exhaustive search finds no conflict-free perfect matching, and it finds one on most of the

@@ -68,6 +68,7 @@ struct MatchingResult {
   std::vector<std::array<int, 2>> conflictRowPairs;  ///< the pairs those rows came from
   std::vector<int> unmatchablePorts;  ///< when infeasible: ports that some maximum matching leaves uncovered
   bool localSearchFound = false;  ///< CBC found no conflict-free start; the local search beside it did
+  int heuristicSteps = 0;         ///< blossom solves of the Lagrangian heuristic, when it gave the result
   std::string message;            ///< diagnosis for a user
   double timeS = 0.0;
 };
@@ -80,7 +81,8 @@ MatchingResult solveMatching(const MatchingGraph& graph, const MatchingOptions& 
 
 /// When no conflict-free perfect matching exists (or none is found in time): a perfect matching that
 /// violates as few conflicts as a Lagrangian heuristic finds (subgradient steps on the violated
-/// pairs' multipliers, each step one blossom solve); `violatedConflicts` in the message and result.
+/// pairs' multipliers, each step one blossom solve, until 100 steps bring no fewer violated pairs);
+/// `violatedConflicts` in the message and result.
 MatchingResult solveMatchingFewestConflicts(const MatchingGraph& graph, const MatchingOptions& options,
                                             const Context& context, size_t* violatedConflicts = nullptr);
 
