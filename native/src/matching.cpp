@@ -440,10 +440,12 @@ std::vector<int> repairConflictsWith(const MatchingGraph& graph, const ConflictI
   };
 
   // Descent on the weight from a conflict-free matching: an edge taken out and its ports covered
-  // again by the lightest conflict-free path, kept when lighter; passes until none is.
+  // again by the lightest conflict-free path, kept when lighter; passes until none is. With a stall
+  // limit, for at most twice that long: the matching it returns is awaited (CBC restarts from it).
   auto improve = [&](std::vector<int> chosen) {
     std::fill(tabuUntil.begin(), tabuUntil.end(), -1);
-    for (bool better = true; better && since(begin) < seconds;) {
+    const double until = std::min(seconds, since(begin) + 2.0 * stallSeconds);
+    for (bool better = true; better && since(begin) < until;) {
       better = false;
       for (int e : chosen) {
         if (!in[e] || graph.edges[e].fixed) continue;
@@ -913,8 +915,8 @@ MatchingResult solveMatching(const MatchingGraph& graph, const MatchingOptions& 
         // Still no conflict-free start: on the second core while CBC searches on, the Lagrangian
         // heuristic's matchings, each time one violates fewer pairs, go to the local search, which
         // goes on as long as it gains (Stanford Bunny, Armadillo: CBC alone found none in 20 s; this
-        // finds one in 0.1-7 s), and CBC is started again from what it finds. Run before CBC instead, it took
-        // time that CBC needs on others (Hand: 13-25 s to its optimum).
+        // finds one in 0.1-7 s), and CBC is started again from what it finds. Run before CBC
+        // instead, it took time that CBC needs on others (Hand: 13-25 s to its optimum).
         const double seconds = options.timeLimit - since(start);
         std::vector<int> hint = options.hint;
         std::sort(hint.begin(), hint.end());
