@@ -7,6 +7,7 @@
 #include <tuple>
 #include <queue>
 #include <set>
+#include <unordered_map>
 
 #include "quadmatch/errors.h"
 #include "quadmatch/two_threads.h"
@@ -71,6 +72,7 @@ struct Isoline {
 
 struct Segment {
   int iso;
+  int next;  ///< the next segment in the same face and direction (-1: none)
   LineState line;
 };
 
@@ -186,13 +188,18 @@ SingularityGraph buildSingularityGraph(const TriMesh& mesh, const Features& feat
     iso.path.push_back(SurfacePoint::atVertex(port.vertex));
   }
 
-  // The segments crossed so far, per face in the order they were added: one list threaded through
-  // one array (a vector per face cost an allocation for most of the faces crossed).
+  // The segments crossed so far, per face and per direction (k) in the order they were added: one
+  // list threaded through one array (a vector per face cost an allocation for most of the faces
+  // crossed); a line only meets the other direction's, so it walks only their list (the walk's cache
+  // misses were a third of the graph's time on Cheese).
   std::vector<Segment> segments;
-  std::vector<int> nextInFace;
-  std::vector<int> firstInFace(mesh.n_faces(), -1), lastInFace(mesh.n_faces(), -1);
+  std::vector<int> firstInFace(2 * mesh.n_faces(), -1), lastInFace(2 * mesh.n_faces(), -1);  // [2 f + k]
   std::vector<Hit> hits;
-  std::map<std::pair<int, int>, std::pair<int64_t, int64_t>> lastMeeting;  // spiral rule memory
+  // Spiral rule memory: where each pair of isolines (lower id in the high bits) last met. A hash map:
+  // the ordered map's lookups were a fifth of the graph's time on Cheese (2.5 million meetings of 1.9
+  // million pairs).
+  std::unordered_map<uint64_t, std::pair<int64_t, int64_t>> lastMeeting;
+  lastMeeting.reserve(64 * size_t(nPorts));  // (Cheese: 194 pairs per port, Fertility 57)
   std::vector<CandidateEdge> closedEdges;                                 // exact hits, boundary hits
   std::vector<std::pair<int, int>> closedPorts;                           // (port, port or virtual)
 
@@ -207,15 +214,17 @@ SingularityGraph buildSingularityGraph(const TriMesh& mesh, const Features& feat
     if (rho <= 0) return;
     auto key = std::minmax(i, j);
     const int64_t a = i < j ? li : lj, b = i < j ? lj : li;
-    auto it = lastMeeting.find({key.first, key.second});
-    bool havePrevious = it != lastMeeting.end();
+    const auto [it, first] =
+        lastMeeting.try_emplace((uint64_t(uint32_t(key.first)) << 32) | uint32_t(key.second), a, b);
+    bool havePrevious = !first;
     std::pair<int64_t, int64_t> previous{0, 0};
-    if (havePrevious) previous = it->second;
-    else if (isolines[key.first].vertex == isolines[key.second].vertex) {
+    if (havePrevious) {
+      previous = it->second;
+      it->second = {a, b};
+    } else if (isolines[key.first].vertex == isolines[key.second].vertex) {
       // Adjacent ports of one singularity first meet at the singularity itself.
       havePrevious = neighbourPort(key.first, 1) == key.second || neighbourPort(key.first, -1) == key.second;
     }
-    lastMeeting[{key.first, key.second}] = {a, b};
     if (!havePrevious) return;
     const double da = std::abs(double(a - previous.first)), db = std::abs(double(b - previous.second));
     if (da > rho * db && isolines[key.first].stop == IsolineStop::Running) isolines[key.first].stop = IsolineStop::Spiral;
@@ -300,9 +309,8 @@ SingularityGraph buildSingularityGraph(const TriMesh& mesh, const Features& feat
 
     // Intersections with the other segments in this face (perturbed crossing point inside the face).
     const int faceOrientation = sign128(orient2d(q[0], q[1], q[2])) >= 0 ? 1 : -1;
-    for (int k = firstInFace[f.idx()]; k >= 0; k = nextInFace[k]) {
+    for (int k = firstInFace[2 * f.idx() + 1 - iso.line.k]; k >= 0; k = segments[k].next) {
       const Segment& other = segments[k];
-      if (other.line.k == iso.line.k) continue;
       GridUV p;
       p[iso.line.k] = iso.line.c;
       p[other.line.k] = other.line.c;
@@ -340,11 +348,11 @@ SingularityGraph buildSingularityGraph(const TriMesh& mesh, const Features& feat
       if (other.iso != id) hits.push_back(hit);
       spiralCheck(id, other.iso, li, lj);
     }
-    segments.push_back({id, iso.line});
-    nextInFace.push_back(-1);
+    segments.push_back({id, -1, iso.line});
     const int added = int(segments.size()) - 1;
-    (lastInFace[f.idx()] >= 0 ? nextInFace[lastInFace[f.idx()]] : firstInFace[f.idx()]) = added;
-    lastInFace[f.idx()] = added;
+    const int list = 2 * f.idx() + iso.line.k;
+    (lastInFace[list] >= 0 ? segments[lastInFace[list]].next : firstInFace[list]) = added;
+    lastInFace[list] = added;
 
     if (hitCorner >= 0 && hitProgress <= exitProgress + 1) {
       // Closed separatrix: find the port of w that points back along the line.
