@@ -108,8 +108,9 @@ void faceCorners(const TriMesh& mesh, std::vector<std::array<int, 3>>& faceVerte
   }
 }
 
-/// Lumped mass (a third of the adjacent areas) per vertex and cotan weight (unclamped) per edge of
-/// the surface with vertex positions x.
+/// Lumped mass (a third of the adjacent areas, at least 1e-9 of the mean: an isolated vertex keeps
+/// a positive diagonal) per vertex and cotan weight (unclamped) per edge of the surface with vertex
+/// positions x.
 void massAndCotanWeights(const std::vector<std::array<int, 3>>& faceVertex,
                          const std::vector<std::array<int, 3>>& faceEdge, const std::vector<Vec3>& x,
                          std::vector<double>& mass, std::vector<double>& weight) {
@@ -125,6 +126,10 @@ void massAndCotanWeights(const std::vector<std::array<int, 3>>& faceVertex,
       weight[faceEdge[f][k]] += 0.5 * dot(a, b) / doubleArea;  // cot of the corner at v[k], halved
     }
   }
+  double meanMass = 0;
+  for (double m : mass) meanMass += m;
+  meanMass = std::max(meanMass / double(std::max<size_t>(mass.size(), 1)), 1e-300);
+  for (double& m : mass) m = std::max(m, 1e-9 * meanMass);
 }
 
 }  // namespace
@@ -139,17 +144,11 @@ VertexDiffusion diffuseVertexQuantity(const TriMesh& mesh, const std::vector<dou
   std::vector<double> mass(nv), weight(mesh.n_edges());
   massAndCotanWeights(faceVertex, faceEdge, x, mass, weight);
   if (uniformWeights) std::fill(weight.begin(), weight.end(), kUniformDiffusionWeight);
-  double meanMass = 0;
-  for (double m : mass) meanMass += m;
-  meanMass = std::max(meanMass / std::max(nv, 1), 1e-300);
   // (M + t L) y = amount (y: the amount per area after the flow), then M y: the total is kept
   // because L's columns sum to zero.
   std::vector<Eigen::Triplet<double>> triplets;
   triplets.reserve(3 * mesh.n_edges() + nv);
-  for (int i = 0; i < nv; ++i) {
-    mass[i] = std::max(mass[i], 1e-9 * meanMass);
-    triplets.emplace_back(i, i, mass[i]);
-  }
+  for (int i = 0; i < nv; ++i) triplets.emplace_back(i, i, mass[i]);
   for (auto e : mesh.edges()) {
     const double w = time * std::max(weight[e.idx()], 0.0);
     const int i = e.v0().idx(), j = e.v1().idx();
@@ -213,15 +212,11 @@ TriMesh meanCurvatureFlowCopy(const TriMesh& mesh, double time, int steps) {
   for (int step = 0; step < steps; ++step) {
     // (M + dt L) x = M x0: M lumped (a third of the adjacent areas), L the cotan Laplacian with its
     // negative weights clamped to 0 (positive definite on obtuse meshes).
-    massAndCotanWeights(faceVertex, faceEdge, x, mass, weight);
-    double meanMass = 0;
-    for (double m : mass) meanMass += m;
-    meanMass = std::max(meanMass / std::max(nv, 1), 1e-300);
+    massAndCotanWeights(faceVertex, faceEdge, x, mass, weight);  // (an isolated vertex stays put)
     double* values = A.valuePtr();
     for (int i = 0; i < nv; ++i) {
-      const double m = std::max(mass[i], 1e-9 * meanMass);  // an isolated vertex stays where it is
-      values[diagonalSlot[i]] = m;
-      for (int k = 0; k < 3; ++k) rhs(i, k) = m * x[i][k];
+      values[diagonalSlot[i]] = mass[i];
+      for (int k = 0; k < 3; ++k) rhs(i, k) = mass[i] * x[i][k];
     }
     for (auto e : mesh.edges()) {
       const double w = dt * std::max(weight[e.idx()], 0.0);
