@@ -1,8 +1,11 @@
 #include "quadmatch/features.h"
 
+#include <algorithm>
+#include <array>
 #include <cmath>
 
 #include "quadmatch/errors.h"
+#include "quadmatch/geometry.h"
 
 namespace quadmatch {
 
@@ -16,11 +19,82 @@ double dihedralAngle(const TriMesh& mesh, OpenMesh::EdgeHandle edge) {
   return std::atan2(dot(cross(nf, ng), e), dot(nf, ng));
 }
 
+namespace {
+
+/// Edges marked by the angle alone that are tessellation noise, not creases (the user's own sharp
+/// edges are never touched):
+/// - A sliver (an angle above 150 degrees) with all three edges sharp lies along a crease; its
+///   normal is noise, often folded back (dihedrals of 170-179 degrees on Block). The crease is its
+///   long edge; the two short ones are dropped. Left, each sliver is a triangle bounded by creases
+///   that the field must turn round.
+/// - A chain of at most two such edges hanging from a crease junction: a kink of the tessellation
+///   next to a crease (Block: a dozen such spurs at 30 degrees). Longer dangling chains are real
+///   (where two drilled holes meet, the crease fades out), and so may be a short chain standing
+///   alone: a piece of a crease the angle catches only in part (Screwdriver's blade at 45 degrees;
+///   dropping those lost its layout).
+/// On Block at 30 degrees (73 of its 728 edges above the angle dropped): 150 -> 104 singularities,
+/// 130 -> 2 flipped triangles, 57 -> 0 singularities with the wrong number of ports.
+void dropAngleNoise(const TriMesh& mesh, Features& features) {
+  auto byAngle = [&](OpenMesh::EdgeHandle e) { return features.isSharpEdge[e.idx()] == 2; };
+  auto drop = [&](OpenMesh::EdgeHandle e) {
+    if (!byAngle(e)) return;
+    features.isSharpEdge[e.idx()] = features.isFeatureEdge[e.idx()] = 0;
+    features.isAngleNoise[e.idx()] = 1;
+    --features.angleSharp;
+    ++features.angleNoise;
+  };
+  const double sliverAngle = 150.0 * M_PI / 180.0;
+  for (auto f : mesh.faces()) {
+    std::array<OpenMesh::SmartHalfedgeHandle, 3> h;
+    int k = 0;
+    for (auto fh : f.halfedges()) h[k++ % 3] = fh;
+    if (k != 3 || !byAngle(h[0].edge()) || !byAngle(h[1].edge()) || !byAngle(h[2].edge())) continue;
+    int longest = 0;
+    double widest = 0.0;
+    for (int i = 0; i < 3; ++i) {
+      widest = std::max(widest, cornerAngle(mesh, h[i]));
+      if (mesh.calc_edge_sqr_length(h[i]) > mesh.calc_edge_sqr_length(h[longest])) longest = i;
+    }
+    if (widest <= sliverAngle) continue;
+    for (int i = 0; i < 3; ++i)
+      if (i != longest) drop(h[i].edge());
+  }
+  // Spurs: walk from each free end along degree-2 vertices.
+  std::vector<int> degree(mesh.n_vertices(), 0);
+  for (auto e : mesh.edges())
+    if (features.isFeatureEdge[e.idx()]) ++degree[e.v0().idx()], ++degree[e.v1().idx()];
+  const size_t maxSpurEdges = 2;
+  for (auto v : mesh.vertices()) {
+    if (degree[v.idx()] != 1) continue;
+    std::vector<OpenMesh::SmartEdgeHandle> chain;
+    OpenMesh::SmartVertexHandle at = v;
+    OpenMesh::SmartEdgeHandle from;
+    while (chain.size() <= maxSpurEdges) {
+      OpenMesh::SmartEdgeHandle next;
+      for (auto e : at.edges())
+        if (features.isFeatureEdge[e.idx()] && e != from) next = e;
+      if (!next.is_valid()) break;
+      chain.push_back(next);
+      from = next;
+      at = next.v0() == at ? next.v1() : next.v0();
+      if (degree[at.idx()] != 2) break;
+    }
+    if (chain.empty() || chain.size() > maxSpurEdges || degree[at.idx()] <= 2) continue;
+    if (!std::all_of(chain.begin(), chain.end(), byAngle)) continue;
+    for (auto e : chain) drop(e);
+    --degree[v.idx()];
+    --degree[at.idx()];
+  }
+}
+
+}  // namespace
+
 Features detectFeatures(const TriMesh& mesh, const std::vector<int>& userSharpEdges, const FeatureOptions& options) {
   Features features;
   const size_t ne = mesh.n_edges();
   features.isFeatureEdge.assign(ne, 0);
   features.isSharpEdge.assign(ne, 0);
+  features.isAngleNoise.assign(ne, 0);
   for (int e : userSharpEdges) {
     if (e < 0 || size_t(e) >= ne) throw InputError("sharp edge index " + std::to_string(e) + " is out of range");
     if (mesh.is_boundary(OpenMesh::EdgeHandle(e))) continue;  // boundary edges are constraints anyway
@@ -37,10 +111,14 @@ Features detectFeatures(const TriMesh& mesh, const std::vector<int>& userSharpEd
       continue;
     }
     if (threshold > 0 && !features.isSharpEdge[e.idx()] && std::abs(dihedralAngle(mesh, e)) > threshold) {
-      features.isSharpEdge[e.idx()] = 1;
+      features.isSharpEdge[e.idx()] = 2;  // by angle (1: the user's); both are 1 once the noise is dropped
       ++features.angleSharp;
     }
     if (features.isSharpEdge[e.idx()]) features.isFeatureEdge[e.idx()] = 1;
+  }
+  if (threshold > 0) {
+    dropAngleNoise(mesh, features);
+    for (char& sharp : features.isSharpEdge) sharp = sharp ? 1 : 0;
   }
   features.total = features.userSharp + features.angleSharp + features.boundary;
   return features;

@@ -767,6 +767,7 @@ nlohmann::json layoutStats(const SurfaceMesh& surface, const LayoutResult& resul
                       {"index_sum4", field.indexSum4},
                       {"feature_edges", result.features ? result.features->total : 0},
                       {"sharp_edges", result.features ? result.features->userSharp + result.features->angleSharp : 0},
+                      {"sharp_noise_edges", result.features ? result.features->angleNoise : 0},
                       {"boundary_edges", result.features ? result.features->boundary : 0},
                       {"constrained_faces", std::count(field.constrained.begin(), field.constrained.end(), 1)},
                       {"conflicting_constraint_faces", field.conflictingConstraintFaces},

@@ -125,7 +125,8 @@ size_t splitEdgesBetweenFeatures(SurfaceMesh& surface, const std::vector<int>& s
   const std::vector<char> onFeature = verticesOnFeatures(mesh, features);
   std::vector<OpenMesh::SmartEdgeHandle> toSplit;
   for (auto e : mesh.edges())
-    if (!features.isFeatureEdge[e.idx()] && !e.is_boundary() && onFeature[e.v0().idx()] && onFeature[e.v1().idx()])
+    if (!features.isFeatureEdge[e.idx()] && !features.isAngleNoise[e.idx()] && !e.is_boundary() &&
+        onFeature[e.v0().idx()] && onFeature[e.v1().idx()])
       toSplit.push_back(e);
   if (toSplit.empty()) return 0;
   splitAtMidpoints(surface, toSplit);
@@ -153,7 +154,7 @@ size_t splitRegionsShortOfVertices(SurfaceMesh& surface, const std::vector<int>&
     // In a short region: the edges at its inner vertices, or all its inner edges when it has none.
     std::vector<OpenMesh::SmartEdgeHandle> toSplit;
     for (auto e : mesh.edges()) {
-      if (features.isFeatureEdge[e.idx()] || e.is_boundary()) continue;
+      if (features.isFeatureEdge[e.idx()] || features.isAngleNoise[e.idx()] || e.is_boundary()) continue;
       const int region = census.regionOfFace[e.h0().face().idx()];
       if (!isShort[region]) continue;
       if (census.interiorVertices[region] == 0 || !onFeature[e.v0().idx()] || !onFeature[e.v1().idx()])

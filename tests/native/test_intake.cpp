@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 
 #include "quadmatch/features.h"
+#include "quadmatch/geometry.h"
 #include "quadmatch/intake.h"
 #include "quadmatch/refinement.h"
 #include "quadmatch/shapes.h"
@@ -277,4 +278,116 @@ TEST(IntakeSuite, RegionsBetweenCreasesShortOfInnerVerticesAreRefined) {
   const std::vector<int> rimSharp = sharpEdgesToMeshEdges(rimSurface, rimFanned.sharpEdges);
   splitEdgesBetweenFeatures(rimSurface, rimSharp, FeatureOptions{});
   EXPECT_EQ(splitRegionsShortOfVertices(rimSurface, rimSharp, FeatureOptions{}), 0u);
+}
+
+namespace {
+// Checks the rules of the angle's noise (features.cpp, dropAngleNoise) against the raw angle test:
+// only edges above the angle are dropped; no sliver with three sharp edges is left, nor a dangling
+// chain of at most two edges hanging from a junction.
+void expectAngleNoiseRules(const TriMesh& mesh, const Features& features, double angleDeg) {
+  std::vector<int> degree(mesh.n_vertices(), 0);
+  size_t dropped = 0;
+  for (auto e : mesh.edges()) {
+    const bool above = !e.is_boundary() && std::abs(dihedralAngle(mesh, e)) > angleDeg * M_PI / 180;
+    if (features.isAngleNoise[e.idx()]) {
+      EXPECT_TRUE(above) << "edge " << e.idx() << " dropped but not above the angle";
+      EXPECT_FALSE(features.isFeatureEdge[e.idx()]);
+      ++dropped;
+    } else if (above) {
+      EXPECT_TRUE(features.isSharpEdge[e.idx()]) << "edge " << e.idx() << " above the angle is not sharp";
+    }
+    if (features.isFeatureEdge[e.idx()]) ++degree[e.v0().idx()], ++degree[e.v1().idx()];
+  }
+  EXPECT_EQ(dropped, features.angleNoise);
+  for (auto f : mesh.faces()) {
+    int sharp = 0;
+    double widest = 0;
+    for (auto h : f.halfedges()) {
+      sharp += features.isFeatureEdge[h.edge().idx()];
+      widest = std::max(widest, cornerAngle(mesh, h));
+    }
+    EXPECT_FALSE(sharp == 3 && widest > 150 * M_PI / 180) << "sliver " << f.idx() << " left with three sharp edges";
+  }
+  for (auto v : mesh.vertices()) {
+    if (degree[v.idx()] != 1) continue;
+    int edges = 0;
+    OpenMesh::SmartVertexHandle at = v;
+    OpenMesh::SmartEdgeHandle from;
+    do {
+      OpenMesh::SmartEdgeHandle next;
+      for (auto e : at.edges())
+        if (features.isFeatureEdge[e.idx()] && e != from) next = e;
+      ++edges;
+      from = next;
+      at = next.v0() == at ? next.v1() : next.v0();
+    } while (degree[at.idx()] == 2 && edges < 3);
+    EXPECT_FALSE(edges <= 2 && degree[at.idx()] >= 3)
+        << "a spur of " << edges << " edges is left at vertex " << v.idx();
+  }
+}
+}  // namespace
+
+// Sharp by angle: a sliver lying along a crease, all three edges above the angle, keeps only its
+// long edge (the crease); short chains hanging from a junction are dropped. The user's own sharp
+// edges stay.
+TEST(IntakeSuite, AngleNoiseAlongCreasesIsLeftOut) {
+  // A cube with a sliver in one of its edges: C a hair outside the midpoint of the crease AB.
+  Shape cube = makeCube(res(4));
+  MeshArrays& a = cube.arrays;
+  const auto [A, B] = cube.sharpEdges[0];
+  std::vector<int> sides;  // the two triangles at AB
+  for (size_t f = 0; f < a.numFaces(); ++f) {
+    int hits = 0;
+    for (int k = 0; k < 3; ++k) hits += a.faceIndices[3 * f + k] == A || a.faceIndices[3 * f + k] == B;
+    if (hits == 2) sides.push_back(int(f));
+  }
+  ASSERT_EQ(sides.size(), 2u);
+  auto point = [&](int v) { return Vec3(a.vertices[v][0], a.vertices[v][1], a.vertices[v][2]); };
+  auto normal = [&](int f) {
+    const int* t = &a.faceIndices[3 * f];
+    return cross(point(t[1]) - point(t[0]), point(t[2]) - point(t[0])).normalized();
+  };
+  const Vec3 out = (normal(sides[0]) + normal(sides[1])).normalized();
+  const Vec3 c = 0.5 * (point(A) + point(B)) + 0.02 * (point(B) - point(A)).norm() * out;
+  const int C = int(a.vertices.size());
+  a.vertices.push_back({c[0], c[1], c[2]});
+  // The side where AB runs B -> A gets the sliver (B, A, C) and is split at C into (C, A, Y), (B, C, Y).
+  int q = -1, rot = 0;
+  for (int f : sides)
+    for (int k = 0; k < 3; ++k)
+      if (a.faceIndices[3 * f + k] == B && a.faceIndices[3 * f + (k + 1) % 3] == A) q = f, rot = k;
+  ASSERT_GE(q, 0);
+  const int Y = a.faceIndices[3 * q + (rot + 2) % 3];
+  a.faceIndices[3 * q] = C, a.faceIndices[3 * q + 1] = A, a.faceIndices[3 * q + 2] = Y;
+  for (int v : {B, C, Y, B, A, C}) a.faceIndices.push_back(v);
+  a.faceSizes.insert(a.faceSizes.end(), {3, 3});
+  SurfaceMesh s = intakeMesh(a);
+  FeatureOptions byAngle;
+  byAngle.sharpAngleDeg = 30;
+  const Features features = detectFeatures(s.mesh, {}, byAngle);
+  EXPECT_EQ(features.angleNoise, 2u);  // CA and CB
+  EXPECT_EQ(features.angleSharp, cube.sharpEdges.size());  // the cube's creases, AB among them
+  for (int e : sharpEdgesToMeshEdges(s, {{A, B}})) EXPECT_TRUE(features.isSharpEdge[e]);
+  for (int e : sharpEdgesToMeshEdges(s, {{A, C}, {C, B}})) EXPECT_TRUE(features.isAngleNoise[e]);
+  expectAngleNoiseRules(s.mesh, features, 30);
+  // Marked by the user, they are kept; nothing is noise.
+  const Features marked = detectFeatures(s.mesh, sharpEdgesToMeshEdges(s, {{A, C}, {C, B}}), byAngle);
+  EXPECT_EQ(marked.angleNoise, 0u);
+  EXPECT_EQ(marked.userSharp + marked.angleSharp, cube.sharpEdges.size() + 2);
+  // The feature splits leave the dropped edges whole, so the same ones are dropped after them.
+  SurfaceMesh split = s;
+  splitEdgesBetweenFeatures(split, {}, byAngle);
+  splitRegionsShortOfVertices(split, {}, byAngle);
+  const Features after = detectFeatures(split.mesh, {}, byAngle);
+  EXPECT_EQ(after.angleNoise, 2u);
+  EXPECT_EQ(after.angleSharp, cube.sharpEdges.size());
+
+  // Block (a CAD part's tessellation) at 30 degrees: slivers and spurs along its rims.
+  const std::string block = sharedMesh("block.off");
+  if (block.empty()) GTEST_SKIP() << "../shared/meshes not present";
+  SurfaceMesh b = intakeMesh(readMeshFile(block));
+  const Features blockFeatures = detectFeatures(b.mesh, {}, byAngle);
+  EXPECT_GT(blockFeatures.angleNoise, 60u);
+  EXPECT_EQ(blockFeatures.angleSharp + blockFeatures.angleNoise, 728u);
+  expectAngleNoiseRules(b.mesh, blockFeatures, 30);
 }

@@ -14,7 +14,10 @@ struct FeatureOptions {
 struct Features {
   std::vector<char> isFeatureEdge;  ///< #E: sharp or boundary
   std::vector<char> isSharpEdge;    ///< #E: sharp (user or by angle), never boundary
+  std::vector<char> isAngleNoise;   ///< #E: above the angle but left out (see angleNoise); never split,
+                                    ///< so that the same edges are left out after the feature splits
   size_t userSharp = 0, angleSharp = 0, boundary = 0, total = 0;
+  size_t angleNoise = 0;  ///< edges above the angle left out as tessellation noise (slivers, short spurs)
 };
 
 /// Combines the user's sharp edges (mesh edge indices), the angle threshold and the boundary.
