@@ -826,6 +826,7 @@ nlohmann::json layoutStats(const SurfaceMesh& surface, const LayoutResult& resul
                       {"open_separatrices", g.traces.size()},
                       {"stopped_by_spiral", g.stoppedBySpiral},
                       {"stopped_by_guard", g.stoppedByGuard},
+                      {"loop_separatrices", g.loopSeparatrices},
                       {"stopped_by_lmax", g.stoppedByLmax},
                       {"stopped_at_boundary", g.stoppedAtBoundary},
                       {"stopped_at_singularity", g.stoppedAtSingularity},

@@ -397,7 +397,10 @@ SingularityGraph buildSingularityGraph(const TriMesh& mesh, const Features& feat
       iso.path.back() = SurfacePoint::atVertex(w);
       iso.progress = hitProgress;
       iso.stop = IsolineStop::Singularity;
-      if (backPort >= 0) {
+      // Back into the port it left: no separatrix (it would be a loop, which no matching can use).
+      // Only a parameterization folded round w gives one (Sharp sphere at 30 degrees).
+      if (backPort >= 0 && backPort == iso.port) ++result.loopSeparatrices;
+      if (backPort >= 0 && backPort != iso.port) {
         CandidateEdge e;
         e.base = id;
         e.height = -1;

@@ -153,6 +153,26 @@ class Contract(unittest.TestCase):
             self.assertFalse(data["graph"]["spiral_stop_lifted"])
             self.assertNotIn("layout", data)
 
+    def test_no_isoline_back_into_its_own_port_is_an_edge(self):
+        # Sharp sphere (shared) at 30 degrees with the smoothed guidance: its parameterization folds
+        # round 12 singularities, and one isoline comes back into the port it left. That is no
+        # separatrix: the graph has no loop (the matching refused such a graph as bad input, exit 2).
+        # Which isolines loop depends on the folded map's rounding (the CLI runs one BLAS thread).
+        mesh = SHARED / "sharp_sphere.off"
+        if not mesh.exists():
+            self.skipTest("../shared/meshes not present")
+        with tempfile.TemporaryDirectory() as tmp:
+            stats, graph = Path(tmp) / "stats.json", Path(tmp) / "graph.json"
+            result = run("layout", mesh, "--sharp-angle", "30", "--field-guidance", "smoothed", "--stop-after", "graph",
+                         "--stats", stats, "--graph-out", graph)
+            self.assertEqual(result.returncode, 0, result.stderr)
+            self.assertGreaterEqual(json.loads(stats.read_text())["graph"]["loop_separatrices"], 1)
+            edges = json.loads(graph.read_text())["edges"]
+            self.assertTrue(edges)
+            self.assertFalse([e for e in edges if e["ports"][0] == e["ports"][1]])
+            result = run("solve", graph, "--time-limit", "2")
+            self.assertIn(result.returncode, (0, 1), result.stderr)
+
     def test_solve_graph_dump(self):
         graph = {"format": "quadmatch-graph-1",
                  "ports": [{"virtual": False}] * 4 + [{"virtual": True}],

@@ -50,6 +50,7 @@ struct SingularityGraph {
   size_t virtualPorts = 0, fixedEdges = 0, intersections = 0;
   size_t stoppedBySpiral = 0, stoppedByLmax = 0, stoppedAtBoundary = 0, stoppedAtSingularity = 0;
   size_t stoppedByGuard = 0;  ///< isolines that stopped advancing (degenerate faces in uv) or hit the step guard
+  size_t loopSeparatrices = 0;  ///< isolines back into the port they left (left out of the graph)
   double averageSeparatrixLength = 0.0;
   double conflictsTimeS = 0.0;
 };
