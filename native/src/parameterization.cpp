@@ -703,7 +703,9 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
   }
   // Face f's energy as contributions over the free unknowns: quad(a, b, value) for the Hessian (both
   // (a, b) and (b, a) are visited), lin(a, value) for the right-hand side.
-  auto faceEnergy = [&](int f, auto&& quad, auto&& lin) {
+  // (`wanted`: the unknowns whose rows are asked for; a local solve wants only its region's, which on
+  // a CAD part, where corners depend on hundreds of unknowns along the feature arcs, skips most.)
+  auto faceEnergy = [&](int f, auto&& quad, auto&& lin, auto&& wanted) {
     const FaceGradient& fg = gradients[f];
     const double weight = stiffness[f] * frames.area[f];
     for (int c = 0; c < 2; ++c) {
@@ -713,7 +715,8 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
         for (int k = 0; k < 3; ++k) {
           const double kjk = weight * dot(fg.g[j], fg.g[k]) * invScale * invScale;
           for (const auto& [a, ca] : *rows[j])
-            for (const auto& [b, cb] : *rows[k]) quad(a, b, kjk * double(ca) * double(cb));
+            if (wanted(a))
+              for (const auto& [b, cb] : *rows[k]) quad(a, b, kjk * double(ca) * double(cb));
         }
         const double bj = weight * dot(fg.g[j], targets[f][c]) * invScale;
         for (const auto& [a, ca] : *rows[j]) lin(a, bj * double(ca));
@@ -858,7 +861,7 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
       if (a >= b) triplets.emplace_back(a, b, value);
     };
     auto lin = [&](int a, double value) { rhs[a] += value; };
-    for (int f = 0; f < nF; ++f) faceEnergy(f, quad, lin);
+    for (int f = 0; f < nF; ++f) faceEnergy(f, quad, lin, [](int) { return true; });
     Eigen::SparseMatrix<double> H(nFree, nFree);
     H.setFromTriplets(triplets.begin(), triplets.end());
     std::vector<Eigen::Triplet<double>>().swap(triplets);  // its memory back before the factorization
@@ -1055,6 +1058,7 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
     return region;
   };
   // One local solve over a region, the rest held at z; stiffened by its distortion first when asked.
+  size_t lastLocalTriplets = 0;
   auto solveOn = [&](const Region& region, bool stiffen) {
     if (std::chrono::steady_clock::now() > localDeadline) {
       param.localRoundsOutOfTime = true;
@@ -1082,18 +1086,19 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
     // Local system over the region's columns, the others held at z.
     const int n = int(localColumns.size());
     std::vector<Eigen::Triplet<double>> triplets;
+    triplets.reserve(lastLocalTriplets);
     Eigen::VectorXd rhs = Eigen::VectorXd::Zero(n);
     auto quad = [&](int a, int b, double value) {
       const int la = localIndex[a];
       if (la < 0) return;
       const int lb = localIndex[b];
-      if (lb >= 0) triplets.emplace_back(la, lb, value);
-      else rhs[la] -= value * z[b];
+      if (lb < 0) rhs[la] -= value * z[b];
+      else if (la >= lb) triplets.emplace_back(la, lb, value);  // the lower triangle: all the LDLT reads
     };
     auto lin = [&](int a, double value) {
       if (localIndex[a] >= 0) rhs[localIndex[a]] += value;
     };
-    for (int f : regionFaces) faceEnergy(f, quad, lin);
+    for (int f : regionFaces) faceEnergy(f, quad, lin, [&](int a) { return localIndex[a] >= 0; });
     for (const FanTarget& t : fanTargets) fanEnergy(t, quad, lin);
     for (const PositivityRow& row : positivityRows) positivityEnergy(row, quad, lin);
     if (proximalWeight > 0)
@@ -1103,6 +1108,7 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
       }
     Eigen::SparseMatrix<double> H(n, n);
     H.setFromTriplets(triplets.begin(), triplets.end());
+    lastLocalTriplets = triplets.size();  // the next region is much like this one
     for (int i = 0; i < n; ++i) H.coeffRef(i, i) += 1e-10;
     Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> local(H);
     Eigen::VectorXd zLocal;
