@@ -19,7 +19,10 @@ def _summary(stats):
     lines = [f"Faces: {stats['input']['faces']} ({stats['input']['face_type']}), genus {stats['input']['genus']}"]
     if field:
         lines.append(f"Singularities: {field['count']} (index sum x4 = {field['index_sum4']})")
-        lines.append(f"Feature edges: {field['feature_edges']}")
+        noise = field.get("sharp_noise_edges", 0)
+        left_out = f" ({noise} more above the auto-sharp angle left out: slivers and spurs of the tessellation)" \
+            if noise else ""
+        lines.append(f"Feature edges: {field['feature_edges']}{left_out}")
     if stats.get("graph"):
         graph = stats["graph"]
         grown = " (grown without the spiral stop: the first graph had no perfect matching)" \

@@ -161,6 +161,16 @@ class AddonTests(unittest.TestCase):
         self.assertTrue(self.last_stats()["reused_graph"])
         self.assertEqual(sum(o.name.startswith(obj.name + "_QuadLayout") for o in bpy.data.objects), 1)
 
+    def test_summary_names_the_sharp_edges_left_out_as_noise(self):
+        from quadmatch.ops_generate import _summary
+
+        stats = {"input": {"faces": 4272, "face_type": "tri", "genus": 3},
+                 "field": {"count": 104, "index_sum4": -16, "feature_edges": 651, "sharp_noise_edges": 77}}
+        self.assertIn("Feature edges: 651 (77 more above the auto-sharp angle left out", _summary(stats))
+        stats["field"]["sharp_noise_edges"] = 0
+        self.assertIn("Feature edges: 651\n", _summary(stats) + "\n")
+        self.assertNotIn("left out", _summary(stats))
+
     def test_uv_map_as_given_parameterization(self):
         # The default cube's UVs (a net of six squares, subdivided) are periodic: across every seam the
         # faces' UVs differ by a quarter turn and a shift. Used as the parameterization: 8 cones, 6 patches.
