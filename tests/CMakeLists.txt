@@ -11,7 +11,10 @@ target_link_libraries(quadmatch_tests PRIVATE quadmatch_core GTest::gtest_main)
 target_compile_definitions(quadmatch_tests PRIVATE
   QUADMATCH_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data"
   QUADMATCH_SHARED_MESHES="${CMAKE_SOURCE_DIR}/../shared/meshes")
-gtest_discover_tests(quadmatch_tests DISCOVERY_TIMEOUT 60)
+# One OpenBLAS thread, as the CLI runs (it sets OPENBLAS_NUM_THREADS=1 for itself): the tests then
+# see the CLI's rounding in CHOLMOD's dense kernels, on which a folded map's details can turn, and
+# no idle BLAS thread spins (the native tests: 43 -> 2 s of system time, no slower).
+gtest_discover_tests(quadmatch_tests DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "OPENBLAS_NUM_THREADS=1")
 
 # Python bindings, run with the interpreter Blender embeds.
 add_test(NAME python_bindings
