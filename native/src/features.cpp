@@ -34,8 +34,8 @@ namespace {
 ///   dropping those lost its layout).
 /// On Block at 30 degrees (73 of its 728 edges above the angle dropped): 150 -> 104 singularities,
 /// 130 -> 2 flipped triangles, 57 -> 0 singularities with the wrong number of ports.
-void dropAngleNoise(const TriMesh& mesh, Features& features) {
-  auto byAngle = [&](OpenMesh::EdgeHandle e) { return features.isSharpEdge[e.idx()] == 2; };
+void dropAngleNoise(const TriMesh& mesh, const std::vector<char>& markedByAngle, Features& features) {
+  auto byAngle = [&](OpenMesh::EdgeHandle e) { return markedByAngle[e.idx()] && features.isSharpEdge[e.idx()]; };
   auto drop = [&](OpenMesh::EdgeHandle e) {
     if (!byAngle(e)) return;
     features.isSharpEdge[e.idx()] = features.isFeatureEdge[e.idx()] = 0;
@@ -104,6 +104,7 @@ Features detectFeatures(const TriMesh& mesh, const std::vector<int>& userSharpEd
   if (options.sharpAngleDeg < 0 || options.sharpAngleDeg >= 180)
     throw InputError("sharp angle must be in [0, 180) degrees (0 = off), got " + std::to_string(options.sharpAngleDeg));
   const double threshold = options.sharpAngleDeg * M_PI / 180.0;
+  std::vector<char> markedByAngle(threshold > 0 ? ne : 0, 0);
   for (auto e : mesh.edges()) {
     if (e.is_boundary()) {
       features.isFeatureEdge[e.idx()] = 1;
@@ -111,15 +112,12 @@ Features detectFeatures(const TriMesh& mesh, const std::vector<int>& userSharpEd
       continue;
     }
     if (threshold > 0 && !features.isSharpEdge[e.idx()] && std::abs(dihedralAngle(mesh, e)) > threshold) {
-      features.isSharpEdge[e.idx()] = 2;  // by angle (1: the user's); both are 1 once the noise is dropped
+      features.isSharpEdge[e.idx()] = markedByAngle[e.idx()] = 1;
       ++features.angleSharp;
     }
     if (features.isSharpEdge[e.idx()]) features.isFeatureEdge[e.idx()] = 1;
   }
-  if (threshold > 0) {
-    dropAngleNoise(mesh, features);
-    for (char& sharp : features.isSharpEdge) sharp = sharp ? 1 : 0;
-  }
+  if (threshold > 0) dropAngleNoise(mesh, markedByAngle, features);
   features.total = features.userSharp + features.angleSharp + features.boundary;
   return features;
 }

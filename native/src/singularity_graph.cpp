@@ -399,8 +399,9 @@ SingularityGraph buildSingularityGraph(const TriMesh& mesh, const Features& feat
       iso.stop = IsolineStop::Singularity;
       // Back into the port it left: no separatrix (it would be a loop, which no matching can use).
       // Only a parameterization folded round w gives one (Sharp sphere at 30 degrees).
-      if (backPort >= 0 && backPort == iso.port) ++result.loopSeparatrices;
-      if (backPort >= 0 && backPort != iso.port) {
+      if (backPort >= 0 && backPort == iso.port) {
+        ++result.loopSeparatrices;
+      } else if (backPort >= 0) {
         CandidateEdge e;
         e.base = id;
         e.height = -1;
