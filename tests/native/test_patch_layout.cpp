@@ -673,12 +673,13 @@ TEST(PatchLayoutSuite, LocalSearchFindsAConflictFreeMatchingWhereCbcFindsNone) {
 // Cheese (genus 133, about 2100 singularities on the smoothed copy's field): the Lagrangian
 // heuristic's best matchings violate 70-110 conflict pairs, and the local search from one needs about
 // 2.5 s, gaining all the way, to a conflict-free matching. Cut at 1 s a search, it found none in 60 s
-// (85 pairs left violated, 315 non-quad patches).
+// (85 pairs left violated, 315 non-quad patches). The limit is 60 s: on a quiet VM 20 s suffice, but
+// on a busy one (its graph stage 7 s instead of 4) 20 s did not.
 TEST(PatchLayoutSuite, LocalSearchGoesOnWhileItGains) {
   const std::optional<SurfaceMesh> shared = sharedSurface("cheese_genus133.off");
   if (!shared) GTEST_SKIP() << "../shared/meshes not present";
   LayoutOptions options;
-  options.timeLimit = 20;
+  options.timeLimit = 60;
   options.field.guidance = FieldGuidance::SmoothedCopy;  // as auto picks for it, without the second run
   LayoutResult result;
   runLayout(*shared, {}, options, Context{}, result);
