@@ -138,7 +138,15 @@ BlossomResult blossomMatching(const MatchingGraph& graph, const std::vector<long
 
 struct ConflictIndex {
   std::vector<std::vector<int>> neighbours;  ///< per edge: conflicting edges, sorted
+  std::vector<std::array<int, 2>> ends;        ///< per edge: its two ports
+  std::vector<std::vector<int>> portEdges;     ///< per port: its edges
   explicit ConflictIndex(const MatchingGraph& graph) : neighbours(graph.edges.size()) {
+    portEdges.resize(graph.ports.size());
+    for (size_t e = 0; e < graph.edges.size(); ++e) {
+      ends.push_back({graph.edges[e].u, graph.edges[e].v});
+      portEdges[graph.edges[e].u].push_back(int(e));
+      portEdges[graph.edges[e].v].push_back(int(e));
+    }
     for (auto [a, b] : graph.conflicts) {
       neighbours[a].push_back(b);
       neighbours[b].push_back(a);
@@ -161,20 +169,27 @@ struct ConflictIndex {
     return out;
   }
 
-  /// Grows a violated pair into a clique of pairwise-conflicting edges: one stronger row sum x <= 1.
-  std::vector<int> clique(int a, int b, size_t maxSize = 16) const {
+  /// Grows a violated pair (a, b) into a clique of pairwise incompatible edges, for one stronger row
+  /// sum x <= 1: two edges are incompatible when they conflict or share a port (the degree rows
+  /// allow one edge per port). The edges at the four ports of a and b are tried first: a conflict
+  /// between two bundles of edges from the same ports then becomes one row instead of one per pair.
+  /// Against cliques of conflicts alone (at most 16), same optima: Hand 34 -> 0.2 s, Armadillo quad
+  /// 39 -> 0.5 s, Dragon 2.1 -> 1.2 s (the root bound is much closer).
+  std::vector<int> clique(int a, int b) const {
     std::vector<int> members{a, b};
-    for (int c : neighbours[a]) {
-      if (members.size() >= maxSize) break;
-      if (c == b) continue;
-      bool all = true;
+    auto sharePort = [&](int c, int m) {
+      return ends[c][0] == ends[m][0] || ends[c][0] == ends[m][1] || ends[c][1] == ends[m][0] ||
+             ends[c][1] == ends[m][1];
+    };
+    auto tryAdd = [&](int c) {
       for (int m : members)
-        if (m != a && !conflict(c, m)) {
-          all = false;
-          break;
-        }
-      if (all) members.push_back(c);
-    }
+        if (m == c || !(sharePort(c, m) || conflict(c, m))) return;
+      members.push_back(c);
+    };
+    for (int e : {b, a})
+      for (int p : ends[e])
+        for (int c : portEdges[p]) tryAdd(c);
+    for (int c : neighbours[a]) tryAdd(c);
     std::sort(members.begin(), members.end());
     return members;
   }
@@ -891,12 +906,17 @@ MatchingResult solveMatching(const MatchingGraph& graph, const MatchingOptions& 
     ++result.rounds;
     result.conflictRows = int(cliques.size());
     context.checkCancelled();
-    if (round.interrupted && !(round.solved && conflicts.violated(chosenFrom(round.x)).empty())) {
-      // The local search found a conflict-free matching and CBC none: CBC starts again from it,
-      // with the rows it has found so far.
+    if (round.interrupted) {
+      // The local search found a conflict-free matching: CBC starts again from it (or from its own
+      // solution, if that is conflict-free and better), with the rows it has found so far.
       incumbent = indicator(nEdges, background->take(/*wait=*/true));
       incumbentObjective = matchingObjective(graph, chosenFrom(incumbent), options.alpha);
       result.localSearchFound = true;
+      if (round.solved && conflicts.violated(chosenFrom(round.x)).empty() && round.objective < incumbentObjective) {
+        incumbent = round.x;
+        incumbentObjective = round.objective;
+        result.localSearchFound = false;
+      }
       background.reset();
       continue;
     }

@@ -125,6 +125,23 @@ TEST(MatchingSuite, PaperToySquare) {
   EXPECT_EQ(r.rounds, 0);
 }
 
+// Ports A, B, C, D (0-3) and all six edges; the cheap pair AB, CD conflicts. The row of that conflict
+// alone, x_AB + x_CD <= 1, leaves the relaxation at x_AB = x_CD = 1/2 (objective 11.5 instead of 20),
+// so CBC had to branch. AC and BC share a port with each of AB and CD: the clique grown with the
+// ports, x_AB + x_CD + x_AC + x_BC <= 1, makes the relaxation integral, and no CBC round is needed.
+TEST(MatchingSuite, PortCliquesCloseTheRelaxation) {
+  MatchingGraph g;
+  g.ports.resize(4);
+  g.edges = {edge(0, 1, 1), edge(2, 3, 1), edge(0, 2, 10), edge(1, 3, 10), edge(0, 3, 11), edge(1, 2, 11)};
+  g.conflicts = {{0, 1}};
+  const MatchingResult r = solveMatching(g, {}, Context{});
+  EXPECT_EQ(r.status, MatchingStatus::Optimal);
+  EXPECT_EQ(r.chosen, (std::vector<int>{2, 3}));
+  EXPECT_DOUBLE_EQ(r.objective, 20.0);
+  EXPECT_EQ(r.rounds, 0) << r.message;
+  EXPECT_NE(r.message.find("linear relaxation"), std::string::npos) << r.message;
+}
+
 TEST(MatchingSuite, RandomInstancesMatchExhaustiveSearch) {
   std::mt19937 rng(12345);
   int withConflictRounds = 0, byRelaxation = 0, infeasible = 0;

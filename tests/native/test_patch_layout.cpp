@@ -644,12 +644,12 @@ TEST(PatchLayoutSuite, GrownGraphIsKeptOverTheOtherGuidanceWhenItsLayoutIsShorte
   EXPECT_LT(result.patches->patches, own.patches->patches);
 }
 
-// Mech holes shark (shared; 116 singularities, 2,936 patches): CBC's repaired blossom start and
-// short search find no conflict-free perfect matching of its graph; the local search beside it,
-// started from the Lagrangian heuristic's matchings, finds one, CBC goes on from it, and the layout
-// is valid. (Stanford Bunny was this case until the field spread the spikes of its scan: 200 -> 186
-// singularities, and CBC now finds its matching alone.)
-TEST(PatchLayoutSuite, LocalSearchFindsAConflictFreeMatchingWhereCbcFindsNone) {
+// Mech holes shark (shared; 116 singularities, 2,936 patches): with cliques of conflicts alone, CBC's
+// repaired blossom start and short search found no conflict-free perfect matching, and the local
+// search beside it had to (8 s in all). With the ports in the cliques, the linear relaxation is
+// integral after a few rounds of rows (0.4 s): no integer-program round at all. (The local search's
+// path is Cheese's test below.)
+TEST(PatchLayoutSuite, PortCliquesMakeMechsRelaxationIntegral) {
   const std::optional<SurfaceMesh> shared = sharedSurface("mech_holes_shark.off");
   if (!shared) GTEST_SKIP() << "../shared/meshes not present";
   LayoutOptions options;
@@ -659,15 +659,16 @@ TEST(PatchLayoutSuite, LocalSearchFindsAConflictFreeMatchingWhereCbcFindsNone) {
   LayoutResult result;
   runLayout(surface, {}, options, Context{}, result);
   ASSERT_TRUE(result.patches && result.graph && result.matching);
-  EXPECT_TRUE(result.matching->localSearchFound);
+  EXPECT_EQ(result.matching->status, MatchingStatus::Optimal);
+  EXPECT_EQ(result.matching->rounds, 0) << result.matching->message;
+  EXPECT_FALSE(result.matching->localSearchFound);
   EXPECT_FALSE(result.conflictsRelaxed);
   EXPECT_EQ(checkMatching(result.graph->graph, result.matching->chosen), "");
-  EXPECT_GE(result.matching->objective, result.matching->lowerBound - 1e-6);
+  EXPECT_NEAR(result.matching->objective, result.matching->lowerBound, 1e-6);
   EXPECT_TRUE(result.patches->valid);
   EXPECT_EQ(result.patches->nonQuadPatches, 0u);
   EXPECT_EQ(result.patches->corners, 4 * result.patches->patches);
   EXPECT_EQ(result.patches->uvFlipped, 0u);
-  EXPECT_EQ(layoutStats(surface, result)["matching"]["local_search_found"], true);
 }
 
 // Cheese (genus 133, about 2100 singularities on the smoothed copy's field): the Lagrangian
@@ -694,34 +695,36 @@ TEST(PatchLayoutSuite, LocalSearchGoesOnWhileItGains) {
   EXPECT_EQ(result.patches->uvFlipped, 0u);
 }
 
-// A cancel while CBC and the local search beside it run (Mech holes shark's matching, 6-8 s in all,
-// 2 s in) stops both promptly: the run throws CancelledError instead of going on to the end.
+// A cancel while CBC and the local search beside it run (Cheese's matching, which runs to its time
+// limit; 3 s in, past the quick search) stops both promptly: the run throws CancelledError instead of
+// going on to the end.
 TEST(PatchLayoutSuite, CancelStopsTheMatchingAndTheLocalSearchBesideIt) {
-  const std::optional<SurfaceMesh> shared = sharedSurface("mech_holes_shark.off");
+  const std::optional<SurfaceMesh> shared = sharedSurface("cheese_genus133.off");
   if (!shared) GTEST_SKIP() << "../shared/meshes not present";
   LayoutOptions options;
-  options.timeLimit = 20;
-  SurfaceMesh surface = *shared;
-  prepareSurface(surface, {}, options);  // as the CLI: its holes' rims get their midpoints
+  options.timeLimit = 60;
+  options.field.guidance = FieldGuidance::SmoothedCopy;
   std::atomic<bool> cancel{false}, inMatching{false};
   Context context;
   context.cancel = &cancel;
   context.progress = [&](const std::string& stage, double fraction) {
     if (stage == "graph" && fraction >= 0.6) inMatching = true;  // the graph is done: the matching starts
   };
-  const auto start = std::chrono::steady_clock::now();
+  std::chrono::steady_clock::time_point cancelledAt;
   std::thread canceller([&] {
-    while (!inMatching && std::chrono::steady_clock::now() - start < std::chrono::seconds(30))
+    const auto start = std::chrono::steady_clock::now();
+    while (!inMatching && std::chrono::steady_clock::now() - start < std::chrono::seconds(120))
       std::this_thread::sleep_for(std::chrono::milliseconds(10));
-    std::this_thread::sleep_for(std::chrono::seconds(2));  // past the quick search: the local search runs
+    std::this_thread::sleep_for(std::chrono::seconds(3));  // past the quick search: the local search runs
+    cancelledAt = std::chrono::steady_clock::now();
     cancel = true;
   });
   LayoutResult result;
-  EXPECT_THROW(runLayout(surface, {}, options, context, result), CancelledError);
+  EXPECT_THROW(runLayout(*shared, {}, options, context, result), CancelledError);
+  const auto thrownAt = std::chrono::steady_clock::now();
   canceller.join();
   EXPECT_TRUE(inMatching);
-  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  EXPECT_LT(seconds, 12.0);  // the matching alone has 20 s
+  EXPECT_LT(std::chrono::duration<double>(thrownAt - cancelledAt).count(), 3.0);  // the matching has 60 s
 }
 
 // Wheel with every edge above 30 degrees sharp (14,169 of its 83,835 edges, a tessellation's): the
