@@ -836,7 +836,7 @@ MatchingResult solveMatching(const MatchingGraph& graph, const MatchingOptions& 
     for (int round = 0; round < maxLinearRounds && since(start) < options.timeLimit; ++round) {
       relaxation.addCliques({cliques.begin() + long(rowsInRelaxation), cliques.end()});
       rowsInRelaxation = cliques.size();
-      const auto status = relaxation.solve(x, objective);
+      const auto status = relaxation.solve(x, objective, context.cancel);
       ++result.linearRounds;
       context.checkCancelled();
       if (status == detail::MatchingRelaxation::Status::Infeasible) {

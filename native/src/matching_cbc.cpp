@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "CbcModel.hpp"
+#include "ClpEventHandler.hpp"
 #include "CbcCutGenerator.hpp"
 #include "CbcEventHandler.hpp"
 #include "CbcSolver.hpp"
@@ -104,10 +105,26 @@ class StopOnCancel : public CbcEventHandler {
   const std::atomic<bool>* interrupt_;
 };
 
+/// Stops Clp's simplex at the end of an iteration once the cancel flag is set (Blender's Cancel).
+/// Not at the time limit: a re-solve after rejected separatrices has what is left of it, often
+/// nothing, and its relaxation is what it needs.
+class StopSimplexOnCancel : public ClpEventHandler {
+ public:
+  explicit StopSimplexOnCancel(const std::atomic<bool>* cancel) : cancel_(cancel) {}
+  ClpEventHandler* clone() const override { return new StopSimplexOnCancel(*this); }
+  int event(Event whichEvent) override {
+    const bool stop = whichEvent == endOfIteration && cancel_ && cancel_->load(std::memory_order_relaxed);
+    return stop ? 0 : -1;
+  }
+
+ private:
+  const std::atomic<bool>* cancel_;
+};
+
 /// The matching program's first rows and bounds: one degree row per port (= 1, or <= 1 for a
 /// virtual port), sum x <= |set| - 1 per no-good; fixed and forbidden edges as column bounds.
 struct ProgramRows {
-  CoinPackedMatrix matrix{false, 0, 0};
+  CoinPackedMatrix matrix;
   std::vector<double> rowLower, rowUpper, colLower, colUpper;
 
   explicit ProgramRows(const MatchingGraph& graph) {
@@ -117,11 +134,15 @@ struct ProgramRows {
       portEdges[graph.edges[e].u].push_back(e);
       portEdges[graph.edges[e].v].push_back(e);
     }
-    matrix.setDimensions(0, nCols);
     for (size_t p = 0; p < graph.ports.size(); ++p)
       if (!portEdges[p].empty()) add(portEdges[p], graph.ports[p].isVirtual ? 0.0 : 1.0, 1.0);
     for (const auto& set : graph.noGoods)
       if (!set.empty()) add(set, 0.0, double(set.size()) - 1.0);
+    // From triplets in one go: appended row by row, the matrix was re-allocated per row (Cheese's
+    // 9,384 ports: 1.4 s).
+    const std::vector<double> ones(rowIndex.size(), 1.0);
+    matrix = CoinPackedMatrix(false, rowIndex.data(), colIndex.data(), ones.data(), CoinBigIndex(rowIndex.size()));
+    if (matrix.getNumCols() < nCols) matrix.setDimensions(int(rowLower.size()), nCols);
     colLower.assign(size_t(nCols), 0.0);
     colUpper.assign(size_t(nCols), 1.0);
     for (int e = 0; e < nCols; ++e) {
@@ -130,12 +151,16 @@ struct ProgramRows {
     }
   }
   void add(const std::vector<int>& edges, double lower, double upper) {
-    CoinPackedVector row;
-    for (int e : edges) row.insert(e, 1.0);
-    matrix.appendRow(row);
+    for (int e : edges) {
+      rowIndex.push_back(int(rowLower.size()));
+      colIndex.push_back(e);
+    }
     rowLower.push_back(lower);
     rowUpper.push_back(upper);
   }
+
+ private:
+  std::vector<int> rowIndex, colIndex;
 };
 
 }  // namespace
@@ -156,7 +181,16 @@ MatchingRelaxation::MatchingRelaxation(const MatchingGraph& graph, const std::ve
 MatchingRelaxation::~MatchingRelaxation() = default;
 
 void MatchingRelaxation::addCliques(const std::vector<std::vector<int>>& cliques) {
-  for (const auto& clique : cliques) addRow(clique, 1.0);
+  // All rows in one call: one at a time, Clp re-sized its matrix per row (Cheese's first 8,386: 8 s).
+  std::vector<CoinPackedVector> rows(cliques.size());
+  std::vector<const CoinPackedVectorBase*> pointers(cliques.size());
+  for (size_t k = 0; k < cliques.size(); ++k) {
+    for (int e : cliques[k]) rows[k].insert(e, 1.0);
+    pointers[k] = &rows[k];
+  }
+  const std::vector<double> lower(cliques.size(), 0.0), upper(cliques.size(), 1.0);
+  if (!cliques.empty())
+    program_->solver.addRows(int(cliques.size()), pointers.data(), lower.data(), upper.data());
 }
 
 void MatchingRelaxation::addRow(const std::vector<int>& edges, double upper) {
@@ -165,11 +199,18 @@ void MatchingRelaxation::addRow(const std::vector<int>& edges, double upper) {
   program_->solver.addRow(row, 0.0, upper);
 }
 
-MatchingRelaxation::Status MatchingRelaxation::solve(std::vector<double>& x, double& objective) {
+MatchingRelaxation::Status MatchingRelaxation::solve(std::vector<double>& x, double& objective,
+                                                     const std::atomic<bool>* cancel) {
   OsiClpSolverInterface& solver = program_->solver;
+  const StopSimplexOnCancel stopOnCancel(cancel);
+  solver.getModelPtr()->passInEventHandler(&stopOnCancel);  // copied
   if (program_->solvedOnce) solver.resolve();  // dual simplex from the last basis
   else solver.initialSolve();
   program_->solvedOnce = true;
+  const bool stopped = solver.getModelPtr()->status() == 5;  // by the event handler
+  const ClpEventHandler none;
+  solver.getModelPtr()->passInEventHandler(&none);
+  if (stopped) return Status::Failed;
   if (solver.isProvenPrimalInfeasible()) return Status::Infeasible;
   if (!solver.isProvenOptimal()) return Status::Failed;
   const double* solution = solver.getColSolution();

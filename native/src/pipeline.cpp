@@ -497,7 +497,10 @@ void solveLayoutWith(const SurfaceMesh& surface, const LayoutOptions& options, c
     for (int e : solved.chosen) chosen[e] = 1;
     if (std::none_of(result.untraceableEdges.begin(), result.untraceableEdges.end(), [&](int e) { return chosen[e]; }))
       return solved;
-    matchingOptions.timeLimit = std::max(0.5, options.timeLimit - solved.timeS);
+    // At least a tenth of the limit: when the first solve used it all, 0.5 s did not even cover a
+    // large graph's set-up (Cheese: its 3.5 million conflicts indexed, one blossom 0.45 s), the re-solve
+    // found nothing, and the layout kept a rejected separatrix (2 non-quad patches).
+    matchingOptions.timeLimit = std::max({0.5, 0.1 * options.timeLimit, options.timeLimit - solved.timeS});
     matchingOptions.initialConflictRows = solved.conflictRowPairs;
     matchingOptions.hint = solved.chosen;
     MatchingResult again = solveMatching(graph, matchingOptions, context);

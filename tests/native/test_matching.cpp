@@ -1,5 +1,6 @@
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <functional>
 #include <nlohmann/json.hpp>
 #include <random>
@@ -140,6 +141,25 @@ TEST(MatchingSuite, PortCliquesCloseTheRelaxation) {
   EXPECT_DOUBLE_EQ(r.objective, 20.0);
   EXPECT_EQ(r.rounds, 0) << r.message;
   EXPECT_NE(r.message.find("linear relaxation"), std::string::npos) << r.message;
+}
+
+// The relaxation's simplex stops at a cancel (Cheese's first solve took seconds, and a cancel had
+// to wait for it) and then reports Failed instead of a point; without one it solves.
+TEST(MatchingSuite, RelaxationStopsAtCancel) {
+  std::mt19937 rng(7);
+  MatchingGraph g = randomGraph(rng, 60);
+  for (auto& port : g.ports) port.isVirtual = false;
+  for (auto& e : g.edges) e.fixed = false;
+  std::vector<double> weights(g.edges.size());
+  for (size_t e = 0; e < g.edges.size(); ++e) weights[e] = g.edgeWeight(e, 5.0);
+  std::vector<double> x;
+  double objective = 0.0;
+  detail::MatchingRelaxation relaxation(g, weights);
+  const std::atomic<bool> cancel{true};
+  EXPECT_EQ(relaxation.solve(x, objective, &cancel), detail::MatchingRelaxation::Status::Failed);
+  EXPECT_TRUE(x.empty());
+  EXPECT_EQ(relaxation.solve(x, objective), detail::MatchingRelaxation::Status::Optimal);  // goes on from there
+  EXPECT_EQ(x.size(), g.edges.size());
 }
 
 TEST(MatchingSuite, RandomInstancesMatchExhaustiveSearch) {

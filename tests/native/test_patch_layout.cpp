@@ -686,7 +686,9 @@ TEST(PatchLayoutSuite, LocalSearchGoesOnWhileItGains) {
   runLayout(*shared, {}, options, Context{}, result);
   ASSERT_TRUE(result.patches && result.graph && result.matching);
   EXPECT_GT(result.field->singularities.size(), 1000u);
-  EXPECT_TRUE(result.matching->localSearchFound);
+  // Found by the local search, or by a re-solve from its matching (when that has one of the 64
+  // candidates the separatrix check finds untraceable, which it may, as the check runs beside it).
+  EXPECT_TRUE(result.matching->localSearchFound || result.matchingResolves > 0) << result.matching->message;
   EXPECT_FALSE(result.conflictsRelaxed);
   EXPECT_EQ(checkMatching(result.graph->graph, result.matching->chosen), "");
   EXPECT_TRUE(result.patches->valid);

@@ -128,8 +128,9 @@ class MatchingRelaxation {
   void addCliques(const std::vector<std::vector<int>>& cliques);
   /// Row sum x <= upper over the edges.
   void addRow(const std::vector<int>& edges, double upper);
-  /// On Optimal: x per edge and the objective.
-  Status solve(std::vector<double>& x, double& objective);
+  /// On Optimal: x per edge and the objective. Failed also when `cancel` (may be null) was set before
+  /// the simplex finished.
+  Status solve(std::vector<double>& x, double& objective, const std::atomic<bool>* cancel = nullptr);
   /// A row sum x <= upper over the edges.
   struct Row {
     std::vector<int> edges;
