@@ -137,17 +137,16 @@ BlossomResult blossomMatching(const MatchingGraph& graph, const std::vector<long
 }
 
 struct ConflictIndex {
+  const MatchingGraph* graph;                ///< the graph indexed (it outlives the index)
   std::vector<std::vector<int>> neighbours;  ///< per edge: conflicting edges, sorted
-  std::vector<std::array<int, 2>> ends;        ///< per edge: its two ports
-  std::vector<std::vector<int>> portEdges;     ///< per port: its edges
-  explicit ConflictIndex(const MatchingGraph& graph) : neighbours(graph.edges.size()) {
-    portEdges.resize(graph.ports.size());
-    for (size_t e = 0; e < graph.edges.size(); ++e) {
-      ends.push_back({graph.edges[e].u, graph.edges[e].v});
-      portEdges[graph.edges[e].u].push_back(int(e));
-      portEdges[graph.edges[e].v].push_back(int(e));
+  std::vector<std::vector<int>> portEdges;   ///< per port: its edges, in order (forbidden ones too)
+  explicit ConflictIndex(const MatchingGraph& g)
+      : graph(&g), neighbours(g.edges.size()), portEdges(g.ports.size()) {
+    for (size_t e = 0; e < g.edges.size(); ++e) {
+      portEdges[g.edges[e].u].push_back(int(e));
+      portEdges[g.edges[e].v].push_back(int(e));
     }
-    for (auto [a, b] : graph.conflicts) {
+    for (auto [a, b] : g.conflicts) {
       neighbours[a].push_back(b);
       neighbours[b].push_back(a);
     }
@@ -178,8 +177,8 @@ struct ConflictIndex {
   std::vector<int> clique(int a, int b) const {
     std::vector<int> members{a, b};
     auto sharePort = [&](int c, int m) {
-      return ends[c][0] == ends[m][0] || ends[c][0] == ends[m][1] || ends[c][1] == ends[m][0] ||
-             ends[c][1] == ends[m][1];
+      const MatchingGraph::Edge &ec = graph->edges[c], &em = graph->edges[m];
+      return ec.u == em.u || ec.u == em.v || ec.v == em.u || ec.v == em.v;
     };
     auto tryAdd = [&](int c) {
       for (int m : members)
@@ -187,7 +186,7 @@ struct ConflictIndex {
       members.push_back(c);
     };
     for (int e : {b, a})
-      for (int p : ends[e])
+      for (int p : {graph->edges[e].u, graph->edges[e].v})
         for (int c : portEdges[p]) tryAdd(c);
     for (int c : neighbours[a]) tryAdd(c);
     std::sort(members.begin(), members.end());
@@ -352,12 +351,7 @@ std::vector<int> repairConflictsWith(const MatchingGraph& graph, const ConflictI
   // deeper ones when the search is stuck (below).
   constexpr int tenure = 5;
   int maxAdded = 4, branching = 6;
-  std::vector<std::vector<int>> portEdges(nPorts);
-  for (size_t e = 0; e < nEdges; ++e)
-    if (!graph.edges[e].forbidden) {
-      portEdges[graph.edges[e].u].push_back(int(e));
-      portEdges[graph.edges[e].v].push_back(int(e));
-    }
+  const std::vector<std::vector<int>>& portEdges = conflicts.portEdges;
   std::vector<int> mateEdge(nPorts, -1), hits(nEdges, 0);  // hits: chosen edges conflicting with e
   std::vector<char> in(nEdges, 0);
   std::vector<int> chosenList, slot(nEdges, -1);  // the chosen edges, and where each is in that list
@@ -408,7 +402,7 @@ std::vector<int> repairConflictsWith(const MatchingGraph& graph, const ConflictI
     const int p = open[0];
     std::vector<std::tuple<int, double, int>> candidates;  // (hits after taking it, weight, edge)
     for (int x : portEdges[p]) {
-      if (in[x] || tabuUntil[x] > iteration) continue;
+      if (in[x] || tabuUntil[x] > iteration || graph.edges[x].forbidden) continue;
       const int q = other(x, p), m = mateEdge[q];
       if (m >= 0 && graph.edges[m].fixed) continue;
       candidates.emplace_back(hits[x] - (m >= 0 && conflicts.conflict(x, m) ? 1 : 0), weights[x], x);
@@ -781,12 +775,7 @@ MatchingResult solveMatching(const MatchingGraph& graph, const MatchingOptions& 
     for (const auto& set : graph.noGoods)
       if (!set.empty() && std::all_of(set.begin(), set.end(), [&](int e) { return keep[e] != 0; }))
         for (int e : set) keep[e] = 0;
-    std::vector<std::vector<int>> portEdges(graph.ports.size());
-    for (size_t e = 0; e < nEdges; ++e)
-      if (!graph.edges[e].forbidden) {
-        portEdges[graph.edges[e].u].push_back(int(e));
-        portEdges[graph.edges[e].v].push_back(int(e));
-      }
+    const std::vector<std::vector<int>>& portEdges = conflicts.portEdges;
     for (size_t e = 0; e < nEdges; ++e)
       if (keep[e]) portCovered[graph.edges[e].u] = portCovered[graph.edges[e].v] = 1;
     std::vector<int> seeds;
@@ -803,7 +792,7 @@ MatchingResult solveMatching(const MatchingGraph& graph, const MatchingOptions& 
         if (hops[p] >= depth) continue;
         for (int e : portEdges[p])
           for (int q : {graph.edges[e].u, graph.edges[e].v})
-            if (hops[q] < 0) {
+            if (!graph.edges[e].forbidden && hops[q] < 0) {
               hops[q] = hops[p] + 1;
               queue.push_back(q);
             }
