@@ -252,9 +252,10 @@ class QUADMATCH_OT_layout(bpy.types.Operator):
                 self.report({"INFO"}, f"QuadMatch: {patches.get('patches')} quad patches in {where}: seams, UV map "
                                       "'QuadLayout', attribute 'quad_patch'")
             else:
+                why = patches.get("invalid_because") or "try another alpha"
                 self.report({"WARNING"}, f"QuadMatch: the layout in {where} is NOT a valid quad layout: "
                                          f"{patches.get('non_quad_patches')} of {patches.get('patches')} patches are "
-                                         "not quads (try another alpha)")
+                                         f"not quads ({why})")
             return {"FINISHED"}
         self._drop_source()
         if missing:

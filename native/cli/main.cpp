@@ -110,7 +110,8 @@ int runLayoutCommand(const LayoutArgs& args, qm::LayoutOptions options) {
   }
   if (result.patches)
     std::cout << "layout: " << result.patches->patches << " patches, " << (result.patches->valid ? "valid" : "NOT valid")
-              << " (" << result.patches->nonQuadPatches << " non-quad)\n";
+              << " (" << result.patches->nonQuadPatches << " non-quad)"
+              << (result.invalidBecause.empty() ? "" : ": " + result.invalidBecause) << "\n";
   return code;
 }
 

@@ -6,6 +6,7 @@
 #include <Eigen/SparseCholesky>
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <numeric>
 
 #include "quadmatch/cholmod_ordering.h"
@@ -394,6 +395,23 @@ std::vector<Sector> featureSectors(const TriMesh& mesh, const FaceFrames& frames
   return sectors;
 }
 
+/// The repair of one sector: its faces fixed to the field turning evenly from its first spoke's
+/// direction by (angle - k quarter turns), k the nearest count but at least one (one triangle: one).
+void turnSectorEvenly(const Sector& s, CrossField& field) {
+  if (!(s.angle > 0)) return;
+  const double quarterTurns = s.corners.size() == 1 ? 1.0 : std::max(1.0, std::round(s.angle / (M_PI / 2)));
+  const double turn = (s.angle - quarterTurns * M_PI / 2) / s.angle;  // field rotation per radian of the sector
+  double start = 0.0;
+  for (const FanCorner& c : s.corners) {
+    const double middle = start + c.angle / 2;
+    // The field at the corner's middle: turned by turn x middle from the sector's first spoke, which
+    // lies at -start from this corner's first spoke.
+    field.power[c.face] = pow4(c.startSpoke * std::polar(1.0, turn * middle - start));
+    field.constrained[c.face] = 1;
+    start += c.angle;
+  }
+}
+
 /// Corners between feature curves the smoothest field leaves without a quad corner:
 /// - a sector sharper than the field's turn (a thin plate's tip, a 30-60-90 triangle's 30 degree
 ///   corner, a crease leaving another at 30 degrees, like Fandisk's blends) can come out with no
@@ -432,40 +450,65 @@ void repairFeatureCorners(const TriMesh& mesh, const FaceFrames& frames, const F
     return sum;
   };
   std::vector<Sector> bad;
-  const int before = excess(field.power, index4, &bad);
+  int current = excess(field.power, index4, &bad);
   if (bad.empty()) return;
-  const std::vector<Complex> previousPower = field.power;
-  const std::vector<char> previousConstrained = field.constrained;
-  const double previousResidual = field.maxIndexResidual;
-  for (const Sector& s : bad) {
-    if (!(s.angle > 0)) continue;
-    const double quarterTurns = s.corners.size() == 1 ? 1.0 : std::max(1.0, std::round(s.angle / (M_PI / 2)));
-    const double turn = (s.angle - quarterTurns * M_PI / 2) / s.angle;  // field rotation per radian of the sector
-    double start = 0.0;
-    for (const FanCorner& c : s.corners) {
-      const double middle = start + c.angle / 2;
-      // The field at the corner's middle: turned by turn x middle from the sector's first spoke, which
-      // lies at -start from this corner's first spoke.
-      field.power[c.face] = pow4(c.startSpoke * std::polar(1.0, turn * middle - start));
-      field.constrained[c.face] = 1;
-      start += c.angle;
+  // Repairs applied to a group of sectors at once, kept when the excess goes down. A group that
+  // makes it worse (one repair can give a nearby interior vertex index +3/4: Mech holes shark's hole
+  // rims at 45 degrees, where one bad sector of 17 undid the other 16) is split in halves and each
+  // half tried on its own, up to a number of solves.
+  {
+    // Nearby sectors next to each other in the list (a Morton order of their vertices), so that the
+    // halves keep the sectors that only work together (two sharp corners a triangle apart) together.
+    Vec3 lo = mesh.point(bad[0].vertex), hi = lo;
+    for (const Sector& s : bad) {
+      lo.minimize(mesh.point(s.vertex));
+      hi.maximize(mesh.point(s.vertex));
     }
-  }
-  for (const auto& faces : components) solveComponent(mesh, frames, options, faces, target, weight, field, context, steps);
-  std::vector<int> after = computeIndices(mesh, frames, field.power, &field.maxIndexResidual);
-  if (excess(field.power, after, nullptr) < before) {
-    std::vector<char> seen(mesh.n_vertices(), 0);
-    for (const Sector& s : bad)
-      if (!seen[s.vertex.idx()]) {
-        seen[s.vertex.idx()] = 1;
-        ++(mesh.is_boundary(s.vertex) ? field.repairedBoundaryCorners : field.repairedSharpCorners);
+    auto key = [&](const Sector& s) {
+      const Vec3 p = mesh.point(s.vertex);
+      uint64_t code = 0;
+      for (int axis = 0; axis < 3; ++axis) {
+        const double extent = std::max(hi[axis] - lo[axis], 1e-300);
+        const auto cell = uint64_t(std::clamp((p[axis] - lo[axis]) / extent, 0.0, 1.0) * 1048575.0);
+        for (int bit = 0; bit < 20; ++bit) code |= ((cell >> bit) & 1u) << (3 * bit + axis);
       }
-    index4 = std::move(after);
-  } else {
+      return code;
+    };
+    std::stable_sort(bad.begin(), bad.end(), [&](const Sector& a, const Sector& b) { return key(a) < key(b); });
+  }
+  std::vector<char> repaired(mesh.n_vertices(), 0);
+  int solves = 0;
+  const int maxSolves = 16;
+  std::function<void(size_t, size_t)> attempt = [&](size_t begin, size_t end) {
+    if (begin >= end || solves >= maxSolves) return;
+    const std::vector<Complex> previousPower = field.power;
+    const std::vector<char> previousConstrained = field.constrained;
+    const double previousResidual = field.maxIndexResidual;
+    for (size_t k = begin; k < end; ++k) turnSectorEvenly(bad[k], field);
+    for (const auto& faces : components) solveComponent(mesh, frames, options, faces, target, weight, field, context, steps);
+    ++solves;
+    std::vector<int> after = computeIndices(mesh, frames, field.power, &field.maxIndexResidual);
+    if (getenv("QM_DBG")) { fprintf(stderr, "ATTEMPT [%zu,%zu) of %zu: %d -> %d\n", begin, end, bad.size(), current, excess(field.power, after, nullptr));
+      if (end - begin == 1) { fprintf(stderr, "   sector v %d corners %zu angle %.1f qt %d\n", bad[begin].vertex.idx(), bad[begin].corners.size(), bad[begin].angle * 57.3, bad[begin].quarterTurns);
+        for (auto v : mesh.vertices()) if (!mesh.is_boundary(v) && after[v.idx()] >= 3) { int nf = 0; for (auto e : mesh.ve_range(v)) nf += features.isFeatureEdge[e.idx()]; fprintf(stderr, "   interior v %d index4 %d feature edges %d valence %zu\n", v.idx(), after[v.idx()], nf, mesh.valence(v)); } } }
+    if (const int e = excess(field.power, after, nullptr); e < current) {
+      current = e;
+      for (size_t k = begin; k < end; ++k) repaired[bad[k].vertex.idx()] = 1;
+      index4 = std::move(after);
+      return;
+    }
     field.power = previousPower;  // index4 is still this field's
     field.constrained = previousConstrained;
     field.maxIndexResidual = previousResidual;
-  }
+    if (end - begin > 1) {
+      const size_t middle = begin + (end - begin) / 2;
+      attempt(begin, middle);
+      attempt(middle, end);
+    }
+  };
+  attempt(0, bad.size());
+  for (auto v : mesh.vertices())
+    if (repaired[v.idx()]) ++(mesh.is_boundary(v) ? field.repairedBoundaryCorners : field.repairedSharpCorners);
 }
 
 }  // namespace

@@ -66,13 +66,16 @@ struct BlossomResult {
   bool perfect = false;
   std::vector<int> chosen;             ///< edge ids
   std::vector<int> unmatchablePorts;   ///< when not perfect
+  std::vector<int> openPorts;          ///< with an open cost: the non-virtual ports left unmatched
 };
 
 /// Minimum-weight matching covering every non-virtual port, by LEMON's blossom algorithm on the
 /// graph doubled with a mirror copy: each virtual port may pair with its own mirror (stay unmatched).
 /// A perfect matching of the double is two matchings of the original; the cheaper one is optimal.
+/// With `openCost`, every other port may pair with its mirror too, at that cost (then a perfect
+/// matching of the double always exists; both halves leave the same ports open).
 BlossomResult blossomMatching(const MatchingGraph& graph, const std::vector<long long>& intWeights,
-                              const std::vector<char>& excluded) {
+                              const std::vector<char>& excluded, const long long* openCost = nullptr) {
   BlossomResult result;
   const size_t nPorts = graph.ports.size();
   std::vector<char> covered(nPorts, 0);
@@ -103,11 +106,20 @@ BlossomResult blossomMatching(const MatchingGraph& graph, const std::vector<long
     ++degree[edge.u];
     ++degree[edge.v];
   }
+  std::vector<std::pair<lemon::ListGraph::Edge, int>> openEdges;
   for (size_t p = 0; p < nPorts; ++p)
-    if (!covered[p] && graph.ports[p].isVirtual) weight[g.addEdge(original[p], mirror[p])] = 0;
+    if (!covered[p] && graph.ports[p].isVirtual) {
+      weight[g.addEdge(original[p], mirror[p])] = 0;
+    } else if (!covered[p] && openCost) {
+      const auto edge = g.addEdge(original[p], mirror[p]);
+      weight[edge] = -*openCost;
+      openEdges.emplace_back(edge, int(p));
+    }
 
   lemon::MaxWeightedPerfectMatching<lemon::ListGraph, lemon::ListGraph::EdgeMap<long long>> solver(g, weight);
   if (solver.run()) {
+    for (auto [edge, p] : openEdges)
+      if (solver.matching(edge)) result.openPorts.push_back(p);
     long long costA = 0, costB = 0;
     std::vector<int> a, b;
     for (auto [edge, id] : originalEdges)
@@ -608,6 +620,31 @@ std::vector<detail::MatchingRelaxation::Row> oddSetRows(const MatchingGraph& gra
   return rows;
 }
 }  // namespace
+
+std::vector<int> portsToLeaveOpen(const MatchingGraph& graph, double alpha) {
+  graph.validate();
+  std::vector<int> portUse(graph.ports.size(), 0);
+  for (const auto& edge : graph.edges)
+    if (edge.fixed && (++portUse[edge.u] > 1 || ++portUse[edge.v] > 1)) return {};  // fixed edges that share a port
+  // Each port left open costs more than any matching: the optimum leaves the fewest open, and of
+  // those sets the one whose matching is cheapest. Weights on 2^20 steps keep the sums in range
+  // (2^20 x (edges + 1) per open port, at most one per port).
+  const size_t nEdges = graph.edges.size();
+  std::vector<double> weights(nEdges);
+  double maxWeight = 0.0;
+  for (size_t e = 0; e < nEdges; ++e) {
+    weights[e] = graph.edgeWeight(e, alpha);
+    maxWeight = std::max(maxWeight, std::abs(weights[e]));
+  }
+  const double scale = maxWeight > 0 ? std::ldexp(1.0, 20) / maxWeight : 1.0;
+  std::vector<long long> intWeights(nEdges);
+  for (size_t e = 0; e < nEdges; ++e) intWeights[e] = std::llround(weights[e] * scale);
+  const long long openCost = (1LL << 20) * (static_cast<long long>(nEdges) + 1);
+  const std::vector<char> excluded(nEdges, 0);
+  BlossomResult solved = blossomMatching(graph, intWeights, excluded, &openCost);
+  std::sort(solved.openPorts.begin(), solved.openPorts.end());
+  return solved.openPorts;
+}
 
 MatchingResult solveMatching(const MatchingGraph& graph, const MatchingOptions& options, const Context& context) {
   const auto start = Clock::now();

@@ -6,6 +6,7 @@
 #include <atomic>
 #include <chrono>
 #include <map>
+#include <set>
 #include <cmath>
 #include <tuple>
 #include <nlohmann/json.hpp>
@@ -419,6 +420,31 @@ void solveLayout(const SurfaceMesh& surface, const LayoutOptions& options, const
 }
 
 namespace {
+/// Why the field or the parameterization likely left no perfect matching ("; ..." or ""): a
+/// singularity no quad layout can surround, else singularities whose ports are wrong because the
+/// parameterization folds or wraps round them.
+std::string likelyCause(const LayoutResult& result) {
+  if (result.field)
+    for (const Singularity& s : result.field->singularities)
+      if (!s.boundary && s.index4 >= 3)
+        return "; the cross field has a singularity of index +" + std::to_string(s.index4) + "/4 at vertex " +
+               std::to_string(s.vertex) + " (valence " + std::to_string(s.valence) +
+               ": no quad layout can surround it): try a curvature alignment of 0 (CLI: --curvature-alignment 0) "
+               "or a more even triangulation there";
+  if (!result.ports || result.ports->countMismatches == 0 || !result.parameterization || !result.features) return "";
+  const Features& features = *result.features;
+  std::string cause = "; " + std::to_string(result.ports->countMismatches) +
+                      " singularities have the wrong number of ports (the parameterization folds or wraps wrongly "
+                      "round them, " +
+                      std::to_string(result.parameterization->flippedTriangles) + " flipped triangles)";
+  const size_t sharp = features.userSharp + features.angleSharp;
+  return cause + (sharp > 0 ? ": the " + std::to_string(sharp) +
+                                  " sharp edges constrain it more than it can follow; mark fewer edges sharp (a "
+                                  "larger sharp angle)"
+                            : ": try a more even triangulation or a curvature alignment of 0 (CLI: "
+                              "--curvature-alignment 0)");
+}
+
 void solveLayoutWith(const SurfaceMesh& surface, const LayoutOptions& options, const Context& context,
                      LayoutResult& result, CandidateCheck* pendingCheck, const Stopwatch& stageClock) {
   if (!result.graph) throw InputError("solveLayout needs the graph stage's result");
@@ -435,7 +461,9 @@ void solveLayoutWith(const SurfaceMesh& surface, const LayoutOptions& options, c
   result.matchingResolves = 0;
   result.conflictsRelaxed = false;
   result.violatedConflicts = 0;
+  result.portsLeftOpen.clear();
   result.failure.clear();
+  result.invalidBecause.clear();
   result.matchingInfeasibleBecause.clear();
   result.completed = Stage::Graph;
   auto& timings = result.timings;
@@ -455,7 +483,9 @@ void solveLayoutWith(const SurfaceMesh& surface, const LayoutOptions& options, c
     result.matchingResolves = s.matchingResolves;
     result.conflictsRelaxed = s.conflictsRelaxed;
     result.violatedConflicts = s.violatedConflicts;
+    result.portsLeftOpen = s.portsLeftOpen;
     result.failure = s.failure;
+    result.invalidBecause = s.invalidBecause;
     result.completed = s.completed;
     result.layoutSteps = s.layoutSteps;
     result.reusedSolve = true;
@@ -539,6 +569,25 @@ void solveLayoutWith(const SurfaceMesh& surface, const LayoutOptions& options, c
     }
     if (round == 0 && solved.chosen.empty() && solved.status == MatchingStatus::Infeasible)
       result.matchingInfeasibleBecause = solved.message;
+    if (round == 0 && solved.chosen.empty() && !solved.unmatchablePorts.empty()) {
+      // No perfect matching exists (typically ports that a fold of the parameterization round a
+      // crease's corner put wrong): the fewest ports are left without a separatrix and the rest
+      // matched, so that the user gets a layout; its patches at those ports are not quads, and
+      // validation reports them. (Mech holes shark at 45 degrees: 4 of 388 ports.)
+      const std::vector<int> open = portsToLeaveOpen(graph, options.alpha);
+      if (!open.empty()) {
+        for (int p : open) graph.ports[size_t(p)].isVirtual = true;
+        MatchingResult retry = solveMatching(graph, matchingOptions, context);
+        matchingSeconds += retry.timeS;
+        if (retry.unmatchablePorts.empty()) {  // (else the graph goes back as it was)
+          retry.message = std::to_string(open.size()) + " ports left open (" + solved.message + "): " + retry.message;
+          solved = std::move(retry);
+          result.portsLeftOpen = open;
+        } else {
+          for (int p : open) graph.ports[size_t(p)].isVirtual = false;
+        }
+      }
+    }
     if (solved.chosen.empty() && !graph.conflicts.empty() && solved.unmatchablePorts.empty() && round == 0) {
       // No conflict-free perfect matching (or none found in time): fall back to the matching that
       // violates the fewest conflicts, so the user gets a layout; validation reports its non-quad patches.
@@ -655,33 +704,26 @@ void solveLayoutWith(const SurfaceMesh& surface, const LayoutOptions& options, c
   if (!result.patches) {
     result.failure = "no layout: the matching found no solution (" +
                      (result.matching ? result.matching->message : std::string("no graph")) + ")";
-    // The likely cause when the field has one: a singularity no quad layout can surround; else,
-    // singularities whose ports are wrong because the parameterization folds or wraps round them.
-    bool explained = false;
-    if (result.field)
-      for (const Singularity& s : result.field->singularities)
-        if (!s.boundary && s.index4 >= 3) {
-          result.failure += "; the cross field has a singularity of index +" + std::to_string(s.index4) +
-                            "/4 at vertex " + std::to_string(s.vertex) + " (valence " + std::to_string(s.valence) +
-                            ": no quad layout can surround it): try a curvature alignment of 0 (CLI: "
-                            "--curvature-alignment 0) or a more even triangulation there";
-          explained = true;
-          break;
-        }
-    if (!explained && result.ports && result.ports->countMismatches > 0 && result.parameterization &&
-        result.features) {
-      const Features& features = *result.features;
-      result.failure += "; " + std::to_string(result.ports->countMismatches) +
-                        " singularities have the wrong number of ports (the parameterization folds or wraps "
-                        "wrongly round them, " +
-                        std::to_string(result.parameterization->flippedTriangles) + " flipped triangles)";
-      result.failure += features.userSharp + features.angleSharp > 0
-                            ? ": the " + std::to_string(features.userSharp + features.angleSharp) +
-                                  " sharp edges constrain it more than it can follow; mark fewer edges sharp "
-                                  "(a larger sharp angle)"
-                            : ": try a more even triangulation or a curvature alignment of 0 (CLI: "
-                              "--curvature-alignment 0)";
+    result.failure += likelyCause(result);
+  } else if (!result.patches->valid) {
+    std::string& why = result.invalidBecause;
+    if (!result.portsLeftOpen.empty()) {
+      std::set<int> vertices;
+      for (int p : result.portsLeftOpen) vertices.insert(result.graph->graph.ports[size_t(p)].vertex);
+      std::string at;
+      for (int v : vertices) at += (at.empty() ? "" : ", ") + std::to_string(v);
+      why = "the graph has no perfect matching: " + std::to_string(result.portsLeftOpen.size()) +
+            " singularity ports (the fewest that let the rest be matched; at vertices " + at +
+            ") were left without a separatrix, so the patches at them are not quads";
     }
+    if (result.conflictsRelaxed)
+      why += (why.empty() ? "" : "; ") + std::string("no conflict-free matching was found, so ") +
+             std::to_string(result.violatedConflicts) + " conflicts between separatrices were allowed";
+    if (why.empty())
+      why = std::to_string(result.patches->nonQuadPatches + result.patches->nonDiskPatches) +
+            " patches are not quad disks after the matching's re-solves (try another alpha)";
+    else
+      why += likelyCause(result);
   }
   if (result.matching && result.matching->status == MatchingStatus::Optimal && result.completed == Stage::Layout) {
     const size_t keep = 6;  // each holds a split mesh: a few alphas, the oldest dropped
@@ -694,6 +736,7 @@ void solveLayoutWith(const SurfaceMesh& surface, const LayoutOptions& options, c
                                                   }));
     result.solvedByAlpha[solveKey] = {result.matching,          result.separatrices, result.patches,
                                       result.matchingResolves,  result.conflictsRelaxed, result.violatedConflicts,
+                                      result.portsLeftOpen,           result.invalidBecause,
                                       result.failure,           result.completed,       result.layoutSteps,
                                       sequence};
   }
@@ -847,6 +890,7 @@ nlohmann::json layoutStats(const SurfaceMesh& surface, const LayoutResult& resul
     stats["matching"]["resolves_after_rejection"] = result.matchingResolves;
     stats["matching"]["conflicts_relaxed"] = result.conflictsRelaxed;
     stats["matching"]["violated_conflicts"] = result.violatedConflicts;
+    stats["matching"]["ports_left_open"] = result.portsLeftOpen.size();
     stats["matching"]["reused_earlier_solve"] = result.reusedSolve;
   }
   if (result.separatrices && result.patches) {
@@ -868,6 +912,7 @@ nlohmann::json layoutStats(const SurfaceMesh& surface, const LayoutResult& resul
                        {"bad_patches", badPatchesJson(p)},
                        {"time_s", timings.value("layout", 0.0)}};
     stats["layout"]["steps_s"] = stepsJson(result.layoutSteps);
+    if (!result.invalidBecause.empty()) stats["layout"]["invalid_because"] = result.invalidBecause;
   }
   timings["total"] = total;
   stats["timings_s"] = timings;

@@ -133,8 +133,9 @@ class Contract(unittest.TestCase):
     def test_keep_spiral_stop(self):
         # ABC 3 (shared), its field following its own curvature: with the spiral stop 47 ports have
         # no partner; the default grows the graph without it and gets a valid layout,
-        # --keep-spiral-stop reports the failure (exit 1). (The guidance is fixed: with `auto`, the
-        # smoothed copy's field, tried after the failure, has a layout with the spiral stop.)
+        # --keep-spiral-stop leaves the fewest ports open instead: a layout, not valid, with the
+        # reason. (The guidance is fixed: with `auto`, the smoothed copy's field, tried after the
+        # failure, has a layout with the spiral stop.)
         mesh = SHARED / "abc_00000003.off"
         if not mesh.exists():
             self.skipTest("../shared/meshes not present")
@@ -147,14 +148,17 @@ class Contract(unittest.TestCase):
             self.assertTrue(data["graph"]["spiral_stop_lifted_kept"])
             self.assertIn("cannot all be matched", data["graph"]["spiral_stop_matching"])
             result = run("layout", mesh, "--field-guidance", "surface", "--keep-spiral-stop", "--stats", stats)
-            self.assertEqual(result.returncode, 1, result.stderr)
-            self.assertIn("cannot all be matched", result.stderr)
+            self.assertEqual(result.returncode, 0, result.stderr)
             data = json.loads(stats.read_text())
             self.assertFalse(data["graph"]["spiral_stop_lifted"])
-            self.assertNotIn("layout", data)
+            self.assertFalse(data["layout"]["valid"])
+            self.assertGreater(data["matching"]["ports_left_open"], 0)
+            self.assertIn("left without a separatrix", data["layout"]["invalid_because"])
+            self.assertIn("NOT valid", result.stdout)
+            self.assertIn("left without a separatrix", result.stdout)
 
     def test_no_isoline_back_into_its_own_port_is_an_edge(self):
-        # Sharp sphere (shared) at 30 degrees with the smoothed guidance: its parameterization folds
+        # Sharp sphere (shared) at 30 degrees with the surface's guidance: its parameterization folds
         # round 12 singularities, and one isoline comes back into the port it left. That is no
         # separatrix: the graph has no loop (the matching refused such a graph as bad input, exit 2).
         # Which isolines loop depends on the folded map's rounding (the CLI runs one BLAS thread).
@@ -163,7 +167,7 @@ class Contract(unittest.TestCase):
             self.skipTest("../shared/meshes not present")
         with tempfile.TemporaryDirectory() as tmp:
             stats, graph = Path(tmp) / "stats.json", Path(tmp) / "graph.json"
-            result = run("layout", mesh, "--sharp-angle", "30", "--field-guidance", "smoothed", "--stop-after", "graph",
+            result = run("layout", mesh, "--sharp-angle", "30", "--field-guidance", "surface", "--stop-after", "graph",
                          "--stats", stats, "--graph-out", graph)
             self.assertEqual(result.returncode, 0, result.stderr)
             self.assertGreaterEqual(json.loads(stats.read_text())["graph"]["loop_separatrices"], 1)

@@ -260,6 +260,61 @@ TEST(MatchingSuite, InfeasibleNamesThePorts) {
   EXPECT_NE(r.message.find("conflict-free"), std::string::npos);
 }
 
+TEST(MatchingSuite, PortsToLeaveOpenAreTheFewestAndTheCheapest) {
+  // An odd triangle beside a matched pair: one port open, the one whose omission leaves the
+  // cheapest edge (0-1, weight 1: port 2 open).
+  MatchingGraph g;
+  g.ports.resize(5);
+  g.edges = {edge(0, 1, 1), edge(1, 2, 5), edge(0, 2, 3), edge(3, 4, 1)};
+  EXPECT_EQ(portsToLeaveOpen(g, 5.0), std::vector<int>{2});
+  // A star: only one of its leaves can be matched, the cheapest one (3).
+  MatchingGraph star;
+  star.ports.resize(4);
+  star.edges = {edge(0, 1, 4), edge(0, 2, 6), edge(0, 3, 2)};
+  EXPECT_EQ(portsToLeaveOpen(star, 5.0), (std::vector<int>{1, 2}));
+  // Virtual ports may stay unmatched anyway; a graph with a perfect matching leaves none open.
+  star.ports[1].isVirtual = star.ports[2].isVirtual = true;
+  EXPECT_TRUE(portsToLeaveOpen(star, 5.0).empty());
+  MatchingGraph square;
+  square.ports.resize(4);
+  square.edges = {edge(0, 1, 1), edge(2, 3, 1)};
+  EXPECT_TRUE(portsToLeaveOpen(square, 5.0).empty());
+  // Fixed edges that share a port: no open port mends that.
+  MatchingGraph clash;
+  clash.ports.resize(3);
+  clash.edges = {edge(0, 1, 1, 0, true), edge(1, 2, 1, 0, true)};
+  EXPECT_TRUE(portsToLeaveOpen(clash, 5.0).empty());
+
+  // Random graphs without conflicts: with the ports left open made virtual, a perfect matching
+  // exists, and no set with fewer open ports lets one exist (brute force over the subsets).
+  std::mt19937 rng(7);
+  int infeasible = 0;
+  for (int trial = 0; trial < 200; ++trial) {
+    MatchingGraph r = randomGraph(rng, 3 + trial % 8);
+    r.conflicts.clear();
+    for (auto& e : r.edges) e.fixed = false;
+    for (auto& port : r.ports) port.isVirtual = false;
+    for (auto& e : r.edges)
+      if (std::uniform_real_distribution<double>(0, 1)(rng) < 0.5) e.forbidden = true;  // sparser
+    const std::vector<int> open = portsToLeaveOpen(r, 5.0);
+    const bool perfect = std::isfinite(bruteForce(r, 5.0));
+    EXPECT_EQ(open.empty(), perfect) << "trial " << trial;
+    if (perfect) continue;
+    ++infeasible;
+    MatchingGraph relaxed = r;
+    for (int p : open) relaxed.ports[size_t(p)].isVirtual = true;
+    EXPECT_TRUE(std::isfinite(bruteForce(relaxed, 5.0))) << "trial " << trial;
+    const int n = int(r.ports.size());
+    for (unsigned mask = 0; mask < (1u << n); ++mask) {
+      if (__builtin_popcount(mask) >= int(open.size())) continue;
+      MatchingGraph fewer = r;
+      for (int p = 0; p < n; ++p) fewer.ports[size_t(p)].isVirtual = (mask >> p) & 1u;
+      EXPECT_FALSE(std::isfinite(bruteForce(fewer, 5.0))) << "trial " << trial << ": fewer open ports suffice";
+    }
+  }
+  EXPECT_GT(infeasible, 30);  // the check above ran on enough graphs without a perfect matching
+}
+
 TEST(MatchingSuite, FixedAndVirtualPorts) {
   MatchingGraph g;
   g.ports.resize(6);

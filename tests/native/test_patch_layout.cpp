@@ -309,9 +309,10 @@ TEST(PatchLayoutSuite, CreaseLoopsThatWouldSkewCornersAreLeftOut) {
   EXPECT_LT(r.patches->rsdAnglesPercent, 7.32 + 3);
 }
 
-// When no layout exists because singularities have wrong port counts (Spool at 30 degrees without the
-// feature split: its rim-fanned caps fold), the error says so and what to do, beside the ports.
-TEST(PatchLayoutSuite, NoLayoutFromWrongPortCountsSaysWhatToDo) {
+// When no perfect matching exists because singularities have wrong port counts (Spool at 30 degrees
+// without the feature split: its rim-fanned caps fold), the fewest ports are left open and the rest
+// matched: the layout is not valid, and the reason says so and what to do. (It was no layout.)
+TEST(PatchLayoutSuite, WrongPortCountsGiveALayoutWithPortsLeftOpenThatSaysWhatToDo) {
   const std::optional<SurfaceMesh> shared = sharedSurface("spool.off");
   if (!shared) GTEST_SKIP() << "../shared/meshes not present";
   LayoutOptions options;
@@ -319,12 +320,18 @@ TEST(PatchLayoutSuite, NoLayoutFromWrongPortCountsSaysWhatToDo) {
   options.splitFeatureEdges = false;
   LayoutResult r;
   runLayout(*shared, {}, options, Context{}, r);
-  ASSERT_TRUE(r.ports);
+  ASSERT_TRUE(r.ports && r.graph && r.matching);
   EXPECT_GT(r.ports->countMismatches, 0u);
-  ASSERT_FALSE(r.patches);
-  EXPECT_NE(r.failure.find("ports cannot all be matched"), std::string::npos) << r.failure;
-  EXPECT_NE(r.failure.find("singularities have the wrong number of ports"), std::string::npos) << r.failure;
-  EXPECT_NE(r.failure.find("mark fewer edges sharp"), std::string::npos) << r.failure;
+  EXPECT_TRUE(r.failure.empty()) << r.failure;
+  ASSERT_TRUE(r.patches);
+  EXPECT_FALSE(r.patches->valid);
+  EXPECT_NE(r.matchingInfeasibleBecause.find("ports cannot all be matched"), std::string::npos);
+  ASSERT_FALSE(r.portsLeftOpen.empty());
+  MatchingGraph relaxed = r.graph->graph;
+  for (int p : r.portsLeftOpen) relaxed.ports[size_t(p)].isVirtual = true;
+  EXPECT_EQ(checkMatching(relaxed, r.matching->chosen), "");  // every other port matched once
+  for (const char* part : {"left without a separatrix", "singularities have the wrong number of ports", "mark fewer edges sharp"})
+    EXPECT_NE(r.invalidBecause.find(part), std::string::npos) << r.invalidBecause;
 }
 
 // Fandisk with every edge over 45 degrees sharp: the flip repairs leave two valence-5 rings that,
@@ -548,7 +555,7 @@ TEST(PatchLayoutSuite, GraphIsGrownWithoutTheSpiralStopWhenItHasNoPerfectMatchin
   runLayout(surface, {}, options, Context{}, first);
   ASSERT_TRUE(first.matching && first.graph);
   EXPECT_NE(first.matchingInfeasibleBecause.find("cannot all be matched"), std::string::npos);
-  EXPECT_FALSE(first.matching->unmatchablePorts.empty());
+  EXPECT_FALSE(first.portsLeftOpen.empty());  // its matching leaves the fewest ports open
   EXPECT_GT(first.graph->stoppedBySpiral, 0u);
   EXPECT_FALSE(first.spiralStopLifted);
 
@@ -669,6 +676,39 @@ TEST(PatchLayoutSuite, PortCliquesMakeMechsRelaxationIntegral) {
   EXPECT_EQ(result.patches->nonQuadPatches, 0u);
   EXPECT_EQ(result.patches->corners, 4 * result.patches->patches);
   EXPECT_EQ(result.patches->uvFlipped, 0u);
+}
+
+// Mech holes shark with its creases above 45 degrees: the parameterization folds round four
+// singularities at the crease corners, their ports come out wrong and the graph has no perfect
+// matching. The fewest ports are left open, the rest matched: a layout, reported as not valid, with
+// the reason (it was "no layout" before).
+TEST(PatchLayoutSuite, PortsLeftOpenGiveALayoutWhereNoPerfectMatchingExists) {
+  const std::optional<SurfaceMesh> shared = sharedSurface("mech_holes_shark.off");
+  if (!shared) GTEST_SKIP() << "../shared/meshes not present";
+  LayoutOptions options;
+  options.timeLimit = 20;
+  options.features.sharpAngleDeg = 45;
+  SurfaceMesh surface = *shared;
+  prepareSurface(surface, {}, options);
+  LayoutResult result;
+  runLayout(surface, {}, options, Context{}, result);
+  ASSERT_TRUE(result.failure.empty()) << result.failure;
+  ASSERT_TRUE(result.patches && result.graph && result.matching && result.ports);
+  EXPECT_GT(result.ports->countMismatches, 0u);
+  ASSERT_FALSE(result.portsLeftOpen.empty());
+  EXPECT_LE(result.portsLeftOpen.size(), 12u);
+  // Perfect on every other port: with the open ones virtual, the matching passes the check.
+  MatchingGraph relaxed = result.graph->graph;
+  for (int p : result.portsLeftOpen) relaxed.ports[size_t(p)].isVirtual = true;
+  EXPECT_EQ(checkMatching(relaxed, result.matching->chosen), "");
+  EXPECT_FALSE(result.patches->valid);
+  EXPECT_GT(result.patches->nonQuadPatches, 0u);
+  EXPECT_LT(result.patches->nonQuadPatches, result.patches->patches / 20);
+  EXPECT_NE(result.invalidBecause.find("left without a separatrix"), std::string::npos) << result.invalidBecause;
+  EXPECT_NE(result.invalidBecause.find("mark fewer edges sharp"), std::string::npos) << result.invalidBecause;
+  const nlohmann::json stats = layoutStats(surface, result);
+  EXPECT_EQ(stats["matching"]["ports_left_open"], result.portsLeftOpen.size());
+  EXPECT_EQ(stats["layout"]["invalid_because"], result.invalidBecause);
 }
 
 // Cheese (genus 133, about 2100 singularities on the smoothed copy's field): the Lagrangian

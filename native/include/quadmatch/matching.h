@@ -86,6 +86,11 @@ MatchingResult solveMatching(const MatchingGraph& graph, const MatchingOptions& 
 MatchingResult solveMatchingFewestConflicts(const MatchingGraph& graph, const MatchingOptions& options,
                                             const Context& context, size_t* violatedConflicts = nullptr);
 
+/// When no perfect matching exists: the fewest ports whose leaving unmatched lets one exist (of such
+/// sets, the one whose matching is cheapest, without the conflicts). Empty when a perfect matching
+/// exists, or when fixed edges share a port (no port left open mends that).
+std::vector<int> portsToLeaveOpen(const MatchingGraph& graph, double alpha);
+
 /// Independent check of a solution: perfect on non-virtual ports, at most once on virtual ports,
 /// conflict-free, fixed edges kept. Returns "" when valid, else what is wrong.
 std::string checkMatching(const MatchingGraph& graph, const std::vector<int>& chosen);

@@ -65,6 +65,8 @@ struct SolvedLayout {
   int matchingResolves = 0;
   bool conflictsRelaxed = false;
   size_t violatedConflicts = 0;
+  std::vector<int> portsLeftOpen;
+  std::string invalidBecause;
   std::string failure;
   Stage completed = Stage::Graph;
   std::vector<std::pair<std::string, double>> layoutSteps;
@@ -87,7 +89,9 @@ struct LayoutResult {
   int matchingResolves = 0;                        ///< re-solves after rejected separatrices
   bool conflictsRelaxed = false;                   ///< no conflict-free matching: fewest violated conflicts
   size_t violatedConflicts = 0;                    ///< conflicts the relaxed matching violates
+  std::vector<int> portsLeftOpen;                  ///< no perfect matching: the graph ports left without a separatrix
   std::string failure;                             ///< set when no layout could be made (with why)
+  std::string invalidBecause;                      ///< set when the layout made is not valid: why
   Stage completed = Stage::Read;
   /// Set when the run stopped because the next stage does not exist yet.
   std::string notImplemented;
