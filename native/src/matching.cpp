@@ -621,6 +621,29 @@ std::vector<detail::MatchingRelaxation::Row> oddSetRows(const MatchingGraph& gra
 }
 }  // namespace
 
+std::vector<int> splitPortsSharedByFixedEdges(MatchingGraph& graph) {
+  std::vector<char> fixedAt(graph.ports.size(), 0);
+  std::vector<int> shared;
+  for (auto& edge : graph.edges) {
+    if (!edge.fixed) continue;
+    for (int* end : {&edge.u, &edge.v}) {
+      const int p = *end;
+      if (!fixedAt[size_t(p)]) {
+        fixedAt[size_t(p)] = 1;
+        continue;
+      }
+      shared.push_back(p);
+      const MatchingGraph::Port copy = graph.ports[size_t(p)];
+      graph.ports.push_back(copy);
+      fixedAt.push_back(1);
+      *end = int(graph.ports.size()) - 1;
+    }
+  }
+  std::sort(shared.begin(), shared.end());
+  shared.erase(std::unique(shared.begin(), shared.end()), shared.end());
+  return shared;
+}
+
 std::vector<int> portsToLeaveOpen(const MatchingGraph& graph, double alpha) {
   graph.validate();
   std::vector<int> portUse(graph.ports.size(), 0);

@@ -462,6 +462,7 @@ void solveLayoutWith(const SurfaceMesh& surface, const LayoutOptions& options, c
   result.conflictsRelaxed = false;
   result.violatedConflicts = 0;
   result.portsLeftOpen.clear();
+  result.portsSharedByCreases.clear();
   result.failure.clear();
   result.invalidBecause.clear();
   result.matchingInfeasibleBecause.clear();
@@ -484,6 +485,7 @@ void solveLayoutWith(const SurfaceMesh& surface, const LayoutOptions& options, c
     result.conflictsRelaxed = s.conflictsRelaxed;
     result.violatedConflicts = s.violatedConflicts;
     result.portsLeftOpen = s.portsLeftOpen;
+    result.portsSharedByCreases = s.portsSharedByCreases;
     result.failure = s.failure;
     result.invalidBecause = s.invalidBecause;
     result.completed = s.completed;
@@ -505,6 +507,10 @@ void solveLayoutWith(const SurfaceMesh& surface, const LayoutOptions& options, c
   matchingOptions.initialConflictRows = previousRows;
   double matchingSeconds = 0.0, layoutSeconds = 0.0, traceSeconds = 0.0;
   MatchingGraph graph = result.graph->graph;
+  // Two creases that leave a singularity by one port: the parameterization folds there. Both stay
+  // curves of the layout (the patch between them is not a quad, reported) instead of no layout
+  // (Screwdriver and Sharp sphere at 30 degrees).
+  result.portsSharedByCreases = splitPortsSharedByFixedEdges(graph);
   // Each round's layout is built and the best one kept: valid first, then fewest non-quad patches,
   // then fewest rejected separatrices.
   auto score = [](const PatchLayout& p, const SeparatrixGeometry& g) {
@@ -716,6 +722,15 @@ void solveLayoutWith(const SurfaceMesh& surface, const LayoutOptions& options, c
             " singularity ports (the fewest that let the rest be matched; at vertices " + at +
             ") were left without a separatrix, so the patches at them are not quads";
     }
+    if (!result.portsSharedByCreases.empty()) {
+      std::set<int> vertices;
+      for (int p : result.portsSharedByCreases) vertices.insert(result.graph->graph.ports[size_t(p)].vertex);
+      std::string at;
+      for (int v : vertices) at += (at.empty() ? "" : ", ") + std::to_string(v);
+      why += (why.empty() ? "" : "; ") + std::to_string(result.portsSharedByCreases.size()) +
+             " singularity ports are each the start of two creases (at vertices " + at +
+             "), so the patches between them are not quads";
+    }
     if (result.conflictsRelaxed)
       why += (why.empty() ? "" : "; ") + std::string("no conflict-free matching was found, so ") +
              std::to_string(result.violatedConflicts) + " conflicts between separatrices were allowed";
@@ -736,7 +751,8 @@ void solveLayoutWith(const SurfaceMesh& surface, const LayoutOptions& options, c
                                                   }));
     result.solvedByAlpha[solveKey] = {result.matching,          result.separatrices, result.patches,
                                       result.matchingResolves,  result.conflictsRelaxed, result.violatedConflicts,
-                                      result.portsLeftOpen,           result.invalidBecause,
+                                      result.portsLeftOpen,           result.portsSharedByCreases,
+                                      result.invalidBecause,
                                       result.failure,           result.completed,       result.layoutSteps,
                                       sequence};
   }
@@ -891,6 +907,7 @@ nlohmann::json layoutStats(const SurfaceMesh& surface, const LayoutResult& resul
     stats["matching"]["conflicts_relaxed"] = result.conflictsRelaxed;
     stats["matching"]["violated_conflicts"] = result.violatedConflicts;
     stats["matching"]["ports_left_open"] = result.portsLeftOpen.size();
+    stats["matching"]["ports_shared_by_creases"] = result.portsSharedByCreases.size();
     stats["matching"]["reused_earlier_solve"] = result.reusedSolve;
   }
   if (result.separatrices && result.patches) {

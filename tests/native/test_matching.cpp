@@ -315,6 +315,32 @@ TEST(MatchingSuite, PortsToLeaveOpenAreTheFewestAndTheCheapest) {
   EXPECT_GT(infeasible, 30);  // the check above ran on enough graphs without a perfect matching
 }
 
+TEST(MatchingSuite, PortsSharedByFixedEdgesAreSplit) {
+  // Two creases from port 1 (0-1 and 1-2, fixed) and a free pair 3-4: no matching holds both
+  // creases; after the split, port 1's copy (port 5) takes the second, and the matching is perfect.
+  MatchingGraph g;
+  g.ports.resize(5);
+  g.ports[1].vertex = 42;
+  g.ports[1].index = 3;
+  g.edges = {edge(0, 1, 1, 0, true), edge(1, 2, 1, 0, true), edge(3, 4, 2), edge(2, 3, 1)};
+  EXPECT_EQ(solveMatching(g, {}, Context{}).status, MatchingStatus::Infeasible);
+  MatchingGraph split = g;
+  EXPECT_EQ(splitPortsSharedByFixedEdges(split), std::vector<int>{1});
+  ASSERT_EQ(split.ports.size(), 6u);
+  EXPECT_EQ(split.ports[5].vertex, 42);
+  EXPECT_EQ(split.ports[5].index, 3);
+  EXPECT_EQ(split.edges[0].v, 1);
+  EXPECT_EQ(split.edges[1].u, 5);
+  const MatchingResult r = solveMatching(split, {}, Context{});
+  ASSERT_EQ(r.status, MatchingStatus::Optimal);
+  EXPECT_EQ(r.chosen, (std::vector<int>{0, 1, 2}));
+  EXPECT_EQ(checkMatching(split, r.chosen), "");
+  // Nothing shared: nothing changes.
+  MatchingGraph plain = split;
+  EXPECT_TRUE(splitPortsSharedByFixedEdges(plain).empty());
+  EXPECT_EQ(plain.ports.size(), split.ports.size());
+}
+
 TEST(MatchingSuite, FixedAndVirtualPorts) {
   MatchingGraph g;
   g.ports.resize(6);

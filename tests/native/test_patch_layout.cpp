@@ -693,8 +693,12 @@ TEST(PatchLayoutSuite, PortsLeftOpenGiveALayoutWhereNoPerfectMatchingExists) {
   LayoutResult result;
   runLayout(surface, {}, options, Context{}, result);
   ASSERT_TRUE(result.failure.empty()) << result.failure;
-  ASSERT_TRUE(result.patches && result.graph && result.matching && result.ports);
+  ASSERT_TRUE(result.patches && result.graph && result.matching && result.ports && result.field);
   EXPECT_GT(result.ports->countMismatches, 0u);
+  // The field's corner repairs, tried in halves: all 17 bad sectors at once gave a crease junction
+  // index +3/4 and were all refused (17 singularities with wrong ports); now 14 are mended (4 wrong).
+  EXPECT_GT(result.field->repairedBoundaryCorners + result.field->repairedSharpCorners, 0u);
+  EXPECT_LT(result.ports->countMismatches, 10u);
   ASSERT_FALSE(result.portsLeftOpen.empty());
   EXPECT_LE(result.portsLeftOpen.size(), 12u);
   // Perfect on every other port: with the open ones virtual, the matching passes the check.

@@ -86,6 +86,12 @@ MatchingResult solveMatching(const MatchingGraph& graph, const MatchingOptions& 
 MatchingResult solveMatchingFewestConflicts(const MatchingGraph& graph, const MatchingOptions& options,
                                             const Context& context, size_t* violatedConflicts = nullptr);
 
+/// Fixed edges that share a port (two creases leaving a singularity in one direction of a
+/// parameterization that folds there) can never all be chosen: each after the first gets its own
+/// copy of the port (same vertex and index), so that all stay in the matching. Returns the shared
+/// ports (ids before the split), sorted.
+std::vector<int> splitPortsSharedByFixedEdges(MatchingGraph& graph);
+
 /// When no perfect matching exists: the fewest ports whose leaving unmatched lets one exist (of such
 /// sets, the one whose matching is cheapest, without the conflicts). Empty when a perfect matching
 /// exists, or when fixed edges share a port (no port left open mends that).

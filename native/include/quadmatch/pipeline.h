@@ -66,6 +66,7 @@ struct SolvedLayout {
   bool conflictsRelaxed = false;
   size_t violatedConflicts = 0;
   std::vector<int> portsLeftOpen;
+  std::vector<int> portsSharedByCreases;
   std::string invalidBecause;
   std::string failure;
   Stage completed = Stage::Graph;
@@ -90,6 +91,7 @@ struct LayoutResult {
   bool conflictsRelaxed = false;                   ///< no conflict-free matching: fewest violated conflicts
   size_t violatedConflicts = 0;                    ///< conflicts the relaxed matching violates
   std::vector<int> portsLeftOpen;                  ///< no perfect matching: the graph ports left without a separatrix
+  std::vector<int> portsSharedByCreases;           ///< graph ports two fixed edges start from (split for the matching)
   std::string failure;                             ///< set when no layout could be made (with why)
   std::string invalidBecause;                      ///< set when the layout made is not valid: why
   Stage completed = Stage::Read;
