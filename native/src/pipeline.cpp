@@ -684,7 +684,11 @@ void solveLayoutWith(const SurfaceMesh& surface, const LayoutOptions& options, c
     // After the fallback that violates conflicts, no-good rounds never gave a valid layout (five runs
     // over the shared meshes: Armadillo, Cheese, Dragon, Hand, Sword, ...): the time they took (up to
     // the whole limit) goes to the other remedies instead (the other guidance, the grown graph).
-    if (done || result.patches->valid || result.conflictsRelaxed) break;
+    // Nor can they make one valid with ports left open or shared by two creases: their patches stay
+    // flawed whatever the rest is.
+    if (done || result.patches->valid || result.conflictsRelaxed || !result.portsLeftOpen.empty() ||
+        !result.portsSharedByCreases.empty())
+      break;
     ++result.matchingResolves;
   }
   result.timings.emplace_back("matching", matchingSeconds);
