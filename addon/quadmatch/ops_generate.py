@@ -37,6 +37,8 @@ def _summary(stats):
         layout = stats["layout"]
         lines.append(f"Patches: {layout['patches']} ({'valid' if layout['valid'] else 'NOT valid'}), "
                      f"RSD {layout['rsd_angles_percent']:.1f}%")
+        if layout.get("invalid_because"):
+            lines.append(f"Not valid because {layout['invalid_because']}")
     for name, seconds in stats.get("timings_s", {}).items():
         lines.append(f"{name}: {seconds:.3f} s")
     return "\n".join(lines)

@@ -581,7 +581,11 @@ void solveLayoutWith(const SurfaceMesh& surface, const LayoutOptions& options, c
       // matched, so that the user gets a layout; its patches at those ports are not quads, and
       // validation reports them. (Mech holes shark at 45 degrees: 4 of 388 ports.)
       const std::vector<int> open = portsToLeaveOpen(graph, options.alpha);
-      if (!open.empty()) {
+      const auto realPorts = size_t(std::count_if(graph.ports.begin(), graph.ports.end(),
+                                                  [](const MatchingGraph::Port& p) { return !p.isVirtual; }));
+      // (Not when no separatrix would be left: a torus whose only, forced, vertex's 4 ports have no
+      // partner is one patch that is no disk, which says less than the error.)
+      if (!open.empty() && open.size() < realPorts) {
         for (int p : open) graph.ports[size_t(p)].isVirtual = true;
         MatchingResult retry = solveMatching(graph, matchingOptions, context);
         matchingSeconds += retry.timeS;
@@ -717,24 +721,21 @@ void solveLayoutWith(const SurfaceMesh& surface, const LayoutOptions& options, c
     result.failure += likelyCause(result);
   } else if (!result.patches->valid) {
     std::string& why = result.invalidBecause;
-    if (!result.portsLeftOpen.empty()) {
+    auto verticesOf = [&](const std::vector<int>& ports) {  // "3, 17, 40": their vertices, ascending
       std::set<int> vertices;
-      for (int p : result.portsLeftOpen) vertices.insert(result.graph->graph.ports[size_t(p)].vertex);
-      std::string at;
-      for (int v : vertices) at += (at.empty() ? "" : ", ") + std::to_string(v);
+      for (int p : ports) vertices.insert(result.graph->graph.ports[size_t(p)].vertex);
+      std::string list;
+      for (int v : vertices) list += (list.empty() ? "" : ", ") + std::to_string(v);
+      return list;
+    };
+    if (!result.portsLeftOpen.empty())
       why = "the graph has no perfect matching: " + std::to_string(result.portsLeftOpen.size()) +
-            " singularity ports (the fewest that let the rest be matched; at vertices " + at +
-            ") were left without a separatrix, so the patches at them are not quads";
-    }
-    if (!result.portsSharedByCreases.empty()) {
-      std::set<int> vertices;
-      for (int p : result.portsSharedByCreases) vertices.insert(result.graph->graph.ports[size_t(p)].vertex);
-      std::string at;
-      for (int v : vertices) at += (at.empty() ? "" : ", ") + std::to_string(v);
+            " singularity ports (the fewest that let the rest be matched; at vertices " +
+            verticesOf(result.portsLeftOpen) + ") were left without a separatrix, so the patches at them are not quads";
+    if (!result.portsSharedByCreases.empty())
       why += (why.empty() ? "" : "; ") + std::to_string(result.portsSharedByCreases.size()) +
-             " singularity ports are each the start of two creases (at vertices " + at +
-             "), so the patches between them are not quads";
-    }
+             " singularity ports are each the start of two creases (at vertices " +
+             verticesOf(result.portsSharedByCreases) + "), so the patches between them are not quads";
     if (result.conflictsRelaxed)
       why += (why.empty() ? "" : "; ") + std::string("no conflict-free matching was found, so ") +
              std::to_string(result.violatedConflicts) + " conflicts between separatrices were allowed";

@@ -171,6 +171,18 @@ class AddonTests(unittest.TestCase):
         self.assertIn("Feature edges: 651\n", _summary(stats) + "\n")
         self.assertNotIn("left out", _summary(stats))
 
+    def test_summary_says_why_a_layout_is_not_valid(self):
+        from quadmatch.ops_generate import _summary
+
+        stats = {"input": {"faces": 6786, "face_type": "tri", "genus": 0},
+                 "layout": {"patches": 694, "valid": False, "rsd_angles_percent": 12.0,
+                            "invalid_because": "the graph has no perfect matching: 3 singularity ports"}}
+        self.assertIn("NOT valid", _summary(stats))
+        self.assertIn("Not valid because the graph has no perfect matching: 3 singularity ports", _summary(stats))
+        stats["layout"].update(valid=True)
+        del stats["layout"]["invalid_because"]
+        self.assertNotIn("Not valid because", _summary(stats))
+
     def test_uv_map_as_given_parameterization(self):
         # The default cube's UVs (a net of six squares, subdivided) are periodic: across every seam the
         # faces' UVs differ by a quarter turn and a shift. Used as the parameterization: 8 cones, 6 patches.
