@@ -713,6 +713,24 @@ TEST(PatchLayoutSuite, PortsLeftOpenGiveALayoutWhereNoPerfectMatchingExists) {
   const nlohmann::json stats = layoutStats(surface, result);
   EXPECT_EQ(stats["matching"]["ports_left_open"], result.portsLeftOpen.size());
   EXPECT_EQ(stats["layout"]["invalid_because"], result.invalidBecause);
+  // An alpha re-solve (the add-on's redo panel) leaves ports open on the same graph, and going back
+  // to an alpha solved before restores its layout with its reason.
+  const std::string reason = result.invalidBecause;
+  const size_t patches = result.patches->patches;
+  const bool reusable = result.matching->status == MatchingStatus::Optimal;
+  options.alpha = 10;
+  solveLayout(surface, options, Context{}, result);
+  ASSERT_TRUE(result.patches);
+  EXPECT_FALSE(result.portsLeftOpen.empty());
+  EXPECT_FALSE(result.invalidBecause.empty());
+  options.alpha = 5;
+  solveLayout(surface, options, Context{}, result);
+  ASSERT_TRUE(result.patches);
+  EXPECT_EQ(result.reusedSolve, reusable);
+  if (reusable) {
+    EXPECT_EQ(result.patches->patches, patches);
+    EXPECT_EQ(result.invalidBecause, reason);
+  }
 }
 
 // Cheese (genus 133, about 2100 singularities on the smoothed copy's field): the Lagrangian
