@@ -12,8 +12,9 @@ import numpy as np
 
 LAYOUT_SUFFIX = "_QuadLayout"
 LAYOUT_UV = "QuadLayout"
+FLAWED = "quad_patch_flawed"  # face attribute of an invalid layout: the faces of its non-quad patches
 # Attributes the split mesh makes itself (or that Blender derives).
-_OWN = {"position", "material_index", "sharp_face", "sharp_edge", "quad_patch", "quad_patch_color",
+_OWN = {"position", "material_index", "sharp_face", "sharp_edge", "quad_patch", "quad_patch_color", "quad_patch_flawed",
         ".edge_verts", ".corner_vert", ".corner_edge", ".select_vert", ".select_edge", ".select_poly"}
 _FIELD = {"FLOAT": ("value", 1), "INT": ("value", 1), "INT8": ("value", 1), "BOOLEAN": ("value", 1),
           "FLOAT_VECTOR": ("vector", 3), "FLOAT2": ("vector", 2), "FLOAT_COLOR": ("color", 4),
@@ -183,6 +184,9 @@ def build_layout_mesh(source, layout_mesh, name, uv_mode="PER_PATCH"):
     layout_uv.data.foreach_set("uv", uv.astype(np.float32).ravel())
     mesh.uv_layers.active = layout_uv
     mesh.attributes.new("quad_patch", "INT", "FACE").data.foreach_set("value", patch)
+    flawed = np.asarray(layout_mesh.get("flawed_patches", []), dtype=np.int32)
+    if len(flawed):  # an invalid layout: its patches that are not quad disks, to be found and selected
+        mesh.attributes.new(FLAWED, "BOOLEAN", "FACE").data.foreach_set("value", np.isin(patch, flawed))
     colors = np.array(_patch_colors(int(patch.max()) + 1 if nf else 1), dtype=np.float32)
     corner_colors = np.ones((nf, 3, 4), dtype=np.float32)
     corner_colors[:, :, :3] = colors[patch][:, None, :]

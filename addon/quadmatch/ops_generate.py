@@ -257,7 +257,7 @@ class QUADMATCH_OT_layout(bpy.types.Operator):
                 why = patches.get("invalid_because") or "try another alpha"
                 self.report({"WARNING"}, f"QuadMatch: the layout in {where} is NOT a valid quad layout: "
                                          f"{patches.get('non_quad_patches')} of {patches.get('patches')} patches are "
-                                         f"not quads ({why})")
+                                         f"not quads ({why}); 'Select Flawed Patches' selects them")
             return {"FINISHED"}
         self._drop_source()
         if missing:
@@ -302,6 +302,37 @@ class QUADMATCH_OT_select_boundaries(bpy.types.Operator):
         return {"FINISHED"}
 
 
-classes = (QUADMATCH_OT_layout, QUADMATCH_OT_select_boundaries)
+class QUADMATCH_OT_select_flawed(bpy.types.Operator):
+    """Select the faces of the patches that are not quads (an invalid layout's), in edit mode"""
+
+    bl_idname = "mesh.quadmatch_select_flawed"
+    bl_label = "Select Flawed Patches"
+    bl_options = {"REGISTER", "UNDO"}
+
+    @classmethod
+    def poll(cls, context):
+        obj = context.active_object
+        return obj is not None and obj.type == "MESH" and apply_result.FLAWED in obj.data.attributes
+
+    def execute(self, context):
+        import numpy as np
+
+        obj = context.active_object
+        if context.mode == "EDIT_MESH":
+            bpy.ops.object.mode_set(mode="OBJECT")  # the attribute and the selection are read in object mode
+        mesh = obj.data
+        flawed = np.zeros(len(mesh.polygons), dtype=bool)
+        mesh.attributes[apply_result.FLAWED].data.foreach_get("value", flawed)
+        mesh.vertices.foreach_set("select", np.zeros(len(mesh.vertices), dtype=bool))
+        mesh.edges.foreach_set("select", np.zeros(len(mesh.edges), dtype=bool))
+        mesh.polygons.foreach_set("select", flawed)
+        bpy.ops.object.mode_set(mode="EDIT")
+        context.tool_settings.mesh_select_mode = (False, False, True)
+        bpy.ops.mesh.select_mode(type="FACE")
+        self.report({"INFO"}, f"QuadMatch: {int(flawed.sum())} faces of flawed patches selected")
+        return {"FINISHED"}
+
+
+classes = (QUADMATCH_OT_layout, QUADMATCH_OT_select_boundaries, QUADMATCH_OT_select_flawed)
 
 register, unregister = bpy.utils.register_classes_factory(classes)

@@ -2,7 +2,7 @@
 
 import bpy
 
-from .ops_generate import QUADMATCH_OT_layout, QUADMATCH_OT_select_boundaries
+from .ops_generate import QUADMATCH_OT_layout, QUADMATCH_OT_select_boundaries, QUADMATCH_OT_select_flawed
 
 
 class QUADMATCH_PT_main(bpy.types.Panel):
@@ -15,6 +15,9 @@ class QUADMATCH_PT_main(bpy.types.Panel):
         layout = self.layout
         layout.operator(QUADMATCH_OT_layout.bl_idname, icon="MESH_GRID")
         layout.operator(QUADMATCH_OT_select_boundaries.bl_idname, icon="EDGESEL")
+        obj = context.active_object
+        if obj is not None and obj.type == "MESH" and "quad_patch_flawed" in obj.data.attributes:
+            layout.operator(QUADMATCH_OT_select_flawed.bl_idname, icon="ERROR")
         layout.operator("mesh.quadmatch_repair", icon="TOOL_SETTINGS")
         last = context.scene.quadmatch_last_run
         if last.summary:

@@ -273,8 +273,12 @@ struct Session {
       auto ps = patchSize.mutable_unchecked<2>();
       for (size_t p = 0; p < pl.patches; ++p)
         for (int k = 0; k < 2; ++k) ps(py::ssize_t(p), k) = p < pl.patchSize.size() ? pl.patchSize[p][k] : 0;
+      // The patches that are not quad disks (an invalid layout's), for the user to find them.
+      py::array_t<int32_t> flawed(py::ssize_t(pl.badPatches.size()));
+      for (size_t k = 0; k < pl.badPatches.size(); ++k) flawed.mutable_data()[k] = pl.badPatches[k].patch;
       py::dict mesh;
       mesh["patch_size"] = patchSize;
+      mesh["flawed_patches"] = flawed;
       mesh["source_face"] = sourceFace;
       mesh["source_vertices"] = sourceVertices;
       mesh["source_weights"] = sourceWeights;

@@ -449,6 +449,41 @@ class AddonTests(unittest.TestCase):
         self.assertEqual(stats["input"]["genus"], 1)
         self.assertEqual(stats["field"]["index_sum4"], 0)
 
+    @unittest.skipUnless(SHARED and (SHARED / "mech_holes_shark.off").exists(), "shared meshes not present")
+    def test_flawed_patches_of_an_invalid_layout_are_marked_and_selectable(self):
+        # Mech at an auto-sharp angle of 45 degrees: no perfect matching exists, so ports are left
+        # open and the layout is not valid; its non-quad patches' faces are marked and selectable.
+        lines = [line.split() for line in (SHARED / "mech_holes_shark.off").read_text().splitlines()
+                 if line.strip() and not line.startswith("#")]
+        nv, nf = int(lines[1][0]), int(lines[1][1])
+        vertices = [tuple(map(float, line[:3])) for line in lines[2:2 + nv]]
+        faces = [tuple(map(int, line[1:1 + int(line[0])])) for line in lines[2 + nv:2 + nv + nf]]
+        mesh = bpy.data.meshes.new("mech")
+        mesh.from_pydata(vertices, [], faces)
+        obj = bpy.data.objects.new("mech", mesh)
+        bpy.context.collection.objects.link(obj)
+        make_active(obj)
+        self.assertEqual(run_operator(output="NEW_OBJECT", sharp_angle=45.0, time_limit=20), {"FINISHED"})
+        stats = self.last_stats()
+        self.assertFalse(stats["layout"]["valid"])
+        self.assertGreater(stats["matching"]["ports_left_open"], 0)
+        self.assertIn("Not valid because", bpy.context.scene.quadmatch_last_run.summary)
+        layout = bpy.data.objects["mech" + "_QuadLayout"]
+        self.assertNotIn("quad_patch_flawed", obj.data.attributes)  # the original is unchanged
+        flags = [d.value for d in layout.data.attributes["quad_patch_flawed"].data]
+        patch = [d.value for d in layout.data.attributes["quad_patch"].data]
+        flawed_patches = {p for p, f in zip(patch, flags) if f}
+        self.assertEqual(flawed_patches, {b["patch"] for b in stats["layout"]["bad_patches"]})
+        self.assertTrue(all(f == (p in flawed_patches) for p, f in zip(patch, flags)))  # whole patches
+        make_active(layout)
+        self.assertEqual(bpy.ops.mesh.quadmatch_select_flawed(), {"FINISHED"})
+        bpy.ops.object.mode_set(mode="OBJECT")
+        self.assertEqual([poly.select for poly in layout.data.polygons], flags)
+        # A valid layout has no such attribute (and the operator is not offered).
+        cube = subdivided_cube()
+        self.assertEqual(run_operator(), {"FINISHED"})
+        self.assertNotIn("quad_patch_flawed", cube.data.attributes)
+
     def test_zz_disable_enable_twice_leaks_nothing(self):
         for _ in range(2):
             bpy.ops.preferences.addon_disable(module="quadmatch")
