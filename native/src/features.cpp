@@ -89,7 +89,8 @@ void dropAngleNoise(const TriMesh& mesh, const std::vector<char>& markedByAngle,
 
 }  // namespace
 
-Features detectFeatures(const TriMesh& mesh, const std::vector<int>& userSharpEdges, const FeatureOptions& options) {
+Features detectFeatures(const TriMesh& mesh, const std::vector<int>& userSharpEdges, const FeatureOptions& options,
+                        const std::vector<int32_t>* inputFaceOfTriangle) {
   Features features;
   const size_t ne = mesh.n_edges();
   features.isFeatureEdge.assign(ne, 0);
@@ -111,7 +112,10 @@ Features detectFeatures(const TriMesh& mesh, const std::vector<int>& userSharpEd
       ++features.boundary;
       continue;
     }
-    if (threshold > 0 && !features.isSharpEdge[e.idx()] && std::abs(dihedralAngle(mesh, e)) > threshold) {
+    const bool insidePolygon = inputFaceOfTriangle && (*inputFaceOfTriangle)[e.h0().face().idx()] ==
+                                                          (*inputFaceOfTriangle)[e.h1().face().idx()];
+    if (threshold > 0 && !insidePolygon && !features.isSharpEdge[e.idx()] &&
+        std::abs(dihedralAngle(mesh, e)) > threshold) {
       features.isSharpEdge[e.idx()] = markedByAngle[e.idx()] = 1;
       ++features.angleSharp;
     }

@@ -250,7 +250,7 @@ void runLayoutOnce(const SurfaceMesh& surface, const std::vector<int>& sharpEdge
   Stopwatch fieldClock;
   StepSeconds fieldSetup;
   StepTimer fieldSteps(fieldSetup);
-  result.features = detectFeatures(surface.mesh, sharpEdges, options.features);
+  result.features = detectFeatures(surface.mesh, sharpEdges, options.features, &surface.triangleToInputFace);
   fieldSteps.end("features");
   const FaceFrames frames = computeFaceFrames(surface.mesh);
   fieldSteps.end("frames");

@@ -121,7 +121,7 @@ size_t splitEdgesBetweenFeatures(SurfaceMesh& surface, const std::vector<int>& s
                                  const FeatureOptions& options) {
   if (isPureQuad(surface)) return 0;
   TriMesh& mesh = surface.mesh;
-  const Features features = detectFeatures(mesh, sharpEdges, options);
+  const Features features = detectFeatures(mesh, sharpEdges, options, &surface.triangleToInputFace);
   const std::vector<char> onFeature = verticesOnFeatures(mesh, features);
   std::vector<OpenMesh::SmartEdgeHandle> toSplit;
   for (auto e : mesh.edges())
@@ -140,7 +140,7 @@ size_t splitRegionsShortOfVertices(SurfaceMesh& surface, const std::vector<int>&
   TriMesh& mesh = surface.mesh;
   size_t split = 0;
   for (int pass = 0; pass < 3; ++pass) {  // each pass at least doubles a short region's vertices
-    const Features features = detectFeatures(mesh, sharpEdges, options);
+    const Features features = detectFeatures(mesh, sharpEdges, options, &surface.triangleToInputFace);
     const std::vector<char> onFeature = verticesOnFeatures(mesh, features);
     const RegionCensus census = takeRegionCensus(mesh, features, onFeature);
     std::vector<char> isShort(census.neededIndex4.size(), 0);

@@ -7,6 +7,7 @@
 #include <numeric>
 #include <set>
 
+#include "quadmatch/features.h"
 #include "quadmatch/pipeline.h"
 #include "quadmatch/quad_input.h"
 #include "quadmatch/shapes.h"
@@ -228,6 +229,32 @@ TEST(QuadInputSuite, SharpDiagonalIsASpecificError) {
   const VertexPair diagonal{surface.vertexToInput[quad[0]], surface.vertexToInput[quad[2]]};
   const std::vector<int> sharp = sharpEdgesToMeshEdges(surface, {diagonal});
   EXPECT_INPUT_ERROR(layoutOf(surface, sharp), "diagonal of a quad");
+}
+
+// An auto-sharp angle on quad input marks quad edges only: a twisted quad's diagonal (the user
+// never sees it) bends by up to 60 degrees here and was marked, which made the layout an error
+// ("sharp edge ... is a diagonal of a quad") the user could do nothing about.
+TEST(QuadInputSuite, SharpAngleLeavesTheQuadsDiagonalsAlone) {
+  Shape saddle = makeSquare(quadRes(4));
+  for (auto& p : saddle.arrays.vertices) p[2] = 8.0 * (p[0] - 0.5) * (p[1] - 0.5);  // z = 8xy: non-planar quads
+  SurfaceMesh surface = intakeMesh(saddle.arrays);
+  ASSERT_TRUE(isPureQuad(surface));
+  const QuadStructure quads = analyzeQuadStructure(surface);
+  FeatureOptions byAngle;
+  byAngle.sharpAngleDeg = 5;
+  const Features all = detectFeatures(surface.mesh, {}, byAngle);  // without the input faces
+  size_t diagonalsMarked = 0;
+  for (auto e : surface.mesh.edges()) diagonalsMarked += all.isSharpEdge[e.idx()] && quads.isDiagonal[e.idx()];
+  ASSERT_GT(diagonalsMarked, 0u);  // the premise: their bend is above the angle
+  const Features features = detectFeatures(surface.mesh, {}, byAngle, &surface.triangleToInputFace);
+  for (auto e : surface.mesh.edges()) EXPECT_FALSE(features.isSharpEdge[e.idx()] && quads.isDiagonal[e.idx()]);
+  LayoutOptions options;
+  options.features.sharpAngleDeg = 5;
+  LayoutResult r;
+  runLayout(surface, {}, options, Context{}, r);
+  EXPECT_TRUE(r.failure.empty()) << r.failure;
+  ASSERT_TRUE(r.quadStructure && r.patches);
+  EXPECT_TRUE(r.patches->valid);
 }
 
 // The base complex of every pure quad mesh in ../shared equals the independent walk, and the graph

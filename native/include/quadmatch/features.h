@@ -1,6 +1,7 @@
 // Feature edges: the hard constraints of the layout (user-marked sharp edges, edges above a
 // dihedral angle, boundary edges).
 #pragma once
+#include <cstdint>
 #include <vector>
 
 #include "quadmatch/mesh.h"
@@ -20,8 +21,11 @@ struct Features {
   size_t angleNoise = 0;  ///< edges above the angle left out as tessellation noise (slivers, short spurs)
 };
 
-/// Combines the user's sharp edges (mesh edge indices), the angle threshold and the boundary.
-Features detectFeatures(const TriMesh& mesh, const std::vector<int>& userSharpEdges, const FeatureOptions& options);
+/// Combines the user's sharp edges (mesh edge indices), the angle threshold and the boundary. With
+/// `inputFaceOfTriangle` (#F), an edge inside one input polygon (a quad's or n-gon's diagonal, which
+/// the user never sees) is never marked by the angle.
+Features detectFeatures(const TriMesh& mesh, const std::vector<int>& userSharpEdges, const FeatureOptions& options,
+                        const std::vector<int32_t>* inputFaceOfTriangle = nullptr);
 
 /// #V: 1 for the end vertices of feature edges (sharp or boundary).
 std::vector<char> verticesOnFeatures(const TriMesh& mesh, const Features& features);
