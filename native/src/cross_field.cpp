@@ -457,8 +457,9 @@ void repairFeatureCorners(const TriMesh& mesh, const FaceFrames& frames, const F
   // rims at 45 degrees, where one bad sector of 17 undid the other 16) is split in halves and each
   // half tried on its own, up to a number of solves.
   {
-    // Nearby sectors next to each other in the list (a Morton order of their vertices), so that the
-    // halves keep the sectors that only work together (two sharp corners a triangle apart) together.
+    // Nearby sectors next to each other in the list (a Morton order of their vertices), so that a
+    // half holds sectors near each other, which may only work together (two sharp corners a
+    // triangle apart; on Mech the outcome is the same in the mesh's order).
     Vec3 lo = mesh.point(bad[0].vertex), hi = lo;
     for (const Sector& s : bad) {
       lo.minimize(mesh.point(s.vertex));
@@ -488,9 +489,6 @@ void repairFeatureCorners(const TriMesh& mesh, const FaceFrames& frames, const F
     for (const auto& faces : components) solveComponent(mesh, frames, options, faces, target, weight, field, context, steps);
     ++solves;
     std::vector<int> after = computeIndices(mesh, frames, field.power, &field.maxIndexResidual);
-    if (getenv("QM_DBG")) { fprintf(stderr, "ATTEMPT [%zu,%zu) of %zu: %d -> %d\n", begin, end, bad.size(), current, excess(field.power, after, nullptr));
-      if (end - begin == 1) { fprintf(stderr, "   sector v %d corners %zu angle %.1f qt %d\n", bad[begin].vertex.idx(), bad[begin].corners.size(), bad[begin].angle * 57.3, bad[begin].quarterTurns);
-        for (auto v : mesh.vertices()) if (!mesh.is_boundary(v) && after[v.idx()] >= 3) { int nf = 0; for (auto e : mesh.ve_range(v)) nf += features.isFeatureEdge[e.idx()]; fprintf(stderr, "   interior v %d index4 %d feature edges %d valence %zu\n", v.idx(), after[v.idx()], nf, mesh.valence(v)); } } }
     if (const int e = excess(field.power, after, nullptr); e < current) {
       current = e;
       for (size_t k = begin; k < end; ++k) repaired[bad[k].vertex.idx()] = 1;

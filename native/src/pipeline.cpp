@@ -740,7 +740,7 @@ void solveLayoutWith(const SurfaceMesh& surface, const LayoutOptions& options, c
       why += (why.empty() ? "" : "; ") + std::string("no conflict-free matching was found, so ") +
              std::to_string(result.violatedConflicts) + " conflicts between separatrices were allowed";
     if (why.empty())
-      why = std::to_string(result.patches->nonQuadPatches + result.patches->nonDiskPatches) +
+      why = std::to_string(result.patches->badPatches.size()) +
             " patches are not quad disks after the matching's re-solves (try another alpha)";
     else
       why += likelyCause(result);
