@@ -268,6 +268,12 @@ class QUADMATCH_OT_layout(bpy.types.Operator):
         return {"CANCELLED"}
 
 
+def active_mesh_has(context, attribute):
+    """The active object is a mesh with this attribute (one a layout wrote)."""
+    obj = context.active_object
+    return obj is not None and obj.type == "MESH" and attribute in obj.data.attributes
+
+
 class QUADMATCH_OT_select_boundaries(bpy.types.Operator):
     """Select the patch boundary edges (the seams QuadMatch wrote) of the active mesh, in edit mode"""
 
@@ -277,8 +283,7 @@ class QUADMATCH_OT_select_boundaries(bpy.types.Operator):
 
     @classmethod
     def poll(cls, context):
-        obj = context.active_object
-        return obj is not None and obj.type == "MESH" and "quad_patch" in obj.data.attributes
+        return active_mesh_has(context, "quad_patch")
 
     def execute(self, context):
         import bmesh
@@ -311,8 +316,7 @@ class QUADMATCH_OT_select_flawed(bpy.types.Operator):
 
     @classmethod
     def poll(cls, context):
-        obj = context.active_object
-        return obj is not None and obj.type == "MESH" and apply_result.FLAWED in obj.data.attributes
+        return active_mesh_has(context, apply_result.FLAWED)
 
     def execute(self, context):
         import numpy as np

@@ -15,8 +15,7 @@ class QUADMATCH_PT_main(bpy.types.Panel):
         layout = self.layout
         layout.operator(QUADMATCH_OT_layout.bl_idname, icon="MESH_GRID")
         layout.operator(QUADMATCH_OT_select_boundaries.bl_idname, icon="EDGESEL")
-        obj = context.active_object
-        if obj is not None and obj.type == "MESH" and "quad_patch_flawed" in obj.data.attributes:
+        if QUADMATCH_OT_select_flawed.poll(context):  # an invalid layout's flawed patches
             layout.operator(QUADMATCH_OT_select_flawed.bl_idname, icon="ERROR")
         layout.operator("mesh.quadmatch_repair", icon="TOOL_SETTINGS")
         last = context.scene.quadmatch_last_run
