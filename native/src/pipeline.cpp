@@ -721,11 +721,17 @@ void solveLayoutWith(const SurfaceMesh& surface, const LayoutOptions& options, c
     result.failure += likelyCause(result);
   } else if (!result.patches->valid) {
     std::string& why = result.invalidBecause;
-    auto verticesOf = [&](const std::vector<int>& ports) {  // "3, 17, 40": their vertices, ascending
+    // "3, 17, 40": their vertices, ascending, the first 10 (a scan with thousands of edges marked
+    // sharp had 167 and 141 of them in one message).
+    auto verticesOf = [&](const std::vector<int>& ports) {
       std::set<int> vertices;
       for (int p : ports) vertices.insert(result.graph->graph.ports[size_t(p)].vertex);
       std::string list;
-      for (int v : vertices) list += (list.empty() ? "" : ", ") + std::to_string(v);
+      size_t listed = 0;
+      for (int v : vertices) {
+        if (listed++ == 10) return list + " and " + std::to_string(vertices.size() - 10) + " more";
+        list += (list.empty() ? "" : ", ") + std::to_string(v);
+      }
       return list;
     };
     if (!result.portsLeftOpen.empty())
