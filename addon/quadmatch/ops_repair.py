@@ -23,14 +23,20 @@ def repair_mesh(mesh):
     bm = bmesh.new()
     bm.from_mesh(mesh)
     done = {}
-    # Faces on the same vertex set: keep the first.
-    seen, duplicates = set(), []
+    # Faces on the same vertex set: keep the first, unless an edge of theirs has two other faces (a
+    # flap of no volume folded onto a surface edge: triangulated Suzanne has one); then none. One
+    # kept there would still make that edge non-manifold, and the split below would cut it off as a
+    # lone triangle that no quad layout covers.
+    groups = {}
     for face in bm.faces:
-        key = frozenset(v.index for v in face.verts)
-        if key in seen:
-            duplicates.append(face)
-        else:
-            seen.add(key)
+        groups.setdefault(frozenset(v.index for v in face.verts), []).append(face)
+    duplicates = []
+    for faces in groups.values():
+        if len(faces) < 2:
+            continue
+        group = set(faces)
+        flap = any(sum(f not in group for f in edge.link_faces) >= 2 for edge in faces[0].edges)
+        duplicates += faces if flap else faces[1:]
     if duplicates:
         bmesh.ops.delete(bm, geom=duplicates, context="FACES_ONLY")
         done["duplicate faces deleted"] = len(duplicates)

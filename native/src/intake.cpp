@@ -379,9 +379,29 @@ SurfaceMesh intakeMesh(const MeshArrays& in, const IntakeOptions& options) {
     for (size_t i = 1; i < nf; ++i) {
       const auto [a0, a1] = vertexList(order[i - 1]);
       const auto [b0, b1] = vertexList(order[i]);
-      if (std::equal(a0, a1, b0, b1))
-        throw InputError("faces " + std::to_string(order[i - 1]) + " and " + std::to_string(order[i]) +
+      if (std::equal(a0, a1, b0, b1)) {
+        // Where an edge of theirs has two other faces (a flap of no volume folded onto a surface
+        // edge: triangulated Suzanne), deleting one still leaves that edge non-manifold: both go.
+        const size_t a = order[i - 1];
+        auto facesOnEdge = [&](int32_t u, int32_t w) {
+          size_t count = 0;
+          for (size_t f = 0; f < nf; ++f)
+            for (size_t k = faceStart[f]; k < faceStart[f + 1]; ++k) {
+              const int32_t p = idx[k], q = idx[k + 1 < faceStart[f + 1] ? k + 1 : faceStart[f]];
+              if ((p == u && q == w) || (p == w && q == u)) ++count;
+            }
+          return count;
+        };
+        for (size_t k = faceStart[a]; k < faceStart[a + 1]; ++k) {
+          const int32_t u = idx[k], w = idx[k + 1 < faceStart[a + 1] ? k + 1 : faceStart[a]];
+          if (facesOnEdge(u, w) >= 4)
+            throw InputError("faces " + std::to_string(a) + " and " + std::to_string(order[i]) +
+                             " are duplicates (same vertices), a flap on edge " + std::to_string(u) + "-" +
+                             std::to_string(w) + ", which has two other faces: delete both");
+        }
+        throw InputError("faces " + std::to_string(a) + " and " + std::to_string(order[i]) +
                          " are duplicates (same vertices): delete one of them");
+      }
     }
   }
 

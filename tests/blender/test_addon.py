@@ -390,23 +390,23 @@ class AddonTests(unittest.TestCase):
         before = fingerprint(obj)
         with self.assertRaises(RuntimeError) as ctx:
             run_operator()
-        # Triangulated Suzanne has two triangles on the same three vertices where its edge has 4 faces;
-        # intake names the duplicate pair (the root cause) before the non-manifold edge it makes.
+        # Triangulated Suzanne has two triangles on the same three vertices, a flap folded onto an edge
+        # that so has 4 faces; intake names the pair (the root cause) before the non-manifold edge.
         message = str(ctx.exception)
-        self.assertTrue("duplicates" in message or "non-manifold" in message, message)
-        self.assertIn("face", message)
+        self.assertIn("are duplicates (same vertices), a flap on edge", message)
+        self.assertIn("delete both", message)
         self.assertIn("Repair Mesh for Layout", message)  # the offer
         self.assertEqual(fingerprint(obj), before)
-        # Taking the offer: the repaired mesh passes intake (the field is computed); whether a layout
-        # exists is then the pipeline's question, answered specifically either way.
+        # Taking the offer: the repair deletes both triangles of the flap (it had kept one and split the
+        # edge, which left it a lone triangle: a layout with a patch of no corners) and nothing else.
+        faces = len(obj.data.polygons)
         self.assertEqual(bpy.ops.mesh.quadmatch_repair(), {"FINISHED"})
-        self.assertNotEqual(fingerprint(obj), before)
+        self.assertEqual(len(obj.data.polygons), faces - 2)
         bpy.context.scene.quadmatch_last_run.stats_json = ""
-        try:
-            self.assertEqual(run_operator(output="NEW_OBJECT", time_limit=20), {"FINISHED"})
-        except RuntimeError as exc:
-            self.assertIn("no layout", str(exc))
-        self.assertIn("field", self.last_stats())
+        self.assertEqual(run_operator(output="NEW_OBJECT", time_limit=20), {"FINISHED"})
+        layout = self.last_stats()["layout"]
+        self.assertTrue(layout["valid"], layout.get("invalid_because"))
+        self.assertEqual(layout["non_quad_patches"], 0)
 
     def test_cancelled_job_leaves_mesh_unchanged(self):
         from quadmatch import mesh_io, native

@@ -103,7 +103,14 @@ TEST(IntakeSuite, EveryDefectHasItsMessage) {
   MeshArrays sizes = tetra();
   sizes.faceSizes[0] = 2;
   EXPECT_INPUT_ERROR(intakeMesh(sizes), "face 0 has 2 vertices");
-  EXPECT_INPUT_ERROR(intakeMesh(readMeshFile(testData("duplicate.obj"))), "are duplicates");
+  EXPECT_INPUT_ERROR(intakeMesh(readMeshFile(testData("duplicate.obj"))), "are duplicates (same vertices): delete one");
+  // A flap folded onto the tetrahedron's edge 0-1 (two triangles on 0, 1 and a new vertex 4, as
+  // triangulated Suzanne has): deleting one of them would leave edge 0-1 with three faces.
+  MeshArrays flap = tetra();
+  flap.vertices.push_back({0.5, -0.5, 0.0});
+  flap.faceSizes.insert(flap.faceSizes.end(), {3, 3});
+  flap.faceIndices.insert(flap.faceIndices.end(), {0, 1, 4, 1, 0, 4});
+  EXPECT_INPUT_ERROR(intakeMesh(flap), "faces 4 and 5 are duplicates (same vertices), a flap on edge 0-1, which has two other faces: delete both");
   EXPECT_INPUT_ERROR(intakeMesh(readMeshFile(testData("zero_area.obj"))), "zero area");
   EXPECT_INPUT_ERROR(intakeMesh(readMeshFile(testData("nonmanifold.obj"))), "non-manifold edge between vertices 0 and 1");
   EXPECT_INPUT_ERROR(intakeMesh(readMeshFile(testData("bowtie.obj"))), "non-manifold vertex 0");
