@@ -588,6 +588,11 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
     };
     if (!elimination.add(closureRows[i], preference)) ++param.nonExactConstraints;
   }
+  for (const auto& [a, c] : options.zeroTranslations) {
+    if (a < 0 || a >= nA || c < 0 || c > 1) throw SolverError("parameterization: a held translation names no arc");
+    if (elimination.add(Row{{2 * nV + 2 * a + c, 1}}, [&](int var) { return isTau(var) ? 0 : 5; })) ++param.alignedPeriods;
+    else ++param.nonExactConstraints;
+  }
   std::vector<char> gauged(mesh.n_vertices(), 0);
   for (auto v : mesh.vertices()) {
     const int c = component[v.idx()];
@@ -1425,6 +1430,8 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
       tau[a][c] = value;
     }
   param.transition.assign(mesh.n_halfedges(), Transition{});
+  param.arcHalfedge.resize(static_cast<size_t>(nA));
+  for (int a = 0; a < nA; ++a) param.arcHalfedge[a] = arcs[a].forward[0].idx();
   for (int a = 0; a < nA; ++a)
     for (auto h : arcs[a].forward) {
       Transition t;
@@ -1489,6 +1496,60 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
   }
   steps.end("checks");
   return param;
+}
+
+std::vector<std::array<int, 2>> axisAlignedPeriods(const TriMesh& mesh, const CrossField& field, const Features& features,
+                                                   const Parameterization& param) {
+  std::vector<int> component(mesh.n_vertices(), -1);
+  std::vector<char> eligible;  // per component: closed, no singularity, no feature edge
+  for (auto seed : mesh.vertices()) {
+    if (component[seed.idx()] >= 0) continue;
+    const int c = int(eligible.size());
+    eligible.push_back(1);
+    std::vector<int> members{seed.idx()};
+    component[seed.idx()] = c;
+    for (size_t k = 0; k < members.size(); ++k)
+      for (auto w : mesh.vv_range(VertexHandle(members[k])))
+        if (component[w.idx()] < 0) {
+          component[w.idx()] = c;
+          members.push_back(w.idx());
+        }
+  }
+  for (const auto& s : field.singularities) eligible[component[s.vertex]] = 0;
+  for (auto e : mesh.edges())
+    if (features.isFeatureEdge[e.idx()]) eligible[component[e.v0().idx()]] = 0;  // boundary edges included
+  std::vector<std::array<int, 2>> held;
+  for (size_t c = 0; c < eligible.size(); ++c) {
+    if (!eligible[c]) continue;
+    std::vector<int> arcs;
+    for (size_t a = 0; a < param.arcHalfedge.size(); ++a) {
+      const int h = param.arcHalfedge[a];
+      if (component[mesh.to_vertex_handle(HalfedgeHandle(h)).idx()] == int(c) && param.transition[h].rotation == 0)
+        arcs.push_back(int(a));
+    }
+    // |t_other| / |t| of arc a for coordinate `along`: 0 when the translation is along that axis.
+    auto offAxis = [&](int a, int along) {
+      const GridUV& t = param.transition[param.arcHalfedge[a]].translation;
+      const double norm = std::hypot(double(t[0]), double(t[1]));
+      return norm > 0 ? std::abs(double(t[1 - along])) / norm : 2.0;
+    };
+    auto mostAligned = [&](int along, int besides) {
+      int best = -1;
+      for (int a : arcs)
+        if (a != besides && offAxis(a, along) < 1.0 && (best < 0 || offAxis(a, along) < offAxis(best, along))) best = a;
+      return best;
+    };
+    const int alongU = mostAligned(0, -1);
+    const int alongV = alongU < 0 ? -1 : mostAligned(1, alongU);
+    if (alongU < 0 || alongV < 0) continue;
+    const GridUV& tu = param.transition[param.arcHalfedge[alongU]].translation;
+    const GridUV& tv = param.transition[param.arcHalfedge[alongV]].translation;
+    if (__int128(tu[0]) * tv[1] - __int128(tu[1]) * tv[0] == 0) continue;  // not a basis of the periods
+    if (tu[1] == 0 && tv[0] == 0) continue;                               // aligned already
+    held.push_back({alongU, 1});
+    held.push_back({alongV, 0});
+  }
+  return held;
 }
 
 }  // namespace quadmatch

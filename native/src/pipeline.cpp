@@ -291,9 +291,17 @@ void runLayoutOnce(const SurfaceMesh& surface, const std::vector<int>& sharpEdge
   }
   if (quadCharts)
     result.parameterization = std::move(*quadCharts);
-  else
+  else {
     result.parameterization =
         computeParameterization(surface.mesh, frames, *result.features, *result.field, paramOptions, context);
+    if (!given) {  // a torus: again with its periods axis-aligned, so that its isolines close
+      paramOptions.zeroTranslations =
+          axisAlignedPeriods(surface.mesh, *result.field, *result.features, *result.parameterization);
+      if (!paramOptions.zeroTranslations.empty())
+        result.parameterization =
+            computeParameterization(surface.mesh, frames, *result.features, *result.field, paramOptions, context);
+    }
+  }
   result.ports = computePorts(surface.mesh, *result.field, *result.parameterization);
   result.timings.emplace_back("parameterization", paramClock.seconds());
   result.completed = Stage::Parameterization;
@@ -875,6 +883,7 @@ nlohmann::json layoutStats(const SurfaceMesh& surface, const LayoutResult& resul
                                  {"winding_defects", p.windingDefects},
                                  {"winding_repairs", p.windingRepairs},
                                  {"forced_vertex", result.ports ? result.ports->forcedVertex : -1},
+                                 {"aligned_periods", p.alignedPeriods},
                                  {"forced_vertices", result.ports ? result.ports->forcedVertices : std::vector<int>{}},
                                  {"stiffening_rounds", p.stiffeningRounds},
                                  {"fan_regularized_singularities", p.fanRegularizedSingularities},

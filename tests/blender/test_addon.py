@@ -115,25 +115,24 @@ class AddonTests(unittest.TestCase):
         self.assertEqual(stats["layout"]["corners"], 4)
         assert_uvs_valid(self, obj.data)
 
-    def test_triangulated_torus_without_layout_is_reported_and_unchanged(self):
+    def test_triangulated_torus_gives_one_patch(self):
+        # Without its quads the torus's parameterization is solved: one regular vertex gets 4 ports, and
+        # its isolines close because two periods are held on the axes (before, they wound on until the
+        # spiral stop and the add-on reported "no layout").
         bpy.ops.mesh.primitive_torus_add()
         obj = bpy.context.active_object
         bpy.ops.object.mode_set(mode="EDIT")
         bpy.ops.mesh.select_all(action="SELECT")
         bpy.ops.mesh.quads_convert_to_tris()
         bpy.ops.object.mode_set(mode="OBJECT")
-        before = fingerprint(obj)
-        try:
-            result = run_operator()
-        except RuntimeError as exc:
-            # The solved field's isolines from the forced vertex rarely close exactly, so the matching
-            # can fail. It must say so, specifically, and leave the mesh alone.
-            self.assertIn("no layout", str(exc))
-            self.assertIn("port", str(exc))
-            self.assertEqual(fingerprint(obj), before)
-            result = None
-        self.assertEqual(self.last_stats()["field"]["index_sum4"], 0)
-        self.assertIn(result, (None, {"FINISHED"}))
+        self.assertEqual(run_operator(), {"FINISHED"})
+        stats = self.last_stats()
+        self.assertEqual(stats["field"]["index_sum4"], 0)
+        self.assertEqual(stats["parameterization"]["aligned_periods"], 2)
+        self.assertTrue(stats["layout"]["valid"], stats["layout"].get("invalid_because"))
+        self.assertEqual(stats["layout"]["patches"], 1)
+        self.assertEqual(stats["layout"]["uv_flipped"], 0)
+        self.assertEqual({d.value for d in obj.data.attributes["quad_patch"].data}, {0})
 
     def test_cube_with_marked_sharp_edges(self):
         obj = subdivided_cube()

@@ -8,6 +8,8 @@
 #include <optional>
 #include <nlohmann/json.hpp>
 
+#include "quadmatch/geometry.h"
+#include "quadmatch/parameterization.h"
 #include "quadmatch/pipeline.h"
 #include "quadmatch/refinement.h"
 #include "quadmatch/shapes.h"
@@ -366,6 +368,43 @@ TEST(PatchLayoutSuite, SphereAndFrameAreValidQuadLayouts) {
     // The split keeps the surface: same area, and every new vertex lies on an input triangle.
     SurfaceMesh input = intakeMesh(shape.arrays);
     EXPECT_NEAR(area(r.patches->mesh), area(input.mesh), 1e-9 * area(input.mesh)) << name;
+  }
+}
+
+// A triangulated torus has no singularity: one regular vertex gets 4 ports, and its isolines close
+// only where the periods are axis-aligned, which a Poisson parameterization leaves them a little off
+// (SpiralRuleStopsIsolinesBeforeLmax: they wind on until the spiral stop, no layout). With two of
+// the cut arcs' translations held on the axes the torus is one patch, cut along two loops.
+TEST(PatchLayoutSuite, TriangulatedTorusGetsAlignedPeriodsAndOnePatch) {
+  for (const Shape& torus : {makeTorus(2.0, 0.7, res(8)), makeTorus(1.0, 0.25, res(10, true))}) {
+    SurfaceMesh surface = intakeMesh(torus.arrays);
+    const LayoutOptions options;
+    prepareSurface(surface, {}, options);
+    LayoutResult r;
+    runLayout(surface, {}, options, Context{}, r);
+    ASSERT_TRUE(r.patches) << r.failure;
+    EXPECT_TRUE(r.patches->valid);
+    EXPECT_EQ(r.patches->patches, 1u);
+    EXPECT_EQ(r.patches->corners, 4u);
+    EXPECT_EQ(r.patches->uvFlipped, 0u);
+    const Parameterization& p = *r.parameterization;
+    EXPECT_EQ(p.alignedPeriods, 2u);
+    EXPECT_EQ(p.nonExactConstraints, 0u);
+    EXPECT_EQ(p.flippedTriangles, 0u);
+    size_t alongU = 0, alongV = 0;
+    for (int h : p.arcHalfedge) {
+      const GridUV& t = p.transition[h].translation;
+      alongU += t[1] == 0 && t[0] != 0;
+      alongV += t[0] == 0 && t[1] != 0;
+    }
+    EXPECT_GE(alongU, 1u);
+    EXPECT_GE(alongV, 1u);
+    // The premise: solved without the held translations, the periods are off the axes.
+    ParameterizationOptions free;
+    const Parameterization unaligned =
+        computeParameterization(surface.mesh, computeFaceFrames(surface.mesh), *r.features, *r.field, free, Context{});
+    EXPECT_EQ(axisAlignedPeriods(surface.mesh, *r.field, *r.features, unaligned).size(), 2u);
+    EXPECT_EQ(axisAlignedPeriods(surface.mesh, *r.field, *r.features, p).size(), 0u);  // aligned now
   }
 }
 

@@ -51,6 +51,8 @@ struct ParameterizationOptions {
   std::vector<std::array<Vec3, 2>> givenGradients;
   std::vector<int> givenRotation;  ///< #H: its quarter turns across each edge (they set the period jumps)
   double givenUnit = 0.0;
+  /// (arc, coordinate): that coordinate of the arc's translation is held at 0 (axisAlignedPeriods).
+  std::vector<std::array<int, 2>> zeroTranslations;
 };
 
 struct Parameterization {
@@ -62,6 +64,8 @@ struct Parameterization {
   std::vector<Complex> combed;             ///< #F: combed cross-field representative (u axis)
   std::vector<int> isolineCoordinate;      ///< #E: for feature edges, the coordinate (0 = u, 1 = v) that is constant; else -1
   size_t cutEdges = 0, arcs = 0;
+  std::vector<int> arcHalfedge;  ///< #arcs: a halfedge of each cut arc (its transition is the arc's)
+  size_t alignedPeriods = 0;     ///< translations held at 0 by options.zeroTranslations
   size_t flippedTriangles = 0;
   size_t flippedNearSingularities = 0;  ///< flipped triangles within two rings of a singularity
   size_t flippedAtSingularities = 0;    ///< flipped triangles with a singularity as a corner (its 1-ring)
@@ -88,6 +92,15 @@ struct Parameterization {
 Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& frames, const Features& features,
                                          const CrossField& field, const ParameterizationOptions& options,
                                          const Context& context);
+
+/// A closed component without singularities or feature edges (a torus) is laid out from one regular
+/// vertex with 4 ports (ports.h), and its isolines come back into that vertex only when the periods
+/// are axis-aligned; in a Poisson parameterization they are off by a little, and every isoline winds
+/// on until the spiral stop (no layout). Per such component: the arc whose translation is most
+/// u-aligned with its v held at 0, and the most v-aligned other one with its u held at 0 (rotation-
+/// free arcs with independent translations only). Empty when there is nothing to align.
+std::vector<std::array<int, 2>> axisAlignedPeriods(const TriMesh& mesh, const CrossField& field, const Features& features,
+                                                   const Parameterization& param);
 
 /// Exact orientation (twice the signed area) of three grid points, as int128.
 inline __int128 orient2d(const GridUV& a, const GridUV& b, const GridUV& c) {
