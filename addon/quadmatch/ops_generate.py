@@ -17,6 +17,10 @@ _session_cache = {"key": None, "session": None}
 def _summary(stats):
     field = stats.get("field", {})
     lines = [f"Faces: {stats['input']['faces']} ({stats['input']['face_type']}), genus {stats['input']['genus']}"]
+    quad = stats.get("quad", {})
+    if quad.get("used"):
+        lines.append(f"Follows the quads: {quad['irregular_vertices']} irregular vertices, base complex "
+                     f"{quad['base_complex_patches']} patches (turn 'Follow the quads' off for a cross field's layout)")
     if field:
         lines.append(f"Singularities: {field['count']} (index sum x4 = {field['index_sum4']})")
         noise = field.get("sharp_noise_edges", 0)
@@ -92,6 +96,12 @@ class QUADMATCH_OT_layout(bpy.types.Operator):
     use_face_sets: bpy.props.BoolProperty(
         name="Face-set boundaries", default=False,
         description="Edges between different sculpt face sets are hard constraints")
+    use_quad_structure: bpy.props.BoolProperty(
+        name="Follow the quads", default=True,
+        description="On a pure quad mesh, lay out along its edges from its irregular vertices: patches are unions of "
+                    "its quads and the mesh is not split. Off: a cross field on its triangulation decides, which is "
+                    "far coarser where the quads have many irregular or high-valence vertices (a subdivided "
+                    "cylinder's poles: 128 patches with the quads, 6 without)")
     use_modifiers: bpy.props.BoolProperty(
         name="Use modifiers", default=False,
         description="Lay out the mesh with its modifiers applied (the result then goes into a new object)")
@@ -153,13 +163,14 @@ class QUADMATCH_OT_layout(bpy.types.Operator):
             "alpha": self.alpha, "rho": self.rho, "sizing": self.sizing, "lmax_factor": self.lmax_factor,
             "time_limit": self.time_limit, "sharp_angle": self.sharp_angle,
             "field_guidance": self.field_guidance.lower(), "field_smoothing": self.field_smoothing,
+            "use_quad_structure": self.use_quad_structure,
         }
         if self.parameterization_uv:
             options["given_uv"] = mesh_io.read_uv_map(source, self.parameterization_uv)
         key = (obj.name, mesh_io.mesh_fingerprint(source), self.use_sharp, self.use_seams,
                self.use_material_boundaries, self.use_face_sets, self.use_modifiers, self.rho, self.sizing,
                self.lmax_factor, self.time_limit, self.sharp_angle, self.field_guidance, self.field_smoothing,
-               self.parameterization_uv,
+               self.use_quad_structure, self.parameterization_uv,
                hash(options["given_uv"].tobytes()) if "given_uv" in options else None)
         session = _session_cache["session"] if _session_cache["key"] == key else None
         self._cache_key = key

@@ -308,6 +308,25 @@ class AddonTests(unittest.TestCase):
         self.assertEqual(stats["layout"]["patches"], 6)
         self.assertTrue(stats["layout"]["valid"])
 
+    def test_quads_can_be_left_to_the_cross_field(self):
+        # A subdivided cylinder: its caps' 32-valent poles make the quads' layout fine (every port of a
+        # pole starts a separatrix); without the quads the cross field gives the cylinder's few patches.
+        bpy.ops.mesh.primitive_cylinder_add()
+        obj = bpy.context.active_object
+        modifier = obj.modifiers.new("subdivision", "SUBSURF")
+        modifier.levels = 2
+        bpy.ops.object.modifier_apply(modifier=modifier.name)
+        self.assertEqual(run_operator(output="NEW_OBJECT"), {"FINISHED"})
+        with_quads = self.last_stats()
+        self.assertTrue(with_quads["quad"]["used"])
+        self.assertIn("Follows the quads", bpy.context.scene.quadmatch_last_run.summary)
+        self.assertEqual(run_operator(output="NEW_OBJECT", use_quad_structure=False), {"FINISHED"})
+        without = self.last_stats()
+        self.assertFalse(without.get("quad", {}).get("used", False))
+        self.assertTrue(without["layout"]["valid"], without["layout"].get("invalid_because"))
+        self.assertLess(4 * without["layout"]["patches"], with_quads["layout"]["patches"])
+        self.assertNotIn("Follows the quads", bpy.context.scene.quadmatch_last_run.summary)
+
     def test_atlas_uvs_pack_patches_without_overlap(self):
         obj = subdivided_cube()
         self.assertEqual(run_operator(uv_mode="ATLAS"), {"FINISHED"})
