@@ -77,6 +77,17 @@ def read_mesh(mesh, use_sharp=True, use_seams=False, use_material_boundaries=Fal
     return vertices.reshape(-1, 3), (sizes, indices), sharp
 
 
+def shape_transform(matrix_world):
+    """The object's linear part (3x3) when it changes the shape (non-uniform scale or shear), else
+    None: the layout is of the shape the user sees, and a rotation, mirror or uniform scale changes
+    no layout. None too when it flattens the object (a zero scale)."""
+    linear = np.array([[matrix_world[i][j] for j in range(3)] for i in range(3)], dtype=np.float64)
+    singular = np.linalg.svd(linear, compute_uv=False)
+    if singular[-1] <= 1e-9 * singular[0] or singular[-1] >= (1 - 1e-6) * singular[0]:
+        return None
+    return linear
+
+
 def read_uv_map(mesh, name):
     """A UV map's coordinates per face corner (loop order), (L,2) float64; KeyError naming the maps there are."""
     layer = mesh.uv_layers.get(name)

@@ -5,6 +5,7 @@ import json
 import time
 
 import bpy
+import numpy as np
 
 from . import apply_result, mesh_io, native, ops_repair
 from .core.job import LayoutJob
@@ -130,6 +131,7 @@ class QUADMATCH_OT_layout(bpy.types.Operator):
     _object_name = None
     _fingerprint = None
     _source_name = None
+    _linear = None  # the object's shape-changing linear part, or None
 
     @classmethod
     def poll(cls, context):
@@ -159,6 +161,10 @@ class QUADMATCH_OT_layout(bpy.types.Operator):
         source = self._source_mesh(context, obj)
         vertices, faces, sharp = mesh_io.read_mesh(source, self.use_sharp, self.use_seams,
                                                    self.use_material_boundaries, self.use_face_sets)
+        # An object scaled unevenly is laid out as it looks (its split mesh is mapped back below).
+        self._linear = mesh_io.shape_transform(obj.matrix_world)
+        if self._linear is not None:
+            vertices = (vertices @ self._linear.T).astype(np.float32)  # as Blender would store them
         options = {
             "alpha": self.alpha, "rho": self.rho, "sizing": self.sizing, "lmax_factor": self.lmax_factor,
             "time_limit": self.time_limit, "sharp_angle": self.sharp_angle,
@@ -171,6 +177,7 @@ class QUADMATCH_OT_layout(bpy.types.Operator):
                self.use_material_boundaries, self.use_face_sets, self.use_modifiers, self.rho, self.sizing,
                self.lmax_factor, self.time_limit, self.sharp_angle, self.field_guidance, self.field_smoothing,
                self.use_quad_structure, self.parameterization_uv,
+               None if self._linear is None else self._linear.tobytes(),
                hash(options["given_uv"].tobytes()) if "given_uv" in options else None)
         session = _session_cache["session"] if _session_cache["key"] == key else None
         self._cache_key = key
@@ -254,6 +261,8 @@ class QUADMATCH_OT_layout(bpy.types.Operator):
         output = "NEW_OBJECT" if self.use_modifiers else self.output
         layout = None
         if layout_mesh is not None:
+            if self._linear is not None:  # back into the object's own coordinates
+                layout_mesh["vertices"] = np.asarray(layout_mesh["vertices"]) @ np.linalg.inv(self._linear).T
             source = bpy.data.meshes.get(self._source_name) if self._source_name else None
             try:
                 layout = apply_result.apply_layout(obj, layout_mesh, output, self.uv_mode, source)

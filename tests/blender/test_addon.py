@@ -327,6 +327,49 @@ class AddonTests(unittest.TestCase):
         self.assertLess(4 * without["layout"]["patches"], with_quads["layout"]["patches"])
         self.assertNotIn("Follows the quads", bpy.context.scene.quadmatch_last_run.summary)
 
+    def test_unevenly_scaled_object_is_laid_out_as_it_looks(self):
+        # Scale (3, 1, 1) left on the object: the layout is the one of the ellipsoid the user sees, the
+        # same as with the scale applied, and the split mesh stays in the object's own coordinates.
+        import numpy as np
+
+        def world_vertices(obj):
+            matrix = np.array(obj.matrix_world)
+            local = np.array([v.co for v in obj.data.vertices])
+            return local @ matrix[:3, :3].T + matrix[:3, 3]
+
+        bpy.ops.mesh.primitive_uv_sphere_add()
+        scaled = bpy.context.active_object
+        scaled.scale = (3.0, 1.0, 1.0)
+        before = fingerprint(scaled)
+        self.assertEqual(run_operator(output="NEW_OBJECT"), {"FINISHED"})
+        stats_scaled = self.last_stats()
+        layout_scaled = bpy.data.objects[scaled.name + "_QuadLayout"]
+        self.assertEqual(fingerprint(scaled), before)
+        # The same mesh data (a new primitive may list its faces in another order, and a symmetric
+        # shape's equally good layouts are then chosen differently), with the scale applied.
+        applied = bpy.data.objects.new("Applied", scaled.data.copy())
+        bpy.context.collection.objects.link(applied)
+        applied.scale = (3.0, 1.0, 1.0)
+        for obj in bpy.context.view_layer.objects:
+            obj.select_set(obj == applied)
+        bpy.context.view_layer.objects.active = applied
+        bpy.ops.object.transform_apply(location=False, rotation=False, scale=True)
+        self.assertEqual(run_operator(output="NEW_OBJECT"), {"FINISHED"})
+        stats_applied = self.last_stats()
+        layout_applied = bpy.data.objects[applied.name + "_QuadLayout"]
+        self.assertTrue(stats_scaled["layout"]["valid"])
+        self.assertEqual(stats_scaled["field"]["count"], stats_applied["field"]["count"])
+        self.assertEqual(stats_scaled["layout"]["patches"], stats_applied["layout"]["patches"])
+        a = world_vertices(layout_scaled)
+        b = world_vertices(layout_applied)
+        self.assertEqual(a.shape, b.shape)
+        nearest = np.sqrt(((a[:, None, :] - b[None, :, :]) ** 2).sum(axis=2)).min(axis=1)
+        self.assertLess(nearest.max(), 1e-4)
+        # The sphere as modelled (scale 1) has another layout: the scale was not ignored.
+        bpy.ops.mesh.primitive_uv_sphere_add()
+        self.assertEqual(run_operator(output="NEW_OBJECT"), {"FINISHED"})
+        self.assertNotEqual(self.last_stats()["layout"]["patches"], stats_scaled["layout"]["patches"])
+
     def test_atlas_uvs_pack_patches_without_overlap(self):
         obj = subdivided_cube()
         self.assertEqual(run_operator(uv_mode="ATLAS"), {"FINISHED"})
