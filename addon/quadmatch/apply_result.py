@@ -4,7 +4,7 @@ The split mesh is built as a new mesh data-block with the layout (seams on patch
 map "QuadLayout", the face attribute "quad_patch", a corner colour per patch) and with the user's
 data carried over from the faces it came from: UV maps and other attributes interpolated with the
 barycentric weights the native side reports, materials and smooth flags copied per face, vertex
-groups interpolated, sharp marks kept on the edges that lie on a sharp edge. Then it either replaces
+groups and shape keys interpolated, sharp marks kept on the edges that lie on a sharp edge. Then it either replaces
 the active object's mesh (one undo step restores it) or goes into a new object."""
 
 import bpy
@@ -262,12 +262,51 @@ def _write_group_weights(obj, names, dense, layout_mesh):
             group.add([v], float(per_vertex[v, i]), "REPLACE")
 
 
+def _read_shape_keys(mesh):
+    """The mesh's shape keys, reference first: (settings, positions (V,3)) per key; [] without."""
+    keys = mesh.shape_keys
+    if keys is None:
+        return []
+    read = []
+    for block in keys.key_blocks:
+        co = np.empty(len(block.data) * 3, dtype=np.float64)
+        block.data.foreach_get("co", co)
+        settings = {"name": block.name, "relative_key": block.relative_key.name, "value": block.value,
+                    "slider_min": block.slider_min, "slider_max": block.slider_max, "mute": block.mute,
+                    "vertex_group": block.vertex_group, "interpolation": block.interpolation}
+        read.append((settings, co.reshape(-1, 3)))
+    return read
+
+
+def _write_shape_keys(obj, keys, layout_mesh):
+    """The shape keys onto obj's (new) mesh: every split vertex lies in a source triangle, and a key
+    moves it as it moves the triangle's corners (the barycentric weights the split reports)."""
+    if not keys:
+        return
+    weights = np.asarray(layout_mesh["source_weights"])
+    source_vertices = np.asarray(layout_mesh["source_vertices"])
+    corners = np.asarray(layout_mesh["triangles"]).ravel()
+    blocks = []
+    for settings, positions in keys:
+        per_corner = np.einsum("fkj,fjc->fkc", weights, positions[source_vertices]).reshape(-1, 3)
+        moved = np.zeros((len(layout_mesh["vertices"]), 3))
+        moved[corners] = per_corner
+        block = obj.shape_key_add(name=settings["name"], from_mix=False)
+        block.data.foreach_set("co", moved.astype(np.float32).ravel())
+        blocks.append(block)
+    for block, (settings, _) in zip(blocks, keys):
+        block.relative_key = obj.data.shape_keys.key_blocks.get(settings["relative_key"], blocks[0])
+        for name in ("slider_min", "slider_max", "value", "mute", "vertex_group", "interpolation"):
+            setattr(block, name, settings[name])
+
+
 def apply_layout(obj, layout_mesh, output="IN_PLACE", uv_mode="PER_PATCH", source_mesh=None):
     """Writes the layout: replaces `obj`'s mesh (IN_PLACE) or makes `<name>_QuadLayout` (NEW_OBJECT).
     `source_mesh` is the mesh the layout was computed from (obj.data unless modifiers were used).
     Returns the object holding the layout."""
     source = source_mesh if source_mesh is not None else obj.data
     names, dense = _read_group_weights(obj, source)
+    keys = _read_shape_keys(source)
     if output == "IN_PLACE":
         old = obj.data
         old_name = old.name
@@ -277,6 +316,7 @@ def apply_layout(obj, layout_mesh, output="IN_PLACE", uv_mode="PER_PATCH", sourc
             bpy.data.meshes.remove(old)
             mesh.name = old_name
         _write_group_weights(obj, names, dense, layout_mesh)
+        _write_shape_keys(obj, keys, layout_mesh)
         return obj
     name = _remove_previous(obj)
     mesh = build_layout_mesh(source, layout_mesh, name, uv_mode)
@@ -286,4 +326,5 @@ def apply_layout(obj, layout_mesh, output="IN_PLACE", uv_mode="PER_PATCH", sourc
     for collection in obj.users_collection:
         collection.objects.link(layout)
     _write_group_weights(layout, names, dense, layout_mesh)
+    _write_shape_keys(layout, keys, layout_mesh)
     return layout

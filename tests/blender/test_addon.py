@@ -6,6 +6,7 @@ import unittest
 from pathlib import Path
 
 import bpy
+from mathutils import Vector
 
 ARGS = sys.argv[sys.argv.index("--") + 1:]
 ZIP = Path(ARGS[0])
@@ -278,6 +279,34 @@ class AddonTests(unittest.TestCase):
         self.assertEqual(stats["field"]["sharp_edges"], 48)
         self.assertEqual(stats["layout"]["patches"], 6)
         self.assertEqual(stats["field"]["count"], 8)
+
+    def test_shape_keys_follow_the_split_mesh(self):
+        # A key that doubles the sphere and one relative to it that lifts it: both are linear in the
+        # position, so the interpolated keys must be exactly that on every split vertex.
+        bpy.ops.mesh.primitive_uv_sphere_add()
+        obj = bpy.context.active_object
+        vertices = len(obj.data.vertices)
+        obj.shape_key_add(name="Basis")
+        double = obj.shape_key_add(name="Double", from_mix=False)
+        for point in double.data:
+            point.co = point.co * 2.0
+        double.value = 0.3
+        lift = obj.shape_key_add(name="Lift", from_mix=False)
+        for point, doubled in zip(lift.data, double.data):
+            point.co = doubled.co + Vector((0.0, 0.0, 1.0))
+        lift.relative_key = double
+        lift.slider_max = 2.0
+        self.assertEqual(run_operator(), {"FINISHED"})  # in place
+        keys = obj.data.shape_keys.key_blocks
+        self.assertEqual([k.name for k in keys], ["Basis", "Double", "Lift"])
+        self.assertGreater(len(obj.data.vertices), vertices)  # split along the layout
+        self.assertEqual(keys["Lift"].relative_key.name, "Double")
+        self.assertAlmostEqual(keys["Double"].value, 0.3)
+        self.assertAlmostEqual(keys["Lift"].slider_max, 2.0)
+        for v, basis, doubled, lifted in zip(obj.data.vertices, keys["Basis"].data, keys["Double"].data, keys["Lift"].data):
+            self.assertLess((basis.co - v.co).length, 1e-5)
+            self.assertLess((doubled.co - 2.0 * v.co).length, 1e-5)
+            self.assertLess((lifted.co - 2.0 * v.co - Vector((0.0, 0.0, 1.0))).length, 1e-5)
 
     def test_seams_as_constraints(self):
         self.check_constraint_kind("seams")
