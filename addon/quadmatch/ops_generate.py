@@ -49,6 +49,20 @@ def _summary(stats):
     return "\n".join(lines)
 
 
+def active_mesh_in_object_mode(cls, context):
+    """The poll of the operators that read and replace the whole mesh; when it fails, the reason
+    Blender shows on the greyed-out button (poll_message_set, 3.0 and later)."""
+    obj = context.active_object
+    why = None
+    if obj is None or obj.type != "MESH":
+        why = "Select a mesh object (make it the active one)"
+    elif context.mode != "OBJECT":
+        why = "Switch to Object Mode: this reads and replaces the whole mesh"
+    if why and hasattr(cls, "poll_message_set"):
+        cls.poll_message_set(why)
+    return why is None
+
+
 class QUADMATCH_OT_layout(bpy.types.Operator):
     """Compute a coarse pure-quad patch layout of the active mesh"""
 
@@ -135,8 +149,7 @@ class QUADMATCH_OT_layout(bpy.types.Operator):
 
     @classmethod
     def poll(cls, context):
-        obj = context.active_object
-        return obj is not None and obj.type == "MESH" and context.mode == "OBJECT"
+        return active_mesh_in_object_mode(cls, context)
 
     def _source_mesh(self, context, obj):
         """The mesh to lay out: the object's own, or a copy of the evaluated one (modifiers applied)."""

@@ -78,8 +78,9 @@ class QUADMATCH_OT_repair(bpy.types.Operator):
 
     @classmethod
     def poll(cls, context):
-        obj = context.active_object
-        return obj is not None and obj.type == "MESH" and context.mode == "OBJECT"
+        from .ops_generate import active_mesh_in_object_mode  # (ops_generate imports this module)
+
+        return active_mesh_in_object_mode(cls, context)
 
     def execute(self, context):
         done = repair_mesh(context.active_object.data)

@@ -308,6 +308,22 @@ class AddonTests(unittest.TestCase):
             self.assertLess((doubled.co - 2.0 * v.co).length, 1e-5)
             self.assertLess((lifted.co - 2.0 * v.co - Vector((0.0, 0.0, 1.0))).length, 1e-5)
 
+    def test_the_operators_say_why_they_are_greyed_out(self):
+        bpy.ops.mesh.primitive_cube_add()
+        bpy.ops.object.mode_set(mode="EDIT")
+        try:
+            for operator in (bpy.ops.mesh.quadmatch_layout, bpy.ops.mesh.quadmatch_repair):
+                self.assertFalse(operator.poll())
+                with self.assertRaises(RuntimeError) as ctx:
+                    operator()
+                self.assertIn("Switch to Object Mode", str(ctx.exception))
+        finally:
+            bpy.ops.object.mode_set(mode="OBJECT")
+        bpy.ops.object.empty_add()
+        with self.assertRaises(RuntimeError) as ctx:
+            bpy.ops.mesh.quadmatch_layout()
+        self.assertIn("Select a mesh object", str(ctx.exception))
+
     def test_seams_as_constraints(self):
         self.check_constraint_kind("seams")
 
