@@ -96,8 +96,9 @@ def _read_attribute(attribute, count):
     return values.reshape(count, width)
 
 
-def _carry_attributes(source, mesh, layout_mesh, corner_loops, corner_vertices):
-    """Generic attributes of the source (point, corner, face domains) onto the split mesh."""
+def _carry_attributes(source, mesh, layout_mesh, corner_loops, corner_vertices, per_loop, polygon_triangle):
+    """Generic attributes of the source (point, corner, face domains) onto the split mesh (its loops
+    and polygons from the triangle corners by per_loop and polygon_triangle)."""
     source_face = np.asarray(layout_mesh["source_face"])
     weights = np.asarray(layout_mesh["source_weights"])
     triangles = np.asarray(layout_mesh["triangles"])
@@ -112,7 +113,7 @@ def _carry_attributes(source, mesh, layout_mesh, corner_loops, corner_vertices):
         count = {"POINT": len(source.vertices), "CORNER": len(source.loops), "FACE": len(source.polygons)}
         values = _read_attribute(attribute, count[attribute.domain])
         if attribute.domain == "FACE":
-            out = values[source_face]
+            out = values[source_face[polygon_triangle]]
             target_domain = "FACE"
         else:
             index = corner_vertices if attribute.domain == "POINT" else corner_loops
@@ -121,13 +122,71 @@ def _carry_attributes(source, mesh, layout_mesh, corner_loops, corner_vertices):
                 out = np.zeros((len(mesh.vertices), values.shape[1]), dtype=values.dtype)
                 out[triangles.ravel()] = per_corner.reshape(-1, values.shape[1])
             else:
-                out = per_corner.reshape(-1, values.shape[1])
+                out = per_loop(per_corner)
             target_domain = attribute.domain
         target = mesh.attributes.new(name, attribute.data_type, target_domain)
         field, _ = _FIELD[attribute.data_type]
         target.data.foreach_set(field, out.astype(values.dtype).ravel())
         carried.append(name)
     return carried
+
+
+def merged_polygons(source, layout_mesh):
+    """The split mesh's polygons: every input polygon the layout leaves whole (its triangles lie in one
+    patch and have no vertex of their own) is put back as it was, the others stay triangles. A quad
+    mesh laid out along its quads comes back as its quads. Returns (corner (L,): the triangle corner
+    t*3+k each loop takes its vertex and corner data from, loop_total (P,), triangle (P,): one triangle
+    of each polygon, for its face data)."""
+    triangles = np.asarray(layout_mesh["triangles"], dtype=np.int64)
+    nf = len(triangles)
+    if nf == 0 or len(source.polygons) == 0:
+        return np.arange(3 * nf), np.full(nf, 3, dtype=np.int32), np.arange(nf)
+    source_face = np.asarray(layout_mesh["source_face"], dtype=np.int64)
+    source_vertices = np.asarray(layout_mesh["source_vertices"], dtype=np.int64)
+    weights = np.asarray(layout_mesh["source_weights"], dtype=np.float64)
+    patch = np.asarray(layout_mesh["patch"], dtype=np.int64)
+    # The input vertex each corner sits on (-1: a vertex the split or the feature refinement made).
+    heaviest = np.argmax(weights, axis=2)
+    on_input = np.take_along_axis(weights, heaviest[:, :, None], axis=2)[:, :, 0] == 1.0
+    corner_input = np.where(on_input, np.take_along_axis(source_vertices, heaviest, axis=1), -1)
+    totals = np.empty(len(source.polygons), dtype=np.int64)
+    source.polygons.foreach_get("loop_total", totals)
+    whole_triangle = (corner_input >= 0).all(axis=1)
+    count = np.bincount(source_face, minlength=len(totals))
+    whole = np.bincount(source_face, weights=whole_triangle, minlength=len(totals)).astype(np.int64)
+    low = np.full(len(totals), np.iinfo(np.int64).max)
+    high = np.full(len(totals), -1)
+    np.minimum.at(low, source_face, patch)
+    np.maximum.at(high, source_face, patch)
+    merge = (totals > 3) & (count == totals - 2) & (whole == count) & (low == high)
+    if not merge.any():
+        return np.arange(3 * nf), np.full(nf, 3, dtype=np.int32), np.arange(nf)
+    starts = np.empty(len(source.polygons), dtype=np.int64)
+    source.polygons.foreach_get("loop_start", starts)
+    loop_vertex = np.empty(len(source.loops), dtype=np.int64)
+    source.loops.foreach_get("vertex_index", loop_vertex)
+    # (input polygon, input vertex) -> a triangle corner of that polygon on that vertex.
+    merged_triangles = np.nonzero(merge[source_face])[0]
+    corner_of = {}
+    for t in merged_triangles.tolist():
+        face = int(source_face[t])
+        for k in range(3):
+            corner_of[(face, int(corner_input[t, k]))] = 3 * t + k
+    corners, loop_total, first = [], [], []
+    emitted = np.zeros(len(totals), dtype=bool)
+    for t in range(nf):
+        face = int(source_face[t])
+        if not merge[face]:
+            corners += [3 * t, 3 * t + 1, 3 * t + 2]
+            loop_total.append(3)
+            first.append(t)
+        elif not emitted[face]:
+            emitted[face] = True
+            start = int(starts[face])
+            corners += [corner_of[(face, int(v))] for v in loop_vertex[start:start + int(totals[face])]]
+            loop_total.append(int(totals[face]))
+            first.append(t)
+    return np.asarray(corners, dtype=np.int64), np.asarray(loop_total, dtype=np.int32), np.asarray(first, dtype=np.int64)
 
 
 def build_layout_mesh(source, layout_mesh, name, uv_mode="PER_PATCH"):
@@ -139,15 +198,22 @@ def build_layout_mesh(source, layout_mesh, name, uv_mode="PER_PATCH"):
     source_vertices = np.asarray(layout_mesh["source_vertices"], dtype=np.int64)
     weights = np.asarray(layout_mesh["source_weights"], dtype=np.float64)
     nf = len(triangles)
+    corner, loop_total, polygon_triangle = merged_polygons(source, layout_mesh)
     mesh = bpy.data.meshes.new(name)
     mesh.vertices.add(len(vertices))
     mesh.vertices.foreach_set("co", vertices.astype(np.float32).ravel())
-    mesh.loops.add(3 * nf)
-    mesh.loops.foreach_set("vertex_index", triangles.ravel())
-    mesh.polygons.add(nf)
-    mesh.polygons.foreach_set("loop_start", np.arange(0, 3 * nf, 3, dtype=np.int32))
-    mesh.polygons.foreach_set("loop_total", np.full(nf, 3, dtype=np.int32))
+    mesh.loops.add(len(corner))
+    mesh.loops.foreach_set("vertex_index", triangles.ravel()[corner])
+    mesh.polygons.add(len(loop_total))
+    mesh.polygons.foreach_set("loop_start", (np.cumsum(loop_total) - loop_total).astype(np.int32))
+    mesh.polygons.foreach_set("loop_total", loop_total)
     mesh.update(calc_edges=True)
+    polygon_patch = patch[polygon_triangle]
+
+    def per_loop(per_triangle_corner):
+        """(F, 3, C) values of the triangle corners -> (L, C) values of the loops."""
+        values = np.asarray(per_triangle_corner)
+        return values.reshape(3 * nf, *values.shape[2:])[corner]
 
     # Per face: materials and smooth shading of the face it came from.
     for material in source.materials:
@@ -155,10 +221,10 @@ def build_layout_mesh(source, layout_mesh, name, uv_mode="PER_PATCH"):
     if len(source.polygons):
         materials = np.empty(len(source.polygons), dtype=np.int32)
         source.polygons.foreach_get("material_index", materials)
-        mesh.polygons.foreach_set("material_index", materials[source_face])
+        mesh.polygons.foreach_set("material_index", materials[source_face[polygon_triangle]])
         smooth = np.empty(len(source.polygons), dtype=bool)
         source.polygons.foreach_get("use_smooth", smooth)
-        mesh.polygons.foreach_set("use_smooth", smooth[source_face])
+        mesh.polygons.foreach_set("use_smooth", smooth[source_face[polygon_triangle]])
 
     # The user's UV maps, interpolated per corner.
     corner_loops = _source_loops(source, source_face, source_vertices) if len(source.loops) else None
@@ -170,8 +236,8 @@ def build_layout_mesh(source, layout_mesh, name, uv_mode="PER_PATCH"):
         values = values.reshape(-1, 2)
         per_corner = np.einsum("fkj,fjc->fkc", weights, values[corner_loops])
         target = mesh.uv_layers.new(name=layer.name)
-        target.data.foreach_set("uv", per_corner.astype(np.float32).ravel())
-    carried = _carry_attributes(source, mesh, layout_mesh, corner_loops, source_vertices)
+        target.data.foreach_set("uv", per_loop(per_corner).astype(np.float32).ravel())
+    carried = _carry_attributes(source, mesh, layout_mesh, corner_loops, source_vertices, per_loop, polygon_triangle)
 
     # The layout: per-patch UVs (or packed), the patch id, colours, seams.
     uv = np.asarray(layout_mesh["uv"], dtype=np.float64)
@@ -181,15 +247,15 @@ def build_layout_mesh(source, layout_mesh, name, uv_mode="PER_PATCH"):
     elif uv_mode == "SIZED":  # integer rectangles: lengths agree across every patch boundary
         uv = uv * np.maximum(sizes[patch], 1)[:, None, :]
     layout_uv = mesh.uv_layers.new(name=LAYOUT_UV)
-    layout_uv.data.foreach_set("uv", uv.astype(np.float32).ravel())
+    layout_uv.data.foreach_set("uv", per_loop(uv).astype(np.float32).ravel())
     mesh.uv_layers.active = layout_uv
-    mesh.attributes.new("quad_patch", "INT", "FACE").data.foreach_set("value", patch)
+    mesh.attributes.new("quad_patch", "INT", "FACE").data.foreach_set("value", polygon_patch)
     flawed = np.asarray(layout_mesh.get("flawed_patches", []), dtype=np.int32)
     if len(flawed):  # an invalid layout: its patches that are not quad disks, to be found and selected
-        mesh.attributes.new(FLAWED, "BOOLEAN", "FACE").data.foreach_set("value", np.isin(patch, flawed))
+        mesh.attributes.new(FLAWED, "BOOLEAN", "FACE").data.foreach_set("value", np.isin(polygon_patch, flawed))
     colors = np.array(_patch_colors(int(patch.max()) + 1 if nf else 1), dtype=np.float32)
-    corner_colors = np.ones((nf, 3, 4), dtype=np.float32)
-    corner_colors[:, :, :3] = colors[patch][:, None, :]
+    corner_colors = np.ones((len(corner), 4), dtype=np.float32)
+    corner_colors[:, :3] = colors[np.repeat(polygon_patch, loop_total)]
     mesh.attributes.new("quad_patch_color", "FLOAT_COLOR", "CORNER").data.foreach_set("color", corner_colors.ravel())
 
     edge_vertices = np.empty(2 * len(mesh.edges), dtype=np.int64)

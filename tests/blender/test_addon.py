@@ -64,9 +64,11 @@ def assert_uvs_valid(test, mesh, name="QuadLayout"):
     uvs = [0.0] * (2 * len(mesh.loops))
     mesh.uv_layers[name].data.foreach_get("uv", uvs)
     test.assertTrue(all(-1e-6 <= u <= 1 + 1e-6 for u in uvs))
-    for poly in mesh.polygons:  # not flipped
-        a, b, c = (mesh.uv_layers[name].data[i].uv for i in poly.loop_indices)
-        test.assertGreater((b - a).cross(c - a), 0)
+    for poly in mesh.polygons:  # not flipped: every corner turns left (triangles, and the quads kept whole)
+        corners = [mesh.uv_layers[name].data[i].uv for i in poly.loop_indices]
+        for k in range(len(corners)):
+            a, b, c = corners[k - 1], corners[k], corners[(k + 1) % len(corners)]
+            test.assertGreater((b - a).cross(c - b), 0)
 
 
 class AddonTests(unittest.TestCase):
@@ -225,7 +227,9 @@ class AddonTests(unittest.TestCase):
         self.assertEqual(run_operator(), {"FINISHED"})  # default: in place
         new = obj.data
         self.assertEqual(new.name, original_name)
-        self.assertGreater(len(new.polygons), original_faces)
+        # Laid out along its quads: the same quads come back (none split), each in one patch.
+        self.assertEqual(len(new.polygons), original_faces)
+        self.assertEqual({len(p.vertices) for p in new.polygons}, {4})
         self.assertEqual(len(set(patch_ids(new))), 6)
         assert_uvs_valid(self, new)
         self.assertEqual(new.uv_layers.active.name, "QuadLayout")
@@ -279,6 +283,32 @@ class AddonTests(unittest.TestCase):
         self.assertEqual(stats["field"]["sharp_edges"], 48)
         self.assertEqual(stats["layout"]["patches"], 6)
         self.assertEqual(stats["field"]["count"], 8)
+
+    def test_polygons_the_layout_leaves_whole_come_back_whole(self):
+        # A UV sphere (quads, triangle fans at the poles) laid out by a cross field: the split mesh
+        # keeps every input polygon no layout curve cuts, as it was; only the cut ones are triangles.
+        bpy.ops.mesh.primitive_uv_sphere_add()
+        obj = bpy.context.active_object
+        quads = {frozenset(tuple(round(c, 5) for c in obj.data.vertices[i].co) for i in p.vertices)
+                 for p in obj.data.polygons if len(p.vertices) == 4}
+        self.assertEqual(run_operator(), {"FINISHED"})
+        mesh = obj.data
+        assert_uvs_valid(self, mesh)
+        kept = [p for p in mesh.polygons if len(p.vertices) == 4]
+        self.assertGreater(len(kept), len(quads) // 2)  # most of them: curves cross a few rings only
+        self.assertLess(len(kept), len(quads))  # some were cut
+        for p in kept:
+            self.assertIn(frozenset(tuple(round(c, 5) for c in mesh.vertices[i].co) for i in p.vertices), quads)
+        self.assertEqual({len(p.vertices) for p in mesh.polygons}, {3, 4})
+        # Patch boundaries are edges of the polygons (seams), never inside one.
+        patches = patch_ids(mesh)
+        face_of_edge = {}
+        for p in mesh.polygons:
+            for key in p.edge_keys:
+                face_of_edge.setdefault(key, []).append(patches[p.index])
+        for edge in mesh.edges:
+            sides = face_of_edge[edge.key]
+            self.assertEqual(edge.use_seam, len(set(sides)) > 1, edge.key)
 
     def test_shape_keys_follow_the_split_mesh(self):
         # A key that doubles the sphere and one relative to it that lifts it: both are linear in the
