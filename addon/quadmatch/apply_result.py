@@ -266,8 +266,33 @@ def build_layout_mesh(source, layout_mesh, name, uv_mode="PER_PATCH"):
     mesh.edges.foreach_set("use_edge_sharp", np.isin(keys, _sharp_edge_keys(source, triangles, source_vertices,
                                                                             weights, len(vertices))))
     mesh.validate(clean_customdata=False)
+    _carry_shading(source, mesh, weights, corner_loops, per_loop)
+    for key in source.keys():  # the user's custom properties of the mesh data
+        if not key.startswith("quadmatch_"):
+            mesh[key] = source[key]
     mesh["quadmatch_carried_attributes"] = ",".join(carried)
     return mesh
+
+
+def _carry_shading(source, mesh, weights, corner_loops, per_loop):
+    """Auto smooth (Blender 3.x; 4.1 has none) and custom split normals, interpolated per corner from
+    the source's corner normals and normalized."""
+    for name in ("use_auto_smooth", "auto_smooth_angle"):
+        if hasattr(source, name):
+            setattr(mesh, name, getattr(source, name))
+    if not source.has_custom_normals or corner_loops is None:
+        return
+    if hasattr(source, "calc_normals_split"):  # 3.x keeps corner normals only when asked (4.1 always)
+        source.calc_normals_split()
+    normals = np.empty(3 * len(source.loops), dtype=np.float32)
+    source.loops.foreach_get("normal", normals)
+    if hasattr(source, "free_normals_split"):
+        source.free_normals_split()  # the user's mesh as it was
+    normals = normals.reshape(-1, 3).astype(np.float64)
+    per_corner = per_loop(np.einsum("fkj,fjc->fkc", weights, normals[corner_loops]))
+    length = np.linalg.norm(per_corner, axis=1, keepdims=True)
+    per_corner = np.where(length > 1e-12, per_corner / np.maximum(length, 1e-12), 0.0)
+    mesh.normals_split_custom_set(per_corner.tolist())
 
 
 def _edge_keys(pairs, n):

@@ -310,6 +310,31 @@ class AddonTests(unittest.TestCase):
             sides = face_of_edge[edge.key]
             self.assertEqual(edge.use_seam, len(set(sides)) > 1, edge.key)
 
+    def test_custom_normals_auto_smooth_and_properties_are_kept(self):
+        # Custom normals all pointing up (as a game asset's baked or weighted normals might be), auto
+        # smooth on (3.x), and a custom property on the mesh data: the split mesh has them all.
+        bpy.ops.mesh.primitive_uv_sphere_add()
+        obj = bpy.context.active_object
+        mesh = obj.data
+        if hasattr(mesh, "use_auto_smooth"):
+            mesh.use_auto_smooth = True
+            mesh.auto_smooth_angle = 0.5
+        mesh.normals_split_custom_set([(0.0, 0.0, 1.0)] * len(mesh.loops))
+        mesh["asset_id"] = 42
+        self.assertTrue(mesh.has_custom_normals)
+        self.assertEqual(run_operator(), {"FINISHED"})
+        new = obj.data
+        self.assertGreater(len(new.polygons), 0)
+        self.assertTrue(new.has_custom_normals)
+        if hasattr(new, "use_auto_smooth"):
+            self.assertTrue(new.use_auto_smooth)
+            self.assertAlmostEqual(new.auto_smooth_angle, 0.5, places=5)
+        if hasattr(new, "calc_normals_split"):
+            new.calc_normals_split()
+        for loop in new.loops:
+            self.assertGreater(loop.normal.z, 0.999)
+        self.assertEqual(new["asset_id"], 42)
+
     def test_shape_keys_follow_the_split_mesh(self):
         # A key that doubles the sphere and one relative to it that lifts it: both are linear in the
         # position, so the interpolated keys must be exactly that on every split vertex.
