@@ -263,8 +263,7 @@ def build_layout_mesh(source, layout_mesh, name, uv_mode="PER_PATCH"):
     keys = _edge_keys(edge_vertices.reshape(-1, 2), len(vertices))
     seam_keys = _edge_keys(np.asarray(layout_mesh["seam_edges"], dtype=np.int64).reshape(-1, 2), len(vertices))
     mesh.edges.foreach_set("use_seam", np.isin(keys, seam_keys))
-    mesh.edges.foreach_set("use_edge_sharp", np.isin(keys, _sharp_edge_keys(source, triangles, source_vertices,
-                                                                            weights, len(vertices))))
+    _carry_edge_data(source, mesh, source_edge_of(source, keys, triangles, source_vertices, weights, len(vertices)))
     mesh.validate(clean_customdata=False)
     _carry_shading(source, mesh, weights, corner_loops, per_loop)
     for key in source.keys():  # the user's custom properties of the mesh data
@@ -301,27 +300,60 @@ def _edge_keys(pairs, n):
     return np.minimum(pairs[:, 0], pairs[:, 1]) * max(n, 1) + np.maximum(pairs[:, 0], pairs[:, 1])
 
 
-def _sharp_edge_keys(source, triangles, source_vertices, weights, n):
-    """Keys of the split edges lying on a sharp edge of the source: both ends have zero weight on the
-    same source corner k, and the other two source corners form a sharp edge."""
-    flags = np.zeros(len(source.edges), dtype=bool)
-    if len(source.edges):
-        source.edges.foreach_get("use_edge_sharp", flags)
-    if not flags.any():
-        return np.zeros(0, dtype=np.int64)
+def source_edge_of(source, edge_keys, triangles, source_vertices, weights, n):
+    """Per split edge (its key), the source edge it lies on, or -1 (inside a source face): both its
+    ends have zero weight on the same corner k of a source triangle, and the other two corners are
+    the ends of a source edge (not a diagonal the triangulation added)."""
+    found = np.full(len(edge_keys), -1, dtype=np.int64)
+    if len(source.edges) == 0 or len(triangles) == 0:
+        return found
     src_edges = np.empty(2 * len(source.edges), dtype=np.int64)
     source.edges.foreach_get("vertices", src_edges)
-    sharp = _edge_keys(src_edges.reshape(-1, 2)[flags], len(source.vertices))
+    src_keys = _edge_keys(src_edges.reshape(-1, 2), len(source.vertices))
+    src_order = np.argsort(src_keys)
+    order = np.argsort(edge_keys)
     zero = weights < 1e-9
-    found = []
     for a in range(3):
         b = (a + 1) % 3
         for k in range(3):
             candidate = zero[:, a, k] & zero[:, b, k]
-            src = np.stack([source_vertices[:, (k + 1) % 3], source_vertices[:, (k + 2) % 3]], axis=1)
-            candidate &= np.isin(_edge_keys(src, len(source.vertices)), sharp)
-            found.append(_edge_keys(np.stack([triangles[candidate, a], triangles[candidate, b]], axis=1), n))
-    return np.concatenate(found)
+            src = _edge_keys(np.stack([source_vertices[candidate, (k + 1) % 3], source_vertices[candidate, (k + 2) % 3]],
+                                      axis=1), len(source.vertices))
+            at = np.minimum(np.searchsorted(src_keys, src, sorter=src_order), len(src_keys) - 1)
+            on_edge = src_keys[src_order[at]] == src
+            split = _edge_keys(np.stack([triangles[candidate, a], triangles[candidate, b]], axis=1), n)[on_edge]
+            where = np.minimum(np.searchsorted(edge_keys, split, sorter=order), len(edge_keys) - 1)
+            hit = edge_keys[order[where]] == split
+            found[order[where[hit]]] = src_order[at[on_edge][hit]]
+    return found
+
+
+def _carry_edge_data(source, mesh, src_edge):
+    """Sharp marks, creases and bevel weights (Blender 3.x edge properties) and generic edge
+    attributes (4.x keeps creases and bevel weights there) of the source edges the split edges lie on;
+    edges inside a source face get none."""
+    inside = src_edge < 0
+    index = np.maximum(src_edge, 0)
+    for name, dtype in (("use_edge_sharp", bool), ("crease", np.float32), ("bevel_weight", np.float32)):
+        if name not in bpy.types.MeshEdge.bl_rna.properties or len(source.edges) == 0:
+            continue
+        values = np.empty(len(source.edges), dtype=dtype)
+        source.edges.foreach_get(name, values)
+        if name != "use_edge_sharp" and not values.any():
+            continue
+        out = values[index]
+        out[inside] = 0
+        mesh.edges.foreach_set(name, out)
+    for attribute in list(source.attributes):
+        if attribute.domain != "EDGE" or attribute.name in _OWN or attribute.name.startswith(".") or \
+                attribute.data_type not in _FIELD:
+            continue
+        values = _read_attribute(attribute, len(source.edges))
+        out = values[index]
+        out[inside] = 0
+        target = mesh.attributes.get(attribute.name) or mesh.attributes.new(attribute.name, attribute.data_type, "EDGE")
+        field, _ = _FIELD[attribute.data_type]
+        target.data.foreach_set(field, out.astype(values.dtype).ravel())
 
 
 def _read_group_weights(obj, mesh):

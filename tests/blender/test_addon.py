@@ -335,6 +335,45 @@ class AddonTests(unittest.TestCase):
             self.assertGreater(loop.normal.z, 0.999)
         self.assertEqual(new["asset_id"], 42)
 
+    def test_edge_creases_bevel_weights_and_edge_attributes_follow_their_edges(self):
+        # The UV sphere's equator creased, and an edge attribute on it: the split edges on the equator
+        # carry them (their lengths add up to the equator's), no other edge does.
+        bpy.ops.mesh.primitive_uv_sphere_add()
+        obj = bpy.context.active_object
+        mesh = obj.data
+
+        def on_equator(m, edge):
+            return all(abs(m.vertices[i].co.z) < 1e-5 for i in edge.vertices)
+
+        def length(m, edge):
+            return (m.vertices[edge.vertices[0]].co - m.vertices[edge.vertices[1]].co).length
+
+        equator = [e.index for e in mesh.edges if on_equator(mesh, e)]
+        self.assertEqual(len(equator), 32)
+        wear = mesh.attributes.new("wear", "FLOAT", "EDGE")
+        values = [0.0] * len(mesh.edges)
+        for i in equator:
+            values[i] = 0.75
+        wear.data.foreach_set("value", values)
+        creases = "crease" in bpy.types.MeshEdge.bl_rna.properties  # 3.x; 4.x: the attribute crease_edge
+        if creases:
+            for i in equator:
+                mesh.edges[i].crease = 0.5
+        circumference = sum(length(mesh, mesh.edges[i]) for i in equator)
+        edges = len(mesh.edges)
+        self.assertEqual(run_operator(), {"FINISHED"})
+        new = obj.data
+        self.assertGreater(len(new.edges), edges)  # split
+        got = [0.0] * len(new.edges)
+        new.attributes["wear"].data.foreach_get("value", got)
+        marked = [e for e in new.edges if got[e.index] > 0]
+        self.assertTrue(all(on_equator(new, e) and got[e.index] == 0.75 for e in marked))
+        self.assertAlmostEqual(sum(length(new, e) for e in marked), circumference, places=4)
+        self.assertEqual(len(marked), sum(on_equator(new, e) for e in new.edges))
+        if creases:
+            self.assertEqual([e.index for e in new.edges if e.crease > 0], [e.index for e in marked])
+            self.assertTrue(all(abs(e.crease - 0.5) < 1e-6 for e in marked))
+
     def test_shape_keys_follow_the_split_mesh(self):
         # A key that doubles the sphere and one relative to it that lifts it: both are linear in the
         # position, so the interpolated keys must be exactly that on every split vertex.
