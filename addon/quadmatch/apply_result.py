@@ -133,7 +133,8 @@ def _carry_attributes(source, mesh, layout_mesh, corner_loops, corner_vertices, 
 
 def merged_polygons(source, layout_mesh):
     """The split mesh's polygons: every input polygon the layout leaves whole (its triangles lie in one
-    patch and have no vertex of their own) is put back as it was, the others stay triangles. A quad
+    patch and have no vertex of their own, its layout UVs are convex) is put back as it was, the
+    others stay triangles. A quad
     mesh laid out along its quads comes back as its quads. Returns (corner (L,): the triangle corner
     t*3+k each loop takes its vertex and corner data from, loop_total (P,), triangle (P,): one triangle
     of each polygon, for its face data)."""
@@ -172,6 +173,19 @@ def merged_polygons(source, layout_mesh):
         face = int(source_face[t])
         for k in range(3):
             corner_of[(face, int(corner_input[t, k]))] = 3 * t + k
+    # Only where the polygon's layout UVs are strictly convex: whatever diagonals Blender then draws or
+    # bakes it with, no triangle of it is flipped (its own triangles are kept otherwise).
+    uv = np.asarray(layout_mesh["uv"], dtype=np.float64).reshape(-1, 2)
+    polygon_of = {}
+    for face in np.nonzero(merge)[0].tolist():
+        start = int(starts[face])
+        polygon = [corner_of[(face, int(v))] for v in loop_vertex[start:start + int(totals[face])]]
+        polygon_of[face] = polygon
+        ring = uv[polygon]
+        edges = np.roll(ring, -1, axis=0) - ring
+        turns = edges[:, 0] * np.roll(edges, -1, axis=0)[:, 1] - edges[:, 1] * np.roll(edges, -1, axis=0)[:, 0]
+        if not (turns > 1e-12).all():
+            merge[face] = False
     corners, loop_total, first = [], [], []
     emitted = np.zeros(len(totals), dtype=bool)
     for t in range(nf):
@@ -182,8 +196,7 @@ def merged_polygons(source, layout_mesh):
             first.append(t)
         elif not emitted[face]:
             emitted[face] = True
-            start = int(starts[face])
-            corners += [corner_of[(face, int(v))] for v in loop_vertex[start:start + int(totals[face])]]
+            corners += polygon_of[face]
             loop_total.append(int(totals[face]))
             first.append(t)
     return np.asarray(corners, dtype=np.int64), np.asarray(loop_total, dtype=np.int32), np.asarray(first, dtype=np.int64)
