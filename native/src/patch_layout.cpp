@@ -767,7 +767,8 @@ void computePatchUVs(const TriMesh& original, const Parameterization& param, Pat
         const auto& a = layout.patchUV[h0.idx()];
         const auto& b = layout.patchUV[mesh.next_halfedge_handle(h0).idx()];
         const auto& d = layout.patchUV[mesh.prev_halfedge_handle(h0).idx()];
-        if ((b[0] - a[0]) * (d[1] - a[1]) - (b[1] - a[1]) * (d[0] - a[0]) <= 0) ++flipped;
+        // (Not positive, or not a number: a homography of corners that are almost collinear.)
+        if (!((b[0] - a[0]) * (d[1] - a[1]) - (b[1] - a[1]) * (d[0] - a[0]) > 0)) ++flipped;
       }
       return flipped;
     };

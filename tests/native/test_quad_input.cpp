@@ -1,6 +1,8 @@
 // Quad-mesh input: the quads as exact charts, the base complex, and layouts through the same stages.
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 #include <algorithm>
 #include <functional>
 #include <map>
@@ -313,6 +315,36 @@ TEST(QuadInputSuite, BaseComplexAndClosedSeparatricesMatchAnIndependentWalkOnSha
     };
     EXPECT_TRUE(onlyWalk.empty() && onlyGraph.empty())
         << "only in the walk:" << describe(onlyWalk) << "; only in the graph:" << describe(onlyGraph);
+    ++tested;
+  }
+  if (tested == 0) GTEST_SKIP() << "../shared/meshes not present";
+}
+
+// Horse quad, Botijo QC and Dragon quad each had one small patch whose corners are so nearly
+// collinear in uv that the projective map to the square gave NaN UVs, which the flip count (a
+// comparison) let through as not flipped; such a patch now gets the square embedding.
+TEST(QuadInputSuite, PatchUVsAreFiniteAndPositiveOnSharedQuadMeshes) {
+  int tested = 0;
+  for (const char* name : {"horse_quad.obj", "botijo_quad_qc.obj"}) {
+    const std::string path = sharedMesh(name);
+    if (path.empty()) continue;
+    SCOPED_TRACE(name);
+    SurfaceMesh surface = intakeMesh(readMeshFile(path));
+    LayoutResult r = layoutOf(surface);
+    ASSERT_TRUE(r.patches && r.quadStructure);
+    EXPECT_TRUE(r.patches->valid);
+    EXPECT_EQ(r.patches->uvFlipped, 0u);
+    const auto& mesh = r.patches->mesh;
+    size_t notFinite = 0, notPositive = 0;
+    for (auto f : mesh.faces()) {
+      std::array<std::array<double, 2>, 3> uv;
+      int k = 0;
+      for (auto h : mesh.fh_range(f)) uv[k++] = r.patches->patchUV[h.idx()];
+      for (const auto& q : uv) notFinite += !(std::isfinite(q[0]) && std::isfinite(q[1]));
+      notPositive += !((uv[1][0] - uv[0][0]) * (uv[2][1] - uv[0][1]) - (uv[1][1] - uv[0][1]) * (uv[2][0] - uv[0][0]) > 0);
+    }
+    EXPECT_EQ(notFinite, 0u);
+    EXPECT_EQ(notPositive, 0u);
     ++tested;
   }
   if (tested == 0) GTEST_SKIP() << "../shared/meshes not present";
