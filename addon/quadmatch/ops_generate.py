@@ -44,6 +44,10 @@ def _summary(stats):
                      f"RSD {layout['rsd_angles_percent']:.1f}%")
         if layout.get("invalid_because"):
             lines.append(f"Not valid because {layout['invalid_because']}")
+        if "uv_angle_distortion" in layout:
+            lines.append(f"UV distortion (mean, 1 = none): angle {layout['uv_angle_distortion']['mean']:.2f}, "
+                         f"area {layout['uv_area_distortion']['mean']:.2f}; in integer rectangles "
+                         f"{layout['uv_sized_angle_distortion']['mean']:.2f}, {layout['uv_sized_area_distortion']['mean']:.2f}")
     for name, seconds in stats.get("timings_s", {}).items():
         lines.append(f"{name}: {seconds:.3f} s")
     return "\n".join(lines)

@@ -821,6 +821,72 @@ void computePatchUVs(const TriMesh& original, const Parameterization& param, Pat
       layout.patchSize[p][k] = std::max(1, int(std::lround(sum[r] / std::max(1.0, count[r]))));
     }
   }
+  // The per-patch map's distortion against each patch's own rectangle (the means of its opposite
+  // sides), and against the seamless integer one, which a chain of patches shares.
+  std::vector<std::array<double, 2>> own(layout.patches, {0.0, 0.0}), sized(layout.patches, {0.0, 0.0});
+  for (size_t p = 0; p < layout.patches; ++p) {
+    if (!sideUsed[4 * p]) continue;
+    own[p] = {(sideLength[4 * p] + sideLength[4 * p + 2]) / 2, (sideLength[4 * p + 1] + sideLength[4 * p + 3]) / 2};
+    sized[p] = {double(layout.patchSize[p][0]), double(layout.patchSize[p][1])};
+  }
+  layout.uvDistortion = measureUVDistortion(param, layout, own);
+  layout.uvSizedDistortion = measureUVDistortion(param, layout, sized);
+}
+
+namespace {
+/// Area-weighted mean and 95th percentile of (value, weight) pairs.
+std::array<double, 2> weightedMeanAndP95(std::vector<std::pair<double, double>> samples) {
+  double total = 0, sum = 0;
+  for (const auto& [value, weight] : samples) {
+    total += weight;
+    sum += value * weight;
+  }
+  if (!(total > 0)) return {0, 0};
+  std::sort(samples.begin(), samples.end());
+  double below = 0;
+  for (const auto& [value, weight] : samples) {
+    below += weight;
+    if (below >= 0.95 * total) return {sum / total, value};
+  }
+  return {sum / total, samples.back().first};
+}
+}  // namespace
+
+PatchLayout::UVDistortion measureUVDistortion(const Parameterization& param, const PatchLayout& layout,
+                                              const std::vector<std::array<double, 2>>& rectangle) {
+  const auto& mesh = layout.mesh;
+  std::vector<std::pair<double, double>> angle, area;
+  angle.reserve(mesh.n_faces());
+  area.reserve(mesh.n_faces());
+  for (auto f : mesh.faces()) {
+    const auto& size = rectangle[layout.patchOfFace[f.idx()]];
+    if (!(size[0] > 0 && size[1] > 0)) continue;  // not a quad patch: no UVs
+    std::array<Vec3, 3> x;
+    std::array<std::array<double, 2>, 3> uv;
+    int k = 0;
+    for (auto h : mesh.fh_range(f)) {
+      x[k] = mesh.point(mesh.to_vertex_handle(h)) / param.h;
+      uv[k] = {layout.patchUV[h.idx()][0] * size[0], layout.patchUV[h.idx()][1] * size[1]};
+      ++k;
+    }
+    // The triangle in its own plane: e1 along x1 - x0, (a, b) the third corner.
+    const Vec3 d1 = x[1] - x[0], d2 = x[2] - x[0];
+    const double l1 = d1.norm(), surface = 0.5 * cross(d1, d2).norm();
+    if (!(l1 > 0) || !(surface > 1e-12 * l1 * l1)) continue;  // a sliver of the split: no shape
+    const double a = dot(d1, d2) / l1, b = 2 * surface / l1;
+    // J maps (l1, 0) -> uv1 - uv0 and (a, b) -> uv2 - uv0.
+    const double u1 = uv[1][0] - uv[0][0], v1 = uv[1][1] - uv[0][1], u2 = uv[2][0] - uv[0][0], v2 = uv[2][1] - uv[0][1];
+    const double j00 = u1 / l1, j10 = v1 / l1, j01 = (u2 - a * j00) / b, j11 = (v2 - a * j10) / b;
+    const double det = j00 * j11 - j01 * j10, frob = j00 * j00 + j01 * j01 + j10 * j10 + j11 * j11;
+    if (!(det > 0)) continue;  // flipped: counted in uvFlipped
+    const double root = std::sqrt(std::max(0.0, frob * frob - 4 * det * det));
+    const double s1 = std::sqrt((frob + root) / 2), s2 = det / s1;
+    angle.emplace_back(s1 / s2, surface);
+    area.emplace_back(std::max(det, 1 / det), surface);
+  }
+  const auto [angleMean, angleP95] = weightedMeanAndP95(std::move(angle));
+  const auto [areaMean, areaP95] = weightedMeanAndP95(std::move(area));
+  return {angleMean, angleP95, areaMean, areaP95};
 }
 
 SourceCorners computeSourceCorners(const TriMesh& original, const PatchLayout& layout,

@@ -945,6 +945,12 @@ nlohmann::json layoutStats(const SurfaceMesh& surface, const LayoutResult& resul
                        {"feature_loops", p.featureLoops},
                        {"rsd_angles_percent", p.rsdAnglesPercent},
                        {"uv_flipped", p.uvFlipped},
+                       {"uv_angle_distortion", {{"mean", p.uvDistortion.angleMean}, {"p95", p.uvDistortion.angleP95}}},
+                       {"uv_area_distortion", {{"mean", p.uvDistortion.areaMean}, {"p95", p.uvDistortion.areaP95}}},
+                       {"uv_sized_angle_distortion",
+                        {{"mean", p.uvSizedDistortion.angleMean}, {"p95", p.uvSizedDistortion.angleP95}}},
+                       {"uv_sized_area_distortion",
+                        {{"mean", p.uvSizedDistortion.areaMean}, {"p95", p.uvSizedDistortion.areaP95}}},
                        {"split_mesh_faces", p.mesh.n_faces()},
                        {"bad_patches", badPatchesJson(p)},
                        {"time_s", timings.value("layout", 0.0)}};

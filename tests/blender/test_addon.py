@@ -459,11 +459,15 @@ class AddonTests(unittest.TestCase):
         with_quads = self.last_stats()
         self.assertTrue(with_quads["quad"]["used"])
         self.assertIn("Follows the quads", bpy.context.scene.quadmatch_last_run.summary)
+        self.assertIn("UV distortion (mean, 1 = none): angle ", bpy.context.scene.quadmatch_last_run.summary)
         self.assertEqual(run_operator(output="NEW_OBJECT", use_quad_structure=False), {"FINISHED"})
         without = self.last_stats()
         self.assertFalse(without.get("quad", {}).get("used", False))
         self.assertTrue(without["layout"]["valid"], without["layout"].get("invalid_because"))
         self.assertLess(4 * without["layout"]["patches"], with_quads["layout"]["patches"])
+        # The poles' wedges are slivers: the quads' layout has by far the worse UVs (6.8 against 1.7).
+        self.assertLess(2 * without["layout"]["uv_angle_distortion"]["mean"],
+                        with_quads["layout"]["uv_angle_distortion"]["mean"])
         self.assertNotIn("Follows the quads", bpy.context.scene.quadmatch_last_run.summary)
 
     def test_unevenly_scaled_object_is_laid_out_as_it_looks(self):

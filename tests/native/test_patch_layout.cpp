@@ -118,8 +118,16 @@ TEST(PatchLayoutSuite, CubeHasSixPatchesOnePerFace) {
     EXPECT_GT(dot(ref, n), 1 - 1e-9);
   }
   EXPECT_LT(p.rsdAnglesPercent, 1e-6);
-  // Per-patch UVs fill the unit square without flips.
+  // Per-patch UVs fill the unit square without flips; scaled to the patches' integer sizes they are
+  // the faces themselves (a face of side 1 / h = 57.7 units gets 58: area off by 1 percent).
   EXPECT_EQ(p.uvFlipped, 0u);
+  for (const auto& d : {p.uvDistortion, p.uvSizedDistortion}) {
+    EXPECT_LT(d.angleMean, 1.0 + 1e-6);
+    EXPECT_LT(d.angleP95, 1.0 + 1e-6);
+    EXPECT_LT(d.areaP95, 1.02);
+  }
+  EXPECT_LT(p.uvDistortion.areaP95, 1.0 + 1e-6);  // its own square: the face itself
+  EXPECT_GT(p.uvSizedDistortion.areaMean, 1.005);  // 58 x 58 for 57.7 x 57.7
   for (auto h : p.mesh.halfedges()) {
     if (h.is_boundary()) continue;
     for (int c = 0; c < 2; ++c) {
@@ -399,6 +407,11 @@ TEST(PatchLayoutSuite, TriangulatedTorusGetsAlignedPeriodsAndOnePatch) {
     }
     EXPECT_GE(alongU, 1u);
     EXPECT_GE(alongV, 1u);
+    // One rectangle for the whole torus: its u side is the mean circumference, so the inside is
+    // stretched and the outside squeezed (radius R - r to R + r), which the distortion shows.
+    EXPECT_GT(r.patches->uvDistortion.angleMean, 1.05);
+    EXPECT_GT(r.patches->uvDistortion.areaMean, 1.05);
+    EXPECT_LT(r.patches->uvDistortion.areaP95, 3.0);
     // The premise: solved without the held translations, the periods are off the axes.
     ParameterizationOptions free;
     const Parameterization unaligned =

@@ -47,6 +47,15 @@ struct PatchLayout {
   /// patches that are not quads.
   std::vector<std::array<int, 2>> patchSize;
   std::vector<int> sideOfHalfedge;       ///< per halfedge on a quad patch's boundary: 4 x patch + side (0-3), else -1
+  /// UV quality of the quad patches' faces, from the singular values s1 >= s2 of each face's map
+  /// from its 3D triangle (in parametric units, world / h) to patchUV scaled to a rectangle:
+  /// area-weighted mean and 95th percentile of the angle distortion s1 / s2 and of the area
+  /// distortion max(s1 s2, 1 / (s1 s2)); 1 is conformal / area-preserving.
+  struct UVDistortion {
+    double angleMean = 0, angleP95 = 0, areaMean = 0, areaP95 = 0;
+  };
+  UVDistortion uvDistortion;       ///< against each patch's own rectangle (means of its opposite sides)
+  UVDistortion uvSizedDistortion;  ///< against its seamless integer rectangle (patchSize)
 };
 
 /// Per-patch UVs (paper section 7): each quad patch is unfolded into one chart and mapped to the unit
@@ -54,6 +63,10 @@ struct PatchLayout {
 /// a triangle (a non-convex patch), by Floater's mean-value embedding with the boundary on the
 /// square. Patches that are not quads get none.
 void computePatchUVs(const TriMesh& original, const Parameterization& param, PatchLayout& layout);
+
+/// The distortion of patchUV scaled to `rectangle` (per patch: width, height; 0 = no UVs).
+PatchLayout::UVDistortion measureUVDistortion(const Parameterization& param, const PatchLayout& layout,
+                                              const std::vector<std::array<double, 2>>& rectangle);
 
 PatchLayout buildPatchLayout(const TriMesh& mesh, const Parameterization& param, const SeparatrixGeometry& curves,
                              const Context& context);
