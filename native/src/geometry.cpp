@@ -91,6 +91,29 @@ double boundingDiagonal(const TriMesh& mesh) {
   return (hi - lo).norm();
 }
 
+std::vector<int> vertexComponents(const TriMesh& mesh, int* count) {
+  std::vector<int> component(mesh.n_vertices(), -1);
+  int components = 0;
+  std::vector<int> stack;
+  for (auto seed : mesh.vertices()) {
+    if (component[seed.idx()] >= 0) continue;
+    component[seed.idx()] = components;
+    stack.assign(1, seed.idx());
+    while (!stack.empty()) {
+      const OpenMesh::VertexHandle v(stack.back());
+      stack.pop_back();
+      for (auto w : mesh.vv_range(v))
+        if (component[w.idx()] < 0) {
+          component[w.idx()] = components;
+          stack.push_back(w.idx());
+        }
+    }
+    ++components;
+  }
+  if (count) *count = components;
+  return component;
+}
+
 namespace {
 
 /// Corners per face (vertex and the edge opposite it).

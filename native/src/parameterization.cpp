@@ -522,18 +522,7 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
   // and 2), a non-singular branch node's for the translation of its arc towards the parent. The
   // translations stay free, so expressions stay short and the reduced system sparse. Last, one gauge
   // vertex (a regular one) per connected component.
-  std::vector<int> component(mesh.n_vertices(), -1);
-  for (auto v : mesh.vertices()) {
-    if (component[v.idx()] >= 0) continue;
-    std::vector<int> members{v.idx()};
-    component[v.idx()] = v.idx();
-    for (size_t k = 0; k < members.size(); ++k)
-      for (auto w : mesh.vv_range(VertexHandle(members[k])))
-        if (component[w.idx()] < 0) {
-          component[w.idx()] = v.idx();
-          members.push_back(w.idx());
-        }
-  }
+  const std::vector<int> component = vertexComponents(mesh);
   std::vector<std::vector<int>> nodeArcs(mesh.n_vertices());
   for (int a = 0; a < nA; ++a) {
     nodeArcs[arcs[a].start].push_back(a);
@@ -1500,21 +1489,9 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
 
 std::vector<std::array<int, 2>> axisAlignedPeriods(const TriMesh& mesh, const CrossField& field, const Features& features,
                                                    const Parameterization& param) {
-  std::vector<int> component(mesh.n_vertices(), -1);
-  std::vector<char> eligible;  // per component: closed, no singularity, no feature edge
-  for (auto seed : mesh.vertices()) {
-    if (component[seed.idx()] >= 0) continue;
-    const int c = int(eligible.size());
-    eligible.push_back(1);
-    std::vector<int> members{seed.idx()};
-    component[seed.idx()] = c;
-    for (size_t k = 0; k < members.size(); ++k)
-      for (auto w : mesh.vv_range(VertexHandle(members[k])))
-        if (component[w.idx()] < 0) {
-          component[w.idx()] = c;
-          members.push_back(w.idx());
-        }
-  }
+  int components = 0;
+  const std::vector<int> component = vertexComponents(mesh, &components);
+  std::vector<char> eligible(static_cast<size_t>(components), 1);  // closed, no singularity, no feature edge
   for (const auto& s : field.singularities) eligible[component[s.vertex]] = 0;
   for (auto e : mesh.edges())
     if (features.isFeatureEdge[e.idx()]) eligible[component[e.v0().idx()]] = 0;  // boundary edges included

@@ -2,6 +2,8 @@
 
 #include <algorithm>
 
+#include "quadmatch/geometry.h"
+
 namespace quadmatch {
 namespace {
 
@@ -67,23 +69,8 @@ PortSet computePorts(const TriMesh& mesh, const CrossField& field, const Paramet
   }
   // A connected component without any singularity (torus, cylinder, annulus): the paper treats one
   // regular vertex as a 4-port singularity. Per component: the interior vertex closest to its centroid.
-  std::vector<int> component(mesh.n_vertices(), -1);
   int components = 0;
-  for (auto seed : mesh.vertices()) {
-    if (component[seed.idx()] >= 0) continue;
-    std::vector<int> stack{seed.idx()};
-    component[seed.idx()] = components;
-    while (!stack.empty()) {
-      const VertexHandle v(stack.back());
-      stack.pop_back();
-      for (auto w : mesh.vv_range(v))
-        if (component[w.idx()] < 0) {
-          component[w.idx()] = components;
-          stack.push_back(w.idx());
-        }
-    }
-    ++components;
-  }
+  const std::vector<int> component = vertexComponents(mesh, &components);
   std::vector<char> hasSingularity(static_cast<size_t>(components), 0);
   for (const auto& s : field.singularities) hasSingularity[component[s.vertex]] = 1;
   std::vector<Vec3> centroid(static_cast<size_t>(components), Vec3(0, 0, 0));

@@ -66,6 +66,10 @@ std::vector<OpenMesh::HalfedgeHandle> cornersCCW(const TriMesh& mesh, OpenMesh::
 /// Diagonal of the mesh's bounding box.
 double boundingDiagonal(const TriMesh& mesh);
 
+/// #V: the connected component of every vertex (0, 1, ... in the order of their first vertex);
+/// `count` gets the number of components when given.
+std::vector<int> vertexComponents(const TriMesh& mesh, int* count = nullptr);
+
 /// A copy of the mesh (same connectivity) smoothed by implicit mean curvature flow for `time` (a
 /// squared length), in `steps` backward-Euler steps with the cotan Laplacian (negative weights
 /// clamped to 0) and lumped mass of each step's surface.
