@@ -1,12 +1,12 @@
 // Quad-mesh input: the quads as exact charts, the base complex, and layouts through the same stages.
 #include <gtest/gtest.h>
 
-#include <cmath>
-
 #include <algorithm>
+#include <cmath>
 #include <functional>
 #include <map>
 #include <numeric>
+#include <optional>
 #include <set>
 
 #include "quadmatch/features.h"
@@ -114,6 +114,15 @@ LayoutResult layoutOf(const SurfaceMesh& surface, const std::vector<int>& sharp 
   LayoutResult result;
   runLayout(surface, sharp, options, Context{}, result);
   return result;
+}
+
+/// The layout of a pure quad mesh of ../shared/meshes, laid out from its quads; none when absent.
+std::optional<LayoutResult> sharedQuadLayout(const char* name) {
+  const std::string path = sharedMesh(name);
+  if (path.empty()) return std::nullopt;
+  LayoutResult r = layoutOf(intakeMesh(readMeshFile(path)));
+  EXPECT_TRUE(r.patches && r.quadStructure) << name;
+  return r;
 }
 
 void expectExactCharts(const SurfaceMesh& surface, const Parameterization& param) {
@@ -326,11 +335,10 @@ TEST(QuadInputSuite, BaseComplexAndClosedSeparatricesMatchAnIndependentWalkOnSha
 TEST(QuadInputSuite, PatchUVsAreFiniteAndPositiveOnSharedQuadMeshes) {
   int tested = 0;
   for (const char* name : {"horse_quad.obj", "botijo_quad_qc.obj"}) {
-    const std::string path = sharedMesh(name);
-    if (path.empty()) continue;
     SCOPED_TRACE(name);
-    SurfaceMesh surface = intakeMesh(readMeshFile(path));
-    LayoutResult r = layoutOf(surface);
+    const std::optional<LayoutResult> layout = sharedQuadLayout(name);
+    if (!layout) continue;
+    const LayoutResult& r = *layout;
     ASSERT_TRUE(r.patches && r.quadStructure);
     EXPECT_TRUE(r.patches->valid);
     EXPECT_EQ(r.patches->uvFlipped, 0u);
@@ -356,11 +364,10 @@ TEST(QuadInputSuite, SharedQuadMeshesGiveValidLayoutsCoarserThanBaseComplexAndSQ
   const std::pair<const char*, size_t> models[] = {{"fandisk_quads.off", 88}, {"fertility_quad.off", 253}};
   int tested = 0;
   for (const auto& [name, sqd] : models) {
-    const std::string path = sharedMesh(name);
-    if (path.empty()) continue;
     SCOPED_TRACE(name);
-    SurfaceMesh surface = intakeMesh(readMeshFile(path));
-    LayoutResult r = layoutOf(surface);
+    const std::optional<LayoutResult> layout = sharedQuadLayout(name);
+    if (!layout) continue;
+    const LayoutResult& r = *layout;
     ASSERT_TRUE(r.patches && r.quadStructure);
     EXPECT_TRUE(r.patches->valid) << r.patches->nonQuadPatches << " non-quad patches";
     EXPECT_LT(r.patches->patches, sqd);
