@@ -89,7 +89,7 @@ def layout_stage_seconds(t):
     """The layout stage's wall time: its own clock when the stats have it (its parts overlap)."""
     return t["layout_stage"] if "layout_stage" in t else sum(t.get(k, 0.0) for k in LAYOUT_STAGE)
 COLUMNS = ["model", "face_type", "triangles", "singularities", "E_G", "I", "avg_sep_len", "base_complex", "patches",
-           "valid", "non_quad", "rsd_pct", "distorted_corners", "uv_flipped", "p1_s", "layout_s", "field_param_s",
+           "valid", "non_quad", "rsd_pct", "distorted_corners", "uv_flipped", "uv_angle", "uv_area", "p1_s", "layout_s", "field_param_s",
            "total_s", "peak_mb", "throughput_x", "exit", "options"]
 GALLERY = [  # file, title, extra CLI options, render options
     ("fertility_14k.obj", "Fertility (organic, genus 4)", [], ["--yup", "--view", "20", "-60"]),
@@ -332,7 +332,10 @@ def corpus_row(name, d, code, wall):
         "base_complex": (d.get("quad") or {}).get("base_complex_patches"),
         "patches": lay.get("patches"), "valid": lay.get("valid"), "non_quad": lay.get("non_quad_patches"),
         "rsd_pct": round(lay.get("rsd_angles_percent", 0), 2), "distorted_corners": lay.get("distorted_corners"),
-        "uv_flipped": lay.get("uv_flipped"), "p1_s": round(t.get("matching", 0), 3), "layout_s": round(layout_s, 3),
+        "uv_flipped": lay.get("uv_flipped"),
+        "uv_angle": round((lay.get("uv_angle_distortion") or {}).get("mean", 0), 2),
+        "uv_area": round((lay.get("uv_area_distortion") or {}).get("mean", 0), 2),
+        "p1_s": round(t.get("matching", 0), 3), "layout_s": round(layout_s, 3),
         "field_param_s": round(t.get("field", 0) + t.get("parameterization", 0), 3),
         "total_s": round(t.get("total", wall), 3), "peak_mb": round(d.get("peak_memory_mb", 0)), "exit": code,
     }
@@ -413,7 +416,7 @@ def render(results, out):
              "the paper: Java + CPLEX on a Core i7-2720. Paper values in parentheses where the model corresponds "
              "(resolutions differ except Fertility, so compare counts and per-triangle throughput, not raw "
              "times). *layout_s* = the wall time of graph + conflicts + candidate check + matching + layout "
-             "(the check runs beside the first matching solve), the paper's \"Layout\" column; *throughput_x* = our triangles per layout-second over the paper's; *options* = the row's CLI options (Joint: its creases marked sharp by angle, as the paper does on CAD models).", ""]
+             "(the check runs beside the first matching solve), the paper's \"Layout\" column; *uv_angle*, *uv_area* = the per-patch UVs' area-weighted mean angle and area distortion against each patch's own rectangle (stats layout.uv_angle_distortion, uv_area_distortion; 1 = none); *throughput_x* = our triangles per layout-second over the paper's; *options* = the row's CLI options (Joint: its creases marked sharp by angle, as the paper does on CAD models).", ""]
     corpus = results.get("corpus")
     if corpus:
         rows = corpus["rows"]

@@ -2,10 +2,12 @@
 
 The split mesh is built as a new mesh data-block with the layout (seams on patch boundaries, the UV
 map "QuadLayout", the face attribute "quad_patch", a corner colour per patch) and with the user's
-data carried over from the faces it came from: UV maps and other attributes interpolated with the
-barycentric weights the native side reports, materials and smooth flags copied per face, vertex
-groups and shape keys interpolated, sharp marks kept on the edges that lie on a sharp edge. Then it either replaces
-the active object's mesh (one undo step restores it) or goes into a new object."""
+data carried over from the faces it came from: UV maps, other attributes and custom normals
+interpolated with the barycentric weights the native side reports, materials and smooth flags copied
+per face, vertex groups and shape keys interpolated, sharp marks, creases, bevel weights and edge
+attributes kept on the edges that lie on a source edge, and every input polygon no layout curve cuts
+kept whole. Then it either replaces the active object's mesh (one undo step restores it) or goes into
+a new object."""
 
 import bpy
 import numpy as np
@@ -134,10 +136,9 @@ def _carry_attributes(source, mesh, layout_mesh, corner_loops, corner_vertices, 
 def merged_polygons(source, layout_mesh):
     """The split mesh's polygons: every input polygon the layout leaves whole (its triangles lie in one
     patch and have no vertex of their own, its layout UVs are convex) is put back as it was, the
-    others stay triangles. A quad
-    mesh laid out along its quads comes back as its quads. Returns (corner (L,): the triangle corner
-    t*3+k each loop takes its vertex and corner data from, loop_total (P,), triangle (P,): one triangle
-    of each polygon, for its face data)."""
+    others stay triangles; a quad mesh laid out along its quads comes back as its quads. Returns
+    (corner (L,): the triangle corner t*3+k each loop takes its vertex and corner data from,
+    loop_total (P,), triangle (P,): one triangle of each polygon, for its face data)."""
     triangles = np.asarray(layout_mesh["triangles"], dtype=np.int64)
     nf = len(triangles)
     if nf == 0 or len(source.polygons) == 0:
