@@ -59,9 +59,10 @@ struct PatchLayout {
 };
 
 /// Per-patch UVs (paper section 7): each quad patch is unfolded into one chart and mapped to the unit
-/// square by the projective map of its four corners (straight sides stay straight); where that flips
-/// a triangle (a non-convex patch), by Floater's mean-value embedding with the boundary on the
-/// square. Patches that are not quads get none.
+/// square by Floater's mean-value embedding, its boundary on the square's sides by arc length (the
+/// sides stay straight, no triangle flips); the projective map of its four corners is the start,
+/// and is kept where the embedding fails. (The paper maps by inverse bilinear interpolation, which
+/// bends lines and can flip large triangles of distorted patches.) Patches that are not quads get none.
 void computePatchUVs(const TriMesh& original, const Parameterization& param, PatchLayout& layout);
 
 /// The distortion of patchUV scaled to `rectangle` (per patch: width, height; 0 = no UVs).
