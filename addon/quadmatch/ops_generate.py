@@ -356,8 +356,6 @@ class QUADMATCH_OT_select_flawed(bpy.types.Operator):
         return active_mesh_has(context, apply_result.FLAWED)
 
     def execute(self, context):
-        import numpy as np
-
         obj = context.active_object
         if context.mode == "EDIT_MESH":
             bpy.ops.object.mode_set(mode="OBJECT")  # the attribute and the selection are read in object mode
