@@ -886,7 +886,9 @@ std::array<double, 2> weightedMeanAndP95(std::vector<std::pair<double, double>> 
 PatchLayout::UVDistortion measureUVDistortion(const Parameterization& param, const PatchLayout& layout,
                                               const std::vector<std::array<double, 2>>& rectangle) {
   const auto& mesh = layout.mesh;
+  constexpr double kCollapsedRatio = 1e4;
   std::vector<std::pair<double, double>> angle, area;
+  size_t collapsed = 0;
   angle.reserve(mesh.n_faces());
   area.reserve(mesh.n_faces());
   for (auto f : mesh.faces()) {
@@ -912,12 +914,17 @@ PatchLayout::UVDistortion measureUVDistortion(const Parameterization& param, con
     if (!(det > 0)) continue;  // flipped: counted in uvFlipped
     const double root = std::sqrt(std::max(0.0, frob * frob - 4 * det * det));
     const double s1 = std::sqrt((frob + root) / 2), s2 = det / s1;
-    angle.emplace_back(s1 / s2, surface);
-    area.emplace_back(std::max(det, 1 / det), surface);
+    const double angleRatio = s1 / s2, areaRatio = std::max(det, 1 / det);
+    if (!(angleRatio <= kCollapsedRatio && areaRatio <= kCollapsedRatio)) {
+      ++collapsed;
+      continue;
+    }
+    angle.emplace_back(angleRatio, surface);
+    area.emplace_back(areaRatio, surface);
   }
   const auto [angleMean, angleP95] = weightedMeanAndP95(std::move(angle));
   const auto [areaMean, areaP95] = weightedMeanAndP95(std::move(area));
-  return {angleMean, angleP95, areaMean, areaP95};
+  return {angleMean, angleP95, areaMean, areaP95, collapsed};
 }
 
 SourceCorners computeSourceCorners(const TriMesh& original, const PatchLayout& layout,

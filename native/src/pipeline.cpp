@@ -951,6 +951,8 @@ nlohmann::json layoutStats(const SurfaceMesh& surface, const LayoutResult& resul
                         {{"mean", p.uvSizedDistortion.angleMean}, {"p95", p.uvSizedDistortion.angleP95}}},
                        {"uv_sized_area_distortion",
                         {{"mean", p.uvSizedDistortion.areaMean}, {"p95", p.uvSizedDistortion.areaP95}}},
+                       {"uv_collapsed", p.uvDistortion.collapsed},
+                       {"uv_sized_collapsed", p.uvSizedDistortion.collapsed},
                        {"split_mesh_faces", p.mesh.n_faces()},
                        {"bad_patches", badPatchesJson(p)},
                        {"time_s", timings.value("layout", 0.0)}};

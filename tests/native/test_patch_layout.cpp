@@ -128,6 +128,27 @@ TEST(PatchLayoutSuite, CubeHasSixPatchesOnePerFace) {
   }
   EXPECT_LT(p.uvDistortion.areaP95, 1.0 + 1e-6);  // its own square: the face itself
   EXPECT_GT(p.uvSizedDistortion.areaMean, 1.005);  // 58 x 58 for 57.7 x 57.7
+  EXPECT_EQ(p.uvDistortion.collapsed, 0u);
+  {
+    // One UV triangle squeezed almost flat (still positive): counted as collapsed, and the means
+    // (an area-weighted mean over ratios that would reach 1e7 there) stay those of the rest.
+    PatchLayout squeezed = p;
+    const auto f = *squeezed.mesh.faces().begin();
+    std::array<int, 3> hs{};
+    int k = 0;
+    for (auto h : squeezed.mesh.fh_range(f)) hs[k++] = h.idx();
+    auto& uv = squeezed.patchUV;
+    for (int c = 0; c < 2; ++c) {
+      const double mid = 0.5 * (uv[hs[0]][c] + uv[hs[1]][c]);
+      uv[hs[2]][c] = mid + 1e-7 * (uv[hs[2]][c] - mid);
+    }
+    std::vector<std::array<double, 2>> own(squeezed.patches);
+    for (size_t i = 0; i < own.size(); ++i) own[i] = {double(p.patchSize[i][0]), double(p.patchSize[i][1])};
+    const PatchLayout::UVDistortion d = measureUVDistortion(*r.parameterization, squeezed, own);
+    EXPECT_EQ(d.collapsed, 1u);
+    EXPECT_LT(d.angleMean, 1.0 + 1e-6);
+    EXPECT_LT(d.areaMean, 1.02);
+  }
   for (auto h : p.mesh.halfedges()) {
     if (h.is_boundary()) continue;
     for (int c = 0; c < 2; ++c) {

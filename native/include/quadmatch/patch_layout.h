@@ -50,9 +50,13 @@ struct PatchLayout {
   /// UV quality of the quad patches' faces, from the singular values s1 >= s2 of each face's map
   /// from its 3D triangle (in parametric units, world / h) to patchUV scaled to a rectangle:
   /// area-weighted mean and 95th percentile of the angle distortion s1 / s2 and of the area
-  /// distortion max(s1 s2, 1 / (s1 s2)); 1 is conformal / area-preserving.
+  /// distortion max(s1 s2, 1 / (s1 s2)); 1 is conformal / area-preserving. A face whose UV
+  /// triangle is squeezed to (nearly) nothing (s1 / s2 or the area distortion beyond 1e4, e.g. beside
+  /// a fold of the parameterization at a crease corner) has no meaningful ratio: it is counted in
+  /// `collapsed` and left out of the means, which it would otherwise swamp.
   struct UVDistortion {
     double angleMean = 0, angleP95 = 0, areaMean = 0, areaP95 = 0;
+    size_t collapsed = 0;
   };
   UVDistortion uvDistortion;       ///< against each patch's own rectangle (means of its opposite sides)
   UVDistortion uvSizedDistortion;  ///< against its seamless integer rectangle (patchSize)
