@@ -12,6 +12,7 @@ add_library(quadmatch_core STATIC
   src/singularity_graph.cpp
   src/separatrices.cpp
   src/patch_layout.cpp
+  src/output_polygons.cpp
   src/matching.cpp
   src/matching_cbc.cpp
   src/quad_input.cpp

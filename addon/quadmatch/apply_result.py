@@ -133,86 +133,15 @@ def _carry_attributes(source, mesh, layout_mesh, corner_loops, corner_vertices, 
     return carried
 
 
-def merged_polygons(source, layout_mesh):
-    """The split mesh's polygons: every input polygon the layout leaves whole (its triangles lie in one
-    patch and have no vertex of their own, its layout UVs are convex) is put back as it was, the
-    others stay triangles; a quad mesh laid out along its quads comes back as its quads. Returns
-    (corner (L,): the triangle corner t*3+k each loop takes its vertex and corner data from,
-    loop_total (P,), triangle (P,): one triangle of each polygon, for its face data)."""
-    triangles = np.asarray(layout_mesh["triangles"], dtype=np.int64)
-    nf = len(triangles)
-    if nf == 0 or len(source.polygons) == 0:
-        return np.arange(3 * nf), np.full(nf, 3, dtype=np.int32), np.arange(nf)
-    source_face = np.asarray(layout_mesh["source_face"], dtype=np.int64)
-    source_vertices = np.asarray(layout_mesh["source_vertices"], dtype=np.int64)
-    weights = np.asarray(layout_mesh["source_weights"], dtype=np.float64)
-    patch = np.asarray(layout_mesh["patch"], dtype=np.int64)
-    # The input vertex each corner sits on (-1: a vertex the split or the feature refinement made).
-    heaviest = np.argmax(weights, axis=2)
-    on_input = np.take_along_axis(weights, heaviest[:, :, None], axis=2)[:, :, 0] == 1.0
-    corner_input = np.where(on_input, np.take_along_axis(source_vertices, heaviest, axis=1), -1)
-    totals = np.empty(len(source.polygons), dtype=np.int64)
-    source.polygons.foreach_get("loop_total", totals)
-    whole_triangle = (corner_input >= 0).all(axis=1)
-    count = np.bincount(source_face, minlength=len(totals))
-    whole = np.bincount(source_face, weights=whole_triangle, minlength=len(totals)).astype(np.int64)
-    some_patch = np.zeros(len(totals), dtype=np.int64)
-    some_patch[source_face] = patch  # (one of its triangles' patches; ufunc.at is slow)
-    other_patch = np.bincount(source_face, weights=patch != some_patch[source_face], minlength=len(totals))
-    merge = (totals > 3) & (count == totals - 2) & (whole == count) & (other_patch == 0)
-    if not merge.any():
-        return np.arange(3 * nf), np.full(nf, 3, dtype=np.int32), np.arange(nf)
-    starts = np.empty(len(source.polygons), dtype=np.int64)
-    source.polygons.foreach_get("loop_start", starts)
-    loop_vertex = np.empty(len(source.loops), dtype=np.int64)
-    source.loops.foreach_get("vertex_index", loop_vertex)
-    # The loops of the candidate polygons, in their order: each gets the triangle corner of its
-    # polygon on its vertex, found by sorting (polygon, input vertex) keys.
-    candidates = np.nonzero(merge)[0]
-    sizes = totals[candidates]
-    loop_start = np.repeat(np.cumsum(sizes) - sizes, sizes)  # per candidate loop: its polygon's first
-    local = np.arange(int(sizes.sum())) - loop_start
-    face_of_loop = np.repeat(candidates, sizes)
-    loop_vertices = loop_vertex[np.repeat(starts[candidates], sizes) + local]
-    nv = max(int(source_vertices.max()) + 1, 1)
-    candidate_corners = np.nonzero(merge[source_face].repeat(3))[0]  # (their corners are all input vertices)
-    corner_keys = source_face.repeat(3)[candidate_corners] * nv + corner_input.ravel()[candidate_corners]
-    order = np.argsort(corner_keys, kind="stable")
-    at = np.searchsorted(corner_keys[order], face_of_loop * nv + loop_vertices)
-    loop_corner = candidate_corners[order[np.minimum(at, len(order) - 1)]]
-    # Only where the polygon's layout UVs are strictly convex: whatever diagonals Blender then draws or
-    # bakes it with, no triangle of it is flipped (its own triangles are kept otherwise).
-    uv = np.asarray(layout_mesh["uv"], dtype=np.float64).reshape(-1, 2)
-    here = uv[loop_corner]
-    size_of_loop = np.repeat(sizes, sizes)
-    after = uv[loop_corner[loop_start + (local + 1) % size_of_loop]]
-    after2 = uv[loop_corner[loop_start + (local + 2) % size_of_loop]]
-    a, b = after - here, after2 - after
-    convex = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0] > 1e-12
-    bent = np.bincount(np.repeat(np.arange(len(candidates)), sizes), weights=~convex, minlength=len(candidates)) > 0
-    merge[candidates[bent]] = False
-    keep_loops = merge[face_of_loop]
-    loop_corner, face_of_loop = loop_corner[keep_loops], face_of_loop[keep_loops]
-    # Polygons in the order of their first triangle: a cut polygon's triangles one by one, a whole one
-    # at its first triangle with its own loops.
-    first_triangle = np.full(len(totals), nf, dtype=np.int64)
-    faces_seen, first_seen = np.unique(source_face, return_index=True)
-    first_triangle[faces_seen] = first_seen
-    emits = ~merge[source_face] | (first_triangle[source_face] == np.arange(nf))
-    emitters = np.nonzero(emits)[0]
-    emitter_face = source_face[emitters]
-    emitter_whole = merge[emitter_face]
-    loop_total = np.where(emitter_whole, totals[emitter_face], 3)
-    # Per whole polygon, where its loops start in loop_corner (they are contiguous, polygon order).
-    whole_faces = np.nonzero(merge)[0]
-    whole_start = np.zeros(len(totals), dtype=np.int64)
-    whole_start[whole_faces] = np.cumsum(totals[whole_faces]) - totals[whole_faces]
-    slot = np.arange(int(loop_total.sum())) - np.repeat(np.cumsum(loop_total) - loop_total, loop_total)
-    emitter_of_slot = np.repeat(np.arange(len(emitters)), loop_total)
-    from_whole = emitter_whole[emitter_of_slot]
-    corners = np.where(from_whole, 0, 3 * emitters[emitter_of_slot] + slot)
-    corners[from_whole] = loop_corner[whole_start[emitter_face[emitter_of_slot[from_whole]]] + slot[from_whole]]
-    return corners.astype(np.int64), loop_total.astype(np.int32), emitters.astype(np.int64)
+def merged_polygons(layout_mesh):
+    """The split mesh's polygons, as the core hands them back: every input polygon the layout leaves
+    whole (its triangles lie in one patch and have no vertex of their own, its layout UVs are convex)
+    is put back as it was, the others stay triangles; a quad mesh laid out along its quads comes back
+    as its quads. Returns (corner (L,): the triangle corner t*3+k each loop takes its vertex and
+    corner data from, loop_total (P,), triangle (P,): one triangle of each polygon, for its face data)."""
+    return (np.asarray(layout_mesh["polygon_corners"], dtype=np.int64),
+            np.asarray(layout_mesh["polygon_sizes"], dtype=np.int32),
+            np.asarray(layout_mesh["polygon_triangles"], dtype=np.int64))
 
 
 def build_layout_mesh(source, layout_mesh, name, uv_mode="PER_PATCH"):
@@ -224,7 +153,7 @@ def build_layout_mesh(source, layout_mesh, name, uv_mode="PER_PATCH"):
     source_vertices = np.asarray(layout_mesh["source_vertices"], dtype=np.int64)
     weights = np.asarray(layout_mesh["source_weights"], dtype=np.float64)
     nf = len(triangles)
-    corner, loop_total, polygon_triangle = merged_polygons(source, layout_mesh)
+    corner, loop_total, polygon_triangle = merged_polygons(layout_mesh)
     mesh = bpy.data.meshes.new(name)
     mesh.vertices.add(len(vertices))
     mesh.vertices.foreach_set("co", vertices.astype(np.float32).ravel())

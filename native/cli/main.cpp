@@ -78,10 +78,18 @@ int runLayoutCommand(const LayoutArgs& args, qm::LayoutOptions options) {
   if (!args.graphOut.empty() && result.graph) writeJson(qm::graphToJson(result.graph->graph), args.graphOut);
   if (!args.separatricesOut.empty() && result.graph) qm::writeSeparatricesObj(*result.graph, args.separatricesOut);
   if (!args.curvesOut.empty() && result.separatrices) qm::writeCurvesObj(*result.separatrices, args.curvesOut);
-  if (!args.output.empty() && result.patches) qm::writeLayoutObj(*result.patches, args.output);
+  qm::OutputPolygons polygons;
+  if (!args.output.empty() && result.patches) {
+    const auto& layout = *result.patches;
+    polygons = qm::computeOutputPolygons(arrays, surface, layout,
+                                         qm::computeSourceCorners(surface.mesh, layout, surface.intakeTriangle));
+    qm::writeLayoutObj(layout, args.output, &polygons);
+  }
   if (!args.uvOut.empty() && result.parameterization)
     qm::writeParameterizationObj(surface.mesh, *result.parameterization, args.uvOut);
   nlohmann::json stats = qm::layoutStats(surface, result);
+  if (!args.output.empty() && result.patches)
+    stats["output"] = {{"faces", polygons.loopTotal.size()}, {"whole_input_polygons", polygons.wholeInputPolygons}};
   // The output files' time, beside the pipeline's total (which ends before them).
   stats["timings_s"]["write"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - writeStart).count();
   if (!args.stats.empty()) writeJson(stats, args.stats);

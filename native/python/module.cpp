@@ -13,6 +13,7 @@
 #include "quadmatch/errors.h"
 #include "quadmatch/given_parameterization.h"
 #include "quadmatch/intake.h"
+#include "quadmatch/output_polygons.h"
 #include "quadmatch/pipeline.h"
 #include "quadmatch/shapes.h"
 
@@ -169,6 +170,7 @@ qm::Context makeContext(const py::object& progress, CancelToken* cancel) {
 
 /// One pipeline run: the validated mesh and every stage's result, kept for re-solves.
 struct Session {
+  qm::MeshArrays input;  ///< the polygons as given (no vertices): for handing uncut ones back whole
   qm::SurfaceMesh surface;
   qm::LayoutOptions options;
   qm::LayoutResult result;
@@ -196,6 +198,8 @@ struct Session {
     surface = qm::intakeMesh(arrays);
     std::vector<int> sharp = qm::sharpEdgesToMeshEdges(surface, pairs);
     if (!givenUV.empty()) options.givenUV = qm::cornerUVsOnHalfedges(surface, arrays, givenUV);
+    input.faceSizes = std::move(arrays.faceSizes);
+    input.faceIndices = std::move(arrays.faceIndices);
     qm::prepareSurface(surface, sharp, options);
     result = qm::LayoutResult{};
     result.timings.emplace_back("read", std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
@@ -269,6 +273,13 @@ struct Session {
           for (int c = 0; c < 3; ++c) sw(f, k, c) = source.weights[f][k][c];
         }
       }
+      // The polygons to build: uncut input polygons whole, the rest as the split's triangles.
+      const qm::OutputPolygons polygons = qm::computeOutputPolygons(input, surface, pl, source);
+      const auto toArray = [](const std::vector<int32_t>& values) {
+        py::array_t<int32_t> a(py::ssize_t(values.size()));
+        if (!values.empty()) std::memcpy(a.mutable_data(), values.data(), values.size() * sizeof(int32_t));
+        return a;
+      };
       py::array_t<int32_t> patchSize({py::ssize_t(pl.patches), py::ssize_t(2)});
       auto ps = patchSize.mutable_unchecked<2>();
       for (size_t p = 0; p < pl.patches; ++p)
@@ -287,6 +298,9 @@ struct Session {
       mesh["uv"] = uv;
       mesh["patch"] = patch;
       mesh["seam_edges"] = seam;
+      mesh["polygon_corners"] = toArray(polygons.corner);
+      mesh["polygon_sizes"] = toArray(polygons.loopTotal);
+      mesh["polygon_triangles"] = toArray(polygons.triangle);
       out["layout_mesh"] = mesh;
     }
     return out;

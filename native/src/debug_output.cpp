@@ -3,6 +3,7 @@
 #include <charconv>
 #include <cstdio>
 #include <fstream>
+#include <numeric>
 #include <string>
 
 #include "quadmatch/errors.h"
@@ -124,7 +125,7 @@ void writeCurvesObj(const SeparatrixGeometry& geometry, const std::string& path)
   writePolylines(path, "QuadMatch layout curves: the chosen separatrices", lines);
 }
 
-void writeLayoutObj(const PatchLayout& layout, const std::string& path) {
+void writeLayoutObj(const PatchLayout& layout, const std::string& path, const OutputPolygons* polygons) {
   TextBuffer out;
   out << "# QuadMatch layout: " << layout.patches << " patches" << (layout.valid ? "" : " (NOT a valid quad layout)")
       << "\n";
@@ -142,15 +143,36 @@ void writeLayoutObj(const PatchLayout& layout, const std::string& path) {
       vt[h.idx()] = next++;
     }
   }
-  std::vector<std::vector<int>> byPatch(layout.patches);
-  for (auto f : layout.mesh.faces()) byPatch[layout.patchOfFace[f.idx()]].push_back(f.idx());
+  // The faces to write: the given polygons (corners 3 f + k of the split triangles), else the triangles.
+  std::vector<int> halfedgeOfCorner(3 * layout.mesh.n_faces());
+  for (auto f : layout.mesh.faces()) {
+    int k = 0;
+    for (auto h : layout.mesh.fh_range(f)) halfedgeOfCorner[3 * size_t(f.idx()) + size_t(k++)] = h.idx();
+  }
+  std::vector<int32_t> corner, loopTotal, triangle;
+  if (polygons) {
+    corner = polygons->corner;
+    loopTotal = polygons->loopTotal;
+    triangle = polygons->triangle;
+  } else {
+    corner.resize(halfedgeOfCorner.size());
+    std::iota(corner.begin(), corner.end(), 0);
+    loopTotal.assign(layout.mesh.n_faces(), 3);
+    triangle.resize(layout.mesh.n_faces());
+    std::iota(triangle.begin(), triangle.end(), 0);
+  }
+  std::vector<size_t> loopStart(loopTotal.size() + 1, 0);
+  for (size_t q = 0; q < loopTotal.size(); ++q) loopStart[q + 1] = loopStart[q] + size_t(loopTotal[q]);
+  std::vector<std::vector<size_t>> byPatch(layout.patches);
+  for (size_t q = 0; q < triangle.size(); ++q) byPatch[layout.patchOfFace[triangle[q]]].push_back(q);
   for (size_t p = 0; p < byPatch.size(); ++p) {
     out << "g patch_" << p << "\n";
-    for (int f : byPatch[p]) {
+    for (size_t q : byPatch[p]) {
       out << "f";
-      for (auto h : layout.mesh.fh_range(OpenMesh::FaceHandle(f))) {
-        out << " " << layout.mesh.to_vertex_handle(h).idx() + 1;
-        if (uv) out << "/" << vt[h.idx()];
+      for (size_t l = loopStart[q]; l < loopStart[q + 1]; ++l) {
+        const int h = halfedgeOfCorner[size_t(corner[l])];
+        out << " " << layout.mesh.to_vertex_handle(OpenMesh::HalfedgeHandle(h)).idx() + 1;
+        if (uv) out << "/" << vt[h];
       }
       out << "\n";
     }

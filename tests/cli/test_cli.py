@@ -130,6 +130,33 @@ class Contract(unittest.TestCase):
             uvs = [tuple(map(float, line.split()[1:3])) for line in lines if line.startswith("vt ")]
             self.assertTrue(uvs and all(-1e-9 <= u <= 1 + 1e-9 and -1e-9 <= v <= 1 + 1e-9 for u, v in uvs))
 
+    def test_layout_obj_keeps_the_quads_the_layout_does_not_cut(self):
+        # A quad cube laid out along its quads: its 6 patches are its faces, no curve cuts a quad, so
+        # the OBJ has the input's 96 quads, each with the vertices of one input quad; a triangle
+        # input stays triangles.
+        with tempfile.TemporaryDirectory() as tmp:
+            mesh, out, stats = Path(tmp) / "cube.obj", Path(tmp) / "layout.obj", Path(tmp) / "stats.json"
+            self.assertEqual(run("generate", "cube", "-o", mesh, "--quads", "--resolution", 4).returncode, 0)
+            result = run("layout", mesh, "-o", out, "--stats", stats)
+            self.assertEqual(result.returncode, 0, result.stderr)
+            self.assertEqual(json.loads(stats.read_text())["output"], {"faces": 96, "whole_input_polygons": 96})
+
+            def faces_of(path):
+                text = path.read_text().splitlines()
+                points = [tuple(round(float(c), 6) for c in line.split()[1:4]) for line in text if line.startswith("v ")]
+                return [frozenset(points[int(c.split("/")[0]) - 1] for c in line.split()[1:])
+                        for line in text if line.startswith("f ")], text
+
+            faces, text = faces_of(out)
+            quads, _ = faces_of(mesh)
+            self.assertEqual(len(quads), 96)
+            self.assertEqual(sorted(map(sorted, faces)), sorted(map(sorted, quads)))
+            self.assertEqual(sum(line.startswith("g patch_") for line in text), 6)
+            self.assertEqual(run("generate", "cube", "-o", mesh, "--resolution", 4).returncode, 0)
+            self.assertEqual(run("layout", mesh, "-o", out, "--stats", stats).returncode, 0)
+            self.assertEqual(json.loads(stats.read_text())["output"]["whole_input_polygons"], 0)
+            self.assertTrue(all(len(face) == 3 for face in faces_of(out)[0]))
+
     def test_keep_spiral_stop(self):
         # ABC 3 (shared), its field following its own curvature: with the spiral stop 47 ports have
         # no partner; the default grows the graph without it and gets a valid layout,

@@ -10,6 +10,7 @@
 #include <set>
 
 #include "quadmatch/features.h"
+#include "quadmatch/output_polygons.h"
 #include "quadmatch/pipeline.h"
 #include "quadmatch/quad_input.h"
 #include "quadmatch/shapes.h"
@@ -414,4 +415,69 @@ TEST(QuadInputSuite, EveryConnectedComponentIsLaidOut) {
   EXPECT_TRUE(r.patches->valid);
   EXPECT_EQ(r.patches->patches, 7u);  // 6 cube faces + the torus cut along two loops
   EXPECT_EQ(r.patches->uvFlipped, 0u);
+}
+
+TEST(QuadInputSuite, OutputPolygonsAreTheUncutInputPolygonsAndTheRestTriangles) {
+  // A quad sphere laid out by a solved field (not along its quads): the layout curves cut some quads.
+  Shape sphere = makeSphere(quadRes(4));
+  SurfaceMesh surface = intakeMesh(sphere.arrays);
+  LayoutOptions options;
+  options.useQuadStructure = false;
+  LayoutResult r;
+  runLayout(surface, {}, options, Context{}, r);
+  ASSERT_TRUE(r.patches && r.patches->valid);
+  const PatchLayout& layout = *r.patches;
+  const OutputPolygons out =
+      computeOutputPolygons(sphere.arrays, surface, layout, computeSourceCorners(surface.mesh, layout));
+  const size_t quads = sphere.arrays.numFaces();
+  EXPECT_GT(out.wholeInputPolygons, quads / 3);
+  EXPECT_LT(out.wholeInputPolygons, quads);  // some are cut
+  // Every triangle of the split mesh is in exactly one polygon: itself, or a whole quad (2 each).
+  size_t covered = 0, loops = 0;
+  for (int32_t n : out.loopTotal) {
+    covered += size_t(n) - 2;
+    loops += size_t(n);
+  }
+  EXPECT_EQ(covered, layout.mesh.n_faces());
+  ASSERT_EQ(loops, out.corner.size());
+  std::vector<OpenMesh::HalfedgeHandle> halfedgeOfCorner;
+  for (auto f : layout.mesh.faces())
+    for (auto h : layout.mesh.fh_range(f)) halfedgeOfCorner.push_back(h);
+  std::map<std::vector<int>, size_t> inputQuad;  // the input quads by their rounded corners, in order
+  const auto key = [](const Vec3& p) { return std::array<long, 3>{lround(p[0] * 1e6), lround(p[1] * 1e6), lround(p[2] * 1e6)}; };
+  std::map<std::array<long, 3>, int> vertexAt;
+  for (size_t v = 0; v < sphere.arrays.vertices.size(); ++v) {
+    const auto& p = sphere.arrays.vertices[v];
+    vertexAt[key(Vec3(p[0], p[1], p[2]))] = int(v);
+  }
+  size_t l = 0, whole = 0;
+  for (size_t q = 0; q < out.loopTotal.size(); ++q) {
+    const int32_t n = out.loopTotal[q];
+    std::vector<int> vertices;
+    std::vector<std::array<double, 2>> uv;
+    for (int32_t j = 0; j < n; ++j, ++l) {
+      const auto h = halfedgeOfCorner[size_t(out.corner[l])];
+      EXPECT_EQ(layout.patchOfFace[layout.mesh.face_handle(h).idx()], layout.patchOfFace[out.triangle[q]]);
+      const auto at = vertexAt.find(key(layout.mesh.point(layout.mesh.to_vertex_handle(h))));
+      vertices.push_back(at == vertexAt.end() ? -1 : at->second);
+      uv.push_back(layout.patchUV[h.idx()]);
+    }
+    if (n == 3) continue;
+    ++whole;
+    // A whole polygon is an input quad with its own vertex order (up to where it starts) ...
+    bool isInputQuad = false;
+    for (size_t f = 0; f < quads && !isInputQuad; ++f)
+      for (int s = 0; s < 4 && !isInputQuad; ++s) {
+        bool same = true;
+        for (int j = 0; j < 4; ++j) same = same && sphere.arrays.faceIndices[4 * f + size_t((j + s) % 4)] == vertices[j];
+        isInputQuad = same;
+      }
+    EXPECT_TRUE(isInputQuad) << "polygon " << q;
+    // ... and turns left at every corner in its patch's UVs.
+    for (int j = 0; j < n; ++j) {
+      const auto &a = uv[j], &b = uv[(j + 1) % n], &c = uv[(j + 2) % n];
+      EXPECT_GT((b[0] - a[0]) * (c[1] - b[1]) - (b[1] - a[1]) * (c[0] - b[0]), 0.0) << "polygon " << q;
+    }
+  }
+  EXPECT_EQ(whole, out.wholeInputPolygons);
 }

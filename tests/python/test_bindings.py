@@ -182,6 +182,10 @@ class Pipeline(unittest.TestCase):
         np.testing.assert_allclose(weights.sum(axis=2), 1.0, atol=1e-12)
         rebuilt = np.einsum("fkc,fcx->fkx", weights, v[corners])
         np.testing.assert_allclose(rebuilt, mesh["vertices"][mesh["triangles"]], atol=1e-9)
+        # Triangle input: the polygons to build are the split's triangles, in order.
+        np.testing.assert_array_equal(mesh["polygon_sizes"], np.full(len(mesh["triangles"]), 3))
+        np.testing.assert_array_equal(mesh["polygon_corners"], np.arange(3 * len(mesh["triangles"])))
+        np.testing.assert_array_equal(mesh["polygon_triangles"], np.arange(len(mesh["triangles"])))
 
     def test_cancel_before_start(self):
         v, faces, sharp = cube()

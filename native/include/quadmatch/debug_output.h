@@ -3,6 +3,7 @@
 #include <string>
 
 #include "quadmatch/cross_field.h"
+#include "quadmatch/output_polygons.h"
 #include "quadmatch/parameterization.h"
 #include "quadmatch/patch_layout.h"
 #include "quadmatch/separatrices.h"
@@ -26,8 +27,9 @@ void writeSeparatricesObj(const SingularityGraph& graph, const std::string& path
 /// Layout curves (chosen separatrices) as OBJ polylines, one object per curve.
 void writeCurvesObj(const SeparatrixGeometry& geometry, const std::string& path);
 
-/// The split mesh with one group "g patch_K" per patch (no per-patch UVs yet).
-void writeLayoutObj(const PatchLayout& layout, const std::string& path);
+/// The split mesh with one group "g patch_K" per patch and its per-patch UVs as vt; its faces are
+/// `polygons` (uncut input polygons whole, see output_polygons.h) when given, else the triangles.
+void writeLayoutObj(const PatchLayout& layout, const std::string& path, const OutputPolygons* polygons = nullptr);
 
 /// Polygon arrays as OBJ; the shape's sharp edges (if any) as two-index lines in `sharpPath`.
 void writeShape(const Shape& shape, const std::string& objPath, const std::string& sharpPath);
