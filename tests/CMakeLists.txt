@@ -25,6 +25,13 @@ set_tests_properties(python_bindings PROPERTIES ENVIRONMENT "PYTHONPATH=${CMAKE_
 add_test(NAME cli_contract
   COMMAND ${Python_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_cli.py $<TARGET_FILE:quadmatch>)
 
+# Every shared mesh intake accepts, laid out with the defaults: valid, pure quads, no flipped UVs
+# (about 1.5 minutes on two cores; prints "skipped" without ../shared/meshes).
+add_test(NAME shared_layouts
+  COMMAND ${Python_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_shared_layouts.py $<TARGET_FILE:quadmatch>
+          ${CMAKE_SOURCE_DIR}/../shared/meshes)
+set_tests_properties(shared_layouts PROPERTIES TIMEOUT 1200)
+
 # Benchmark runner smoke test: two generated meshes, results into a temporary folder (never bench/).
 add_test(NAME bench_smoke
   COMMAND ${Python_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/bench_smoke.py $<TARGET_FILE:quadmatch>
