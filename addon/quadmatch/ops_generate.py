@@ -37,7 +37,8 @@ def _summary(stats):
         matching = stats["matching"]
         searched = " (from the local search: CBC found no conflict-free start; a longer time limit may give fewer patches)" \
             if matching.get("local_search_found") else ""
-        lines.append(f"Matching: {matching['status']}, {matching['chosen_edges']} separatrices{searched}")
+        near = f" ({matching['message'].split(';')[0]})" if matching["status"] == "near_optimal" else ""
+        lines.append(f"Matching: {matching['status']}{near}, {matching['chosen_edges']} separatrices{searched}")
     if stats.get("layout"):
         layout = stats["layout"]
         lines.append(f"Patches: {layout['patches']} ({'valid' if layout['valid'] else 'NOT valid'}), "

@@ -203,6 +203,10 @@ int main(int argc, char** argv) {
   layout->add_option("--stop-after", args.stopAfter, "read|field|parameterization|graph|matching|layout")
       ->capture_default_str();
   layout->add_option("--time-limit", options.timeLimit, "seconds for the matching solve")->capture_default_str();
+  layout->add_option("--mip-gap", options.mipGap,
+                     "after 5 s the matching stops at a solution within this relative gap of its lower bound "
+                     "(0 = search to the proven optimum or the time limit)")
+      ->capture_default_str();
   layout->add_option("--field-out", args.fieldOut, "write the cross field as OBJ line segments");
   layout->add_option("--uv-out", args.uvOut, "write the mesh with the parameterization as vt (OBJ)");
   layout->add_option("--graph-out", args.graphOut, "write the graph G with its conflicts (quadmatch-graph-1 JSON)");
@@ -215,6 +219,9 @@ int main(int argc, char** argv) {
   solve->add_option("graph", graphPath, "graph JSON (layout --graph-out)")->required();
   solve->add_option("--alpha", matchingOptions.alpha, "weight of triangle height vs base")->capture_default_str();
   solve->add_option("--time-limit", matchingOptions.timeLimit, "seconds")->capture_default_str();
+  solve->add_option("--mip-gap", matchingOptions.nearOptimalGap,
+                    "after 5 s stop at a solution within this relative gap of the lower bound (0 = to the proof)")
+      ->capture_default_str();
   solve->add_option("--stats", solveStats, "write {\"matching\": ...} JSON here");
 
   std::string shapeName, shapeOut, shapeSharpOut;
@@ -245,6 +252,8 @@ int main(int argc, char** argv) {
     }
     if (*solve) {
       if (!(matchingOptions.alpha >= 0)) throw qm::InputError("option alpha must be >= 0");
+      if (!(matchingOptions.nearOptimalGap >= 0) || matchingOptions.nearOptimalGap >= 1)
+        throw qm::InputError("option mip-gap is a relative gap and must be in [0, 1)");
       const qm::MatchingGraph graph = qm::readGraphFile(graphPath);
       const qm::MatchingResult result = qm::solveMatching(graph, matchingOptions, qm::Context{});
       const nlohmann::json stats = {{"matching", qm::matchingStats(result)},

@@ -111,6 +111,7 @@ qm::LayoutOptions optionsFromDict(const py::dict& d) {
     else if (key == "sizing") o.sizing = number();
     else if (key == "lmax_factor") o.lmaxFactor = number();
     else if (key == "time_limit") o.timeLimit = number();
+    else if (key == "mip_gap") o.mipGap = number();
     else if (key == "sharp_angle") o.features.sharpAngleDeg = number();
     else if (key == "curvature_alignment") o.field.curvatureAlignment = number();
     else if (key == "field_smoothing") o.field.smoothingScale = number();

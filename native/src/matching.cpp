@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <fstream>
 #include <functional>
 #include <nlohmann/json.hpp>
@@ -27,6 +28,7 @@ const char* matchingStatusName(MatchingStatus status) {
     case MatchingStatus::Optimal: return "optimal";
     case MatchingStatus::Feasible: return "feasible";
     case MatchingStatus::TimeLimit: return "time_limit";
+    case MatchingStatus::NearOptimal: return "near_optimal";
     default: return "infeasible";
   }
 }
@@ -943,6 +945,10 @@ MatchingResult solveMatching(const MatchingGraph& graph, const MatchingOptions& 
   bool strongBranching = false;
   std::unique_ptr<BackgroundRepair> background;  // stopped and joined on every way out
   const double quickSeconds = std::min(1.0, 0.05 * options.timeLimit);
+  detail::MatchingRelaxation::NearOptimalStop nearOptimal;
+  nearOptimal.gap = options.nearOptimalGap;
+  nearOptimal.from = start + std::chrono::duration_cast<Clock::duration>(
+                                 std::chrono::duration<double>(std::max(0.0, options.nearOptimalAfterSeconds)));
   while (true) {
     const double remaining = options.timeLimit - since(start);
     if (remaining <= 0) break;
@@ -951,7 +957,7 @@ MatchingResult solveMatching(const MatchingGraph& graph, const MatchingOptions& 
     const double seconds = strongBranching ? remaining : std::min(remaining, quickSeconds);
     detail::IntegerProgramResult round =
         relaxation.solveInteger(incumbent.empty() ? nullptr : &incumbent, seconds, separateConflicts, strongBranching,
-                                context.cancel, background ? background->found() : nullptr);
+                                context.cancel, background ? background->found() : nullptr, &nearOptimal);
     ++result.rounds;
     result.conflictRows = int(cliques.size());
     context.checkCancelled();
@@ -972,6 +978,27 @@ MatchingResult solveMatching(const MatchingGraph& graph, const MatchingOptions& 
     if (round.provenInfeasible) {
       result.message = "no conflict-free perfect matching exists";
       return finish(MatchingStatus::Infeasible);
+    }
+    if (round.nearOptimal && round.solved) {
+      // Conflict-free (the stop checked its rows) and within the gap of the bound: taken, unless the
+      // local search's matching is better still.
+      if (incumbent.empty() || round.objective <= incumbentObjective) {
+        incumbent = round.x;
+        incumbentObjective = round.objective;
+      }
+      result.chosen = chosenFrom(incumbent);
+      result.lowerBound = std::max(result.lowerBound, round.bound);
+      const double gap = (incumbentObjective - result.lowerBound) / std::max(std::abs(incumbentObjective), 1e-9);
+      if (gap <= 1e-9) {
+        result.lowerBound = incumbentObjective;
+        result.message = "optimal after " + std::to_string(result.rounds) + " integer-program rounds";
+        return finish(MatchingStatus::Optimal);
+      }
+      char percent[32];
+      std::snprintf(percent, sizeof percent, "%.2f", 100.0 * gap);
+      result.message = std::string("within ") + percent + " % of the optimum (its proven lower bound) after " +
+                       std::to_string(result.rounds) + " integer-program rounds; the search stopped there";
+      return finish(MatchingStatus::NearOptimal);
     }
     if (!round.provenOptimal && !strongBranching && since(start) < options.timeLimit) {
       strongBranching = true;  // the quick search ran out of its time: keep what it found, go on

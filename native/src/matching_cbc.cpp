@@ -87,22 +87,43 @@ class SilenceStdout {
 };
 
 /// Stops CBC's search at the next node once the caller's cancel flag or its interrupt flag is set
-/// (Blender's Cancel, or a start found elsewhere; a search can run for the whole time limit).
-class StopOnCancel : public CbcEventHandler {
+/// (Blender's Cancel, or a start found elsewhere; a search can run for the whole time limit), or,
+/// with a near-optimal stop, once its time has come and the incumbent is conflict-free and within
+/// its gap of the bound (the bound is kept: CBC's own after a stop is not one).
+class StopSearch : public CbcEventHandler {
  public:
-  StopOnCancel(const std::atomic<bool>* cancel, const std::atomic<bool>* interrupt)
-      : cancel_(cancel), interrupt_(interrupt) {}
-  CbcEventHandler* clone() const override { return new StopOnCancel(*this); }
+  struct Near {
+    const MatchingRelaxation::NearOptimalStop* stop = nullptr;
+    const MatchingRelaxation::RowSeparator* separate = nullptr;
+    bool* stopped = nullptr;
+    double* bound = nullptr;
+  };
+  StopSearch(const std::atomic<bool>* cancel, const std::atomic<bool>* interrupt, Near near)
+      : cancel_(cancel), interrupt_(interrupt), near_(near) {}
+  CbcEventHandler* clone() const override { return new StopSearch(*this); }
   CbcAction event(CbcEvent whichEvent) override {
     if (whichEvent != node) return noAction;
     const bool set = (cancel_ && cancel_->load(std::memory_order_relaxed)) ||
                      (interrupt_ && interrupt_->load(std::memory_order_relaxed));
-    return set ? stop : noAction;
+    if (set) return stop;
+    return nearEnough() ? stop : noAction;
   }
 
  private:
+  bool nearEnough() const {
+    if (!near_.stop || !(near_.stop->gap > 0) || std::chrono::steady_clock::now() < near_.stop->from) return false;
+    const double* x = model_->bestSolution();
+    if (!x) return false;
+    const double objective = model_->getObjValue(), bound = model_->getBestPossibleObjValue();
+    if (!(objective - bound <= near_.stop->gap * std::max(std::abs(objective), 1e-9))) return false;
+    if (!(*near_.separate)(x).empty()) return false;  // an incumbent strong branching took unchecked
+    *near_.stopped = true;
+    *near_.bound = bound;
+    return true;
+  }
   const std::atomic<bool>* cancel_;
   const std::atomic<bool>* interrupt_;
+  Near near_;
 };
 
 /// Stops Clp's simplex at the end of an iteration once the cancel flag is set (Blender's Cancel).
@@ -222,7 +243,8 @@ MatchingRelaxation::Status MatchingRelaxation::solve(std::vector<double>& x, dou
 IntegerProgramResult MatchingRelaxation::solveInteger(const std::vector<char>* warmStart, double seconds,
                                                       const RowSeparator& separate, bool strongBranching,
                                                       const std::atomic<bool>* cancel,
-                                                      const std::atomic<bool>* interrupt) const {
+                                                      const std::atomic<bool>* interrupt,
+                                                      const NearOptimalStop* nearOptimal) const {
   OsiClpSolverInterface solver(program_->solver);
   const int nCols = solver.getNumCols();
   for (int e = 0; e < nCols; ++e) solver.setInteger(e);
@@ -232,9 +254,11 @@ IntegerProgramResult MatchingRelaxation::solveInteger(const std::vector<char>* w
   LazyRows lazyRows(&separate, nCols);
   model.addCutGenerator(&lazyRows, 1, "conflicts", true, true);
   model.cutGenerator(model.numberCutGenerators() - 1)->setGlobalCuts(true);
-  if (cancel || interrupt) {
-    const StopOnCancel stopOnCancel(cancel, interrupt);
-    model.passInEventHandler(&stopOnCancel);  // copied
+  bool stoppedNearOptimal = false;
+  double boundAtStop = 0.0;
+  if (cancel || interrupt || nearOptimal) {
+    const StopSearch stopSearch(cancel, interrupt, {nearOptimal, &separate, &stoppedNearOptimal, &boundAtStop});
+    model.passInEventHandler(&stopSearch);  // copied (the flags it sets are the caller's)
   }
   CbcSolverUsefulData data;
   data.noPrinting_ = true;
@@ -268,6 +292,10 @@ IntegerProgramResult MatchingRelaxation::solveInteger(const std::vector<char>* w
   result.timeLimitReached = model.maximumSecondsReached();
   result.bound = model.getBestPossibleObjValue();
   result.interrupted = interrupt && interrupt->load() && !result.provenOptimal && !result.provenInfeasible;
+  if (stoppedNearOptimal && !result.provenOptimal && !result.interrupted) {
+    result.nearOptimal = true;
+    result.bound = boundAtStop;
+  }
   if (const double* x = model.bestSolution()) {
     result.solved = true;
     result.x.resize(size_t(nCols));

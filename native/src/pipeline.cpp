@@ -156,6 +156,7 @@ void LayoutOptions::validate() const {
   if (sizing > 1) throw InputError("option sizing is relative to the bounding diagonal and must be <= 1");
   requirePositive(lmaxFactor, "lmax-factor");
   requirePositive(timeLimit, "time-limit");
+  if (!(mipGap >= 0) || mipGap >= 1) throw InputError("option mip-gap is a relative gap and must be in [0, 1)");
   if (features.sharpAngleDeg < 0 || features.sharpAngleDeg >= 180)
     throw InputError("option sharp-angle must be in [0, 180) degrees (0 = off)");
   if (field.curvatureAlignment < 0) throw InputError("option curvature-alignment must be >= 0");
@@ -511,6 +512,7 @@ void solveLayoutWith(const SurfaceMesh& surface, const LayoutOptions& options, c
   MatchingOptions matchingOptions;
   matchingOptions.alpha = options.alpha;
   matchingOptions.timeLimit = options.timeLimit;
+  matchingOptions.nearOptimalGap = options.mipGap;
   if (previousChoice) matchingOptions.hint = *previousChoice;  // a re-solve with another alpha
   matchingOptions.initialConflictRows = previousRows;
   double matchingSeconds = 0.0, layoutSeconds = 0.0, traceSeconds = 0.0;
@@ -759,7 +761,9 @@ void solveLayoutWith(const SurfaceMesh& surface, const LayoutOptions& options, c
     else
       why += likelyCause(result);
   }
-  if (result.matching && result.matching->status == MatchingStatus::Optimal && result.completed == Stage::Layout) {
+  const bool solved = result.matching && (result.matching->status == MatchingStatus::Optimal ||
+                                          result.matching->status == MatchingStatus::NearOptimal);
+  if (solved && result.completed == Stage::Layout) {
     const size_t keep = 6;  // each holds a split mesh: a few alphas, the oldest dropped
     long sequence = 0;
     for (const auto& entry : result.solvedByAlpha) sequence = std::max(sequence, entry.second.sequence + 1);

@@ -45,6 +45,8 @@ class Contract(unittest.TestCase):
         self.assertBadInput(run("layout", DATA / "tetra.obj", "--alpha", "-1"), "alpha")
         self.assertBadInput(run("layout", DATA / "tetra.obj", "--stop-after", "nothing"), "unknown stage")
         self.assertBadInput(run("layout", DATA / "tetra.obj", "--rho", "abc"))
+        self.assertBadInput(run("layout", DATA / "tetra.obj", "--mip-gap", "1.5"), "mip-gap")
+        self.assertBadInput(run("solve", DATA / "tetra.obj", "--mip-gap", "-0.1"), "mip-gap")
         self.assertBadInput(run("layout", DATA / "tetra.obj", "--sharp-edges", DATA / "missing.txt"))
         self.assertBadInput(run("frobnicate"))
 

@@ -1,6 +1,9 @@
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <array>
 #include <atomic>
+#include <cmath>
 #include <functional>
 #include <nlohmann/json.hpp>
 #include <random>
@@ -87,6 +90,65 @@ MatchingGraph randomGraph(std::mt19937& rng, int nPorts) {
   for (size_t a = 0; a < g.edges.size(); ++a)
     for (size_t b = a + 1; b < g.edges.size(); ++b)
       if (u01(rng) < 0.15) g.conflicts.push_back({int(a), int(b)});
+  return g;
+}
+
+/// A random geometric instance: points in the unit square, edges to the 6 nearest neighbours
+/// (weight 100 x length), crossing edges conflict.
+MatchingGraph geometricGraph(unsigned seed, int n) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> u01(0, 1);
+  std::vector<std::array<double, 2>> pts(n);
+  for (auto& p : pts) p = {u01(rng), u01(rng)};
+  MatchingGraph g;
+  g.ports.resize(n);
+  for (int a = 0; a < n; ++a) {
+    std::vector<std::pair<double, int>> near;
+    for (int b = 0; b < n; ++b)
+      if (b != a) near.push_back({std::hypot(pts[a][0] - pts[b][0], pts[a][1] - pts[b][1]), b});
+    std::sort(near.begin(), near.end());
+    for (int k = 0; k < 6; ++k)
+      if (a < near[k].second) g.edges.push_back(edge(a, near[k].second, near[k].first * 100));
+  }
+  auto cross = [&](const MatchingGraph::Edge& e, const MatchingGraph::Edge& f) {
+    auto orient = [&](int a, int b, int c) {
+      return (pts[b][0] - pts[a][0]) * (pts[c][1] - pts[a][1]) - (pts[b][1] - pts[a][1]) * (pts[c][0] - pts[a][0]);
+    };
+    if (e.u == f.u || e.u == f.v || e.v == f.u || e.v == f.v) return false;
+    return orient(e.u, e.v, f.u) * orient(e.u, e.v, f.v) < 0 && orient(f.u, f.v, e.u) * orient(f.u, f.v, e.v) < 0;
+  };
+  for (size_t a = 0; a < g.edges.size(); ++a)
+    for (size_t b = a + 1; b < g.edges.size(); ++b)
+      if (cross(g.edges[a], g.edges[b])) g.conflicts.push_back({int(a), int(b)});
+  return g;
+}
+
+/// Harder for the integer program: 8 nearest neighbours (weights rounded lengths x 100 plus a random
+/// height), and half of the edge pairs whose midpoints are closer than 0.04 conflict: CBC branches.
+MatchingGraph nearbyConflictGraph(unsigned seed, int n) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> u01(0, 1);
+  std::vector<std::array<double, 2>> pts(n);
+  for (auto& p : pts) p = {u01(rng), u01(rng)};
+  MatchingGraph g;
+  g.ports.resize(n);
+  for (int a = 0; a < n; ++a) {
+    std::vector<std::pair<double, int>> near;
+    for (int b = 0; b < n; ++b)
+      if (b != a) near.push_back({std::hypot(pts[a][0] - pts[b][0], pts[a][1] - pts[b][1]), b});
+    std::sort(near.begin(), near.end());
+    for (int k = 0; k < 8; ++k)
+      if (a < near[k].second)
+        g.edges.push_back(edge(a, near[k].second, std::round(near[k].first * 100), std::floor(4 * u01(rng))));
+  }
+  for (size_t a = 0; a < g.edges.size(); ++a)
+    for (size_t b = a + 1; b < g.edges.size(); ++b) {
+      const auto &e = g.edges[a], &f = g.edges[b];
+      if (e.u == f.u || e.u == f.v || e.v == f.u || e.v == f.v) continue;
+      const double dx = pts[e.u][0] + pts[e.v][0] - pts[f.u][0] - pts[f.v][0];
+      const double dy = pts[e.u][1] + pts[e.v][1] - pts[f.u][1] - pts[f.v][1];
+      if (std::hypot(dx, dy) < 0.08 && u01(rng) < 0.5) g.conflicts.push_back({int(a), int(b)});
+    }
   return g;
 }
 
@@ -361,32 +423,7 @@ TEST(MatchingSuite, FixedAndVirtualPorts) {
 }
 
 TEST(MatchingSuite, TimeLimitReturnsAFeasibleSolutionWhenKnown) {
-  // A random geometric instance: points in the unit square, k nearest neighbours, crossing edges conflict.
-  std::mt19937 rng(7);
-  std::uniform_real_distribution<double> u01(0, 1);
-  const int n = 160;
-  std::vector<std::array<double, 2>> pts(n);
-  for (auto& p : pts) p = {u01(rng), u01(rng)};
-  MatchingGraph g;
-  g.ports.resize(n);
-  for (int a = 0; a < n; ++a) {
-    std::vector<std::pair<double, int>> near;
-    for (int b = 0; b < n; ++b)
-      if (b != a) near.push_back({std::hypot(pts[a][0] - pts[b][0], pts[a][1] - pts[b][1]), b});
-    std::sort(near.begin(), near.end());
-    for (int k = 0; k < 6; ++k)
-      if (a < near[k].second) g.edges.push_back(edge(a, near[k].second, near[k].first * 100));
-  }
-  auto cross = [&](const MatchingGraph::Edge& e, const MatchingGraph::Edge& f) {
-    auto orient = [&](int a, int b, int c) {
-      return (pts[b][0] - pts[a][0]) * (pts[c][1] - pts[a][1]) - (pts[b][1] - pts[a][1]) * (pts[c][0] - pts[a][0]);
-    };
-    if (e.u == f.u || e.u == f.v || e.v == f.u || e.v == f.v) return false;
-    return orient(e.u, e.v, f.u) * orient(e.u, e.v, f.v) < 0 && orient(f.u, f.v, e.u) * orient(f.u, f.v, e.v) < 0;
-  };
-  for (size_t a = 0; a < g.edges.size(); ++a)
-    for (size_t b = a + 1; b < g.edges.size(); ++b)
-      if (cross(g.edges[a], g.edges[b])) g.conflicts.push_back({int(a), int(b)});
+  const MatchingGraph g = geometricGraph(7, 160);
   MatchingOptions quick;
   quick.timeLimit = 0.2;
   MatchingResult r = solveMatching(g, quick, Context{});
@@ -403,6 +440,38 @@ TEST(MatchingSuite, TimeLimitReturnsAFeasibleSolutionWhenKnown) {
   MatchingResult a = solveMatching(g, generous, Context{}), b = solveMatching(g, generous, Context{});
   EXPECT_EQ(a.chosen, b.chosen);
   EXPECT_EQ(a.status, b.status);
+}
+
+TEST(MatchingSuite, NearOptimalStopKeepsItsGapToTheProvenBound) {
+  // From the start (after 0 s) and with a gap of 100 %, the search stops at its first node with a
+  // conflict-free incumbent: the result is a valid matching whose objective is within the gap of
+  // the lower bound, and that bound is below the proven optimum of the full search.
+  int stoppedEarly = 0;
+  for (unsigned seed : {1u, 2u, 3u}) {
+    const MatchingGraph g = nearbyConflictGraph(seed, 280);
+    MatchingOptions full;
+    full.timeLimit = 60;
+    full.nearOptimalGap = 0;
+    const MatchingResult optimum = solveMatching(g, full, Context{});
+    ASSERT_EQ(optimum.status, MatchingStatus::Optimal) << seed;
+    MatchingOptions hasty = full;
+    hasty.nearOptimalGap = 1.0;
+    hasty.nearOptimalAfterSeconds = 0;
+    const MatchingResult near = solveMatching(g, hasty, Context{});
+    ASSERT_TRUE(near.status == MatchingStatus::NearOptimal || near.status == MatchingStatus::Optimal) << seed;
+    EXPECT_EQ(checkMatching(g, near.chosen), "") << seed;
+    EXPECT_LE(near.lowerBound, optimum.objective + 1e-6) << seed;
+    EXPECT_GE(near.objective, optimum.objective - 1e-6) << seed;
+    EXPECT_LE(near.objective, 2.0 * near.lowerBound + 1e-6) << seed;
+    if (near.status == MatchingStatus::NearOptimal) {
+      ++stoppedEarly;
+      EXPECT_LT(near.lowerBound, near.objective) << seed;
+      EXPECT_NE(near.message.find("% of the optimum"), std::string::npos) << near.message;
+    } else {
+      EXPECT_NEAR(near.objective, optimum.objective, 1e-6) << seed;
+    }
+  }
+  EXPECT_GT(stoppedEarly, 0);  // the stop itself was exercised
 }
 
 TEST(MatchingSuite, JsonRoundTripAndValidation) {

@@ -4,6 +4,7 @@
 #pragma once
 #include <array>
 #include <atomic>
+#include <chrono>
 #include <functional>
 #include <memory>
 #include <string>
@@ -52,9 +53,15 @@ struct MatchingOptions {
   /// cheap incumbent is found, its edges far from what changed are kept and only the neighbourhood
   /// of the change is solved again, which gives the integer program a conflict-free start.
   std::vector<int> hint;
+  /// A long search stops short of its proof: once nearOptimalAfterSeconds have passed, the first
+  /// conflict-free incumbent within nearOptimalGap (relative) of the proven lower bound is taken
+  /// (status NearOptimal). CBC closes the last fraction of a percent slowly: Dragon quad reached
+  /// 0.3 % in 60 s, Cheese 0.15 %. A gap of 0 searches to the proof or the time limit.
+  double nearOptimalGap = 0.01;
+  double nearOptimalAfterSeconds = 5.0;
 };
 
-enum class MatchingStatus { Optimal, Feasible, Infeasible, TimeLimit };
+enum class MatchingStatus { Optimal, Feasible, Infeasible, TimeLimit, NearOptimal };
 const char* matchingStatusName(MatchingStatus status);
 
 struct MatchingResult {
@@ -122,6 +129,7 @@ struct IntegerProgramResult {
   bool provenInfeasible = false;
   bool timeLimitReached = false;
   bool interrupted = false;   ///< stopped early by the interrupt flag
+  bool nearOptimal = false;   ///< stopped with an incumbent within the gap of the bound (`nearOptimal` of solveInteger)
   std::vector<char> x;        ///< per edge
   double objective = 0.0;
   double bound = 0.0;
@@ -158,9 +166,16 @@ class MatchingRelaxation {
   /// rows; with it, hard programs need far fewer nodes.
   /// `cancel` and `interrupt` (either may be null), once set, stop the search at its next node;
   /// `interrupted` in the result tells the second.
+  /// With `nearOptimal` (may be null; gap 0 = off), from its time on the search stops at the first
+  /// node where the incumbent violates no row and lies within the relative gap of the bound.
+  struct NearOptimalStop {
+    double gap = 0.0;
+    std::chrono::steady_clock::time_point from;
+  };
   IntegerProgramResult solveInteger(const std::vector<char>* warmStart, double seconds, const RowSeparator& separate,
                                     bool strongBranching, const std::atomic<bool>* cancel = nullptr,
-                                    const std::atomic<bool>* interrupt = nullptr) const;
+                                    const std::atomic<bool>* interrupt = nullptr,
+                                    const NearOptimalStop* nearOptimal = nullptr) const;
 
  private:
   struct Program;

@@ -36,6 +36,9 @@ struct LayoutOptions {
   double sizing = 0.01;      ///< parametric unit h as a fraction of the bounding diagonal
   double lmaxFactor = 3.0;   ///< Lmax = lmaxFactor x diagonal / h
   double timeLimit = 60.0;   ///< seconds for the matching solve
+  /// After 5 s the matching takes an incumbent within this relative gap of its bound
+  /// (MatchingOptions::nearOptimalGap; 0 = search to the proof or the time limit).
+  double mipGap = 0.01;
   FeatureOptions features;
   CrossFieldOptions field;
   int stiffeningIterations = 5;
