@@ -49,8 +49,8 @@ def _summary(stats):
             lines.append(f"UV distortion (mean, 1 = none): angle {layout['uv_angle_distortion']['mean']:.2f}, "
                          f"area {layout['uv_area_distortion']['mean']:.2f}; in integer rectangles "
                          f"{layout['uv_sized_angle_distortion']['mean']:.2f}, {layout['uv_sized_area_distortion']['mean']:.2f}")
-            if layout.get("uv_collapsed"):
-                lines.append(f"UV: {layout['uv_collapsed']} faces squeezed to nearly nothing (left out of the means)")
+        if layout.get("uv_collapsed"):
+            lines.append(f"UV: {layout['uv_collapsed']} faces squeezed to nearly nothing (left out of the means)")
     for name, seconds in stats.get("timings_s", {}).items():
         lines.append(f"{name}: {seconds:.3f} s")
     return "\n".join(lines)

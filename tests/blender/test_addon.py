@@ -184,6 +184,15 @@ class AddonTests(unittest.TestCase):
         stats["layout"].update(valid=True)
         del stats["layout"]["invalid_because"]
         self.assertNotIn("Not valid because", _summary(stats))
+        # A matching stopped near its optimum says how near; squeezed UV faces are named.
+        stats["matching"] = {"status": "near_optimal", "chosen_edges": 1210, "local_search_found": False,
+                             "message": "within 0.66 % of the optimum (its proven lower bound) after 2 "
+                                        "integer-program rounds; the search stopped there"}
+        stats["layout"].update(uv_collapsed=2)
+        summary = _summary(stats)
+        self.assertIn("Matching: near_optimal (within 0.66 % of the optimum (its proven lower bound) after 2 "
+                      "integer-program rounds), 1210 separatrices", summary)
+        self.assertIn("UV: 2 faces squeezed to nearly nothing", summary)
 
     def test_uv_map_as_given_parameterization(self):
         # The default cube's UVs (a net of six squares, subdivided) are periodic: across every seam the
