@@ -832,8 +832,8 @@ TEST(PatchLayoutSuite, LocalSearchGoesOnWhileItGains) {
   EXPECT_EQ(result.patches->uvFlipped, 0u);
 }
 
-// A cancel while CBC and the local search beside it run (Cheese's matching, which runs to its time
-// limit; 3 s in, past the quick search) stops both promptly: the run throws CancelledError instead of
+// A cancel while CBC and the local search beside it run (Cheese's matching, which runs for half a
+// minute; 3 s in, past the quick search) stops both promptly: the run throws CancelledError instead of
 // going on to the end.
 TEST(PatchLayoutSuite, CancelStopsTheMatchingAndTheLocalSearchBesideIt) {
   const std::optional<SurfaceMesh> shared = sharedSurface("cheese_genus133.off");
