@@ -95,6 +95,8 @@ double matchingSecondsOf(const LayoutResult& result);
 /// grown without the spiral stop, solved in the matching time left, and kept if its layout is better.
 void liftSpiralStop(const SurfaceMesh& surface, const LayoutOptions& options, double matchingSpentElsewhere,
                     double maxSeconds, const Context& context, LayoutResult& result);
+void lengthenIsolines(const SurfaceMesh& surface, const LayoutOptions& options, double matchingSpentElsewhere,
+                      const Context& context, LayoutResult& result);
 bool partOfLayoutStage(const std::string& name) {
   return name == "graph" || name == "conflicts" || name == "separatrix_check" || name == "matching" ||
          name == "layout";
@@ -224,6 +226,10 @@ void runLayout(const SurfaceMesh& surface, const std::vector<int>& sharpEdges, c
   liftSpiralStop(surface, options, second ? matchingSecondsOf(*second) : 0.0, liftSeconds, context, result);
   if (second && !valid(result) && !valid(*second))
     liftSpiralStop(surface, options, matchingSecondsOf(result), options.timeLimit, context, *second);
+  // 3. Neither valid and still provably no conflict-free matching: the first guidance's isolines to
+  //    twice Lmax.
+  if (!valid(result) && (!second || !valid(*second)))
+    lengthenIsolines(surface, options, second ? matchingSecondsOf(*second) : 0.0, context, result);
   const bool keepSecond = second && layoutRank(*second) < layoutRank(result);
   if (keepSecond) {
     const double disagreement = result.field->curvatureDisagreementDeg;
@@ -323,28 +329,21 @@ double matchingSecondsOf(const LayoutResult& result) {
   return seconds;
 }
 
-void liftSpiralStop(const SurfaceMesh& surface, const LayoutOptions& options, double matchingSpentElsewhere,
-                    double maxSeconds, const Context& context, LayoutResult& result) {
-  if (!options.liftSpiralStop || result.matchingInfeasibleBecause.empty() || !result.graph || result.spiralStopLifted)
-    return;
-  // The graph with the spiral stop has no conflict-free perfect matching. The paper stops an
-  // isoline when it starts to spiral (eq. 2-3) to keep G small, and names its first approach, every
-  // isoline grown to Lmax, as the one that "will produce enough edges in G": that graph is built
-  // and solved, and the better layout kept. The typical cause (Sword): a close 3-5 pair on a
-  // cylinder, whose isolines come back after one turn with a pitch of a few hundredths, so one of
-  // its ports keeps a single candidate, which conflicts with every candidate of another port.
+/// The graph grown again with `graphOptions` from the same field and parameterization, and solved;
+/// the better layout is kept in `result` (returns whether it was the new one). `what` names the
+/// attempt in the progress; `timing` is the entry that counts the discarded attempt's seconds.
+/// Throws only CancelledError: a failure of the new attempt leaves the first layout (`failure` says why).
+bool regrowGraph(const SurfaceMesh& surface, const LayoutOptions& options, const GraphOptions& graphOptions,
+                 const std::string& what, const char* timing, double matchingSpentElsewhere, double maxSeconds,
+                 const Context& context, LayoutResult& result, std::string& failure) {
   const auto graphEntry = std::find_if(result.timings.begin(), result.timings.end(),
                                        [](const auto& t) { return t.first == "graph"; });
-  double firstSeconds = 0;  // the graph with the spiral stop, to its layout
+  double firstSeconds = 0;  // the first graph, to its layout
   for (const auto& [name, seconds] : result.timings)
     if (name == "layout_stage") firstSeconds += seconds;
   LayoutOptions grownOptions = options;
   grownOptions.timeLimit = std::min(
       maxSeconds, std::max(0.1 * options.timeLimit, options.timeLimit - matchingSecondsOf(result) - matchingSpentElsewhere));
-  GraphOptions lmaxOnly;
-  lmaxOnly.rho = 0;  // no spiral stop
-  lmaxOnly.lmaxFactor = options.lmaxFactor;
-  lmaxOnly.diagonal = surface.info.bboxDiagonal;
   LayoutResult grown;
   grown.features = std::move(result.features);
   grown.field = std::move(result.field);
@@ -355,8 +354,12 @@ void liftSpiralStop(const SurfaceMesh& surface, const LayoutOptions& options, do
   grown.otherGuidanceTried = result.otherGuidanceTried;
   grown.otherGuidanceKept = result.otherGuidanceKept;
   grown.otherGuidanceError = result.otherGuidanceError;
+  grown.spiralStopLifted = result.spiralStopLifted;
+  grown.spiralStopLiftedKept = result.spiralStopLiftedKept;
+  grown.spiralStopMatching = result.spiralStopMatching;
   for (const auto& t : result.timings)
-    if (t.first == "other_guidance" || t.first == "lifted_spiral_stop") grown.timings.push_back(t);
+    if (t.first == "other_guidance" || t.first == "lifted_spiral_stop" || t.first == "longer_isolines")
+      grown.timings.push_back(t);
   auto giveBack = [&] {
     result.features = std::move(grown.features);
     result.field = std::move(grown.field);
@@ -366,34 +369,77 @@ void liftSpiralStop(const SurfaceMesh& surface, const LayoutOptions& options, do
   };
   Context grownContext = context;
   if (context.progress)
-    grownContext.progress = [&context](const std::string& stage, double fraction) {
-      context.progress(stage + " (without the spiral stop)", fraction);
+    grownContext.progress = [&context, what](const std::string& stage, double fraction) {
+      context.progress(stage + " (" + what + ")", fraction);
     };
   Stopwatch grownClock;
   try {
-    buildGraphAndSolve(surface, grownOptions, lmaxOnly, grownContext, grown);
+    buildGraphAndSolve(surface, grownOptions, graphOptions, grownContext, grown);
   } catch (const CancelledError&) {
     giveBack();
     throw;
   } catch (const std::exception& e) {
     giveBack();  // the first layout stands
-    result.spiralStopLifted = true;
-    result.spiralStopMatching = result.matchingInfeasibleBecause + " (the graph without it failed: " + e.what() + ")";
-    result.timings.emplace_back("lifted_spiral_stop", grownClock.seconds());
-    return;
+    failure = e.what();
+    result.timings.emplace_back(timing, grownClock.seconds());
+    return false;
   }
   const bool keepGrown = layoutBadness(grown) < layoutBadness(result);
-  const std::string firstDiagnosis = result.matchingInfeasibleBecause;
   if (keepGrown) {
     result = std::move(grown);
-    result.timings.emplace_back("lifted_spiral_stop", firstSeconds);  // the discarded attempt
+    result.timings.emplace_back(timing, firstSeconds);  // the discarded attempt
   } else {
     giveBack();
-    result.timings.emplace_back("lifted_spiral_stop", grownClock.seconds());
+    result.timings.emplace_back(timing, grownClock.seconds());
   }
+  return keepGrown;
+}
+
+void liftSpiralStop(const SurfaceMesh& surface, const LayoutOptions& options, double matchingSpentElsewhere,
+                    double maxSeconds, const Context& context, LayoutResult& result) {
+  if (!options.liftSpiralStop || result.matchingInfeasibleBecause.empty() || !result.graph || result.spiralStopLifted)
+    return;
+  // The graph with the spiral stop has no conflict-free perfect matching. The paper stops an
+  // isoline when it starts to spiral (eq. 2-3) to keep G small, and names its first approach, every
+  // isoline grown to Lmax, as the one that "will produce enough edges in G": that graph is built
+  // and solved, and the better layout kept. The typical cause (Sword): a close 3-5 pair on a
+  // cylinder, whose isolines come back after one turn with a pitch of a few hundredths, so one of
+  // its ports keeps a single candidate, which conflicts with every candidate of another port.
+  GraphOptions lmaxOnly;
+  lmaxOnly.rho = 0;  // no spiral stop
+  lmaxOnly.lmaxFactor = options.lmaxFactor;
+  lmaxOnly.diagonal = surface.info.bboxDiagonal;
+  const std::string firstDiagnosis = result.matchingInfeasibleBecause;
+  std::string failure;
+  const bool kept = regrowGraph(surface, options, lmaxOnly, "without the spiral stop", "lifted_spiral_stop",
+                                matchingSpentElsewhere, maxSeconds, context, result, failure);
   result.spiralStopLifted = true;
-  result.spiralStopLiftedKept = keepGrown;
-  result.spiralStopMatching = firstDiagnosis;
+  result.spiralStopLiftedKept = kept;
+  result.spiralStopMatching =
+      failure.empty() ? firstDiagnosis : firstDiagnosis + " (the graph without it failed: " + failure + ")";
+}
+
+void lengthenIsolines(const SurfaceMesh& surface, const LayoutOptions& options, double matchingSpentElsewhere,
+                      const Context& context, LayoutResult& result) {
+  if (!options.liftSpiralStop || !result.spiralStopLifted || result.matchingInfeasibleBecause.empty() ||
+      !result.graph || result.isolinesLengthened)
+    return;
+  // Still no conflict-free perfect matching with every isoline grown to Lmax (3 diagonals): on a CAD
+  // part whose creases are isolines, the partners of some ports lie further along them (Block at 45
+  // degrees: valid with 4 diagonals). The graph is grown once more to twice Lmax and solved, its
+  // matching in a quarter of the time limit at most; its layout is kept when it is better (valid
+  // rather than not), though longer isolines make more patches.
+  GraphOptions longer;
+  longer.rho = 0;
+  longer.lmaxFactor = 2 * options.lmaxFactor;
+  longer.diagonal = surface.info.bboxDiagonal;
+  const std::string diagnosis = result.matchingInfeasibleBecause;
+  std::string failure;
+  const bool kept = regrowGraph(surface, options, longer, "isolines to twice Lmax", "longer_isolines",
+                                matchingSpentElsewhere, 0.25 * options.timeLimit, context, result, failure);
+  result.isolinesLengthened = true;
+  result.isolinesLengthenedKept = kept;
+  result.lengthenedBecause = failure.empty() ? diagnosis : diagnosis + " (the longer graph failed: " + failure + ")";
 }
 
 void buildGraphAndSolve(const SurfaceMesh& surface, const LayoutOptions& options, const GraphOptions& graphOptions,
@@ -923,7 +969,10 @@ nlohmann::json layoutStats(const SurfaceMesh& surface, const LayoutResult& resul
                       {"untraceable_because", result.untraceableBecause},
                       {"spiral_stop_lifted", result.spiralStopLifted},
                       {"spiral_stop_lifted_kept", result.spiralStopLiftedKept},
-                      {"spiral_stop_matching", result.spiralStopMatching}};
+                      {"spiral_stop_matching", result.spiralStopMatching},
+                      {"longer_isolines", result.isolinesLengthened},
+                      {"longer_isolines_kept", result.isolinesLengthenedKept},
+                      {"longer_isolines_matching", result.lengthenedBecause}};
   }
   if (result.matching) {
     stats["matching"] = matchingStats(*result.matching);

@@ -864,6 +864,27 @@ TEST(PatchLayoutSuite, CancelStopsTheMatchingAndTheLocalSearchBesideIt) {
   EXPECT_LT(std::chrono::duration<double>(thrownAt - cancelledAt).count(), 3.0);  // the matching has 60 s
 }
 
+// Block (shared) with its edges above 45 degrees sharp: with every isoline grown to Lmax (3 diagonals,
+// also without the spiral stop) the linear relaxation of the matching is infeasible, provably no
+// conflict-free perfect matching. Its creases' partners lie further along them: the graph is grown once
+// more with isolines to twice Lmax, and that layout is valid: pure quads, but over a thousand of them,
+// many thin (the long isolines wrap round the cylinders), and one sliver of the split with a flipped
+// UV triangle, which uv_flipped reports.
+TEST(PatchLayoutSuite, LongerIsolinesWhenEvenTheGraphWithoutSpiralStopHasNoMatching) {
+  std::optional<SurfaceMesh> shared = sharedSurface("block.off");
+  if (!shared) GTEST_SKIP() << "../shared/meshes not present";
+  LayoutResult r = layoutWithSharpAngle(*shared, 45);
+  ASSERT_TRUE(r.patches) << r.failure;
+  EXPECT_TRUE(r.spiralStopLifted);
+  EXPECT_TRUE(r.isolinesLengthened);
+  EXPECT_TRUE(r.isolinesLengthenedKept);
+  EXPECT_NE(r.lengthenedBecause.find("linear relaxation is infeasible"), std::string::npos) << r.lengthenedBecause;
+  EXPECT_TRUE(r.patches->valid) << r.invalidBecause;
+  EXPECT_EQ(r.patches->nonQuadPatches, 0u);
+  EXPECT_EQ(r.patches->corners, 4 * r.patches->patches);
+  EXPECT_LT(r.patches->uvFlipped, 10u);
+}
+
 // Wheel with every edge above 30 degrees sharp (14,169 of its 83,835 edges, a tessellation's): the
 // system couples densely (a corner depends on hundreds of unknowns: the energy would need 2e9 terms,
 // 36 GB) and is refused up front; with the edges between sharp vertices split, the exact elimination

@@ -119,6 +119,11 @@ struct LayoutResult {
   bool spiralStopLifted = false;
   bool spiralStopLiftedKept = false;
   std::string spiralStopMatching;
+  /// Still none without the spiral stop: the graph was grown once more with isolines to twice Lmax
+  /// and solved, kept when better. `lengthenedBecause`: the diagnosis before.
+  bool isolinesLengthened = false;
+  bool isolinesLengthenedKept = false;
+  std::string lengthenedBecause;
 };
 
 /// Prepares the intake's surface for runLayout, in place: with options.splitFeatureEdges (and no
