@@ -32,6 +32,8 @@ def _summary(stats):
         graph = stats["graph"]
         grown = " (grown without the spiral stop: the first graph had no perfect matching)" \
             if graph.get("spiral_stop_lifted_kept") else ""
+        if graph.get("longer_isolines_kept"):
+            grown = " (isolines grown to twice Lmax: the shorter graphs had no conflict-free perfect matching)"
         lines.append(f"Graph: {graph['edges']} edges, {graph['conflicts']} conflicts{grown}")
     if stats.get("matching"):
         matching = stats["matching"]

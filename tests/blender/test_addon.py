@@ -193,6 +193,9 @@ class AddonTests(unittest.TestCase):
         self.assertIn("Matching: near_optimal (within 0.66 % of the optimum (its proven lower bound) after 2 "
                       "integer-program rounds), 1210 separatrices", summary)
         self.assertIn("UV: 2 faces squeezed to nearly nothing", summary)
+        stats["input"]["faces"] = 4272
+        stats["graph"] = {"edges": 5210, "conflicts": 301000, "spiral_stop_lifted_kept": True, "longer_isolines_kept": True}
+        self.assertIn("Graph: 5210 edges, 301000 conflicts (isolines grown to twice Lmax", _summary(stats))
 
     def test_uv_map_as_given_parameterization(self):
         # The default cube's UVs (a net of six squares, subdivided) are periodic: across every seam the
