@@ -93,23 +93,40 @@ MatchingGraph randomGraph(std::mt19937& rng, int nPorts) {
   return g;
 }
 
-/// A random geometric instance: points in the unit square, edges to the 6 nearest neighbours
-/// (weight 100 x length), crossing edges conflict.
-MatchingGraph geometricGraph(unsigned seed, int n) {
-  std::mt19937 rng(seed);
+/// n random points in the unit square, each joined to its k nearest neighbours by makeEdge(a, b,
+/// distance, rng); the generator is returned too, for what the caller draws next.
+struct PlanarGraph {
+  std::vector<std::array<double, 2>> pts;
+  MatchingGraph graph;
+  std::mt19937 rng;
+};
+PlanarGraph nearestNeighbourGraph(unsigned seed, int n, int k,
+                                  const std::function<MatchingGraph::Edge(int, int, double, std::mt19937&)>& makeEdge) {
+  PlanarGraph planar{{}, {}, std::mt19937(seed)};
   std::uniform_real_distribution<double> u01(0, 1);
-  std::vector<std::array<double, 2>> pts(n);
-  for (auto& p : pts) p = {u01(rng), u01(rng)};
-  MatchingGraph g;
-  g.ports.resize(n);
+  planar.pts.resize(n);
+  for (auto& p : planar.pts) p = {u01(planar.rng), u01(planar.rng)};
+  planar.graph.ports.resize(n);
+  const auto& pts = planar.pts;
   for (int a = 0; a < n; ++a) {
     std::vector<std::pair<double, int>> near;
     for (int b = 0; b < n; ++b)
       if (b != a) near.push_back({std::hypot(pts[a][0] - pts[b][0], pts[a][1] - pts[b][1]), b});
     std::sort(near.begin(), near.end());
-    for (int k = 0; k < 6; ++k)
-      if (a < near[k].second) g.edges.push_back(edge(a, near[k].second, near[k].first * 100));
+    for (int j = 0; j < k; ++j)
+      if (a < near[j].second) planar.graph.edges.push_back(makeEdge(a, near[j].second, near[j].first, planar.rng));
   }
+  return planar;
+}
+
+/// A random geometric instance: edges to the 6 nearest neighbours (weight 100 x length), crossing
+/// edges conflict.
+MatchingGraph geometricGraph(unsigned seed, int n) {
+  PlanarGraph planar = nearestNeighbourGraph(seed, n, 6, [](int a, int b, double d, std::mt19937&) {
+    return edge(a, b, d * 100);
+  });
+  const auto& pts = planar.pts;
+  MatchingGraph& g = planar.graph;
   auto cross = [&](const MatchingGraph::Edge& e, const MatchingGraph::Edge& f) {
     auto orient = [&](int a, int b, int c) {
       return (pts[b][0] - pts[a][0]) * (pts[c][1] - pts[a][1]) - (pts[b][1] - pts[a][1]) * (pts[c][0] - pts[a][0]);
@@ -126,28 +143,19 @@ MatchingGraph geometricGraph(unsigned seed, int n) {
 /// Harder for the integer program: 8 nearest neighbours (weights rounded lengths x 100 plus a random
 /// height), and half of the edge pairs whose midpoints are closer than 0.04 conflict: CBC branches.
 MatchingGraph nearbyConflictGraph(unsigned seed, int n) {
-  std::mt19937 rng(seed);
   std::uniform_real_distribution<double> u01(0, 1);
-  std::vector<std::array<double, 2>> pts(n);
-  for (auto& p : pts) p = {u01(rng), u01(rng)};
-  MatchingGraph g;
-  g.ports.resize(n);
-  for (int a = 0; a < n; ++a) {
-    std::vector<std::pair<double, int>> near;
-    for (int b = 0; b < n; ++b)
-      if (b != a) near.push_back({std::hypot(pts[a][0] - pts[b][0], pts[a][1] - pts[b][1]), b});
-    std::sort(near.begin(), near.end());
-    for (int k = 0; k < 8; ++k)
-      if (a < near[k].second)
-        g.edges.push_back(edge(a, near[k].second, std::round(near[k].first * 100), std::floor(4 * u01(rng))));
-  }
+  PlanarGraph planar = nearestNeighbourGraph(seed, n, 8, [&u01](int a, int b, double d, std::mt19937& rng) {
+    return edge(a, b, std::round(d * 100), std::floor(4 * u01(rng)));
+  });
+  const auto& pts = planar.pts;
+  MatchingGraph& g = planar.graph;
   for (size_t a = 0; a < g.edges.size(); ++a)
     for (size_t b = a + 1; b < g.edges.size(); ++b) {
       const auto &e = g.edges[a], &f = g.edges[b];
       if (e.u == f.u || e.u == f.v || e.v == f.u || e.v == f.v) continue;
       const double dx = pts[e.u][0] + pts[e.v][0] - pts[f.u][0] - pts[f.v][0];
       const double dy = pts[e.u][1] + pts[e.v][1] - pts[f.u][1] - pts[f.v][1];
-      if (std::hypot(dx, dy) < 0.08 && u01(rng) < 0.5) g.conflicts.push_back({int(a), int(b)});
+      if (std::hypot(dx, dy) < 0.08 && u01(planar.rng) < 0.5) g.conflicts.push_back({int(a), int(b)});
     }
   return g;
 }
