@@ -149,18 +149,16 @@ void writeLayoutObj(const PatchLayout& layout, const std::string& path, const Ou
     int k = 0;
     for (auto h : layout.mesh.fh_range(f)) halfedgeOfCorner[3 * size_t(f.idx()) + size_t(k++)] = h.idx();
   }
-  std::vector<int32_t> corner, loopTotal, triangle;
-  if (polygons) {
-    corner = polygons->corner;
-    loopTotal = polygons->loopTotal;
-    triangle = polygons->triangle;
-  } else {
-    corner.resize(halfedgeOfCorner.size());
-    std::iota(corner.begin(), corner.end(), 0);
-    loopTotal.assign(layout.mesh.n_faces(), 3);
-    triangle.resize(layout.mesh.n_faces());
-    std::iota(triangle.begin(), triangle.end(), 0);
+  OutputPolygons triangles;
+  if (!polygons) {
+    triangles.corner.resize(halfedgeOfCorner.size());
+    std::iota(triangles.corner.begin(), triangles.corner.end(), 0);
+    triangles.loopTotal.assign(layout.mesh.n_faces(), 3);
+    triangles.triangle.resize(layout.mesh.n_faces());
+    std::iota(triangles.triangle.begin(), triangles.triangle.end(), 0);
+    polygons = &triangles;
   }
+  const auto& [corner, loopTotal, triangle, whole] = *polygons;
   std::vector<size_t> loopStart(loopTotal.size() + 1, 0);
   for (size_t q = 0; q < loopTotal.size(); ++q) loopStart[q + 1] = loopStart[q] + size_t(loopTotal[q]);
   std::vector<std::vector<size_t>> byPatch(layout.patches);

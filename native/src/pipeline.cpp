@@ -97,6 +97,14 @@ void liftSpiralStop(const SurfaceMesh& surface, const LayoutOptions& options, do
                     double maxSeconds, const Context& context, LayoutResult& result);
 void lengthenIsolines(const SurfaceMesh& surface, const LayoutOptions& options, double matchingSpentElsewhere,
                       const Context& context, LayoutResult& result);
+/// The graph's options: spiral stop ratio (0: none) and Lmax in diagonals of this surface.
+GraphOptions graphOptionsFor(const SurfaceMesh& surface, double rho, double lmaxFactor) {
+  GraphOptions graph;
+  graph.rho = rho;
+  graph.lmaxFactor = lmaxFactor;
+  graph.diagonal = surface.info.bboxDiagonal;
+  return graph;
+}
 bool partOfLayoutStage(const std::string& name) {
   return name == "graph" || name == "conflicts" || name == "separatrix_check" || name == "matching" ||
          name == "layout";
@@ -315,11 +323,7 @@ void runLayoutOnce(const SurfaceMesh& surface, const std::vector<int>& sharpEdge
   context.report("parameterization", 0.35);
   if (options.stopAfter == Stage::Parameterization) return;
 
-  GraphOptions graphOptions;
-  graphOptions.rho = options.rho;
-  graphOptions.lmaxFactor = options.lmaxFactor;
-  graphOptions.diagonal = surface.info.bboxDiagonal;
-  buildGraphAndSolve(surface, options, graphOptions, context, result);
+  buildGraphAndSolve(surface, options, graphOptionsFor(surface, options.rho, options.lmaxFactor), context, result);
 }
 
 double matchingSecondsOf(const LayoutResult& result) {
@@ -405,10 +409,7 @@ void liftSpiralStop(const SurfaceMesh& surface, const LayoutOptions& options, do
   // and solved, and the better layout kept. The typical cause (Sword): a close 3-5 pair on a
   // cylinder, whose isolines come back after one turn with a pitch of a few hundredths, so one of
   // its ports keeps a single candidate, which conflicts with every candidate of another port.
-  GraphOptions lmaxOnly;
-  lmaxOnly.rho = 0;  // no spiral stop
-  lmaxOnly.lmaxFactor = options.lmaxFactor;
-  lmaxOnly.diagonal = surface.info.bboxDiagonal;
+  const GraphOptions lmaxOnly = graphOptionsFor(surface, 0.0, options.lmaxFactor);  // rho 0: no spiral stop
   const std::string firstDiagnosis = result.matchingInfeasibleBecause;
   std::string failure;
   const bool kept = regrowGraph(surface, options, lmaxOnly, "without the spiral stop", "lifted_spiral_stop",
@@ -429,10 +430,7 @@ void lengthenIsolines(const SurfaceMesh& surface, const LayoutOptions& options, 
   // degrees: valid with 4 diagonals). The graph is grown once more to twice Lmax and solved, its
   // matching in a quarter of the time limit at most; its layout is kept when it is better (valid
   // rather than not), though longer isolines make more patches.
-  GraphOptions longer;
-  longer.rho = 0;
-  longer.lmaxFactor = 2 * options.lmaxFactor;
-  longer.diagonal = surface.info.bboxDiagonal;
+  const GraphOptions longer = graphOptionsFor(surface, 0.0, 2 * options.lmaxFactor);
   const std::string diagnosis = result.matchingInfeasibleBecause;
   std::string failure;
   const bool kept = regrowGraph(surface, options, longer, "isolines to twice Lmax", "longer_isolines",
