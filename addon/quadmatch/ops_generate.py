@@ -23,7 +23,11 @@ def _summary(stats):
         lines.append(f"Follows the quads: {quad['irregular_vertices']} irregular vertices, base complex "
                      f"{quad['base_complex_patches']} patches (turn 'Follow the quads' off for a cross field's layout)")
     if field:
-        lines.append(f"Singularities: {field['count']} (index sum x4 = {field['index_sum4']})")
+        pairs = field.get("cancelled_dipoles", 0) + field.get("smoothed_copy_cancelled_dipoles", 0)
+        cancelled = f", {pairs} close pairs cancelled" if pairs else ""
+        if field.get("pairs_kept_kept"):
+            cancelled = ", close pairs kept: cancelling them left no valid layout"
+        lines.append(f"Singularities: {field['count']} (index sum x4 = {field['index_sum4']}{cancelled})")
         noise = field.get("sharp_noise_edges", 0)
         left_out = f" ({noise} more above the auto-sharp angle left out: slivers and spurs of the tessellation)" \
             if noise else ""
@@ -105,6 +109,10 @@ class QUADMATCH_OT_layout(bpy.types.Operator):
     field_smoothing: bpy.props.FloatProperty(
         name="Field smoothing", default=0.01, min=0.0, max=0.2, precision=3,
         description="Distance the smoothed copy is smoothed over, as a fraction of the bounding-box diagonal")
+    dipole_radius: bpy.props.FloatProperty(
+        name="Cancel singularity pairs", default=0.0, min=0.0, max=0.2, precision=3,
+        description="Cancel pairs of opposite singularities closer than this fraction of the bounding-box diagonal "
+                    "(fewer, larger patches on bumpy meshes; the field then turns more inside them). 0 = keep them")
     use_sharp: bpy.props.BoolProperty(
         name="Use marked sharp edges", default=True,
         description="Edges marked sharp are hard constraints of the layout")
@@ -191,14 +199,14 @@ class QUADMATCH_OT_layout(bpy.types.Operator):
             "alpha": self.alpha, "rho": self.rho, "sizing": self.sizing, "lmax_factor": self.lmax_factor,
             "time_limit": self.time_limit, "sharp_angle": self.sharp_angle,
             "field_guidance": self.field_guidance.lower(), "field_smoothing": self.field_smoothing,
-            "use_quad_structure": self.use_quad_structure,
+            "dipole_radius": self.dipole_radius, "use_quad_structure": self.use_quad_structure,
         }
         if self.parameterization_uv:
             options["given_uv"] = mesh_io.read_uv_map(source, self.parameterization_uv)
         key = (obj.name, mesh_io.mesh_fingerprint(source), self.use_sharp, self.use_seams,
                self.use_material_boundaries, self.use_face_sets, self.use_modifiers, self.rho, self.sizing,
                self.lmax_factor, self.time_limit, self.sharp_angle, self.field_guidance, self.field_smoothing,
-               self.use_quad_structure, self.parameterization_uv,
+               self.dipole_radius, self.use_quad_structure, self.parameterization_uv,
                None if self._linear is None else self._linear.tobytes(),
                hash(options["given_uv"].tobytes()) if "given_uv" in options else None)
         session = _session_cache["session"] if _session_cache["key"] == key else None

@@ -194,6 +194,10 @@ int main(int argc, char** argv) {
   layout->add_option("--smoothed-alignment", options.field.smoothedAlignment,
                      "field: weight of the smoothed copy's field vs smoothness, where the field follows the copy")
       ->capture_default_str();
+  layout->add_option("--dipole-radius", options.field.dipoleRadius,
+                     "field: cancel pairs of opposite singularities closer than this fraction of the bounding diagonal "
+                     "(0 = keep them)")
+      ->capture_default_str();
   layout->add_flag("!--no-quad-structure", options.useQuadStructure,
                    "pure quad input: solve field and parameterization on the triangulation instead of using the quads");
   layout->add_flag("!--no-feature-split", options.splitFeatureEdges,

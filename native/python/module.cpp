@@ -116,6 +116,7 @@ qm::LayoutOptions optionsFromDict(const py::dict& d) {
     else if (key == "curvature_alignment") o.field.curvatureAlignment = number();
     else if (key == "field_smoothing") o.field.smoothingScale = number();
     else if (key == "smoothed_alignment") o.field.smoothedAlignment = number();
+    else if (key == "dipole_radius") o.field.dipoleRadius = number();
     else if (key == "field_guidance") o.field.guidance = qm::parseFieldGuidance(py::str(value));
     else if (key == "stop_after") o.stopAfter = qm::parseStage(py::str(value));
     else if (key == "lift_spiral_stop") {

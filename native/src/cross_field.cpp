@@ -7,7 +7,10 @@
 #include <algorithm>
 #include <cmath>
 #include <functional>
+#include <limits>
 #include <numeric>
+#include <queue>
+#include <tuple>
 
 #include "quadmatch/cholmod_ordering.h"
 #include "quadmatch/serial_openmp.h"
@@ -150,6 +153,26 @@ std::vector<double> angleDefects(const TriMesh& mesh) {
   return defect;
 }
 
+/// `transport` turned edge by edge so that `amount` (per vertex, an angle) is taken off each vertex's
+/// holonomy and spread by heat diffusion for `time`: the curvature the diffusion moves along an edge
+/// turns the transport across it. Uniform weights: the flow is then the smallest turn with these
+/// holonomies (large turns across single edges would change their matchings and make singularity
+/// pairs).
+std::vector<Complex> transportWithCurvatureMoved(const TriMesh& mesh, std::vector<Complex> transport,
+                                                 const std::vector<double>& amount, double time) {
+  const VertexDiffusion diffusion = diffuseVertexQuantity(mesh, amount, time, true);
+  for (auto h : mesh.halfedges()) {
+    if (mesh.is_boundary(mesh.edge_handle(h))) continue;
+    // h crosses from face(h) into face(opp h); round to_vertex(h) CCW the crossings are the
+    // halfedges into it, so the flow into it along h adds to its holonomy.
+    const auto e = mesh.edge_handle(h);
+    const double flow = diffusion.edgeFlow[e.idx()];
+    const double into = h == mesh.halfedge_handle(e, 0) ? flow : -flow;  // the flow runs along halfedge 0
+    transport[h.idx()] *= std::polar(1.0, into);
+  }
+  return transport;
+}
+
 /// The surface's transport turned edge by edge for the smoothness energy: each inner vertex's angle
 /// defect beyond +-limit (a spike of a coarse or noisy mesh: a vertex that sharp forces a
 /// singularity on any field smooth under the surface's own transport) is taken off and spread by
@@ -169,21 +192,62 @@ std::vector<Complex> transportWithSpikesSpread(const TriMesh& mesh, const FaceFr
       spike[v.idx()] = defect[v.idx()] - std::copysign(limit, defect[v.idx()]);
       ++spread;
     }
-  std::vector<Complex> transport = frames.transport;
-  if (spread == 0) return transport;
-  // Uniform weights: the flow is then the smallest turn with these holonomies (large turns across
-  // single edges would change their matchings and make singularity pairs).
-  const VertexDiffusion diffusion = diffuseVertexQuantity(mesh, spike, time, true);
-  for (auto h : mesh.halfedges()) {
-    if (mesh.is_boundary(mesh.edge_handle(h))) continue;
-    // h crosses from face(h) into face(opp h); round to_vertex(h) CCW the crossings are the
-    // halfedges into it, so the flow into it along h adds to its holonomy.
-    const auto e = mesh.edge_handle(h);
-    const double flow = diffusion.edgeFlow[e.idx()];
-    const double into = h == mesh.halfedge_handle(e, 0) ? flow : -flow;  // the flow runs along halfedge 0
-    transport[h.idx()] *= std::polar(1.0, into);
+  if (spread == 0) return frames.transport;
+  return transportWithCurvatureMoved(mesh, frames.transport, spike, time);
+}
+
+/// Close pairs of opposite singularities (a dipole: what a bump of a scan or a coarse mesh makes):
+/// inner vertices off the features with index4 of opposite signs within `radius` of each other
+/// along the edges, paired greedily closest first, each vertex once. Returns (positive, negative).
+std::vector<std::pair<int, int>> closeDipoles(const TriMesh& mesh, const std::vector<int>& index4,
+                                              const std::vector<char>& featureVertex, double radius) {
+  std::vector<int> candidates;
+  for (auto v : mesh.vertices())
+    if (index4[v.idx()] != 0 && !mesh.is_boundary(v) && !featureVertex[v.idx()]) candidates.push_back(v.idx());
+  struct Pair {
+    double distance;
+    int positive, negative;
+  };
+  std::vector<Pair> pairs;
+  std::vector<double> distance(mesh.n_vertices(), std::numeric_limits<double>::infinity());
+  std::vector<int> touched;
+  for (int source : candidates) {
+    if (index4[source] < 0) continue;  // searched from the positive end
+    using Item = std::pair<double, int>;
+    std::priority_queue<Item, std::vector<Item>, std::greater<Item>> queue;
+    distance[source] = 0;
+    touched.push_back(source);
+    queue.push({0.0, source});
+    while (!queue.empty()) {
+      const auto [d, u] = queue.top();
+      queue.pop();
+      if (d > distance[u]) continue;
+      const auto vu = OpenMesh::VertexHandle(u);
+      if (index4[u] < 0 && !mesh.is_boundary(vu) && !featureVertex[u]) pairs.push_back({d, source, u});
+      for (auto h : mesh.voh_range(vu)) {
+        const int w = mesh.to_vertex_handle(h).idx();
+        const double dw = d + mesh.calc_edge_length(h);
+        if (dw <= radius && dw < distance[w]) {
+          if (std::isinf(distance[w])) touched.push_back(w);
+          distance[w] = dw;
+          queue.push({dw, w});
+        }
+      }
+    }
+    for (int u : touched) distance[u] = std::numeric_limits<double>::infinity();
+    touched.clear();
   }
-  return transport;
+  std::sort(pairs.begin(), pairs.end(), [](const Pair& a, const Pair& b) {
+    return std::tie(a.distance, a.positive, a.negative) < std::tie(b.distance, b.positive, b.negative);
+  });
+  std::vector<char> used(mesh.n_vertices(), 0);
+  std::vector<std::pair<int, int>> chosen;
+  for (const Pair& p : pairs)
+    if (!used[p.positive] && !used[p.negative]) {
+      used[p.positive] = used[p.negative] = 1;
+      chosen.emplace_back(p.positive, p.negative);
+    }
+  return chosen;
 }
 
 /// The copy's field (its values in the copy's face frames, both frames along the face's first
@@ -509,6 +573,53 @@ void repairFeatureCorners(const TriMesh& mesh, const FaceFrames& frames, const F
     if (repaired[v.idx()]) ++(mesh.is_boundary(v) ? field.repairedBoundaryCorners : field.repairedSharpCorners);
 }
 
+/// A close pair of opposite singularities costs the layout several small patches for little turning
+/// of the field. Such pairs (closeDipoles within options.dipoleRadius) are cancelled by solving the
+/// field again under the trivial connection of the remaining singularities (Crane et al. 2010): the
+/// surface's transport turned by the smallest flow of curvature that leaves every inner vertex off
+/// the features a holonomy of its prescribed quarter turns (0 for the pair), so the smoothest field
+/// winds only round them. The guidance is turned along with it (copyFieldUnderTransport). Rounds
+/// repeat while the singularities get fewer; a round that does not lower them is not kept.
+void cancelDipoles(const TriMesh& mesh, const FaceFrames& frames, const Features& features,
+                   const CrossFieldOptions& solveOptions, const std::vector<std::vector<int>>& components,
+                   const FaceFrames& solveFrames, const std::vector<Complex>& target, const std::vector<double>& weight,
+                   double diagonal, CrossField& field, std::vector<int>& finalIndex4, const Context& context,
+                   StepTimer& steps) {
+  if (finalIndex4.empty()) finalIndex4 = computeIndices(mesh, frames, field.power, &field.maxIndexResidual);
+  const std::vector<char> featureVertex = verticesOnFeatures(mesh, features);
+  const auto singular = [](const std::vector<int>& index4) {
+    return std::count_if(index4.begin(), index4.end(), [](int k) { return k != 0; });
+  };
+  FaceFrames kept = solveFrames;  // the transport the field was last solved under
+  std::vector<Complex> keptTarget = target;
+  for (int round = 0; round < 3; ++round) {
+    const auto dipoles = closeDipoles(mesh, finalIndex4, featureVertex, solveOptions.dipoleRadius * diagonal);
+    if (dipoles.empty()) break;
+    std::vector<int> prescribed = finalIndex4;
+    for (auto [positive, negative] : dipoles) prescribed[positive] = prescribed[negative] = 0;
+    FaceFrames trivial = frames;
+    trivial.transport = trivialConnection(mesh, frames, prescribed, featureVertex, diagonal);
+    std::vector<Complex> turnedTarget = copyFieldUnderTransport(mesh, trivial.transport, kept, keptTarget, keptTarget);
+    for (size_t f = 0; f < turnedTarget.size(); ++f)
+      if (std::abs(keptTarget[f]) == 0) turnedTarget[f] = 0;
+    const std::vector<Complex> previousPower = field.power;
+    const double previousResidual = field.maxIndexResidual;
+    for (const auto& faces : components)
+      solveComponent(mesh, trivial, solveOptions, faces, turnedTarget, weight, field, context, steps);
+    std::vector<int> after = computeIndices(mesh, frames, field.power, &field.maxIndexResidual);
+    if (singular(after) >= singular(finalIndex4)) {
+      field.power = previousPower;
+      field.maxIndexResidual = previousResidual;
+      break;
+    }
+    field.cancelledDipoles += dipoles.size();
+    finalIndex4 = std::move(after);
+    kept = std::move(trivial);
+    keptTarget = std::move(turnedTarget);
+  }
+  steps.end("dipoles");
+}
+
 }  // namespace
 
 std::vector<int> computeIndices(const TriMesh& mesh, const FaceFrames& frames, const std::vector<Complex>& power,
@@ -550,6 +661,16 @@ std::vector<int> computeIndices(const TriMesh& mesh, const FaceFrames& frames, c
   }
   if (maxResidual) *maxResidual = worst;
   return index4;
+}
+
+std::vector<Complex> trivialConnection(const TriMesh& mesh, const FaceFrames& frames, const std::vector<int>& prescribed,
+                                       const std::vector<char>& featureVertex, double diagonal) {
+  const std::vector<double> defect = angleDefects(mesh);
+  std::vector<double> moved(mesh.n_vertices(), 0.0);
+  for (auto v : mesh.vertices())
+    if (!mesh.is_boundary(v) && !featureVertex[v.idx()]) moved[v.idx()] = defect[v.idx()] - M_PI / 2 * prescribed[v.idx()];
+  // Diffused for 1e4 squared diagonals: the flow is the smallest one to within ~1e-6 of a turn.
+  return transportWithCurvatureMoved(mesh, frames.transport, moved, 1e4 * diagonal * diagonal);
 }
 
 std::vector<Complex> powerFieldFromDirections(const TriMesh& mesh, const FaceFrames& frames,
@@ -595,6 +716,7 @@ CrossField computeCrossField(const TriMesh& mesh, const FaceFrames& frames, cons
                              const std::vector<Complex>* given) {
   const size_t nf = mesh.n_faces();
   if (options.curvatureAlignment < 0) throw InputError("curvature alignment must be >= 0");
+  if (!(options.dipoleRadius >= 0)) throw InputError("the singularity pair radius must be >= 0");
   if (!(options.smoothingScale >= 0) || !(options.smoothedAlignment >= 0) || !(options.stableCurvatureDegrees >= 0) ||
       !(options.spikeDefectDegrees > 0))
     throw InputError("field smoothing, its alignment and the stable curvature angle must be >= 0, the spike defect angle > 0");
@@ -635,6 +757,7 @@ CrossField computeCrossField(const TriMesh& mesh, const FaceFrames& frames, cons
       onCopy.guidance = FieldGuidance::Surface;
       const CrossField copyField = computeCrossField(copy, copyFrames, features, onCopy, context);
       field.smoothedCopySingularities = copyField.singularities.size();
+      field.smoothedCopyCancelledDipoles = copyField.cancelledDipoles;
       steps.end("copy field");
       std::vector<Complex> carried = carryField(copy, copyFrames, copyField.power, mesh, frames, field.collapsedFaces);
       // How far the surface's own trusted directions are from the copy's (area-weighted mean angle).
@@ -778,6 +901,9 @@ CrossField computeCrossField(const TriMesh& mesh, const FaceFrames& frames, cons
       finalIndex4.clear();
     }
     repairFeatureCorners(mesh, frames, features, solveOptions, components, target, weight, field, finalIndex4, context, steps);
+    if (options.dipoleRadius > 0)
+      cancelDipoles(mesh, frames, features, solveOptions, components, *solveFrames, target, weight, diagonal, field,
+                    finalIndex4, context, steps);
   }
   field.direction.resize(nf);
   for (size_t f = 0; f < nf; ++f) field.direction[f] = std::polar(1.0, std::arg(field.power[f]) / 4.0);

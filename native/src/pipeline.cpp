@@ -87,6 +87,8 @@ void solveLayoutWith(const SurfaceMesh& surface, const LayoutOptions& options, c
                      LayoutResult& result, CandidateCheck* pendingCheck, const Stopwatch& stageClock);
 void runLayoutOnce(const SurfaceMesh& surface, const std::vector<int>& sharpEdges, const LayoutOptions& options,
                    const Context& context, LayoutResult& result);
+void runLayoutWithRemedies(const SurfaceMesh& surface, const std::vector<int>& sharpEdges, const LayoutOptions& options,
+                           const Context& context, LayoutResult& result);
 void buildGraphAndSolve(const SurfaceMesh& surface, const LayoutOptions& options, const GraphOptions& graphOptions,
                         const Context& context, LayoutResult& result);
 /// Seconds spent in the matching so far (at most: a discarded attempt counts whole).
@@ -172,6 +174,8 @@ void LayoutOptions::validate() const {
   if (field.curvatureAlignment < 0) throw InputError("option curvature-alignment must be >= 0");
   if (!(field.smoothedAlignment >= 0) || !std::isfinite(field.smoothedAlignment))
     throw InputError("option smoothed-alignment must be >= 0");
+  if (!(field.dipoleRadius >= 0) || field.dipoleRadius > 1)
+    throw InputError("option dipole-radius is a fraction of the bounding diagonal and must be in [0, 1]");
   if (!(field.smoothingScale >= 0) || field.smoothingScale > 1)
     throw InputError("option field-smoothing is a fraction of the bounding diagonal and must be in [0, 1]");
   if (field.guidance == FieldGuidance::SmoothedCopy && field.smoothingScale == 0)
@@ -187,6 +191,33 @@ void prepareSurface(SurfaceMesh& surface, const std::vector<int>& sharpEdges, co
 
 void runLayout(const SurfaceMesh& surface, const std::vector<int>& sharpEdges, const LayoutOptions& options,
                const Context& context, LayoutResult& result) {
+  const size_t givenTimings = result.timings.size();  // the caller's (e.g. "read")
+  runLayoutWithRemedies(surface, sharpEdges, options, context, result);
+  if (options.stopAfter != Stage::Layout || (result.patches && result.patches->valid) || options.field.dipoleRadius == 0)
+    return;
+  // 4. Singularity pairs cancelled (an option) and still not valid: the field that turns inside a
+  //    former pair can leave a patch no re-solve makes a quad (Wheel at 0.03: 1 of 466). The run with
+  //    the pairs kept is tried, and the better layout kept.
+  LayoutOptions pairsKept = options;
+  pairsKept.field.dipoleRadius = 0;
+  LayoutResult plain;
+  plain.timings.assign(result.timings.begin(), result.timings.begin() + long(givenTimings));
+  Context retryContext = context;
+  if (context.progress)
+    retryContext.progress = [&context](const std::string& stage, double fraction) {
+      context.progress(stage + " (singularity pairs kept)", fraction);
+    };
+  runLayoutWithRemedies(surface, sharpEdges, pairsKept, retryContext, plain);
+  const bool keepPlain = layoutRank(plain) < layoutRank(result);
+  if (keepPlain) std::swap(result, plain);  // `plain` is now the run discarded
+  result.uncancelledTried = true;
+  result.uncancelledKept = keepPlain;
+  result.timings.emplace_back("pairs_kept", runSeconds(plain.timings, givenTimings));
+}
+
+namespace {
+void runLayoutWithRemedies(const SurfaceMesh& surface, const std::vector<int>& sharpEdges, const LayoutOptions& options,
+                           const Context& context, LayoutResult& result) {
   const size_t givenTimings = result.timings.size();  // the caller's (e.g. "read")
   runLayoutOnce(surface, sharpEdges, options, context, result);
   auto valid = [](const LayoutResult& r) { return r.patches && r.patches->valid; };
@@ -254,7 +285,6 @@ void runLayout(const SurfaceMesh& surface, const std::vector<int>& sharpEdges, c
   }
 }
 
-namespace {
 void runLayoutOnce(const SurfaceMesh& surface, const std::vector<int>& sharpEdges, const LayoutOptions& options,
                    const Context& context, LayoutResult& result) {
   options.validate();
@@ -909,10 +939,14 @@ nlohmann::json layoutStats(const SurfaceMesh& surface, const LayoutResult& resul
                       {"curvature_disagreement_deg", field.curvatureDisagreementDeg},
                       {"smoothed_copy_singularities", field.smoothedCopySingularities},
                       {"spread_spike_vertices", field.spreadSpikeVertices},
+                      {"cancelled_dipoles", field.cancelledDipoles},
+                      {"smoothed_copy_cancelled_dipoles", field.smoothedCopyCancelledDipoles},
                       {"collapsed_faces", field.collapsedFaces},
                       {"other_guidance_tried", result.otherGuidanceTried},
                       {"other_guidance_kept", result.otherGuidanceKept},
                       {"other_guidance_error", result.otherGuidanceError},
+                      {"pairs_kept_tried", result.uncancelledTried},
+                      {"pairs_kept_kept", result.uncancelledKept},
                       {"time_s", timings.value("field", 0.0)}};
     stats["field"]["steps_s"] = stepsJson(field.stepSeconds);
   }

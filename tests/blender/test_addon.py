@@ -1,6 +1,7 @@
 """Add-on tests inside headless Blender (run through run_in_blender.py by CTest).
 Arguments after '--': the add-on zip, then optionally the shared meshes folder."""
 
+import math
 import sys
 import unittest
 from pathlib import Path
@@ -172,6 +173,30 @@ class AddonTests(unittest.TestCase):
         stats["field"]["sharp_noise_edges"] = 0
         self.assertIn("Feature edges: 651\n", _summary(stats) + "\n")
         self.assertNotIn("left out", _summary(stats))
+
+    def test_close_singularity_pairs_can_be_cancelled(self):
+        # A bumpy ico sphere (deterministic bumps): with the pair radius the field has no more
+        # singularities than without, the same index sum, and the summary counts the pairs.
+        from quadmatch.ops_generate import _summary
+
+        bpy.ops.mesh.primitive_ico_sphere_add(subdivisions=3)
+        obj = bpy.context.active_object
+        for i, v in enumerate(obj.data.vertices):
+            v.co *= 1.0 + 0.12 * math.sin(7.0 * i)  # measured: 12 singularities, 8 with the pairs cancelled
+        counts = {}
+        for radius in (0.0, 0.1):
+            self.assertEqual(run_operator(output="NEW_OBJECT", dipole_radius=radius), {"FINISHED"})
+            stats = self.last_stats()
+            self.assertEqual(stats["field"]["index_sum4"], 8)
+            counts[radius] = stats["field"]["count"]
+            pairs = stats["field"]["cancelled_dipoles"] + stats["field"]["smoothed_copy_cancelled_dipoles"]
+            self.assertEqual(pairs > 0, "close pairs cancelled" in _summary(stats))
+            self.assertEqual(pairs > 0, radius > 0)
+            make_active(obj)
+        kept = {"input": {"faces": 9, "face_type": "tri", "genus": 0},
+                "field": {"count": 8, "index_sum4": 8, "feature_edges": 0, "pairs_kept_kept": True}}
+        self.assertIn("close pairs kept: cancelling them left no valid layout", _summary(kept))
+        self.assertLess(counts[0.1], counts[0.0])
 
     def test_summary_says_why_a_layout_is_not_valid(self):
         from quadmatch.ops_generate import _summary

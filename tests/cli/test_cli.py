@@ -46,6 +46,7 @@ class Contract(unittest.TestCase):
         self.assertBadInput(run("layout", DATA / "tetra.obj", "--stop-after", "nothing"), "unknown stage")
         self.assertBadInput(run("layout", DATA / "tetra.obj", "--rho", "abc"))
         self.assertBadInput(run("layout", DATA / "tetra.obj", "--mip-gap", "1.5"), "mip-gap")
+        self.assertBadInput(run("layout", DATA / "tetra.obj", "--dipole-radius", "2"), "dipole-radius")
         self.assertBadInput(run("solve", DATA / "tetra.obj", "--mip-gap", "-0.1"), "mip-gap")
         self.assertBadInput(run("layout", DATA / "tetra.obj", "--sharp-edges", DATA / "missing.txt"))
         self.assertBadInput(run("frobnicate"))
@@ -185,6 +186,24 @@ class Contract(unittest.TestCase):
             self.assertIn("left without a separatrix", data["layout"]["invalid_because"])
             self.assertIn("NOT valid", result.stdout)
             self.assertIn("left without a separatrix", result.stdout)
+
+    def test_pairs_kept_when_cancelling_them_leaves_no_valid_layout(self):
+        # Wheel (shared) with its close singularity pairs cancelled (--dipole-radius 0.03): 243 pairs,
+        # 138 singularities, and one patch no re-solve makes a quad (measured). The run with the pairs
+        # kept (178 singularities) is valid and is kept; the stats say so.
+        mesh = SHARED / "wheel.off"
+        if not mesh.exists():
+            self.skipTest("../shared/meshes not present")
+        with tempfile.TemporaryDirectory() as tmp:
+            stats = Path(tmp) / "stats.json"
+            result = run("layout", mesh, "--dipole-radius", "0.03", "--stats", stats)
+            self.assertEqual(result.returncode, 0, result.stderr)
+            data = json.loads(stats.read_text())
+            self.assertTrue(data["field"]["pairs_kept_tried"])
+            self.assertTrue(data["field"]["pairs_kept_kept"])
+            self.assertEqual(data["field"]["cancelled_dipoles"], 0)
+            self.assertTrue(data["layout"]["valid"])
+            self.assertIn("pairs_kept", data["timings_s"])
 
     def test_no_isoline_back_into_its_own_port_is_an_edge(self):
         # Sharp sphere (shared) at 30 degrees with the surface's guidance: its parameterization folds

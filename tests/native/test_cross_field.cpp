@@ -496,3 +496,61 @@ TEST(CrossFieldSuite, SliverAlongAStraightCreaseIsNotMadeACorner) {
   EXPECT_EQ(r.field.repairedSharpCorners, 0u);
   EXPECT_EQ(r.field.index4[r.surface.inputToVertex[sliver]], 0) << "the sliver's vertex is regular";
 }
+
+// Crane et al.'s trivial connection: after the turn, the holonomy round every inner vertex is its
+// prescribed quarter turns (here 8 cube corners at arbitrary vertices of a sphere), whatever its
+// angle defect was.
+TEST(CrossFieldSuite, TrivialConnectionHasThePrescribedHolonomy) {
+  const SurfaceMesh sphere = intakeMesh(makeSphere(res(8)).arrays);
+  const TriMesh& mesh = sphere.mesh;
+  const FaceFrames frames = computeFaceFrames(mesh);
+  std::vector<int> prescribed(mesh.n_vertices(), 0);
+  for (int k = 0; k < 8; ++k) prescribed[(37 * k + 11) % mesh.n_vertices()] += 1;
+  const std::vector<char> noFeatures(mesh.n_vertices(), 0);
+  const std::vector<Complex> turned = trivialConnection(mesh, frames, prescribed, noFeatures, boundingDiagonal(mesh));
+  double worst = 0, largestTurn = 0;
+  for (auto v : mesh.vertices()) {
+    double holonomy = 2 * M_PI;
+    for (auto h : mesh.vih_range(v)) {
+      holonomy -= cornerAngle(mesh, h);
+      const double turn = std::arg(turned[h.idx()] / frames.transport[h.idx()]);  // into v across h
+      holonomy += turn;
+      largestTurn = std::max(largestTurn, std::abs(turn));
+    }
+    worst = std::max(worst, std::abs(holonomy - M_PI / 2 * prescribed[v.idx()]));
+  }
+  EXPECT_LT(worst, 1e-6);
+  EXPECT_LT(largestTurn, M_PI / 4) << "a turn this large would change the matching across the edge";
+}
+
+// A close pair of opposite singularities (dipoleRadius): the spikes of a sphere that the field is
+// not allowed to spread make pairs round them; cancelling them leaves far fewer, with Poincare-Hopf
+// intact, and radius 0 changes nothing.
+TEST(CrossFieldSuite, CloseSingularityPairsAreCancelled) {
+  const int n = 24;
+  Shape spiky = makeSphere(res(n));
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  const double edge = 2.0 / n * 0.6;
+  for (size_t i = 0; i < spiky.arrays.vertices.size(); ++i) {
+    auto& p = spiky.arrays.vertices[i];
+    const double r = std::sqrt(p[0] * p[0] + p[1] * p[1] + p[2] * p[2]);
+    double s = 1.0 + 0.3 * edge * u(rng) / r;
+    if (i % 61 == 5) s += (i % 2 ? -1.5 : 2.5) * edge / r;
+    p = {p[0] * s, p[1] * s, p[2] * s};
+  }
+  CrossFieldOptions options;
+  options.smoothingScale = 0.04;
+  options.spikeDefectDegrees = 1e6;  // the spikes are not spread: they make singularity pairs
+  CrossFieldOptions cancelling = options;
+  cancelling.dipoleRadius = 0.05;
+  FieldRun kept = runField(spiky, false, options), cancelled = runField(spiky, false, cancelling);
+  EXPECT_EQ(kept.field.cancelledDipoles, 0u);
+  EXPECT_GT(cancelled.field.cancelledDipoles, 0u);
+  EXPECT_EQ(cancelled.field.indexSum4, 8);
+  EXPECT_LT(cancelled.field.maxIndexResidual, 1e-6);
+  EXPECT_LE(2 * cancelled.field.singularities.size(), kept.field.singularities.size());
+  CrossFieldOptions bad = options;
+  bad.dipoleRadius = -0.1;
+  EXPECT_THROW(runField(spiky, false, bad), InputError);
+}

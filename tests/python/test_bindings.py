@@ -113,6 +113,13 @@ class Pipeline(unittest.TestCase):
         self.assertEqual(strong["field"]["guidance"], "smoothed copy")
         self.assertEqual(strong["field"]["index_sum4"], auto["field"]["index_sum4"])
         self.assertIn("spread_spike_vertices", strong["field"])
+        # Close singularity pairs cancelled: never more singularities, the same index sum.
+        paired = qm.run_layout(v, faces, None, {"stop_after": "field", "dipole_radius": 0.1})
+        self.assertEqual(paired["field"]["index_sum4"], auto["field"]["index_sum4"])
+        self.assertLessEqual(paired["field"]["count"], auto["field"]["count"])
+        self.assertEqual(auto["field"]["cancelled_dipoles"], 0)
+        with self.assertRaisesRegex(ValueError, "dipole-radius"):
+            qm.run_layout(v, faces, None, {"dipole_radius": -1})
 
     def test_lift_spiral_stop_option(self):
         # The cube's graph has a perfect matching: nothing to lift, with the option on or off; the

@@ -36,6 +36,9 @@ struct CrossFieldOptions {
   /// Where the field follows the smoothed copy: an inner vertex's angle defect beyond this (a spike
   /// of a coarse or noisy mesh) is spread over the smoothing scale for the smoothness energy.
   double spikeDefectDegrees = 22.5;
+  /// Opposite singularities closer than this (along the edges, a fraction of the bounding diagonal)
+  /// are cancelled pairwise when the field solved again without them has fewer singularities. 0 = off.
+  double dipoleRadius = 0.0;
 };
 
 struct Singularity {
@@ -58,6 +61,8 @@ struct CrossField {
   double curvatureDisagreementDeg = -1;  ///< mean angle between the two guidances (-1: not compared)
   size_t smoothedCopySingularities = 0;  ///< singularities of the field on the smoothed copy
   size_t spreadSpikeVertices = 0;        ///< vertices whose defect beyond spikeDefectDegrees was spread
+  size_t cancelledDipoles = 0;           ///< close pairs of opposite singularities cancelled (dipoleRadius)
+  size_t smoothedCopyCancelledDipoles = 0;  ///< the same in the smoothed copy's field
   size_t collapsedFaces = 0;             ///< faces (nearly) collapsed in the smoothed copy: no guidance there
   double maxIndexResidual = 0.0;   ///< largest distance of an index argument from an integer (should be ~1e-12)
   size_t conflictingConstraintFaces = 0;  ///< faces with two feature edges that disagree (left free)
@@ -85,5 +90,14 @@ void setIndices(const TriMesh& mesh, std::vector<int> index4, CrossField& field)
 /// Index x 4 of every vertex for a power-4 field (used by the solve and by tests).
 std::vector<int> computeIndices(const TriMesh& mesh, const FaceFrames& frames, const std::vector<Complex>& power,
                                 double* maxResidual = nullptr);
+
+/// The trivial connection of the singularities `prescribed` (index x 4 per vertex; Crane et al. 2010):
+/// frames.transport turned by the smallest flow of curvature (uniform weights, diffused over the
+/// whole surface) after which the holonomy round every inner vertex off the features (featureVertex)
+/// is its prescribed quarter turns; the rest keep their defects. A smooth field under it winds round
+/// those vertices only. The prescribed indices should sum to 4 x the Euler characteristic (else the
+/// difference is spread over all vertices).
+std::vector<Complex> trivialConnection(const TriMesh& mesh, const FaceFrames& frames, const std::vector<int>& prescribed,
+                                       const std::vector<char>& featureVertex, double diagonal);
 
 }  // namespace quadmatch

@@ -110,6 +110,9 @@ struct LayoutResult {
   bool otherGuidanceTried = false;
   bool otherGuidanceKept = false;
   std::string otherGuidanceError;  ///< why the other guidance's run failed outright (empty: it did not)
+  /// With field.dipoleRadius the layout was not valid, so the run with the pairs kept was tried (and kept).
+  bool uncancelledTried = false;
+  bool uncancelledKept = false;
   /// Set when the last solve's first matching proved that the graph has no conflict-free perfect
   /// matching (some port cannot be matched, or the conflicts make the linear relaxation
   /// infeasible): the matching's diagnosis. Empty otherwise.
