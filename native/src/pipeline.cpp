@@ -193,8 +193,9 @@ void runLayout(const SurfaceMesh& surface, const std::vector<int>& sharpEdges, c
                const Context& context, LayoutResult& result) {
   const size_t givenTimings = result.timings.size();  // the caller's (e.g. "read")
   runLayoutWithRemedies(surface, sharpEdges, options, context, result);
-  if (options.stopAfter != Stage::Layout || (result.patches && result.patches->valid) || options.field.dipoleRadius == 0)
-    return;
+  if (options.stopAfter != Stage::Layout || (result.patches && result.patches->valid) || !result.field ||
+      result.field->cancelledDipoles + result.field->smoothedCopyCancelledDipoles == 0)
+    return;  // (no pair cancelled: the run with them kept would be the same)
   // 4. Singularity pairs cancelled (an option) and still not valid: the field that turns inside a
   //    former pair can leave a patch no re-solve makes a quad (Wheel at 0.03: 1 of 466). The run with
   //    the pairs kept is tried, and the better layout kept.
