@@ -19,6 +19,17 @@ def run(*args):
     return subprocess.run([CLI, *map(str, args)], capture_output=True, text=True, timeout=300)
 
 
+def layout_with_stats(test, mesh, *options):
+    """`layout` on a shared mesh (the test is skipped without it): the run and its stats."""
+    if not mesh.exists():
+        test.skipTest("../shared/meshes not present")
+    with tempfile.TemporaryDirectory() as tmp:
+        stats = Path(tmp) / "stats.json"
+        result = run("layout", mesh, *options, "--stats", stats)
+        test.assertEqual(result.returncode, 0, result.stderr)
+        return result, json.loads(stats.read_text())
+
+
 class Contract(unittest.TestCase):
     def assertBadInput(self, result, fragment=""):
         self.assertGreaterEqual(result.returncode, 0, f"killed by signal {-result.returncode}")
@@ -167,43 +178,28 @@ class Contract(unittest.TestCase):
         # reason. (The guidance is fixed: with `auto`, the smoothed copy's field, tried after the
         # failure, has a layout with the spiral stop.)
         mesh = SHARED / "abc_00000003.off"
-        if not mesh.exists():
-            self.skipTest("../shared/meshes not present")
-        with tempfile.TemporaryDirectory() as tmp:
-            stats = Path(tmp) / "stats.json"
-            result = run("layout", mesh, "--field-guidance", "surface", "--stats", stats)
-            self.assertEqual(result.returncode, 0, result.stderr)
-            data = json.loads(stats.read_text())
-            self.assertTrue(data["layout"]["valid"])
-            self.assertTrue(data["graph"]["spiral_stop_lifted_kept"])
-            self.assertIn("cannot all be matched", data["graph"]["spiral_stop_matching"])
-            result = run("layout", mesh, "--field-guidance", "surface", "--keep-spiral-stop", "--stats", stats)
-            self.assertEqual(result.returncode, 0, result.stderr)
-            data = json.loads(stats.read_text())
-            self.assertFalse(data["graph"]["spiral_stop_lifted"])
-            self.assertFalse(data["layout"]["valid"])
-            self.assertGreater(data["matching"]["ports_left_open"], 0)
-            self.assertIn("left without a separatrix", data["layout"]["invalid_because"])
-            self.assertIn("NOT valid", result.stdout)
-            self.assertIn("left without a separatrix", result.stdout)
+        _, data = layout_with_stats(self, mesh, "--field-guidance", "surface")
+        self.assertTrue(data["layout"]["valid"])
+        self.assertTrue(data["graph"]["spiral_stop_lifted_kept"])
+        self.assertIn("cannot all be matched", data["graph"]["spiral_stop_matching"])
+        result, data = layout_with_stats(self, mesh, "--field-guidance", "surface", "--keep-spiral-stop")
+        self.assertFalse(data["graph"]["spiral_stop_lifted"])
+        self.assertFalse(data["layout"]["valid"])
+        self.assertGreater(data["matching"]["ports_left_open"], 0)
+        self.assertIn("left without a separatrix", data["layout"]["invalid_because"])
+        self.assertIn("NOT valid", result.stdout)
+        self.assertIn("left without a separatrix", result.stdout)
 
     def test_pairs_kept_when_cancelling_them_leaves_no_valid_layout(self):
         # Wheel (shared) with its close singularity pairs cancelled (--dipole-radius 0.03): 243 pairs,
         # 138 singularities, and one patch no re-solve makes a quad (measured). The run with the pairs
         # kept (178 singularities) is valid and is kept; the stats say so.
-        mesh = SHARED / "wheel.off"
-        if not mesh.exists():
-            self.skipTest("../shared/meshes not present")
-        with tempfile.TemporaryDirectory() as tmp:
-            stats = Path(tmp) / "stats.json"
-            result = run("layout", mesh, "--dipole-radius", "0.03", "--stats", stats)
-            self.assertEqual(result.returncode, 0, result.stderr)
-            data = json.loads(stats.read_text())
-            self.assertTrue(data["field"]["pairs_kept_tried"])
-            self.assertTrue(data["field"]["pairs_kept_kept"])
-            self.assertEqual(data["field"]["cancelled_dipoles"], 0)
-            self.assertTrue(data["layout"]["valid"])
-            self.assertIn("pairs_kept", data["timings_s"])
+        _, data = layout_with_stats(self, SHARED / "wheel.off", "--dipole-radius", "0.03")
+        self.assertTrue(data["field"]["pairs_kept_tried"])
+        self.assertTrue(data["field"]["pairs_kept_kept"])
+        self.assertEqual(data["field"]["cancelled_dipoles"], 0)
+        self.assertTrue(data["layout"]["valid"])
+        self.assertIn("pairs_kept", data["timings_s"])
 
     def test_no_isoline_back_into_its_own_port_is_an_edge(self):
         # Sharp sphere (shared) at 30 degrees with the surface's guidance: its parameterization folds

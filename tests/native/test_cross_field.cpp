@@ -39,6 +39,25 @@ std::set<std::pair<int, int>> singularSet(const CrossField& field) {
 }
 
 
+/// A scan-like sphere: noise of 0.3 edge lengths on every vertex (the field follows its smoothed
+/// copy), and every 61st vertex pushed out 2.5 or in 1.5 edge lengths in turn (spikes and pits).
+Shape spikySphere(int& pushed) {
+  const int n = 24;
+  Shape spiky = makeSphere(res(n));
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  const double edge = 2.0 / n * 0.6;  // about the mean edge length
+  pushed = 0;
+  for (size_t i = 0; i < spiky.arrays.vertices.size(); ++i) {
+    auto& p = spiky.arrays.vertices[i];
+    const double r = std::sqrt(p[0] * p[0] + p[1] * p[1] + p[2] * p[2]);
+    double s = 1.0 + 0.3 * edge * u(rng) / r;
+    if (i % 61 == 5) s += (pushed++ % 2 ? -1.5 : 2.5) * edge / r;
+    p = {p[0] * s, p[1] * s, p[2] * s};
+  }
+  return spiky;
+}
+
 }  // namespace
 
 TEST(CrossFieldSuite, PoincareHopfOnAnalyticMeshes) {
@@ -334,21 +353,8 @@ TEST(CrossFieldSuite, DiffusionKeepsTheTotalAndSpreadsASpike) {
 // Where the field follows the smoothed copy, their defect beyond 22.5 degrees is spread over the
 // smoothing scale for the smoothness energy; indices are still the surface's (Poincare-Hopf holds).
 TEST(CrossFieldSuite, SpikesOfANoisySurfaceMakeNoSingularities) {
-  const int n = 24;
-  Shape spiky = makeSphere(res(n));
-  std::mt19937 rng(11);
-  std::uniform_real_distribution<double> u(-1.0, 1.0);
-  const double edge = 2.0 / n * 0.6;
   int pushed = 0;
-  for (size_t i = 0; i < spiky.arrays.vertices.size(); ++i) {
-    auto& p = spiky.arrays.vertices[i];
-    const double r = std::sqrt(p[0] * p[0] + p[1] * p[1] + p[2] * p[2]);
-    double s = 1.0 + 0.3 * edge * u(rng) / r;  // noise: the field follows the smoothed copy
-    if (i % 61 == 5) {
-      s += (pushed++ % 2 ? -1.5 : 2.5) * edge / r;  // a spike out, a pit in
-    }
-    p = {p[0] * s, p[1] * s, p[2] * s};
-  }
+  const Shape spiky = spikySphere(pushed);
   CrossFieldOptions options;
   options.smoothingScale = 0.04;  // two edge lengths: the copy has no spikes
   CrossFieldOptions noSpread = options;
@@ -527,18 +533,8 @@ TEST(CrossFieldSuite, TrivialConnectionHasThePrescribedHolonomy) {
 // not allowed to spread make pairs round them; cancelling them leaves far fewer, with Poincare-Hopf
 // intact, and radius 0 changes nothing.
 TEST(CrossFieldSuite, CloseSingularityPairsAreCancelled) {
-  const int n = 24;
-  Shape spiky = makeSphere(res(n));
-  std::mt19937 rng(11);
-  std::uniform_real_distribution<double> u(-1.0, 1.0);
-  const double edge = 2.0 / n * 0.6;
-  for (size_t i = 0; i < spiky.arrays.vertices.size(); ++i) {
-    auto& p = spiky.arrays.vertices[i];
-    const double r = std::sqrt(p[0] * p[0] + p[1] * p[1] + p[2] * p[2]);
-    double s = 1.0 + 0.3 * edge * u(rng) / r;
-    if (i % 61 == 5) s += (i % 2 ? -1.5 : 2.5) * edge / r;
-    p = {p[0] * s, p[1] * s, p[2] * s};
-  }
+  int pushed = 0;
+  const Shape spiky = spikySphere(pushed);
   CrossFieldOptions options;
   options.smoothingScale = 0.04;
   options.spikeDefectDegrees = 1e6;  // the spikes are not spread: they make singularity pairs
