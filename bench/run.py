@@ -13,6 +13,9 @@ into bench/results.md (+ bench/results.csv for the corpus):
     python3 bench/run.py targets    [--model fertility_14k.obj] [--repeat 7] [--cpu 1]
                                       (the issues' 100k-triangle targets: the model midpoint-subdivided
                                       once, every run pinned to one core; median and worst per stage)
+    python3 bench/run.py pairs      [--radius 0.03] [--jobs 2] [--only ...]
+                                      (every readable shared mesh with the defaults and with its close
+                                      singularity pairs cancelled, --dipole-radius)
     python3 bench/run.py all
 
 --cli PATH uses another quadmatch binary (default build/bin/quadmatch); --out DIR writes the
@@ -73,6 +76,8 @@ DEFAULT_CORPUS = [
 # are marked sharp by angle, as a user marks a CAD part's in Blender (840 edges at 30, 45 or 60 degrees).
 CORPUS_OPTIONS = {"joint.obj": ["--sharp-angle", "60"]}
 # The shared meshes that are CAD parts (or CAD-like tessellations), for the sweep over sharp angles.
+# The shared meshes intake refuses (non-manifold; tests/cli/test_cli.py's KNOWN_DEFECTIVE).
+UNREADABLE = {"beetle_coarse.obj", "buddha.off"}
 CAD_MESHES = [
     "abc_00000003.off", "abc_00000005.off", "abc_00000006.off", "abc_00000007.off", "abc_00000008.off",
     "abc_00000009.off", "anchor.off", "blade.off", "block.off", "chassis_upright.off", "couplingdown.off", "cup.off",
@@ -192,6 +197,34 @@ class Bench:
             rows = [fresh.pop((r["model"], r["angle"]), r) for r in previous["rows"]] + list(fresh.values())
         self.results["cad"] = {"time_limit": self.time_limit, "run_timeout": run_timeout, "jobs": jobs,
                                "angles": angles, "rows": rows}
+        self.save()
+
+    def pairs(self, only, radius, jobs):
+        """Every readable shared mesh with the defaults and with --dipole-radius `radius`."""
+        names = only or sorted(p.name for p in self.meshes.iterdir()
+                               if p.suffix in (".obj", ".off", ".ply", ".stl") and p.name not in UNREADABLE)
+
+        def run(task):
+            name, extra = task
+            stats, code, wall, error = self.layout(self.meshes / name, extra)
+            lay, field = (stats or {}).get("layout") or {}, (stats or {}).get("field") or {}
+            return {"singularities": field.get("count"), "patches": lay.get("patches"),
+                    "valid": bool(lay.get("valid")) and lay.get("uv_flipped") == 0, "exit": code,
+                    "rsd_pct": round(lay.get("rsd_angles_percent", 0), 1) if lay else None,
+                    "uv_angle": round((lay.get("uv_angle_distortion") or {}).get("mean", 0), 2) if lay else None,
+                    "pairs": field.get("cancelled_dipoles", 0) + field.get("smoothed_copy_cancelled_dipoles", 0),
+                    "kept_pairs": field.get("pairs_kept_kept", False), "wall_s": round(wall, 1),
+                    "error": "" if lay else error[:160]}
+
+        tasks = [(n, extra) for n in names for extra in ([], ["--dipole-radius", f"{radius:g}"])]
+        with concurrent.futures.ThreadPoolExecutor(max_workers=max(1, jobs)) as pool:
+            runs = list(pool.map(run, tasks))
+        rows = []
+        for k, name in enumerate(names):
+            row = {"model": name, "default": runs[2 * k], "cancelled": runs[2 * k + 1]}
+            rows.append(row)
+            print(json.dumps(row), flush=True)
+        self.results["pairs"] = {"time_limit": self.time_limit, "radius": radius, "rows": rows}
         self.save()
 
     def scaling(self, model, levels):
@@ -515,6 +548,32 @@ def render(results, out):
         counts = ", ".join(f"{sum(1 for r in cad['rows'] if r['angle'] == a and r['valid'])} of "
                            f"{sum(1 for r in cad['rows'] if r['angle'] == a)} at {a:g} degrees" for a in angles)
         lines += ["", f"Valid layouts: {counts}.", ""]
+    pa = results.get("pairs")
+    if pa:
+        rows = pa["rows"]
+        lines += [f"## Singularity pairs cancelled (`--dipole-radius {pa['radius']:g}`, matching limit "
+                  f"{pa['time_limit']:g} s)", "",
+                  "Every readable shared mesh with the defaults and with the option. *pairs* = close pairs of "
+                  "opposite singularities cancelled (in the field and in its smoothed copy's); *kept* = the "
+                  "layout with them cancelled was not valid, so the run with them kept was taken.", "",
+                  "| model | singularities | patches | valid | RSD % | UV angle | pairs | kept | s |",
+                  "|---|---|---|---|---|---|---|---|---|"]
+
+        def pair(r, key):
+            return f"{r['default'].get(key)} -> {r['cancelled'].get(key)}"
+
+        for r in rows:
+            c = r["cancelled"]
+            lines.append(f"| {r['model']} | {pair(r, 'singularities')} | {pair(r, 'patches')} | {pair(r, 'valid')} | "
+                         f"{pair(r, 'rsd_pct')} | {pair(r, 'uv_angle')} | {c.get('pairs')} | "
+                         f"{'yes' if c.get('kept_pairs') else ''} | {pair(r, 'wall_s')} |")
+        both = [r for r in rows if r["default"].get("patches") and r["cancelled"].get("patches")]
+        fewer = sum(1 for r in both if r["cancelled"]["patches"] < r["default"]["patches"])
+        more = sum(1 for r in both if r["cancelled"]["patches"] > r["default"]["patches"])
+        lines += ["", f"Fewer patches on {fewer} meshes, more on {more}, the same on {len(both) - fewer - more}; "
+                      f"{sum(r['default']['patches'] for r in both)} -> {sum(r['cancelled']['patches'] for r in both)} "
+                      f"patches in all; valid {sum(1 for r in rows if r['default'].get('valid'))} -> "
+                      f"{sum(1 for r in rows if r['cancelled'].get('valid'))} of {len(rows)}.", ""]
     ga = results.get("gallery")
     if ga:
         lines += ["## Gallery", "", "Pictures in `docs/gallery/` (made by `python3 bench/run.py gallery`).", ""]
@@ -528,7 +587,7 @@ def render(results, out):
 def main():
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("section", choices=["corpus", "scaling", "alpha", "quadriflow", "gallery", "targets", "cad",
-                                            "all"])
+                                            "pairs", "all"])
     parser.add_argument("--meshes", default=str(SHARED))
     parser.add_argument("--only", default="")
     parser.add_argument("--time-limit", type=float, default=30)
@@ -541,7 +600,8 @@ def main():
     parser.add_argument("--out", default=None)
     parser.add_argument("--angles", default="30,45", help="cad: the sharp angles, degrees")
     parser.add_argument("--run-timeout", type=float, default=60, help="cad: wall seconds per run")
-    parser.add_argument("--jobs", type=int, default=2, help="cad: runs at a time")
+    parser.add_argument("--jobs", type=int, default=2, help="cad, pairs: runs at a time")
+    parser.add_argument("--radius", type=float, default=0.03, help="pairs: the --dipole-radius")
     args = parser.parse_args()
     bench = Bench(args)
     only = [n for n in args.only.split(",") if n]
@@ -559,6 +619,8 @@ def main():
         bench.targets(args.model or "fertility_14k.obj", args.repeat, args.cpu)
     if args.section in ("cad", "all"):
         bench.cad(only, [float(a) for a in args.angles.split(",") if a], args.run_timeout, args.jobs)
+    if args.section in ("pairs", "all"):
+        bench.pairs(only, args.radius, args.jobs)
 
 
 if __name__ == "__main__":

@@ -1,5 +1,5 @@
-"""Smoke test of bench/run.py: generate two small meshes with the CLI, run the corpus and alpha
-sections on them into a temporary folder, and check the rendered tables (never touches bench/)."""
+"""Smoke test of bench/run.py: generate two small meshes with the CLI, run the corpus, alpha, cad and
+pairs sections on them into a temporary folder, and check the rendered tables (never touches bench/)."""
 
 import json
 import subprocess
@@ -20,7 +20,11 @@ with tempfile.TemporaryDirectory() as tmp:
                    stdout=subprocess.DEVNULL)
     subprocess.run([sys.executable, runner, "cad", "--only", "cube.obj", "--angles", "30,200", *common], check=True,
                    stdout=subprocess.DEVNULL)
+    subprocess.run([sys.executable, runner, "pairs", "--only", "sphere.obj", "--radius", "0.1", *common], check=True,
+                   stdout=subprocess.DEVNULL)
     results = json.loads((out / "results.json").read_text())
+    pairs = results["pairs"]["rows"][0]
+    assert pairs["model"] == "sphere.obj" and pairs["default"]["valid"] and pairs["cancelled"]["valid"], pairs
     cad = {r["angle"]: r for r in results["cad"]["rows"]}
     assert cad[30]["valid"] and cad[30]["patches"] == 6, cad
     assert cad[200]["exit"] == 2 and "sharp-angle" in cad[200]["error"], cad  # out of range: a clear input error
@@ -32,5 +36,6 @@ with tempfile.TemporaryDirectory() as tmp:
     table = (out / "results.md").read_text()
     assert "| cube.obj | quad |" in table and "## Alpha sweep" in table, table
     assert "## CAD parts" in table and "| cube.obj | 6 (" in table, table
+    assert "## Singularity pairs cancelled (`--dipole-radius 0.1`" in table and "| sphere.obj | 8 -> 8 |" in table, table
     assert (out / "results.csv").read_text().startswith("model,")
 print("bench smoke: ok")
