@@ -96,7 +96,7 @@ def layout_stage_seconds(t):
 COLUMNS = ["model", "face_type", "triangles", "singularities", "E_G", "I", "avg_sep_len", "base_complex", "patches",
            "valid", "non_quad", "rsd_pct", "distorted_corners", "uv_flipped", "uv_angle", "uv_area", "p1_s", "layout_s", "field_param_s",
            "total_s", "peak_mb", "throughput_x", "exit", "options"]
-GALLERY = [  # file, title, extra CLI options, render options
+GALLERY = [  # file, title, extra CLI options, render options[, picture name (default: the file's stem)]
     ("fertility_14k.obj", "Fertility (organic, genus 4)", [], ["--yup", "--view", "20", "-60"]),
     ("fandisk.off", "Fandisk (CAD, sharp features by angle)", ["--sharp-angle", "30"], ["--view", "35", "-120"]),
     ("rockerarm.obj", "RockerArm (genus 1)", [], ["--view", "55", "30"]),
@@ -107,6 +107,9 @@ GALLERY = [  # file, title, extra CLI options, render options
     ("fandisk_quads.off", "Fandisk, quad input (408 base patches)", [], ["--view", "35", "-120"]),
     ("botijo.obj", "Botijo (genus 5)", [], ["--view", "25", "40"]),
     ("halftunnel_quad.off", "Half tunnel, quad input with boundary", [], ["--view", "30", "40"]),
+    ("armadillo.off", "Armadillo (a scan)", [], ["--yup", "--view", "10", "200"]),
+    ("armadillo.off", "Armadillo, its close singularity pairs cancelled (--dipole-radius 0.03)",
+     ["--dipole-radius", "0.03"], ["--yup", "--view", "10", "200"], "armadillo_pairs"),
 ]
 
 
@@ -326,7 +329,7 @@ class Bench:
         folder.mkdir(parents=True, exist_ok=True)
         entries = []
         with tempfile.TemporaryDirectory() as tmp:
-            for name, title, extra, view in GALLERY:
+            for name, title, extra, view, *picture in GALLERY:
                 if not (self.meshes / name).exists():
                     continue
                 layout_obj, curves = Path(tmp) / "layout.obj", Path(tmp) / "curves.obj"
@@ -336,7 +339,7 @@ class Bench:
                     continue
                 stats_path = Path(tmp) / "stats.json"
                 stats_path.write_text(json.dumps(stats))
-                png = folder / (Path(name).stem + ".png")
+                png = folder / ((picture[0] if picture else Path(name).stem) + ".png")
                 env = {k: v for k, v in os.environ.items() if not k.startswith(("PYENV", "VIRTUAL_ENV"))}
                 env["PATH"] = os.pathsep.join(p for p in env.get("PATH", "").split(os.pathsep) if ".pyenv" not in p)
                 subprocess.run([blender, "--background", "--factory-startup", "-noaudio", "--python",
