@@ -577,7 +577,7 @@ void repairFeatureCorners(const TriMesh& mesh, const FaceFrames& frames, const F
 /// of the field. Such pairs (closeDipoles within options.dipoleRadius) are cancelled by solving the
 /// field again under the trivial connection of the remaining singularities (Crane et al. 2010): the
 /// surface's transport turned by the smallest flow of curvature that leaves every inner vertex off
-/// the features a holonomy of its prescribed quarter turns (0 for the pair), so the smoothest field
+/// the features a holonomy of its prescribed quarter turns (one fewer at each end of a pair), so the smoothest field
 /// winds only round them. The guidance is turned along with it (copyFieldUnderTransport). Rounds
 /// repeat while the singularities get fewer; a round that does not lower them is not kept.
 void cancelDipoles(const TriMesh& mesh, const FaceFrames& frames, const Features& features,
@@ -596,7 +596,10 @@ void cancelDipoles(const TriMesh& mesh, const FaceFrames& frames, const Features
     const auto dipoles = closeDipoles(mesh, finalIndex4, featureVertex, solveOptions.dipoleRadius * diagonal);
     if (dipoles.empty()) break;
     std::vector<int> prescribed = finalIndex4;
-    for (auto [positive, negative] : dipoles) prescribed[positive] = prescribed[negative] = 0;
+    for (auto [positive, negative] : dipoles) {  // a quarter turn each (an index +2 keeps +1): the sum stays
+      --prescribed[positive];
+      ++prescribed[negative];
+    }
     FaceFrames trivial = frames;
     trivial.transport = trivialConnection(mesh, frames, prescribed, featureVertex, diagonal);
     std::vector<Complex> turnedTarget = copyFieldUnderTransport(mesh, trivial.transport, kept, keptTarget, keptTarget);

@@ -197,7 +197,7 @@ void runLayout(const SurfaceMesh& surface, const std::vector<int>& sharpEdges, c
       result.field->cancelledDipoles + result.field->smoothedCopyCancelledDipoles == 0)
     return;  // (no pair cancelled: the run with them kept would be the same)
   // 4. Singularity pairs cancelled (an option) and still not valid: the field that turns inside a
-  //    former pair can leave a patch no re-solve makes a quad (Wheel at 0.03: 1 of 466). The run with
+  //    former pair can leave patches no re-solve makes quads (Bob at 0.2, Dragon at 0.2). The run with
   //    the pairs kept is tried, and the better layout kept.
   LayoutOptions pairsKept = options;
   pairsKept.field.dipoleRadius = 0;

@@ -191,13 +191,14 @@ class Contract(unittest.TestCase):
         self.assertIn("left without a separatrix", result.stdout)
 
     def test_pairs_kept_when_cancelling_them_leaves_no_valid_layout(self):
-        # Wheel (shared) with its close singularity pairs cancelled (--dipole-radius 0.03): 243 pairs,
-        # 138 singularities, and one patch no re-solve makes a quad (measured). The run with the pairs
-        # kept (178 singularities) is valid and is kept; the stats say so.
-        _, data = layout_with_stats(self, SHARED / "wheel.off", "--dipole-radius", "0.03")
+        # Bob (shared) with its singularity pairs cancelled as far apart as a fifth of the diagonal
+        # (--dipole-radius 0.2) has no valid layout (measured). The run with the pairs kept (the
+        # default's: 14 singularities, 38 patches) is valid and is kept; the stats say so.
+        _, data = layout_with_stats(self, SHARED / "bob_tri.obj", "--dipole-radius", "0.2")
         self.assertTrue(data["field"]["pairs_kept_tried"])
         self.assertTrue(data["field"]["pairs_kept_kept"])
         self.assertEqual(data["field"]["cancelled_dipoles"], 0)
+        self.assertEqual(data["field"]["count"], 14)
         self.assertTrue(data["layout"]["valid"])
         self.assertIn("pairs_kept", data["timings_s"])
 
