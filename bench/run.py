@@ -446,6 +446,11 @@ def cell(value, paper=None):
     return f"{text} ({paper})" if paper is not None else text
 
 
+def table_section(title, intro, columns):
+    """The lines that open a section of results.md: its heading, what it shows, a table's header."""
+    return [f"## {title}", "", intro, "", "| " + " | ".join(columns) + " |", "|" + "---|" * len(columns)]
+
+
 def render(results, out):
     lines = ["# QuadMatch benchmark", "",
              "Made by `python3 bench/run.py all` (sections can be re-run one by one). Machine: 2 cores, Debian 12; "
@@ -531,11 +536,12 @@ def render(results, out):
     cad = results.get("cad")
     if cad:
         angles = cad["angles"]
-        lines += [f"## CAD parts with every edge above an angle marked sharp (matching limit {cad['time_limit']:g} s, "
-                  f"{cad['run_timeout']:g} s per run, {cad['jobs']} runs at a time)", "",
-                  "Patches (RSD %) of valid layouts; otherwise why not. As a user gets them with Blender's Select "
-                  "Sharp Edges at that angle, or the add-on's Auto-sharp angle.", "",
-                  "| model | " + " | ".join(f"{a:g} degrees" for a in angles) + " |", "|---|" + "---|" * len(angles)]
+        lines += table_section(
+            f"CAD parts with every edge above an angle marked sharp (matching limit {cad['time_limit']:g} s, "
+            f"{cad['run_timeout']:g} s per run, {cad['jobs']} runs at a time)",
+            "Patches (RSD %) of valid layouts; otherwise why not. As a user gets them with Blender's Select "
+            "Sharp Edges at that angle, or the add-on's Auto-sharp angle.",
+            ["model"] + [f"{a:g} degrees" for a in angles])
         by = {(r["model"], r["angle"]): r for r in cad["rows"]}
         for name in dict.fromkeys(r["model"] for r in cad["rows"]):
             cells = []
@@ -554,13 +560,12 @@ def render(results, out):
     pa = results.get("pairs")
     if pa:
         rows = pa["rows"]
-        lines += [f"## Singularity pairs cancelled (`--dipole-radius {pa['radius']:g}`, matching limit "
-                  f"{pa['time_limit']:g} s)", "",
-                  "Every readable shared mesh with the defaults and with the option. *pairs* = close pairs of "
-                  "opposite singularities cancelled (in the field and in its smoothed copy's); *kept* = the "
-                  "layout with them cancelled was not valid, so the run with them kept was taken.", "",
-                  "| model | singularities | patches | valid | RSD % | UV angle | pairs | kept | s |",
-                  "|---|---|---|---|---|---|---|---|---|"]
+        lines += table_section(
+            f"Singularity pairs cancelled (`--dipole-radius {pa['radius']:g}`, matching limit {pa['time_limit']:g} s)",
+            "Every readable shared mesh with the defaults and with the option. *pairs* = close pairs of "
+            "opposite singularities cancelled (in the field and in its smoothed copy's); *kept* = the "
+            "layout with them cancelled was not valid, so the run with them kept was taken.",
+            ["model", "singularities", "patches", "valid", "RSD %", "UV angle", "pairs", "kept", "s"])
 
         def pair(r, key):
             return f"{r['default'].get(key)} -> {r['cancelled'].get(key)}"
