@@ -615,6 +615,7 @@ void cancelDipoles(const TriMesh& mesh, const FaceFrames& frames, const Features
       field.maxIndexResidual = previousResidual;
       break;
     }
+    if (field.cancelledDipoles == 0) field.powerBeforeCancelling = previousPower;
     field.cancelledDipoles += dipoles.size();
     finalIndex4 = std::move(after);
     kept = std::move(trivial);
@@ -764,11 +765,19 @@ CrossField computeCrossField(const TriMesh& mesh, const FaceFrames& frames, cons
       steps.end("copy field");
       std::vector<Complex> carried = carryField(copy, copyFrames, copyField.power, mesh, frames, field.collapsedFaces);
       // How far the surface's own trusted directions are from the copy's (area-weighted mean angle).
+      // Measured against the copy's field before its pairs were cancelled (dipoleRadius): a cancelled
+      // pair turns the field away from the curvature on purpose, and must not decide the guidance
+      // (Casting went over to the copy's, 235 -> 351 patches).
+      size_t collapsedAgain = 0;
+      const std::vector<Complex> compared =
+          copyField.powerBeforeCancelling.empty()
+              ? carried
+              : carryField(copy, copyFrames, copyField.powerBeforeCancelling, mesh, frames, collapsedAgain);
       double sum = 0, weightSum = 0;
       for (size_t f = 0; f < nf; ++f)
-        if (weight[f] > 0 && std::abs(carried[f]) > 0 && !field.constrained[f]) {
+        if (weight[f] > 0 && std::abs(compared[f]) > 0 && !field.constrained[f]) {
           const double w = weight[f] * frames.area[f];
-          sum += w * std::abs(std::arg(target[f] / carried[f])) / 4.0;
+          sum += w * std::abs(std::arg(target[f] / compared[f])) / 4.0;
           weightSum += w;
         }
       field.curvatureDisagreementDeg = weightSum > 0 ? sum / weightSum * 180.0 / M_PI : 0.0;

@@ -39,6 +39,22 @@ std::set<std::pair<int, int>> singularSet(const CrossField& field) {
 }
 
 
+/// A sphere with noise of half an edge length on every vertex (a scan's: its field follows the
+/// smoothed copy).
+Shape noisySphere() {
+  const int n = 16;
+  Shape noisy = makeSphere(res(n));
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  const double edge = 2.0 / n * 0.6;  // about the sphere's mean edge length
+  for (auto& p : noisy.arrays.vertices) {
+    const double r = std::sqrt(p[0] * p[0] + p[1] * p[1] + p[2] * p[2]);
+    const double s = 1.0 + 0.5 * edge * u(rng) / r;
+    p = {p[0] * s, p[1] * s, p[2] * s};
+  }
+  return noisy;
+}
+
 /// A scan-like sphere: noise of 0.3 edge lengths on every vertex (the field follows its smoothed
 /// copy), and every 61st vertex pushed out 2.5 or in 1.5 edge lengths in turn (spikes and pits).
 Shape spikySphere(int& pushed) {
@@ -280,16 +296,7 @@ TEST(CrossFieldSuite, NeedleFanPolesSplitIntoEightCornersAtAnyScale) {
 // 8 corners, while the surface's own curvature gives many more singularities. A clean ellipsoid and
 // a cube with sharp edges keep their own guidance (nothing to disagree with), so they are unchanged.
 TEST(CrossFieldSuite, NoisySurfaceFollowsItsSmoothedCopy) {
-  const int n = 16;
-  Shape noisy = makeSphere(res(n));
-  std::mt19937 rng(7);
-  std::uniform_real_distribution<double> u(-1.0, 1.0);
-  const double edge = 2.0 / n * 0.6;  // about the sphere's mean edge length
-  for (auto& p : noisy.arrays.vertices) {
-    const double r = std::sqrt(p[0] * p[0] + p[1] * p[1] + p[2] * p[2]);
-    const double s = 1.0 + 0.5 * edge * u(rng) / r;
-    p = {p[0] * s, p[1] * s, p[2] * s};
-  }
+  const Shape noisy = noisySphere();
   CrossFieldOptions own;
   own.guidance = FieldGuidance::Surface;
   FieldRun withOwn = runField(noisy, false, own);
@@ -546,7 +553,19 @@ TEST(CrossFieldSuite, CloseSingularityPairsAreCancelled) {
   EXPECT_EQ(cancelled.field.indexSum4, 8);
   EXPECT_LT(cancelled.field.maxIndexResidual, 1e-6);
   EXPECT_LE(2 * cancelled.field.singularities.size(), kept.field.singularities.size());
+
   CrossFieldOptions bad = options;
   bad.dipoleRadius = -0.1;
   EXPECT_THROW(runField(spiky, false, bad), InputError);
+
+  // A noisy sphere's smoothed copy keeps pairs of its own, and they are cancelled too; but the
+  // guidance is decided by the copy's field as it was before: the disagreement measured is the same
+  // to the last bit (a cancelled pair turns the copy's field away from the curvature on purpose).
+  const Shape noisy = noisySphere();
+  CrossFieldOptions copyPairs;
+  copyPairs.dipoleRadius = 0.1;
+  FieldRun plain = runField(noisy, false), paired = runField(noisy, false, copyPairs);
+  EXPECT_GT(paired.field.smoothedCopyCancelledDipoles, 0u);
+  EXPECT_EQ(paired.field.curvatureDisagreementDeg, plain.field.curvatureDisagreementDeg);
+  EXPECT_EQ(paired.field.followsSmoothedCopy, plain.field.followsSmoothedCopy);
 }

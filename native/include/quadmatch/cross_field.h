@@ -62,6 +62,7 @@ struct CrossField {
   size_t smoothedCopySingularities = 0;  ///< singularities of the field on the smoothed copy
   size_t spreadSpikeVertices = 0;        ///< vertices whose defect beyond spikeDefectDegrees was spread
   size_t cancelledDipoles = 0;           ///< close pairs of opposite singularities cancelled (dipoleRadius)
+  std::vector<Complex> powerBeforeCancelling;  ///< `power` before them (empty when none was cancelled)
   size_t smoothedCopyCancelledDipoles = 0;  ///< the same in the smoothed copy's field
   size_t collapsedFaces = 0;             ///< faces (nearly) collapsed in the smoothed copy: no guidance there
   double maxIndexResidual = 0.0;   ///< largest distance of an index argument from an integer (should be ~1e-12)
