@@ -203,12 +203,7 @@ void runLayout(const SurfaceMesh& surface, const std::vector<int>& sharpEdges, c
   pairsKept.field.dipoleRadius = 0;
   LayoutResult plain;
   plain.timings.assign(result.timings.begin(), result.timings.begin() + long(givenTimings));
-  Context retryContext = context;
-  if (context.progress)
-    retryContext.progress = [&context](const std::string& stage, double fraction) {
-      context.progress(stage + " (singularity pairs kept)", fraction);
-    };
-  runLayoutWithRemedies(surface, sharpEdges, pairsKept, retryContext, plain);
+  runLayoutWithRemedies(surface, sharpEdges, pairsKept, context.forAttempt("singularity pairs kept"), plain);
   const bool keepPlain = layoutRank(plain) < layoutRank(result);
   if (keepPlain) std::swap(result, plain);  // `plain` is now the run discarded
   result.uncancelledTried = true;
@@ -242,11 +237,7 @@ void runLayoutWithRemedies(const SurfaceMesh& surface, const std::vector<int>& s
     LayoutOptions other = options;
     other.field.guidance = result.field->followsSmoothedCopy ? FieldGuidance::Surface : FieldGuidance::SmoothedCopy;
     other.timeLimit = std::max(0.1 * options.timeLimit, options.timeLimit - matchingSecondsOf(result));
-    Context retryContext = context;  // the progress says that this is the second pass
-    if (context.progress)
-      retryContext.progress = [&context](const std::string& stage, double fraction) {
-        context.progress(stage + " (other field guidance)", fraction);
-      };
+    const Context retryContext = context.forAttempt("other field guidance");  // the progress names the second pass
     second.emplace();
     second->timings.assign(result.timings.begin(), result.timings.begin() + long(givenTimings));
     Stopwatch secondClock;
@@ -402,11 +393,7 @@ bool regrowGraph(const SurfaceMesh& surface, const LayoutOptions& options, const
     result.parameterization = std::move(grown.parameterization);
     result.ports = std::move(grown.ports);
   };
-  Context grownContext = context;
-  if (context.progress)
-    grownContext.progress = [&context, what](const std::string& stage, double fraction) {
-      context.progress(stage + " (" + what + ")", fraction);
-    };
+  const Context grownContext = context.forAttempt(what);
   Stopwatch grownClock;
   try {
     buildGraphAndSolve(surface, grownOptions, graphOptions, grownContext, grown);

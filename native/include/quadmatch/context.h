@@ -24,6 +24,15 @@ struct Context {
     checkCancelled();
     if (progress) progress(stage, fraction);
   }
+  /// The same context for another pass of a stage: its progress names it, "stage (attempt)".
+  Context forAttempt(const std::string& attempt) const {
+    Context named = *this;
+    if (progress)
+      named.progress = [inner = progress, attempt](const std::string& stage, double fraction) {
+        inner(stage + " (" + attempt + ")", fraction);
+      };
+    return named;
+  }
 };
 
 /// Where a stage's time went: end("name") closes the step that began at the previous end() (or at
