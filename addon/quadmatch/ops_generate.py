@@ -27,6 +27,8 @@ def _summary(stats):
         cancelled = f", {pairs} close pairs cancelled" if pairs else ""
         if field.get("pairs_kept_kept"):
             cancelled = ", close pairs kept: cancelling them left no valid layout"
+        if field.get("pairs_not_cancelled_because"):
+            cancelled = f", close pairs not cancelled: {field['pairs_not_cancelled_because']}"
         lines.append(f"Singularities: {field['count']} (index sum x4 = {field['index_sum4']}{cancelled})")
         noise = field.get("sharp_noise_edges", 0)
         left_out = f" ({noise} more above the auto-sharp angle left out: slivers and spurs of the tessellation)" \

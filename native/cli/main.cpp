@@ -99,6 +99,8 @@ int runLayoutCommand(const LayoutArgs& args, qm::LayoutOptions options) {
     return code;
   }
   std::cout << "completed stage: " << qm::stageName(result.completed) << "\n";
+  if (!result.pairsNotCancelledBecause.empty())
+    std::cout << "note: --dipole-radius had no effect: " << result.pairsNotCancelledBecause << "\n";
   if (result.parameterization)
     std::cout << "parameterization: " << result.parameterization->flippedTriangles << " flipped triangles ("
               << result.parameterization->flippedNearSingularities << " near singularities), "

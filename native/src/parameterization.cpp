@@ -5,7 +5,6 @@
 #include <Eigen/CholmodSupport>
 #include <limits>
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <deque>
 #include <map>
@@ -380,7 +379,6 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
     param.given = true;
   }
   StepTimer steps(param.stepSeconds);
-  const auto started = std::chrono::steady_clock::now();
 
   std::vector<char> singular(mesh.n_vertices(), 0);
   for (const auto& s : field.singularities)
@@ -858,6 +856,7 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
     for (int f = 0; f < nF; ++f) faceEnergy(f, quad, lin, [](int) { return true; });
     Eigen::SparseMatrix<double> H(nFree, nFree);
     H.setFromTriplets(triplets.begin(), triplets.end());
+    param.globalHessianEntries = triplets.size();
     std::vector<Eigen::Triplet<double>>().swap(triplets);  // its memory back before the factorization
     double meanDiagonal = 0;
     for (int i = 0; i < nFree; ++i) meanDiagonal += H.coeff(i, i);
@@ -878,15 +877,16 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
   context.checkCancelled();
 
   steps.end("global_solve");
-  // The flip repairs below get a time budget: 10 times the set-up and global solve, at least 20 s
-  // (the shared meshes need at most 5.5 s: Wheel with surface guidance). On a CAD mesh with thousands
-  // of sharp edges (Wheel at 60 degrees) every region reaches along cut arcs over most of the mesh,
-  // and the rounds took a minute; past the budget no more local solves start, and the best map so
-  // far is kept. (The winding repair gets a quarter of the budget more: a ring off its cone costs the
-  // layout its quads.)
-  const auto localBudget = std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(
-      std::max(20.0, 10.0 * std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count())));
-  auto localDeadline = std::chrono::steady_clock::now() + localBudget;
+  // The flip repairs below get a work budget, counted in the Hessian entries their local solves
+  // assemble (a solve's cost follows them: 4e7 to 8e7 a second here on all the shared meshes): 40 per
+  // entry of the global Hessian, at least 1.5e9 (about 25 s here; the shared meshes need at most 1e9,
+  // Sharp sphere at 30 degrees). On a CAD mesh with thousands of sharp edges (Wheel at 60 degrees)
+  // every region reaches along cut arcs over most of the mesh, and the rounds took a minute; past the
+  // budget no more local solves start, and the best map so far is kept. Work, not time, so that the
+  // same mesh gives the same map on any machine and under any load. (The winding repair gets a
+  // quarter of the budget more: a ring off its cone costs the layout its quads.)
+  const size_t localWorkBudget = std::max<size_t>(size_t(1.5e9), 40 * param.globalHessianEntries);
+  size_t localWorkLimit = localWorkBudget;
   // Flips (float) and MIQ-style distortion of one face under z.
   auto cornerValue = [&](HalfedgeHandle h, int c) {
     double value = 0.0;
@@ -1054,8 +1054,8 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
   // One local solve over a region, the rest held at z; stiffened by its distortion first when asked.
   size_t lastLocalTriplets = 0;
   auto solveOn = [&](const Region& region, bool stiffen) {
-    if (std::chrono::steady_clock::now() > localDeadline) {
-      param.localRoundsOutOfTime = true;
+    if (param.localHessianEntries > localWorkLimit) {
+      param.localRoundsOutOfBudget = true;
       return false;  // as a region the solver cannot take: everything stays as it was
     }
     const std::vector<int>& localColumns = region.columns;
@@ -1103,6 +1103,7 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
     Eigen::SparseMatrix<double> H(n, n);
     H.setFromTriplets(triplets.begin(), triplets.end());
     lastLocalTriplets = triplets.size();  // the next region is much like this one
+    param.localHessianEntries += triplets.size();
     for (int i = 0; i < n; ++i) H.coeffRef(i, i) += 1e-10;
     Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> local(H);
     Eigen::VectorXd zLocal;
@@ -1362,7 +1363,7 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
     };
     auto allFlips = [&]() { return (flipCount >> 32) + (flipCount & 0xffffffffu); };
     if (!defects.empty()) {
-      localDeadline = std::max(localDeadline, std::chrono::steady_clock::now() + localBudget / 4);
+      localWorkLimit = std::max(localWorkLimit, param.localHessianEntries + localWorkBudget / 4);
       const Eigen::VectorXd previous = z;
       const FanState previousFans = saveFans();
       const std::vector<double> previousStiffness = stiffness;

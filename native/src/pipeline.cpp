@@ -311,6 +311,10 @@ void runLayoutOnce(const SurfaceMesh& surface, const std::vector<int>& sharpEdge
   } else {
     result.field = computeCrossField(surface.mesh, frames, *result.features, options.field, context);
   }
+  if (options.field.dipoleRadius > 0 && (given || quadCharts || !options.givenField.empty()))
+    result.pairsNotCancelledBecause = given        ? "the parameterization is given, and with it the singularities"
+                                      : quadCharts ? "the field follows the quads, which fix the singularities"
+                                                   : "the cross field is given, and with it the singularities";
   result.timings.emplace_back("field", fieldClock.seconds());
   result.field->stepSeconds.insert(result.field->stepSeconds.begin(), fieldSetup.begin(), fieldSetup.end());
   result.completed = Stage::Field;
@@ -935,6 +939,7 @@ nlohmann::json layoutStats(const SurfaceMesh& surface, const LayoutResult& resul
                       {"other_guidance_error", result.otherGuidanceError},
                       {"pairs_kept_tried", result.uncancelledTried},
                       {"pairs_kept_kept", result.uncancelledKept},
+                      {"pairs_not_cancelled_because", result.pairsNotCancelledBecause},
                       {"time_s", timings.value("field", 0.0)}};
     stats["field"]["steps_s"] = stepsJson(field.stepSeconds);
   }
@@ -956,9 +961,11 @@ nlohmann::json layoutStats(const SurfaceMesh& surface, const LayoutResult& resul
                                  {"aligned_periods", p.alignedPeriods},
                                  {"forced_vertices", result.ports ? result.ports->forcedVertices : std::vector<int>{}},
                                  {"stiffening_rounds", p.stiffeningRounds},
+                                 {"global_hessian_entries", p.globalHessianEntries},
+                                 {"local_hessian_entries", p.localHessianEntries},
                                  {"fan_regularized_singularities", p.fanRegularizedSingularities},
                                  {"positivity_passes", p.positivityPasses},
-                                 {"local_rounds_out_of_time", p.localRoundsOutOfTime},
+                                 {"local_rounds_out_of_budget", p.localRoundsOutOfBudget},
                                  {"given", p.given},
                                  {"given_deviation", p.givenDeviation},
                                  {"h", p.h},

@@ -197,6 +197,10 @@ class AddonTests(unittest.TestCase):
                 "field": {"count": 8, "index_sum4": 8, "feature_edges": 0, "pairs_kept_kept": True}}
         self.assertIn("close pairs kept: cancelling them left no valid layout", _summary(kept))
         self.assertLess(counts[0.1], counts[0.0])
+        # On a quad mesh laid out along its quads no field is solved: the summary says the option did nothing.
+        subdivided_cube(cuts=2, sharp=False)
+        self.assertEqual(run_operator(output="NEW_OBJECT", dipole_radius=0.1), {"FINISHED"})
+        self.assertIn("close pairs not cancelled: the field follows the quads", _summary(self.last_stats()))
 
     def test_summary_says_why_a_layout_is_not_valid(self):
         from quadmatch.ops_generate import _summary

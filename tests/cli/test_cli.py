@@ -77,6 +77,28 @@ class Contract(unittest.TestCase):
             self.assertEqual(result.returncode, 0, result.stderr)
             self.assertEqual(json.loads(stats.read_text())["field"]["index_sum4"], 8)
 
+    def test_pair_radius_without_a_solved_field_says_so(self):
+        # --dipole-radius changes a solved field; a field the quads or a file fix cannot change, and
+        # the run says so (stdout and stats) instead of ignoring the option silently.
+        with tempfile.TemporaryDirectory() as tmp:
+            mesh, field, stats = Path(tmp) / "cube.obj", Path(tmp) / "field.txt", Path(tmp) / "stats.json"
+            field.write_text("1 0.2 0.1\n" * 4)
+            self.assertEqual(run("generate", "cube", "-o", mesh, "--quads", "--resolution", 4).returncode, 0)
+            cases = [(mesh, [], "follows the quads"), (DATA / "tetra.obj", ["--field-in", field], "field is given"),
+                     (mesh, ["--no-quad-structure"], "")]
+            for path, options, reason in cases:
+                with self.subTest(options=options):
+                    result = run("layout", path, *options, "--dipole-radius", "0.05", "--stop-after", "field",
+                                 "--stats", stats)
+                    self.assertEqual(result.returncode, 0, result.stderr)
+                    because = json.loads(stats.read_text())["field"]["pairs_not_cancelled_because"]
+                    if reason:
+                        self.assertIn(reason, because)
+                        self.assertIn("note: --dipole-radius had no effect: " + because, result.stdout)
+                    else:
+                        self.assertEqual(because, "")
+                        self.assertNotIn("note:", result.stdout)
+
     def test_given_parameterization_file(self):
         with tempfile.TemporaryDirectory() as tmp:
             uv, stats = Path(tmp) / "uv.obj", Path(tmp) / "stats.json"

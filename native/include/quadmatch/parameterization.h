@@ -78,9 +78,11 @@ struct Parameterization {
   double maxTransitionError = 0.0;         ///< float check of the exact transitions (units)
   double isolineConstraintError = 0.0;     ///< largest deviation of a feature edge from its isoline (units)
   int stiffeningRounds = 0;
+  size_t globalHessianEntries = 0;  ///< entries assembled for the global solve (lower triangle)
+  size_t localHessianEntries = 0;   ///< entries the flip repairs' local solves assembled: their work
   size_t fanRegularizedSingularities = 0;  ///< singularities whose 1-ring was pulled into a fan (flips left)
   size_t positivityPasses = 0;  ///< positivity passes kept (1-rings the fans left flipped, re-solved with positive areas)
-  bool localRoundsOutOfTime = false;  ///< the flip repairs stopped at their time budget (the best map so far kept)
+  bool localRoundsOutOfBudget = false;  ///< the flip repairs stopped at their work budget (the best map so far kept)
   StepSeconds stepSeconds;  ///< where the time went, in order
   bool given = false;             ///< reproduces a given parameterization
   double givenDeviation = 0.0;    ///< largest uv edge difference from the given one (units; 0 up to the grid)

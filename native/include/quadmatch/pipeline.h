@@ -113,6 +113,8 @@ struct LayoutResult {
   /// With field.dipoleRadius the layout was not valid, so the run with the pairs kept was tried (and kept).
   bool uncancelledTried = false;
   bool uncancelledKept = false;
+  /// field.dipoleRadius was set but no field was solved, so no pair could be cancelled: why.
+  std::string pairsNotCancelledBecause;
   /// Set when the last solve's first matching proved that the graph has no conflict-free perfect
   /// matching (some port cannot be matched, or the conflicts make the linear relaxation
   /// infeasible): the matching's diagnosis. Empty otherwise.
