@@ -33,6 +33,9 @@ def _summary(stats):
         noise = field.get("sharp_noise_edges", 0)
         left_out = f" ({noise} more above the auto-sharp angle left out: slivers and spurs of the tessellation)" \
             if noise else ""
+        if field.get("creases_let_go_kept"):
+            left_out += (f" ({field['sharp_edges_let_go']} more above the auto-sharp angle let go at corners the "
+                         "layout could not follow: with them it was not valid)")
         lines.append(f"Feature edges: {field['feature_edges']}{left_out}")
     if stats.get("graph"):
         graph = stats["graph"]

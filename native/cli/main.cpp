@@ -99,6 +99,10 @@ int runLayoutCommand(const LayoutArgs& args, qm::LayoutOptions options) {
     return code;
   }
   std::cout << "completed stage: " << qm::stageName(result.completed) << "\n";
+  if (result.creasesLetGoKept && result.features)
+    std::cout << "note: " << result.features->letGo
+              << " edges above --sharp-angle were let go at crease corners the parameterization could not follow "
+                 "(with them the layout was not valid)\n";
   if (!result.pairsNotCancelledBecause.empty())
     std::cout << "note: --dipole-radius had no effect: " << result.pairsNotCancelledBecause << "\n";
   if (result.parameterization)

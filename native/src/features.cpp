@@ -106,6 +106,9 @@ Features detectFeatures(const TriMesh& mesh, const std::vector<int>& userSharpEd
     throw InputError("sharp angle must be in [0, 180) degrees (0 = off), got " + std::to_string(options.sharpAngleDeg));
   const double threshold = options.sharpAngleDeg * M_PI / 180.0;
   std::vector<char> markedByAngle(threshold > 0 ? ne : 0, 0);
+  std::vector<char> letGo(ne, 0);
+  for (int e : options.letGo)
+    if (e >= 0 && size_t(e) < ne) letGo[size_t(e)] = 1;
   for (auto e : mesh.edges()) {
     if (e.is_boundary()) {
       features.isFeatureEdge[e.idx()] = 1;
@@ -116,8 +119,12 @@ Features detectFeatures(const TriMesh& mesh, const std::vector<int>& userSharpEd
                                                           (*inputFaceOfTriangle)[e.h1().face().idx()];
     if (threshold > 0 && !insidePolygon && !features.isSharpEdge[e.idx()] &&
         std::abs(dihedralAngle(mesh, e)) > threshold) {
-      features.isSharpEdge[e.idx()] = markedByAngle[e.idx()] = 1;
-      ++features.angleSharp;
+      if (letGo[e.idx()]) {
+        ++features.letGo;
+      } else {
+        features.isSharpEdge[e.idx()] = markedByAngle[e.idx()] = 1;
+        ++features.angleSharp;
+      }
     }
     if (features.isSharpEdge[e.idx()]) features.isFeatureEdge[e.idx()] = 1;
   }

@@ -189,8 +189,44 @@ void prepareSurface(SurfaceMesh& surface, const std::vector<int>& sharpEdges, co
   }
 }
 
+namespace {
+void runLayoutWithPairsKept(const SurfaceMesh& surface, const std::vector<int>& sharpEdges,
+                            const LayoutOptions& options, const Context& context, LayoutResult& result);
+}
+
 void runLayout(const SurfaceMesh& surface, const std::vector<int>& sharpEdges, const LayoutOptions& options,
                const Context& context, LayoutResult& result) {
+  const size_t givenTimings = result.timings.size();  // the caller's (e.g. "read")
+  runLayoutWithPairsKept(surface, sharpEdges, options, context, result);
+  // 5. Still not valid, and singularities have the wrong number of ports at vertices of creases the
+  //    sharp angle marked: the parameterization cannot follow those creases there (Chassis at 45
+  //    degrees: six notches 2 x 4 units, whose 24 corners fold). Those vertices' creases by angle are
+  //    let go (the user's sharp edges stay), up to twice; the better layout is kept, and says so.
+  if (options.stopAfter != Stage::Layout || options.features.sharpAngleDeg <= 0) return;
+  const std::set<int> userSharp(sharpEdges.begin(), sharpEdges.end());
+  LayoutOptions letGo = options;
+  for (int round = 0; round < 2 && !(result.patches && result.patches->valid); ++round) {
+    if (!result.ports || !result.features) return;
+    const size_t before = letGo.features.letGo.size();
+    for (int v : result.ports->mismatchedVertices)
+      for (auto e : surface.mesh.ve_range(OpenMesh::VertexHandle(v)))
+        if (result.features->isSharpEdge[e.idx()] && !userSharp.count(e.idx())) letGo.features.letGo.push_back(e.idx());
+    if (letGo.features.letGo.size() == before) return;
+    LayoutResult retry;
+    retry.timings.assign(result.timings.begin(), result.timings.begin() + long(givenTimings));
+    runLayoutWithPairsKept(surface, sharpEdges, letGo, context.forAttempt("creases let go"), retry);
+    const bool keepRetry = layoutRank(retry) < layoutRank(result);
+    if (keepRetry) std::swap(result, retry);  // `retry` is now the run discarded
+    result.creasesLetGoTried = true;
+    result.creasesLetGoKept = result.creasesLetGoKept || keepRetry;
+    result.timings.emplace_back("creases_let_go", runSeconds(retry.timings, givenTimings));
+    if (!keepRetry) return;
+  }
+}
+
+namespace {
+void runLayoutWithPairsKept(const SurfaceMesh& surface, const std::vector<int>& sharpEdges,
+                            const LayoutOptions& options, const Context& context, LayoutResult& result) {
   const size_t givenTimings = result.timings.size();  // the caller's (e.g. "read")
   runLayoutWithRemedies(surface, sharpEdges, options, context, result);
   if (options.stopAfter != Stage::Layout || (result.patches && result.patches->valid) || !result.field ||
@@ -211,7 +247,6 @@ void runLayout(const SurfaceMesh& surface, const std::vector<int>& sharpEdges, c
   result.timings.emplace_back("pairs_kept", runSeconds(plain.timings, givenTimings));
 }
 
-namespace {
 void runLayoutWithRemedies(const SurfaceMesh& surface, const std::vector<int>& sharpEdges, const LayoutOptions& options,
                            const Context& context, LayoutResult& result) {
   const size_t givenTimings = result.timings.size();  // the caller's (e.g. "read")
@@ -495,6 +530,18 @@ void solveLayout(const SurfaceMesh& surface, const LayoutOptions& options, const
 }
 
 namespace {
+/// "3, 17, 40": vertices, ascending, the first 10 (a scan with thousands of edges marked sharp had
+/// 167 and 141 of them in one message).
+std::string vertexList(const std::set<int>& vertices) {
+  std::string list;
+  size_t listed = 0;
+  for (int v : vertices) {
+    if (listed++ == 10) return list + " and " + std::to_string(vertices.size() - 10) + " more";
+    list += (list.empty() ? "" : ", ") + std::to_string(v);
+  }
+  return list;
+}
+
 /// Why the field or the parameterization likely left no perfect matching ("; ..." or ""): a
 /// singularity no quad layout can surround, else singularities whose ports are wrong because the
 /// parameterization folds or wraps round them.
@@ -509,8 +556,9 @@ std::string likelyCause(const LayoutResult& result) {
   if (!result.ports || result.ports->countMismatches == 0 || !result.parameterization || !result.features) return "";
   const Features& features = *result.features;
   std::string cause = "; " + std::to_string(result.ports->countMismatches) +
-                      " singularities have the wrong number of ports (the parameterization folds or wraps wrongly "
-                      "round them, " +
+                      " singularities have the wrong number of ports (at vertices " +
+                      vertexList({result.ports->mismatchedVertices.begin(), result.ports->mismatchedVertices.end()}) +
+                      ": the parameterization folds or wraps wrongly round them, " +
                       std::to_string(result.parameterization->flippedTriangles) + " flipped triangles)";
   const size_t sharp = features.userSharp + features.angleSharp;
   return cause + (sharp > 0 ? ": the " + std::to_string(sharp) +
@@ -797,18 +845,10 @@ void solveLayoutWith(const SurfaceMesh& surface, const LayoutOptions& options, c
     result.failure += likelyCause(result);
   } else if (!result.patches->valid) {
     std::string& why = result.invalidBecause;
-    // "3, 17, 40": their vertices, ascending, the first 10 (a scan with thousands of edges marked
-    // sharp had 167 and 141 of them in one message).
     auto verticesOf = [&](const std::vector<int>& ports) {
       std::set<int> vertices;
       for (int p : ports) vertices.insert(result.graph->graph.ports[size_t(p)].vertex);
-      std::string list;
-      size_t listed = 0;
-      for (int v : vertices) {
-        if (listed++ == 10) return list + " and " + std::to_string(vertices.size() - 10) + " more";
-        list += (list.empty() ? "" : ", ") + std::to_string(v);
-      }
-      return list;
+      return vertexList(vertices);
     };
     if (!result.portsLeftOpen.empty())
       why = "the graph has no perfect matching: " + std::to_string(result.portsLeftOpen.size()) +
@@ -919,6 +959,9 @@ nlohmann::json layoutStats(const SurfaceMesh& surface, const LayoutResult& resul
                       {"feature_edges", result.features ? result.features->total : 0},
                       {"sharp_edges", result.features ? result.features->userSharp + result.features->angleSharp : 0},
                       {"sharp_noise_edges", result.features ? result.features->angleNoise : 0},
+                      {"sharp_edges_let_go", result.features ? result.features->letGo : 0},
+                      {"creases_let_go_tried", result.creasesLetGoTried},
+                      {"creases_let_go_kept", result.creasesLetGoKept},
                       {"boundary_edges", result.features ? result.features->boundary : 0},
                       {"constrained_faces", std::count(field.constrained.begin(), field.constrained.end(), 1)},
                       {"conflicting_constraint_faces", field.conflictingConstraintFaces},
@@ -955,6 +998,7 @@ nlohmann::json layoutStats(const SurfaceMesh& surface, const LayoutResult& resul
                                  {"arcs", p.arcs},
                                  {"ports", result.ports ? result.ports->ports.size() : 0},
                                  {"port_count_mismatches", result.ports ? result.ports->countMismatches : 0},
+                                 {"port_count_mismatch_vertices", result.ports ? result.ports->mismatchedVertices : std::vector<int>{}},
                                  {"winding_defects", p.windingDefects},
                                  {"winding_repairs", p.windingRepairs},
                                  {"forced_vertex", result.ports ? result.ports->forcedVertex : -1},

@@ -55,7 +55,10 @@ void addVertexPorts(const TriMesh& mesh, const Parameterization& param, int v, i
       set.ports.push_back(port);
     }
   }
-  if (int(set.ports.size() - before) != expected) ++set.countMismatches;
+  if (int(set.ports.size() - before) != expected) {
+    ++set.countMismatches;
+    set.mismatchedVertices.push_back(v);
+  }
 }
 
 }  // namespace

@@ -6,6 +6,7 @@ import sys
 import unittest
 from pathlib import Path
 
+import bmesh
 import bpy
 from mathutils import Vector
 
@@ -696,8 +697,10 @@ class AddonTests(unittest.TestCase):
 
     @unittest.skipUnless(SHARED and (SHARED / "mech_holes_shark.off").exists(), "shared meshes not present")
     def test_flawed_patches_of_an_invalid_layout_are_marked_and_selectable(self):
-        # Mech at an auto-sharp angle of 45 degrees: no perfect matching exists, so ports are left
-        # open and the layout is not valid; its non-quad patches' faces are marked and selectable.
+        # Mech with its edges over 45 degrees marked sharp: no perfect matching exists, so ports are
+        # left open and the layout is not valid; its non-quad patches' faces are marked and
+        # selectable. (At an auto-sharp angle of 45 degrees instead, the creases at the folded
+        # corners are let go and the layout is valid.)
         lines = [line.split() for line in (SHARED / "mech_holes_shark.off").read_text().splitlines()
                  if line.strip() and not line.startswith("#")]
         nv, nf = int(lines[1][0]), int(lines[1][1])
@@ -710,6 +713,20 @@ class AddonTests(unittest.TestCase):
         make_active(obj)
         self.assertEqual(run_operator(output="NEW_OBJECT", sharp_angle=45.0, time_limit=20), {"FINISHED"})
         stats = self.last_stats()
+        self.assertTrue(stats["layout"]["valid"])
+        self.assertTrue(stats["field"]["creases_let_go_kept"])
+        self.assertIn("let go at corners the layout could not follow", bpy.context.scene.quadmatch_last_run.summary)
+        bpy.data.objects.remove(bpy.data.objects["mech" + "_QuadLayout"])
+        bm = bmesh.new()
+        bm.from_mesh(mesh)
+        for edge in bm.edges:
+            edge.smooth = not (edge.is_manifold and edge.calc_face_angle() > math.radians(45.0))
+        bm.to_mesh(mesh)
+        bm.free()
+        make_active(obj)
+        self.assertEqual(run_operator(output="NEW_OBJECT", time_limit=20), {"FINISHED"})
+        stats = self.last_stats()
+        self.assertFalse(stats["field"]["creases_let_go_tried"])  # the user's sharp edges stay
         self.assertFalse(stats["layout"]["valid"])
         self.assertGreater(stats["matching"]["ports_left_open"], 0)
         self.assertIn("Not valid because", bpy.context.scene.quadmatch_last_run.summary)

@@ -340,17 +340,33 @@ TEST(PatchLayoutSuite, CreaseLoopsThatWouldSkewCornersAreLeftOut) {
   EXPECT_LT(r.patches->rsdAnglesPercent, 7.32 + 3);
 }
 
-// When no perfect matching exists because singularities have wrong port counts (Spool at 30 degrees
-// without the feature split: its rim-fanned caps fold), the fewest ports are left open and the rest
-// matched: the layout is not valid, and the reason says so and what to do. (It was no layout.)
+// When no perfect matching exists because singularities have wrong port counts (Spool's edges over
+// 30 degrees marked sharp by the user, without the feature split: its rim-fanned caps fold), the
+// fewest ports are left open and the rest matched: the layout is not valid, and the reason says so
+// and what to do. (It was no layout.) The same creases found by the angle are let go where the
+// corners fold, and that layout is valid.
 TEST(PatchLayoutSuite, WrongPortCountsGiveALayoutWithPortsLeftOpenThatSaysWhatToDo) {
   const std::optional<SurfaceMesh> shared = sharedSurface("spool.off");
   if (!shared) GTEST_SKIP() << "../shared/meshes not present";
   LayoutOptions options;
-  options.features.sharpAngleDeg = 30;
   options.splitFeatureEdges = false;
+  FeatureOptions byAngle;
+  byAngle.sharpAngleDeg = 30;
+  const Features creases = detectFeatures(shared->mesh, {}, byAngle);
+  std::vector<int> marked;
+  for (auto e : shared->mesh.edges())
+    if (creases.isSharpEdge[e.idx()]) marked.push_back(e.idx());
+  LayoutResult found;
+  options.features = byAngle;
+  runLayout(*shared, {}, options, Context{}, found);
+  ASSERT_TRUE(found.patches && found.features);
+  EXPECT_TRUE(found.patches->valid) << found.invalidBecause;
+  EXPECT_TRUE(found.creasesLetGoKept);
+  EXPECT_GT(found.features->letGo, 0u);
   LayoutResult r;
-  runLayout(*shared, {}, options, Context{}, r);
+  options.features = {};
+  runLayout(*shared, marked, options, Context{}, r);
+  EXPECT_FALSE(r.creasesLetGoTried);
   ASSERT_TRUE(r.ports && r.graph && r.matching);
   EXPECT_GT(r.ports->countMismatches, 0u);
   EXPECT_TRUE(r.failure.empty()) << r.failure;
@@ -363,6 +379,49 @@ TEST(PatchLayoutSuite, WrongPortCountsGiveALayoutWithPortsLeftOpenThatSaysWhatTo
   EXPECT_EQ(checkMatching(relaxed, r.matching->chosen), "");  // every other port matched once
   for (const char* part : {"left without a separatrix", "singularities have the wrong number of ports", "mark fewer edges sharp"})
     EXPECT_NE(r.invalidBecause.find(part), std::string::npos) << r.invalidBecause;
+  // ... and where: the vertices with wrong port counts, the smallest first.
+  ASSERT_EQ(r.ports->mismatchedVertices.size(), r.ports->countMismatches);
+  const int first = *std::min_element(r.ports->mismatchedVertices.begin(), r.ports->mismatchedVertices.end());
+  EXPECT_NE(r.invalidBecause.find("wrong number of ports (at vertices " + std::to_string(first)), std::string::npos)
+      << r.invalidBecause;
+}
+
+// Creases the sharp angle marked, at corners the parameterization cannot follow, are let go when
+// the layout is not valid with them; the user's own sharp edges never are.
+TEST(PatchLayoutSuite, CreasesTheLayoutCannotFollowAreLetGoButNeverTheUsers) {
+  const SurfaceMesh cube = intakeMesh(makeCube({4}).arrays);
+  FeatureOptions byAngle;
+  byAngle.sharpAngleDeg = 45;
+  const Features all = detectFeatures(cube.mesh, {}, byAngle);
+  std::vector<int> creases;
+  for (auto e : cube.mesh.edges())
+    if (all.isSharpEdge[e.idx()]) creases.push_back(e.idx());
+  ASSERT_EQ(creases.size(), 48u);  // 12 cube edges of 4 segments
+  byAngle.letGo = {creases[0], creases[1]};
+  const Features some = detectFeatures(cube.mesh, {creases[1]}, byAngle);  // creases[1] marked by the user
+  EXPECT_FALSE(some.isSharpEdge[size_t(creases[0])]);
+  EXPECT_TRUE(some.isSharpEdge[size_t(creases[1])]);
+  EXPECT_EQ(some.letGo, 1u);
+  EXPECT_EQ(some.userSharp + some.angleSharp, 47u);
+
+  // Chassis at 45 degrees: six notches 2 x 4 units deep whose 24 corners fold; with their creases
+  // let go the layout is valid (measured: 48 edges, 490 patches).
+  const std::optional<SurfaceMesh> shared = sharedSurface("chassis_upright.off");
+  if (!shared) GTEST_SKIP() << "../shared/meshes not present";
+  LayoutOptions options;
+  options.timeLimit = 20;
+  options.features.sharpAngleDeg = 45;
+  SurfaceMesh surface = *shared;
+  prepareSurface(surface, {}, options);
+  LayoutResult r;
+  runLayout(surface, {}, options, Context{}, r);
+  ASSERT_TRUE(r.patches && r.features && r.ports);
+  EXPECT_TRUE(r.patches->valid) << r.invalidBecause;
+  EXPECT_TRUE(r.creasesLetGoTried);
+  EXPECT_TRUE(r.creasesLetGoKept);
+  EXPECT_GT(r.features->letGo, 0u);
+  EXPECT_LE(r.features->letGo, 60u);  // the notches' creases, not the part's
+  EXPECT_EQ(r.ports->countMismatches, 0u);
 }
 
 // Fandisk with every edge over 45 degrees sharp: the flip repairs leave two valence-5 rings that,
@@ -760,11 +819,19 @@ TEST(PatchLayoutSuite, PortsLeftOpenGiveALayoutWhereNoPerfectMatchingExists) {
   if (!shared) GTEST_SKIP() << "../shared/meshes not present";
   LayoutOptions options;
   options.timeLimit = 20;
-  options.features.sharpAngleDeg = 45;
+  // The edges over 45 degrees, marked by the user: found by the angle, the creases at the folded
+  // corners are let go and the layout is valid (the remedy after all others).
+  FeatureOptions byAngle;
+  byAngle.sharpAngleDeg = 45;
+  const Features creases = detectFeatures(shared->mesh, {}, byAngle);
+  std::vector<int> marked;
+  for (auto e : shared->mesh.edges())
+    if (creases.isSharpEdge[e.idx()]) marked.push_back(e.idx());
   SurfaceMesh surface = *shared;
-  prepareSurface(surface, {}, options);
+  prepareSurface(surface, marked, options);
   LayoutResult result;
-  runLayout(surface, {}, options, Context{}, result);
+  runLayout(surface, marked, options, Context{}, result);
+  EXPECT_FALSE(result.creasesLetGoTried);
   ASSERT_TRUE(result.failure.empty()) << result.failure;
   ASSERT_TRUE(result.patches && result.graph && result.matching && result.ports && result.field);
   EXPECT_GT(result.ports->countMismatches, 0u);

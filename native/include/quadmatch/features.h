@@ -10,6 +10,9 @@ namespace quadmatch {
 
 struct FeatureOptions {
   double sharpAngleDeg = 0.0;  ///< mark edges whose dihedral angle exceeds this; 0 = off
+  /// Edges the angle must not mark (mesh edge indices): creases the layout let go (runLayout's last
+  /// remedy). Edges the user marked stay sharp.
+  std::vector<int> letGo;
 };
 
 struct Features {
@@ -19,6 +22,7 @@ struct Features {
                                     ///< so that the same edges are left out after the feature splits
   size_t userSharp = 0, angleSharp = 0, boundary = 0, total = 0;
   size_t angleNoise = 0;  ///< edges above the angle left out as tessellation noise (slivers, short spurs)
+  size_t letGo = 0;       ///< edges above the angle left out because FeatureOptions::letGo names them
 };
 
 /// Combines the user's sharp edges (mesh edge indices), the angle threshold and the boundary. With

@@ -113,6 +113,10 @@ struct LayoutResult {
   /// With field.dipoleRadius the layout was not valid, so the run with the pairs kept was tried (and kept).
   bool uncancelledTried = false;
   bool uncancelledKept = false;
+  /// Still not valid, with singularities whose ports are wrong at vertices of creases the sharp
+  /// angle marked: those creases were let go (features.letGo) and the run tried again (and kept).
+  bool creasesLetGoTried = false;
+  bool creasesLetGoKept = false;
   /// field.dipoleRadius was set but no field was solved, so no pair could be cancelled: why.
   std::string pairsNotCancelledBecause;
   /// Set when the last solve's first matching proved that the graph has no conflict-free perfect

@@ -24,6 +24,7 @@ struct PortSet {
   int forcedVertex = -1;              ///< a regular vertex used as a 4-port singularity (surfaces without any)
   std::vector<int> forcedVertices;    ///< one per connected component without singularities (the first is forcedVertex)
   size_t countMismatches = 0;         ///< vertices whose port count differs from the valence (should be 0)
+  std::vector<int> mismatchedVertices;  ///< those vertices, in order
 };
 
 PortSet computePorts(const TriMesh& mesh, const CrossField& field, const Parameterization& param);
