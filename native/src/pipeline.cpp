@@ -214,7 +214,16 @@ void runLayout(const SurfaceMesh& surface, const std::vector<int>& sharpEdges, c
     if (letGo.features.letGo.size() == before) return;
     LayoutResult retry;
     retry.timings.assign(result.timings.begin(), result.timings.begin() + long(givenTimings));
-    runLayoutWithPairsKept(surface, sharpEdges, letGo, context.forAttempt("creases let go"), retry);
+    Stopwatch retryClock;
+    try {
+      runLayoutWithPairsKept(surface, sharpEdges, letGo, context.forAttempt("creases let go"), retry);
+    } catch (const CancelledError&) {
+      throw;
+    } catch (const std::exception&) {  // e.g. a solver error: the layout with the creases stands
+      result.creasesLetGoTried = true;
+      result.timings.emplace_back("creases_let_go", retryClock.seconds());
+      return;
+    }
     const bool keepRetry = layoutRank(retry) < layoutRank(result);
     if (keepRetry) std::swap(result, retry);  // `retry` is now the run discarded
     result.creasesLetGoTried = true;
