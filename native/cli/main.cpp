@@ -5,7 +5,10 @@
 // Exit codes: 0 success, 2 bad input (one line "error: ..." on stderr), 3 stage not implemented yet,
 // 4 internal/solver failure; 1 when no layout was found (`solve`: the matching program is infeasible).
 #include <CLI/CLI.hpp>
+#include <algorithm>
+#include <cctype>
 #include <chrono>
+#include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <nlohmann/json.hpp>
@@ -278,6 +281,10 @@ int main(int argc, char** argv) {
       return result.status == qm::MatchingStatus::Infeasible ? 1 : 0;
     }
     if (*generate) {
+      std::string extension = std::filesystem::path(shapeOut).extension().string();
+      std::transform(extension.begin(), extension.end(), extension.begin(), [](unsigned char c) { return std::tolower(c); });
+      if (extension != ".obj")  // (an .off name used to get OBJ text that no reader takes as OFF)
+        throw qm::InputError("generate writes OBJ: name the output '.obj', not '" + shapeOut + "'");
       qm::writeShape(qm::makeShape(shapeName, shapeOptions), shapeOut, shapeSharpOut);
       return 0;
     }

@@ -61,6 +61,7 @@ class Contract(unittest.TestCase):
         self.assertBadInput(run("solve", DATA / "tetra.obj", "--mip-gap", "-0.1"), "mip-gap")
         self.assertBadInput(run("layout", DATA / "tetra.obj", "--sharp-edges", DATA / "missing.txt"))
         self.assertBadInput(run("frobnicate"))
+        self.assertBadInput(run("generate", "cube", "-o", "/tmp/cube.off"), "generate writes OBJ")
 
     def test_given_field_file(self):
         with tempfile.TemporaryDirectory() as tmp:
