@@ -16,6 +16,9 @@ into bench/results.md (+ bench/results.csv for the corpus):
     python3 bench/run.py pairs      [--radius 0.03] [--jobs 2] [--only ...]
                                       (every readable shared mesh with the defaults and with its close
                                       singularity pairs cancelled, --dipole-radius)
+    python3 bench/run.py matched    [--radii 0.02,0.03,...] [--jobs 2] [--only ...]
+                                      (the issue's nine paper models at the singularity count closest to
+                                      the paper's fields': the paper's band there and with the defaults)
     python3 bench/run.py all
 
 --cli PATH uses another quadmatch binary (default build/bin/quadmatch); --out DIR writes the
@@ -63,6 +66,10 @@ PAPER_QUAD = {
 }
 PAPER_ALPHA = {0: (86, 27.50), 5: (113, 15.44), 10: (138, 12.67), 20: (187, 9.20), 50: (483, 4.71),
                100: (801, 4.55), 1000: (1292, 2.21)}
+# The issue's quality target: at alpha 5 these models' patch counts within 0.7x-1.3x of the paper's.
+BAND_MODELS = ["fertility_14k.obj", "rockerarm.obj", "botijo.obj", "elk.off", "bunny.off", "casting.off",
+               "dragon.off", "bimba.obj", "joint.obj"]
+BAND_OPTIONS = {"joint.obj": ["--sharp-angle", "60"]}  # as in the corpus table
 DEFAULT_CORPUS = [
     "fertility_14k.obj", "elk.off", "botijo.obj", "rockerarm.obj", "joint.obj", "bumpy_sphere.off", "casting.off",
     "hand_closed.obj", "bunny.off", "dragon.off", "bimba.obj", "fandisk.off", "cup.off", "blade.off", "eight_5k.off",
@@ -228,6 +235,43 @@ class Bench:
             rows.append(row)
             print(json.dumps(row), flush=True)
         self.results["pairs"] = {"time_limit": self.time_limit, "radius": radius, "rows": rows}
+        self.save()
+
+    def matched(self, only, radii, jobs):
+        """The issue's nine paper models at the singularity count closest to the paper's. The paper
+        takes its cross field as an input (its fields have e.g. 44 singularities on Dragon, against 228
+        from our defaults on the shared mesh), so its patch counts are those of its fields. Where the
+        defaults give more singularities than the paper's field, --dipole-radius over `radii`; the
+        valid layout whose count is closest to the paper's is kept (ties: the smaller radius)."""
+        names = only or [n for n in BAND_MODELS if (self.meshes / n).exists()]
+
+        def run(task):
+            name, radius = task
+            extra = list(BAND_OPTIONS.get(name, [])) + (["--dipole-radius", f"{radius:g}"] if radius else [])
+            stats, code, wall, error = self.layout(self.meshes / name, extra)
+            lay, field = (stats or {}).get("layout") or {}, (stats or {}).get("field") or {}
+            return {"model": name, "radius": radius, "singularities": field.get("count"),
+                    "patches": lay.get("patches"), "valid": bool(lay.get("valid")) and lay.get("uv_flipped") == 0,
+                    "rsd_pct": round(lay.get("rsd_angles_percent", 0), 1) if lay else None,
+                    "uv_angle": round((lay.get("uv_angle_distortion") or {}).get("mean", 0), 2) if lay else None,
+                    "exit": code, "wall_s": round(wall, 1), "error": "" if lay else error[:160]}
+
+        with concurrent.futures.ThreadPoolExecutor(max_workers=max(1, jobs)) as pool:
+            defaults = list(pool.map(run, [(n, 0) for n in names]))
+            tasks = [(d["model"], r) for d in defaults if (d["singularities"] or 0) > PAPER[d["model"]][2]
+                     for r in radii]
+            tried = list(pool.map(run, tasks))
+        rows = []
+        for d in defaults:
+            paper = PAPER[d["model"]][2]
+            candidates = [d] + [t for t in tried if t["model"] == d["model"]]
+            valid = [c for c in candidates if c["valid"]] or [d]
+            best = min(valid, key=lambda c: (abs((c["singularities"] or 0) - paper), c["radius"]))
+            row = {"model": d["model"], "default": d, "matched": best,
+                   "tried": [(c["radius"], c["singularities"], c["patches"], c["valid"]) for c in candidates]}
+            rows.append(row)
+            print(json.dumps(row), flush=True)
+        self.results["matched"] = {"time_limit": self.time_limit, "radii": radii, "rows": rows}
         self.save()
 
     def scaling(self, model, levels):
@@ -582,6 +626,33 @@ def render(results, out):
                       f"{sum(r['default']['patches'] for r in both)} -> {sum(r['cancelled']['patches'] for r in both)} "
                       f"patches in all; valid {sum(1 for r in rows if r['default'].get('valid'))} -> "
                       f"{sum(1 for r in rows if r['cancelled'].get('valid'))} of {len(rows)}.", ""]
+    ma = results.get("matched")
+    if ma:
+        lines += table_section(
+            f"The paper's models at the paper's singularity count (matching limit {ma['time_limit']:g} s)",
+            "The paper takes its cross field as an input, so its patch counts are those of its fields' "
+            "singularities. Where our defaults give more singularities than the paper's field, the layout "
+            f"with `--dipole-radius` R (R in {', '.join(f'{r:g}' for r in ma['radii'])}) whose count is "
+            "closest to the paper's is shown (valid layouts only; ties: the smaller R). *in band* = patches "
+            "within 0.7x-1.3x of the paper's and RSD at most 3 points above it.",
+            ["model", "R", "singularities (paper)", "patches (paper)", "x paper", "RSD % (paper)", "in band",
+             "UV angle", "defaults: singularities, patches, in band"])
+
+        def in_band(r, paper):
+            return bool(r.get("valid") and r.get("patches") and 0.7 <= r["patches"] / paper[6] <= 1.3
+                        and r["rsd_pct"] <= paper[7] + 3)
+
+        for r in ma["rows"]:
+            m, d, paper = r["matched"], r["default"], PAPER[r["model"]]
+            ratio = round(m["patches"] / paper[6], 2) if m.get("patches") else ""
+            lines.append(f"| {r['model']} | {m['radius']:g} | {m['singularities']} ({paper[2]}) | "
+                         f"{m['patches']} ({paper[6]}) | {ratio} | {m['rsd_pct']} ({paper[7]}) | "
+                         f"{'yes' if in_band(m, paper) else 'no'} | {m['uv_angle']} | "
+                         f"{d['singularities']}, {d['patches']}, {'yes' if in_band(d, paper) else 'no'} |")
+        band = sum(in_band(r["matched"], PAPER[r["model"]]) for r in ma["rows"])
+        band0 = sum(in_band(r["default"], PAPER[r["model"]]) for r in ma["rows"])
+        lines += ["", f"In the band: {band} of {len(ma['rows'])} at the paper's singularity count, "
+                      f"{band0} with the defaults.", ""]
     ga = results.get("gallery")
     if ga:
         lines += ["## Gallery", "", "Pictures in `docs/gallery/` (made by `python3 bench/run.py gallery`).", ""]
@@ -595,7 +666,7 @@ def render(results, out):
 def main():
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("section", choices=["corpus", "scaling", "alpha", "quadriflow", "gallery", "targets", "cad",
-                                            "pairs", "all"])
+                                            "pairs", "matched", "all"])
     parser.add_argument("--meshes", default=str(SHARED))
     parser.add_argument("--only", default="")
     parser.add_argument("--time-limit", type=float, default=30)
@@ -610,6 +681,8 @@ def main():
     parser.add_argument("--run-timeout", type=float, default=60, help="cad: wall seconds per run")
     parser.add_argument("--jobs", type=int, default=2, help="cad, pairs: runs at a time")
     parser.add_argument("--radius", type=float, default=0.03, help="pairs: the --dipole-radius")
+    parser.add_argument("--radii", default="0.02,0.03,0.05,0.08,0.12,0.16,0.2",
+                        help="matched: the --dipole-radius values tried")
     args = parser.parse_args()
     bench = Bench(args)
     only = [n for n in args.only.split(",") if n]
@@ -629,6 +702,8 @@ def main():
         bench.cad(only, [float(a) for a in args.angles.split(",") if a], args.run_timeout, args.jobs)
     if args.section in ("pairs", "all"):
         bench.pairs(only, args.radius, args.jobs)
+    if args.section in ("matched", "all"):
+        bench.matched(only, [float(r) for r in args.radii.split(",") if r], args.jobs)
 
 
 if __name__ == "__main__":

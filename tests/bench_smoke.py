@@ -1,5 +1,5 @@
-"""Smoke test of bench/run.py: generate two small meshes with the CLI, run the corpus, alpha, cad and
-pairs sections on them into a temporary folder, and check the rendered tables (never touches bench/)."""
+"""Smoke test of bench/run.py: generate two small meshes with the CLI, run the corpus, alpha, cad,
+pairs and matched sections on them into a temporary folder, and check the rendered tables (never touches bench/)."""
 
 import json
 import subprocess
@@ -22,7 +22,18 @@ with tempfile.TemporaryDirectory() as tmp:
                    stdout=subprocess.DEVNULL)
     subprocess.run([sys.executable, runner, "pairs", "--only", "sphere.obj", "--radius", "0.1", *common], check=True,
                    stdout=subprocess.DEVNULL)
+    # A sphere under a paper model's name: its 8 singularities are fewer than the paper's 60, so the
+    # defaults are its row (no radius tried).
+    obj = [line.split() for line in (meshes / "sphere.obj").read_text().splitlines()]
+    points = [" ".join(t[1:4]) for t in obj if t and t[0] == "v"]
+    faces = [[str(int(c.split("/")[0]) - 1) for c in t[1:]] for t in obj if t and t[0] == "f"]
+    (meshes / "bunny.off").write_text(f"OFF\n{len(points)} {len(faces)} 0\n" + "\n".join(points) + "\n" +
+                                      "\n".join(f"{len(f)} " + " ".join(f) for f in faces) + "\n")
+    subprocess.run([sys.executable, runner, "matched", "--only", "bunny.off", *common], check=True,
+                   stdout=subprocess.DEVNULL)
     results = json.loads((out / "results.json").read_text())
+    matched = results["matched"]["rows"][0]
+    assert matched["matched"] == matched["default"] and len(matched["tried"]) == 1, matched
     pairs = results["pairs"]["rows"][0]
     assert pairs["model"] == "sphere.obj" and pairs["default"]["valid"] and pairs["cancelled"]["valid"], pairs
     cad = {r["angle"]: r for r in results["cad"]["rows"]}
@@ -37,5 +48,6 @@ with tempfile.TemporaryDirectory() as tmp:
     assert "| cube.obj | quad |" in table and "## Alpha sweep" in table, table
     assert "## CAD parts" in table and "| cube.obj | 6 (" in table, table
     assert "## Singularity pairs cancelled (`--dipole-radius 0.1`" in table and "| sphere.obj | 8 -> 8 |" in table, table
+    assert "## The paper's models at the paper's singularity count" in table and "| bunny.off | 0 | 8 (60) |" in table, table
     assert (out / "results.csv").read_text().startswith("model,")
 print("bench smoke: ok")
