@@ -49,6 +49,17 @@ std::optional<SurfaceMesh> sharedSurface(const std::string& name) {
   return intakeMesh(readMeshFile(path));
 }
 
+/// The edges the sharp angle marks (after its noise is left out): to give them as the user's.
+std::vector<int> edgesSharpByAngle(const TriMesh& mesh, double degrees) {
+  FeatureOptions byAngle;
+  byAngle.sharpAngleDeg = degrees;
+  const Features features = detectFeatures(mesh, {}, byAngle);
+  std::vector<int> edges;
+  for (auto e : mesh.edges())
+    if (features.isSharpEdge[e.idx()]) edges.push_back(e.idx());
+  return edges;
+}
+
 /// Edges of the split mesh whose two faces' normals are more than `degrees` apart but which lie
 /// inside one patch (a crease running through a patch); `sharp` counts all such edges.
 size_t sharpEdgesInsidePatches(const PatchLayout& p, double degrees, size_t* sharp = nullptr) {
@@ -350,14 +361,9 @@ TEST(PatchLayoutSuite, WrongPortCountsGiveALayoutWithPortsLeftOpenThatSaysWhatTo
   if (!shared) GTEST_SKIP() << "../shared/meshes not present";
   LayoutOptions options;
   options.splitFeatureEdges = false;
-  FeatureOptions byAngle;
-  byAngle.sharpAngleDeg = 30;
-  const Features creases = detectFeatures(shared->mesh, {}, byAngle);
-  std::vector<int> marked;
-  for (auto e : shared->mesh.edges())
-    if (creases.isSharpEdge[e.idx()]) marked.push_back(e.idx());
+  const std::vector<int> marked = edgesSharpByAngle(shared->mesh, 30);
   LayoutResult found;
-  options.features = byAngle;
+  options.features.sharpAngleDeg = 30;
   runLayout(*shared, {}, options, Context{}, found);
   ASSERT_TRUE(found.patches && found.features);
   EXPECT_TRUE(found.patches->valid) << found.invalidBecause;
@@ -390,13 +396,10 @@ TEST(PatchLayoutSuite, WrongPortCountsGiveALayoutWithPortsLeftOpenThatSaysWhatTo
 // the layout is not valid with them; the user's own sharp edges never are.
 TEST(PatchLayoutSuite, CreasesTheLayoutCannotFollowAreLetGoButNeverTheUsers) {
   const SurfaceMesh cube = intakeMesh(makeCube({4}).arrays);
+  const std::vector<int> creases = edgesSharpByAngle(cube.mesh, 45);
+  ASSERT_EQ(creases.size(), 48u);  // 12 cube edges of 4 segments
   FeatureOptions byAngle;
   byAngle.sharpAngleDeg = 45;
-  const Features all = detectFeatures(cube.mesh, {}, byAngle);
-  std::vector<int> creases;
-  for (auto e : cube.mesh.edges())
-    if (all.isSharpEdge[e.idx()]) creases.push_back(e.idx());
-  ASSERT_EQ(creases.size(), 48u);  // 12 cube edges of 4 segments
   byAngle.letGo = {creases[0], creases[1]};
   const Features some = detectFeatures(cube.mesh, {creases[1]}, byAngle);  // creases[1] marked by the user
   EXPECT_FALSE(some.isSharpEdge[size_t(creases[0])]);
@@ -821,12 +824,7 @@ TEST(PatchLayoutSuite, PortsLeftOpenGiveALayoutWhereNoPerfectMatchingExists) {
   options.timeLimit = 20;
   // The edges over 45 degrees, marked by the user: found by the angle, the creases at the folded
   // corners are let go and the layout is valid (the remedy after all others).
-  FeatureOptions byAngle;
-  byAngle.sharpAngleDeg = 45;
-  const Features creases = detectFeatures(shared->mesh, {}, byAngle);
-  std::vector<int> marked;
-  for (auto e : shared->mesh.edges())
-    if (creases.isSharpEdge[e.idx()]) marked.push_back(e.idx());
+  const std::vector<int> marked = edgesSharpByAngle(shared->mesh, 45);
   SurfaceMesh surface = *shared;
   prepareSurface(surface, marked, options);
   LayoutResult result;
