@@ -117,6 +117,8 @@ GALLERY = [  # file, title, extra CLI options, render options[, picture name (de
     ("armadillo.off", "Armadillo (a scan)", [], ["--yup", "--view", "10", "200"]),
     ("armadillo.off", "Armadillo, its close singularity pairs cancelled (--dipole-radius 0.03)",
      ["--dipole-radius", "0.03"], ["--yup", "--view", "10", "200"], "armadillo_pairs"),
+    ("chassis_upright.off", "Chassis (CAD at 45 degrees; the creases at six notches' folded corners let go)",
+     ["--sharp-angle", "45"], ["--view", "25", "35"], "chassis"),
 ]
 
 

@@ -406,7 +406,9 @@ TEST(PatchLayoutSuite, CreasesTheLayoutCannotFollowAreLetGoButNeverTheUsers) {
   EXPECT_TRUE(some.isSharpEdge[size_t(creases[1])]);
   EXPECT_EQ(some.letGo, 1u);
   EXPECT_EQ(some.userSharp + some.angleSharp, 47u);
+}
 
+TEST(PatchLayoutSuite, ChassisNotchCornersAreLetGo) {
   // Chassis at 45 degrees: six notches 2 x 4 units deep whose 24 corners fold; with their creases
   // let go the layout is valid (measured: 48 edges, 490 patches).
   const std::optional<SurfaceMesh> shared = sharedSurface("chassis_upright.off");
