@@ -494,13 +494,14 @@ void lengthenIsolines(const SurfaceMesh& surface, const LayoutOptions& options, 
   // Still no conflict-free perfect matching with every isoline grown to Lmax (3 diagonals): on a CAD
   // part whose creases are isolines, the partners of some ports lie further along them (Block at 45
   // degrees: valid with 4 diagonals). The graph is grown once more to twice Lmax and solved, its
-  // matching in a quarter of the time limit at most; its layout is kept when it is better (valid
-  // rather than not), though longer isolines make more patches.
+  // matching in half the time limit at most (a quarter was too short for Block at 45 degrees when
+  // two runs shared the machine: not valid in 7.5 s, valid in 2 s with the longer cap); its layout
+  // is kept when it is better (valid rather than not), though longer isolines make more patches.
   const GraphOptions longer = graphOptionsFor(surface, 0.0, 2 * options.lmaxFactor);
   const std::string diagnosis = result.matchingInfeasibleBecause;
   std::string failure;
   const bool kept = regrowGraph(surface, options, longer, "isolines to twice Lmax", "longer_isolines",
-                                matchingSpentElsewhere, 0.25 * options.timeLimit, context, result, failure);
+                                matchingSpentElsewhere, 0.5 * options.timeLimit, context, result, failure);
   result.isolinesLengthened = true;
   result.isolinesLengthenedKept = kept;
   result.lengthenedBecause = failure.empty() ? diagnosis : diagnosis + " (the longer graph failed: " + failure + ")";
