@@ -201,16 +201,23 @@ void runLayout(const SurfaceMesh& surface, const std::vector<int>& sharpEdges, c
   // 5. Still not valid, and singularities have the wrong number of ports at vertices of creases the
   //    sharp angle marked: the parameterization cannot follow those creases there (Chassis at 45
   //    degrees: six notches 2 x 4 units, whose 24 corners fold). Those vertices' creases by angle are
-  //    let go (the user's sharp edges stay), up to twice; the better layout is kept, and says so.
+  //    let go (the user's sharp edges stay), or when they have none their neighbours' (ABC 8 at 45:
+  //    its folded singularities lie one edge off the creases), up to twice; the better layout is
+  //    kept, and says so.
   if (options.stopAfter != Stage::Layout || options.features.sharpAngleDeg <= 0) return;
   const std::set<int> userSharp(sharpEdges.begin(), sharpEdges.end());
   LayoutOptions letGo = options;
   for (int round = 0; round < 2 && !(result.patches && result.patches->valid); ++round) {
     if (!result.ports || !result.features) return;
     const size_t before = letGo.features.letGo.size();
-    for (int v : result.ports->mismatchedVertices)
-      for (auto e : surface.mesh.ve_range(OpenMesh::VertexHandle(v)))
+    auto letGoAt = [&](OpenMesh::VertexHandle v) {
+      for (auto e : surface.mesh.ve_range(v))
         if (result.features->isSharpEdge[e.idx()] && !userSharp.count(e.idx())) letGo.features.letGo.push_back(e.idx());
+    };
+    for (int v : result.ports->mismatchedVertices) letGoAt(OpenMesh::VertexHandle(v));
+    if (letGo.features.letGo.size() == before)  // none at them: their neighbours' (ABC 8 at 45 degrees)
+      for (int v : result.ports->mismatchedVertices)
+        for (auto w : surface.mesh.vv_range(OpenMesh::VertexHandle(v))) letGoAt(w);
     if (letGo.features.letGo.size() == before) return;
     LayoutResult retry;
     retry.timings.assign(result.timings.begin(), result.timings.begin() + long(givenTimings));
