@@ -219,14 +219,11 @@ class Bench:
         def run(task):
             name, extra = task
             stats, code, wall, error = self.layout(self.meshes / name, extra)
-            lay, field = (stats or {}).get("layout") or {}, (stats or {}).get("field") or {}
-            return {"singularities": field.get("count"), "patches": lay.get("patches"),
-                    "valid": bool(lay.get("valid")) and lay.get("uv_flipped") == 0, "exit": code,
-                    "rsd_pct": round(lay.get("rsd_angles_percent", 0), 1) if lay else None,
-                    "uv_angle": round((lay.get("uv_angle_distortion") or {}).get("mean", 0), 2) if lay else None,
-                    "pairs": field.get("cancelled_dipoles", 0) + field.get("smoothed_copy_cancelled_dipoles", 0),
-                    "kept_pairs": field.get("pairs_kept_kept", False), "wall_s": round(wall, 1),
-                    "error": "" if lay else error[:160]}
+            row = layout_summary(stats, code, wall, error)
+            field = (stats or {}).get("field") or {}
+            row.update(pairs=field.get("cancelled_dipoles", 0) + field.get("smoothed_copy_cancelled_dipoles", 0),
+                       kept_pairs=field.get("pairs_kept_kept", False))
+            return row
 
         tasks = [(n, extra) for n in names for extra in ([], ["--dipole-radius", f"{radius:g}"])]
         with concurrent.futures.ThreadPoolExecutor(max_workers=max(1, jobs)) as pool:
@@ -251,12 +248,7 @@ class Bench:
             name, radius = task
             extra = list(BAND_OPTIONS.get(name, [])) + (["--dipole-radius", f"{radius:g}"] if radius else [])
             stats, code, wall, error = self.layout(self.meshes / name, extra)
-            lay, field = (stats or {}).get("layout") or {}, (stats or {}).get("field") or {}
-            return {"model": name, "radius": radius, "singularities": field.get("count"),
-                    "patches": lay.get("patches"), "valid": bool(lay.get("valid")) and lay.get("uv_flipped") == 0,
-                    "rsd_pct": round(lay.get("rsd_angles_percent", 0), 1) if lay else None,
-                    "uv_angle": round((lay.get("uv_angle_distortion") or {}).get("mean", 0), 2) if lay else None,
-                    "exit": code, "wall_s": round(wall, 1), "error": "" if lay else error[:160]}
+            return {"model": name, "radius": radius, **layout_summary(stats, code, wall, error)}
 
         with concurrent.futures.ThreadPoolExecutor(max_workers=max(1, jobs)) as pool:
             defaults = list(pool.map(run, [(n, 0) for n in names]))
@@ -490,6 +482,17 @@ def fit_slope(xs, ys):
 def cell(value, paper=None):
     text = "" if value is None else str(value)
     return f"{text} ({paper})" if paper is not None else text
+
+
+def layout_summary(stats, code, wall, error):
+    """A run's singularities, patches, validity (no flipped UVs either), RSD, UV angle distortion,
+    exit code, wall seconds and error: the rows of the pairs and matched sections."""
+    lay, field = (stats or {}).get("layout") or {}, (stats or {}).get("field") or {}
+    return {"singularities": field.get("count"), "patches": lay.get("patches"),
+            "valid": bool(lay.get("valid")) and lay.get("uv_flipped") == 0, "exit": code,
+            "rsd_pct": round(lay.get("rsd_angles_percent", 0), 1) if lay else None,
+            "uv_angle": round((lay.get("uv_angle_distortion") or {}).get("mean", 0), 2) if lay else None,
+            "wall_s": round(wall, 1), "error": "" if lay else error[:160]}
 
 
 def table_section(title, intro, columns):

@@ -6,6 +6,7 @@
 #include <atomic>
 #include <chrono>
 #include <map>
+#include <functional>
 #include <set>
 #include <cmath>
 #include <tuple>
@@ -192,7 +193,22 @@ void prepareSurface(SurfaceMesh& surface, const std::vector<int>& sharpEdges, co
 namespace {
 void runLayoutWithPairsKept(const SurfaceMesh& surface, const std::vector<int>& sharpEdges,
                             const LayoutOptions& options, const Context& context, LayoutResult& result);
+
+/// Another whole run (`run` fills a result that starts with the caller's first `givenTimings`
+/// timings), kept in `result` when its layout ranks better; the discarded run's seconds go to the
+/// timing `timing`. Returns whether the new run was kept. (What `run` throws passes through, with
+/// `result` as it was.)
+bool keepTheBetterRun(size_t givenTimings, const char* timing, LayoutResult& result,
+                      const std::function<void(LayoutResult&)>& run) {
+  LayoutResult other;
+  other.timings.assign(result.timings.begin(), result.timings.begin() + long(givenTimings));
+  run(other);
+  const bool keep = layoutRank(other) < layoutRank(result);
+  if (keep) std::swap(result, other);  // `other` is now the run discarded
+  result.timings.emplace_back(timing, runSeconds(other.timings, givenTimings));
+  return keep;
 }
+}  // namespace
 
 void runLayout(const SurfaceMesh& surface, const std::vector<int>& sharpEdges, const LayoutOptions& options,
                const Context& context, LayoutResult& result) {
@@ -219,11 +235,12 @@ void runLayout(const SurfaceMesh& surface, const std::vector<int>& sharpEdges, c
       for (int v : result.ports->mismatchedVertices)
         for (auto w : surface.mesh.vv_range(OpenMesh::VertexHandle(v))) letGoAt(w);
     if (letGo.features.letGo.size() == before) return;
-    LayoutResult retry;
-    retry.timings.assign(result.timings.begin(), result.timings.begin() + long(givenTimings));
     Stopwatch retryClock;
+    bool keepRetry = false;
     try {
-      runLayoutWithPairsKept(surface, sharpEdges, letGo, context.forAttempt("creases let go"), retry);
+      keepRetry = keepTheBetterRun(givenTimings, "creases_let_go", result, [&](LayoutResult& retry) {
+        runLayoutWithPairsKept(surface, sharpEdges, letGo, context.forAttempt("creases let go"), retry);
+      });
     } catch (const CancelledError&) {
       throw;
     } catch (const std::exception&) {  // e.g. a solver error: the layout with the creases stands
@@ -231,11 +248,8 @@ void runLayout(const SurfaceMesh& surface, const std::vector<int>& sharpEdges, c
       result.timings.emplace_back("creases_let_go", retryClock.seconds());
       return;
     }
-    const bool keepRetry = layoutRank(retry) < layoutRank(result);
-    if (keepRetry) std::swap(result, retry);  // `retry` is now the run discarded
     result.creasesLetGoTried = true;
     result.creasesLetGoKept = result.creasesLetGoKept || keepRetry;
-    result.timings.emplace_back("creases_let_go", runSeconds(retry.timings, givenTimings));
     if (!keepRetry) return;
   }
 }
@@ -253,14 +267,11 @@ void runLayoutWithPairsKept(const SurfaceMesh& surface, const std::vector<int>& 
   //    the pairs kept is tried, and the better layout kept.
   LayoutOptions pairsKept = options;
   pairsKept.field.dipoleRadius = 0;
-  LayoutResult plain;
-  plain.timings.assign(result.timings.begin(), result.timings.begin() + long(givenTimings));
-  runLayoutWithRemedies(surface, sharpEdges, pairsKept, context.forAttempt("singularity pairs kept"), plain);
-  const bool keepPlain = layoutRank(plain) < layoutRank(result);
-  if (keepPlain) std::swap(result, plain);  // `plain` is now the run discarded
+  const bool keepPlain = keepTheBetterRun(givenTimings, "pairs_kept", result, [&](LayoutResult& plain) {
+    runLayoutWithRemedies(surface, sharpEdges, pairsKept, context.forAttempt("singularity pairs kept"), plain);
+  });
   result.uncancelledTried = true;
   result.uncancelledKept = keepPlain;
-  result.timings.emplace_back("pairs_kept", runSeconds(plain.timings, givenTimings));
 }
 
 void runLayoutWithRemedies(const SurfaceMesh& surface, const std::vector<int>& sharpEdges, const LayoutOptions& options,
