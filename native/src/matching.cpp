@@ -959,6 +959,7 @@ MatchingResult solveMatching(const MatchingGraph& graph, const MatchingOptions& 
         relaxation.solveInteger(incumbent.empty() ? nullptr : &incumbent, seconds, separateConflicts, strongBranching,
                                 context.cancel, background ? background->found() : nullptr, &nearOptimal);
     ++result.rounds;
+    if (round.lpStopped) ++result.roundsWithLpStopped;
     result.conflictRows = int(cliques.size());
     context.checkCancelled();
     if (round.interrupted) {
@@ -1181,6 +1182,7 @@ nlohmann::json matchingStats(const MatchingResult& result) {
           {"linear_rounds", result.linearRounds},
           {"conflict_rows", result.conflictRows},
           {"local_search_found", result.localSearchFound},
+          {"rounds_with_lp_stopped", result.roundsWithLpStopped},
           {"heuristic_steps", result.heuristicSteps},
           {"unmatchable_ports", result.unmatchablePorts},
           {"message", result.message},

@@ -4,6 +4,7 @@
 #include <unistd.h>
 
 #include <atomic>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <mutex>
@@ -142,6 +143,34 @@ class StopSimplexOnCancel : public ClpEventHandler {
   const std::atomic<bool>* cancel_;
 };
 
+/// Stops Clp's simplex inside CBC's search at the end of an iteration once the cancel or interrupt
+/// flag is set or the deadline has passed, and says so in `fired`. CBC's own limits act between
+/// nodes only, and one re-solve can run for minutes: on Wheel at 60 degrees (1955 edges, 97k
+/// conflicts) the one CBC makes before its search took over 20 minutes of a 60 s limit, and
+/// Blender's Cancel waited as long.
+class StopSimplexInSearch : public ClpEventHandler {
+ public:
+  StopSimplexInSearch(const std::atomic<bool>* cancel, const std::atomic<bool>* interrupt,
+                      std::chrono::steady_clock::time_point deadline, std::atomic<bool>* fired)
+      : cancel_(cancel), interrupt_(interrupt), deadline_(deadline), fired_(fired) {}
+  ClpEventHandler* clone() const override { return new StopSimplexInSearch(*this); }
+  int event(Event whichEvent) override {
+    if (whichEvent != endOfIteration) return -1;
+    const bool stop = (cancel_ && cancel_->load(std::memory_order_relaxed)) ||
+                      (interrupt_ && interrupt_->load(std::memory_order_relaxed)) ||
+                      std::chrono::steady_clock::now() > deadline_;
+    if (!stop) return -1;
+    fired_->store(true, std::memory_order_relaxed);
+    return 0;
+  }
+
+ private:
+  const std::atomic<bool>* cancel_;
+  const std::atomic<bool>* interrupt_;
+  std::chrono::steady_clock::time_point deadline_;
+  std::atomic<bool>* fired_;
+};
+
 /// The matching program's first rows and bounds: one degree row per port (= 1, or <= 1 for a
 /// virtual port), sum x <= |set| - 1 per no-good; fixed and forbidden edges as column bounds.
 struct ProgramRows {
@@ -260,6 +289,14 @@ IntegerProgramResult MatchingRelaxation::solveInteger(const std::vector<char>* w
     const StopSearch stopSearch(cancel, interrupt, {nearOptimal, &separate, &stoppedNearOptimal, &boundAtStop});
     model.passInEventHandler(&stopSearch);  // copied (the flags it sets are the caller's)
   }
+  // CBC's -sec acts at nodes; the simplex gets a little more before it is stopped from inside.
+  std::atomic<bool> lpStopped{false};
+  const auto lpDeadline = std::chrono::steady_clock::now() +
+                          std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                              std::chrono::duration<double>(std::max(0.05, seconds) * 1.1 + 1.0));
+  const StopSimplexInSearch stopSimplex(cancel, interrupt, lpDeadline, &lpStopped);
+  if (auto* clp = dynamic_cast<OsiClpSolverInterface*>(model.solver()))
+    clp->getModelPtr()->passInEventHandler(&stopSimplex);  // copied, and copied with the solver
   CbcSolverUsefulData data;
   data.noPrinting_ = true;
   CbcMain0(model, data);
@@ -287,12 +324,15 @@ IntegerProgramResult MatchingRelaxation::solveInteger(const std::vector<char>* w
   }
 
   IntegerProgramResult result;
-  result.provenOptimal = model.isProvenOptimal();
-  result.provenInfeasible = model.isProvenInfeasible();
-  result.timeLimitReached = model.maximumSecondsReached();
+  // A search whose simplex was stopped has pruned nodes it never solved: nothing it proved holds.
+  result.lpStopped = lpStopped.load();
+  result.provenOptimal = model.isProvenOptimal() && !result.lpStopped;
+  result.provenInfeasible = model.isProvenInfeasible() && !result.lpStopped;
+  result.timeLimitReached = model.maximumSecondsReached() || result.lpStopped;
   result.bound = model.getBestPossibleObjValue();
   result.interrupted = interrupt && interrupt->load() && !result.provenOptimal && !result.provenInfeasible;
-  if (stoppedNearOptimal && !result.provenOptimal && !result.interrupted) {
+  if (result.lpStopped) result.bound = -COIN_DBL_MAX;  // its nodes' bounds may not hold either
+  if (stoppedNearOptimal && !result.provenOptimal && !result.interrupted && !result.lpStopped) {
     result.nearOptimal = true;
     result.bound = boundAtStop;
   }

@@ -232,6 +232,38 @@ TEST(MatchingSuite, RelaxationStopsAtCancel) {
   EXPECT_EQ(x.size(), g.edges.size());
 }
 
+// Inside CBC's search too a simplex stops at a cancel, not only between nodes (on Wheel at 60 degrees
+// one re-solve inside the search ran over 20 minutes of a 60 s limit, and a cancel waited as long).
+// A search stopped so has pruned nodes it never solved: it must not claim optimality, infeasibility
+// or a bound. Without the cancel the same program is solved to its optimum.
+TEST(MatchingSuite, IntegerSearchStopsItsSimplexAtCancel) {
+  std::mt19937 rng(7);
+  MatchingGraph g = randomGraph(rng, 60);
+  for (auto& port : g.ports) port.isVirtual = false;
+  for (auto& e : g.edges) e.fixed = false;
+  g.conflicts.clear();  // the search gets no conflict rows here (noRows)
+  std::vector<double> weights(g.edges.size());
+  for (size_t e = 0; e < g.edges.size(); ++e) weights[e] = g.edgeWeight(e, 5.0);
+  const detail::MatchingRelaxation relaxation(g, weights);  // not solved: CBC's first simplex starts from scratch
+  const detail::MatchingRelaxation::RowSeparator noRows = [](const double*) {
+    return std::vector<detail::MatchingRelaxation::Row>{};
+  };
+  const std::atomic<bool> cancel{true};
+  const auto stopped = relaxation.solveInteger(nullptr, 30.0, noRows, false, &cancel, nullptr, nullptr);
+  EXPECT_TRUE(stopped.lpStopped);
+  EXPECT_FALSE(stopped.provenOptimal);
+  EXPECT_FALSE(stopped.provenInfeasible);
+  EXPECT_TRUE(std::isinf(stopped.bound) || stopped.bound < -1e300) << stopped.bound;
+  const auto solved = relaxation.solveInteger(nullptr, 30.0, noRows, false, nullptr, nullptr, nullptr);
+  EXPECT_FALSE(solved.lpStopped);
+  EXPECT_TRUE(solved.provenOptimal);
+  ASSERT_TRUE(solved.solved);
+  std::vector<int> chosen;
+  for (size_t e = 0; e < solved.x.size(); ++e)
+    if (solved.x[e]) chosen.push_back(int(e));
+  EXPECT_EQ(checkMatching(g, chosen), "");
+}
+
 TEST(MatchingSuite, RandomInstancesMatchExhaustiveSearch) {
   std::mt19937 rng(12345);
   int withConflictRounds = 0, byRelaxation = 0, infeasible = 0;

@@ -70,6 +70,7 @@ struct MatchingResult {
   double objective = 0.0;         ///< of `chosen`
   double lowerBound = 0.0;        ///< proven lower bound of the optimum
   int rounds = 0;                 ///< integer-program solves (0: the blossom solution had no conflict)
+  int roundsWithLpStopped = 0;    ///< of them, those whose simplex was stopped from inside (deadline, cancel, interrupt)
   int linearRounds = 0;           ///< linear-relaxation solves before (and instead of) those
   int conflictRows = 0;           ///< conflict rows added to the integer program
   std::vector<std::array<int, 2>> conflictRowPairs;  ///< the pairs those rows came from
@@ -130,6 +131,7 @@ struct IntegerProgramResult {
   bool timeLimitReached = false;
   bool interrupted = false;   ///< stopped early by the interrupt flag
   bool nearOptimal = false;   ///< stopped with an incumbent within the gap of the bound (`nearOptimal` of solveInteger)
+  bool lpStopped = false;     ///< a simplex inside the search was stopped (deadline, cancel, interrupt): nothing proven
   std::vector<char> x;        ///< per edge
   double objective = 0.0;
   double bound = 0.0;
