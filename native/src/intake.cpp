@@ -8,7 +8,9 @@
 #include <algorithm>
 #include <cctype>
 #include <cmath>
+#include <cstdlib>
 #include <fstream>
+#include <limits>
 #include <map>
 #include <numeric>
 #include <sstream>
@@ -152,6 +154,18 @@ bool isNonFiniteToken(std::string_view token) {
   return startsWith("nan") || startsWith("inf");
 }
 
+/// What is wrong with a coordinate token, or "" when nothing is: not finite, or finite but beyond
+/// single precision, which the readers keep (1e300 made them drop the vertex line, and the error
+/// then blamed a malformed file).
+std::string coordinateProblem(std::string_view token) {
+  if (isNonFiniteToken(token)) return "a non-finite coordinate '" + std::string(token) + "': fix or delete it";
+  const double value = std::strtod(std::string(token).c_str(), nullptr);
+  if (std::isfinite(value) && std::abs(value) > double(std::numeric_limits<float>::max()))
+    return "a coordinate '" + std::string(token) +
+           "' beyond single precision (3.4e38, what the reader keeps): scale the model down (or fix the value)";
+  return "";
+}
+
 /// Whitespace-separated tokens of a text buffer, line by line ('#' starts a comment when asked).
 class TokenScanner {
  public:
@@ -209,9 +223,9 @@ void checkTextFile(const std::string& path, const std::string& ext, const MeshAr
         for (int c = 0; c < 3; ++c) {
           const std::string_view token = scan.nextOnLine();
           if (token.empty()) break;
-          if (isNonFiniteToken(token))
+          if (const std::string problem = coordinateProblem(token); !problem.empty())
             throw InputError("vertex " + std::to_string(vertexLines) + " (line " + std::to_string(lineNo) + " of '" +
-                             path + "') has a non-finite coordinate '" + std::string(token) + "': fix or delete it");
+                             path + "') has " + problem);
         }
         ++vertexLines;
       } else if (key == "f") {
@@ -235,9 +249,8 @@ void checkTextFile(const std::string& path, const std::string& ext, const MeshAr
       if (token.empty())
         throw InputError("'" + path + "' is truncated: the header promises " + std::to_string(nv) +
                          " vertices but the file ends at vertex " + std::to_string(v));
-      if (isNonFiniteToken(token))
-        throw InputError("vertex " + std::to_string(v) + " of '" + path + "' has a non-finite coordinate '" +
-                         std::string(token) + "': fix or delete it");
+      if (const std::string problem = coordinateProblem(token); !problem.empty())
+        throw InputError("vertex " + std::to_string(v) + " of '" + path + "' has " + problem);
     }
   std::string_view token = scan.next();
   for (long f = 0; f < nf; ++f) {

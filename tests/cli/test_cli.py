@@ -42,6 +42,7 @@ class Contract(unittest.TestCase):
     def test_broken_files_exit_2_with_one_line(self):
         cases = {
             "truncated.off": "truncated", "nan.obj": "non-finite", "inf.off": "non-finite",
+            "beyond_float.obj": "beyond single precision", "beyond_float.off": "beyond single precision",
             "out_of_range.obj": "refers to vertex", "out_of_range.off": "refers to vertex",
             "nonmanifold.obj": "non-manifold edge", "bowtie.obj": "non-manifold vertex", "empty.obj": "empty",
             "inconsistent.obj": "oriented inconsistently", "duplicate.obj": "duplicates",

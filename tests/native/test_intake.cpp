@@ -118,6 +118,11 @@ TEST(IntakeSuite, EveryDefectHasItsMessage) {
   EXPECT_INPUT_ERROR(readMeshFile(testData("truncated.off")), "truncated");
   EXPECT_INPUT_ERROR(readMeshFile(testData("nan.obj")), "non-finite coordinate 'nan'");
   EXPECT_INPUT_ERROR(readMeshFile(testData("inf.off")), "non-finite coordinate 'inf'");
+  // Finite but beyond single precision: the readers dropped the vertex, and the error blamed the file.
+  EXPECT_INPUT_ERROR(readMeshFile(testData("beyond_float.obj")), "vertex 1 (line 2 of");
+  EXPECT_INPUT_ERROR(readMeshFile(testData("beyond_float.obj")), "coordinate '1e300' beyond single precision");
+  EXPECT_INPUT_ERROR(readMeshFile(testData("beyond_float.off")), "vertex 2 of");
+  EXPECT_INPUT_ERROR(readMeshFile(testData("beyond_float.off")), "coordinate '-4e38' beyond single precision");
   EXPECT_INPUT_ERROR(readMeshFile(testData("garbage.ply")), "cannot parse");
   EXPECT_INPUT_ERROR(readMeshFile(testData("does_not_exist.obj")), "cannot open");
   EXPECT_INPUT_ERROR(readMeshFile(testData("tetra.xyz")), "");
