@@ -102,6 +102,7 @@ int runLayoutCommand(const LayoutArgs& args, qm::LayoutOptions options) {
     return code;
   }
   std::cout << "completed stage: " << qm::stageName(result.completed) << "\n";
+  for (const auto& w : surface.info.warnings) std::cout << "warning: " << w << "\n";  // as `info` prints them
   if (result.creasesLetGoKept && result.features)
     std::cout << "note: " << result.features->letGo
               << " edges above --sharp-angle were let go at crease corners the parameterization could not follow "

@@ -101,6 +101,23 @@ class Contract(unittest.TestCase):
                         self.assertEqual(because, "")
                         self.assertNotIn("note:", result.stdout)
 
+    def test_layout_prints_the_intake_warnings(self):
+        # A safe repair (here a dropped unused vertex) is printed by `layout` as by `info`, not only
+        # kept in the stats.
+        with tempfile.TemporaryDirectory() as tmp:
+            mesh, stats = Path(tmp) / "cube.obj", Path(tmp) / "stats.json"
+            self.assertEqual(run("generate", "cube", "-o", mesh, "--quads", "--resolution", 2).returncode, 0)
+            with open(mesh, "a") as f:
+                f.write("v 9 9 9\n")
+            for command in (["info"], ["layout", "--stop-after", "field", "--stats", stats]):
+                with self.subTest(command=command[0]):
+                    result = run(command[0], mesh, *command[1:])
+                    self.assertEqual(result.returncode, 0, result.stderr)
+                    self.assertIn("warning: dropped 1 unused vertices", result.stdout)
+            self.assertEqual(json.loads(stats.read_text())["input"]["warnings"], ["dropped 1 unused vertices"])
+            result = run("layout", DATA / "tetra.obj", "--stop-after", "field")
+            self.assertNotIn("warning:", result.stdout)
+
     def test_given_parameterization_file(self):
         with tempfile.TemporaryDirectory() as tmp:
             uv, stats = Path(tmp) / "uv.obj", Path(tmp) / "stats.json"
