@@ -18,6 +18,7 @@ _session_cache = {"key": None, "session": None}
 def _summary(stats):
     field = stats.get("field", {})
     lines = [f"Faces: {stats['input']['faces']} ({stats['input']['face_type']}), genus {stats['input']['genus']}"]
+    lines += [f"Warning: {warning}" for warning in stats["input"].get("warnings", [])]  # e.g. loose vertices dropped
     quad = stats.get("quad", {})
     if quad.get("used"):
         lines.append(f"Follows the quads: {quad['irregular_vertices']} irregular vertices, base complex "

@@ -165,6 +165,18 @@ class AddonTests(unittest.TestCase):
         self.assertTrue(self.last_stats()["reused_graph"])
         self.assertEqual(sum(o.name.startswith(obj.name + "_QuadLayout") for o in bpy.data.objects), 1)
 
+    def test_summary_shows_the_intake_warnings(self):
+        # A loose vertex is dropped from the layout: the last run's summary says so.
+        bpy.ops.mesh.primitive_cube_add()
+        obj = bpy.context.active_object
+        obj.data.vertices.add(1)
+        obj.data.vertices[-1].co = (3.0, 3.0, 3.0)
+        obj.data.update()
+        self.assertEqual(run_operator(output="NEW_OBJECT"), {"FINISHED"})
+        self.assertEqual(self.last_stats()["input"]["warnings"], ["dropped 1 unused vertices"])
+        self.assertIn("Warning: dropped 1 unused vertices", bpy.context.scene.quadmatch_last_run.summary)
+        self.assertEqual(len(obj.data.vertices), 9)  # the original keeps it
+
     def test_summary_names_the_sharp_edges_left_out_as_noise(self):
         from quadmatch.ops_generate import _summary
 
