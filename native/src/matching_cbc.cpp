@@ -145,9 +145,9 @@ class StopSimplexOnCancel : public ClpEventHandler {
 
 /// Stops Clp's simplex inside CBC's search at the end of an iteration once the cancel or interrupt
 /// flag is set or the deadline has passed, and says so in `fired`. CBC's own limits act between
-/// nodes only, and one re-solve can run for minutes: on Wheel at 60 degrees (1955 edges, 97k
-/// conflicts) the one CBC makes before its search took over 20 minutes of a 60 s limit, and
-/// Blender's Cancel waited as long.
+/// nodes only, and one re-solve can run for minutes: on Wheel at 60 degrees the one CBC makes
+/// before its search (OsiClpSolverInterface::computeLargestAway) took over 20 minutes of a 60 s
+/// limit, and Blender's Cancel would have waited as long.
 class StopSimplexInSearch : public ClpEventHandler {
  public:
   StopSimplexInSearch(const std::atomic<bool>* cancel, const std::atomic<bool>* interrupt,

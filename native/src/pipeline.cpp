@@ -739,7 +739,11 @@ void solveLayoutWith(const SurfaceMesh& surface, const LayoutOptions& options, c
       // partner is one patch that is no disk, which says less than the error.)
       if (!open.empty() && open.size() < realPorts) {
         for (int p : open) graph.ports[size_t(p)].isVirtual = true;
-        MatchingResult retry = solveMatching(graph, matchingOptions, context);
+        // Its layout is not valid whatever the matching: at most 5 s, as the fewest-conflicts
+        // fallback below (Screwdriver at 30 degrees, surface guidance: 61 s of search, the whole limit).
+        MatchingOptions openOptions = matchingOptions;
+        openOptions.timeLimit = std::clamp(options.timeLimit - matchingSeconds, 0.5, 5.0);
+        MatchingResult retry = solveMatching(graph, openOptions, context);
         matchingSeconds += retry.timeS;
         if (retry.unmatchablePorts.empty()) {  // (else the graph goes back as it was)
           retry.message = std::to_string(open.size()) + " ports left open (" + solved.message + "): " + retry.message;
