@@ -658,6 +658,13 @@ void solveLayoutWith(const SurfaceMesh& surface, const LayoutOptions& options, c
   if (previousChoice) matchingOptions.hint = *previousChoice;  // a re-solve with another alpha
   matchingOptions.initialConflictRows = previousRows;
   double matchingSeconds = 0.0, layoutSeconds = 0.0, traceSeconds = 0.0;
+  // The matching options for a fallback whose layout is not valid whatever its matching (ports left
+  // open, conflicts relaxed): what is left of the time limit, at most 5 s.
+  auto optionsForAnInvalidLayout = [&] {
+    MatchingOptions quick = matchingOptions;
+    quick.timeLimit = std::clamp(options.timeLimit - matchingSeconds, 0.5, 5.0);
+    return quick;
+  };
   MatchingGraph graph = result.graph->graph;
   // Two creases that leave a singularity by one port: the parameterization folds there. Both stay
   // curves of the layout (the patch between them is not a quad, reported) instead of no layout
@@ -739,11 +746,8 @@ void solveLayoutWith(const SurfaceMesh& surface, const LayoutOptions& options, c
       // partner is one patch that is no disk, which says less than the error.)
       if (!open.empty() && open.size() < realPorts) {
         for (int p : open) graph.ports[size_t(p)].isVirtual = true;
-        // Its layout is not valid whatever the matching: at most 5 s, as the fewest-conflicts
-        // fallback below (Screwdriver at 30 degrees, surface guidance: 61 s of search, the whole limit).
-        MatchingOptions openOptions = matchingOptions;
-        openOptions.timeLimit = std::clamp(options.timeLimit - matchingSeconds, 0.5, 5.0);
-        MatchingResult retry = solveMatching(graph, openOptions, context);
+        // (Screwdriver at 30 degrees, surface guidance: with the whole limit, 61 s of search.)
+        MatchingResult retry = solveMatching(graph, optionsForAnInvalidLayout(), context);
         matchingSeconds += retry.timeS;
         if (retry.unmatchablePorts.empty()) {  // (else the graph goes back as it was)
           retry.message = std::to_string(open.size()) + " ports left open (" + solved.message + "): " + retry.message;
@@ -757,10 +761,8 @@ void solveLayoutWith(const SurfaceMesh& surface, const LayoutOptions& options, c
     if (solved.chosen.empty() && !graph.conflicts.empty() && solved.unmatchablePorts.empty() && round == 0) {
       // No conflict-free perfect matching (or none found in time): fall back to the matching that
       // violates the fewest conflicts, so the user gets a layout; validation reports its non-quad patches.
-      MatchingOptions quick = matchingOptions;
-      quick.timeLimit = std::clamp(options.timeLimit - matchingSeconds, 0.5, 5.0);
       size_t violations = 0;
-      MatchingResult fallback = solveMatchingFewestConflicts(graph, quick, context, &violations);
+      MatchingResult fallback = solveMatchingFewestConflicts(graph, optionsForAnInvalidLayout(), context, &violations);
       matchingSeconds += fallback.timeS;
       if (!fallback.chosen.empty()) {
         fallback.message = "conflicts relaxed (" + fallback.message + "): " + solved.message;
