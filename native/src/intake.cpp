@@ -9,6 +9,7 @@
 #include <cctype>
 #include <cmath>
 #include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <limits>
 #include <map>
@@ -207,6 +208,26 @@ class TokenScanner {
 
 long toLong(std::string_view token) { return std::atol(std::string(token).c_str()); }
 
+/// What is wrong with the rest of an OBJ face line ("" when nothing is) that makes OpenMesh's reader
+/// drop it: fewer than 3 corners, or a vertex used twice (a degenerate face; a closing repeat of the
+/// first vertex is tolerated, as the reader does). `vertexLines` resolves negative (relative) indices.
+std::string faceLineProblem(TokenScanner& scan, size_t vertexLines) {
+  std::vector<long> corners;
+  for (std::string_view token = scan.nextOnLine(); !token.empty(); token = scan.nextOnLine()) {
+    const long index = toLong(token.substr(0, token.find('/')));
+    corners.push_back(index < 0 ? long(vertexLines) + index : index - 1);
+  }
+  if (corners.size() > 3 && corners.back() == corners.front()) corners.pop_back();
+  if (corners.size() < 3)
+    return "has " + std::to_string(corners.size()) + " corners: a face needs at least 3 (delete the line)";
+  for (size_t i = 0; i < corners.size(); ++i)
+    for (size_t j = i + 1; j < corners.size(); ++j)
+      if (corners[i] == corners[j])
+        return "uses vertex " + std::to_string(corners[i]) +
+               " more than once: remove the degenerate face (Blender: Mesh > Clean Up > Merge by Distance)";
+  return "";
+}
+
 /// OpenMesh's text readers skip what they cannot parse (a "nan" coordinate, a truncated tail), which
 /// would make a defect look like a different one. A cheap scan of OBJ and OFF text names it exactly.
 void checkTextFile(const std::string& path, const std::string& ext, const MeshArrays& arrays) {
@@ -216,6 +237,7 @@ void checkTextFile(const std::string& path, const std::string& ext, const MeshAr
   if (ext == "obj") {
     TokenScanner scan(text, false);
     size_t vertexLines = 0, faceLines = 0, lineNo = 0;
+    std::string faceProblem;  // the first face line the reader would drop, and why
     do {
       ++lineNo;
       const std::string_view key = scan.nextOnLine();
@@ -229,9 +251,15 @@ void checkTextFile(const std::string& path, const std::string& ext, const MeshAr
         }
         ++vertexLines;
       } else if (key == "f") {
+        if (faceProblem.empty())
+          if (const std::string problem = faceLineProblem(scan, vertexLines); !problem.empty())
+            faceProblem = "face " + std::to_string(faceLines) + " (line " + std::to_string(lineNo) + " of '" + path +
+                          "') " + problem;
         ++faceLines;
       }
     } while (scan.nextLine());
+    // The reader drops such a face line; the count below would only call the file malformed.
+    if (faceLines != arrays.faceSizes.size() && !faceProblem.empty()) throw InputError(faceProblem);
     if (vertexLines != arrays.vertices.size() || faceLines != arrays.faceSizes.size())
       throw InputError("'" + path + "' has " + std::to_string(vertexLines) + " vertex and " + std::to_string(faceLines) +
                        " face lines but only " + std::to_string(arrays.vertices.size()) + " and " +
@@ -275,6 +303,9 @@ MeshArrays readMeshFile(const std::string& path) {
   omerr().disable();
   omlog().disable();
   omout().disable();
+  std::error_code ignored;
+  if (std::filesystem::is_directory(path, ignored))
+    throw InputError("'" + path + "' is a directory, not a mesh file: give the path of an .obj, .off, .ply or .stl file");
   {
     std::ifstream probe(path, std::ios::binary);
     if (!probe) throw InputError("cannot open mesh file '" + path + "': no such file or no permission");

@@ -47,11 +47,14 @@ class Contract(unittest.TestCase):
             "nonmanifold.obj": "non-manifold edge", "bowtie.obj": "non-manifold vertex", "empty.obj": "empty",
             "inconsistent.obj": "oriented inconsistently", "duplicate.obj": "duplicates",
             "zero_area.obj": "zero area", "garbage.ply": "cannot parse", "missing.obj": "cannot open",
+            "degenerate_face.obj": "more than once", "two_corner_face.obj": "a face needs at least 3",
         }
         for name, fragment in cases.items():
             for command in ("info", "layout"):
                 with self.subTest(file=name, command=command):
                     self.assertBadInput(run(command, DATA / name), fragment)
+        for command in ("info", "layout"):  # a folder given as the mesh
+            self.assertBadInput(run(command, DATA), "is a directory, not a mesh file")
 
     def test_bad_options_exit_2(self):
         self.assertBadInput(run("layout", DATA / "tetra.obj", "--alpha", "-1"), "alpha")

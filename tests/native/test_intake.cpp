@@ -123,8 +123,14 @@ TEST(IntakeSuite, EveryDefectHasItsMessage) {
   EXPECT_INPUT_ERROR(readMeshFile(testData("beyond_float.obj")), "coordinate '1e300' beyond single precision");
   EXPECT_INPUT_ERROR(readMeshFile(testData("beyond_float.off")), "vertex 2 of");
   EXPECT_INPUT_ERROR(readMeshFile(testData("beyond_float.off")), "coordinate '-4e38' beyond single precision");
+  // OBJ face lines the reader drops (the error blamed the file): named with their line and defect.
+  EXPECT_INPUT_ERROR(readMeshFile(testData("degenerate_face.obj")), "face 1 (line 7 of");
+  EXPECT_INPUT_ERROR(readMeshFile(testData("degenerate_face.obj")), "uses vertex 1 more than once");
+  EXPECT_INPUT_ERROR(readMeshFile(testData("two_corner_face.obj")), "face 1 (line 6 of");
+  EXPECT_INPUT_ERROR(readMeshFile(testData("two_corner_face.obj")), "has 2 corners: a face needs at least 3");
   EXPECT_INPUT_ERROR(readMeshFile(testData("garbage.ply")), "cannot parse");
   EXPECT_INPUT_ERROR(readMeshFile(testData("does_not_exist.obj")), "cannot open");
+  EXPECT_INPUT_ERROR(readMeshFile(testData("")), "is a directory, not a mesh file");
   EXPECT_INPUT_ERROR(readMeshFile(testData("tetra.xyz")), "");
 }
 
