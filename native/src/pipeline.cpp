@@ -937,6 +937,7 @@ nlohmann::json infoJson(const MeshInfo& info) {
           {"bbox_diagonal", info.bboxDiagonal},
           {"feature_split_edges", info.featureSplitEdges},
           {"region_split_edges", info.regionSplitEdges},
+          {"region_split_faces", info.regionSplitFaces},
           {"warnings", info.warnings}};
 }
 

@@ -9,8 +9,10 @@ namespace quadmatch {
 
 namespace {
 
-/// Splits the given edges (none a feature) at their midpoints, keeping the surface's maps.
-void splitAtMidpoints(SurfaceMesh& surface, const std::vector<OpenMesh::SmartEdgeHandle>& toSplit) {
+/// Splits the given edges (none a feature) at their midpoints and the given triangles at their
+/// centroids (1 to 3), keeping the surface's maps.
+void splitAtMidpoints(SurfaceMesh& surface, const std::vector<OpenMesh::SmartEdgeHandle>& toSplit,
+                      const std::vector<OpenMesh::SmartFaceHandle>& facesToSplit = {}) {
   TriMesh& mesh = surface.mesh;
   // Each triangle remembers the face it was split from (split_copy copies face properties to the
   // new faces; the kept faces and edges keep their handles); the per-triangle maps follow from it.
@@ -27,6 +29,11 @@ void splitAtMidpoints(SurfaceMesh& surface, const std::vector<OpenMesh::SmartEdg
   for (auto e : toSplit) {
     const Vec3 mid = 0.5 * (mesh.point(e.v0()) + mesh.point(e.v1()));
     mesh.split_copy(e, mesh.add_vertex(mid));
+  }
+  for (auto f : facesToSplit) {
+    Vec3 centroid(0, 0, 0);
+    for (auto v : mesh.fv_range(f)) centroid += mesh.point(v) / 3.0;
+    mesh.split_copy(f, mesh.add_vertex(centroid));
   }
   for (std::vector<int32_t>* perTriangle : {&surface.triangleToInputFace, &surface.componentOfFace})
     perTriangle->resize(mesh.n_faces());
@@ -138,7 +145,7 @@ size_t splitRegionsShortOfVertices(SurfaceMesh& surface, const std::vector<int>&
                                    const FeatureOptions& options) {
   if (isPureQuad(surface)) return 0;
   TriMesh& mesh = surface.mesh;
-  size_t split = 0;
+  size_t split = 0, splitFaces = 0;
   for (int pass = 0; pass < 3; ++pass) {  // each pass at least doubles a short region's vertices
     const Features features = detectFeatures(mesh, sharpEdges, options, &surface.triangleToInputFace);
     const std::vector<char> onFeature = verticesOnFeatures(mesh, features);
@@ -152,20 +159,36 @@ size_t splitRegionsShortOfVertices(SurfaceMesh& surface, const std::vector<int>&
       }
     if (!anyShort) break;
     // In a short region: the edges at its inner vertices, or all its inner edges when it has none.
+    // A lone triangle (a component of one face) has no such edge: it is split at its centroid. Not so
+    // a triangle with three sharp sides inside a part: a tiny region that a singularity of its own
+    // would crowd (in the CAD sweep such splits made Block at 45 degrees invalid and doubled the
+    // patches of Mech holes shark); there the creases are let go as needed.
     std::vector<OpenMesh::SmartEdgeHandle> toSplit;
+    std::vector<char> regionHasEdgeToSplit(isShort.size(), 0);
     for (auto e : mesh.edges()) {
       if (features.isFeatureEdge[e.idx()] || features.isAngleNoise[e.idx()] || e.is_boundary()) continue;
       const int region = census.regionOfFace[e.h0().face().idx()];
       if (!isShort[region]) continue;
-      if (census.interiorVertices[region] == 0 || !onFeature[e.v0().idx()] || !onFeature[e.v1().idx()])
+      if (census.interiorVertices[region] == 0 || !onFeature[e.v0().idx()] || !onFeature[e.v1().idx()]) {
         toSplit.push_back(e);
+        regionHasEdgeToSplit[region] = 1;
+      }
     }
-    if (toSplit.empty()) break;
-    splitAtMidpoints(surface, toSplit);
+    std::vector<OpenMesh::SmartFaceHandle> facesToSplit;
+    for (auto f : mesh.faces()) {
+      const int region = census.regionOfFace[f.idx()];
+      bool lone = true;
+      for (auto e : f.edges()) lone = lone && e.is_boundary();
+      if (isShort[region] && !regionHasEdgeToSplit[region] && lone) facesToSplit.push_back(f);
+    }
+    if (toSplit.empty() && facesToSplit.empty()) break;
+    splitAtMidpoints(surface, toSplit, facesToSplit);
     split += toSplit.size();
+    splitFaces += facesToSplit.size();
   }
   surface.info.regionSplitEdges += split;
-  return split;
+  surface.info.regionSplitFaces += splitFaces;
+  return split + splitFaces;
 }
 
 }  // namespace quadmatch

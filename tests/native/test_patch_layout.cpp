@@ -240,6 +240,33 @@ TEST(PatchLayoutSuite, FlatTrianglesWithSharpCornersGetAValidLayout) {
   }
 }
 
+// A file with one triangle: the disc needs +4 quarter turns, its corners give 3, and it has no inner
+// vertex nor inner edge to hold the last (before, "no layout: no perfect matching exists"). Split at
+// its centroid, the triangle becomes three quads round a valence-3 vertex, whatever its shape.
+TEST(PatchLayoutSuite, LoneTriangleIsSplitAtItsCentroidAndGetsThreeQuads) {
+  for (const std::array<double, 2> apex : {std::array<double, 2>{0.5, std::sqrt(0.75)}, {0.0, 1.0}, {0.2, 0.4}}) {
+    Shape lone;
+    lone.arrays.vertices = {{0, 0, 0}, {1, 0, 0}, {apex[0], apex[1], 0}};
+    lone.arrays.faceSizes = {3};
+    lone.arrays.faceIndices = {0, 1, 2};
+    const std::string where = "apex (" + std::to_string(apex[0]) + ", " + std::to_string(apex[1]) + ")";
+    SurfaceMesh surface = intakeMesh(lone.arrays);
+    prepareSurface(surface, {}, LayoutOptions{});
+    EXPECT_EQ(surface.info.regionSplitFaces, 1u) << where;
+    EXPECT_EQ(surface.mesh.n_faces(), 3u) << where;
+    LayoutResult r = layoutOf(lone);
+    ASSERT_TRUE(r.patches && r.field) << where << ": " << r.failure;
+    // Poincare-Hopf for a disc: +4. The right triangle's field, held along its sides, is 45 degrees
+    // off across two spokes (a tie of the turn), which had counted one way at both ends: 2.
+    EXPECT_EQ(r.field->indexSum4, 4) << where;
+    EXPECT_TRUE(r.patches->valid) << where;
+    EXPECT_EQ(r.patches->patches, 3u) << where;
+    EXPECT_EQ(r.patches->nonQuadPatches, 0u) << where;
+    EXPECT_EQ(r.patches->uvFlipped, 0u) << where;
+    EXPECT_NEAR(area(r.patches->mesh), apex[1] / 2, 1e-12) << where;
+  }
+}
+
 // The layout of the disk whose creases meet at 15 and 30 degrees (CrossFieldSuite's
 // CreaseLeavingAnotherAtASharpAngleGetsAQuadCorner): the collapsed sector had folded the
 // parameterization (flipped triangles) and left a non-quad patch or no layout.

@@ -27,6 +27,7 @@ struct MeshInfo {
   double bboxDiagonal = 0.0;
   size_t featureSplitEdges = 0;       ///< edges between feature vertices split before the field (refinement.h)
   size_t regionSplitEdges = 0;        ///< edges split in regions short of inner vertices (refinement.h)
+  size_t regionSplitFaces = 0;        ///< triangles split at their centroids in such regions (refinement.h)
   std::vector<std::string> warnings;  ///< repairs that were done
 };
 

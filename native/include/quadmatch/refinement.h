@@ -31,8 +31,9 @@ size_t splitEdgesBetweenFeatures(SurfaceMesh& surface, const std::vector<int>& s
 /// (a flat disc fanned from one centre vertex inside a sharp rim needs +4: four +1/4 singularities,
 /// and with one vertex the field puts +4/4 on it, a valence-0 vertex no quad layout can surround; ABC
 /// 5 and 9 at 30 degrees) has the edges at its inner vertices split at their midpoints (all its inner
-/// edges when it has none), up to three times. Same maps and guarantees as splitEdgesBetweenFeatures;
-/// counted in info.regionSplitEdges. Returns the number of edges split.
+/// edges when it has none; a lone triangle, a component of one face, is split at its centroid), up to three
+/// times. Same maps and guarantees as splitEdgesBetweenFeatures; counted in info.regionSplitEdges and
+/// info.regionSplitFaces. Returns the number of edges and triangles split.
 size_t splitRegionsShortOfVertices(SurfaceMesh& surface, const std::vector<int>& sharpEdges,
                                    const FeatureOptions& options);
 
