@@ -16,7 +16,7 @@ into bench/results.md (+ bench/results.csv for the corpus):
     python3 bench/run.py pairs      [--radius 0.03] [--jobs 2] [--only ...]
                                       (every readable shared mesh with the defaults and with its close
                                       singularity pairs cancelled, --dipole-radius)
-    python3 bench/run.py matched    [--radii 0.02,0.03,...] [--jobs 2] [--only ...]
+    python3 bench/run.py matched    [--radii 0.02,...] [--alignments 0.02,...] [--jobs 2] [--only ...]
                                       (the issue's nine paper models at the singularity count closest to
                                       the paper's fields': the paper's band there and with the defaults)
     python3 bench/run.py all
@@ -236,36 +236,45 @@ class Bench:
         self.results["pairs"] = {"time_limit": self.time_limit, "radius": radius, "rows": rows}
         self.save()
 
-    def matched(self, only, radii, jobs):
+    def matched(self, only, radii, alignments, jobs):
         """The issue's nine paper models at the singularity count closest to the paper's. The paper
         takes its cross field as an input (its fields have e.g. 44 singularities on Dragon, against 228
         from our defaults on the shared mesh), so its patch counts are those of its fields. Where the
-        defaults give more singularities than the paper's field, --dipole-radius over `radii`; the
-        valid layout whose count is closest to the paper's is kept (ties: the smaller radius)."""
+        defaults give more singularities than the paper's field, --dipole-radius over `radii` (fewer
+        singularities); where they give fewer, --curvature-alignment over `alignments` (the field
+        follows more of the curvature: more singularities). The valid layout whose count is closest to
+        the paper's is kept, the defaults among them (ties: the defaults, then the smaller value)."""
         names = only or [n for n in BAND_MODELS if (self.meshes / n).exists()]
 
         def run(task):
-            name, radius = task
-            extra = list(BAND_OPTIONS.get(name, [])) + (["--dipole-radius", f"{radius:g}"] if radius else [])
+            name, knob, value = task
+            extra = list(BAND_OPTIONS.get(name, [])) + ([f"--{knob}", f"{value:g}"] if knob else [])
             stats, code, wall, error = self.layout(self.meshes / name, extra)
-            return {"model": name, "radius": radius, **layout_summary(stats, code, wall, error)}
+            return {"model": name, "knob": knob, "value": value, **layout_summary(stats, code, wall, error)}
 
         with concurrent.futures.ThreadPoolExecutor(max_workers=max(1, jobs)) as pool:
-            defaults = list(pool.map(run, [(n, 0) for n in names]))
-            tasks = [(d["model"], r) for d in defaults if (d["singularities"] or 0) > PAPER[d["model"]][2]
-                     for r in radii]
+            defaults = list(pool.map(run, [(n, "", 0) for n in names]))
+            tasks = []
+            for d in defaults:
+                count, paper = d["singularities"] or 0, PAPER[d["model"]][2]
+                if count > paper:
+                    tasks += [(d["model"], "dipole-radius", r) for r in radii]
+                elif count < paper:
+                    tasks += [(d["model"], "curvature-alignment", c) for c in alignments]
             tried = list(pool.map(run, tasks))
         rows = []
         for d in defaults:
             paper = PAPER[d["model"]][2]
             candidates = [d] + [t for t in tried if t["model"] == d["model"]]
             valid = [c for c in candidates if c["valid"]] or [d]
-            best = min(valid, key=lambda c: (abs((c["singularities"] or 0) - paper), c["radius"]))
+            best = min(valid, key=lambda c: (abs((c["singularities"] or 0) - paper), bool(c["knob"]), c["value"]))
             row = {"model": d["model"], "default": d, "matched": best,
-                   "tried": [(c["radius"], c["singularities"], c["patches"], c["valid"]) for c in candidates]}
+                   "tried": [(c["knob"], c["value"], c["singularities"], c["patches"], c["valid"], c["rsd_pct"])
+                             for c in candidates]}
             rows.append(row)
             print(json.dumps(row), flush=True)
-        self.results["matched"] = {"time_limit": self.time_limit, "radii": radii, "rows": rows}
+        self.results["matched"] = {"time_limit": self.time_limit, "radii": radii, "alignments": alignments,
+                                   "rows": rows}
         self.save()
 
     def scaling(self, model, levels):
@@ -638,9 +647,11 @@ def render(results, out):
             "The paper takes its cross field as an input, so its patch counts are those of its fields' "
             "singularities. Where our defaults give more singularities than the paper's field, the layout "
             f"with `--dipole-radius` R (R in {', '.join(f'{r:g}' for r in ma['radii'])}) whose count is "
-            "closest to the paper's is shown (valid layouts only; ties: the smaller R). *in band* = patches "
-            "within 0.7x-1.3x of the paper's and RSD at most 3 points above it.",
-            ["model", "R", "singularities (paper)", "patches (paper)", "x paper", "RSD % (paper)", "in band",
+            "closest to the paper's is shown; where they give fewer, the one with `--curvature-alignment` C "
+            f"(C in {', '.join(f'{c:g}' for c in ma.get('alignments', []))}; the default is 0.01), whose field "
+            "follows more of the curvature (valid layouts only; ties: the defaults, then the smaller value). "
+            "*in band* = patches within 0.7x-1.3x of the paper's and RSD at most 3 points above it.",
+            ["model", "option", "singularities (paper)", "patches (paper)", "x paper", "RSD % (paper)", "in band",
              "UV angle", "defaults: singularities, patches, in band"])
 
         def in_band(r, paper):
@@ -650,7 +661,9 @@ def render(results, out):
         for r in ma["rows"]:
             m, d, paper = r["matched"], r["default"], PAPER[r["model"]]
             ratio = round(m["patches"] / paper[6], 2) if m.get("patches") else ""
-            lines.append(f"| {r['model']} | {m['radius']:g} | {m['singularities']} ({paper[2]}) | "
+            knob = {"dipole-radius": "R", "curvature-alignment": "C"}.get(m.get("knob"), "")
+            option = f"{knob} {m['value']:g}" if knob else "defaults"
+            lines.append(f"| {r['model']} | {option} | {m['singularities']} ({paper[2]}) | "
                          f"{m['patches']} ({paper[6]}) | {ratio} | {m['rsd_pct']} ({paper[7]}) | "
                          f"{'yes' if in_band(m, paper) else 'no'} | {m['uv_angle']} | "
                          f"{d['singularities']}, {d['patches']}, {'yes' if in_band(d, paper) else 'no'} |")
@@ -686,8 +699,10 @@ def main():
     parser.add_argument("--run-timeout", type=float, default=60, help="cad: wall seconds per run")
     parser.add_argument("--jobs", type=int, default=2, help="cad, pairs: runs at a time")
     parser.add_argument("--radius", type=float, default=0.03, help="pairs: the --dipole-radius")
-    parser.add_argument("--radii", default="0.02,0.03,0.05,0.08,0.12,0.16,0.2",
+    parser.add_argument("--radii", default="0.02,0.03,0.04,0.05,0.06,0.08,0.1,0.12,0.14,0.16,0.2",
                         help="matched: the --dipole-radius values tried")
+    parser.add_argument("--alignments", default="0.02,0.03,0.05,0.08,0.12",
+                        help="matched: the --curvature-alignment values tried")
     args = parser.parse_args()
     bench = Bench(args)
     only = [n for n in args.only.split(",") if n]
@@ -708,7 +723,8 @@ def main():
     if args.section in ("pairs", "all"):
         bench.pairs(only, args.radius, args.jobs)
     if args.section in ("matched", "all"):
-        bench.matched(only, [float(r) for r in args.radii.split(",") if r], args.jobs)
+        bench.matched(only, [float(r) for r in args.radii.split(",") if r],
+                      [float(c) for c in args.alignments.split(",") if c], args.jobs)
 
 
 if __name__ == "__main__":

@@ -23,7 +23,7 @@ with tempfile.TemporaryDirectory() as tmp:
     subprocess.run([sys.executable, runner, "pairs", "--only", "sphere.obj", "--radius", "0.1", *common], check=True,
                    stdout=subprocess.DEVNULL)
     # A sphere under a paper model's name: its 8 singularities are fewer than the paper's 60, so the
-    # defaults are its row (no radius tried).
+    # curvature alignments are tried (no radius), and the closest count wins.
     obj = [line.split() for line in (meshes / "sphere.obj").read_text().splitlines()]
     points = [" ".join(t[1:4]) for t in obj if t and t[0] == "v"]
     faces = [[str(int(c.split("/")[0]) - 1) for c in t[1:]] for t in obj if t and t[0] == "f"]
@@ -33,7 +33,12 @@ with tempfile.TemporaryDirectory() as tmp:
                    stdout=subprocess.DEVNULL)
     results = json.loads((out / "results.json").read_text())
     matched = results["matched"]["rows"][0]
-    assert matched["matched"] == matched["default"] and len(matched["tried"]) == 1, matched
+    tried = matched["tried"]
+    assert len(tried) == 1 + 5 and tried[0][0] == "" and {t[0] for t in tried[1:]} == {"curvature-alignment"}, tried
+    closest = min(abs(t[2] - 60) for t in tried if t[4])
+    best = matched["matched"]
+    assert best["valid"] and abs(best["singularities"] - 60) == closest, matched
+    option = f"C {best['value']:g}" if best["knob"] else "defaults"
     pairs = results["pairs"]["rows"][0]
     assert pairs["model"] == "sphere.obj" and pairs["default"]["valid"] and pairs["cancelled"]["valid"], pairs
     cad = {r["angle"]: r for r in results["cad"]["rows"]}
@@ -48,6 +53,6 @@ with tempfile.TemporaryDirectory() as tmp:
     assert "| cube.obj | quad |" in table and "## Alpha sweep" in table, table
     assert "## CAD parts" in table and "| cube.obj | 6 (" in table, table
     assert "## Singularity pairs cancelled (`--dipole-radius 0.1`" in table and "| sphere.obj | 8 -> 8 |" in table, table
-    assert "## The paper's models at the paper's singularity count" in table and "| bunny.off | 0 | 8 (60) |" in table, table
+    assert "## The paper's models at the paper's singularity count" in table and f"| bunny.off | {option} | {best['singularities']} (60) |" in table, table
     assert (out / "results.csv").read_text().startswith("model,")
 print("bench smoke: ok")
