@@ -38,6 +38,8 @@ def _summary(stats):
             left_out += (f" ({field['sharp_edges_let_go']} more above the auto-sharp angle let go at corners the "
                          "layout could not follow: with them it was not valid)")
         lines.append(f"Feature edges: {field['feature_edges']}{left_out}")
+        if field.get("jagged_rims", {}).get("note"):
+            lines.append(f"Note: {field['jagged_rims']['note']}")
     if stats.get("graph"):
         graph = stats["graph"]
         grown = " (grown without the spiral stop: the first graph had no perfect matching)" \

@@ -109,6 +109,8 @@ int runLayoutCommand(const LayoutArgs& args, qm::LayoutOptions options) {
                  "(with them the layout was not valid)\n";
   if (!result.pairsNotCancelledBecause.empty())
     std::cout << "note: --dipole-radius had no effect: " << result.pairsNotCancelledBecause << "\n";
+  if (stats.contains("field") && stats["field"].contains("jagged_rims") && stats["field"]["jagged_rims"].contains("note"))
+    std::cout << "note: " << stats["field"]["jagged_rims"]["note"].get<std::string>() << "\n";
   if (result.parameterization)
     std::cout << "parameterization: " << result.parameterization->flippedTriangles << " flipped triangles ("
               << result.parameterization->flippedNearSingularities << " near singularities), "

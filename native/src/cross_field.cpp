@@ -704,6 +704,40 @@ std::vector<Complex> powerFieldFromDirections(const TriMesh& mesh, const FaceFra
   return power;
 }
 
+RimSteps findRimSteps(const TriMesh& mesh, const std::vector<int>& index4) {
+  RimSteps steps;
+  std::vector<char> walked(mesh.n_halfedges(), 0);
+  for (auto start : mesh.halfedges()) {
+    if (!start.is_boundary() || walked[start.idx()]) continue;
+    std::vector<int> loop;  // index4 of the loop's vertices, in order
+    for (auto h = start; !walked[h.idx()]; h = h.next()) {
+      walked[h.idx()] = 1;
+      loop.push_back(index4[h.to().idx()]);
+    }
+    // Greedily along the loop (cyclic), each corner in one pair at most.
+    const size_t n = loop.size();
+    std::vector<char> paired(n, 0);
+    size_t pairs = 0, corners = 0;
+    for (size_t i = 0; i < n; ++i) {
+      if (loop[i] != 0) ++corners;
+      if (loop[i] == 0 || paired[i]) continue;
+      for (size_t d = 1; d <= 2 && d < n; ++d) {
+        const size_t j = (i + d) % n;
+        if (!paired[j] && loop[i] * loop[j] < 0) {
+          paired[i] = paired[j] = 1;
+          ++pairs;
+          break;
+        }
+      }
+    }
+    if (pairs < 3) continue;  // (a thin sheet's cut end has two, one across each side: Blade)
+    ++steps.jaggedLoops;
+    steps.corners += corners;
+    steps.stepPairs += pairs;
+  }
+  return steps;
+}
+
 void setIndices(const TriMesh& mesh, std::vector<int> index4, CrossField& field) {
   field.index4 = std::move(index4);
   field.singularities.clear();

@@ -1020,6 +1020,18 @@ nlohmann::json layoutStats(const SurfaceMesh& surface, const LayoutResult& resul
                       {"pairs_not_cancelled_because", result.pairsNotCancelledBecause},
                       {"time_s", timings.value("field", 0.0)}};
     stats["field"]["steps_s"] = stepsJson(field.stepSeconds);
+    if (field.index4.size() == surface.mesh.n_vertices()) {
+      const RimSteps rims = findRimSteps(surface.mesh, field.index4);
+      stats["field"]["jagged_rims"] = {
+          {"loops", rims.jaggedLoops}, {"corners", rims.corners}, {"step_pairs", rims.stepPairs}};
+      if (rims.jaggedLoops > 0)  // what the CLI's note and the add-on's summary say
+        stats["field"]["jagged_rims"]["note"] =
+            std::to_string(rims.jaggedLoops) + " boundary loops have jagged rims (" + std::to_string(rims.corners) +
+            " corners, " + std::to_string(rims.stepPairs) +
+            " pairs of opposite corners at most 2 edges apart), each corner starting separatrices (thin strips of "
+            "patches); if they are holes of a scan, fill them first for a coarser layout (Blender: Mesh > Clean Up > "
+            "Fill Holes)";
+    }
   }
   if (result.parameterization) {
     const Parameterization& p = *result.parameterization;

@@ -187,6 +187,17 @@ class AddonTests(unittest.TestCase):
         self.assertIn("Feature edges: 651\n", _summary(stats) + "\n")
         self.assertNotIn("left out", _summary(stats))
 
+    def test_summary_notes_jagged_rims(self):
+        from quadmatch.ops_generate import _summary
+
+        stats = {"input": {"faces": 78, "face_type": "tri", "genus": 0},
+                 "field": {"count": 26, "index_sum4": 4, "feature_edges": 40,
+                           "jagged_rims": {"loops": 1, "corners": 26, "step_pairs": 11, "note": "1 boundary loops "
+                                           "have jagged rims (...); ... (Blender: Mesh > Clean Up > Fill Holes)"}}}
+        self.assertIn("Note: 1 boundary loops have jagged rims", _summary(stats))
+        stats["field"]["jagged_rims"] = {"loops": 0, "corners": 0, "step_pairs": 0}
+        self.assertNotIn("jagged", _summary(stats))
+
     def test_close_singularity_pairs_can_be_cancelled(self):
         # A bumpy ico sphere (deterministic bumps): with the pair radius the field has no more
         # singularities than without, the same index sum, and the summary counts the pairs.

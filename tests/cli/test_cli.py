@@ -104,6 +104,22 @@ class Contract(unittest.TestCase):
                         self.assertEqual(because, "")
                         self.assertNotIn("note:", result.stdout)
 
+    def test_layout_notes_jagged_boundary_rims(self):
+        # A strip whose rim is a comb of one-cell teeth (as a scan's hole is jagged): its steps of
+        # opposite corners are counted in the stats and named in a note that says what to do.
+        with tempfile.TemporaryDirectory() as tmp:
+            stats = Path(tmp) / "stats.json"
+            result = run("layout", DATA / "comb_rim.obj", "--stop-after", "field", "--stats", stats)
+            self.assertEqual(result.returncode, 0, result.stderr)
+            self.assertIn("note: 1 boundary loops have jagged rims (26 corners, 11 pairs", result.stdout)
+            self.assertIn("Fill Holes", result.stdout)
+            rims = json.loads(stats.read_text())["field"]["jagged_rims"]
+            self.assertEqual((rims["loops"], rims["corners"], rims["step_pairs"]), (1, 26, 11))
+            square = Path(tmp) / "square.obj"
+            self.assertEqual(run("generate", "square", "-o", square).returncode, 0)
+            result = run("layout", square, "--stop-after", "field")
+            self.assertNotIn("jagged", result.stdout)
+
     def test_layout_prints_the_intake_warnings(self):
         # A safe repair (here a dropped unused vertex) is printed by `layout` as by `info`, not only
         # kept in the stats.

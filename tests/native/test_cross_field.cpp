@@ -95,6 +95,37 @@ TEST(CrossFieldSuite, PoincareHopfOnAnalyticMeshes) {
   }
 }
 
+// A flat strip whose top rim is a comb of one-cell teeth (a jagged rim, as a scan's hole has): every
+// tooth gives two convex corners and every gap two concave ones, pairs of opposite corners two edges
+// apart. The plain strip and the L-shape (its concave corner far from the convex ones) have none.
+TEST(CrossFieldSuite, JaggedRimsAreFoundByTheirStepsOfOppositeCorners) {
+  const int width = 12, height = 3;  // cells; teeth on the even columns of row `height`
+  Shape comb;
+  auto vertex = [&](int i, int j) { return j * (width + 1) + i; };
+  for (int j = 0; j <= height + 1; ++j)
+    for (int i = 0; i <= width; ++i) comb.arrays.vertices.push_back({double(i), double(j), 0.0});
+  for (int j = 0; j <= height; ++j)
+    for (int i = 0; i < width; ++i) {
+      if (j == height && i % 2 == 1) continue;  // a gap between two teeth
+      const int a = vertex(i, j), b = vertex(i + 1, j), c = vertex(i + 1, j + 1), d = vertex(i, j + 1);
+      for (int t : {a, b, c, a, c, d}) comb.arrays.faceIndices.push_back(t);
+      comb.arrays.faceSizes.insert(comb.arrays.faceSizes.end(), {3, 3});
+    }
+  FieldRun r = runField(comb);
+  const RimSteps steps = findRimSteps(r.surface.mesh, r.field.index4);
+  EXPECT_EQ(steps.jaggedLoops, 1u);
+  // 6 teeth (columns 0, 2, ..., 10; column 11 is a gap): their 12 convex corners, the 11 concave ones
+  // at their feet, the strip's 3 other convex corners; every concave one pairs with a convex one.
+  EXPECT_EQ(steps.corners, 26u);
+  EXPECT_EQ(steps.stepPairs, 11u);
+  for (const Shape& plain : {makeSquare(res(4)), makeLShape(res(4))}) {
+    FieldRun p = runField(plain);
+    const RimSteps none = findRimSteps(p.surface.mesh, p.field.index4);
+    EXPECT_EQ(none.jaggedLoops, 0u);
+    EXPECT_EQ(none.stepPairs, 0u);
+  }
+}
+
 TEST(CrossFieldSuite, CubeWithSharpEdgesHasEightCornerSingularities) {
   Shape cube = makeCube(res(4));
   FieldRun r = runField(cube);

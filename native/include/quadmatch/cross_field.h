@@ -85,6 +85,17 @@ std::vector<Complex> powerFieldFromDirections(const TriMesh& mesh, const FaceFra
                                               const std::vector<int32_t>& triangleToInputFace, size_t inputFaces,
                                               const std::vector<std::array<double, 3>>& directions);
 
+/// The steps of jagged boundary rims: pairs of opposite boundary corners (index +1/4 and -1/4) at
+/// most two edges apart along a boundary loop. A scan's hole has them all along its rim, each pair
+/// starting separatrices across the surface (thin strips of patches; the raw Stanford bunny's five
+/// holes: 86 corners and 670 patches, 180 with the holes filled).
+struct RimSteps {
+  size_t jaggedLoops = 0;  ///< boundary loops with at least three such pairs
+  size_t corners = 0;      ///< boundary singularities on those loops
+  size_t stepPairs = 0;    ///< the pairs on them
+};
+RimSteps findRimSteps(const TriMesh& mesh, const std::vector<int>& index4);
+
 /// Sets the indices (x 4, #V) and with them the singularities and their sum.
 void setIndices(const TriMesh& mesh, std::vector<int> index4, CrossField& field);
 
