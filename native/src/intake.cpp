@@ -332,7 +332,9 @@ SurfaceMesh intakeMesh(const MeshArrays& in, const IntakeOptions& options) {
   const size_t nv = in.vertices.size();
   const size_t nf = in.faceSizes.size();
   if (nv == 0) throw InputError("the mesh is empty: it has no vertices");
-  if (nf == 0) throw InputError("the mesh has " + std::to_string(nv) + " vertices but no faces");
+  if (nf == 0)
+    throw InputError("the mesh has " + std::to_string(nv) +
+                     " vertices but no faces (points or edges only): a layout needs a surface of faces");
 
   // Coordinates must be finite.
   for (size_t v = 0; v < nv; ++v)

@@ -48,6 +48,7 @@ class Contract(unittest.TestCase):
             "inconsistent.obj": "oriented inconsistently", "duplicate.obj": "duplicates",
             "zero_area.obj": "zero area", "garbage.ply": "cannot parse", "missing.obj": "cannot open",
             "degenerate_face.obj": "more than once", "two_corner_face.obj": "a face needs at least 3",
+            "points_only.obj": "no faces (points or edges only)",
         }
         for name, fragment in cases.items():
             for command in ("info", "layout"):
