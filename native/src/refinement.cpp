@@ -11,7 +11,7 @@ namespace {
 
 /// Splits the given edges (none a feature) at their midpoints and the given triangles at their
 /// centroids (1 to 3), keeping the surface's maps.
-void splitAtMidpoints(SurfaceMesh& surface, const std::vector<OpenMesh::SmartEdgeHandle>& toSplit,
+void splitEdgesAndTriangles(SurfaceMesh& surface, const std::vector<OpenMesh::SmartEdgeHandle>& toSplit,
                       const std::vector<OpenMesh::SmartFaceHandle>& facesToSplit = {}) {
   TriMesh& mesh = surface.mesh;
   // Each triangle remembers the face it was split from (split_copy copies face properties to the
@@ -136,7 +136,7 @@ size_t splitEdgesBetweenFeatures(SurfaceMesh& surface, const std::vector<int>& s
         onFeature[e.v0().idx()] && onFeature[e.v1().idx()])
       toSplit.push_back(e);
   if (toSplit.empty()) return 0;
-  splitAtMidpoints(surface, toSplit);
+  splitEdgesAndTriangles(surface, toSplit);
   surface.info.featureSplitEdges += toSplit.size();
   return toSplit.size();
 }
@@ -182,7 +182,7 @@ size_t splitRegionsShortOfVertices(SurfaceMesh& surface, const std::vector<int>&
       if (isShort[region] && !regionHasEdgeToSplit[region] && lone) facesToSplit.push_back(f);
     }
     if (toSplit.empty() && facesToSplit.empty()) break;
-    splitAtMidpoints(surface, toSplit, facesToSplit);
+    splitEdgesAndTriangles(surface, toSplit, facesToSplit);
     split += toSplit.size();
     splitFaces += facesToSplit.size();
   }
