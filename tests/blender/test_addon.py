@@ -188,15 +188,35 @@ class AddonTests(unittest.TestCase):
         self.assertNotIn("left out", _summary(stats))
 
     def test_summary_notes_jagged_rims(self):
-        from quadmatch.ops_generate import _summary
-
-        stats = {"input": {"faces": 78, "face_type": "tri", "genus": 0},
-                 "field": {"count": 26, "index_sum4": 4, "feature_edges": 40,
-                           "jagged_rims": {"loops": 1, "corners": 26, "step_pairs": 11, "note": "1 boundary loops "
-                                           "have jagged rims (...); ... (Blender: Mesh > Clean Up > Fill Holes)"}}}
-        self.assertIn("Note: 1 boundary loops have jagged rims", _summary(stats))
-        stats["field"]["jagged_rims"] = {"loops": 0, "corners": 0, "step_pairs": 0}
-        self.assertNotIn("jagged", _summary(stats))
+        # A strip whose top rim is a comb of one-cell teeth (tests/data/comb_rim.obj, built here): the
+        # summary names its jagged rim and suggests Fill Holes; the layout is made all the same.
+        width, height = 12, 3
+        vertices = [(i, j, 0.0) for j in range(height + 2) for i in range(width + 1)]
+        faces = []
+        for j in range(height + 1):
+            for i in range(width):
+                if j == height and i % 2 == 1:
+                    continue  # a gap between two teeth
+                a, b = j * (width + 1) + i, j * (width + 1) + i + 1
+                faces.append((a, b, b + width + 1, a + width + 1))
+        mesh = bpy.data.meshes.new("comb")
+        mesh.from_pydata(vertices, [], faces)
+        mesh.update()
+        obj = bpy.data.objects.new("comb", mesh)
+        bpy.context.collection.objects.link(obj)
+        make_active(obj)
+        self.assertEqual(run_operator(output="NEW_OBJECT", use_quad_structure=False), {"FINISHED"})
+        rims = self.last_stats()["field"]["jagged_rims"]
+        self.assertEqual((rims["loops"], rims["corners"], rims["step_pairs"]), (1, 26, 11))
+        summary = bpy.context.scene.quadmatch_last_run.summary
+        self.assertIn("Note: 1 boundary loops have jagged rims", summary)
+        self.assertIn("Fill Holes", summary)
+        bpy.ops.mesh.primitive_plane_add(size=2)  # a plain square: no such note
+        bpy.ops.object.mode_set(mode="EDIT")
+        bpy.ops.mesh.subdivide(number_cuts=3)
+        bpy.ops.object.mode_set(mode="OBJECT")
+        self.assertEqual(run_operator(output="NEW_OBJECT", use_quad_structure=False), {"FINISHED"})
+        self.assertNotIn("jagged", bpy.context.scene.quadmatch_last_run.summary)
 
     def test_close_singularity_pairs_can_be_cancelled(self):
         # A bumpy ico sphere (deterministic bumps): with the pair radius the field has no more
