@@ -127,40 +127,30 @@ class StopSearch : public CbcEventHandler {
   Near near_;
 };
 
-/// Stops Clp's simplex at the end of an iteration once the cancel flag is set (Blender's Cancel).
-/// Not at the time limit: a re-solve after rejected separatrices has what is left of it, often
-/// nothing, and its relaxation is what it needs.
-class StopSimplexOnCancel : public ClpEventHandler {
+/// Stops Clp's simplex at the end of an iteration once the cancel flag (Blender's Cancel) or the
+/// interrupt flag is set, or the deadline has passed, and says so in `fired`.
+/// - The linear relaxation's solves pass the cancel flag only: not the time limit, since a re-solve
+///   after rejected separatrices has what is left of it, often nothing, and its relaxation is what
+///   it needs.
+/// - CBC's search passes all of them: CBC's own limits act between nodes only, and one re-solve can
+///   run for minutes (on Wheel at 60 degrees the one CBC makes before its search,
+///   OsiClpSolverInterface::computeLargestAway, took over 20 minutes of a 60 s limit, and Blender's
+///   Cancel would have waited as long).
+class StopSimplex : public ClpEventHandler {
  public:
-  explicit StopSimplexOnCancel(const std::atomic<bool>* cancel) : cancel_(cancel) {}
-  ClpEventHandler* clone() const override { return new StopSimplexOnCancel(*this); }
-  int event(Event whichEvent) override {
-    const bool stop = whichEvent == endOfIteration && cancel_ && cancel_->load(std::memory_order_relaxed);
-    return stop ? 0 : -1;
-  }
-
- private:
-  const std::atomic<bool>* cancel_;
-};
-
-/// Stops Clp's simplex inside CBC's search at the end of an iteration once the cancel or interrupt
-/// flag is set or the deadline has passed, and says so in `fired`. CBC's own limits act between
-/// nodes only, and one re-solve can run for minutes: on Wheel at 60 degrees the one CBC makes
-/// before its search (OsiClpSolverInterface::computeLargestAway) took over 20 minutes of a 60 s
-/// limit, and Blender's Cancel would have waited as long.
-class StopSimplexInSearch : public ClpEventHandler {
- public:
-  StopSimplexInSearch(const std::atomic<bool>* cancel, const std::atomic<bool>* interrupt,
-                      std::chrono::steady_clock::time_point deadline, std::atomic<bool>* fired)
+  explicit StopSimplex(const std::atomic<bool>* cancel, const std::atomic<bool>* interrupt = nullptr,
+                       std::chrono::steady_clock::time_point deadline = std::chrono::steady_clock::time_point::max(),
+                       std::atomic<bool>* fired = nullptr)
       : cancel_(cancel), interrupt_(interrupt), deadline_(deadline), fired_(fired) {}
-  ClpEventHandler* clone() const override { return new StopSimplexInSearch(*this); }
+  ClpEventHandler* clone() const override { return new StopSimplex(*this); }
   int event(Event whichEvent) override {
     if (whichEvent != endOfIteration) return -1;
     const bool stop = (cancel_ && cancel_->load(std::memory_order_relaxed)) ||
                       (interrupt_ && interrupt_->load(std::memory_order_relaxed)) ||
-                      std::chrono::steady_clock::now() > deadline_;
+                      (deadline_ != std::chrono::steady_clock::time_point::max() &&
+                       std::chrono::steady_clock::now() > deadline_);  // (no clock read without a deadline)
     if (!stop) return -1;
-    fired_->store(true, std::memory_order_relaxed);
+    if (fired_) fired_->store(true, std::memory_order_relaxed);
     return 0;
   }
 
@@ -252,7 +242,7 @@ void MatchingRelaxation::addRow(const std::vector<int>& edges, double upper) {
 MatchingRelaxation::Status MatchingRelaxation::solve(std::vector<double>& x, double& objective,
                                                      const std::atomic<bool>* cancel) {
   OsiClpSolverInterface& solver = program_->solver;
-  const StopSimplexOnCancel stopOnCancel(cancel);
+  const StopSimplex stopOnCancel(cancel);
   solver.getModelPtr()->passInEventHandler(&stopOnCancel);  // copied
   if (program_->solvedOnce) solver.resolve();  // dual simplex from the last basis
   else solver.initialSolve();
@@ -294,7 +284,7 @@ IntegerProgramResult MatchingRelaxation::solveInteger(const std::vector<char>* w
   const auto lpDeadline = std::chrono::steady_clock::now() +
                           std::chrono::duration_cast<std::chrono::steady_clock::duration>(
                               std::chrono::duration<double>(std::max(0.05, seconds) * 1.1 + 1.0));
-  const StopSimplexInSearch stopSimplex(cancel, interrupt, lpDeadline, &lpStopped);
+  const StopSimplex stopSimplex(cancel, interrupt, lpDeadline, &lpStopped);
   if (auto* clp = dynamic_cast<OsiClpSolverInterface*>(model.solver()))
     clp->getModelPtr()->passInEventHandler(&stopSimplex);  // copied, and copied with the solver
   CbcSolverUsefulData data;
