@@ -165,8 +165,9 @@ std::vector<double> angleDefects(const TriMesh& mesh) {
 /// holonomies (large turns across single edges would change their matchings and make singularity
 /// pairs).
 std::vector<Complex> transportWithCurvatureMoved(const TriMesh& mesh, std::vector<Complex> transport,
-                                                 const std::vector<double>& amount, double time) {
-  const VertexDiffusion diffusion = diffuseVertexQuantity(mesh, amount, time, true);
+                                                 const std::vector<double>& amount, double time,
+                                                 OrderingCache* orderings = nullptr) {
+  const VertexDiffusion diffusion = diffuseVertexQuantity(mesh, amount, time, true, orderings);
   for (auto h : mesh.halfedges()) {
     if (mesh.is_boundary(mesh.edge_handle(h))) continue;
     // h crosses from face(h) into face(opp h); round to_vertex(h) CCW the crossings are the
@@ -189,7 +190,7 @@ std::vector<Complex> transportWithCurvatureMoved(const TriMesh& mesh, std::vecto
 /// none: the transport is unchanged. Indices are still taken with the surface's own transport.
 std::vector<Complex> transportWithSpikesSpread(const TriMesh& mesh, const FaceFrames& frames,
                                                const std::vector<char>& featureVertex, double limit,
-                                               double time, size_t& spread) {
+                                               double time, size_t& spread, OrderingCache* orderings) {
   const std::vector<double> defect = angleDefects(mesh);
   std::vector<double> spike(defect.size(), 0.0);
   spread = 0;
@@ -199,7 +200,7 @@ std::vector<Complex> transportWithSpikesSpread(const TriMesh& mesh, const FaceFr
       ++spread;
     }
   if (spread == 0) return frames.transport;
-  return transportWithCurvatureMoved(mesh, frames.transport, spike, time);
+  return transportWithCurvatureMoved(mesh, frames.transport, spike, time, orderings);
 }
 
 /// Close pairs of opposite singularities (a dipole: what a bump of a scan or a coarse mesh makes):
@@ -263,7 +264,7 @@ std::vector<std::pair<int, int>> closeDipoles(const TriMesh& mesh, const std::ve
 /// leaving out the edges of triangles that collapsed in the copy (no value in `carried`).
 std::vector<Complex> copyFieldUnderTransport(const TriMesh& mesh, const std::vector<Complex>& transport,
                                              const FaceFrames& copyFrames, const std::vector<Complex>& copyPower,
-                                             const std::vector<Complex>& carried) {
+                                             const std::vector<Complex>& carried, OrderingCache* orderings) {
   const int nf = int(mesh.n_faces());
   std::vector<Eigen::Triplet<double>> triplets;
   Eigen::VectorXd rhs = Eigen::VectorXd::Zero(nf);
@@ -286,7 +287,7 @@ std::vector<Complex> copyFieldUnderTransport(const TriMesh& mesh, const std::vec
   Eigen::SparseMatrix<double> A(nf, nf);
   A.setFromTriplets(triplets.begin(), triplets.end());
   Eigen::VectorXd phi;
-  if (!solveSymmetricPositive(A, rhs, phi)) throw SolverError("cross field: copy field gauge factorization failed");
+  if (!solveSymmetricPositive(A, rhs, phi, orderings)) throw SolverError("cross field: copy field gauge factorization failed");
   std::vector<Complex> power(nf);
   for (int f = 0; f < nf; ++f) power[f] = copyPower[f] * std::polar(1.0, 4.0 * phi[f]);
   return power;
@@ -302,7 +303,7 @@ double edgeWeight(const TriMesh& mesh, const FaceFrames& frames, OpenMesh::Halfe
 void solveComponent(const TriMesh& mesh, const FaceFrames& frames, const CrossFieldOptions& options,
                     const std::vector<int>& faces, const std::vector<Complex>& target,
                     const std::vector<double>& weight, CrossField& field, const Context& context,
-                    StepTimer& steps, const std::vector<double>* edgeScale = nullptr) {
+                    StepTimer& steps, OrderingCache* orderings, const std::vector<double>* edgeScale = nullptr) {
   std::vector<int> local(mesh.n_faces(), -1);
   int nFree = 0;
   bool anyConstrained = false;
@@ -362,13 +363,8 @@ void solveComponent(const TriMesh& mesh, const FaceFrames& frames, const CrossFi
   steps.end("assembly");
   // CHOLMOD's supernodal Cholesky of the complex Hermitian system (faster than Eigen's simplicial
   // LDLT from ~20k faces on, with an optimised BLAS).
-  Eigen::CholmodSupernodalLLT<SparseC, Eigen::Lower> solver;
-  useAmdOrdering(solver.cholmod());
-  {
-    const SerialOpenMPRegions serial;
-    solver.compute(A);
-  }
-  if (solver.info() != Eigen::Success) throw SolverError("cross field: factorization failed");
+  CholmodLLT<Complex> solver;
+  if (!solver.compute(A, orderings)) throw SolverError("cross field: factorization failed");
   steps.end("factorization");
   context.checkCancelled();
 
@@ -497,7 +493,8 @@ void turnSectorEvenly(const Sector& s, CrossField& field) {
 void repairFeatureCorners(const TriMesh& mesh, const FaceFrames& frames, const Features& features,
                           const CrossFieldOptions& options, const std::vector<std::vector<int>>& components,
                           const std::vector<Complex>& target, const std::vector<double>& weight, CrossField& field,
-                          std::vector<int>& index4, const Context& context, StepTimer& steps) {
+                          std::vector<int>& index4, const Context& context, StepTimer& steps,
+                          OrderingCache* orderings) {
   if (index4.empty()) index4 = computeIndices(mesh, frames, field.power, &field.maxIndexResidual);
   // Between sharp edges a single triangle with a half turn is left alone: a sliver along a straight
   // crease. Needles between two sharp edges are repaired: Fandisk's blend crease starts with two, of
@@ -556,7 +553,7 @@ void repairFeatureCorners(const TriMesh& mesh, const FaceFrames& frames, const F
     const std::vector<char> previousConstrained = field.constrained;
     const double previousResidual = field.maxIndexResidual;
     for (size_t k = begin; k < end; ++k) turnSectorEvenly(bad[k], field);
-    for (const auto& faces : components) solveComponent(mesh, frames, options, faces, target, weight, field, context, steps);
+    for (const auto& faces : components) solveComponent(mesh, frames, options, faces, target, weight, field, context, steps, orderings);
     ++solves;
     std::vector<int> after = computeIndices(mesh, frames, field.power, &field.maxIndexResidual);
     if (const int e = excess(field.power, after, nullptr); e < current) {
@@ -590,7 +587,7 @@ void cancelDipoles(const TriMesh& mesh, const FaceFrames& frames, const Features
                    const CrossFieldOptions& solveOptions, const std::vector<std::vector<int>>& components,
                    const FaceFrames& solveFrames, const std::vector<Complex>& target, const std::vector<double>& weight,
                    double diagonal, CrossField& field, std::vector<int>& finalIndex4, const Context& context,
-                   StepTimer& steps) {
+                   StepTimer& steps, OrderingCache* orderings) {
   if (finalIndex4.empty()) finalIndex4 = computeIndices(mesh, frames, field.power, &field.maxIndexResidual);
   const std::vector<char> featureVertex = verticesOnFeatures(mesh, features);
   const auto singular = [](const std::vector<int>& index4) {
@@ -608,13 +605,13 @@ void cancelDipoles(const TriMesh& mesh, const FaceFrames& frames, const Features
     }
     FaceFrames trivial = frames;
     trivial.transport = trivialConnection(mesh, frames, prescribed, featureVertex, diagonal);
-    std::vector<Complex> turnedTarget = copyFieldUnderTransport(mesh, trivial.transport, kept, keptTarget, keptTarget);
+    std::vector<Complex> turnedTarget = copyFieldUnderTransport(mesh, trivial.transport, kept, keptTarget, keptTarget, orderings);
     for (size_t f = 0; f < turnedTarget.size(); ++f)
       if (std::abs(keptTarget[f]) == 0) turnedTarget[f] = 0;
     const std::vector<Complex> previousPower = field.power;
     const double previousResidual = field.maxIndexResidual;
     for (const auto& faces : components)
-      solveComponent(mesh, trivial, solveOptions, faces, turnedTarget, weight, field, context, steps);
+      solveComponent(mesh, trivial, solveOptions, faces, turnedTarget, weight, field, context, steps, orderings);
     std::vector<int> after = computeIndices(mesh, frames, field.power, &field.maxIndexResidual);
     if (singular(after) >= singular(finalIndex4)) {
       field.power = previousPower;
@@ -757,7 +754,9 @@ void setIndices(const TriMesh& mesh, std::vector<int> index4, CrossField& field)
 
 CrossField computeCrossField(const TriMesh& mesh, const FaceFrames& frames, const Features& features,
                              const CrossFieldOptions& options, const Context& context,
-                             const std::vector<Complex>* given) {
+                             const std::vector<Complex>* given, OrderingCache* orderings) {
+  OrderingCache ownOrderings;  // shared by the copy's field and the surface's
+  if (!orderings) orderings = &ownOrderings;
   const size_t nf = mesh.n_faces();
   if (options.curvatureAlignment < 0) throw InputError("curvature alignment must be >= 0");
   if (!(options.dipoleRadius >= 0)) throw InputError("the singularity pair radius must be >= 0");
@@ -794,12 +793,12 @@ CrossField computeCrossField(const TriMesh& mesh, const FaceFrames& frames, cons
       // follows it (Dragon: 600 vertices with angle defects over 45 degrees). So the field is also
       // solved on a copy smoothed by mean curvature flow, and carried back to the surface.
       const double scale = options.smoothingScale * diagonal;
-      const TriMesh copy = meanCurvatureFlowCopy(mesh, scale * scale, 4);  // 64 valid layouts (1 step: 61, 2: 63)
+      const TriMesh copy = meanCurvatureFlowCopy(mesh, scale * scale, 4, orderings);  // 64 valid layouts (1 step: 61, 2: 63)
       const FaceFrames copyFrames = computeFaceFrames(copy);
       steps.end("smoothing flow");
       CrossFieldOptions onCopy = options;
       onCopy.guidance = FieldGuidance::Surface;
-      const CrossField copyField = computeCrossField(copy, copyFrames, features, onCopy, context);
+      const CrossField copyField = computeCrossField(copy, copyFrames, features, onCopy, context, nullptr, orderings);
       field.smoothedCopySingularities = copyField.singularities.size();
       field.smoothedCopyCancelledDipoles = copyField.cancelledDipoles;
       steps.end("copy field");
@@ -834,7 +833,7 @@ CrossField computeCrossField(const TriMesh& mesh, const FaceFrames& frames, cons
         // copy's field, turned to be as smooth under that transport as on the copy, is the target.
         std::vector<Complex> transport = transportWithSpikesSpread(
             mesh, frames, verticesOnFeatures(mesh, features), options.spikeDefectDegrees * M_PI / 180.0, 4.0 * scale * scale,
-            field.spreadSpikeVertices);
+            field.spreadSpikeVertices, orderings);
         if (field.spreadSpikeVertices > 0) {
           turnedFrames = frames;
           turnedFrames.transport = std::move(transport);
@@ -842,7 +841,7 @@ CrossField computeCrossField(const TriMesh& mesh, const FaceFrames& frames, cons
         }
         steps.end("spread spikes");
         const std::vector<Complex> turned =
-            copyFieldUnderTransport(mesh, solveFrames->transport, copyFrames, copyField.power, target);
+            copyFieldUnderTransport(mesh, solveFrames->transport, copyFrames, copyField.power, target, orderings);
         for (size_t f = 0; f < nf; ++f)
           if (std::abs(target[f]) > 0) target[f] = turned[f];  // no value where the copy has collapsed
         steps.end("turn the copy's field");
@@ -862,10 +861,11 @@ CrossField computeCrossField(const TriMesh& mesh, const FaceFrames& frames, cons
               seen[g.idx()] = 1;
               faces.push_back(g.idx());
             }
+        std::sort(faces.begin(), faces.end());  // unknowns in face order: one pattern with the other face systems
         components.push_back(std::move(faces));
       }
     }
-    for (const auto& faces : components) solveComponent(mesh, *solveFrames, solveOptions, faces, target, weight, field, context, steps);
+    for (const auto& faces : components) solveComponent(mesh, *solveFrames, solveOptions, faces, target, weight, field, context, steps, orderings);
     // An interior vertex of index >= +3/4 (valence 1 or 0) has no quad layout around it (valence 2,
     // a crease's tip, has one: two patches meet there at half turns). Curvature guidance puts such
     // vertices where the directions it trusts wind round a point, e.g. a UV sphere's poles, whose
@@ -915,7 +915,7 @@ CrossField computeCrossField(const TriMesh& mesh, const FaceFrames& frames, cons
       const std::vector<double> previousWeight = weight;
       const size_t dropped = dropGuidance(centres, radius * diagonal);
       if (dropped == 0) continue;
-      for (const auto& faces : components) solveComponent(mesh, *solveFrames, solveOptions, faces, target, weight, field, context, steps);
+      for (const auto& faces : components) solveComponent(mesh, *solveFrames, solveOptions, faces, target, weight, field, context, steps, orderings);
       const int after = excess(next);
       if (after < current) {
         field.guidanceDroppedFaces += dropped;
@@ -940,7 +940,7 @@ CrossField computeCrossField(const TriMesh& mesh, const FaceFrames& frames, cons
         for (auto e : mesh.ve_range(v)) edgeScale[e.idx()] *= 10.0;
       dropGuidance(centres, 0.1 * double(1 << round) * diagonal);
       for (const auto& faces : components)
-        solveComponent(mesh, *solveFrames, solveOptions, faces, target, weight, field, context, steps, &edgeScale);
+        solveComponent(mesh, *solveFrames, solveOptions, faces, target, weight, field, context, steps, orderings, &edgeScale);
       const int now = excess(centres);
       if (now < best) {
         best = now;
@@ -952,10 +952,11 @@ CrossField computeCrossField(const TriMesh& mesh, const FaceFrames& frames, cons
       field.power = bestPower;
       finalIndex4.clear();
     }
-    repairFeatureCorners(mesh, frames, features, solveOptions, components, target, weight, field, finalIndex4, context, steps);
+    repairFeatureCorners(mesh, frames, features, solveOptions, components, target, weight, field, finalIndex4, context,
+                         steps, orderings);
     if (options.dipoleRadius > 0)
       cancelDipoles(mesh, frames, features, solveOptions, components, *solveFrames, target, weight, diagonal, field,
-                    finalIndex4, context, steps);
+                    finalIndex4, context, steps, orderings);
   }
   field.direction.resize(nf);
   for (size_t f = 0; f < nf; ++f) field.direction[f] = std::polar(1.0, std::arg(field.power[f]) / 4.0);

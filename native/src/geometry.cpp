@@ -158,7 +158,7 @@ void massAndCotanWeights(const std::vector<std::array<int, 3>>& faceVertex,
 }  // namespace
 
 VertexDiffusion diffuseVertexQuantity(const TriMesh& mesh, const std::vector<double>& amount, double time,
-                                      bool uniformWeights) {
+                                      bool uniformWeights, OrderingCache* orderings) {
   const int nv = int(mesh.n_vertices());
   std::vector<std::array<int, 3>> faceVertex, faceEdge;
   faceCorners(mesh, faceVertex, faceEdge);
@@ -183,7 +183,7 @@ VertexDiffusion diffuseVertexQuantity(const TriMesh& mesh, const std::vector<dou
   Eigen::SparseMatrix<double> A(nv, nv);
   A.setFromTriplets(triplets.begin(), triplets.end());
   Eigen::VectorXd y;
-  if (!solveSymmetricPositive(A, Eigen::Map<const Eigen::VectorXd>(amount.data(), nv), y))
+  if (!solveSymmetricPositive(A, Eigen::Map<const Eigen::VectorXd>(amount.data(), nv), y, orderings))
     throw SolverError("diffusion: factorization failed");
   VertexDiffusion result;
   result.spread.resize(nv);
@@ -198,7 +198,7 @@ VertexDiffusion diffuseVertexQuantity(const TriMesh& mesh, const std::vector<dou
   return result;
 }
 
-TriMesh meanCurvatureFlowCopy(const TriMesh& mesh, double time, int steps) {
+TriMesh meanCurvatureFlowCopy(const TriMesh& mesh, double time, int steps, OrderingCache* orderings) {
   const int nv = int(mesh.n_vertices());
   const double dt = time / std::max(steps, 1);
   std::vector<Vec3> x(nv);
@@ -228,8 +228,7 @@ TriMesh meanCurvatureFlowCopy(const TriMesh& mesh, double time, int steps) {
     const int i = e.v0().idx(), j = e.v1().idx();
     edgeSlot[e.idx()] = slot(std::max(i, j), std::min(i, j));
   }
-  Eigen::CholmodSupernodalLLT<Eigen::SparseMatrix<double>, Eigen::Lower> solver;
-  useAmdOrdering(solver.cholmod());
+  CholmodLLT<double> solver;
   std::vector<double> mass(nv), weight(mesh.n_edges());
   Eigen::MatrixXd rhs(nv, 3);
   for (int step = 0; step < steps; ++step) {
@@ -249,7 +248,7 @@ TriMesh meanCurvatureFlowCopy(const TriMesh& mesh, double time, int steps) {
     }
     {
       const SerialOpenMPRegions serial;
-      if (step == 0) solver.analyzePattern(A);
+      if (step == 0) solver.analyzePattern(A, orderings);
       solver.factorize(A);
     }
     if (solver.info() != Eigen::Success) throw SolverError("mean curvature flow: factorization failed");

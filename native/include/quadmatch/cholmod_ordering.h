@@ -3,6 +3,7 @@
 #include <Eigen/CholmodSupport>
 #include <Eigen/Sparse>
 #include <cholmod.h>
+#include <vector>
 
 #include "quadmatch/serial_openmp.h"
 
@@ -15,16 +16,96 @@ inline void useAmdOrdering(cholmod_common& common) {
   common.method[0].ordering = CHOLMOD_AMD;
 }
 
+/// Fill-reducing orderings kept by the pattern of the lower triangle they were made for. The field
+/// stage factorizes several matrices of one pattern (on the vertices: the smoothing flow and the
+/// spike diffusion; on the faces: the copy's field, its turned target and the surface's field), and
+/// the analysis is 0.035-0.05 s of each at 112k triangles. The same ordering gives the same factor.
+class OrderingCache {
+ public:
+  /// The ordering made for A's lower pattern, or null.
+  template <typename Scalar>
+  const std::vector<int>* find(const Eigen::SparseMatrix<Scalar>& A) const {
+    const Pattern p = lowerPattern(A);
+    for (const Entry& e : entries_)
+      if (e.pattern.columnStart == p.columnStart && e.pattern.rows == p.rows) return &e.ordering;
+    return nullptr;
+  }
+  template <typename Scalar>
+  void add(const Eigen::SparseMatrix<Scalar>& A, const int* ordering) {
+    entries_.push_back({lowerPattern(A), std::vector<int>(ordering, ordering + A.rows())});
+  }
+
+ private:
+  struct Pattern {
+    std::vector<int> columnStart, rows;
+  };
+  struct Entry {
+    Pattern pattern;
+    std::vector<int> ordering;
+  };
+  template <typename Scalar>
+  static Pattern lowerPattern(const Eigen::SparseMatrix<Scalar>& A) {
+    Pattern p;
+    p.columnStart.reserve(A.cols() + 1);
+    p.rows.reserve(A.nonZeros());
+    for (int c = 0; c < A.outerSize(); ++c) {
+      p.columnStart.push_back(int(p.rows.size()));
+      for (typename Eigen::SparseMatrix<Scalar>::InnerIterator it(A, c); it; ++it)
+        if (it.row() >= c) p.rows.push_back(int(it.row()));
+    }
+    p.columnStart.push_back(int(p.rows.size()));
+    return p;
+  }
+  std::vector<Entry> entries_;
+};
+
+/// CHOLMOD's supernodal Cholesky of the lower triangle with AMD, whose analysis takes the ordering
+/// from `orderings` when that has one for the pattern (and leaves its own there otherwise).
+template <typename Scalar>
+class CholmodLLT : public Eigen::CholmodSupernodalLLT<Eigen::SparseMatrix<Scalar>, Eigen::Lower> {
+  using Base = Eigen::CholmodSupernodalLLT<Eigen::SparseMatrix<Scalar>, Eigen::Lower>;
+
+ public:
+  CholmodLLT() { useAmdOrdering(this->cholmod()); }
+
+  void analyzePattern(const Eigen::SparseMatrix<Scalar>& A, OrderingCache* orderings) {
+    const std::vector<int>* given = orderings ? orderings->find(A) : nullptr;
+    if (!given) {
+      Base::analyzePattern(A);
+      if (orderings && this->m_cholmodFactor && this->m_cholmodFactor->Perm)
+        orderings->add(A, static_cast<const int*>(this->m_cholmodFactor->Perm));
+      return;
+    }
+    if (this->m_cholmodFactor) {
+      cholmod_free_factor(&this->m_cholmodFactor, &this->cholmod());
+      this->m_cholmodFactor = nullptr;
+    }
+    cholmod_sparse view = Eigen::viewAsCholmod(A.template selfadjointView<Eigen::Lower>());
+    cholmod_common& common = this->cholmod();
+    common.method[0].ordering = CHOLMOD_GIVEN;
+    this->m_cholmodFactor = cholmod_analyze_p(&view, const_cast<int*>(given->data()), nullptr, 0, &common);
+    common.method[0].ordering = CHOLMOD_AMD;
+    this->m_isInitialized = true;
+    this->m_info = this->m_cholmodFactor ? Eigen::Success : Eigen::NumericalIssue;
+    this->m_analysisIsOk = this->m_cholmodFactor != nullptr;
+    this->m_factorizationIsOk = false;
+  }
+  /// Analysis (see above) and factorization; false when either fails.
+  bool compute(const Eigen::SparseMatrix<Scalar>& A, OrderingCache* orderings) {
+    const SerialOpenMPRegions serial;
+    analyzePattern(A, orderings);
+    if (!this->m_analysisIsOk) return false;
+    this->factorize(A);
+    return this->info() == Eigen::Success;
+  }
+};
+
 /// Solves A x = b for a symmetric positive definite A (its lower triangle is read) with CHOLMOD's
 /// supernodal Cholesky; false when the factorization fails.
-inline bool solveSymmetricPositive(const Eigen::SparseMatrix<double>& A, const Eigen::VectorXd& b, Eigen::VectorXd& x) {
-  Eigen::CholmodSupernodalLLT<Eigen::SparseMatrix<double>, Eigen::Lower> solver;
-  useAmdOrdering(solver.cholmod());
-  {
-    const SerialOpenMPRegions serial;
-    solver.compute(A);
-  }
-  if (solver.info() != Eigen::Success) return false;
+inline bool solveSymmetricPositive(const Eigen::SparseMatrix<double>& A, const Eigen::VectorXd& b, Eigen::VectorXd& x,
+                                   OrderingCache* orderings = nullptr) {
+  CholmodLLT<double> solver;
+  if (!solver.compute(A, orderings)) return false;
   x = solver.solve(b);
   return true;
 }

@@ -74,9 +74,10 @@ struct CrossField {
 
 /// Computes the field. `given` (optional, #F unit power-4 values in the face frames) replaces the
 /// solve: only the indices are computed. Throws InputError for a given field of the wrong size.
+/// `orderings` (optional) keeps the factorizations' orderings for later solves of the same mesh.
 CrossField computeCrossField(const TriMesh& mesh, const FaceFrames& frames, const Features& features,
                              const CrossFieldOptions& options, const Context& context,
-                             const std::vector<Complex>* given = nullptr);
+                             const std::vector<Complex>* given = nullptr, OrderingCache* orderings = nullptr);
 
 /// A given field as power-4 values per triangle: one 3D direction per input face (triangleToInputFace
 /// maps triangles to them), projected into each triangle's plane. Throws InputError for a wrong

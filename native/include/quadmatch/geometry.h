@@ -12,6 +12,8 @@
 
 namespace quadmatch {
 
+class OrderingCache;  // cholmod_ordering.h
+
 using Complex = std::complex<double>;
 
 struct FaceFrames {
@@ -73,7 +75,7 @@ std::vector<int> vertexComponents(const TriMesh& mesh, int* count = nullptr);
 /// A copy of the mesh (same connectivity) smoothed by implicit mean curvature flow for `time` (a
 /// squared length), in `steps` backward-Euler steps with the cotan Laplacian (negative weights
 /// clamped to 0) and lumped mass of each step's surface.
-TriMesh meanCurvatureFlowCopy(const TriMesh& mesh, double time, int steps);
+TriMesh meanCurvatureFlowCopy(const TriMesh& mesh, double time, int steps, OrderingCache* orderings = nullptr);
 
 struct VertexDiffusion {
   std::vector<double> spread;    ///< #V: the amount after the diffusion (the same total)
@@ -89,6 +91,6 @@ constexpr double kUniformDiffusionWeight = 0.57735026918962576;
 /// the uniform one. Each vertex's change is exactly the net flow along its edges; with uniform
 /// weights that flow is also the smallest (least squares) one that makes those changes.
 VertexDiffusion diffuseVertexQuantity(const TriMesh& mesh, const std::vector<double>& amount, double time,
-                                      bool uniformWeights = false);
+                                      bool uniformWeights = false, OrderingCache* orderings = nullptr);
 
 }  // namespace quadmatch
