@@ -185,8 +185,9 @@ TEST(MatchingSuite, PaperToySquare) {
   // The two diagonals cross: conflict.
   for (size_t a = 0; a < g.edges.size(); ++a)
     for (size_t b = a + 1; b < g.edges.size(); ++b) {
-      auto cornerPair = [&](size_t e) { return std::minmax(g.edges[e].u / 2, g.edges[e].v / 2); };
-      if (cornerPair(a) == std::minmax(0, 2) && cornerPair(b) == std::minmax(1, 3)) g.conflicts.push_back({int(a), int(b)});
+      // (A pair of values: std::minmax of temporaries returns references to them.)
+      auto cornerPair = [&](size_t e) -> std::pair<int, int> { return std::minmax(g.edges[e].u / 2, g.edges[e].v / 2); };
+      if (cornerPair(a) == std::pair(0, 2) && cornerPair(b) == std::pair(1, 3)) g.conflicts.push_back({int(a), int(b)});
     }
   MatchingResult r = solveMatching(g, {}, Context{});
   EXPECT_EQ(r.status, MatchingStatus::Optimal);

@@ -241,7 +241,7 @@ Parameterization regauge(const TriMesh& mesh, const Parameterization& p, unsigne
   for (auto& g : gauge) {
     g.rotation = int(rng() % 4);
     g.translation = {int64_t(rng() % 2001) - 1000, int64_t(rng() % 2001) - 1000};
-    for (auto& c : g.translation) c <<= p.gridBits;  // whole units keep the grid exact
+    for (auto& c : g.translation) c *= int64_t(1) << p.gridBits;  // whole units keep the grid exact (no shift: c < 0)
   }
   Parameterization q = p;
   for (auto h : mesh.halfedges()) {
