@@ -98,6 +98,7 @@ class StopSearch : public CbcEventHandler {
     const MatchingRelaxation::RowSeparator* separate = nullptr;
     bool* stopped = nullptr;
     double* bound = nullptr;
+    int columns = 0;  ///< the program's: CBC's sub-searches run on reduced copies with fewer
   };
   StopSearch(const std::atomic<bool>* cancel, const std::atomic<bool>* interrupt, Near near)
       : cancel_(cancel), interrupt_(interrupt), near_(near) {}
@@ -113,6 +114,10 @@ class StopSearch : public CbcEventHandler {
  private:
   bool nearEnough() const {
     if (!near_.stop || !(near_.stop->gap > 0) || std::chrono::steady_clock::now() < near_.stop->from) return false;
+    // Only the search itself: a heuristic's small sub-search (cloned handler) has a reduced copy of
+    // the program, whose solution is not over the edges (the separator read past its end) and
+    // whose bound is not the program's.
+    if (model_->parentModel() || model_->getNumCols() != near_.columns) return false;
     const double* x = model_->bestSolution();
     if (!x) return false;
     const double objective = model_->getObjValue(), bound = model_->getBestPossibleObjValue();
@@ -276,7 +281,7 @@ IntegerProgramResult MatchingRelaxation::solveInteger(const std::vector<char>* w
   bool stoppedNearOptimal = false;
   double boundAtStop = 0.0;
   if (cancel || interrupt || nearOptimal) {
-    const StopSearch stopSearch(cancel, interrupt, {nearOptimal, &separate, &stoppedNearOptimal, &boundAtStop});
+    const StopSearch stopSearch(cancel, interrupt, {nearOptimal, &separate, &stoppedNearOptimal, &boundAtStop, nCols});
     model.passInEventHandler(&stopSearch);  // copied (the flags it sets are the caller's)
   }
   // CBC's -sec acts at nodes; the simplex gets a little more before it is stopped from inside.
