@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <cctype>
+#include <charconv>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
@@ -228,12 +229,70 @@ std::string faceLineProblem(TokenScanner& scan, size_t vertexLines) {
   return "";
 }
 
+/// A coordinate token in double precision (as written; a leading '+' allowed), or NaN when it is
+/// not a plain number.
+double parseCoordinate(std::string_view token) {
+  if (!token.empty() && token.front() == '+') token.remove_prefix(1);
+  double value = std::numeric_limits<double>::quiet_NaN();
+  const auto [end, error] = std::from_chars(token.data(), token.data() + token.size(), value);
+  return error == std::errc() && end == token.data() + token.size() ? value : std::numeric_limits<double>::quiet_NaN();
+}
+
+/// OpenMesh's readers keep coordinates in single precision: a model far from the origin loses its
+/// shape (a 1 cm square at x = 100 km became 0.78 cm wide). The text scan below reads them again in
+/// double precision; the vertices are replaced when every one was read so.
+void keepDoublePrecision(const std::vector<std::array<double, 3>>& exact, MeshArrays& arrays) {
+  if (exact.size() != arrays.vertices.size()) return;
+  for (const auto& p : exact)
+    for (double c : p)
+      if (!std::isfinite(c)) return;
+  arrays.vertices = exact;
+}
+
+/// A PLY file's header declares double coordinates, which the reader keeps in single precision (a
+/// binary PLY cannot be read again here): say so when that moves vertices by more than 1e-5 of the
+/// model's size.
+void warnOfSinglePrecisionPly(const std::string& path, MeshArrays& arrays) {
+  std::ifstream in(path, std::ios::binary);
+  std::string line;
+  bool doubleCoordinates = false;
+  for (int n = 0; n < 1000 && std::getline(in, line) && line.rfind("end_header", 0) != 0; ++n) {
+    std::istringstream words(line);
+    std::string property, type, name;
+    if (words >> property >> type >> name && property == "property" && (type == "double" || type == "float64") &&
+        (name == "x" || name == "y" || name == "z"))
+      doubleCoordinates = true;
+  }
+  if (!doubleCoordinates || arrays.vertices.empty()) return;
+  std::array<double, 3> lo = arrays.vertices[0], hi = lo;
+  double largest = 0;
+  for (const auto& p : arrays.vertices)
+    for (int c = 0; c < 3; ++c) {
+      lo[c] = std::min(lo[c], p[c]);
+      hi[c] = std::max(hi[c], p[c]);
+      largest = std::max(largest, std::abs(p[c]));
+    }
+  const double diagonal = std::sqrt((hi[0] - lo[0]) * (hi[0] - lo[0]) + (hi[1] - lo[1]) * (hi[1] - lo[1]) +
+                                    (hi[2] - lo[2]) * (hi[2] - lo[2]));
+  const double rounding = largest * std::ldexp(1.0, -24);  // half a float's step at the largest coordinate
+  if (!(rounding > 1e-5 * diagonal)) return;
+  std::ostringstream message;
+  message.precision(3);
+  message << "'" << path << "' has double coordinates, which the PLY reader keeps in single precision: so far from "
+          << "the origin (up to " << largest << ", model size " << diagonal << ") vertices move by up to " << rounding
+          << "; move the model near the origin or save it as OBJ or OFF";
+  arrays.readWarnings.push_back(message.str());
+}
+
 /// OpenMesh's text readers skip what they cannot parse (a "nan" coordinate, a truncated tail), which
-/// would make a defect look like a different one. A cheap scan of OBJ and OFF text names it exactly.
-void checkTextFile(const std::string& path, const std::string& ext, const MeshArrays& arrays) {
+/// would make a defect look like a different one. A cheap scan of OBJ and OFF text names it exactly,
+/// and reads the coordinates again in double precision (keepDoublePrecision).
+void checkTextFile(const std::string& path, const std::string& ext, MeshArrays& arrays) {
   if (ext != "obj" && ext != "off") return;
   std::ifstream in(path, std::ios::binary);
   const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  std::vector<std::array<double, 3>> exact;
+  exact.reserve(arrays.vertices.size());
   if (ext == "obj") {
     TokenScanner scan(text, false);
     size_t vertexLines = 0, faceLines = 0, lineNo = 0;
@@ -242,13 +301,16 @@ void checkTextFile(const std::string& path, const std::string& ext, const MeshAr
       ++lineNo;
       const std::string_view key = scan.nextOnLine();
       if (key == "v") {
+        std::array<double, 3> p{NAN, NAN, NAN};
         for (int c = 0; c < 3; ++c) {
           const std::string_view token = scan.nextOnLine();
           if (token.empty()) break;
           if (const std::string problem = coordinateProblem(token); !problem.empty())
             throw InputError("vertex " + std::to_string(vertexLines) + " (line " + std::to_string(lineNo) + " of '" +
                              path + "') has " + problem);
+          p[c] = parseCoordinate(token);
         }
+        exact.push_back(p);
         ++vertexLines;
       } else if (key == "f") {
         if (faceProblem.empty())
@@ -264,6 +326,7 @@ void checkTextFile(const std::string& path, const std::string& ext, const MeshAr
       throw InputError("'" + path + "' has " + std::to_string(vertexLines) + " vertex and " + std::to_string(faceLines) +
                        " face lines but only " + std::to_string(arrays.vertices.size()) + " and " +
                        std::to_string(arrays.faceSizes.size()) + " could be parsed: the file is malformed");
+    keepDoublePrecision(exact, arrays);
     return;
   }
   TokenScanner scan(text, true);
@@ -271,7 +334,8 @@ void checkTextFile(const std::string& path, const std::string& ext, const MeshAr
   const std::string_view nvToken = scan.next(), nfToken = scan.next(), neToken = scan.next();
   if (neToken.empty()) throw InputError("'" + path + "' is truncated: its OFF header is incomplete");
   const long nv = toLong(nvToken), nf = toLong(nfToken);
-  for (long v = 0; v < nv; ++v)
+  for (long v = 0; v < nv; ++v) {
+    std::array<double, 3> p{};
     for (int c = 0; c < 3; ++c) {
       const std::string_view token = scan.next();
       if (token.empty())
@@ -279,7 +343,10 @@ void checkTextFile(const std::string& path, const std::string& ext, const MeshAr
                          " vertices but the file ends at vertex " + std::to_string(v));
       if (const std::string problem = coordinateProblem(token); !problem.empty())
         throw InputError("vertex " + std::to_string(v) + " of '" + path + "' has " + problem);
+      p[c] = parseCoordinate(token);
     }
+    exact.push_back(p);
+  }
   std::string_view token = scan.next();
   for (long f = 0; f < nf; ++f) {
     if (token.empty())
@@ -294,9 +361,32 @@ void checkTextFile(const std::string& path, const std::string& ext, const MeshAr
     token = scan.next();
     while (f + 1 < nf && !token.empty() && token.find('.') != std::string_view::npos) token = scan.next();
   }
+  keepDoublePrecision(exact, arrays);
 }
 
 }  // namespace
+
+/// A text OFF file's content without its '#' comments (to the end of their lines), or "" when the
+/// file is binary or has no comment. OFF text may have comments; OpenMesh's reader does not skip
+/// them (a comment line after the header made it read no vertex at all, one among the vertices a
+/// face with vertex 1852729632).
+std::string offTextWithoutComments(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  if (text.find('#') == std::string::npos) return "";
+  TokenScanner scan(text, true);
+  const std::string_view keyword = scan.next();
+  if (keyword.size() < 3 || keyword.substr(keyword.size() - 3) != "OFF" || scan.next() == "BINARY") return "";
+  std::string cleaned;
+  cleaned.reserve(text.size());
+  bool inComment = false;
+  for (char c : text) {
+    if (c == '#') inComment = true;
+    if (c == '\n') inComment = false;
+    if (!inComment && !(cleaned.empty() && std::isspace(static_cast<unsigned char>(c)))) cleaned.push_back(c);
+  }
+  return cleaned;  // (the header first: the reader takes the first line for it)
+}
 
 MeshArrays readMeshFile(const std::string& path) {
   // OpenMesh reports its own parse warnings on std::cerr; our errors say what matters in one line.
@@ -319,12 +409,19 @@ MeshArrays readMeshFile(const std::string& path) {
   OpenMesh::IO::Options opt;
   bool ok = false;
   try {
-    ok = OpenMesh::IO::IOManager().read(path, importer, opt);
+    const std::string withoutComments = ext == "off" ? offTextWithoutComments(path) : "";
+    if (!withoutComments.empty()) {
+      std::istringstream stream(withoutComments);
+      ok = OpenMesh::IO::IOManager().read(stream, "mesh.off", importer, opt);
+    } else {
+      ok = OpenMesh::IO::IOManager().read(path, importer, opt);
+    }
   } catch (const std::exception& e) {
     throw InputError("cannot parse '" + path + "': " + e.what());
   }
   if (!ok) throw InputError("cannot parse '" + path + "' as ." + ext + ": the file is malformed or truncated");
   checkTextFile(path, ext, arrays);
+  if (ext == "ply") warnOfSinglePrecisionPly(path, arrays);
   return arrays;
 }
 
@@ -364,7 +461,7 @@ SurfaceMesh intakeMesh(const MeshArrays& in, const IntakeOptions& options) {
                          std::to_string(nv) + " vertices (valid indices 0.." + std::to_string(nv - 1) + ")");
     }
 
-  std::vector<std::string> warnings;
+  std::vector<std::string> warnings = in.readWarnings;
 
   // STL soups repeat every corner: merge vertices at exactly equal positions (a safe repair).
   std::vector<int32_t> canonical(nv);

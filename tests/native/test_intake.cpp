@@ -134,6 +134,39 @@ TEST(IntakeSuite, EveryDefectHasItsMessage) {
   EXPECT_INPUT_ERROR(readMeshFile(testData("tetra.xyz")), "");
 }
 
+// OpenMesh's readers keep coordinates in single precision, which would make the 1 cm square 100 km
+// from the origin 0.78 cm wide: OBJ and OFF text is read again in double precision.
+TEST(IntakeSuite, CoordinatesFarFromTheOriginKeepDoublePrecision) {
+  for (const char* name : {"far_square.obj", "far_square.off"}) {
+    const MeshArrays a = readMeshFile(testData(name));
+    ASSERT_EQ(a.vertices.size(), 4u) << name;
+    EXPECT_EQ(a.vertices[0][0], 100000.001) << name;
+    EXPECT_EQ(a.vertices[1][0], 100000.011) << name;
+    EXPECT_EQ(a.vertices[2][1], 0.01) << name;
+    EXPECT_TRUE(a.readWarnings.empty()) << name;
+    const SurfaceMesh s = intakeMesh(a);
+    double area = 0;
+    for (auto f : s.mesh.faces()) area += s.mesh.calc_face_area(f);
+    EXPECT_NEAR(area, 1e-4, 1e-12) << name;
+  }
+  // A PLY's double coordinates cannot be read again (it may be binary): the loss is named.
+  const SurfaceMesh ply = intakeMesh(readMeshFile(testData("far_square.ply")));
+  ASSERT_EQ(ply.info.warnings.size(), 1u);
+  EXPECT_NE(ply.info.warnings[0].find("single precision"), std::string::npos) << ply.info.warnings[0];
+  EXPECT_TRUE(intakeMesh(readMeshFile(testData("tetra.ply"))).info.warnings.empty());
+}
+
+// OFF text may have '#' comments, which OpenMesh's reader does not skip (it read no vertex, or a
+// face of vertex 1852729632): they are left out before it reads.
+TEST(IntakeSuite, OffCommentsAreSkipped) {
+  const SurfaceMesh s = intakeMesh(readMeshFile(testData("off_comments.off")));
+  const SurfaceMesh plain = intakeMesh(readMeshFile(testData("tetra.off")));
+  EXPECT_EQ(s.info.vertices, 4u);
+  EXPECT_EQ(s.info.triangles, 4u);
+  EXPECT_EQ(s.info.eulerCharacteristic, 2);
+  for (auto v : s.mesh.vertices()) EXPECT_EQ(s.mesh.point(v), plain.mesh.point(v));
+}
+
 TEST(IntakeSuite, EmptyFileIsAnEmptyMesh) {
   EXPECT_INPUT_ERROR(intakeMesh(readMeshFile(testData("empty.obj"))), "empty");
 }

@@ -151,12 +151,16 @@ TEST(SingularityGraphSuite, SharedMeshesWhenPresent) {
 // Wheel (a CAD mesh): some isolines stop advancing between faces that are degenerate in uv. They
 // are stopped after a run of faces without progress instead of crossing the same faces until the
 // step guard while each step scans a growing list (the graph took many minutes; now seconds). With
-// the field guided by the surface's own curvature (the smoothed copy's field has no such faces).
+// the field guided by the surface's own curvature (the smoothed copy's field has no such faces), and
+// Wheel's coordinates in single precision, as the reader used to keep them (in double precision its
+// field has no such faces either).
 TEST(SingularityGraphSuite, IsolinesThatStopAdvancingAreStopped) {
   const std::string path = sharedMesh("wheel.off");
   if (path.empty()) GTEST_SKIP() << "../shared/meshes not present";
   Shape shape;
   shape.arrays = readMeshFile(path);
+  for (auto& p : shape.arrays.vertices)
+    for (double& c : p) c = double(float(c));
   const auto start = std::chrono::steady_clock::now();
   CrossFieldOptions surfaceGuided;
   surfaceGuided.guidance = FieldGuidance::Surface;

@@ -3,6 +3,7 @@
 #include <OpenMesh/Core/Mesh/TriMesh_ArrayKernelT.hh>
 #include <array>
 #include <cstdint>
+#include <string>
 #include <vector>
 
 namespace quadmatch {
@@ -21,6 +22,7 @@ struct MeshArrays {
   std::vector<int32_t> faceSizes;               ///< #F polygon sizes
   std::vector<int32_t> faceIndices;             ///< sum(faceSizes) vertex indices, CCW per face
   bool fromStl = false;                         ///< STL soups get their vertices merged by position
+  std::vector<std::string> readWarnings;        ///< what reading the file could not keep (intake reports them)
 
   size_t numFaces() const { return faceSizes.size(); }
 };
