@@ -15,6 +15,17 @@ set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 
 option(QUADMATCH_BUILD_TESTS "Build the tests" ON)
 option(QUADMATCH_BUILD_PYTHON "Build the Python module and the add-on zip" ON)
+# A developer's check (README, "Sanitizers"): the CLI and the native tests with AddressSanitizer and
+# UndefinedBehaviorSanitizer, every report fatal. Not for the module: Blender would need libasan preloaded.
+option(QUADMATCH_SANITIZE "Build with AddressSanitizer and UBSan (slow; no Python module)" OFF)
+if(QUADMATCH_SANITIZE)
+  if(QUADMATCH_BUILD_PYTHON)
+    message(STATUS "QUADMATCH_SANITIZE: the Python module and the add-on are not built")
+    set(QUADMATCH_BUILD_PYTHON OFF CACHE BOOL "" FORCE)
+  endif()
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(OpenMesh REQUIRED CONFIG)
@@ -28,6 +39,8 @@ if(QUADMATCH_BUILD_PYTHON)
   # Pin the interpreter Blender embeds (build_addon.py passes -DPython_EXECUTABLE); must come before pybind11.
   find_package(Python 3 REQUIRED COMPONENTS Interpreter Development.Module)
   find_package(pybind11 CONFIG REQUIRED)
+else()
+  find_package(Python 3 REQUIRED COMPONENTS Interpreter)  # for the CLI tests' scripts
 endif()
 
 add_subdirectory(native)

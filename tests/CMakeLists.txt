@@ -17,9 +17,11 @@ target_compile_definitions(quadmatch_tests PRIVATE
 gtest_discover_tests(quadmatch_tests DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "OPENBLAS_NUM_THREADS=1")
 
 # Python bindings, run with the interpreter Blender embeds.
-add_test(NAME python_bindings
-  COMMAND ${Python_EXECUTABLE} -m unittest discover -s ${CMAKE_CURRENT_SOURCE_DIR}/python -v)
-set_tests_properties(python_bindings PROPERTIES ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python")
+if(QUADMATCH_BUILD_PYTHON)
+  add_test(NAME python_bindings
+    COMMAND ${Python_EXECUTABLE} -m unittest discover -s ${CMAKE_CURRENT_SOURCE_DIR}/python -v)
+  set_tests_properties(python_bindings PROPERTIES ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python")
+endif()
 
 # CLI exit-code contract on broken files and every shared mesh.
 add_test(NAME cli_contract
@@ -39,7 +41,9 @@ add_test(NAME bench_smoke
 
 # The add-on inside headless Blender (no PASS_REGULAR_EXPRESSION: it would hide the exit code).
 find_program(BLENDER_EXECUTABLE blender)
-if(BLENDER_EXECUTABLE)
+if(NOT QUADMATCH_BUILD_PYTHON)
+  message(STATUS "no Python module: the add-on tests are not registered")
+elseif(BLENDER_EXECUTABLE)
   add_test(NAME blender_addon
     COMMAND ${Python_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/blender/run_in_blender.py
             ${CMAKE_CURRENT_SOURCE_DIR}/blender/test_addon.py ${CMAKE_SOURCE_DIR}/dist/quadmatch.zip
