@@ -10,6 +10,7 @@
 #include <charconv>
 #include <cmath>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <limits>
@@ -240,30 +241,112 @@ double parseCoordinate(std::string_view token) {
 
 /// OpenMesh's readers keep coordinates in single precision: a model far from the origin loses its
 /// shape (a 1 cm square at x = 100 km became 0.78 cm wide). The text scan below reads them again in
-/// double precision; the vertices are replaced when every one was read so.
-void keepDoublePrecision(const std::vector<std::array<double, 3>>& exact, MeshArrays& arrays) {
-  if (exact.size() != arrays.vertices.size()) return;
+/// double precision; the vertices are replaced (true) when every one was read so.
+bool keepDoublePrecision(const std::vector<std::array<double, 3>>& exact, MeshArrays& arrays) {
+  if (exact.size() != arrays.vertices.size()) return false;
   for (const auto& p : exact)
     for (double c : p)
-      if (!std::isfinite(c)) return;
+      if (!std::isfinite(c)) return false;
   arrays.vertices = exact;
+  return true;
 }
 
-/// A PLY file's header declares double coordinates, which the reader keeps in single precision (a
-/// binary PLY cannot be read again here): say so when that moves vertices by more than 1e-5 of the
-/// model's size.
-void warnOfSinglePrecisionPly(const std::string& path, MeshArrays& arrays) {
+/// The vertex records of a PLY file whose first element is "vertex" with scalar properties only, x,
+/// y and z among them, read again in double precision (ASCII, or binary of either byte order);
+/// empty when the file is laid out otherwise or its records cannot be read.
+std::vector<std::array<double, 3>> plyVertexCoordinates(std::ifstream& in, const std::string& format,
+                                                        size_t count, const std::vector<std::string>& types,
+                                                        const std::array<int, 3>& column) {
+  static const std::map<std::string, int> sizes = {
+      {"char", 1},  {"int8", 1},   {"uchar", 1},  {"uint8", 1},  {"short", 2},   {"int16", 2},  {"ushort", 2},
+      {"uint16", 2}, {"int", 4},   {"int32", 4},  {"uint", 4},   {"uint32", 4},  {"float", 4},  {"float32", 4},
+      {"double", 8}, {"float64", 8}};
+  std::vector<std::array<double, 3>> exact(count);
+  if (format == "ascii") {
+    std::string token;
+    for (size_t v = 0; v < count; ++v)
+      for (size_t k = 0; k < types.size(); ++k) {
+        if (!(in >> token)) return {};
+        for (int c = 0; c < 3; ++c)
+          if (column[c] == int(k)) exact[v][c] = parseCoordinate(token);
+      }
+    return exact;
+  }
+  const bool littleEndian = format == "binary_little_endian";
+  if (!littleEndian && format != "binary_big_endian") return {};
+  std::vector<int> offset;
+  int record = 0;
+  for (const std::string& type : types) {
+    const auto size = sizes.find(type);
+    if (size == sizes.end()) return {};
+    offset.push_back(record);
+    record += size->second;
+  }
+  std::vector<unsigned char> bytes(static_cast<size_t>(record));
+  for (size_t v = 0; v < count; ++v) {
+    if (!in.read(reinterpret_cast<char*>(bytes.data()), record)) return {};
+    for (int c = 0; c < 3; ++c) {
+      unsigned char value[8];
+      const int size = sizes.at(types[size_t(column[c])]);
+      for (int b = 0; b < size; ++b)  // into this machine's order (x86: little endian)
+        value[b] = bytes[size_t(offset[size_t(column[c])] + (littleEndian ? b : size - 1 - b))];
+      const std::string& type = types[size_t(column[c])];
+      if (size == 8) {
+        double d;
+        std::memcpy(&d, value, 8);
+        exact[v][c] = d;
+      } else if (type == "float" || type == "float32") {
+        float f;
+        std::memcpy(&f, value, 4);
+        exact[v][c] = f;
+      } else {
+        return {};  // integer coordinates: the reader's are exact
+      }
+    }
+  }
+  return exact;
+}
+
+/// A PLY file's double coordinates, which the reader keeps in single precision, read again from the
+/// file (plyVertexCoordinates). Where the file is laid out otherwise, a warning when the rounding
+/// moves vertices by more than 1e-5 of the model's size.
+void keepPlyDoublePrecision(const std::string& path, MeshArrays& arrays) {
   std::ifstream in(path, std::ios::binary);
-  std::string line;
-  bool doubleCoordinates = false;
-  for (int n = 0; n < 1000 && std::getline(in, line) && line.rfind("end_header", 0) != 0; ++n) {
+  std::string line, format;
+  bool doubleCoordinates = false, vertexFirst = false, scalarsOnly = true, inVertex = false;
+  int elements = 0;
+  size_t count = 0;
+  std::vector<std::string> types;  // the vertex element's properties, in order
+  std::array<int, 3> column{-1, -1, -1};
+  for (int n = 0; n < 1000 && std::getline(in, line); ++n) {
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    if (line == "end_header") break;
     std::istringstream words(line);
-    std::string property, type, name;
-    if (words >> property >> type >> name && property == "property" && (type == "double" || type == "float64") &&
-        (name == "x" || name == "y" || name == "z"))
-      doubleCoordinates = true;
+    std::string keyword, a, b;
+    words >> keyword >> a >> b;
+    if (keyword == "format") format = a;
+    if (keyword == "element") {
+      inVertex = ++elements == 1 && a == "vertex";
+      if (inVertex) {
+        vertexFirst = true;
+        count = size_t(std::atoll(b.c_str()));
+      }
+    }
+    if (keyword == "property" && inVertex) {
+      if (a == "list") scalarsOnly = false;
+      for (int c = 0; c < 3; ++c)
+        if (b == std::string(1, char('x' + c))) {
+          column[size_t(c)] = int(types.size());
+          if (a == "double" || a == "float64") doubleCoordinates = true;
+        }
+      types.push_back(a);
+    }
   }
   if (!doubleCoordinates || arrays.vertices.empty()) return;
+  if (vertexFirst && scalarsOnly && column[0] >= 0 && column[1] >= 0 && column[2] >= 0 &&
+      count == arrays.vertices.size() &&
+      keepDoublePrecision(plyVertexCoordinates(in, format, count, types, column), arrays))
+    return;
   std::array<double, 3> lo = arrays.vertices[0], hi = lo;
   double largest = 0;
   for (const auto& p : arrays.vertices)
@@ -421,7 +504,7 @@ MeshArrays readMeshFile(const std::string& path) {
   }
   if (!ok) throw InputError("cannot parse '" + path + "' as ." + ext + ": the file is malformed or truncated");
   checkTextFile(path, ext, arrays);
-  if (ext == "ply") warnOfSinglePrecisionPly(path, arrays);
+  if (ext == "ply") keepPlyDoublePrecision(path, arrays);
   return arrays;
 }
 

@@ -135,9 +135,11 @@ TEST(IntakeSuite, EveryDefectHasItsMessage) {
 }
 
 // OpenMesh's readers keep coordinates in single precision, which would make the 1 cm square 100 km
-// from the origin 0.78 cm wide: OBJ and OFF text is read again in double precision.
+// from the origin 0.78 cm wide: OBJ and OFF text and PLY double coordinates (ASCII, and binary of both
+// byte orders, here with other vertex properties between and after them) are read again in double
+// precision.
 TEST(IntakeSuite, CoordinatesFarFromTheOriginKeepDoublePrecision) {
-  for (const char* name : {"far_square.obj", "far_square.off"}) {
+  for (const char* name : {"far_square.obj", "far_square.off", "far_square.ply", "far_square_le.ply", "far_square_be.ply"}) {
     const MeshArrays a = readMeshFile(testData(name));
     ASSERT_EQ(a.vertices.size(), 4u) << name;
     EXPECT_EQ(a.vertices[0][0], 100000.001) << name;
@@ -149,11 +151,9 @@ TEST(IntakeSuite, CoordinatesFarFromTheOriginKeepDoublePrecision) {
     for (auto f : s.mesh.faces()) area += s.mesh.calc_face_area(f);
     EXPECT_NEAR(area, 1e-4, 1e-12) << name;
   }
-  // A PLY's double coordinates cannot be read again (it may be binary): the loss is named.
-  const SurfaceMesh ply = intakeMesh(readMeshFile(testData("far_square.ply")));
-  ASSERT_EQ(ply.info.warnings.size(), 1u);
-  EXPECT_NE(ply.info.warnings[0].find("single precision"), std::string::npos) << ply.info.warnings[0];
-  EXPECT_TRUE(intakeMesh(readMeshFile(testData("tetra.ply"))).info.warnings.empty());
+  const MeshArrays tetra = readMeshFile(testData("tetra.ply"));  // float coordinates: as read
+  EXPECT_EQ(tetra.vertices[1][0], 1.0);
+  EXPECT_TRUE(tetra.readWarnings.empty());
 }
 
 // OFF text may have '#' comments, which OpenMesh's reader does not skip (it read no vertex, or a
