@@ -447,8 +447,6 @@ void checkTextFile(const std::string& path, const std::string& ext, MeshArrays& 
   keepDoublePrecision(exact, arrays);
 }
 
-}  // namespace
-
 /// A text OFF file's content without its '#' comments (to the end of their lines), or "" when the
 /// file is binary or has no comment. OFF text may have comments; OpenMesh's reader does not skip
 /// them (a comment line after the header made it read no vertex at all, one among the vertices a
@@ -470,6 +468,8 @@ std::string offTextWithoutComments(const std::string& path) {
   }
   return cleaned;  // (the header first: the reader takes the first line for it)
 }
+
+}  // namespace
 
 MeshArrays readMeshFile(const std::string& path) {
   // OpenMesh reports its own parse warnings on std::cerr; our errors say what matters in one line.
