@@ -307,13 +307,15 @@ std::vector<std::array<double, 3>> plyVertexCoordinates(std::ifstream& in, const
   return exact;
 }
 
-/// A PLY file's double coordinates, which the reader keeps in single precision, read again from the
-/// file (plyVertexCoordinates). Where the file is laid out otherwise, a warning when the rounding
-/// moves vertices by more than 1e-5 of the model's size.
-void keepPlyDoublePrecision(const std::string& path, MeshArrays& arrays) {
+/// A PLY file's header read again: a vertex count the reader fell short of is named (with the
+/// vertex element after the faces it read none, and intake called the mesh empty), and double
+/// coordinates, which the reader keeps in single precision, are read again from the file
+/// (plyVertexCoordinates). Where the file is laid out otherwise, a warning when the rounding moves
+/// vertices by more than 1e-5 of the model's size.
+void checkPlyFile(const std::string& path, MeshArrays& arrays) {
   std::ifstream in(path, std::ios::binary);
   std::string line, format;
-  bool doubleCoordinates = false, vertexFirst = false, scalarsOnly = true, inVertex = false;
+  bool doubleCoordinates = false, vertexFirst = false, vertexSeen = false, scalarsOnly = true, inVertex = false;
   int elements = 0;
   size_t count = 0;
   std::vector<std::string> types;  // the vertex element's properties, in order
@@ -326,9 +328,11 @@ void keepPlyDoublePrecision(const std::string& path, MeshArrays& arrays) {
     words >> keyword >> a >> b;
     if (keyword == "format") format = a;
     if (keyword == "element") {
-      inVertex = ++elements == 1 && a == "vertex";
+      ++elements;
+      inVertex = a == "vertex" && !vertexSeen;
       if (inVertex) {
-        vertexFirst = true;
+        vertexSeen = true;
+        vertexFirst = elements == 1;
         count = size_t(std::atoll(b.c_str()));
       }
     }
@@ -342,6 +346,12 @@ void keepPlyDoublePrecision(const std::string& path, MeshArrays& arrays) {
       types.push_back(a);
     }
   }
+  if (vertexSeen && arrays.vertices.size() < count)
+    throw InputError("'" + path + "' declares " + std::to_string(count) + " vertices but the PLY reader read " +
+                     std::to_string(arrays.vertices.size()) +
+                     (vertexFirst ? ": the file is malformed or truncated"
+                                  : ": its vertex element comes after another, which the reader does not take") +
+                     "; save it again with the vertices first (Blender: File > Export > PLY) or as OBJ or OFF");
   if (!doubleCoordinates || arrays.vertices.empty()) return;
   if (vertexFirst && scalarsOnly && column[0] >= 0 && column[1] >= 0 && column[2] >= 0 &&
       count == arrays.vertices.size() &&
@@ -504,7 +514,7 @@ MeshArrays readMeshFile(const std::string& path) {
   }
   if (!ok) throw InputError("cannot parse '" + path + "' as ." + ext + ": the file is malformed or truncated");
   checkTextFile(path, ext, arrays);
-  if (ext == "ply") keepPlyDoublePrecision(path, arrays);
+  if (ext == "ply") checkPlyFile(path, arrays);
   return arrays;
 }
 

@@ -49,6 +49,7 @@ class Contract(unittest.TestCase):
             "zero_area.obj": "zero area", "garbage.ply": "cannot parse", "missing.obj": "cannot open",
             "degenerate_face.obj": "more than once", "two_corner_face.obj": "a face needs at least 3",
             "points_only.obj": "no faces (points or edges only)",
+            "faces_first.ply": "its vertex element comes after another",
         }
         for name, fragment in cases.items():
             for command in ("info", "layout"):

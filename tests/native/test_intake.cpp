@@ -167,6 +167,12 @@ TEST(IntakeSuite, OffCommentsAreSkipped) {
   for (auto v : s.mesh.vertices()) EXPECT_EQ(s.mesh.point(v), plain.mesh.point(v));
 }
 
+// OpenMesh's PLY reader takes the vertex element first only: with the faces before it, it read no
+// vertex, and intake called the mesh empty.
+TEST(IntakeSuite, PlyWithTheVerticesAfterTheFacesIsNamed) {
+  EXPECT_INPUT_ERROR(readMeshFile(testData("faces_first.ply")), "declares 4 vertices but the PLY reader read 0");
+}
+
 TEST(IntakeSuite, EmptyFileIsAnEmptyMesh) {
   EXPECT_INPUT_ERROR(intakeMesh(readMeshFile(testData("empty.obj"))), "empty");
 }
