@@ -365,8 +365,7 @@ void checkPlyFile(const std::string& path, MeshArrays& arrays) {
       hi[c] = std::max(hi[c], p[c]);
       largest = std::max(largest, std::abs(p[c]));
     }
-  const double diagonal = std::sqrt((hi[0] - lo[0]) * (hi[0] - lo[0]) + (hi[1] - lo[1]) * (hi[1] - lo[1]) +
-                                    (hi[2] - lo[2]) * (hi[2] - lo[2]));
+  const double diagonal = norm(sub(hi, lo));
   const double rounding = largest * std::ldexp(1.0, -24);  // half a float's step at the largest coordinate
   if (!(rounding > 1e-5 * diagonal)) return;
   std::ostringstream message;
@@ -380,10 +379,8 @@ void checkPlyFile(const std::string& path, MeshArrays& arrays) {
 /// OpenMesh's text readers skip what they cannot parse (a "nan" coordinate, a truncated tail), which
 /// would make a defect look like a different one. A cheap scan of OBJ and OFF text names it exactly,
 /// and reads the coordinates again in double precision (keepDoublePrecision).
-void checkTextFile(const std::string& path, const std::string& ext, MeshArrays& arrays) {
+void checkTextFile(const std::string& path, const std::string& ext, const std::string& text, MeshArrays& arrays) {
   if (ext != "obj" && ext != "off") return;
-  std::ifstream in(path, std::ios::binary);
-  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
   std::vector<std::array<double, 3>> exact;
   exact.reserve(arrays.vertices.size());
   if (ext == "obj") {
@@ -461,9 +458,7 @@ void checkTextFile(const std::string& path, const std::string& ext, MeshArrays& 
 /// file is binary or has no comment. OFF text may have comments; OpenMesh's reader does not skip
 /// them (a comment line after the header made it read no vertex at all, one among the vertices a
 /// face with vertex 1852729632).
-std::string offTextWithoutComments(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+std::string offTextWithoutComments(const std::string& text) {
   if (text.find('#') == std::string::npos) return "";
   TokenScanner scan(text, true);
   const std::string_view keyword = scan.next();
@@ -496,13 +491,18 @@ MeshArrays readMeshFile(const std::string& path) {
   const std::string ext = lowerExtension(path);
   if (ext != "obj" && ext != "off" && ext != "ply" && ext != "stl")
     throw InputError("unsupported mesh format '." + ext + "' for '" + path + "': use .obj, .off, .ply or .stl");
+  std::string text;  // OBJ and OFF: read once, for the comment-free copy and the scan after the reader
+  if (ext == "obj" || ext == "off") {
+    std::ifstream in(path, std::ios::binary);
+    text.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  }
   MeshArrays arrays;
   arrays.fromStl = (ext == "stl");
   ArrayImporter importer(arrays);
   OpenMesh::IO::Options opt;
   bool ok = false;
   try {
-    const std::string withoutComments = ext == "off" ? offTextWithoutComments(path) : "";
+    const std::string withoutComments = ext == "off" ? offTextWithoutComments(text) : "";
     if (!withoutComments.empty()) {
       std::istringstream stream(withoutComments);
       ok = OpenMesh::IO::IOManager().read(stream, "mesh.off", importer, opt);
@@ -513,7 +513,7 @@ MeshArrays readMeshFile(const std::string& path) {
     throw InputError("cannot parse '" + path + "': " + e.what());
   }
   if (!ok) throw InputError("cannot parse '" + path + "' as ." + ext + ": the file is malformed or truncated");
-  checkTextFile(path, ext, arrays);
+  checkTextFile(path, ext, text, arrays);
   if (ext == "ply") checkPlyFile(path, arrays);
   return arrays;
 }

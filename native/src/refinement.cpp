@@ -12,7 +12,7 @@ namespace {
 /// Splits the given edges (none a feature) at their midpoints and the given triangles at their
 /// centroids (1 to 3), keeping the surface's maps.
 void splitEdgesAndTriangles(SurfaceMesh& surface, const std::vector<OpenMesh::SmartEdgeHandle>& toSplit,
-                      const std::vector<OpenMesh::SmartFaceHandle>& facesToSplit = {}) {
+                            const std::vector<OpenMesh::SmartFaceHandle>& facesToSplit = {}) {
   TriMesh& mesh = surface.mesh;
   // Each triangle remembers the face it was split from (split_copy copies face properties to the
   // new faces; the kept faces and edges keep their handles); the per-triangle maps follow from it.
