@@ -5,10 +5,12 @@
 #include <Eigen/CholmodSupport>
 #include <limits>
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <deque>
 #include <map>
 #include <numeric>
+#include <optional>
 #include <unordered_map>
 
 #include "quadmatch/cholmod_ordering.h"
@@ -362,6 +364,67 @@ std::vector<Arc> splitIntoArcs(const TriMesh& mesh, const std::vector<char>& cut
   return arcs;
 }
 
+/// The Poisson energy over the free unknowns, kept for the local solves: its Hessian (both
+/// triangles, the global solve's pattern) and its linear term. A local solve reads its region's rows
+/// from it, each row first brought up to the faces' current stiffness: for every face of the row's
+/// unknown, the stiffness its terms in that row were last added at. On a CAD part a region's unknowns
+/// include cut-arc translations that move thousands of faces, whose energies, assembled anew for each
+/// solve, summed 150 contributions into each Hessian entry (Sharp sphere at 30 degrees: 7.4e8 per
+/// parameterization, 12 s).
+class KeptEnergy {
+ public:
+  /// `lower`: the Hessian's lower triangle at stiffness 1; `columnFaceStart`, `columnFaces`: for every
+  /// unknown, the faces whose corners depend on it (a face may be listed more than once).
+  KeptEnergy(const Eigen::SparseMatrix<double>& lower, Eigen::VectorXd linear, const std::vector<int>& columnFaceStart,
+             const std::vector<int>& columnFaces, int nFaces)
+      : linear(std::move(linear)), faceStart_(columnFaceStart.size(), 0) {
+    const Eigen::SparseMatrix<double> strictlyLower = lower.triangularView<Eigen::StrictlyLower>();
+    const Eigen::SparseMatrix<double> strictlyUpper = strictlyLower.transpose();
+    hessian = lower + strictlyUpper;  // sorted rows in every column: what addRow walks
+    std::vector<int> listedIn(size_t(nFaces), -1);  // the column a face was last listed in
+    for (size_t col = 0; col + 1 < columnFaceStart.size(); ++col) {
+      for (int i = columnFaceStart[col]; i < columnFaceStart[col + 1]; ++i)
+        if (listedIn[columnFaces[i]] != int(col)) {
+          listedIn[columnFaces[i]] = int(col);
+          faces_.push_back(columnFaces[i]);
+        }
+      faceStart_[col + 1] = int(faces_.size());
+    }
+    appliedStiffness_.assign(faces_.size(), 1.0);
+  }
+  /// Calls stale(face, entry) for each face of row `col` whose terms there are at another stiffness
+  /// than stiffness[face]; `entry` names the pair for appliedStiffness().
+  template <class Stale>
+  void forStaleFaces(int col, const std::vector<double>& stiffness, Stale&& stale) const {
+    for (int i = faceStart_[col]; i < faceStart_[col + 1]; ++i)
+      if (appliedStiffness_[i] != stiffness[faces_[i]]) stale(faces_[i], i);
+  }
+  double& appliedStiffness(int entry) { return appliedStiffness_[entry]; }
+  /// Adds value(term) for each term of `terms` (ascending columns, all in the pattern) to the
+  /// Hessian's row (= column) a.
+  template <class Terms, class Value>
+  void addRow(int a, const Terms& terms, Value&& value) {
+    const int* inner = hessian.innerIndexPtr();
+    double* values = hessian.valuePtr();
+    const int* end = inner + hessian.outerIndexPtr()[a + 1];
+    const int* p = inner + hessian.outerIndexPtr()[a];
+    for (const auto& term : terms) {
+      // The terms ascend and are most of the column's nearby entries: a galloping search forward.
+      size_t step = 1;
+      while (p + step < end && p[step] <= term.column) step *= 2;
+      p = std::lower_bound(p, std::min(p + step, end), term.column);
+      if (p == end || *p != term.column) throw SolverError("parameterization: a face's term is outside the Hessian's pattern");
+      values[p - inner] += value(term);
+    }
+  }
+  Eigen::SparseMatrix<double> hessian;
+  Eigen::VectorXd linear;
+
+ private:
+  std::vector<int> faceStart_, faces_;  // per unknown, its faces once each
+  std::vector<double> appliedStiffness_;
+};
+
 }  // namespace
 
 Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& frames, const Features& features,
@@ -693,26 +756,58 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
     for (auto w : mesh.vv_range(v))
       for (auto f : mesh.vf_range(w)) nearSingular[f.idx()] = 1;
   }
-  // Face f's energy as contributions over the free unknowns: quad(a, b, value) for the Hessian (both
-  // (a, b) and (b, a) are visited), lin(a, value) for the right-hand side.
-  // (`wanted`: the unknowns whose rows are asked for; a local solve wants only its region's, which on
-  // a CAD part, where corners depend on hundreds of unknowns along the feature arcs, skips most.)
-  auto faceEnergy = [&](int f, auto&& quad, auto&& lin, auto&& wanted) {
+  // Face f's energy at `weight` (its stiffness times its area) as contributions over the free
+  // unknowns: quadRow(a, scale, row) adds scale x row to the Hessian's row a (each corner row of a is
+  // visited with each of the face's), lin(a, value) to the right-hand side.
+  auto faceEnergy = [&](int f, double weight, auto&& quadRow, auto&& lin) {
     const FaceGradient& fg = gradients[f];
-    const double weight = stiffness[f] * frames.area[f];
     for (int c = 0; c < 2; ++c) {
       const Row* rows[3];
       for (int k = 0; k < 3; ++k) rows[k] = &cornerFree[2 * fg.corner[k].idx() + c];
       for (int j = 0; j < 3; ++j) {
         for (int k = 0; k < 3; ++k) {
           const double kjk = weight * dot(fg.g[j], fg.g[k]) * invScale * invScale;
-          for (const auto& [a, ca] : *rows[j])
-            if (wanted(a))
-              for (const auto& [b, cb] : *rows[k]) quad(a, b, kjk * double(ca) * double(cb));
+          for (const auto& [a, ca] : *rows[j]) quadRow(a, kjk * double(ca), *rows[k]);
         }
         const double bj = weight * dot(fg.g[j], targets[f][c]) * invScale;
         for (const auto& [a, ca] : *rows[j]) lin(a, bj * double(ca));
       }
+    }
+  };
+  // The same energy by the gradient's components along the face's two axes e_d: weight x sum over
+  // the unknown components c and the axes of (q_cd . z - t_cd)^2, with q_cd = sum_j (g_j . e_d) r_jc
+  // (the corners' rows of c merged) and t_cd = target_c . e_d. Its Hessian's row a is
+  // weight x sum_d q_cd[a] q_cd: where a face's corners share their terms (along the cut arcs of a CAD
+  // part: 80 each), a third of faceEnergy's products.
+  struct AxisTerm {
+    int column;
+    double q[2];  // along e1, e2
+  };
+  std::array<std::vector<AxisTerm>, 2> axisRows;  // per unknown component, ascending columns
+  std::array<std::array<double, 2>, 2> axisTargets;
+  auto setAxisRows = [&](int f) {
+    const FaceGradient& fg = gradients[f];
+    double g[3][2];
+    for (int j = 0; j < 3; ++j)
+      for (int d = 0; d < 2; ++d) g[j][d] = dot(fg.g[j], d == 0 ? frames.e1[f] : frames.e2[f]) * invScale;
+    for (int c = 0; c < 2; ++c) {
+      std::vector<AxisTerm>& terms = axisRows[c];
+      terms.clear();
+      for (int j = 0; j < 3; ++j)
+        for (const auto& [a, ca] : cornerFree[2 * fg.corner[j].idx() + c])
+          terms.push_back({a, {g[j][0] * double(ca), g[j][1] * double(ca)}});
+      std::sort(terms.begin(), terms.end(), [](const AxisTerm& x, const AxisTerm& y) { return x.column < y.column; });
+      size_t merged = 0;
+      for (size_t i = 0; i < terms.size(); ++i) {
+        if (merged > 0 && terms[merged - 1].column == terms[i].column) {
+          terms[merged - 1].q[0] += terms[i].q[0];
+          terms[merged - 1].q[1] += terms[i].q[1];
+        } else {
+          terms[merged++] = terms[i];
+        }
+      }
+      terms.resize(merged);
+      for (int d = 0; d < 2; ++d) axisTargets[c][d] = dot(targets[f][c], d == 0 ? frames.e1[f] : frames.e2[f]);
     }
   };
   // Fan targets: where stiffening leaves flips next to a singularity, its 1-ring is pulled towards a
@@ -845,21 +940,27 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
   // Global solve. CHOLMOD's supernodal Cholesky (BLAS-3 kernels: 3x faster than Eigen's simplicial
   // LDLT here) of the lower triangle, assembled directly over the free unknowns.
   Eigen::VectorXd z;
+  Eigen::SparseMatrix<double> poissonLower;  // the energy's Hessian (lower triangle) at stiffness 1
+  Eigen::VectorXd poissonLinear;
   {
     std::vector<Eigen::Triplet<double>> triplets;
     triplets.reserve(size_t(nF) * 24);
     Eigen::VectorXd rhs = Eigen::VectorXd::Zero(nFree);
-    auto quad = [&](int a, int b, double value) {
-      if (a >= b) triplets.emplace_back(a, b, value);
+    auto quadRow = [&](int a, double scale, const Row& row) {
+      for (const auto& [b, cb] : row)
+        if (a >= b) triplets.emplace_back(a, b, scale * double(cb));
     };
     auto lin = [&](int a, double value) { rhs[a] += value; };
-    for (int f = 0; f < nF; ++f) faceEnergy(f, quad, lin, [](int) { return true; });
-    Eigen::SparseMatrix<double> H(nFree, nFree);
+    for (int f = 0; f < nF; ++f) faceEnergy(f, stiffness[f] * frames.area[f], quadRow, lin);
+    Eigen::SparseMatrix<double>& H = poissonLower;
+    H.resize(nFree, nFree);
     H.setFromTriplets(triplets.begin(), triplets.end());
     param.globalHessianEntries = triplets.size();
     std::vector<Eigen::Triplet<double>>().swap(triplets);  // its memory back before the factorization
+    poissonLinear = rhs;
+    Eigen::VectorXd diagonal(nFree);
     double meanDiagonal = 0;
-    for (int i = 0; i < nFree; ++i) meanDiagonal += H.coeff(i, i);
+    for (int i = 0; i < nFree; ++i) meanDiagonal += diagonal[i] = H.coeff(i, i);
     meanDiagonal = nFree ? meanDiagonal / nFree : 1.0;
     for (int i = 0; i < nFree; ++i) H.coeffRef(i, i) += 1e-10 * meanDiagonal;
     steps.end("global_hessian");
@@ -873,16 +974,19 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
     steps.end("global_factorization");
     z = solver.solve(rhs);
     if (!z.allFinite()) throw SolverError("parameterization: the solve produced non-finite values");
+    for (int i = 0; i < nFree; ++i) H.coeffRef(i, i) = diagonal[i];  // the energy itself, for the local solves
   }
   context.checkCancelled();
 
   steps.end("global_solve");
-  // The flip repairs below get a work budget, counted in the Hessian entries their local solves
-  // assemble (a solve's cost follows them: 4e7 to 8e7 a second here on all the shared meshes): 40 per
-  // entry of the global Hessian, at least 1.5e9 (about 25 s here; the shared meshes need at most 1e9,
-  // Sharp sphere at 30 degrees). On a CAD mesh with thousands of sharp edges (Wheel at 60 degrees)
-  // every region reaches along cut arcs over most of the mesh, and the rounds took a minute; past the
-  // budget no more local solves start, and the best map so far is kept. Work, not time, so that the
+  // The flip repairs below get a work budget, counted in the Hessian entries their local solves read
+  // and the terms that bring those rows up to the faces' stiffness (a solve's cost follows them: 3e7
+  // to 7e7 a second here): 40 per entry of the global Hessian, at least 1.5e9 (20 to 50 s here; with
+  // the defaults the shared meshes need at most 1.2e8, Wheel; Sharp sphere at 30 degrees 3e8 per
+  // parameterization, Wheel at 60 degrees 5e8). On a CAD mesh with thousands of sharp edges every
+  // region reaches along cut arcs over most of the mesh (when each solve assembled its faces anew,
+  // Wheel at 60 degrees took a minute); past the budget no more local solves start, and the best map
+  // so far is kept. Work, not time, so that the
   // same mesh gives the same map on any machine and under any load. (The winding repair gets a
   // quarter of the budget more: a ring off its cone costs the layout its quads.)
   const size_t localWorkBudget = std::max<size_t>(size_t(1.5e9), 40 * param.globalHessianEntries);
@@ -1051,6 +1155,43 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
     for (int f : region.faces) inRegion[f] = 0;
     return region;
   };
+  // The energy the local solves read, made at the first of them.
+  std::optional<KeptEnergy> kept;
+  // The kept energy's rows of `columns`, each first brought up to the current stiffness: every face
+  // stale in any of them adds its change there, by its axis rows. (Where corners depend on one unknown
+  // each, as on most of an organic mesh, that costs more than assembling the faces: Fertility at 112k
+  // triangles, local solves 0.27 s against 0.19 s.)
+  struct StaleRow {
+    int face, column, entry;
+  };
+  std::vector<StaleRow> staleRows;
+  auto keptRows = [&](const std::vector<int>& columns) -> const KeptEnergy& {
+    if (!kept) {
+      kept.emplace(poissonLower, std::move(poissonLinear), columnFaceCount, columnFaces, nF);
+      poissonLower = Eigen::SparseMatrix<double>();
+    }
+    staleRows.clear();
+    for (int a : columns) kept->forStaleFaces(a, stiffness, [&](int f, int entry) { staleRows.push_back({f, a, entry}); });
+    std::stable_sort(staleRows.begin(), staleRows.end(), [](const StaleRow& x, const StaleRow& y) { return x.face < y.face; });
+    for (size_t i = 0; i < staleRows.size(); ++i) {
+      const int f = staleRows[i].face;
+      if (i == 0 || staleRows[i - 1].face != f) setAxisRows(f);
+      double& applied = kept->appliedStiffness(staleRows[i].entry);
+      const double weight = (stiffness[f] - applied) * frames.area[f];
+      applied = stiffness[f];
+      const int a = staleRows[i].column;
+      for (int c = 0; c < 2; ++c) {
+        const std::vector<AxisTerm>& terms = axisRows[c];
+        const auto at = std::lower_bound(terms.begin(), terms.end(), a, [](const AxisTerm& t, int col) { return t.column < col; });
+        if (at == terms.end() || at->column != a) continue;
+        const double scale[2] = {weight * at->q[0], weight * at->q[1]};
+        kept->addRow(a, terms, [&](const AxisTerm& t) { return scale[0] * t.q[0] + scale[1] * t.q[1]; });
+        kept->linear[a] += scale[0] * axisTargets[c][0] + scale[1] * axisTargets[c][1];
+        param.localHessianEntries += terms.size();
+      }
+    }
+    return *kept;
+  };
   // One local solve over a region, the rest held at z; stiffened by its distortion first when asked.
   size_t lastLocalTriplets = 0;
   auto solveOn = [&](const Region& region, bool stiffen) {
@@ -1077,14 +1218,17 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
       }
       for (size_t i = 0; i < regionFaces.size(); ++i) stiffness[regionFaces[i]] += added[i];
     }
-    // Local system over the region's columns, the others held at z.
+    // Local system over the region's columns, the others held at z: the energy's rows of those
+    // columns (the faces they move are all in them), and the fans', positivity rows' and proximal terms.
     const int n = int(localColumns.size());
     std::vector<Eigen::Triplet<double>> triplets;
     triplets.reserve(lastLocalTriplets);
     Eigen::VectorXd rhs = Eigen::VectorXd::Zero(n);
+    size_t entries = 0;  // this solve's work
     auto quad = [&](int a, int b, double value) {
       const int la = localIndex[a];
       if (la < 0) return;
+      ++entries;
       const int lb = localIndex[b];
       if (lb < 0) rhs[la] -= value * z[b];
       else if (la >= lb) triplets.emplace_back(la, lb, value);  // the lower triangle: all the LDLT reads
@@ -1092,7 +1236,38 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
     auto lin = [&](int a, double value) {
       if (localIndex[a] >= 0) rhs[localIndex[a]] += value;
     };
-    for (int f : regionFaces) faceEnergy(f, quad, lin, [&](int a) { return localIndex[a] >= 0; });
+    const KeptEnergy& energy = keptRows(localColumns);
+    for (int a : localColumns) {
+      lin(a, energy.linear[a]);
+      for (Eigen::SparseMatrix<double>::InnerIterator it(energy.hessian, a); it; ++it) quad(a, int(it.index()), it.value());
+    }
+    ++param.localSolves;
+    if (options.checkLocalSystems) {
+      std::vector<Eigen::Triplet<double>> read;
+      read.swap(triplets);
+      const Eigen::VectorXd readRhs = rhs;
+      const size_t readEntries = entries;
+      rhs.setZero();
+      for (int f : regionFaces)
+        faceEnergy(
+            f, stiffness[f] * frames.area[f],
+            [&](int a, double scale, const Row& row) {
+              if (localIndex[a] >= 0)
+                for (const auto& [b, cb] : row) quad(a, b, scale * double(cb));
+            },
+            lin);
+      Eigen::SparseMatrix<double> fresh(n, n), fromKept(n, n);
+      fresh.setFromTriplets(triplets.begin(), triplets.end());
+      fromKept.setFromTriplets(read.begin(), read.end());
+      const Eigen::SparseMatrix<double> change = fromKept - fresh;
+      auto largest = [](const auto& values) { return values.size() ? values.cwiseAbs().maxCoeff() : 0.0; };
+      const double scale = std::max({largest(fresh.coeffs()), largest(rhs), 1e-300});
+      const double difference = std::max(largest(change.coeffs()), largest(readRhs - rhs));
+      param.localSystemMismatch = std::max(param.localSystemMismatch, difference / scale);
+      triplets.swap(read);
+      rhs = readRhs;
+      entries = readEntries;
+    }
     for (const FanTarget& t : fanTargets) fanEnergy(t, quad, lin);
     for (const PositivityRow& row : positivityRows) positivityEnergy(row, quad, lin);
     if (proximalWeight > 0)
@@ -1103,7 +1278,7 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
     Eigen::SparseMatrix<double> H(n, n);
     H.setFromTriplets(triplets.begin(), triplets.end());
     lastLocalTriplets = triplets.size();  // the next region is much like this one
-    param.localHessianEntries += triplets.size();
+    param.localHessianEntries += entries;
     for (int i = 0; i < n; ++i) H.coeffRef(i, i) += 1e-10;
     Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> local(H);
     Eigen::VectorXd zLocal;

@@ -1054,6 +1054,7 @@ nlohmann::json layoutStats(const SurfaceMesh& surface, const LayoutResult& resul
                                  {"stiffening_rounds", p.stiffeningRounds},
                                  {"global_hessian_entries", p.globalHessianEntries},
                                  {"local_hessian_entries", p.localHessianEntries},
+                                 {"local_solves", p.localSolves},
                                  {"fan_regularized_singularities", p.fanRegularizedSingularities},
                                  {"positivity_passes", p.positivityPasses},
                                  {"local_rounds_out_of_budget", p.localRoundsOutOfBudget},

@@ -7,6 +7,7 @@
 #include "quadmatch/given_parameterization.h"
 #include "quadmatch/intake.h"
 #include "quadmatch/parameterization.h"
+#include "quadmatch/pipeline.h"
 #include "quadmatch/ports.h"
 #include "quadmatch/shapes.h"
 #include "test_helpers.h"
@@ -333,4 +334,37 @@ TEST(ParameterizationSuite, NoFlippedOneRingOnAnyClosedSharedMesh) {
   EXPECT_GE(solved, 40u);  // the shared set has 50 or so
   std::cout << solved << " closed triangle/mixed meshes, " << flippedElsewhere
             << " flipped triangles away from singularities in all, " << windingDefects << " winding defects\n";
+}
+
+// The local solves read their systems from the energy kept since the global solve, each row brought
+// up to its faces' current stiffness: every system equals the one its region's faces give assembled
+// anew. Meshes whose local rounds stiffen faces with corners that depend on several unknowns: a
+// tetrahedron with its edges above 30 degrees sharp (split, as runLayout does: 48 local solves, 4
+// of them stiffening), and CAD parts of ../shared when present.
+TEST(ParameterizationSuite, LocalSolvesReadTheSystemsTheirFacesGive) {
+  auto check = [](MeshArrays arrays, const std::string& name) {
+    LayoutOptions layout;
+    layout.features.sharpAngleDeg = 30;
+    SurfaceMesh surface = intakeMesh(arrays);
+    prepareSurface(surface, {}, layout);
+    const Features features = detectFeatures(surface.mesh, {}, layout.features);
+    const FaceFrames frames = computeFaceFrames(surface.mesh);
+    const CrossField field = computeCrossField(surface.mesh, frames, features, {}, Context{});
+    ParameterizationOptions options;
+    options.checkLocalSystems = true;
+    const Parameterization param = computeParameterization(surface.mesh, frames, features, field, options, Context{});
+    EXPECT_GT(param.localSolves, 0u) << name;
+    EXPECT_GT(param.stiffeningRounds, 0) << name;
+    EXPECT_LT(param.localSystemMismatch, 1e-9) << name;
+    // Without the check the same map: the check only reads.
+    const Parameterization plain = computeParameterization(surface.mesh, frames, features, field, {}, Context{});
+    EXPECT_EQ(plain.cornerUV, param.cornerUV) << name;
+    return param.localSystemMismatch;
+  };
+  check(readMeshFile(testData("tetra.off")), "tetra");
+  for (const char* name : {"fandisk_7k.off", "abc_00000007.off", "joint_coarse.off"}) {
+    const std::string path = sharedMesh(name);
+    if (path.empty()) GTEST_SKIP() << "../shared/meshes not present";
+    std::cout << name << ": largest relative difference " << check(readMeshFile(path), name) << "\n";
+  }
 }

@@ -53,6 +53,9 @@ struct ParameterizationOptions {
   double givenUnit = 0.0;
   /// (arc, coordinate): that coordinate of the arc's translation is held at 0 (axisAlignedPeriods).
   std::vector<std::array<int, 2>> zeroTranslations;
+  /// A check for the tests: each local solve also assembles its region's faces anew, and the largest
+  /// difference from the system it read from the kept energy goes to localSystemMismatch.
+  bool checkLocalSystems = false;
 };
 
 struct Parameterization {
@@ -79,10 +82,12 @@ struct Parameterization {
   double isolineConstraintError = 0.0;     ///< largest deviation of a feature edge from its isoline (units)
   int stiffeningRounds = 0;
   size_t globalHessianEntries = 0;  ///< entries assembled for the global solve (lower triangle)
-  size_t localHessianEntries = 0;   ///< entries the flip repairs' local solves assembled: their work
+  size_t localHessianEntries = 0;   ///< Hessian entries the flip repairs' local solves read or brought up to date: their work
   size_t fanRegularizedSingularities = 0;  ///< singularities whose 1-ring was pulled into a fan (flips left)
   size_t positivityPasses = 0;  ///< positivity passes kept (1-rings the fans left flipped, re-solved with positive areas)
   bool localRoundsOutOfBudget = false;  ///< the flip repairs stopped at their work budget (the best map so far kept)
+  size_t localSolves = 0;             ///< the flip repairs' local solves
+  double localSystemMismatch = 0.0;   ///< with options.checkLocalSystems: largest entry difference / largest entry
   StepSeconds stepSeconds;  ///< where the time went, in order
   bool given = false;             ///< reproduces a given parameterization
   double givenDeviation = 0.0;    ///< largest uv edge difference from the given one (units; 0 up to the grid)
