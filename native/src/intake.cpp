@@ -307,6 +307,74 @@ std::vector<std::array<double, 3>> plyVertexCoordinates(std::ifstream& in, const
   return exact;
 }
 
+/// What a PLY header says of its vertex element.
+struct PlyHeader {
+  std::string format;
+  bool vertexSeen = false, vertexFirst = false, doubleCoordinates = false;
+  size_t count = 0;                // vertices declared
+  std::vector<std::string> types;  // the vertex element's properties' types, in order ("list" for a list)
+  std::string listProperty;        // the name of its first list property, if any
+  std::array<int, 3> column{-1, -1, -1};  // of x, y, z among its properties
+};
+
+/// Reads a PLY header from `in`, which is left after "end_header".
+PlyHeader readPlyHeader(std::istream& in) {
+  PlyHeader header;
+  std::string line;
+  bool inVertex = false;
+  int elements = 0;
+  for (int n = 0; n < 1000 && std::getline(in, line); ++n) {
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    if (line == "end_header") break;
+    std::istringstream words(line);
+    std::string keyword, a, b;
+    words >> keyword >> a >> b;
+    if (keyword == "format") header.format = a;
+    if (keyword == "element") {
+      ++elements;
+      inVertex = a == "vertex" && !header.vertexSeen;
+      if (inVertex) {
+        header.vertexSeen = true;
+        header.vertexFirst = elements == 1;
+        header.count = size_t(std::atoll(b.c_str()));
+      }
+    }
+    if (keyword == "property" && inVertex) {
+      if (a == "list" && header.listProperty.empty()) words >> b >> header.listProperty;  // list <count> <item> <name>
+      for (int c = 0; c < 3; ++c)
+        if (a != "list" && b == std::string(1, char('x' + c))) {
+          header.column[size_t(c)] = int(header.types.size());
+          if (a == "double" || a == "float64") header.doubleCoordinates = true;
+        }
+      header.types.push_back(a);
+    }
+  }
+  return header;
+}
+
+/// PLY layouts OpenMesh's reader misreads, named before it reads (it would also print its own
+/// complaints): a list among the vertex properties, which it takes for scalars (every vertex after
+/// it and the faces misread: "face 0 refers to vertex 5", "face 0 has 0 vertices"), and binary
+/// integer coordinates ("unsupported conversion type to float"). Text integer coordinates it reads.
+void checkPlyLayout(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  const PlyHeader header = readPlyHeader(in);
+  auto again = [](const std::string& how) {
+    return "save it again " + how + " (Blender: File > Export > PLY) or as OBJ or OFF";
+  };
+  if (!header.listProperty.empty())
+    throw InputError("'" + path + "' has a list property ('" + header.listProperty +
+                     "') in its vertex element, which the PLY reader cannot read: " + again("without it"));
+  if (header.format == "ascii") return;
+  for (int c = 0; c < 3; ++c) {
+    if (header.column[size_t(c)] < 0) continue;
+    const std::string& type = header.types[size_t(header.column[size_t(c)])];
+    if (type != "float" && type != "float32" && type != "double" && type != "float64")
+      throw InputError("'" + path + "' has binary " + type + " vertex coordinates, which the PLY reader cannot read: " +
+                       again("with float coordinates"));
+  }
+}
+
 /// A PLY file's header read again: a vertex count the reader fell short of is named (with the
 /// vertex element after the faces it read none, and intake called the mesh empty), and double
 /// coordinates, which the reader keeps in single precision, are read again from the file
@@ -314,48 +382,21 @@ std::vector<std::array<double, 3>> plyVertexCoordinates(std::ifstream& in, const
 /// vertices by more than 1e-5 of the model's size.
 void checkPlyFile(const std::string& path, MeshArrays& arrays) {
   std::ifstream in(path, std::ios::binary);
-  std::string line, format;
-  bool doubleCoordinates = false, vertexFirst = false, vertexSeen = false, scalarsOnly = true, inVertex = false;
-  int elements = 0;
-  size_t count = 0;
-  std::vector<std::string> types;  // the vertex element's properties, in order
-  std::array<int, 3> column{-1, -1, -1};
-  for (int n = 0; n < 1000 && std::getline(in, line); ++n) {
-    if (!line.empty() && line.back() == '\r') line.pop_back();
-    if (line == "end_header") break;
-    std::istringstream words(line);
-    std::string keyword, a, b;
-    words >> keyword >> a >> b;
-    if (keyword == "format") format = a;
-    if (keyword == "element") {
-      ++elements;
-      inVertex = a == "vertex" && !vertexSeen;
-      if (inVertex) {
-        vertexSeen = true;
-        vertexFirst = elements == 1;
-        count = size_t(std::atoll(b.c_str()));
-      }
-    }
-    if (keyword == "property" && inVertex) {
-      if (a == "list") scalarsOnly = false;
-      for (int c = 0; c < 3; ++c)
-        if (b == std::string(1, char('x' + c))) {
-          column[size_t(c)] = int(types.size());
-          if (a == "double" || a == "float64") doubleCoordinates = true;
-        }
-      types.push_back(a);
-    }
-  }
+  const PlyHeader header = readPlyHeader(in);
+  const std::string& format = header.format;
+  const bool vertexSeen = header.vertexSeen, vertexFirst = header.vertexFirst;
+  const size_t count = header.count;
   if (vertexSeen && arrays.vertices.size() < count)
     throw InputError("'" + path + "' declares " + std::to_string(count) + " vertices but the PLY reader read " +
                      std::to_string(arrays.vertices.size()) +
                      (vertexFirst ? ": the file is malformed or truncated"
                                   : ": its vertex element comes after another, which the reader does not take") +
                      "; save it again with the vertices first (Blender: File > Export > PLY) or as OBJ or OFF");
-  if (!doubleCoordinates || arrays.vertices.empty()) return;
-  if (vertexFirst && scalarsOnly && column[0] >= 0 && column[1] >= 0 && column[2] >= 0 &&
+  if (!header.doubleCoordinates || arrays.vertices.empty()) return;
+  const std::array<int, 3>& column = header.column;
+  if (vertexFirst && column[0] >= 0 && column[1] >= 0 && column[2] >= 0 &&
       count == arrays.vertices.size() &&
-      keepDoublePrecision(plyVertexCoordinates(in, format, count, types, column), arrays))
+      keepDoublePrecision(plyVertexCoordinates(in, format, count, header.types, column), arrays))
     return;
   std::array<double, 3> lo = arrays.vertices[0], hi = lo;
   double largest = 0;
@@ -496,6 +537,7 @@ MeshArrays readMeshFile(const std::string& path) {
     std::ifstream in(path, std::ios::binary);
     text.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
   }
+  if (ext == "ply") checkPlyLayout(path);
   MeshArrays arrays;
   arrays.fromStl = (ext == "stl");
   ArrayImporter importer(arrays);

@@ -50,6 +50,8 @@ class Contract(unittest.TestCase):
             "degenerate_face.obj": "more than once", "two_corner_face.obj": "a face needs at least 3",
             "points_only.obj": "no faces (points or edges only)",
             "faces_first.ply": "its vertex element comes after another",
+            "vertex_list.ply": "a list property ('extra') in its vertex element",
+            "int_coordinates_le.ply": "has binary int vertex coordinates",
         }
         for name, fragment in cases.items():
             for command in ("info", "layout"):

@@ -173,6 +173,19 @@ TEST(IntakeSuite, PlyWithTheVerticesAfterTheFacesIsNamed) {
   EXPECT_INPUT_ERROR(readMeshFile(testData("faces_first.ply")), "declares 4 vertices but the PLY reader read 0");
 }
 
+// OpenMesh's PLY reader takes a list in the vertex element for scalars, and misreads everything
+// after it (the faces then referred to vertex 5 of 4, or had 0 corners); binary integer coordinates
+// it does not convert (and says so on stderr); text integer coordinates it reads.
+TEST(IntakeSuite, PlyLayoutsTheReaderMisreadsAreNamed) {
+  EXPECT_INPUT_ERROR(readMeshFile(testData("vertex_list.ply")), "has a list property ('extra') in its vertex element");
+  EXPECT_INPUT_ERROR(readMeshFile(testData("vertex_list_le.ply")), "has a list property ('extra') in its vertex element");
+  EXPECT_INPUT_ERROR(readMeshFile(testData("int_coordinates_le.ply")), "has binary int vertex coordinates");
+  const MeshArrays integers = readMeshFile(testData("int_coordinates.ply"));
+  ASSERT_EQ(integers.vertices.size(), 4u);
+  EXPECT_EQ(integers.vertices[2], (std::array<double, 3>{1, 1, 0}));
+  EXPECT_EQ(intakeMesh(integers).info.faces, 2u);
+}
+
 TEST(IntakeSuite, EmptyFileIsAnEmptyMesh) {
   EXPECT_INPUT_ERROR(intakeMesh(readMeshFile(testData("empty.obj"))), "empty");
 }
