@@ -300,7 +300,7 @@ std::vector<std::array<double, 3>> plyVertexCoordinates(std::ifstream& in, const
         std::memcpy(&f, value, 4);
         exact[v][c] = f;
       } else {
-        return {};  // integer coordinates: the reader's are exact
+        return {};  // integer coordinates (refused before the reader when binary)
       }
     }
   }
@@ -315,17 +315,22 @@ struct PlyHeader {
   std::vector<std::string> types;  // the vertex element's properties' types, in order ("list" for a list)
   std::string listProperty;        // the name of its first list property, if any
   std::array<int, 3> column{-1, -1, -1};  // of x, y, z among its properties
+  std::streampos body = 0;                 // where the records start, after "end_header"
 };
 
-/// Reads a PLY header from `in`, which is left after "end_header".
-PlyHeader readPlyHeader(std::istream& in) {
+/// Reads the PLY file's header.
+PlyHeader readPlyHeader(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
   PlyHeader header;
   std::string line;
   bool inVertex = false;
   int elements = 0;
   for (int n = 0; n < 1000 && std::getline(in, line); ++n) {
     if (!line.empty() && line.back() == '\r') line.pop_back();
-    if (line == "end_header") break;
+    if (line == "end_header") {
+      header.body = in.tellg();
+      break;
+    }
     std::istringstream words(line);
     std::string keyword, a, b;
     words >> keyword >> a >> b;
@@ -356,9 +361,7 @@ PlyHeader readPlyHeader(std::istream& in) {
 /// complaints): a list among the vertex properties, which it takes for scalars (every vertex after
 /// it and the faces misread: "face 0 refers to vertex 5", "face 0 has 0 vertices"), and binary
 /// integer coordinates ("unsupported conversion type to float"). Text integer coordinates it reads.
-void checkPlyLayout(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  const PlyHeader header = readPlyHeader(in);
+void checkPlyLayout(const std::string& path, const PlyHeader& header) {
   auto again = [](const std::string& how) {
     return "save it again " + how + " (Blender: File > Export > PLY) or as OBJ or OFF";
   };
@@ -375,29 +378,26 @@ void checkPlyLayout(const std::string& path) {
   }
 }
 
-/// A PLY file's header read again: a vertex count the reader fell short of is named (with the
+/// After the reader, by the PLY file's header: a vertex count the reader fell short of is named (with the
 /// vertex element after the faces it read none, and intake called the mesh empty), and double
 /// coordinates, which the reader keeps in single precision, are read again from the file
 /// (plyVertexCoordinates). Where the file is laid out otherwise, a warning when the rounding moves
 /// vertices by more than 1e-5 of the model's size.
-void checkPlyFile(const std::string& path, MeshArrays& arrays) {
-  std::ifstream in(path, std::ios::binary);
-  const PlyHeader header = readPlyHeader(in);
-  const std::string& format = header.format;
-  const bool vertexSeen = header.vertexSeen, vertexFirst = header.vertexFirst;
+void checkPlyFile(const std::string& path, const PlyHeader& header, MeshArrays& arrays) {
   const size_t count = header.count;
-  if (vertexSeen && arrays.vertices.size() < count)
+  if (header.vertexSeen && arrays.vertices.size() < count)
     throw InputError("'" + path + "' declares " + std::to_string(count) + " vertices but the PLY reader read " +
                      std::to_string(arrays.vertices.size()) +
-                     (vertexFirst ? ": the file is malformed or truncated"
+                     (header.vertexFirst ? ": the file is malformed or truncated"
                                   : ": its vertex element comes after another, which the reader does not take") +
                      "; save it again with the vertices first (Blender: File > Export > PLY) or as OBJ or OFF");
   if (!header.doubleCoordinates || arrays.vertices.empty()) return;
   const std::array<int, 3>& column = header.column;
-  if (vertexFirst && column[0] >= 0 && column[1] >= 0 && column[2] >= 0 &&
-      count == arrays.vertices.size() &&
-      keepDoublePrecision(plyVertexCoordinates(in, format, count, header.types, column), arrays))
-    return;
+  if (header.vertexFirst && column[0] >= 0 && column[1] >= 0 && column[2] >= 0 && count == arrays.vertices.size()) {
+    std::ifstream in(path, std::ios::binary);
+    in.seekg(header.body);
+    if (keepDoublePrecision(plyVertexCoordinates(in, header.format, count, header.types, column), arrays)) return;
+  }
   std::array<double, 3> lo = arrays.vertices[0], hi = lo;
   double largest = 0;
   for (const auto& p : arrays.vertices)
@@ -537,7 +537,8 @@ MeshArrays readMeshFile(const std::string& path) {
     std::ifstream in(path, std::ios::binary);
     text.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
   }
-  if (ext == "ply") checkPlyLayout(path);
+  const PlyHeader ply = ext == "ply" ? readPlyHeader(path) : PlyHeader{};  // for the checks before and after the reader
+  if (ext == "ply") checkPlyLayout(path, ply);
   MeshArrays arrays;
   arrays.fromStl = (ext == "stl");
   ArrayImporter importer(arrays);
@@ -556,7 +557,7 @@ MeshArrays readMeshFile(const std::string& path) {
   }
   if (!ok) throw InputError("cannot parse '" + path + "' as ." + ext + ": the file is malformed or truncated");
   checkTextFile(path, ext, text, arrays);
-  if (ext == "ply") checkPlyFile(path, arrays);
+  if (ext == "ply") checkPlyFile(path, ply, arrays);
   return arrays;
 }
 

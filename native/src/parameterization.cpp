@@ -957,7 +957,6 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
     H.setFromTriplets(triplets.begin(), triplets.end());
     param.globalHessianEntries = triplets.size();
     std::vector<Eigen::Triplet<double>>().swap(triplets);  // its memory back before the factorization
-    poissonLinear = rhs;
     Eigen::VectorXd diagonal(nFree);
     double meanDiagonal = 0;
     for (int i = 0; i < nFree; ++i) meanDiagonal += diagonal[i] = H.coeff(i, i);
@@ -975,6 +974,7 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
     z = solver.solve(rhs);
     if (!z.allFinite()) throw SolverError("parameterization: the solve produced non-finite values");
     for (int i = 0; i < nFree; ++i) H.coeffRef(i, i) = diagonal[i];  // the energy itself, for the local solves
+    poissonLinear = std::move(rhs);
   }
   context.checkCancelled();
 
@@ -986,9 +986,9 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
   // parameterization, Wheel at 60 degrees 5e8). On a CAD mesh with thousands of sharp edges every
   // region reaches along cut arcs over most of the mesh (when each solve assembled its faces anew,
   // Wheel at 60 degrees took a minute); past the budget no more local solves start, and the best map
-  // so far is kept. Work, not time, so that the
-  // same mesh gives the same map on any machine and under any load. (The winding repair gets a
-  // quarter of the budget more: a ring off its cone costs the layout its quads.)
+  // so far is kept. Work, not time, so that the same mesh gives the same map on any machine and under
+  // any load. (The winding repair gets a quarter of the budget more: a ring off its cone costs the
+  // layout its quads.)
   const size_t localWorkBudget = std::max<size_t>(size_t(1.5e9), 40 * param.globalHessianEntries);
   size_t localWorkLimit = localWorkBudget;
   // Flips (float) and MIQ-style distortion of one face under z.
