@@ -206,6 +206,10 @@ int main(int argc, char** argv) {
   layout->add_option("--smoothed-alignment", options.field.smoothedAlignment,
                      "field: weight of the smoothed copy's field vs smoothness, where the field follows the copy")
       ->capture_default_str();
+  layout->add_option("--spike-defect", options.field.spikeDefectDegrees,
+                     "field: where it follows the smoothed copy, inner vertices whose angle defect is beyond this "
+                     "(degrees) have the excess spread over the smoothing scale for the smoothness energy")
+      ->capture_default_str();
   layout->add_option("--dipole-radius", options.field.dipoleRadius,
                      "field: cancel pairs of opposite singularities closer than this fraction of the bounding diagonal "
                      "(0 = keep them)")

@@ -117,6 +117,7 @@ qm::LayoutOptions optionsFromDict(const py::dict& d) {
     else if (key == "field_smoothing") o.field.smoothingScale = number();
     else if (key == "smoothed_alignment") o.field.smoothedAlignment = number();
     else if (key == "dipole_radius") o.field.dipoleRadius = number();
+    else if (key == "spike_defect") o.field.spikeDefectDegrees = number();
     else if (key == "field_guidance") o.field.guidance = qm::parseFieldGuidance(py::str(value));
     else if (key == "stop_after") o.stopAfter = qm::parseStage(py::str(value));
     else if (key == "lift_spiral_stop") {
@@ -133,8 +134,9 @@ qm::LayoutOptions optionsFromDict(const py::dict& d) {
     }
     else
       throw py::value_error("unknown option '" + key +
-                            "' (known: alpha, rho, sizing, lmax_factor, time_limit, sharp_angle, "
-                            "curvature_alignment, field_smoothing, field_guidance, stop_after, lift_spiral_stop, use_quad_structure, split_feature_edges, given_uv)");
+                            "' (known: alpha, rho, sizing, lmax_factor, time_limit, mip_gap, sharp_angle, "
+                            "curvature_alignment, field_smoothing, smoothed_alignment, dipole_radius, spike_defect, "
+                            "field_guidance, stop_after, lift_spiral_stop, use_quad_structure, split_feature_edges, given_uv)");
   }
   return o;
 }

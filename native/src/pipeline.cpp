@@ -179,6 +179,8 @@ void LayoutOptions::validate() const {
     throw InputError("option dipole-radius is a fraction of the bounding diagonal and must be in [0, 1]");
   if (!(field.smoothingScale >= 0) || field.smoothingScale > 1)
     throw InputError("option field-smoothing is a fraction of the bounding diagonal and must be in [0, 1]");
+  if (!(field.spikeDefectDegrees > 0) || field.spikeDefectDegrees >= 180)
+    throw InputError("option spike-defect is an angle defect in degrees and must be in (0, 180)");
   if (field.guidance == FieldGuidance::SmoothedCopy && field.smoothingScale == 0)
     throw InputError("field guidance 'smoothed' needs a field smoothing above 0");
 }
@@ -193,6 +195,8 @@ void prepareSurface(SurfaceMesh& surface, const std::vector<int>& sharpEdges, co
 namespace {
 void runLayoutWithPairsKept(const SurfaceMesh& surface, const std::vector<int>& sharpEdges,
                             const LayoutOptions& options, const Context& context, LayoutResult& result);
+void runLayoutWithCreasesLetGo(const SurfaceMesh& surface, const std::vector<int>& sharpEdges,
+                               const LayoutOptions& options, const Context& context, LayoutResult& result);
 
 /// Another whole run (`run` fills a result that starts with the caller's first `givenTimings`
 /// timings), kept in `result` when its layout ranks better; the discarded run's seconds go to the
@@ -212,6 +216,23 @@ bool keepTheBetterRun(size_t givenTimings, const char* timing, LayoutResult& res
 
 void runLayout(const SurfaceMesh& surface, const std::vector<int>& sharpEdges, const LayoutOptions& options,
                const Context& context, LayoutResult& result) {
+  runLayoutWithCreasesLetGo(surface, sharpEdges, options, context, result);
+  // The remedies' runs solve with what is left of the time limit, and the kept run's solves are
+  // filed under those limits. They are filed again under the caller's, so that an alpha re-solve
+  // with it (the add-on's redo panel going back to this alpha) finds them: before, it found them
+  // only when the first run was kept, which on a busy machine it sometimes was not.
+  std::map<std::pair<double, double>, SolvedLayout> refiled;
+  for (auto& [key, solved] : result.solvedByAlpha) {
+    const auto callersKey = std::make_pair(key.first, options.timeLimit);
+    const auto filed = refiled.find(callersKey);
+    if (filed == refiled.end() || filed->second.sequence < solved.sequence) refiled[callersKey] = std::move(solved);
+  }
+  result.solvedByAlpha = std::move(refiled);
+}
+
+namespace {
+void runLayoutWithCreasesLetGo(const SurfaceMesh& surface, const std::vector<int>& sharpEdges,
+                               const LayoutOptions& options, const Context& context, LayoutResult& result) {
   const size_t givenTimings = result.timings.size();  // the caller's (e.g. "read")
   runLayoutWithPairsKept(surface, sharpEdges, options, context, result);
   // 5. Still not valid, and singularities have the wrong number of ports at vertices of creases the
@@ -254,7 +275,6 @@ void runLayout(const SurfaceMesh& surface, const std::vector<int>& sharpEdges, c
   }
 }
 
-namespace {
 void runLayoutWithPairsKept(const SurfaceMesh& surface, const std::vector<int>& sharpEdges,
                             const LayoutOptions& options, const Context& context, LayoutResult& result) {
   const size_t givenTimings = result.timings.size();  // the caller's (e.g. "read")

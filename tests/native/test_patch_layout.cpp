@@ -900,6 +900,42 @@ TEST(PatchLayoutSuite, PortsLeftOpenGiveALayoutWhereNoPerfectMatchingExists) {
   }
 }
 
+// The remedies solve with what is left of the time limit. An alpha re-solve going back to the
+// alpha of a run whose layout came from one takes that layout again (the add-on's redo panel): ABC 3
+// keeps its graph grown without the spiral stop, Bob the other field guidance. Before, the kept
+// solve was filed under the remedy's limit and only found when the first run was kept, so the
+// re-solve went back to the matching instead (Mech at 45 degrees under load: 2005 patches against
+// 2049).
+TEST(PatchLayoutSuite, GoingBackToAnAlphaFindsTheSolveOfTheRemedyKept) {
+  for (const char* name : {"abc_00000003.off", "bob_tri.obj"}) {
+    SCOPED_TRACE(name);
+    const std::optional<SurfaceMesh> shared = sharedSurface(name);
+    if (!shared) GTEST_SKIP() << "../shared/meshes not present";
+    LayoutOptions options;
+    options.timeLimit = 20;
+    SurfaceMesh surface = *shared;
+    prepareSurface(surface, {}, options);
+    LayoutResult result;
+    runLayout(surface, {}, options, Context{}, result);
+    ASSERT_TRUE(result.patches && result.matching);
+    EXPECT_TRUE(result.patches->valid);
+    EXPECT_TRUE(result.spiralStopLiftedKept || result.otherGuidanceKept);
+    ASSERT_EQ(result.matching->status, MatchingStatus::Optimal) << result.matching->message;
+    const size_t patches = result.patches->patches;
+    const std::vector<int> chosen = result.matching->chosen;
+    options.alpha = 20;
+    solveLayout(surface, options, Context{}, result);
+    ASSERT_TRUE(result.patches && result.matching);
+    EXPECT_FALSE(result.reusedSolve);  // (Bob's matching at 20 is the same as at 5, ABC 3's is not)
+    options.alpha = 5;
+    solveLayout(surface, options, Context{}, result);
+    ASSERT_TRUE(result.patches && result.matching);
+    EXPECT_TRUE(result.reusedSolve);
+    EXPECT_EQ(result.matching->chosen, chosen);
+    EXPECT_EQ(result.patches->patches, patches);
+  }
+}
+
 // Cheese (genus 133, about 2100 singularities on the smoothed copy's field): the Lagrangian
 // heuristic's best matchings violate 70-110 conflict pairs, and the local search from one needs about
 // 2.5 s, gaining all the way, to a conflict-free matching. Cut at 1 s a search, it found none in 60 s

@@ -120,6 +120,12 @@ class Pipeline(unittest.TestCase):
         self.assertEqual(auto["field"]["cancelled_dipoles"], 0)
         with self.assertRaisesRegex(ValueError, "dipole-radius"):
             qm.run_layout(v, faces, None, {"dipole_radius": -1})
+        # A lower spike defect spreads the excess of more vertices: the same index sum.
+        spread = qm.run_layout(v, faces, None, {"stop_after": "field", "spike_defect": 2.0})
+        self.assertGreater(spread["field"]["spread_spike_vertices"], auto["field"]["spread_spike_vertices"])
+        self.assertEqual(spread["field"]["index_sum4"], auto["field"]["index_sum4"])
+        with self.assertRaisesRegex(ValueError, "spike-defect"):
+            qm.run_layout(v, faces, None, {"spike_defect": 0})
 
     def test_lift_spiral_stop_option(self):
         # The cube's graph has a perfect matching: nothing to lift, with the option on or off; the
