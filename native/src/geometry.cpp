@@ -251,8 +251,13 @@ TriMesh meanCurvatureFlowCopy(const TriMesh& mesh, double time, int steps, Order
       if (step == 0) solver.analyzePattern(A, orderings);
       solver.factorize(A);
     }
-    if (solver.info() != Eigen::Success) throw SolverError("mean curvature flow: factorization failed");
+    // A flow that has collapsed the surface (a spike far larger than the rest: a flat L-shape with
+    // one vertex 100 times as far out, pulled into a needle) has nearly flat triangles whose
+    // weights can leave the matrix too ill-conditioned to factor (its 4th step there): the flow
+    // stops at its last sound step instead (the copy is only guidance).
+    if (!A.coeffs().allFinite() || solver.info() != Eigen::Success) break;
     const Eigen::MatrixXd solved = solver.solve(rhs);
+    if (!solved.allFinite()) break;
     for (int i = 0; i < nv; ++i) x[i] = Vec3(solved(i, 0), solved(i, 1), solved(i, 2));
   }
   TriMesh smooth = mesh;

@@ -166,6 +166,76 @@ void embedInSquare(const TriMesh& mesh, PatchLayout& layout, const std::vector<i
 
 }  // namespace
 
+std::vector<char> manifoldTriangles(const std::vector<std::array<int, 3>>& triangles, size_t vertexCount) {
+  std::vector<char> keep(triangles.size(), 1);
+  for (size_t t = 0; t < triangles.size(); ++t) {
+    const auto& tri = triangles[t];
+    const bool inRange = std::all_of(tri.begin(), tri.end(), [&](int v) { return v >= 0 && size_t(v) < vertexCount; });
+    keep[t] = inRange && tri[0] != tri[1] && tri[1] != tri[2] && tri[2] != tri[0];
+  }
+  std::vector<int> starStart(vertexCount + 1), star;
+  for (bool changed = true; changed;) {  // a triangle left out can split a fan elsewhere: again
+    changed = false;
+    std::fill(starStart.begin(), starStart.end(), 0);
+    for (size_t t = 0; t < triangles.size(); ++t)
+      if (keep[t])
+        for (int v : triangles[t]) ++starStart[size_t(v) + 1];
+    std::partial_sum(starStart.begin(), starStart.end(), starStart.begin());
+    star.assign(size_t(starStart.back()), 0);
+    std::vector<int> fill(starStart.begin(), starStart.end() - 1);
+    for (size_t t = 0; t < triangles.size(); ++t)
+      if (keep[t])
+        for (int v : triangles[t]) star[size_t(fill[size_t(v)]++)] = int(t);
+    std::vector<int> after, before, group, size;  // per triangle of a star (reused)
+    for (size_t v = 0; v < vertexCount; ++v) {
+      const int* begin = star.data() + starStart[v];
+      const int n = starStart[v + 1] - starStart[v];
+      if (n < 2) continue;  // (one triangle is one fan)
+      // The vertices after and before v in each triangle of its star.
+      after.resize(size_t(n));
+      before.resize(size_t(n));
+      for (int i = 0; i < n; ++i) {
+        const auto& tri = triangles[size_t(begin[i])];
+        const int k = tri[0] == int(v) ? 0 : tri[1] == int(v) ? 1 : 2;
+        after[size_t(i)] = tri[size_t((k + 1) % 3)];
+        before[size_t(i)] = tri[size_t((k + 2) % 3)];
+      }
+      bool repeated = false;  // a directed edge from v in two triangles: both left out
+      for (int i = 0; i < n; ++i)
+        for (int j = i + 1; j < n; ++j)
+          if (after[size_t(i)] == after[size_t(j)]) {
+            keep[size_t(begin[i])] = keep[size_t(begin[j])] = 0;
+            repeated = true;
+          }
+      if (repeated) {
+        changed = true;
+        continue;
+      }
+      // Fans: triangles joined across their shared edges at v (labels spread to the smallest);
+      // all but the largest left out.
+      group.resize(size_t(n));
+      std::iota(group.begin(), group.end(), 0);
+      for (bool merged = true; merged;) {
+        merged = false;
+        for (int i = 0; i < n; ++i)
+          for (int j = 0; j < n; ++j)
+            if (after[size_t(i)] == before[size_t(j)] && group[size_t(i)] != group[size_t(j)]) {
+              group[size_t(i)] = group[size_t(j)] = std::min(group[size_t(i)], group[size_t(j)]);
+              merged = true;
+            }
+      }
+      size.assign(size_t(n), 0);
+      for (int i = 0; i < n; ++i) ++size[size_t(group[size_t(i)])];
+      const int largest = int(std::max_element(size.begin(), size.end()) - size.begin());
+      if (size[size_t(largest)] == n) continue;
+      for (int i = 0; i < n; ++i)
+        if (group[size_t(i)] != largest) keep[size_t(begin[i])] = 0;
+      changed = true;
+    }
+  }
+  return keep;
+}
+
 PatchLayout buildPatchLayout(const TriMesh& mesh, const Parameterization& param, const SeparatrixGeometry& curves,
                              const Context& context) {
   PatchLayout layout;
@@ -446,7 +516,12 @@ PatchLayout buildPatchLayout(const TriMesh& mesh, const Parameterization& param,
   for (const Vec3& p : registry.positions) layout.mesh.add_vertex(p);
   size_t failedFaces = 0;
   std::vector<int> outFaceTriangle;  // the triangle each face of the split mesh was made from
+  const std::vector<char> manifold = manifoldTriangles(triangles, registry.positions.size());
   for (size_t t = 0; t < triangles.size(); ++t) {
+    if (!manifold[t]) {
+      ++failedFaces;
+      continue;
+    }
     const auto& tri = triangles[t];
     auto fh = layout.mesh.add_face(VertexHandle(tri[0]), VertexHandle(tri[1]), VertexHandle(tri[2]));
     if (!fh.is_valid()) {
@@ -657,6 +732,8 @@ PatchLayout buildPatchLayout(const TriMesh& mesh, const Parameterization& param,
   }
   // Valid: a conforming split whose every patch is a disk with four corners. (A rejected separatrix
   // is reported separately: the layout without it can still be a valid quad layout.)
+  layout.splitTrianglesLeftOut = failedFaces;
+  layout.splitBrokenCuts = brokenSegments;
   layout.valid = failedFaces == 0 && brokenSegments == 0 && layout.nonQuadPatches == 0 && layout.nonDiskPatches == 0 &&
                  layout.patches > 0;
   return layout;

@@ -912,6 +912,12 @@ void solveLayoutWith(const SurfaceMesh& surface, const LayoutOptions& options, c
       why += (why.empty() ? "" : "; ") + std::to_string(result.portsSharedByCreases.size()) +
              " singularity ports are each the start of two creases (at vertices " +
              verticesOf(result.portsSharedByCreases) + "), so the patches between them are not quads";
+    if (result.patches->splitTrianglesLeftOut + result.patches->splitBrokenCuts > 0)
+      why += (why.empty() ? "" : "; ") + std::string("the mesh could not be split cleanly along the curves (") +
+             std::to_string(result.patches->splitTrianglesLeftOut) + " triangles left out, " +
+             std::to_string(result.patches->splitBrokenCuts) +
+             " broken cuts: the map lost precision, e.g. on a mesh far from the origin or with nearly collapsed "
+             "triangles)";
     if (result.conflictsRelaxed)
       why += (why.empty() ? "" : "; ") + std::string("no conflict-free matching was found, so ") +
              std::to_string(result.violatedConflicts) + " conflicts between separatrices were allowed";
@@ -1135,6 +1141,8 @@ nlohmann::json layoutStats(const SurfaceMesh& surface, const LayoutResult& resul
                        {"kinks", p.kinks},
                        {"self_crossings", p.selfCrossings},
                        {"feature_loops", p.featureLoops},
+                       {"split_triangles_left_out", p.splitTrianglesLeftOut},
+                       {"split_broken_cuts", p.splitBrokenCuts},
                        {"rsd_angles_percent", p.rsdAnglesPercent},
                        {"uv_flipped", p.uvFlipped},
                        {"uv_angle_distortion", {{"mean", p.uvDistortion.angleMean}, {"p95", p.uvDistortion.angleP95}}},

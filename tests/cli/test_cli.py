@@ -45,6 +45,7 @@ class Contract(unittest.TestCase):
             "beyond_float.obj": "beyond single precision", "beyond_float.off": "beyond single precision",
             "out_of_range.obj": "refers to vertex", "out_of_range.off": "refers to vertex",
             "nonmanifold.obj": "non-manifold edge", "bowtie.obj": "non-manifold vertex", "empty.obj": "empty",
+            "crack.obj": "is the tip of a crack of zero width",
             "inconsistent.obj": "oriented inconsistently", "duplicate.obj": "duplicates",
             "zero_area.obj": "zero area", "garbage.ply": "cannot parse", "missing.obj": "cannot open",
             "degenerate_face.obj": "more than once", "two_corner_face.obj": "a face needs at least 3",

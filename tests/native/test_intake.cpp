@@ -114,6 +114,15 @@ TEST(IntakeSuite, EveryDefectHasItsMessage) {
   EXPECT_INPUT_ERROR(intakeMesh(readMeshFile(testData("zero_area.obj"))), "zero area");
   EXPECT_INPUT_ERROR(intakeMesh(readMeshFile(testData("nonmanifold.obj"))), "non-manifold edge between vertices 0 and 1");
   EXPECT_INPUT_ERROR(intakeMesh(readMeshFile(testData("bowtie.obj"))), "non-manifold vertex 0");
+  // A vertex duplicated for one triangle: a crack of zero width, whose tips' rims turn by a half
+  // turn either way (a cube with one inside its face failed in the parameterization).
+  EXPECT_INPUT_ERROR(intakeMesh(readMeshFile(testData("crack.obj"))),
+                     "boundary vertex 5 at (1, 1, 0) is the tip of a crack of zero width: its rim edges to vertices");
+  {  // Moved apart a little, it is a narrow slit like any other: accepted.
+    MeshArrays slit = readMeshFile(testData("crack.obj"));
+    slit.vertices[16][0] += 1e-6;
+    EXPECT_EQ(intakeMesh(slit).info.boundaryLoops, 2u);
+  }
   EXPECT_INPUT_ERROR(intakeMesh(readMeshFile(testData("inconsistent.obj"))), "oriented inconsistently");
   EXPECT_INPUT_ERROR(readMeshFile(testData("truncated.off")), "truncated");
   EXPECT_INPUT_ERROR(readMeshFile(testData("nan.obj")), "non-finite coordinate 'nan'");

@@ -900,6 +900,43 @@ TEST(PatchLayoutSuite, PortsLeftOpenGiveALayoutWhereNoPerfectMatchingExists) {
   }
 }
 
+// The split's triangles go into OpenMesh only as one manifold mesh: the Debian library keeps its
+// assertions, and add_face aborted the run on a set that was not one.
+TEST(PatchLayoutSuite, SplitTrianglesThatAreNotOneManifoldMeshAreLeftOut) {
+  // A square of four triangles round vertex 0 (corners 1-4): all kept.
+  std::vector<std::array<int, 3>> fan{{0, 1, 2}, {0, 2, 3}, {0, 3, 4}, {0, 4, 1}};
+  EXPECT_EQ(manifoldTriangles(fan, 5), std::vector<char>(4, 1));
+  // The first again: both copies left out (a directed edge twice); the open fan left is kept.
+  std::vector<std::array<int, 3>> twice = fan;
+  twice.push_back(fan[0]);
+  EXPECT_EQ(manifoldTriangles(twice, 5), (std::vector<char>{0, 1, 1, 1, 0}));
+  // A repeated vertex, a vertex out of range: left out.
+  std::vector<std::array<int, 3>> broken = fan;
+  broken.push_back({1, 1, 2});
+  broken.push_back({0, 1, 7});
+  EXPECT_EQ(manifoldTriangles(broken, 5), (std::vector<char>{1, 1, 1, 1, 0, 0}));
+  // A bowtie at vertex 0: a fan of two and one of one; the smaller is left out.
+  const std::vector<std::array<int, 3>> bowtie{{0, 1, 2}, {0, 2, 3}, {0, 4, 5}};
+  EXPECT_EQ(manifoldTriangles(bowtie, 6), (std::vector<char>{1, 1, 0}));
+  // What is kept goes into OpenMesh.
+  for (const auto& set : {twice, broken, bowtie}) {
+    TriMesh mesh;
+    for (int v = 0; v < 8; ++v) mesh.add_vertex(Vec3(v, v * v, 0));
+    const std::vector<char> keep = manifoldTriangles(set, 8);
+    for (size_t t = 0; t < set.size(); ++t)
+      if (keep[t])
+        EXPECT_TRUE(mesh.add_face(OpenMesh::VertexHandle(set[t][0]), OpenMesh::VertexHandle(set[t][1]),
+                                 OpenMesh::VertexHandle(set[t][2])).is_valid());
+  }
+  // The mesh whose remedy's split aborted: a layout, reported as it is.
+  SurfaceMesh surface = intakeMesh(readMeshFile(testData("far_noisy_sphere.obj")));
+  const LayoutResult result = layoutWithSharpAngle(surface, 60);
+  ASSERT_TRUE(result.patches) << result.failure;
+  EXPECT_EQ(result.patches->valid, result.invalidBecause.empty()) << result.invalidBecause;
+  const nlohmann::json stats = layoutStats(surface, result);
+  EXPECT_EQ(stats["layout"]["split_triangles_left_out"], result.patches->splitTrianglesLeftOut);
+}
+
 // The remedies solve with what is left of the time limit. An alpha re-solve going back to the
 // alpha of a run whose layout came from one takes that layout again (the add-on's redo panel): ABC 3
 // keeps its graph grown without the spiral stop, Bob the other field guidance. Before, the kept

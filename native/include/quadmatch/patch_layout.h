@@ -4,6 +4,7 @@
 // where a curve ends), as in the definition of a quad layout; their angles in parameter space give
 // the RSD and the count of distorted corners.
 #pragma once
+#include <array>
 #include <vector>
 
 #include "quadmatch/separatrices.h"
@@ -25,6 +26,10 @@ struct PatchLayout {
   size_t selfCrossings = 0;
   /// Closed feature loops without singularities laid out as curves of their own (separatrices.h).
   size_t featureLoops = 0;
+  /// Defects of the split itself (0 for a sound map; a map that lost precision can make crossings
+  /// coincide): triangles left out because with them the split is not one manifold mesh, and cuts
+  /// through a triangle that did not end on its boundary. Either makes the layout not valid.
+  size_t splitTrianglesLeftOut = 0, splitBrokenCuts = 0;
   /// The curves (LayoutCurve::edge) on the boundary of a patch that is not a quad disk or has a
   /// distorted corner, sorted: which of the curves to suspect.
   std::vector<int> curvesOfFlawedPatches;
@@ -72,6 +77,15 @@ void computePatchUVs(const TriMesh& original, const Parameterization& param, Pat
 /// The distortion of patchUV scaled to `rectangle` (per patch: width, height; 0 = no UVs).
 PatchLayout::UVDistortion measureUVDistortion(const Parameterization& param, const PatchLayout& layout,
                                               const std::vector<std::array<double, 2>>& rectangle);
+
+/// Which of the split's triangles make one manifold mesh: none with a repeated vertex, no directed
+/// edge in two of them, one fan round each vertex. OpenMesh's add_face asserts (the Debian library
+/// keeps its assertions: an abort, not an invalid handle) when a face cannot be linked in at a
+/// vertex, which a non-manifold set can make. A split of a sound map is manifold; a map that lost
+/// precision (a mesh far from the origin, nearly collapsed triangles) can make a few crossings
+/// coincide. The triangles left out are counted as failed faces: the layout is reported not valid.
+/// (1 = kept; vertex indices below vertexCount.)
+std::vector<char> manifoldTriangles(const std::vector<std::array<int, 3>>& triangles, size_t vertexCount);
 
 PatchLayout buildPatchLayout(const TriMesh& mesh, const Parameterization& param, const SeparatrixGeometry& curves,
                              const Context& context);
