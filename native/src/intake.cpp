@@ -850,8 +850,10 @@ SurfaceMesh intakeMesh(const MeshArrays& in, const IntakeOptions& options) {
 
   // A boundary vertex whose two rim edges leave it in the same direction: the tip of a crack of zero
   // width (a vertex duplicated for one face, a seam split without being moved apart). The rim turns
-  // there by a half turn, left or right alike, and the field cannot tell which (it failed inside
-  // the parameterization: "inconsistent combing").
+  // there by a half turn, and the corners beside it can be exactly between two quarter turns.
+  // Mostly laid out as a boundary; a cube with one inside a face failed in the parameterization
+  // ("inconsistent combing"), which then names the crack (pipeline.cpp).
+  size_t crackTips = 0;
   for (auto v : out.mesh.vertices()) {
     if (!out.mesh.is_boundary(v)) continue;
     const auto out_h = out.mesh.halfedge_handle(v);  // the boundary halfedge leaving v
@@ -859,13 +861,18 @@ SurfaceMesh intakeMesh(const MeshArrays& in, const IntakeOptions& options) {
     const auto next = out.mesh.to_vertex_handle(out_h), prev = out.mesh.from_vertex_handle(out.mesh.prev_halfedge_handle(out_h));
     auto at = [&](OpenMesh::VertexHandle w) { return in.vertices[size_t(out.vertexToInput[size_t(w.idx())])]; };
     const Vec3a a = sub(at(next), at(v)), b = sub(at(prev), at(v)), c = cross(a, b);
-    if (c[0] == 0 && c[1] == 0 && c[2] == 0 && a[0] * b[0] + a[1] * b[1] + a[2] * b[2] > 0)
-      throw InputError("boundary vertex " + std::to_string(out.vertexToInput[size_t(v.idx())]) + " at " + fmt(at(v)) +
-                       " is the tip of a crack of zero width: its rim edges to vertices " +
-                       std::to_string(out.vertexToInput[size_t(prev.idx())]) + " and " +
-                       std::to_string(out.vertexToInput[size_t(next.idx())]) +
-                       " leave it in the same direction; merge the crack's vertices (Blender: Mesh > Clean Up > "
-                       "Merge by Distance)");
+    if (!(c[0] == 0 && c[1] == 0 && c[2] == 0 && a[0] * b[0] + a[1] * b[1] + a[2] * b[2] > 0)) continue;
+    if (crackTips++ == 0)
+      out.info.zeroWidthCrack = "boundary vertex " + std::to_string(out.vertexToInput[size_t(v.idx())]) + " at " +
+                                fmt(at(v)) + " is the tip of a crack of zero width (its rim edges to vertices " +
+                                std::to_string(out.vertexToInput[size_t(prev.idx())]) + " and " +
+                                std::to_string(out.vertexToInput[size_t(next.idx())]) + " leave it in the same direction";
+  }
+  if (crackTips > 0) {
+    out.info.zeroWidthCrack += crackTips > 1 ? "; " + std::to_string(crackTips) + " such tips)" : std::string(")");
+    warnings.push_back(out.info.zeroWidthCrack +
+                       ": the layout takes the crack as a boundary; if it is not meant to be one, merge its vertices "
+                       "(Blender: Mesh > Clean Up > Merge by Distance)");
   }
 
   // Statistics.

@@ -415,14 +415,23 @@ void runLayoutOnce(const SurfaceMesh& surface, const std::vector<int>& sharpEdge
   if (quadCharts)
     result.parameterization = std::move(*quadCharts);
   else {
-    result.parameterization =
-        computeParameterization(surface.mesh, frames, *result.features, *result.field, paramOptions, context);
+    // A crack of zero width (intake's warning) is the likely cause of a parameterization that fails
+    // outright: said so, as bad input, instead of an internal error.
+    auto parameterize = [&] {
+      try {
+        return computeParameterization(surface.mesh, frames, *result.features, *result.field, paramOptions, context);
+      } catch (const SolverError& e) {
+        if (surface.info.zeroWidthCrack.empty()) throw;
+        throw InputError("the parameterization failed (" + std::string(e.what()) + ") where the surface is cracked: " +
+                         surface.info.zeroWidthCrack +
+                         "; merge the crack's vertices (Blender: Mesh > Clean Up > Merge by Distance)");
+      }
+    };
+    result.parameterization = parameterize();
     if (!given) {  // a torus: again with its periods axis-aligned, so that its isolines close
       paramOptions.zeroTranslations =
           axisAlignedPeriods(surface.mesh, *result.field, *result.features, *result.parameterization);
-      if (!paramOptions.zeroTranslations.empty())
-        result.parameterization =
-            computeParameterization(surface.mesh, frames, *result.features, *result.field, paramOptions, context);
+      if (!paramOptions.zeroTranslations.empty()) result.parameterization = parameterize();
     }
   }
   result.ports = computePorts(surface.mesh, *result.field, *result.parameterization);

@@ -45,7 +45,6 @@ class Contract(unittest.TestCase):
             "beyond_float.obj": "beyond single precision", "beyond_float.off": "beyond single precision",
             "out_of_range.obj": "refers to vertex", "out_of_range.off": "refers to vertex",
             "nonmanifold.obj": "non-manifold edge", "bowtie.obj": "non-manifold vertex", "empty.obj": "empty",
-            "crack.obj": "is the tip of a crack of zero width",
             "inconsistent.obj": "oriented inconsistently", "duplicate.obj": "duplicates",
             "zero_area.obj": "zero area", "garbage.ply": "cannot parse", "missing.obj": "cannot open",
             "degenerate_face.obj": "more than once", "two_corner_face.obj": "a face needs at least 3",
@@ -72,6 +71,15 @@ class Contract(unittest.TestCase):
         self.assertBadInput(run("layout", DATA / "tetra.obj", "--sharp-edges", DATA / "missing.txt"))
         self.assertBadInput(run("frobnicate"))
         self.assertBadInput(run("generate", "cube", "-o", "/tmp/cube.off"), "generate writes OBJ")
+
+    def test_cracks_of_zero_width(self):
+        # A vertex duplicated for one triangle: laid out as a boundary, with a warning that names it;
+        # where the parameterization fails at one (inside a cube's face), a bad-input error names it.
+        result = run("layout", DATA / "crack.obj")
+        self.assertEqual(result.returncode, 0, result.stderr)
+        self.assertIn("warning: boundary vertex 5 at (1, 1, 0) is the tip of a crack of zero width", result.stdout)
+        self.assertBadInput(run("layout", DATA / "cube_crack.obj"),
+                            "where the surface is cracked: boundary vertex 2 at (0, 0.166667, 0.166667) is the tip")
 
     def test_given_field_file(self):
         with tempfile.TemporaryDirectory() as tmp:

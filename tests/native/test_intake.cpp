@@ -115,13 +115,19 @@ TEST(IntakeSuite, EveryDefectHasItsMessage) {
   EXPECT_INPUT_ERROR(intakeMesh(readMeshFile(testData("nonmanifold.obj"))), "non-manifold edge between vertices 0 and 1");
   EXPECT_INPUT_ERROR(intakeMesh(readMeshFile(testData("bowtie.obj"))), "non-manifold vertex 0");
   // A vertex duplicated for one triangle: a crack of zero width, whose tips' rims turn by a half
-  // turn either way (a cube with one inside its face failed in the parameterization).
-  EXPECT_INPUT_ERROR(intakeMesh(readMeshFile(testData("crack.obj"))),
-                     "boundary vertex 5 at (1, 1, 0) is the tip of a crack of zero width: its rim edges to vertices");
-  {  // Moved apart a little, it is a narrow slit like any other: accepted.
+  // turn. Laid out as a boundary, with a warning that names it.
+  {
+    const SurfaceMesh cracked = intakeMesh(readMeshFile(testData("crack.obj")));
+    EXPECT_EQ(cracked.info.zeroWidthCrack,
+              "boundary vertex 5 at (1, 1, 0) is the tip of a crack of zero width (its rim edges to vertices 10 and 16 "
+              "leave it in the same direction; 2 such tips)");
+    ASSERT_EQ(cracked.info.warnings.size(), 1u);
+    EXPECT_NE(cracked.info.warnings.back().find("merge its vertices"), std::string::npos);
     MeshArrays slit = readMeshFile(testData("crack.obj"));
-    slit.vertices[16][0] += 1e-6;
-    EXPECT_EQ(intakeMesh(slit).info.boundaryLoops, 2u);
+    slit.vertices[16][0] += 1e-6;  // moved apart a little: a narrow slit like any other
+    const SurfaceMesh opened = intakeMesh(slit);
+    EXPECT_TRUE(opened.info.zeroWidthCrack.empty());
+    EXPECT_EQ(opened.info.boundaryLoops, 2u);
   }
   EXPECT_INPUT_ERROR(intakeMesh(readMeshFile(testData("inconsistent.obj"))), "oriented inconsistently");
   EXPECT_INPUT_ERROR(readMeshFile(testData("truncated.off")), "truncated");

@@ -29,6 +29,10 @@ struct MeshInfo {
   size_t regionSplitEdges = 0;        ///< edges split in regions short of inner vertices (refinement.h)
   size_t regionSplitFaces = 0;        ///< triangles split at their centroids in such regions (refinement.h)
   std::vector<std::string> warnings;  ///< repairs that were done
+  /// The tips of cracks of zero width (a vertex duplicated for one face, a seam split without being
+  /// moved apart): the first named, with how many there are; empty when there is none. A warning:
+  /// the layout takes a crack as a boundary, which usually works, and names it should it fail there.
+  std::string zeroWidthCrack;
 };
 
 /// A validated, consistently oriented, edge- and vertex-manifold triangle mesh.
