@@ -136,7 +136,8 @@ qm::LayoutOptions optionsFromDict(const py::dict& d) {
       throw py::value_error("unknown option '" + key +
                             "' (known: alpha, rho, sizing, lmax_factor, time_limit, mip_gap, sharp_angle, "
                             "curvature_alignment, field_smoothing, smoothed_alignment, dipole_radius, spike_defect, "
-                            "field_guidance, stop_after, lift_spiral_stop, use_quad_structure, split_feature_edges, given_uv)");
+                            "field_guidance, stop_after, lift_spiral_stop, use_quad_structure, split_feature_edges, "
+                            "given_uv)");
   }
   return o;
 }

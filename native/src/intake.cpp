@@ -856,9 +856,10 @@ SurfaceMesh intakeMesh(const MeshArrays& in, const IntakeOptions& options) {
   size_t crackTips = 0;
   for (auto v : out.mesh.vertices()) {
     if (!out.mesh.is_boundary(v)) continue;
-    const auto out_h = out.mesh.halfedge_handle(v);  // the boundary halfedge leaving v
-    if (!out.mesh.is_boundary(out_h)) continue;
-    const auto next = out.mesh.to_vertex_handle(out_h), prev = out.mesh.from_vertex_handle(out.mesh.prev_halfedge_handle(out_h));
+    const auto leaving = out.mesh.halfedge_handle(v);  // the boundary halfedge leaving v
+    if (!out.mesh.is_boundary(leaving)) continue;
+    const auto next = out.mesh.to_vertex_handle(leaving);
+    const auto prev = out.mesh.from_vertex_handle(out.mesh.prev_halfedge_handle(leaving));
     auto at = [&](OpenMesh::VertexHandle w) { return in.vertices[size_t(out.vertexToInput[size_t(w.idx())])]; };
     const Vec3a a = sub(at(next), at(v)), b = sub(at(prev), at(v)), c = cross(a, b);
     if (!(c[0] == 0 && c[1] == 0 && c[2] == 0 && a[0] * b[0] + a[1] * b[1] + a[2] * b[2] > 0)) continue;
@@ -866,7 +867,8 @@ SurfaceMesh intakeMesh(const MeshArrays& in, const IntakeOptions& options) {
       out.info.zeroWidthCrack = "boundary vertex " + std::to_string(out.vertexToInput[size_t(v.idx())]) + " at " +
                                 fmt(at(v)) + " is the tip of a crack of zero width (its rim edges to vertices " +
                                 std::to_string(out.vertexToInput[size_t(prev.idx())]) + " and " +
-                                std::to_string(out.vertexToInput[size_t(next.idx())]) + " leave it in the same direction";
+                                std::to_string(out.vertexToInput[size_t(next.idx())]) +
+                                " leave it in the same direction";
   }
   if (crackTips > 0) {
     out.info.zeroWidthCrack += crackTips > 1 ? "; " + std::to_string(crackTips) + " such tips)" : std::string(")");

@@ -1667,10 +1667,20 @@ std::vector<std::array<int, 2>> axisAlignedPeriods(const TriMesh& mesh, const Cr
                                                    const Parameterization& param) {
   int components = 0;
   const std::vector<int> component = vertexComponents(mesh, &components);
-  std::vector<char> eligible(static_cast<size_t>(components), 1);  // closed, no singularity, no feature edge
+  // Eligible: closed, no singularity, and no feature edges but closed creases without junctions
+  // (a faceted torus, its rings of sharp edges: isolines across the other direction, whose period
+  // along them is free). A boundary edge or a junction of creases rules the component out.
+  std::vector<char> eligible(static_cast<size_t>(components), 1);
   for (const auto& s : field.singularities) eligible[component[s.vertex]] = 0;
+  std::vector<int> featureDegree(mesh.n_vertices(), 0);
   for (auto e : mesh.edges())
-    if (features.isFeatureEdge[e.idx()]) eligible[component[e.v0().idx()]] = 0;  // boundary edges included
+    if (features.isFeatureEdge[e.idx()]) {
+      if (e.is_boundary()) eligible[component[e.v0().idx()]] = 0;
+      ++featureDegree[e.v0().idx()];
+      ++featureDegree[e.v1().idx()];
+    }
+  for (auto v : mesh.vertices())
+    if (featureDegree[v.idx()] != 0 && featureDegree[v.idx()] != 2) eligible[component[v.idx()]] = 0;
   std::vector<std::array<int, 2>> held;
   for (size_t c = 0; c < eligible.size(); ++c) {
     if (!eligible[c]) continue;

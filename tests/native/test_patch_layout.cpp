@@ -533,6 +533,33 @@ TEST(PatchLayoutSuite, TriangulatedTorusGetsAlignedPeriodsAndOnePatch) {
   }
 }
 
+// A faceted torus (every edge above 30 degrees sharp: rings of creases round the hole, closed and
+// without junctions) has no singularity either. Its periods were held on the axes only without
+// feature edges, so the isolines across the rings wound on and its forced vertex's two ports across
+// them were left open (1 patch, not valid, at resolutions 6-12). The rings leave the period along
+// them free: held too, each band between two rings is a patch, cut once across.
+TEST(PatchLayoutSuite, FacetedTorusGetsAlignedPeriodsAndABandPerCreaseRing) {
+  for (int resolution : {6, 10}) {
+    SCOPED_TRACE(resolution);
+    SurfaceMesh surface = intakeMesh(makeTorus(2.0, 0.7, res(resolution)).arrays);
+    const LayoutResult r = layoutWithSharpAngle(surface, 30);
+    ASSERT_TRUE(r.patches && r.features) << r.failure;
+    EXPECT_TRUE(r.field->singularities.empty());
+    EXPECT_EQ(r.parameterization->alignedPeriods, 2u);
+    EXPECT_EQ(r.parameterization->nonExactConstraints, 0u);
+    EXPECT_TRUE(r.patches->valid) << r.invalidBecause;
+    // The rings: feature vertices have two feature edges each; the loops but the forced vertex's
+    // are curves of their own, and each band between neighbouring rings is one patch.
+    size_t featureEdges = 0;
+    for (auto e : surface.mesh.edges()) featureEdges += r.features->isFeatureEdge[e.idx()];
+    ASSERT_GT(featureEdges, 0u);
+    EXPECT_EQ(r.patches->patches, r.patches->featureLoops + 1);
+    EXPECT_GE(r.patches->patches, 3u);
+    EXPECT_EQ(r.patches->corners, 4 * r.patches->patches);
+    EXPECT_EQ(r.patches->uvFlipped, 0u);
+  }
+}
+
 // A straight separatrix leaves a singularity by turning from its port towards the target; at a
 // singularity the uv angles round the vertex do not sum to 360 degrees, so turning the wrong way
 // (or all the way round) finds no start sector or a wrong one. No candidate may fail to start.
