@@ -167,6 +167,18 @@ VertexDiffusion diffuseVertexQuantity(const TriMesh& mesh, const std::vector<dou
   std::vector<double> mass(nv), weight(mesh.n_edges());
   massAndCotanWeights(faceVertex, faceEdge, x, mass, weight);
   if (uniformWeights) std::fill(weight.begin(), weight.end(), kUniformDiffusionWeight);
+  {
+    // A component far smaller than the diffusion's reach (a stray triangle 1e-3 across beside a
+    // frame 300 across, diffused for 1e4 squared diagonals by the trivial connection) has masses
+    // below rounding against its weights: its block is singular in floating point, and the
+    // factorization failed (there below 1e-16 of it). Masses are kept at least 1e-14 of the
+    // time-scaled mean weight: for the longest diffusion, the trivial connection's (1e4 squared
+    // diagonals), a vertex area below 6e-11 squared diagonals; a surface's vertices have ~1/V.
+    double weightSum = 0;
+    for (double w : weight) weightSum += std::max(w, 0.0);
+    const double floor = 1e-14 * time * weightSum / double(std::max<size_t>(weight.size(), 1));
+    for (double& m : mass) m = std::max(m, floor);
+  }
   // (M + t L) y = amount (y: the amount per area after the flow), then M y: the total is kept
   // because L's columns sum to zero.
   std::vector<Eigen::Triplet<double>> triplets;

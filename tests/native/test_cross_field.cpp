@@ -386,6 +386,38 @@ TEST(CrossFieldSuite, DiffusionKeepsTheTotalAndSpreadsASpike) {
   EXPECT_NEAR(same[7], 1.0, 1e-9);
 }
 
+// A stray triangle far smaller than the diffusion's reach (the trivial connection diffuses for 1e4
+// squared diagonals): its masses were below rounding against its weights, its block singular in
+// floating point, and the factorization failed ("internal: diffusion: factorization failed" on a
+// frame with a spike and a stray triangle, with --dipole-radius). Now the solve goes through: the
+// surface keeps its total exactly, the stray triangle its own to within the rounding of a block at
+// the edge of double precision (its masses floored at 1e-14 of the weights' scale).
+TEST(CrossFieldSuite, DiffusionCopesWithAStrayTriangleFarSmallerThanItsReach) {
+  MeshArrays arrays = makeSphere(res(6)).arrays;
+  const int32_t first = int32_t(arrays.vertices.size());
+  arrays.vertices.push_back({0.0, 0.0, 0.0});
+  arrays.vertices.push_back({2e-6, 0.0, 0.0});
+  arrays.vertices.push_back({0.0, 2e-6, 0.0});
+  arrays.faceSizes.push_back(3);
+  arrays.faceIndices.insert(arrays.faceIndices.end(), {first, first + 1, first + 2});
+  const SurfaceMesh surface = intakeMesh(arrays);
+  const TriMesh& mesh = surface.mesh;
+  std::vector<double> amount(mesh.n_vertices(), 0.0);
+  amount[0] = 1.0;
+  const int stray = surface.inputToVertex[size_t(first)];
+  amount[size_t(stray)] = 0.25;
+  const double diagonal = boundingDiagonal(mesh);
+  const VertexDiffusion diffusion = diffuseVertexQuantity(mesh, amount, 1e4 * diagonal * diagonal, true);
+  double sphere = 0, strayTotal = 0;
+  for (auto v : mesh.vertices()) {
+    const bool onStray = v.idx() >= stray && v.idx() < stray + 3;
+    ASSERT_TRUE(std::isfinite(diffusion.spread[v.idx()]));
+    (onStray ? strayTotal : sphere) += diffusion.spread[v.idx()];
+  }
+  EXPECT_NEAR(sphere, 1.0, 1e-9);
+  EXPECT_NEAR(strayTotal, 0.25, 0.05);
+}
+
 // A scan's spikes: single vertices pushed out or in by a few edge lengths are cones so sharp (defects
 // far beyond 45 degrees) that every field smooth under the surface's transport winds round them.
 // Where the field follows the smoothed copy, their defect beyond 22.5 degrees is spread over the
