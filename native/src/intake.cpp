@@ -6,6 +6,7 @@
 #include <OpenMesh/Core/System/omstream.hh>
 
 #include <algorithm>
+#include <cstdio>
 #include <cctype>
 #include <charconv>
 #include <cmath>
@@ -598,6 +599,7 @@ SurfaceMesh intakeMesh(const MeshArrays& in, const IntakeOptions& options) {
     }
 
   std::vector<std::string> warnings = in.readWarnings;
+  std::string farFromOrigin;  // (into MeshInfo with the rest)
 
   // STL soups repeat every corner: merge vertices at exactly equal positions (a safe repair).
   std::vector<int32_t> canonical(nv);
@@ -639,6 +641,23 @@ SurfaceMesh intakeMesh(const MeshArrays& in, const IntakeOptions& options) {
       }
   const double diag = norm(sub(hi, lo));
   if (!(diag > 0)) throw InputError("all " + std::to_string(nv) + " vertices are at one point: the mesh has no extent");
+  // Far from the origin against its size, a double keeps few digits of the shape (at 1e12, 1e-4):
+  // crossings of the split can coincide and solves lose their precision. Said (a warning; it
+  // names the cause should the parameterization fail outright, pipeline.cpp).
+  {
+    double farthest = 0;
+    for (int c = 0; c < 3; ++c) farthest = std::max({farthest, std::abs(lo[c]), std::abs(hi[c])});
+    if (farthest > 1e9 * diag) {
+      char text[256];
+      std::snprintf(text, sizeof text,
+                    "the mesh lies %.3g from the origin against a size of %.3g: a double resolves only %.2g of "
+                    "its size there",
+                    farthest, diag, farthest * 2.2e-16 / diag);
+      farFromOrigin = text;
+      warnings.push_back(farFromOrigin + ", and the layout may lose precision; move it near the origin (Blender: "
+                         "Object > Set Origin > Origin to Geometry, then clear the location)");
+    }
+  }
 
   // Duplicate faces (same vertex set): sorted vertex lists, compared after sorting the faces by them.
   {
@@ -876,6 +895,8 @@ SurfaceMesh intakeMesh(const MeshArrays& in, const IntakeOptions& options) {
                        ": the layout takes the crack as a boundary; if it is not meant to be one, merge its vertices "
                        "(Blender: Mesh > Clean Up > Merge by Distance)");
   }
+
+  out.info.farFromOrigin = farFromOrigin;
 
   // Statistics.
   MeshInfo& info = out.info;

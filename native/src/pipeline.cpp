@@ -415,16 +415,21 @@ void runLayoutOnce(const SurfaceMesh& surface, const std::vector<int>& sharpEdge
   if (quadCharts)
     result.parameterization = std::move(*quadCharts);
   else {
-    // A crack of zero width (intake's warning) is the likely cause of a parameterization that fails
-    // outright: said so, as bad input, instead of an internal error.
+    // A crack of zero width or a mesh far from the origin (intake's warnings) is the likely cause of
+    // a parameterization that fails outright: said so, as bad input, instead of an internal error.
     auto parameterize = [&] {
       try {
         return computeParameterization(surface.mesh, frames, *result.features, *result.field, paramOptions, context);
       } catch (const SolverError& e) {
-        if (surface.info.zeroWidthCrack.empty()) throw;
-        throw InputError("the parameterization failed (" + std::string(e.what()) + ") where the surface is cracked: " +
-                         surface.info.zeroWidthCrack +
-                         "; merge the crack's vertices (Blender: Mesh > Clean Up > Merge by Distance)");
+        if (!surface.info.zeroWidthCrack.empty())
+          throw InputError("the parameterization failed (" + std::string(e.what()) + ") where the surface is cracked: " +
+                           surface.info.zeroWidthCrack +
+                           "; merge the crack's vertices (Blender: Mesh > Clean Up > Merge by Distance)");
+        if (!surface.info.farFromOrigin.empty())
+          throw InputError("the parameterization failed (" + std::string(e.what()) + "): " + surface.info.farFromOrigin +
+                           "; move the mesh near the origin (Blender: Object > Set Origin > Origin to Geometry, then "
+                           "clear the location)");
+        throw;
       }
     };
     result.parameterization = parameterize();

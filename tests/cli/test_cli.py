@@ -81,6 +81,15 @@ class Contract(unittest.TestCase):
         self.assertBadInput(run("layout", DATA / "cube_crack.obj"),
                             "where the surface is cracked: boundary vertex 2 at (0, 0.166667, 0.166667) is the tip")
 
+    def test_far_from_the_origin(self):
+        # 2e12 out, where a double resolves 2e-4 of the L-shape: a warning, and where the
+        # parameterization fails outright a bad-input error that names the cause (was internal, exit 4).
+        result = run("layout", DATA / "far_lshape.obj", "--stop-after", "field")
+        self.assertEqual(result.returncode, 0, result.stderr)
+        self.assertIn("warning: the mesh lies 2e+12 from the origin", result.stdout)
+        self.assertBadInput(run("layout", DATA / "far_lshape.obj", "--field-guidance", "surface", "--sharp-angle", "45"),
+                            "from the origin against a size of 2.83: a double resolves only 0.00016 of its size")
+
     def test_given_field_file(self):
         with tempfile.TemporaryDirectory() as tmp:
             field = Path(tmp) / "field.txt"

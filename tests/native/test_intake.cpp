@@ -129,6 +129,16 @@ TEST(IntakeSuite, EveryDefectHasItsMessage) {
     EXPECT_TRUE(opened.info.zeroWidthCrack.empty());
     EXPECT_EQ(opened.info.boundaryLoops, 2u);
   }
+  // Far from the origin against its size: a warning that says how little of the shape a double
+  // resolves there (1e12 out, a sphere 4 across: 5e-5 of it); 1e5 out, a square 1 cm across, is fine.
+  {
+    const SurfaceMesh far = intakeMesh(readMeshFile(testData("far_noisy_sphere.obj")));
+    EXPECT_NE(far.info.farFromOrigin.find("the mesh lies 1e+12 from the origin against a size of 4.11"),
+              std::string::npos) << far.info.farFromOrigin;
+    ASSERT_FALSE(far.info.warnings.empty());
+    EXPECT_NE(far.info.warnings.back().find("move it near the origin"), std::string::npos);
+    EXPECT_TRUE(intakeMesh(readMeshFile(testData("far_square.obj"))).info.farFromOrigin.empty());
+  }
   EXPECT_INPUT_ERROR(intakeMesh(readMeshFile(testData("inconsistent.obj"))), "oriented inconsistently");
   EXPECT_INPUT_ERROR(readMeshFile(testData("truncated.off")), "truncated");
   EXPECT_INPUT_ERROR(readMeshFile(testData("nan.obj")), "non-finite coordinate 'nan'");

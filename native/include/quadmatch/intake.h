@@ -33,6 +33,9 @@ struct MeshInfo {
   /// moved apart): the first named, with how many there are; empty when there is none. A warning:
   /// the layout takes a crack as a boundary, which usually works, and names it should it fail there.
   std::string zeroWidthCrack;
+  /// Set when the mesh lies more than 1e9 times its size from the origin (how far, and what part of
+  /// its size a double resolves there): also a warning.
+  std::string farFromOrigin;
 };
 
 /// A validated, consistently oriented, edge- and vertex-manifold triangle mesh.
