@@ -436,7 +436,14 @@ void runLayoutOnce(const SurfaceMesh& surface, const std::vector<int>& sharpEdge
     if (!given) {  // a torus: again with its periods axis-aligned, so that its isolines close
       paramOptions.zeroTranslations =
           axisAlignedPeriods(surface.mesh, *result.field, *result.features, *result.parameterization);
-      if (!paramOptions.zeroTranslations.empty()) result.parameterization = parameterize();
+      if (!paramOptions.zeroTranslations.empty()) {
+        // Held periods can fold the map where creases do not run along the torus's axes (a noisy
+        // faceted torus: 274 flipped triangles, and no isoline of the forced vertex traceable, no
+        // layout): kept only when they fold no more than the free solve.
+        Parameterization aligned = parameterize();
+        if (aligned.flippedTriangles <= result.parameterization->flippedTriangles)
+          result.parameterization = std::move(aligned);
+      }
     }
   }
   result.ports = computePorts(surface.mesh, *result.field, *result.parameterization);

@@ -558,6 +558,15 @@ TEST(PatchLayoutSuite, FacetedTorusGetsAlignedPeriodsAndABandPerCreaseRing) {
     EXPECT_EQ(r.patches->corners, 4 * r.patches->patches);
     EXPECT_EQ(r.patches->uvFlipped, 0u);
   }
+  // A noisy one, whose rings do not follow the torus's axes: the held periods fold the map (274
+  // flipped triangles; no isoline traceable, no layout), so the free solve is kept (a layout with
+  // its forced vertex's ports open, reported as not valid).
+  SurfaceMesh noisy = intakeMesh(readMeshFile(testData("noisy_faceted_torus.obj")));
+  const LayoutResult n = layoutWithSharpAngle(noisy, 45);
+  ASSERT_TRUE(n.patches && n.parameterization) << n.failure;
+  EXPECT_EQ(n.parameterization->alignedPeriods, 0u);
+  EXPECT_LT(n.parameterization->flippedTriangles, 274u);
+  EXPECT_EQ(n.patches->valid, n.invalidBecause.empty());
 }
 
 // A straight separatrix leaves a singularity by turning from its port towards the target; at a
