@@ -958,8 +958,21 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
     param.globalHessianEntries = triplets.size();
     std::vector<Eigen::Triplet<double>>().swap(triplets);  // its memory back before the factorization
     Eigen::VectorXd diagonal(nFree);
-    double meanDiagonal = 0;
-    for (int i = 0; i < nFree; ++i) meanDiagonal += diagonal[i] = H.coeff(i, i);
+    double meanDiagonal = 0, largestDiagonal = 0;
+    for (int i = 0; i < nFree; ++i) {
+      meanDiagonal += diagonal[i] = H.coeff(i, i);
+      largestDiagonal = std::max(largestDiagonal, std::abs(diagonal[i]));
+    }
+    // An unknown that no face's energy depends on (the creases fix every corner: an icosahedron with
+    // all its edges sharp, its two free unknowns' Hessian -3e-16) is zero but for rounding, which can
+    // be negative, and the factorization failed. The Hessian is a cotan Laplacian, of order 1 per
+    // unknown (UV in units of h): such an unknown gets 1, which keeps it where its right-hand side
+    // (rounding too) puts it, near 0; it moves no corner's energy.
+    for (int i = 0; i < nFree; ++i)
+      if (std::abs(diagonal[i]) <= 1e-9 * std::max(1.0, largestDiagonal)) {
+        meanDiagonal += 1.0 - diagonal[i];
+        H.coeffRef(i, i) = 1.0;
+      }
     meanDiagonal = nFree ? meanDiagonal / nFree : 1.0;
     for (int i = 0; i < nFree; ++i) H.coeffRef(i, i) += 1e-10 * meanDiagonal;
     steps.end("global_hessian");

@@ -84,6 +84,21 @@ class CandidateCheck {
   Stopwatch clock_;
 };
 
+/// Where the field's indices do not sum to 4 x the Euler characteristic, the boundary does not
+/// run along the field (only a given field or parameterization can do that): "; ..." saying so, else "".
+/// Patches at such a rim cannot be quads, and where it has no corners no separatrix may start at all.
+std::string rimAcrossTheField(const TriMesh& mesh, const LayoutResult& result) {
+  const long euler = long(mesh.n_vertices()) - long(mesh.n_edges()) + long(mesh.n_faces());
+  if (!result.field || result.field->indexSum4 == 4 * euler) return "";
+  return "; the field's indices sum to " + std::to_string(result.field->indexSum4) + "/4, not the " +
+         std::to_string(4 * euler) + "/4 (4 x the Euler characteristic " + std::to_string(euler) +
+         ") of a field along the boundary" +
+         (result.parameterization && result.parameterization->given
+              ? ": the given parameterization's boundary does not follow its isolines; give one whose boundary "
+                "runs along u or v, or compute one (clear the given UV map)"
+              : "");
+}
+
 void solveLayoutWith(const SurfaceMesh& surface, const LayoutOptions& options, const Context& context,
                      LayoutResult& result, CandidateCheck* pendingCheck, const Stopwatch& stageClock);
 void runLayoutOnce(const SurfaceMesh& surface, const std::vector<int>& sharpEdges, const LayoutOptions& options,
@@ -914,7 +929,16 @@ void solveLayoutWith(const SurfaceMesh& surface, const LayoutOptions& options, c
   result.layoutSteps = {{"trace", traceSeconds}, {"split_and_patches", layoutSeconds - traceSeconds},
                         {"uvs", layoutClock.seconds()}};
   context.report("layout", 0.95);
-  if (!result.patches) {
+  const auto realPorts = size_t(std::count_if(result.graph->graph.ports.begin(), result.graph->graph.ports.end(),
+                                              [](const MatchingGraph::Port& p) { return !p.isVirtual; }));
+  if (!result.patches && result.matching && result.matching->chosen.empty() && realPorts == 0) {
+    // Nothing to match is no failure of the matching: no separatrix starts anywhere (a disk given a
+    // UV map whose rim crosses its isolines: the default UV map of Blender's filled circle).
+    result.failure = "no layout: no separatrix starts anywhere (the cross field has " +
+                     std::to_string(result.field ? result.field->singularities.size() : 0) +
+                     " singularities and no ports), so the surface would be one patch without corners" +
+                     rimAcrossTheField(surface.mesh, result);
+  } else if (!result.patches) {
     result.failure = "no layout: the matching found no solution (" +
                      (result.matching ? result.matching->message : std::string("no graph")) + ")";
     result.failure += likelyCause(result);
@@ -947,6 +971,7 @@ void solveLayoutWith(const SurfaceMesh& surface, const LayoutOptions& options, c
             " patches are not quad disks after the matching's re-solves (try another alpha)";
     else
       why += likelyCause(result);
+    why += rimAcrossTheField(surface.mesh, result);
   }
   const bool solved = result.matching && (result.matching->status == MatchingStatus::Optimal ||
                                           result.matching->status == MatchingStatus::NearOptimal);

@@ -82,23 +82,30 @@ PortSet computePorts(const TriMesh& mesh, const CrossField& field, const Paramet
     centroid[component[v.idx()]] += mesh.point(v);
     count[component[v.idx()]] += 1;
   }
-  std::vector<int> chosen(static_cast<size_t>(components), -1);
-  std::vector<double> best(static_cast<size_t>(components), 1e300);
+  // A component with no interior vertex at all (a band of one row of quads between two rims: Blender's
+  // open cylinder) takes its boundary vertex closest to the centroid instead, a regular one (3 ports):
+  // its inward isoline crosses the band, and cut there the band is one disk with 4 corners.
+  std::vector<int> chosen(static_cast<size_t>(components), -1), chosenOnBoundary(static_cast<size_t>(components), -1);
+  std::vector<double> best(static_cast<size_t>(components), 1e300), bestOnBoundary = best;
   for (auto v : mesh.vertices()) {
     const int c = component[v.idx()];
-    if (hasSingularity[c] || v.is_boundary() || mesh.valence(v) == 0) continue;
+    if (hasSingularity[c] || mesh.valence(v) == 0) continue;
     const double d = (mesh.point(v) - centroid[c] / count[c]).sqrnorm();
-    if (d < best[c]) {
-      best[c] = d;
-      chosen[c] = v.idx();
+    int& pick = v.is_boundary() ? chosenOnBoundary[c] : chosen[c];
+    double& bestSoFar = v.is_boundary() ? bestOnBoundary[c] : best[c];
+    if (d < bestSoFar) {
+      bestSoFar = d;
+      pick = v.idx();
     }
   }
   for (int c = 0; c < components; ++c) {
-    if (chosen[c] < 0) continue;
-    set.forcedVertices.push_back(chosen[c]);
-    set.singularVertices.push_back(chosen[c]);
+    const bool onBoundary = chosen[c] < 0;
+    const int v = onBoundary ? chosenOnBoundary[c] : chosen[c];
+    if (v < 0) continue;
+    set.forcedVertices.push_back(v);
+    set.singularVertices.push_back(v);
     set.firstPort.push_back(int(set.ports.size()));
-    addVertexPorts(mesh, param, chosen[c], 4, set);
+    addVertexPorts(mesh, param, v, onBoundary ? 3 : 4, set);
   }
   if (!set.forcedVertices.empty()) set.forcedVertex = set.forcedVertices.front();
   set.firstPort.push_back(int(set.ports.size()));

@@ -2,6 +2,7 @@
 not implemented yet, never a signal. Usage: test_cli.py PATH/TO/quadmatch"""
 
 import json
+import math
 import os
 import subprocess
 import sys
@@ -80,6 +81,15 @@ class Contract(unittest.TestCase):
         self.assertIn("warning: boundary vertex 5 at (1, 1, 0) is the tip of a crack of zero width", result.stdout)
         self.assertBadInput(run("layout", DATA / "cube_crack.obj"),
                             "where the surface is cracked: boundary vertex 2 at (0, 0.166667, 0.166667) is the tip")
+
+    def test_creases_that_fix_every_corner(self):
+        # An icosahedron (Blender's ico sphere, 1 subdivision) with every edge above 30 degrees sharp:
+        # the creases fix every corner, its Hessian's two free unknowns are zero but for rounding
+        # (-3e-16), and the factorization failed ("internal: parameterization: factorization failed",
+        # exit 4). Now it lays out; the creases are let go where the layout cannot follow them.
+        result = run("layout", DATA / "icosahedron.obj", "--sharp-angle", "30")
+        self.assertEqual(result.returncode, 0, result.stderr)
+        self.assertIn("valid (0 non-quad)", result.stdout)
 
     def test_far_from_the_origin(self):
         # 2e12 out, where a double resolves 2e-4 of the L-shape: a warning, and where the
@@ -194,6 +204,34 @@ class Contract(unittest.TestCase):
             self.assertBadInput(run("layout", DATA / "tetra.obj", "--uv-in", uv), "uv for 0 faces but the mesh has 4")
             self.assertBadInput(run("layout", DATA / "tetra.obj", "--uv-in", DATA / "tetra.obj"), "no texture coordinate")
             self.assertBadInput(run("layout", DATA / "tetra.obj", "--uv-in", Path(tmp) / "missing.obj"), "cannot open")
+
+    def test_given_parameterization_whose_rim_crosses_its_isolines(self):
+        # A flat 16-gon given its own x, y as uv (Blender's filled circle with its default UV map) is
+        # periodic, but its rim has no corner: the field's indices sum to 0, not 4 x 1, and the patches
+        # at the rim cannot be quads. The reason says so. As one polygon it has no inner vertex (a rim
+        # vertex is forced; before, no separatrix started anywhere and the run failed with "the matching
+        # found no solution (blossom solution has no conflict)"); fanned from a centre vertex, that one.
+        with tempfile.TemporaryDirectory() as tmp:
+            rim = [(math.cos(2 * math.pi * k / 16), math.sin(2 * math.pi * k / 16)) for k in range(16)]
+            polygon, fan, stats = Path(tmp) / "polygon.obj", Path(tmp) / "fan.obj", Path(tmp) / "stats.json"
+            lines = [f"v {x} {y} 0" for x, y in rim] + [f"vt {0.5 + 0.5 * x} {0.5 + 0.5 * y}" for x, y in rim]
+            polygon.write_text("\n".join(lines + ["f " + " ".join(f"{k}/{k}" for k in range(1, 17))]) + "\n")
+            lines += ["v 0 0 0", "vt 0.5 0.5"]
+            fan.write_text("\n".join(lines + [f"f 17/17 {k + 1}/{k + 1} {(k + 1) % 16 + 1}/{(k + 1) % 16 + 1}"
+                                               for k in range(16)]) + "\n")
+            for mesh in (polygon, fan):
+                with self.subTest(mesh=mesh.name):
+                    result = run("layout", mesh, "--uv-in", mesh, "--stats", stats)
+                    self.assertEqual(result.returncode, 0, result.stderr)
+                    layout = json.loads(stats.read_text())["layout"]
+                    self.assertFalse(layout["valid"])
+                    self.assertIn("indices sum to 0/4, not the 4/4", layout["invalid_because"])
+                    self.assertIn("boundary does not follow its isolines", layout["invalid_because"])
+                    result = run("layout", mesh, "--stats", stats)  # its own parameterization: 4 rim corners
+                    self.assertEqual(result.returncode, 0, result.stderr)
+                    layout = json.loads(stats.read_text())["layout"]
+                    self.assertTrue(layout["valid"], layout.get("invalid_because"))
+                    self.assertNotIn("invalid_because", layout)
 
     def test_info_json(self):
         result = run("info", DATA / "tetra.stl", "--json")
