@@ -73,6 +73,14 @@ def read_mesh(mesh, use_sharp=True, use_seams=False, use_material_boundaries=Fal
         sets = face_sets(mesh)
         if sets is not None:
             constrained |= face_boundary_edges(mesh, sets)
+    if len(mesh.edges):
+        # Only edges of faces: a loose edge marked sharp (or, having no face, counted as a material
+        # boundary) constrains nothing, and the core refuses edges at vertices no face uses.
+        loop_edges = np.empty(len(mesh.loops), dtype=np.int32)
+        mesh.loops.foreach_get("edge_index", loop_edges)
+        of_faces = np.zeros(len(mesh.edges), dtype=bool)
+        of_faces[loop_edges] = True
+        constrained &= of_faces
     sharp = _edge_vertices(mesh)[constrained] if len(mesh.edges) else np.zeros((0, 2), dtype=np.int32)
     return vertices.reshape(-1, 3), (sizes, indices), sharp
 

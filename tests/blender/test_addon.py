@@ -177,6 +177,46 @@ class AddonTests(unittest.TestCase):
         self.assertIn("Warning: dropped 1 unused vertices", bpy.context.scene.quadmatch_last_run.summary)
         self.assertEqual(len(obj.data.vertices), 9)  # the original keeps it
 
+    def test_loose_edges_constrain_nothing(self):
+        # A loose edge marked sharp, and one that, having no face, bordered no two materials: before,
+        # the material check counted it as a boundary, and the run failed with "sharp edge 9 (8, 9)
+        # refers to a vertex that no face uses".
+        bpy.ops.mesh.primitive_cube_add()
+        obj = bpy.context.active_object
+        mesh = obj.data
+        mesh.vertices.add(4)
+        for k, co in enumerate(((3, 3, 3), (4, 3, 3), (3, 4, 3), (3, 4, 4))):
+            mesh.vertices[8 + k].co = co
+        mesh.edges.add(2)
+        mesh.edges[-2].vertices = (8, 9)
+        mesh.edges[-1].vertices = (10, 11)
+        mesh.edges[-2].use_edge_sharp = True
+        mesh.update()
+        before = fingerprint(obj)
+        self.assertEqual(run_operator(output="NEW_OBJECT", use_material_boundaries=True), {"FINISHED"})
+        stats = self.last_stats()
+        self.assertEqual(stats["input"]["warnings"], ["dropped 4 unused vertices"])
+        self.assertEqual(stats["field"]["sharp_edges"], 0)
+        self.assertTrue(stats["layout"]["valid"])
+        self.assertEqual(fingerprint(obj), before)
+
+    def test_open_cylinder_is_one_patch(self):
+        # Blender's cylinder without caps is one row of quads between two rims, with no inner vertex
+        # and no singularity: a rim vertex is forced, and its isoline across cuts the band into one
+        # 4-corner patch (before: "no layout: the matching found no solution").
+        for use_quads in (True, False):
+            with self.subTest(use_quad_structure=use_quads):
+                for other in list(bpy.data.objects):
+                    bpy.data.objects.remove(other)
+                bpy.ops.mesh.primitive_cylinder_add(vertices=12, end_fill_type="NOTHING")
+                obj = bpy.context.active_object
+                self.assertEqual(run_operator(use_quad_structure=use_quads), {"FINISHED"})
+                layout = self.last_stats()["layout"]
+                self.assertTrue(layout["valid"], layout.get("invalid_because"))
+                self.assertEqual(layout["patches"], 1)
+                self.assertEqual(layout["corners"], 4)
+                assert_uvs_valid(self, obj.data)
+
     def test_summary_names_the_sharp_edges_left_out_as_noise(self):
         from quadmatch.ops_generate import _summary
 
