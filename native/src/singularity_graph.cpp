@@ -436,7 +436,10 @@ SingularityGraph buildSingularityGraph(const TriMesh& mesh, const Features& feat
       closedPorts.push_back({iso.port, -1});  // virtual port
       continue;
     }
-    if (iso.progress >= lmax) {
+    // Not along a feature curve (a rim, a crease) all the way so far: such a line is a fixed curve of
+    // every layout and ends at the next port on it, however long (Blender's open cylinder of 32 quads
+    // round, laid out from its quads: its rim, 32 units round against an Lmax of 9, had no separatrix).
+    if (iso.progress >= lmax && !iso.onFeature) {
       iso.stop = IsolineStop::Lmax;
       continue;
     }

@@ -193,35 +193,38 @@ TEST(QuadInputSuite, BandWithoutInnerVerticesGetsAForcedRimVertexAndOneFourCorne
   // Blender's cylinder without caps: one row of quads between two rims, every vertex on a rim and no
   // singularity. With no inner vertex to force, no separatrix started anywhere ("no layout"); a rim
   // vertex is forced instead, and the isoline it sends across cuts the band into one 4-corner disk.
-  const int segments = 12;
-  MeshArrays band;
-  for (int ring = 0; ring < 2; ++ring)
-    for (int k = 0; k < segments; ++k)
-      band.vertices.push_back({std::cos(2 * M_PI * k / segments), std::sin(2 * M_PI * k / segments), 1.5 * ring});
-  for (int k = 0; k < segments; ++k) {
-    const int next = (k + 1) % segments;
-    band.faceSizes.push_back(4);
-    band.faceIndices.insert(band.faceIndices.end(), {k, next, segments + next, segments + k});
-  }
-  for (const bool useQuads : {true, false}) {
-    SCOPED_TRACE(useQuads ? "from its quads" : "solved on its triangulation");
-    SurfaceMesh surface = intakeMesh(band);
-    ASSERT_TRUE(isPureQuad(surface));
-    LayoutOptions options;
-    options.useQuadStructure = useQuads;
-    options.timeLimit = 20;
-    LayoutResult r;
-    runLayout(surface, {}, options, Context{}, r);
-    ASSERT_TRUE(r.field && r.ports && r.patches) << r.failure;
-    EXPECT_TRUE(r.field->singularities.empty());
-    ASSERT_EQ(r.ports->forcedVertices.size(), 1u);
-    EXPECT_TRUE(surface.mesh.is_boundary(OpenMesh::VertexHandle(r.ports->forcedVertex)));
-    EXPECT_EQ(r.ports->ports.size(), 3u);  // two along its rim, one across the band
-    EXPECT_EQ(r.ports->countMismatches, 0u);
-    EXPECT_TRUE(r.patches->valid) << r.invalidBecause;
-    EXPECT_EQ(r.patches->patches, 1u);
-    EXPECT_EQ(r.patches->corners, 4u);
-    EXPECT_EQ(r.patches->uvFlipped, 0u);
+  // Its isolines along the rim end back at it however long: with 32 quads round, laid out from its
+  // quads, the rim is 32 units against an Lmax of 9, and they had stopped short of it.
+  for (const int segments : {12, 32}) {
+    MeshArrays band;
+    for (int ring = 0; ring < 2; ++ring)
+      for (int k = 0; k < segments; ++k)
+        band.vertices.push_back({std::cos(2 * M_PI * k / segments), std::sin(2 * M_PI * k / segments), 1.5 * ring});
+    for (int k = 0; k < segments; ++k) {
+      const int next = (k + 1) % segments;
+      band.faceSizes.push_back(4);
+      band.faceIndices.insert(band.faceIndices.end(), {k, next, segments + next, segments + k});
+    }
+    for (const bool useQuads : {true, false}) {
+      SCOPED_TRACE(std::to_string(segments) + (useQuads ? " quads round, from its quads" : " quads round, triangulated"));
+      SurfaceMesh surface = intakeMesh(band);
+      ASSERT_TRUE(isPureQuad(surface));
+      LayoutOptions options;
+      options.useQuadStructure = useQuads;
+      options.timeLimit = 20;
+      LayoutResult r;
+      runLayout(surface, {}, options, Context{}, r);
+      ASSERT_TRUE(r.field && r.ports && r.patches) << r.failure;
+      EXPECT_TRUE(r.field->singularities.empty());
+      ASSERT_EQ(r.ports->forcedVertices.size(), 1u);
+      EXPECT_TRUE(surface.mesh.is_boundary(OpenMesh::VertexHandle(r.ports->forcedVertex)));
+      EXPECT_EQ(r.ports->ports.size(), 3u);  // two along its rim, one across the band
+      EXPECT_EQ(r.ports->countMismatches, 0u);
+      EXPECT_TRUE(r.patches->valid) << r.invalidBecause;
+      EXPECT_EQ(r.patches->patches, 1u);
+      EXPECT_EQ(r.patches->corners, 4u);
+      EXPECT_EQ(r.patches->uvFlipped, 0u);
+    }
   }
 }
 
