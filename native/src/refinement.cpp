@@ -1,6 +1,7 @@
 #include "quadmatch/refinement.h"
 
 #include <cmath>
+#include <map>
 
 #include "quadmatch/geometry.h"
 #include "quadmatch/quad_input.h"
@@ -174,12 +175,27 @@ size_t splitRegionsShortOfVertices(SurfaceMesh& surface, const std::vector<int>&
         regionHasEdgeToSplit[region] = 1;
       }
     }
+    // A short region with no edge to split is one triangle whose sides are all features or boundary.
+    // Where such facets are at least half of a component's faces (a low-poly model with its edges
+    // sharp: Blender's 8-sided cone at 30 degrees, an ico sphere), each is split at its centroid (3
+    // quads round it); else they are slivers of a CAD part or noise of a scan, left to the creases let go.
+    const std::vector<int> componentOfVertex = vertexComponents(mesh);
+    auto componentOf = [&](OpenMesh::SmartFaceHandle f) { return componentOfVertex[f.halfedge().to().idx()]; };
+    std::map<int, std::pair<size_t, size_t>> facesAndFacets;  // per component
+    for (auto f : mesh.faces()) {
+      const int region = census.regionOfFace[f.idx()];
+      auto& [faces, facets] = facesAndFacets[componentOf(f)];
+      ++faces;
+      if (isShort[region] && !regionHasEdgeToSplit[region]) ++facets;
+    }
     std::vector<OpenMesh::SmartFaceHandle> facesToSplit;
     for (auto f : mesh.faces()) {
       const int region = census.regionOfFace[f.idx()];
       bool lone = true;
       for (auto e : f.edges()) lone = lone && e.is_boundary();
-      if (isShort[region] && !regionHasEdgeToSplit[region] && lone) facesToSplit.push_back(f);
+      const auto& [faces, facets] = facesAndFacets[componentOf(f)];
+      const bool facetOfALowPolyModel = 2 * facets >= faces;
+      if (isShort[region] && !regionHasEdgeToSplit[region] && (lone || facetOfALowPolyModel)) facesToSplit.push_back(f);
     }
     if (toSplit.empty() && facesToSplit.empty()) break;
     splitEdgesAndTriangles(surface, toSplit, facesToSplit);

@@ -83,13 +83,18 @@ class Contract(unittest.TestCase):
                             "where the surface is cracked: boundary vertex 2 at (0, 0.166667, 0.166667) is the tip")
 
     def test_creases_that_fix_every_corner(self):
-        # An icosahedron (Blender's ico sphere, 1 subdivision) with every edge above 30 degrees sharp:
-        # the creases fix every corner, its Hessian's two free unknowns are zero but for rounding
-        # (-3e-16), and the factorization failed ("internal: parameterization: factorization failed",
-        # exit 4). Now it lays out; the creases are let go where the layout cannot follow them.
-        result = run("layout", DATA / "icosahedron.obj", "--sharp-angle", "30")
+        # An icosahedron (Blender's ico sphere, 1 subdivision) with every edge above 30 degrees sharp.
+        # Left whole (--no-feature-split), its creases fix every corner, its Hessian's two free
+        # unknowns are zero but for rounding (-3e-16), and the factorization failed ("internal:
+        # parameterization: factorization failed", exit 4); now it lays out, the creases let go where
+        # the layout cannot follow them. By default each face, a facet bounded by creases, is split at
+        # its centroid: 3 quads per face, every crease kept.
+        result = run("layout", DATA / "icosahedron.obj", "--sharp-angle", "30", "--no-feature-split")
         self.assertEqual(result.returncode, 0, result.stderr)
         self.assertIn("valid (0 non-quad)", result.stdout)
+        result = run("layout", DATA / "icosahedron.obj", "--sharp-angle", "30")
+        self.assertEqual(result.returncode, 0, result.stderr)
+        self.assertIn("layout: 60 patches, valid (0 non-quad)", result.stdout)
 
     def test_far_from_the_origin(self):
         # 2e12 out, where a double resolves 2e-4 of the L-shape: a warning, and where the

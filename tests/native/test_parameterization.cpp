@@ -339,12 +339,14 @@ TEST(ParameterizationSuite, NoFlippedOneRingOnAnyClosedSharedMesh) {
 // The local solves read their systems from the energy kept since the global solve, each row brought
 // up to its faces' current stiffness: every system equals the one its region's faces give assembled
 // anew. Meshes whose local rounds stiffen faces with corners that depend on several unknowns: a
-// tetrahedron with its edges above 30 degrees sharp (split, as runLayout does: 48 local solves, 4
-// of them stiffening), and CAD parts of ../shared when present.
+// tetrahedron with its edges above 30 degrees sharp, left whole (as --no-feature-split leaves it;
+// prepared as runLayout does, its faces are facets split into 3 quads each, and nothing folds),
+// and CAD parts of ../shared when present.
 TEST(ParameterizationSuite, LocalSolvesReadTheSystemsTheirFacesGive) {
-  auto check = [](MeshArrays arrays, const std::string& name) {
+  auto check = [](MeshArrays arrays, const std::string& name, bool split = true) {
     LayoutOptions layout;
     layout.features.sharpAngleDeg = 30;
+    layout.splitFeatureEdges = split;
     SurfaceMesh surface = intakeMesh(arrays);
     prepareSurface(surface, {}, layout);
     const Features features = detectFeatures(surface.mesh, {}, layout.features);
@@ -361,7 +363,7 @@ TEST(ParameterizationSuite, LocalSolvesReadTheSystemsTheirFacesGive) {
     EXPECT_EQ(plain.cornerUV, param.cornerUV) << name;
     return param.localSystemMismatch;
   };
-  check(readMeshFile(testData("tetra.off")), "tetra");
+  check(readMeshFile(testData("tetra.off")), "tetra", false);
   for (const char* name : {"fandisk_7k.off", "abc_00000007.off", "joint_coarse.off"}) {
     const std::string path = sharedMesh(name);
     if (path.empty()) GTEST_SKIP() << "../shared/meshes not present";

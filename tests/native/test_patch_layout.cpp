@@ -6,6 +6,7 @@
 #include <thread>
 #include <map>
 #include <optional>
+#include <tuple>
 #include <nlohmann/json.hpp>
 
 #include "quadmatch/geometry.h"
@@ -265,6 +266,54 @@ TEST(PatchLayoutSuite, LoneTriangleIsSplitAtItsCentroidAndGetsThreeQuads) {
     EXPECT_EQ(r.patches->uvFlipped, 0u) << where;
     EXPECT_NEAR(area(r.patches->mesh), apex[1] / 2, 1e-12) << where;
   }
+}
+
+// Low-poly models with their edges sharp by angle, whose faces are triangles bounded by creases
+// (Blender's open 8-sided cone and its ico sphere of 1 subdivision, at 30 degrees): each facet needs
+// one more quarter turn of index than its corners give and has no inner vertex. Before, the cone
+// had no layout ("no perfect matching exists") and the icosahedron kept none of its creases (all 30
+// let go, 13 patches). Facets that are most of a component's regions are split at their centroids:
+// 3 quads per facet, every crease kept. A CAD part's few such slivers are left alone: a cube with one
+// corner cut off by a triangle keeps that triangle whole.
+TEST(PatchLayoutSuite, FacetsOfLowPolyModelsAreSplitIntoThreeQuadsEach) {
+  Shape cone;
+  cone.arrays.vertices.push_back({0, 0, 2});
+  for (int k = 0; k < 8; ++k) cone.arrays.vertices.push_back({std::cos(M_PI * k / 4), std::sin(M_PI * k / 4), 0});
+  for (int k = 0; k < 8; ++k) addTriangle(cone.arrays, 0, 1 + (k + 1) % 8, 1 + k);
+  const MeshArrays icosahedron = readMeshFile(testData("icosahedron.obj"));
+  for (const auto& [name, arrays, facets] :
+       {std::tuple<const char*, MeshArrays, size_t>{"cone", cone.arrays, 8}, {"icosahedron", icosahedron, 20}}) {
+    SCOPED_TRACE(name);
+    SurfaceMesh surface = intakeMesh(arrays);
+    const size_t edges = surface.mesh.n_edges();
+    LayoutResult r = layoutWithSharpAngle(surface, 30);
+    EXPECT_EQ(surface.info.regionSplitFaces, facets);
+    ASSERT_TRUE(r.patches && r.features) << r.failure;
+    EXPECT_TRUE(r.patches->valid) << r.invalidBecause;
+    EXPECT_EQ(r.patches->patches, 3 * facets);
+    EXPECT_EQ(r.patches->nonQuadPatches, 0u);
+    EXPECT_EQ(r.patches->uvFlipped, 0u);
+    EXPECT_FALSE(r.creasesLetGoKept);
+    size_t featureEdges = 0;
+    for (char f : r.features->isFeatureEdge) featureEdges += f;
+    EXPECT_EQ(featureEdges, edges);  // every edge of the input: creases and the cone's rim
+  }
+  // A triangular prism: its two caps are such facets, but 2 of its 5 regions; left whole.
+  Shape prism;
+  for (double z : {0.0, 1.0})
+    for (int k = 0; k < 3; ++k) prism.arrays.vertices.push_back({std::cos(2 * M_PI * k / 3), std::sin(2 * M_PI * k / 3), z});
+  addTriangle(prism.arrays, 0, 2, 1);
+  addTriangle(prism.arrays, 3, 4, 5);
+  for (int k = 0; k < 3; ++k) {
+    const int next = (k + 1) % 3;
+    addTriangle(prism.arrays, k, next, 3 + next);
+    addTriangle(prism.arrays, k, 3 + next, 3 + k);
+  }
+  SurfaceMesh prismSurface = intakeMesh(prism.arrays);
+  LayoutOptions byAngle;
+  byAngle.features.sharpAngleDeg = 30;
+  prepareSurface(prismSurface, {}, byAngle);
+  EXPECT_EQ(prismSurface.info.regionSplitFaces, 0u);
 }
 
 // The layout of the disk whose creases meet at 15 and 30 degrees (CrossFieldSuite's
