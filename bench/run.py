@@ -97,6 +97,12 @@ TARGETS = {"field": 0.5, "parameterization": 1.0, "total": 3.0}
 LAYOUT_STAGE = ("graph", "conflicts", "separatrix_check", "matching", "layout")
 
 
+
+def rsd_of(layout, digits):
+    """The layout's corner-angle RSD rounded, or None where the stats hold none (null: no corner angle)."""
+    value = layout.get("rsd_angles_percent", 0)
+    return None if value is None else round(value, digits)
+
 def layout_stage_seconds(t):
     """The layout stage's wall time: its own clock when the stats have it (its parts overlap)."""
     return t["layout_stage"] if "layout_stage" in t else sum(t.get(k, 0.0) for k in LAYOUT_STAGE)
@@ -191,7 +197,7 @@ class Bench:
             inp = (stats or {}).get("input") or {}
             return {"model": name, "angle": angle, "exit": code, "wall_s": round(wall, 1),
                     "patches": lay.get("patches"), "valid": bool(lay.get("valid")),
-                    "rsd_pct": round(lay.get("rsd_angles_percent", 0), 1) if lay else None,
+                    "rsd_pct": rsd_of(lay, 1) if lay else None,
                     "feature_split_edges": inp.get("feature_split_edges"),
                     "region_split_edges": inp.get("region_split_edges"),
                     "error": "" if lay.get("valid") else
@@ -344,7 +350,7 @@ class Bench:
             stats, code, wall, _ = self.layout(self.meshes / model, ["--alpha", str(alpha)])
             lay = (stats or {}).get("layout") or {}
             rows.append({"alpha": alpha, "patches": lay.get("patches"), "valid": lay.get("valid"),
-                         "rsd_pct": round(lay.get("rsd_angles_percent", 0), 2), "exit": code,
+                         "rsd_pct": rsd_of(lay, 2), "exit": code,
                          "matching_s": round((stats or {}).get("timings_s", {}).get("matching", 0), 2)})
             print(json.dumps(rows[-1]), flush=True)
         self.results["alpha"] = {"model": model, "rows": rows}
@@ -395,7 +401,7 @@ class Bench:
                                env=env, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
                 lay = stats.get("layout") or {}
                 entries.append({"file": png.name, "title": title, "patches": lay.get("patches"),
-                                "valid": lay.get("valid"), "rsd": round(lay.get("rsd_angles_percent", 0), 1),
+                                "valid": lay.get("valid"), "rsd": rsd_of(lay, 1),
                                 "singularities": stats.get("field", {}).get("count")})
                 print(json.dumps(entries[-1]), flush=True)
         self.results["gallery"] = {"entries": entries}
@@ -414,7 +420,7 @@ def corpus_row(name, d, code, wall):
         "avg_sep_len": round(g.get("avg_separatrix_length", 0), 1),
         "base_complex": (d.get("quad") or {}).get("base_complex_patches"),
         "patches": lay.get("patches"), "valid": lay.get("valid"), "non_quad": lay.get("non_quad_patches"),
-        "rsd_pct": round(lay.get("rsd_angles_percent", 0), 2), "distorted_corners": lay.get("distorted_corners"),
+        "rsd_pct": rsd_of(lay, 2), "distorted_corners": lay.get("distorted_corners"),
         "uv_flipped": lay.get("uv_flipped"),
         "uv_angle": round((lay.get("uv_angle_distortion") or {}).get("mean", 0), 2),
         "uv_area": round((lay.get("uv_area_distortion") or {}).get("mean", 0), 2),
@@ -499,7 +505,7 @@ def layout_summary(stats, code, wall, error):
     lay, field = (stats or {}).get("layout") or {}, (stats or {}).get("field") or {}
     return {"singularities": field.get("count"), "patches": lay.get("patches"),
             "valid": bool(lay.get("valid")) and lay.get("uv_flipped") == 0, "exit": code,
-            "rsd_pct": round(lay.get("rsd_angles_percent", 0), 1) if lay else None,
+            "rsd_pct": rsd_of(lay, 1) if lay else None,
             "uv_angle": round((lay.get("uv_angle_distortion") or {}).get("mean", 0), 2) if lay else None,
             "wall_s": round(wall, 1), "error": "" if lay else error[:160]}
 

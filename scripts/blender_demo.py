@@ -99,8 +99,9 @@ if stats.get("graph"):
     print(f"  matching: {m['status']}, {m['chosen_edges']} separatrices chosen, objective {m['objective']:.1f}")
 if stats.get("layout"):
     lay = stats["layout"]
+    rsd = "n/a" if lay["rsd_angles_percent"] is None else f"{lay['rsd_angles_percent']:.1f}"  # null: no corner angle
     print(f"  layout: {lay['patches']} patches, {'valid' if lay['valid'] else 'NOT valid'} "
-          f"({lay['non_quad_patches']} non-quad), corner-angle RSD {lay['rsd_angles_percent']:.1f}%")
+          f"({lay['non_quad_patches']} non-quad), corner-angle RSD {rsd}%")
 if stats.get("not_implemented"):
     print(f"  NOT IMPLEMENTED YET: '{stats['not_implemented']}'")
 print(f"  result object: '{shown.name}' (seams, UV map 'QuadLayout', face attribute 'quad_patch')")

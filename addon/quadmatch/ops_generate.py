@@ -15,6 +15,11 @@ from .core.job import LayoutJob
 _session_cache = {"key": None, "session": None}
 
 
+def _number(value, spec):
+    """A stats number formatted, or 'n/a' where the stats hold none (JSON null)."""
+    return "n/a" if value is None else format(value, spec)
+
+
 def _summary(stats):
     field = stats.get("field", {})
     lines = [f"Faces: {stats['input']['faces']} ({stats['input']['face_type']}), genus {stats['input']['genus']}"]
@@ -56,17 +61,18 @@ def _summary(stats):
     if stats.get("layout"):
         layout = stats["layout"]
         lines.append(f"Patches: {layout['patches']} ({'valid' if layout['valid'] else 'NOT valid'}), "
-                     f"RSD {layout['rsd_angles_percent']:.1f}%")
+                     f"RSD {_number(layout.get('rsd_angles_percent'), '.1f')}%")
         if layout.get("invalid_because"):
             lines.append(f"Not valid because {layout['invalid_because']}")
         if "uv_angle_distortion" in layout:
-            lines.append(f"UV distortion (mean, 1 = none): angle {layout['uv_angle_distortion']['mean']:.2f}, "
-                         f"area {layout['uv_area_distortion']['mean']:.2f}; in integer rectangles "
-                         f"{layout['uv_sized_angle_distortion']['mean']:.2f}, {layout['uv_sized_area_distortion']['mean']:.2f}")
+            means = [_number(layout[name]["mean"], ".2f") for name in ("uv_angle_distortion", "uv_area_distortion",
+                                                                        "uv_sized_angle_distortion", "uv_sized_area_distortion")]
+            lines.append(f"UV distortion (mean, 1 = none): angle {means[0]}, area {means[1]}; in integer rectangles "
+                         f"{means[2]}, {means[3]}")
         if layout.get("uv_collapsed"):
             lines.append(f"UV: {layout['uv_collapsed']} faces squeezed to nearly nothing (left out of the means)")
     for name, seconds in stats.get("timings_s", {}).items():
-        lines.append(f"{name}: {seconds:.3f} s")
+        lines.append(f"{name}: {_number(seconds, '.3f')} s")
     return "\n".join(lines)
 
 

@@ -690,7 +690,8 @@ PatchLayout buildPatchLayout(const TriMesh& mesh, const Parameterization& param,
     std::vector<int> distorted;
     for (double angle : cornerAngleOfPatch[p]) {
       cornerAngles.push_back(angle * 180 / M_PI);
-      if (!(angle > M_PI / 4 && angle < 3 * M_PI / 4)) distorted.push_back(int(std::lround(angle * 180 / M_PI)));
+      if (!(angle > M_PI / 4 && angle < 3 * M_PI / 4))  // (a collapsed corner, NaN, as 0 degrees)
+        distorted.push_back(std::isfinite(angle) ? int(std::lround(angle * 180 / M_PI)) : 0);
     }
     layout.corners += size_t(corners);
     layout.distortedCorners += distorted.size();
@@ -710,13 +711,20 @@ PatchLayout buildPatchLayout(const TriMesh& mesh, const Parameterization& param,
   std::sort(layout.curvesOfFlawedPatches.begin(), layout.curvesOfFlawedPatches.end());
   layout.curvesOfFlawedPatches.erase(std::unique(layout.curvesOfFlawedPatches.begin(), layout.curvesOfFlawedPatches.end()),
                                      layout.curvesOfFlawedPatches.end());
+  // A corner collapsed in uv has no angle (NaN; it counts as distorted above): the RSD is of the
+  // others. Where none is left, or they are folded to a mean of 0 or less (a patch turned over: a
+  // poked right triangle, tests/data/poked_right_triangle.obj), it is NaN (null in the stats), not 0.
+  cornerAngles.erase(std::remove_if(cornerAngles.begin(), cornerAngles.end(), [](double a) { return !std::isfinite(a); }),
+                     cornerAngles.end());
   if (!cornerAngles.empty()) {
     double mean = 0, var = 0;
     for (double a : cornerAngles) mean += a;
     mean /= double(cornerAngles.size());
     for (double a : cornerAngles) var += (a - mean) * (a - mean);
     var /= double(cornerAngles.size());
-    layout.rsdAnglesPercent = 100.0 * std::sqrt(var) / mean;
+    layout.rsdAnglesPercent = mean > 0 ? 100.0 * std::sqrt(var) / mean : std::nan("");
+  } else if (layout.corners > 0) {
+    layout.rsdAnglesPercent = std::nan("");
   }
   // The graph edges around each bad patch: a combination the matching can be told to avoid.
   if (!layout.badPatches.empty()) {

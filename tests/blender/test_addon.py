@@ -217,6 +217,31 @@ class AddonTests(unittest.TestCase):
                 self.assertEqual(layout["corners"], 4)
                 assert_uvs_valid(self, obj.data)
 
+    def test_layout_without_corner_angles_is_summarized(self):
+        # A right triangle poked off its centroid (Blender: Poke Faces on it; float coordinates as
+        # Blender keeps them): its one patch is folded, its corners have no angle in uv, and the RSD
+        # is null in the stats. The summary failed on it ("unsupported format string passed to
+        # NoneType.__format__", a Python error instead of the result).
+        from quadmatch.ops_generate import _summary
+
+        mesh = bpy.data.meshes.new("poked")
+        c = 0.3535533845424652
+        mesh.from_pydata([(0, 0, 0), (1, 0, 0), (0, 0, -1), (c, 0, -c)], [], [(0, 1, 3), (1, 2, 3), (2, 0, 3)])
+        obj = bpy.data.objects.new("poked", mesh)
+        bpy.context.collection.objects.link(obj)
+        make_active(obj)
+        self.assertEqual(run_operator(output="NEW_OBJECT"), {"FINISHED"})
+        layout = self.last_stats()["layout"]
+        self.assertFalse(layout["valid"])
+        self.assertIsNone(layout["rsd_angles_percent"])
+        self.assertIn("RSD n/a%", bpy.context.scene.quadmatch_last_run.summary)
+        stats = {"input": {"faces": 3, "face_type": "tri", "genus": 0},
+                 "layout": {"patches": 1, "valid": False, "rsd_angles_percent": None,
+                            "uv_angle_distortion": {"mean": None}, "uv_area_distortion": {"mean": 1.0},
+                            "uv_sized_angle_distortion": {"mean": None}, "uv_sized_area_distortion": {"mean": 1.0}},
+                 "timings_s": {"total": None}}
+        self.assertIn("UV distortion (mean, 1 = none): angle n/a, area 1.00", _summary(stats))
+
     def test_summary_names_the_sharp_edges_left_out_as_noise(self):
         from quadmatch.ops_generate import _summary
 
