@@ -444,6 +444,15 @@ void runLayoutOnce(const SurfaceMesh& surface, const std::vector<int>& sharpEdge
           throw InputError("the parameterization failed (" + std::string(e.what()) + "): " + surface.info.farFromOrigin +
                            "; move the mesh near the origin (Blender: Object > Set Origin > Origin to Geometry, then "
                            "clear the location)");
+        // Constraint edges at odd angles to each other (a poked grid with every face's own material:
+        // 212 of 324 edges constraints, 65 faces with two of them at 45 degrees) leave ties the
+        // combing cannot resolve consistently.
+        if (result.field->conflictingConstraintFaces > 0)
+          throw InputError("the parameterization failed (" + std::string(e.what()) + ") where the constraint edges meet at "
+                           "angles no cross field can follow: " + std::to_string(result.field->conflictingConstraintFaces) +
+                           " faces have two constraint edges neither parallel nor at right angles; mark fewer edges "
+                           "sharp (a larger sharp angle; in Blender also fewer seams, material or face-set boundaries "
+                           "as constraints)");
         throw;
       }
     };

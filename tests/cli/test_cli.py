@@ -96,6 +96,27 @@ class Contract(unittest.TestCase):
         self.assertEqual(result.returncode, 0, result.stderr)
         self.assertIn("layout: 60 patches, valid (0 non-quad)", result.stdout)
 
+    def test_constraints_at_odd_angles_that_break_the_combing(self):
+        # A subdivided cube, poked, with every face its own random material and the material
+        # boundaries as constraints (found by fuzzing the add-on): 212 of 324 edges, 65 faces with two
+        # of them at 45 degrees. The combing fails; a bad-input error says why (was internal, exit 4).
+        self.assertBadInput(run("layout", DATA / "poked_cube_material_jumble.obj", "--sharp-edges",
+                                DATA / "poked_cube_material_jumble.sharp"),
+                            "where the constraint edges meet at angles no cross field can follow: 65 faces")
+
+    def test_folded_patch_has_no_corner_angle_rsd(self):
+        # A right triangle poked off its centroid: its one patch is folded in uv, one corner collapsed
+        # and the others averaging 0 degrees, so the RSD of its corner angles is null, on purpose (it
+        # was a NaN that the JSON writer turned into null, and the add-on's summary failed on it).
+        with tempfile.TemporaryDirectory() as tmp:
+            stats = Path(tmp) / "stats.json"
+            result = run("layout", DATA / "poked_right_triangle.obj", "--stats", stats)
+            self.assertEqual(result.returncode, 0, result.stderr)
+            layout = json.loads(stats.read_text())["layout"]
+            self.assertFalse(layout["valid"])
+            self.assertIsNone(layout["rsd_angles_percent"])
+            self.assertTrue(all(isinstance(a, int) for b in layout["bad_patches"] for a in b["distorted_angles_deg"]))
+
     def test_far_from_the_origin(self):
         # 2e12 out, where a double resolves 2e-4 of the L-shape: a warning, and where the
         # parameterization fails outright a bad-input error that names the cause (was internal, exit 4).
