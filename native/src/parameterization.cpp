@@ -1677,7 +1677,7 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
 }
 
 std::vector<std::array<int, 2>> axisAlignedPeriods(const TriMesh& mesh, const CrossField& field, const Features& features,
-                                                   const Parameterization& param) {
+                                                   const Parameterization& param, double maxOffAxis) {
   int components = 0;
   const std::vector<int> component = vertexComponents(mesh, &components);
   // Eligible: closed, no singularity, and no feature edges but closed creases without junctions
@@ -1712,7 +1712,7 @@ std::vector<std::array<int, 2>> axisAlignedPeriods(const TriMesh& mesh, const Cr
     auto mostAligned = [&](int along, int besides) {
       int best = -1;
       for (int a : arcs)
-        if (a != besides && offAxis(a, along) < 1.0 && (best < 0 || offAxis(a, along) < offAxis(best, along))) best = a;
+        if (a != besides && offAxis(a, along) < maxOffAxis && (best < 0 || offAxis(a, along) < offAxis(best, along))) best = a;
       return best;
     };
     const int alongU = mostAligned(0, -1);

@@ -457,9 +457,11 @@ void runLayoutOnce(const SurfaceMesh& surface, const std::vector<int>& sharpEdge
       }
     };
     result.parameterization = parameterize();
-    if (!given) {  // a torus: again with its periods axis-aligned, so that its isolines close
-      paramOptions.zeroTranslations =
-          axisAlignedPeriods(surface.mesh, *result.field, *result.features, *result.parameterization);
+    {  // a torus: again with its periods axis-aligned, so that its isolines close
+      // A given map's periods only where they are on the axes up to rounding (Blender's torus with its
+      // own UV map, 1e-8 off in float: its forced vertex's isolines wound on to the spiral stop).
+      paramOptions.zeroTranslations = axisAlignedPeriods(surface.mesh, *result.field, *result.features,
+                                                         *result.parameterization, given ? 1e-6 : 1.0);
       if (!paramOptions.zeroTranslations.empty()) {
         // Held periods can fold the map where creases do not run along the torus's axes (a noisy
         // faceted torus: 274 flipped triangles, and no isoline of the forced vertex traceable, no

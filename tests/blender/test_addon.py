@@ -363,6 +363,21 @@ class AddonTests(unittest.TestCase):
         with self.assertRaisesRegex(RuntimeError, "no UV map 'nothing'"):
             run_operator(parameterization_uv="nothing")
 
+    def test_torus_uv_map_as_given_parameterization(self):
+        # Blender's torus UV map is periodic with its periods on the axes, up to float rounding (1e-8):
+        # they are held on them, so that the forced vertex's isolines close into one 4-corner patch
+        # (before, they wound on to the spiral stop: "no layout: ... 4 ports cannot all be matched").
+        bpy.ops.mesh.primitive_torus_add()
+        obj = bpy.context.active_object
+        self.assertEqual(run_operator(output="NEW_OBJECT", parameterization_uv=obj.data.uv_layers.active.name,
+                                      use_quad_structure=False), {"FINISHED"})
+        stats = self.last_stats()
+        self.assertTrue(stats["parameterization"]["given"])
+        self.assertEqual(stats["parameterization"]["aligned_periods"], 2)
+        self.assertLess(stats["parameterization"]["given_deviation"], 1e-6)
+        self.assertTrue(stats["layout"]["valid"], stats["layout"].get("invalid_because"))
+        self.assertEqual(stats["layout"]["patches"], 1)
+
     def test_in_place_keeps_materials_uvs_groups_attributes_and_sharp_marks(self):
         obj = subdivided_cube()
         mesh = obj.data

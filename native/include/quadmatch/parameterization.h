@@ -105,9 +105,11 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
 /// are axis-aligned; in a Poisson parameterization they are off by a little, and every isoline winds
 /// on until the spiral stop (no layout). Per such component: the arc whose translation is most
 /// u-aligned with its v held at 0, and the most v-aligned other one with its u held at 0 (rotation-
-/// free arcs with independent translations only). Empty when there is nothing to align.
+/// free arcs with independent translations only). Empty when there is nothing to align. Only arcs
+/// whose translation is off its axis by less than `maxOffAxis` of its length count (a given map's
+/// periods: float rounding, 1e-6).
 std::vector<std::array<int, 2>> axisAlignedPeriods(const TriMesh& mesh, const CrossField& field, const Features& features,
-                                                   const Parameterization& param);
+                                                   const Parameterization& param, double maxOffAxis = 1.0);
 
 /// Exact orientation (twice the signed area) of three grid points, as int128.
 inline __int128 orient2d(const GridUV& a, const GridUV& b, const GridUV& c) {
