@@ -242,6 +242,25 @@ class AddonTests(unittest.TestCase):
                  "timings_s": {"total": None}}
         self.assertIn("UV distortion (mean, 1 = none): angle n/a, area 1.00", _summary(stats))
 
+    def test_primitives_get_valid_layouts_with_their_edges_sharp_by_angle(self):
+        # Add > Mesh's primitives at an auto-sharp angle of 30 degrees, with and without their quads.
+        # Before stop 39 the open cylinder, the 8-sided open cone and the ico sphere had no valid layout.
+        primitives = [("cube", {}), ("uv_sphere", {"segments": 16, "ring_count": 8}), ("ico_sphere", {"subdivisions": 1}),
+                      ("ico_sphere", {"subdivisions": 3}), ("cylinder", {"end_fill_type": "NGON"}),
+                      ("cylinder", {"end_fill_type": "TRIFAN"}), ("cylinder", {"end_fill_type": "NOTHING"}),
+                      ("cone", {"vertices": 8, "end_fill_type": "NOTHING"}), ("cone", {"end_fill_type": "NGON"}),
+                      ("torus", {}), ("grid", {}), ("circle", {"fill_type": "NGON"})]
+        for name, options in primitives:
+            for use_quads in (True, False):
+                with self.subTest(primitive=name, options=options, use_quad_structure=use_quads):
+                    for other in list(bpy.data.objects):
+                        bpy.data.objects.remove(other)
+                    getattr(bpy.ops.mesh, f"primitive_{name}_add")(**options)
+                    self.assertEqual(run_operator(sharp_angle=30.0, use_quad_structure=use_quads), {"FINISHED"})
+                    layout = self.last_stats()["layout"]
+                    self.assertTrue(layout["valid"], layout.get("invalid_because"))
+                    self.assertEqual(layout["uv_flipped"], 0)
+
     def test_summary_names_the_sharp_edges_left_out_as_noise(self):
         from quadmatch.ops_generate import _summary
 
