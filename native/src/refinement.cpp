@@ -1,5 +1,6 @@
 #include "quadmatch/refinement.h"
 
+#include <algorithm>
 #include <cmath>
 #include <map>
 
@@ -176,25 +177,26 @@ size_t splitRegionsShortOfVertices(SurfaceMesh& surface, const std::vector<int>&
       }
     }
     // A short region with no edge to split is one triangle whose sides are all features or boundary.
-    // Where such facets are at least half of a component's faces (a low-poly model with its edges
-    // sharp: Blender's 8-sided cone at 30 degrees, an ico sphere), each is split at its centroid (3
-    // quads round it); else they are slivers of a CAD part or noise of a scan, left to the creases let go.
+    // Where every region of a component is such a facet (a low-poly model with its edges sharp:
+    // Blender's 8-sided open cone at 30 degrees, a tetrahedron, an ico sphere), each is split at its
+    // centroid (3 quads round it). Else they are slivers of a CAD part or noise of a scan, left to
+    // the creases let go; so too where a component has other regions (the 8-sided cone with a fanned
+    // cap: split, its sides gave 16 non-quad patches where the creases let go give a valid layout).
     const std::vector<int> componentOfVertex = vertexComponents(mesh);
     auto componentOf = [&](OpenMesh::SmartFaceHandle f) { return componentOfVertex[f.halfedge().to().idx()]; };
-    std::map<int, std::pair<size_t, size_t>> facesAndFacets;  // per component
+    std::map<int, std::map<int, bool>> facetByRegion;  // per component: its regions, each a facet or not
     for (auto f : mesh.faces()) {
       const int region = census.regionOfFace[f.idx()];
-      auto& [faces, facets] = facesAndFacets[componentOf(f)];
-      ++faces;
-      if (isShort[region] && !regionHasEdgeToSplit[region]) ++facets;
+      facetByRegion[componentOf(f)][region] = isShort[region] && !regionHasEdgeToSplit[region];
     }
     std::vector<OpenMesh::SmartFaceHandle> facesToSplit;
     for (auto f : mesh.faces()) {
       const int region = census.regionOfFace[f.idx()];
       bool lone = true;
       for (auto e : f.edges()) lone = lone && e.is_boundary();
-      const auto& [faces, facets] = facesAndFacets[componentOf(f)];
-      const bool facetOfALowPolyModel = 2 * facets >= faces;
+      const auto& regions = facetByRegion[componentOf(f)];
+      const bool facetOfALowPolyModel =
+          std::all_of(regions.begin(), regions.end(), [](const auto& r) { return r.second; });
       if (isShort[region] && !regionHasEdgeToSplit[region] && (lone || facetOfALowPolyModel)) facesToSplit.push_back(f);
     }
     if (toSplit.empty() && facesToSplit.empty()) break;

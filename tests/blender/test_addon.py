@@ -248,7 +248,8 @@ class AddonTests(unittest.TestCase):
         primitives = [("cube", {}), ("uv_sphere", {"segments": 16, "ring_count": 8}), ("ico_sphere", {"subdivisions": 1}),
                       ("ico_sphere", {"subdivisions": 3}), ("cylinder", {"end_fill_type": "NGON"}),
                       ("cylinder", {"end_fill_type": "TRIFAN"}), ("cylinder", {"end_fill_type": "NOTHING"}),
-                      ("cone", {"vertices": 8, "end_fill_type": "NOTHING"}), ("cone", {"end_fill_type": "NGON"}),
+                      ("cone", {"vertices": 8, "end_fill_type": "NOTHING"}), ("cone", {"vertices": 8, "end_fill_type": "TRIFAN"}),
+                      ("cone", {"end_fill_type": "NGON"}), ("cone", {"vertices": 4}),
                       ("torus", {}), ("grid", {}), ("circle", {"fill_type": "NGON"})]
         for name, options in primitives:
             for use_quads in (True, False):

@@ -272,9 +272,10 @@ TEST(PatchLayoutSuite, LoneTriangleIsSplitAtItsCentroidAndGetsThreeQuads) {
 // (Blender's open 8-sided cone and its ico sphere of 1 subdivision, at 30 degrees): each facet needs
 // one more quarter turn of index than its corners give and has no inner vertex. Before, the cone
 // had no layout ("no perfect matching exists") and the icosahedron kept none of its creases (all 30
-// let go, 13 patches). Facets that are most of a component's regions are split at their centroids:
-// 3 quads per facet, every crease kept. A CAD part's few such slivers are left alone: a cube with one
-// corner cut off by a triangle keeps that triangle whole.
+// let go, 13 patches). Where every region of a component is such a facet, each is split at its
+// centroid: 3 quads per facet, every crease kept. Where it has other regions the facets stay whole
+// (the creases are let go as needed): a triangular prism (2 facets of 5 regions), and the cone with
+// a fanned cap, whose sides split gave Blender's 16 non-quad patches (valid with the creases let go).
 TEST(PatchLayoutSuite, FacetsOfLowPolyModelsAreSplitIntoThreeQuadsEach) {
   Shape cone;
   cone.arrays.vertices.push_back({0, 0, 2});
@@ -314,6 +315,12 @@ TEST(PatchLayoutSuite, FacetsOfLowPolyModelsAreSplitIntoThreeQuadsEach) {
   byAngle.features.sharpAngleDeg = 30;
   prepareSurface(prismSurface, {}, byAngle);
   EXPECT_EQ(prismSurface.info.regionSplitFaces, 0u);
+  Shape capped = cone;
+  capped.arrays.vertices.push_back({0, 0, 0});
+  for (int k = 0; k < 8; ++k) addTriangle(capped.arrays, 9, 1 + k, 1 + (k + 1) % 8);
+  SurfaceMesh cappedSurface = intakeMesh(capped.arrays);
+  prepareSurface(cappedSurface, {}, byAngle);
+  EXPECT_EQ(cappedSurface.info.regionSplitFaces, 0u);  // (Blender's own: the add-on's primitives test)
 }
 
 // The layout of the disk whose creases meet at 15 and 30 degrees (CrossFieldSuite's
