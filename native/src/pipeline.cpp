@@ -436,24 +436,24 @@ void runLayoutOnce(const SurfaceMesh& surface, const std::vector<int>& sharpEdge
       try {
         return computeParameterization(surface.mesh, frames, *result.features, *result.field, paramOptions, context);
       } catch (const SolverError& e) {
+        std::string where;  // (empty: none of the causes, an internal error)
         if (!surface.info.zeroWidthCrack.empty())
-          throw InputError("the parameterization failed (" + std::string(e.what()) + ") where the surface is cracked: " +
-                           surface.info.zeroWidthCrack +
-                           "; merge the crack's vertices (Blender: Mesh > Clean Up > Merge by Distance)");
-        if (!surface.info.farFromOrigin.empty())
-          throw InputError("the parameterization failed (" + std::string(e.what()) + "): " + surface.info.farFromOrigin +
-                           "; move the mesh near the origin (Blender: Object > Set Origin > Origin to Geometry, then "
-                           "clear the location)");
+          where = " where the surface is cracked: " + surface.info.zeroWidthCrack +
+                  "; merge the crack's vertices (Blender: Mesh > Clean Up > Merge by Distance)";
+        else if (!surface.info.farFromOrigin.empty())
+          where = ": " + surface.info.farFromOrigin +
+                  "; move the mesh near the origin (Blender: Object > Set Origin > Origin to Geometry, then clear "
+                  "the location)";
         // Constraint edges at odd angles to each other (a poked grid with every face's own material:
         // 212 of 324 edges constraints, 65 faces with two of them at 45 degrees) leave ties the
         // combing cannot resolve consistently.
-        if (result.field->conflictingConstraintFaces > 0)
-          throw InputError("the parameterization failed (" + std::string(e.what()) + ") where the constraint edges meet at "
-                           "angles no cross field can follow: " + std::to_string(result.field->conflictingConstraintFaces) +
-                           " faces have two constraint edges neither parallel nor at right angles; mark fewer edges "
-                           "sharp (a larger sharp angle; in Blender also fewer seams, material or face-set boundaries "
-                           "as constraints)");
-        throw;
+        else if (result.field->conflictingConstraintFaces > 0)
+          where = " where the constraint edges meet at angles no cross field can follow: " +
+                  std::to_string(result.field->conflictingConstraintFaces) +
+                  " faces have two constraint edges neither parallel nor at right angles; mark fewer edges sharp (a "
+                  "larger sharp angle; in Blender also fewer seams, material or face-set boundaries as constraints)";
+        if (where.empty()) throw;
+        throw InputError("the parameterization failed (" + std::string(e.what()) + ")" + where);
       }
     };
     result.parameterization = parameterize();
@@ -807,11 +807,9 @@ void solveLayoutWith(const SurfaceMesh& surface, const LayoutOptions& options, c
       // matched, so that the user gets a layout; its patches at those ports are not quads, and
       // validation reports them. (Mech holes shark at 45 degrees: 4 of 388 ports.)
       const std::vector<int> open = portsToLeaveOpen(graph, options.alpha);
-      const auto realPorts = size_t(std::count_if(graph.ports.begin(), graph.ports.end(),
-                                                  [](const MatchingGraph::Port& p) { return !p.isVirtual; }));
       // (Not when no separatrix would be left: a torus whose only, forced, vertex's 4 ports have no
       // partner is one patch that is no disk, which says less than the error.)
-      if (!open.empty() && open.size() < realPorts) {
+      if (!open.empty() && open.size() < graph.realPortCount()) {
         for (int p : open) graph.ports[size_t(p)].isVirtual = true;
         // (Screwdriver at 30 degrees, surface guidance: with the whole limit, 61 s of search.)
         MatchingResult retry = solveMatching(graph, optionsForAnInvalidLayout(), context);
@@ -940,9 +938,7 @@ void solveLayoutWith(const SurfaceMesh& surface, const LayoutOptions& options, c
   result.layoutSteps = {{"trace", traceSeconds}, {"split_and_patches", layoutSeconds - traceSeconds},
                         {"uvs", layoutClock.seconds()}};
   context.report("layout", 0.95);
-  const auto realPorts = size_t(std::count_if(result.graph->graph.ports.begin(), result.graph->graph.ports.end(),
-                                              [](const MatchingGraph::Port& p) { return !p.isVirtual; }));
-  if (!result.patches && result.matching && result.matching->chosen.empty() && realPorts == 0) {
+  if (!result.patches && result.matching && result.matching->chosen.empty() && result.graph->graph.realPortCount() == 0) {
     // Nothing to match is no failure of the matching: no separatrix starts anywhere (a disk given a
     // UV map whose rim crosses its isolines: the default UV map of Blender's filled circle).
     result.failure = "no layout: no separatrix starts anywhere (the cross field has " +

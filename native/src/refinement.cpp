@@ -1,8 +1,6 @@
 #include "quadmatch/refinement.h"
 
-#include <algorithm>
 #include <cmath>
-#include <map>
 
 #include "quadmatch/geometry.h"
 #include "quadmatch/quad_input.h"
@@ -182,23 +180,17 @@ size_t splitRegionsShortOfVertices(SurfaceMesh& surface, const std::vector<int>&
     // centroid (3 quads round it). Else they are slivers of a CAD part or noise of a scan, left to
     // the creases let go; so too where a component has other regions (the 8-sided cone with a fanned
     // cap: split, its sides gave 16 non-quad patches where the creases let go give a valid layout).
-    const std::vector<int> componentOfVertex = vertexComponents(mesh);
+    auto isFacet = [&](int region) { return isShort[region] && !regionHasEdgeToSplit[region]; };
+    int components = 0;
+    const std::vector<int> componentOfVertex = vertexComponents(mesh, &components);
     auto componentOf = [&](OpenMesh::SmartFaceHandle f) { return componentOfVertex[f.halfedge().to().idx()]; };
-    std::map<int, std::map<int, bool>> facetByRegion;  // per component: its regions, each a facet or not
-    for (auto f : mesh.faces()) {
-      const int region = census.regionOfFace[f.idx()];
-      facetByRegion[componentOf(f)][region] = isShort[region] && !regionHasEdgeToSplit[region];
-    }
+    std::vector<char> allFacets(static_cast<size_t>(components), 1);  // every region of the component one
+    for (auto f : mesh.faces())
+      if (!isFacet(census.regionOfFace[f.idx()])) allFacets[componentOf(f)] = 0;
+    // (A lone triangle, a component of one face, is such a component.)
     std::vector<OpenMesh::SmartFaceHandle> facesToSplit;
-    for (auto f : mesh.faces()) {
-      const int region = census.regionOfFace[f.idx()];
-      bool lone = true;
-      for (auto e : f.edges()) lone = lone && e.is_boundary();
-      const auto& regions = facetByRegion[componentOf(f)];
-      const bool facetOfALowPolyModel =
-          std::all_of(regions.begin(), regions.end(), [](const auto& r) { return r.second; });
-      if (isShort[region] && !regionHasEdgeToSplit[region] && (lone || facetOfALowPolyModel)) facesToSplit.push_back(f);
-    }
+    for (auto f : mesh.faces())
+      if (isFacet(census.regionOfFace[f.idx()]) && allFacets[componentOf(f)]) facesToSplit.push_back(f);
     if (toSplit.empty() && facesToSplit.empty()) break;
     splitEdgesAndTriangles(surface, toSplit, facesToSplit);
     split += toSplit.size();

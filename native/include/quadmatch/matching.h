@@ -2,6 +2,7 @@
 // minimize sum w_e x_e with exactly one chosen edge per port, at most one per virtual port, at most
 // one edge of each conflict pair, and fixed edges forced to 1. Independent of the geometry.
 #pragma once
+#include <algorithm>
 #include <array>
 #include <atomic>
 #include <chrono>
@@ -35,6 +36,10 @@ struct MatchingGraph {
   std::vector<std::array<int, 2>> conflicts;  ///< pairs of edge ids that must not both be chosen
   std::vector<std::vector<int>> noGoods;      ///< edge sets that must not all be chosen (e.g. a non-quad patch)
 
+  /// The ports that are not virtual (singularity ports; a virtual one is a point on the boundary).
+  size_t realPortCount() const {
+    return size_t(std::count_if(ports.begin(), ports.end(), [](const Port& p) { return !p.isVirtual; }));
+  }
   double edgeWeight(size_t e, double alpha) const {
     const Edge& edge = edges[e];
     return edge.weight >= 0 ? edge.weight : edge.lBase + alpha * edge.lHeight;
