@@ -1,6 +1,7 @@
 # Core library: every stage; the CLI and the Python module are thin front ends over it.
 add_library(quadmatch_core STATIC
   src/intake.cpp
+  src/polygon_triangulation.cpp
   src/shapes.cpp
   src/geometry.cpp
   src/features.cpp

@@ -23,6 +23,7 @@
 #include <unordered_set>
 
 #include "quadmatch/errors.h"
+#include "quadmatch/polygon_triangulation.h"
 
 namespace quadmatch {
 
@@ -124,6 +125,7 @@ Vec3a cross(const Vec3a& a, const Vec3a& b) {
   return {a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]};
 }
 double norm(const Vec3a& a) { return std::sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2]); }
+double dot(const Vec3a& a, const Vec3a& b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
 
 uint64_t edgeKey(int32_t a, int32_t b) {
   if (a > b) std::swap(a, b);
@@ -703,8 +705,9 @@ SurfaceMesh intakeMesh(const MeshArrays& in, const IntakeOptions& options) {
     }
   }
 
-  // Triangulate: quads along the shorter diagonal (pure-quad meshes along 0-2 so quads stay recoverable),
-  // other polygons as a fan from their first corner.
+  // Triangulate: quads along the shorter diagonal unless it lies outside (pure-quad meshes along 0-2
+  // so quads stay recoverable), other polygons by ear clipping (polygon_triangulation.h).
+  const double minArea = options.zeroAreaRelative * diag * diag;
   bool allTri = true, allQuad = true;
   for (auto s : in.faceSizes) {
     allTri = allTri && s == 3;
@@ -719,6 +722,18 @@ SurfaceMesh intakeMesh(const MeshArrays& in, const IntakeOptions& options) {
         size_t next = k + 1 == faceStart[f + 1] ? faceStart[f] : k + 1;
         knownEdges.insert(edgeKey(idx[k], idx[next]));
       }
+  // A side of zero length (two corners at one point, e.g. a Boolean's coincident vertices) leaves a
+  // triangle of no area however the polygon is cut: named here as what it is. (Its triangle's area
+  // would be at most half this length times the diagonal, below the zero-area test's bound.)
+  const double minLength = options.zeroAreaRelative * diag;
+  for (size_t f = 0; f < nf; ++f)
+    for (size_t k = faceStart[f]; k < faceStart[f + 1]; ++k) {
+      const int32_t a = idx[k], b = idx[k + 1 == faceStart[f + 1] ? faceStart[f] : k + 1];
+      if (norm(sub(in.vertices[a], in.vertices[b])) <= minLength)
+        throw InputError("face " + std::to_string(f) + " has a side of zero length: its vertices " + std::to_string(a) +
+                         " and " + std::to_string(b) + " are at one point " + fmt(in.vertices[a]) +
+                         "; merge them (Blender: Mesh > Clean Up > Merge by Distance)");
+    }
   std::vector<std::array<int32_t, 3>> tris;
   std::vector<int32_t> triFace;
   std::vector<char> quadRotated(nf, 0);
@@ -731,7 +746,19 @@ SurfaceMesh intakeMesh(const MeshArrays& in, const IntakeOptions& options) {
       if (!allQuad) {
         use13 = norm(sub(in.vertices[c[1]], in.vertices[c[3]])) < norm(sub(in.vertices[c[0]], in.vertices[c[2]]));
       }
-      if (knownEdges.count(edgeKey(c[use13 ? 1 : 0], c[use13 ? 3 : 2]))) use13 = !use13;
+      // A concave quad (a dart) has one diagonal outside it, whose two triangles face opposite ways.
+      // (Not in a pure-quad mesh, laid out along its quads' own uv, where either diagonal is right:
+      // Dragon quad has 54 quads folded along 0-2, and cut along 1-3 its matching took 22 s, not 6.)
+      auto folds = [&](int s) {
+        const auto& p = in.vertices;
+        return dot(cross(sub(p[c[s + 1]], p[c[s]]), sub(p[c[s + 2]], p[c[s]])),
+                   cross(sub(p[c[s + 2]], p[c[s]]), sub(p[c[(s + 3) % 4]], p[c[s]]))) <= 0;
+      };
+      const bool fold02 = !allQuad && folds(0), fold13 = !allQuad && folds(1);
+      if (fold02 != fold13)
+        use13 = fold02;
+      else if (knownEdges.count(edgeKey(c[use13 ? 1 : 0], c[use13 ? 3 : 2])))
+        use13 = !use13;
       const int s0 = use13 ? 1 : 0;
       knownEdges.insert(edgeKey(c[s0], c[s0 + 2]));
       quadRotated[f] = char(use13);
@@ -741,14 +768,20 @@ SurfaceMesh intakeMesh(const MeshArrays& in, const IntakeOptions& options) {
       triFace.push_back(int32_t(f));
       continue;
     }
-    for (int k = 1; k + 1 < n; ++k) {
-      tris.push_back({c[0], c[k], c[k + 1]});
+    if (n == 3) {
+      tris.push_back({c[0], c[1], c[2]});
+      triFace.push_back(int32_t(f));
+      continue;
+    }
+    for (const auto& t : triangulatePolygon(
+             in.vertices, c, n, minArea, [&](int32_t a, int32_t b) { return knownEdges.count(edgeKey(a, b)) > 0; },
+             [&](int32_t a, int32_t b) { knownEdges.insert(edgeKey(a, b)); })) {
+      tris.push_back(t);
       triFace.push_back(int32_t(f));
     }
   }
 
-  // Zero-area faces (checked on the triangles, which also catches collinear polygon fans).
-  const double minArea = options.zeroAreaRelative * diag * diag;
+  // Zero-area faces (checked on the triangles: also a polygon whose corners are all in a line).
   for (size_t t = 0; t < tris.size(); ++t) {
     const auto& p = in.vertices;
     double area = 0.5 * norm(cross(sub(p[tris[t][1]], p[tris[t][0]]), sub(p[tris[t][2]], p[tris[t][0]])));

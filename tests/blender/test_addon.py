@@ -622,6 +622,30 @@ class AddonTests(unittest.TestCase):
         self.assertIsNotNone(bpy.data.objects.get(obj.name + "_QuadLayout"))
         self.assertNotIn("QuadMatchEvaluated", bpy.data.meshes)
 
+    def test_boolean_hole_with_its_ngons(self):
+        # A cube with a Boolean modifier cutting a cylinder's hole through it, laid out from the
+        # evaluated mesh: the faces round the hole are concave n-gons, which the intake refused
+        # ("non-manifold edge between vertices 1 and 5") while it cut every polygon as a fan.
+        bpy.ops.mesh.primitive_cube_add()
+        obj = bpy.context.active_object
+        bpy.ops.mesh.primitive_cylinder_add(vertices=32, radius=0.5, depth=3)
+        cutter = bpy.context.active_object
+        cutter.hide_set(True)
+        modifier = obj.modifiers.new("Hole", "BOOLEAN")
+        modifier.object = cutter
+        modifier.operation = "DIFFERENCE"
+        for other in bpy.context.selected_objects:
+            other.select_set(False)
+        make_active(obj)
+        before = fingerprint(obj)
+        self.assertEqual(run_operator(use_modifiers=True, sharp_angle=30.0), {"FINISHED"})
+        stats = self.last_stats()
+        self.assertEqual(stats["input"]["genus"], 1)
+        self.assertGreater(stats["input"]["triangles"], stats["input"]["faces"] + 40)  # n-gons in it
+        self.assertTrue(stats["layout"]["valid"], stats["layout"].get("invalid_because"))
+        self.assertEqual(fingerprint(obj), before)
+        assert_uvs_valid(self, bpy.data.objects[obj.name + "_QuadLayout"].data)
+
     def test_pure_quad_mesh_uses_its_quads(self):
         obj = subdivided_cube(cuts=3, sharp=False)
         self.assertEqual(run_operator(), {"FINISHED"})

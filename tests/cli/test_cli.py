@@ -96,6 +96,18 @@ class Contract(unittest.TestCase):
         self.assertEqual(result.returncode, 0, result.stderr)
         self.assertIn("layout: 60 patches, valid (0 non-quad)", result.stdout)
 
+    def test_boolean_ngons(self):
+        # Blender's Boolean modifier (a cube minus a cylinder) leaves the faces round the hole as
+        # concave n-gons; their fans from the first corner overlapped, and the intake said "non-manifold
+        # edge between vertices 1 and 5". They are cut by ear clipping now.
+        mesh = DATA / "cube_boolean_hole.obj"
+        self.assertGreater(max(len(line.split()) - 1 for line in mesh.read_text().splitlines() if line.startswith("f ")), 20)
+        _, stats = layout_with_stats(self, mesh, "--sharp-angle", "30")
+        self.assertEqual(stats["input"]["genus"], 1)
+        self.assertEqual(stats["input"]["triangles"], 144)  # 40 polygons, sum of (corners - 2)
+        self.assertTrue(stats["layout"]["valid"], stats["layout"].get("invalid_because"))
+        self.assertEqual(stats["layout"]["uv_flipped"], 0)
+
     def test_constraints_at_odd_angles_that_break_the_combing(self):
         # A subdivided cube, poked, with every face its own random material and the material
         # boundaries as constraints (found by fuzzing the add-on): 212 of 324 edges, 65 faces with two

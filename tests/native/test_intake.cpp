@@ -3,6 +3,7 @@
 #include "quadmatch/features.h"
 #include "quadmatch/geometry.h"
 #include "quadmatch/intake.h"
+#include "quadmatch/polygon_triangulation.h"
 #include "quadmatch/refinement.h"
 #include "quadmatch/shapes.h"
 #include "test_helpers.h"
@@ -79,6 +80,96 @@ TEST(IntakeSuite, QuadDiagonalAvoidsExistingEdges) {
   EXPECT_EQ(s.info.faceType, FaceType::Quad);
   EXPECT_EQ(s.info.eulerCharacteristic, 1);
   EXPECT_EQ(s.quads[1][0], 3);  // the second quad starts at the corner of its other diagonal
+}
+
+namespace {
+/// Signed area of each triangle of `s` in the xy plane (the meshes below are flat, facing +z).
+std::vector<double> xyAreas(const SurfaceMesh& s) {
+  std::vector<double> areas;
+  for (auto f : s.mesh.faces()) {
+    std::vector<OpenMesh::Vec3d> p;
+    for (auto v : s.mesh.fv_range(f)) p.push_back(s.mesh.point(v));
+    areas.push_back(0.5 * ((p[1][0] - p[0][0]) * (p[2][1] - p[0][1]) - (p[1][1] - p[0][1]) * (p[2][0] - p[0][0])));
+  }
+  return areas;
+}
+}  // namespace
+
+// A Boolean's n-gons (Blender: a cube face round a cylinder's hole, a 29-gon) are concave and have
+// corners in the middle of straight sides; their fans from the first corner overlapped themselves or
+// had no area, and the intake refused the mesh ("non-manifold edge", "zero area"). Ear clipping cuts
+// them inside themselves; a convex polygon keeps its fan.
+TEST(IntakeSuite, ConcavePolygonsAreCutInsideThemselves) {
+  // A 3 x 3 frame round a 1 x 1 hole, as two U-shaped 8-gons (each concave at two corners).
+  MeshArrays frame;
+  frame.vertices = {{0, 0, 0}, {1.5, 0, 0}, {1.5, 1, 0}, {1, 1, 0}, {1, 2, 0}, {1.5, 2, 0}, {1.5, 3, 0}, {0, 3, 0},
+                    {3, 0, 0}, {3, 3, 0}, {2, 2, 0}, {2, 1, 0}};
+  frame.faceSizes = {8, 8};
+  frame.faceIndices = {0, 1, 2, 3, 4, 5, 6, 7, 1, 8, 9, 6, 5, 10, 11, 2};
+  const SurfaceMesh cut = intakeMesh(frame);
+  EXPECT_EQ(cut.info.triangles, 12u);
+  EXPECT_EQ(cut.info.eulerCharacteristic, 0);
+  EXPECT_EQ(cut.info.boundaryLoops, 2u);
+  double total = 0;
+  for (double a : xyAreas(cut)) {
+    EXPECT_GT(a, 1e-3);  // facing up, none folded over
+    total += a;
+  }
+  EXPECT_NEAR(total, 8.0, 1e-12);
+
+  // A square with a corner in the middle of each side: no triangle of zero area (its fan's first
+  // triangle, corners 0, 1, 2, lay on one side).
+  MeshArrays sides;
+  sides.vertices = {{0, 0, 0}, {0.5, 0, 0}, {1, 0, 0}, {1, 0.5, 0}, {1, 1, 0}, {0.5, 1, 0}, {0, 1, 0}, {0, 0.5, 0}};
+  sides.faceSizes = {8};
+  sides.faceIndices = {0, 1, 2, 3, 4, 5, 6, 7};
+  const SurfaceMesh square = intakeMesh(sides);
+  EXPECT_EQ(square.info.triangles, 6u);
+  total = 0;
+  for (double a : xyAreas(square)) {
+    EXPECT_GT(a, 1e-3);
+    total += a;
+  }
+  EXPECT_NEAR(total, 1.0, 1e-12);
+
+  // A dart (a quad concave at corner 1) beside a triangle: cut along 1-3, the diagonal inside it,
+  // although 0-2 is the shorter one.
+  MeshArrays dart;
+  dart.vertices = {{0, 0, 0}, {0.5, 0.3, 0}, {1, 0, 0}, {0.5, 3, 0}, {2, 1.5, 0}};
+  dart.faceSizes = {4, 3};
+  dart.faceIndices = {0, 1, 2, 3, 2, 4, 3};
+  for (double a : xyAreas(intakeMesh(dart))) EXPECT_GT(a, 1e-3);
+
+  // A convex hexagon: the fan from its first corner, as before.
+  MeshArrays hexagon;
+  for (int k = 0; k < 6; ++k) hexagon.vertices.push_back({std::cos(k * M_PI / 3), std::sin(k * M_PI / 3), 0});
+  hexagon.faceSizes = {6};
+  hexagon.faceIndices = {0, 1, 2, 3, 4, 5};
+  const SurfaceMesh fan = intakeMesh(hexagon);
+  std::set<std::set<int>> triangles, expected{{0, 1, 2}, {0, 2, 3}, {0, 3, 4}, {0, 4, 5}};
+  for (auto f : fan.mesh.faces()) {
+    std::set<int> t;
+    for (auto v : fan.mesh.fv_range(f)) t.insert(v.idx());
+    triangles.insert(t);
+  }
+  EXPECT_EQ(triangles, expected);
+
+  // An edge another face already has is not taken as a diagonal (it would get 4 triangles).
+  std::vector<Point3> pentagon;
+  for (int k = 0; k < 5; ++k) pentagon.push_back({std::cos(k * 0.4 * M_PI), std::sin(k * 0.4 * M_PI), 0});
+  const int32_t corners[5] = {0, 1, 2, 3, 4};
+  std::set<std::pair<int32_t, int32_t>> added;
+  const auto avoided = triangulatePolygon(
+      pentagon, corners, 5, 1e-12, [](int32_t a, int32_t b) { return std::minmax(a, b) == std::minmax(0, 2); },
+      [&](int32_t a, int32_t b) { added.insert(std::minmax(a, b)); });
+  EXPECT_EQ(avoided.size(), 3u);
+  EXPECT_EQ(added.size(), 2u);
+  EXPECT_FALSE(added.count({0, 2}));
+
+  // Two corners at one point: named as a side of zero length.
+  MeshArrays coincident = sides;
+  coincident.vertices[2] = coincident.vertices[3];
+  EXPECT_INPUT_ERROR(intakeMesh(coincident), "face 0 has a side of zero length: its vertices 2 and 3 are at one point");
 }
 
 TEST(IntakeSuite, EveryDefectHasItsMessage) {
