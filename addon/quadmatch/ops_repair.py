@@ -5,8 +5,8 @@ operator's error report when the input has one of these defects."""
 import bpy
 
 # Intake messages that this operator can fix (substrings of the native InputError text).
-REPAIRABLE = ("duplicates", "non-manifold edge", "non-manifold vertex", "zero area", "inconsistent",
-              "repeated vertex")
+REPAIRABLE = ("duplicates", "non-manifold edge", "non-manifold vertex", "zero area", "side of zero length",
+              "inconsistent", "repeated vertex")
 
 
 def repair_hint(message):
@@ -41,9 +41,20 @@ def repair_mesh(mesh):
         bmesh.ops.delete(bm, geom=duplicates, context="FACES_ONLY")
         done["duplicate faces deleted"] = len(duplicates)
     before = len(bm.faces)
-    bmesh.ops.dissolve_degenerate(bm, dist=1e-9, edges=bm.edges[:])
+    # Degenerate up to a millionth of the size: a Boolean's slivers (a cube minus a sphere has a
+    # triangle 5e-7 across on a 2 m cube) are below what the intake takes as an area, and above 1e-9.
+    if bm.verts:
+        lo = [min(v.co[k] for v in bm.verts) for k in range(3)]
+        hi = [max(v.co[k] for v in bm.verts) for k in range(3)]
+        diagonal = sum((b - a) ** 2 for a, b in zip(lo, hi)) ** 0.5
+    else:
+        diagonal = 0.0
+    vertices_before = len(bm.verts)
+    bmesh.ops.dissolve_degenerate(bm, dist=max(1e-9, 1e-6 * diagonal), edges=bm.edges[:])
     if len(bm.faces) != before:
         done["degenerate faces dissolved"] = before - len(bm.faces)
+    if len(bm.verts) != vertices_before:  # (an n-gon's side of zero length collapses, the n-gon stays)
+        done["vertices at one point merged"] = vertices_before - len(bm.verts)
     loose = [e for e in bm.edges if not e.link_faces]
     if loose:
         bmesh.ops.delete(bm, geom=loose, context="EDGES")

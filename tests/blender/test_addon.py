@@ -821,6 +821,38 @@ class AddonTests(unittest.TestCase):
         self.assertTrue(layout["valid"], layout.get("invalid_because"))
         self.assertEqual(layout["non_quad_patches"], 0)
 
+    def test_boolean_sliver_is_repaired(self):
+        # A cube minus a sphere (Boolean, Exact): Blender 3.4 leaves two slivers about 5e-7 across on
+        # the 2 m cube, which the intake refuses as of zero area. The repair dissolved degenerate
+        # geometry only below 1e-9 ("nothing to fix"); it now goes to a millionth of the size.
+        bpy.ops.mesh.primitive_cube_add()
+        obj = bpy.context.active_object
+        bpy.ops.mesh.primitive_uv_sphere_add(radius=0.8, location=(0.6, 0.6, 0.6))
+        sphere = bpy.context.active_object
+        modifier = obj.modifiers.new("Bite", "BOOLEAN")
+        modifier.object = sphere
+        modifier.operation = "DIFFERENCE"
+        make_active(obj)
+        bpy.ops.object.modifier_apply(modifier=modifier.name)
+        bpy.data.objects.remove(sphere)
+        make_active(obj)
+        try:
+            run_operator()
+            refused = None
+        except RuntimeError as exc:
+            refused = str(exc)
+        if bpy.app.version[:2] == (3, 4):
+            self.assertIsNotNone(refused, "Blender 3.4's Boolean left no sliver")
+        if refused:
+            self.assertTrue("zero area" in refused or "side of zero length" in refused, refused)
+            self.assertIn("Repair Mesh for Layout", refused)
+        faces = len(obj.data.polygons)
+        self.assertEqual(bpy.ops.mesh.quadmatch_repair(), {"FINISHED"})
+        self.assertLess(len(obj.data.polygons), faces + (0 if refused else 1))
+        self.assertEqual(run_operator(output="NEW_OBJECT"), {"FINISHED"})
+        layout = self.last_stats()["layout"]
+        self.assertTrue(layout["valid"], layout.get("invalid_because"))
+
     def test_cancelled_job_leaves_mesh_unchanged(self):
         from quadmatch import mesh_io, native
         from quadmatch.core.job import LayoutJob
