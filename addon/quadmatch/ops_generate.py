@@ -28,6 +28,8 @@ def _summary(stats):
     if quad.get("used"):
         lines.append(f"Follows the quads: {quad['irregular_vertices']} irregular vertices, base complex "
                      f"{quad['base_complex_patches']} patches (turn 'Follow the quads' off for a cross field's layout)")
+    elif quad.get("not_followed_because"):
+        lines.append(f"Quads not followed: {quad['not_followed_because']}")
     if field:
         pairs = field.get("cancelled_dipoles", 0) + field.get("smoothed_copy_cancelled_dipoles", 0)
         cancelled = f", {pairs} close pairs cancelled" if pairs else ""
@@ -147,7 +149,8 @@ class QUADMATCH_OT_layout(bpy.types.Operator):
         description="On a pure quad mesh, lay out along its edges from its irregular vertices: patches are unions of "
                     "its quads and the mesh is not split. Off: a cross field on its triangulation decides, which is "
                     "far coarser where the quads have many irregular or high-valence vertices (a subdivided "
-                    "cylinder's poles: 128 patches with the quads, 6 without)")
+                    "cylinder's poles: 128 patches with the quads, 6 without). Quads with over a quarter of their "
+                    "vertices irregular, over 100 (a voxel remesh's), are left to the cross field either way")
     use_modifiers: bpy.props.BoolProperty(
         name="Use modifiers", default=False,
         description="Lay out the mesh with its modifiers applied (the result then goes into a new object)")

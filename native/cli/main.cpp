@@ -107,6 +107,9 @@ int runLayoutCommand(const LayoutArgs& args, qm::LayoutOptions options) {
     std::cout << "note: " << result.features->letGo
               << " edges above --sharp-angle were let go at crease corners the parameterization could not follow "
                  "(with them the layout was not valid)\n";
+  if (!result.quadsNotFollowedBecause.empty())
+    std::cout << "note: the quads were not followed: " << result.quadsNotFollowedBecause
+              << " (--max-irregular 1 follows them)\n";
   if (!result.pairsNotCancelledBecause.empty())
     std::cout << "note: --dipole-radius had no effect: " << result.pairsNotCancelledBecause << "\n";
   if (stats.contains("field") && stats["field"].contains("jagged_rims") && stats["field"]["jagged_rims"].contains("note"))
@@ -216,6 +219,10 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   layout->add_flag("!--no-quad-structure", options.useQuadStructure,
                    "pure quad input: solve field and parameterization on the triangulation instead of using the quads");
+  layout->add_option("--max-irregular", options.maxIrregularFraction,
+                     "pure quad input: use the quads only where at most this fraction of the vertices is irregular "
+                     "(beyond it, e.g. a voxel remesh's quads, the cross field lays it out; 1 = always use them)")
+      ->capture_default_str();
   layout->add_flag("!--no-feature-split", options.splitFeatureEdges,
                    "keep the triangles as they are: by default edges between two sharp or boundary vertices are "
                    "split at their midpoints (so that no triangle has to collapse onto a straight crease), and so "

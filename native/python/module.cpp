@@ -112,6 +112,7 @@ qm::LayoutOptions optionsFromDict(const py::dict& d) {
     else if (key == "lmax_factor") o.lmaxFactor = number();
     else if (key == "time_limit") o.timeLimit = number();
     else if (key == "mip_gap") o.mipGap = number();
+    else if (key == "max_irregular_fraction") o.maxIrregularFraction = number();
     else if (key == "sharp_angle") o.features.sharpAngleDeg = number();
     else if (key == "curvature_alignment") o.field.curvatureAlignment = number();
     else if (key == "field_smoothing") o.field.smoothingScale = number();
@@ -136,7 +137,8 @@ qm::LayoutOptions optionsFromDict(const py::dict& d) {
       throw py::value_error("unknown option '" + key +
                             "' (known: alpha, rho, sizing, lmax_factor, time_limit, mip_gap, sharp_angle, "
                             "curvature_alignment, field_smoothing, smoothed_alignment, dipole_radius, spike_defect, "
-                            "field_guidance, stop_after, lift_spiral_stop, use_quad_structure, split_feature_edges, "
+                            "field_guidance, stop_after, lift_spiral_stop, use_quad_structure, max_irregular_fraction, "
+                            "split_feature_edges, "
                             "given_uv)");
   }
   return o;

@@ -115,6 +115,28 @@ void liftSpiralStop(const SurfaceMesh& surface, const LayoutOptions& options, do
                     double maxSeconds, const Context& context, LayoutResult& result);
 void lengthenIsolines(const SurfaceMesh& surface, const LayoutOptions& options, double matchingSpentElsewhere,
                       const Context& context, LayoutResult& result);
+/// Pure quad input: its quad structure into `result` when the quads are to be followed, i.e. when at
+/// most options.maxIrregularFraction of its vertices are irregular; otherwise why not (a remesher's
+/// quads, whose base complex is about a patch per quad, are laid out by the cross field instead).
+/// A model with at most 100 irregular vertices keeps its quads whatever their share: a low-poly
+/// model's vertices are mostly its corners (the cube's 8 of 8, a 2 x 2 grid's 4 of 9).
+bool quadsAreALayout(const SurfaceMesh& surface, const LayoutOptions& options, LayoutResult& result) {
+  QuadStructure quads = analyzeQuadStructure(surface);
+  result.quadIrregularVertices = quads.irregularVertices.size();
+  const double fraction = double(quads.irregularVertices.size()) / double(std::max<size_t>(1, surface.mesh.n_vertices()));
+  if (fraction > options.maxIrregularFraction && quads.irregularVertices.size() > 100) {
+    char text[320];
+    std::snprintf(text, sizeof text,
+                  "%.0f %% of its vertices are irregular (%zu of %zu; base complex %zu patches for %zu quads), "
+                  "more than %.0f %%: a remesher's quads, laid out by a cross field instead",
+                  100.0 * fraction, quads.irregularVertices.size(), size_t(surface.mesh.n_vertices()),
+                  quads.baseComplexPatches, surface.quads.size(), 100.0 * options.maxIrregularFraction);
+    result.quadsNotFollowedBecause = text;
+    return false;
+  }
+  result.quadStructure = std::move(quads);
+  return true;
+}
 /// The graph's options: spiral stop ratio (0: none) and Lmax in diagonals of this surface.
 GraphOptions graphOptionsFor(const SurfaceMesh& surface, double rho, double lmaxFactor) {
   GraphOptions graph;
@@ -185,6 +207,8 @@ void LayoutOptions::validate() const {
   requirePositive(lmaxFactor, "lmax-factor");
   requirePositive(timeLimit, "time-limit");
   if (!(mipGap >= 0) || mipGap >= 1) throw InputError("option mip-gap is a relative gap and must be in [0, 1)");
+  if (!(maxIrregularFraction >= 0) || maxIrregularFraction > 1)
+    throw InputError("option max-irregular is a fraction of the vertices and must be in [0, 1]");
   if (features.sharpAngleDeg < 0 || features.sharpAngleDeg >= 180)
     throw InputError("option sharp-angle must be in [0, 180) degrees (0 = off)");
   if (field.curvatureAlignment < 0) throw InputError("option curvature-alignment must be >= 0");
@@ -397,8 +421,8 @@ void runLayoutOnce(const SurfaceMesh& surface, const std::vector<int>& sharpEdge
     given = analyzeGivenUV(surface, frames, options.givenUV);
     result.field = computeCrossField(surface.mesh, frames, *result.features, options.field, context, &given->power);
     setIndices(surface.mesh, given->index4, *result.field);  // the map's own cones, exact
-  } else if (options.useQuadStructure && isPureQuad(surface) && options.givenField.empty()) {
-    result.quadStructure = analyzeQuadStructure(surface);
+  } else if (options.useQuadStructure && isPureQuad(surface) && options.givenField.empty() &&
+             quadsAreALayout(surface, options, result)) {
     quadCharts = quadParameterization(surface, *result.quadStructure, frames, *result.features);
     result.field = quadCrossField(surface, *result.quadStructure, *quadCharts, *result.features);
   } else if (!options.givenField.empty()) {
@@ -1060,6 +1084,10 @@ nlohmann::json layoutStats(const SurfaceMesh& surface, const LayoutResult& resul
                      {"base_complex_patches", q.baseComplexPatches}};
   } else if (!surface.quads.empty()) {
     stats["quad"] = {{"used", false}, {"quads", surface.quads.size()}};
+    if (!result.quadsNotFollowedBecause.empty()) {
+      stats["quad"]["irregular_vertices"] = result.quadIrregularVertices;
+      stats["quad"]["not_followed_because"] = result.quadsNotFollowedBecause;
+    }
   }
   if (result.field) {
     const CrossField& field = *result.field;

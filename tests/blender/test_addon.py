@@ -656,6 +656,26 @@ class AddonTests(unittest.TestCase):
         self.assertEqual(stats["layout"]["patches"], 6)
         self.assertTrue(stats["layout"]["valid"])
 
+    def test_voxel_remesh_quads_are_left_to_the_cross_field(self):
+        # Suzanne voxel-remeshed: quads with about half their vertices irregular, whose own layout had
+        # 5500 patches for 6274 quads; the cross field lays it out (53), and the summary says why.
+        from quadmatch.ops_generate import _summary
+
+        bpy.ops.mesh.primitive_monkey_add()
+        obj = bpy.context.active_object
+        obj.modifiers.new("Smooth", "SUBSURF").levels = 2
+        bpy.ops.object.modifier_apply(modifier="Smooth")
+        obj.data.remesh_voxel_size = 0.05
+        bpy.ops.object.voxel_remesh()
+        self.assertEqual(run_operator(output="NEW_OBJECT"), {"FINISHED"})
+        stats = self.last_stats()
+        self.assertEqual(stats["input"]["face_type"], "quad")
+        self.assertFalse(stats["quad"]["used"])
+        self.assertIn("of its vertices are irregular", stats["quad"]["not_followed_because"])
+        self.assertTrue(stats["layout"]["valid"], stats["layout"].get("invalid_because"))
+        self.assertLess(stats["layout"]["patches"], stats["quad"]["quads"] / 20)
+        self.assertIn("Quads not followed:", _summary(stats))
+
     def test_quads_can_be_left_to_the_cross_field(self):
         # A subdivided cylinder: its caps' 32-valent poles make the quads' layout fine (every port of a
         # pole starts a separatrix); without the quads the cross field gives the cylinder's few patches.

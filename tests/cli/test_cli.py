@@ -68,6 +68,7 @@ class Contract(unittest.TestCase):
         self.assertBadInput(run("layout", DATA / "tetra.obj", "--mip-gap", "1.5"), "mip-gap")
         self.assertBadInput(run("layout", DATA / "tetra.obj", "--dipole-radius", "2"), "dipole-radius")
         self.assertBadInput(run("layout", DATA / "tetra.obj", "--spike-defect", "0"), "spike-defect")
+        self.assertBadInput(run("layout", DATA / "tetra.obj", "--max-irregular", "1.5"), "max-irregular")
         self.assertBadInput(run("solve", DATA / "tetra.obj", "--mip-gap", "-0.1"), "mip-gap")
         self.assertBadInput(run("layout", DATA / "tetra.obj", "--sharp-edges", DATA / "missing.txt"))
         self.assertBadInput(run("frobnicate"))

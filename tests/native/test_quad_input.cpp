@@ -253,6 +253,65 @@ TEST(QuadInputSuite, QuadPathCanBeSwitchedOff) {
   EXPECT_EQ(r.field->singularities.size(), 8u);  // the solved field, aligned to the marked creases
 }
 
+// A triangle mesh cut into 3 quads per triangle (one Catmull-Clark step: every face centre and every
+// old vertex irregular, half the vertices) stands for a remesher's quads (Blender's voxel remesh: 48 %
+// irregular), whose base complex is about a patch per quad (the voxel-remeshed Suzanne 5500 patches,
+// 53 by the cross field). Such quads are left to the cross field, and followed when asked for.
+TEST(QuadInputSuite, QuadsWithMostVerticesIrregularAreLeftToTheCrossField) {
+  const Shape sphere = makeSphere(res(6));
+  MeshArrays quads;
+  quads.vertices = sphere.arrays.vertices;
+  std::map<std::pair<int32_t, int32_t>, int32_t> midpointOf;
+  auto midpoint = [&](int32_t a, int32_t b) {
+    const auto key = std::minmax(a, b);
+    auto [it, inserted] = midpointOf.emplace(key, int32_t(quads.vertices.size()));
+    if (inserted) {
+      const auto &p = quads.vertices[size_t(a)], &q = quads.vertices[size_t(b)];
+      quads.vertices.push_back({(p[0] + q[0]) / 2, (p[1] + q[1]) / 2, (p[2] + q[2]) / 2});
+    }
+    return it->second;
+  };
+  for (size_t f = 0; f < sphere.arrays.faceSizes.size(); ++f) {
+    const int32_t* t = &sphere.arrays.faceIndices[3 * f];
+    const auto &a = quads.vertices[size_t(t[0])], &b = quads.vertices[size_t(t[1])], &c = quads.vertices[size_t(t[2])];
+    const int32_t centre = int32_t(quads.vertices.size());
+    quads.vertices.push_back({(a[0] + b[0] + c[0]) / 3, (a[1] + b[1] + c[1]) / 3, (a[2] + b[2] + c[2]) / 3});
+    for (int k = 0; k < 3; ++k) {
+      quads.faceSizes.push_back(4);
+      quads.faceIndices.insert(quads.faceIndices.end(),
+                               {t[k], midpoint(t[k], t[(k + 1) % 3]), centre, midpoint(t[(k + 2) % 3], t[k])});
+    }
+  }
+  const SurfaceMesh surface = intakeMesh(quads);
+  ASSERT_EQ(surface.info.faceType, FaceType::Quad);
+  LayoutOptions options;
+  options.timeLimit = 20;
+  LayoutResult remeshed;
+  runLayout(surface, {}, options, Context{}, remeshed);
+  EXPECT_FALSE(remeshed.quadStructure);
+  EXPECT_GT(remeshed.quadIrregularVertices, surface.mesh.n_vertices() / 3);
+  EXPECT_NE(remeshed.quadsNotFollowedBecause.find("of its vertices are irregular"), std::string::npos)
+      << remeshed.quadsNotFollowedBecause;
+  ASSERT_TRUE(remeshed.patches);
+  EXPECT_TRUE(remeshed.patches->valid) << remeshed.invalidBecause;
+  options.maxIrregularFraction = 1;  // followed all the same
+  LayoutResult followed;
+  runLayout(surface, {}, options, Context{}, followed);
+  ASSERT_TRUE(followed.quadStructure);
+  EXPECT_TRUE(followed.quadsNotFollowedBecause.empty());
+  ASSERT_TRUE(followed.patches);
+  EXPECT_GT(followed.patches->patches, 2 * remeshed.patches->patches);
+  // A regular quad mesh is followed with the default.
+  const Shape cube = makeCube(quadRes(3));
+  const SurfaceMesh regular = intakeMesh(cube.arrays);
+  LayoutOptions fieldOnly;
+  fieldOnly.stopAfter = Stage::Field;
+  LayoutResult cubeRun;
+  runLayout(regular, {}, fieldOnly, Context{}, cubeRun);
+  EXPECT_TRUE(cubeRun.quadStructure);
+  EXPECT_EQ(cubeRun.quadIrregularVertices, 8u);
+}
+
 TEST(QuadInputSuite, QuadDominantInputTakesTheTrianglePipeline) {
   Shape cube = makeCube(quadRes(3));
   // Split one quad into two triangles: the mesh is no longer pure quad.

@@ -45,6 +45,11 @@ struct LayoutOptions {
   /// Pure quad input: use the quads as field and parameterization (paper section 7) instead of
   /// solving for them on the triangulation.
   bool useQuadStructure = true;
+  /// ... but only where at most this fraction of its vertices is irregular. Beyond it the quads are a
+  /// remesher's (Blender's voxel remesh: 38-46 %, the base complex about a patch per quad; the shared
+  /// quad meshes at most 12 %), and the cross field on the triangulation lays it out (1 = always follow).
+  /// (Only with more than 100 irregular vertices: a low-poly model's are mostly its corners.)
+  double maxIrregularFraction = 0.25;
   /// A given cross field instead of the solved one: one 3D direction per input face (empty: solve).
   std::vector<std::array<double, 3>> givenField;
   /// A given periodic parameterization instead of the solved field and parameterization: uv per
@@ -80,6 +85,9 @@ struct SolvedLayout {
 struct LayoutResult {
   std::optional<Features> features;
   std::optional<QuadStructure> quadStructure;      ///< set when the quads were used (pure quad input)
+  /// Pure quad input whose quads were not followed although useQuadStructure asked (too irregular): why.
+  std::string quadsNotFollowedBecause;
+  size_t quadIrregularVertices = 0;                ///< pure quad input: its irregular vertices (followed or not)
   std::optional<CrossField> field;
   std::optional<Parameterization> parameterization;
   std::optional<PortSet> ports;
