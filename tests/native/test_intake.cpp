@@ -1,5 +1,8 @@
 #include <gtest/gtest.h>
 
+#include <numeric>
+#include <random>
+
 #include "quadmatch/features.h"
 #include "quadmatch/geometry.h"
 #include "quadmatch/intake.h"
@@ -170,6 +173,58 @@ TEST(IntakeSuite, ConcavePolygonsAreCutInsideThemselves) {
   MeshArrays coincident = sides;
   coincident.vertices[2] = coincident.vertices[3];
   EXPECT_INPUT_ERROR(intakeMesh(coincident), "face 0 has a side of zero length: its vertices 2 and 3 are at one point");
+}
+
+// Random star-shaped polygons (simple, most of them concave; some with corners on straight lines):
+// ear clipping gives n - 2 triangles in the polygon's orientation that tile it (their areas add up to
+// its area and no corner lies inside one). Self-intersecting ones still give n - 2 triangles.
+TEST(IntakeSuite, EarClippingTilesRandomStarShapedPolygons) {
+  std::mt19937 random(7);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  const auto never = [](int32_t, int32_t) { return false; };
+  const auto ignore = [](int32_t, int32_t) {};
+  for (int trial = 0; trial < 400; ++trial) {
+    const int n = 4 + trial % 37;
+    std::vector<Point3> points;  // corner k at an angle in [k, k + 0.8] / n turns: star-shaped round 0
+    for (int k = 0; k < n; ++k) {
+      const double angle = 2 * M_PI * (k + 0.8 * unit(random)) / n, r = 0.2 + unit(random);
+      points.push_back({r * std::cos(angle), r * std::sin(angle), 0.1 * unit(random) * (trial % 2)});
+    }
+    if (trial % 5 == 0 && n >= 8)  // corners on the segment between their neighbours (less than a half turn apart)
+      for (int k = 1; k + 1 < n; k += 3)
+        for (int c = 0; c < 3; ++c) points[size_t(k)][c] = 0.5 * (points[size_t(k - 1)][c] + points[size_t(k + 1)][c]);
+    std::vector<int32_t> corners(static_cast<size_t>(n));
+    std::iota(corners.begin(), corners.end(), 0);
+    const auto triangles = triangulatePolygon(points, corners.data(), n, 1e-14, never, ignore);
+    ASSERT_EQ(triangles.size(), size_t(n - 2)) << "trial " << trial;
+    if (trial % 2) continue;  // (the planar ones: areas in the xy plane)
+    auto cross2 = [&](int a, int b, int c) {
+      const auto &p = points[size_t(a)], &q = points[size_t(b)], &r = points[size_t(c)];
+      return (q[0] - p[0]) * (r[1] - p[1]) - (q[1] - p[1]) * (r[0] - p[0]);
+    };
+    double polygonArea = 0;
+    for (int k = 1; k + 1 < n; ++k) polygonArea += 0.5 * cross2(0, k, k + 1);
+    double total = 0;
+    for (const auto& t : triangles) {
+      const double area = 0.5 * cross2(t[0], t[1], t[2]);
+      EXPECT_GT(area, 0) << "trial " << trial;
+      total += area;
+      for (int k = 0; k < n; ++k) {
+        if (k == t[0] || k == t[1] || k == t[2]) continue;
+        const bool inside = cross2(t[0], t[1], k) > 1e-12 && cross2(t[1], t[2], k) > 1e-12 && cross2(t[2], t[0], k) > 1e-12;
+        EXPECT_FALSE(inside) << "trial " << trial << ": corner " << k;
+      }
+    }
+    EXPECT_NEAR(total, polygonArea, 1e-9) << "trial " << trial;
+  }
+  // Self-intersecting (a bow tie and a pentagram): n - 2 triangles, no hang.
+  const std::vector<Point3> bowtie{{0, 0, 0}, {1, 1, 0}, {1, 0, 0}, {0, 1, 0}};
+  const int32_t four[4] = {0, 1, 2, 3};
+  EXPECT_EQ(triangulatePolygon(bowtie, four, 4, 1e-14, never, ignore).size(), 2u);
+  std::vector<Point3> star;
+  for (int k = 0; k < 5; ++k) star.push_back({std::cos(k * 0.8 * M_PI), std::sin(k * 0.8 * M_PI), 0});
+  const int32_t five[5] = {0, 1, 2, 3, 4};
+  EXPECT_EQ(triangulatePolygon(star, five, 5, 1e-14, never, ignore).size(), 3u);
 }
 
 TEST(IntakeSuite, EveryDefectHasItsMessage) {
