@@ -61,6 +61,18 @@ std::vector<std::array<int32_t, 3>> triangulatePolygon(const std::vector<Point3>
   }
   const double eps = 1e-12 * extent * extent;  // below this a turn or a side test counts as straight
 
+  // The corners left that are reflex or straight (by position in `corners`), kept as ears are clipped.
+  std::vector<char> isNotConvex(static_cast<size_t>(n), 0);
+  std::vector<int> notConvex;
+  auto classify = [&](size_t j) {  // ring position j
+    const size_t m = ring.size();
+    const int r = ring[j];
+    const bool was = isNotConvex[size_t(r)];
+    isNotConvex[size_t(r)] = cross2(flat[size_t(ring[(j + m - 1) % m])], flat[size_t(r)], flat[size_t(ring[(j + 1) % m])]) <= eps;
+    if (isNotConvex[size_t(r)] && !was) notConvex.push_back(r);
+  };
+  for (size_t j = 0; j < ring.size(); ++j) classify(j);
+
   enum class Rule { Clean, WithArea };
   auto isEar = [&](size_t j, Rule rule) {
     const size_t m = ring.size();
@@ -71,15 +83,19 @@ std::vector<std::array<int32_t, 3>> triangulatePolygon(const std::vector<Point3>
     if (0.5 * norm(cross(sub(pb, pa), sub(pc, pa))) <= minArea) return false;
     if (rule == Rule::WithArea) return true;
     if (isKnownEdge(corners[p], corners[q])) return false;
-    for (size_t k = 0; k < m; ++k) {  // no other corner inside the ear or on its sides
-      const int r = ring[k];
-      if (r == p || r == i || r == q || corners[r] == corners[p] || corners[r] == corners[i] || corners[r] == corners[q])
+    // No other corner inside the ear or on its sides. Only corners that are not strictly convex need
+    // the test: in a simple polygon, where any corner lies in an ear, a reflex one does.
+    for (const int r : notConvex) {
+      if (!isNotConvex[size_t(r)] || r == p || r == i || r == q || corners[r] == corners[p] ||
+          corners[r] == corners[i] || corners[r] == corners[q])
         continue;
       const Point2& x = flat[size_t(r)];
       if (cross2(a, b, x) >= -eps && cross2(b, c, x) >= -eps && cross2(c, a, x) >= -eps) return false;
     }
     return true;
   };
+  // (From corner 1 each time, not on from the last ear: that cut the quad-dominant double torus's
+  // slightly non-convex n-gons further from their fans, and its layout went from RSD 1.8 to 18 %.)
   while (ring.size() > 3) {
     size_t ear = ring.size();
     for (Rule rule : {Rule::Clean, Rule::WithArea}) {
@@ -92,7 +108,13 @@ std::vector<std::array<int32_t, 3>> triangulatePolygon(const std::vector<Point3>
     const int32_t a = corners[ring[(ear + m - 1) % m]], b = corners[ring[ear]], c = corners[ring[(ear + 1) % m]];
     triangles.push_back({a, b, c});
     addEdge(a, c);
+    isNotConvex[size_t(ring[ear])] = 0;
     ring.erase(ring.begin() + long(ear));
+    const size_t next = ear % ring.size();
+    classify((next + ring.size() - 1) % ring.size());  // its two neighbours' angles changed
+    classify(next);
+    notConvex.erase(std::remove_if(notConvex.begin(), notConvex.end(), [&](int r) { return !isNotConvex[size_t(r)]; }),
+                    notConvex.end());
   }
   triangles.push_back({corners[ring[0]], corners[ring[1]], corners[ring[2]]});
   return triangles;
