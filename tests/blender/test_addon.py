@@ -262,6 +262,78 @@ class AddonTests(unittest.TestCase):
                     self.assertTrue(layout["valid"], layout.get("invalid_because"))
                     self.assertEqual(layout["uv_flipped"], 0)
 
+    def test_hard_surface_constructions_get_valid_layouts(self):
+        # What hard-surface modelling leaves (stop 40's sweep): Booleans' concave n-gons, coincident
+        # vertices and slivers, bevels over them, a solidified plate with a hole. Laid out at 0 and 30
+        # degrees, after the repair where the intake asks for it (as its error offers).
+        def cube():
+            bpy.ops.mesh.primitive_cube_add()
+            return bpy.context.active_object
+
+        def cylinder(**options):
+            bpy.ops.mesh.primitive_cylinder_add(**options)
+            return bpy.context.active_object
+
+        def apply(obj, kind, **settings):
+            modifier = obj.modifiers.new(kind, kind)
+            for key, value in settings.items():
+                setattr(modifier, key, value)
+            make_active(obj)
+            bpy.ops.object.modifier_apply(modifier=modifier.name)
+            return obj
+
+        def boolean(obj, cutter, operation):
+            apply(obj, "BOOLEAN", object=cutter, operation=operation)
+            bpy.data.objects.remove(cutter)
+            return obj
+
+        def cross_drilled():
+            obj = cube()
+            for rotation in ((0, 0, 0), (math.pi / 2, 0, 0), (0, math.pi / 2, 0)):
+                obj = boolean(obj, cylinder(vertices=24, radius=0.4, depth=3, rotation=rotation), "DIFFERENCE")
+            return obj
+
+        def pipe_tee():
+            return boolean(cylinder(vertices=24, radius=0.5, depth=4),
+                           cylinder(vertices=24, radius=0.4, depth=2, location=(0, 1, 0), rotation=(math.pi / 2, 0, 0)),
+                           "UNION")
+
+        def tube():
+            return boolean(cylinder(vertices=32, radius=1, depth=2), cylinder(vertices=32, radius=0.6, depth=3),
+                           "DIFFERENCE")
+
+        def bevelled_hole():
+            obj = boolean(cube(), cylinder(vertices=32, radius=0.5, depth=3), "DIFFERENCE")
+            return apply(obj, "BEVEL", width=0.05, segments=2, limit_method="ANGLE")
+
+        def plate():
+            bpy.ops.mesh.primitive_plane_add(size=2)
+            obj = boolean(bpy.context.active_object, cylinder(vertices=24, radius=0.4, depth=1), "DIFFERENCE")
+            return apply(obj, "SOLIDIFY", thickness=0.2)
+
+        def torus_cut():
+            bpy.ops.mesh.primitive_torus_add()
+            torus = bpy.context.active_object
+            bpy.ops.mesh.primitive_cube_add(location=(1, 0, 0))
+            return boolean(torus, bpy.context.active_object, "DIFFERENCE")
+
+        for make in (cross_drilled, pipe_tee, tube, bevelled_hole, plate, torus_cut):
+            for angle in (0.0, 30.0):
+                with self.subTest(construction=make.__name__, sharp_angle=angle):
+                    for other in list(bpy.data.objects):
+                        bpy.data.objects.remove(other)
+                    make_active(make())
+                    try:
+                        result = run_operator(sharp_angle=angle)
+                    except RuntimeError as exc:
+                        self.assertIn("Repair Mesh for Layout", str(exc))
+                        self.assertEqual(bpy.ops.mesh.quadmatch_repair(), {"FINISHED"})
+                        result = run_operator(sharp_angle=angle)
+                    self.assertEqual(result, {"FINISHED"})
+                    layout = self.last_stats()["layout"]
+                    self.assertTrue(layout["valid"], layout.get("invalid_because"))
+                    self.assertEqual(layout["uv_flipped"], 0)
+
     def test_summary_names_the_sharp_edges_left_out_as_noise(self):
         from quadmatch.ops_generate import _summary
 
