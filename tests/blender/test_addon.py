@@ -34,6 +34,24 @@ def run_operator(**options):
     return bpy.ops.mesh.quadmatch_layout(**options)
 
 
+def apply_modifier(obj, kind, **settings):
+    """A modifier of this kind with these settings, applied to obj (returned)."""
+    modifier = obj.modifiers.new(kind, kind)
+    for key, value in settings.items():
+        setattr(modifier, key, value)
+    make_active(obj)
+    bpy.ops.object.modifier_apply(modifier=modifier.name)
+    return obj
+
+
+def apply_boolean(obj, cutter, operation):
+    """obj with a Boolean of the cutter object applied (Blender's default solver, Exact); the cutter goes."""
+    apply_modifier(obj, "BOOLEAN", object=cutter, operation=operation)
+    bpy.data.objects.remove(cutter)
+    make_active(obj)
+    return obj
+
+
 def subdivided_cube(cuts=3, sharp=True):
     """Default cube, subdivided; its 12 edges (as 4 edges each) marked sharp."""
     bpy.ops.mesh.primitive_cube_add()
@@ -274,48 +292,35 @@ class AddonTests(unittest.TestCase):
             bpy.ops.mesh.primitive_cylinder_add(**options)
             return bpy.context.active_object
 
-        def apply(obj, kind, **settings):
-            modifier = obj.modifiers.new(kind, kind)
-            for key, value in settings.items():
-                setattr(modifier, key, value)
-            make_active(obj)
-            bpy.ops.object.modifier_apply(modifier=modifier.name)
-            return obj
-
-        def boolean(obj, cutter, operation):
-            apply(obj, "BOOLEAN", object=cutter, operation=operation)
-            bpy.data.objects.remove(cutter)
-            return obj
-
         def cross_drilled():
             obj = cube()
             for rotation in ((0, 0, 0), (math.pi / 2, 0, 0), (0, math.pi / 2, 0)):
-                obj = boolean(obj, cylinder(vertices=24, radius=0.4, depth=3, rotation=rotation), "DIFFERENCE")
+                obj = apply_boolean(obj, cylinder(vertices=24, radius=0.4, depth=3, rotation=rotation), "DIFFERENCE")
             return obj
 
         def pipe_tee():
-            return boolean(cylinder(vertices=24, radius=0.5, depth=4),
+            return apply_boolean(cylinder(vertices=24, radius=0.5, depth=4),
                            cylinder(vertices=24, radius=0.4, depth=2, location=(0, 1, 0), rotation=(math.pi / 2, 0, 0)),
                            "UNION")
 
         def tube():
-            return boolean(cylinder(vertices=32, radius=1, depth=2), cylinder(vertices=32, radius=0.6, depth=3),
+            return apply_boolean(cylinder(vertices=32, radius=1, depth=2), cylinder(vertices=32, radius=0.6, depth=3),
                            "DIFFERENCE")
 
         def bevelled_hole():
-            obj = boolean(cube(), cylinder(vertices=32, radius=0.5, depth=3), "DIFFERENCE")
-            return apply(obj, "BEVEL", width=0.05, segments=2, limit_method="ANGLE")
+            obj = apply_boolean(cube(), cylinder(vertices=32, radius=0.5, depth=3), "DIFFERENCE")
+            return apply_modifier(obj, "BEVEL", width=0.05, segments=2, limit_method="ANGLE")
 
         def plate():
             bpy.ops.mesh.primitive_plane_add(size=2)
-            obj = boolean(bpy.context.active_object, cylinder(vertices=24, radius=0.4, depth=1), "DIFFERENCE")
-            return apply(obj, "SOLIDIFY", thickness=0.2)
+            obj = apply_boolean(bpy.context.active_object, cylinder(vertices=24, radius=0.4, depth=1), "DIFFERENCE")
+            return apply_modifier(obj, "SOLIDIFY", thickness=0.2)
 
         def torus_cut():
             bpy.ops.mesh.primitive_torus_add()
             torus = bpy.context.active_object
             bpy.ops.mesh.primitive_cube_add(location=(1, 0, 0))
-            return boolean(torus, bpy.context.active_object, "DIFFERENCE")
+            return apply_boolean(torus, bpy.context.active_object, "DIFFERENCE")
 
         for make in (cross_drilled, pipe_tee, tube, bevelled_hole, plate, torus_cut):
             for angle in (0.0, 30.0):
@@ -735,8 +740,7 @@ class AddonTests(unittest.TestCase):
 
         bpy.ops.mesh.primitive_monkey_add()
         obj = bpy.context.active_object
-        obj.modifiers.new("Smooth", "SUBSURF").levels = 2
-        bpy.ops.object.modifier_apply(modifier="Smooth")
+        apply_modifier(obj, "SUBSURF", levels=2)
         obj.data.remesh_voxel_size = 0.05
         bpy.ops.object.voxel_remesh()
         self.assertEqual(run_operator(output="NEW_OBJECT"), {"FINISHED"})
@@ -920,14 +924,7 @@ class AddonTests(unittest.TestCase):
         bpy.ops.mesh.primitive_cube_add()
         obj = bpy.context.active_object
         bpy.ops.mesh.primitive_uv_sphere_add(radius=0.8, location=(0.6, 0.6, 0.6))
-        sphere = bpy.context.active_object
-        modifier = obj.modifiers.new("Bite", "BOOLEAN")
-        modifier.object = sphere
-        modifier.operation = "DIFFERENCE"
-        make_active(obj)
-        bpy.ops.object.modifier_apply(modifier=modifier.name)
-        bpy.data.objects.remove(sphere)
-        make_active(obj)
+        apply_boolean(obj, bpy.context.active_object, "DIFFERENCE")
         try:
             run_operator()
             refused = None
