@@ -942,6 +942,25 @@ class AddonTests(unittest.TestCase):
         layout = self.last_stats()["layout"]
         self.assertTrue(layout["valid"], layout.get("invalid_because"))
 
+    def test_long_sliver_is_repaired(self):
+        # A sliver whose corners are far apart: a unit square with a vertex 1e-14 above the middle of
+        # its bottom side. The intake refuses the triangle under it as of zero area; the repair
+        # dissolves it: its height, not a side, is below the repair's distance (below the old 1e-9
+        # too: this pins down that a height is enough, the Boolean test above the new distance).
+        mesh = bpy.data.meshes.new("sliver")
+        mesh.from_pydata([(0, 0, 0), (1, 0, 0), (1, 1, 0), (0, 1, 0), (0.5, 1e-14, 0)], [],
+                         [(0, 4, 3), (4, 1, 2), (4, 2, 3), (0, 1, 4)])
+        obj = bpy.data.objects.new("sliver", mesh)
+        bpy.context.collection.objects.link(obj)
+        make_active(obj)
+        with self.assertRaises(RuntimeError) as ctx:
+            run_operator()
+        self.assertIn("face 3 has zero area", str(ctx.exception))
+        self.assertEqual(bpy.ops.mesh.quadmatch_repair(), {"FINISHED"})
+        self.assertEqual(len(obj.data.polygons), 3)
+        self.assertEqual(run_operator(), {"FINISHED"})
+        self.assertTrue(self.last_stats()["layout"]["valid"])
+
     def test_cancelled_job_leaves_mesh_unchanged(self):
         from quadmatch import mesh_io, native
         from quadmatch.core.job import LayoutJob
