@@ -87,8 +87,8 @@ class CandidateCheck {
 /// Where the field's indices do not sum to 4 x the Euler characteristic, the boundary does not
 /// run along the field (only a given field or parameterization can do that): "; ..." saying so, else "".
 /// Patches at such a rim cannot be quads, and where it has no corners no separatrix may start at all.
-std::string rimAcrossTheField(const TriMesh& mesh, const LayoutResult& result) {
-  const long euler = long(mesh.n_vertices()) - long(mesh.n_edges()) + long(mesh.n_faces());
+std::string rimAcrossTheField(const SurfaceMesh& surface, const LayoutResult& result) {
+  const long euler = surface.info.eulerCharacteristic;  // (the intake's; splitting edges keeps it)
   if (!result.field || result.field->indexSum4 == 4 * euler) return "";
   return "; the field's indices sum to " + std::to_string(result.field->indexSum4) + "/4, not the " +
          std::to_string(4 * euler) + "/4 (4 x the Euler characteristic " + std::to_string(euler) +
@@ -968,7 +968,7 @@ void solveLayoutWith(const SurfaceMesh& surface, const LayoutOptions& options, c
     result.failure = "no layout: no separatrix starts anywhere (the cross field has " +
                      std::to_string(result.field ? result.field->singularities.size() : 0) +
                      " singularities and no ports), so the surface would be one patch without corners" +
-                     rimAcrossTheField(surface.mesh, result);
+                     rimAcrossTheField(surface, result);
   } else if (!result.patches) {
     result.failure = "no layout: the matching found no solution (" +
                      (result.matching ? result.matching->message : std::string("no graph")) + ")";
@@ -1002,7 +1002,7 @@ void solveLayoutWith(const SurfaceMesh& surface, const LayoutOptions& options, c
             " patches are not quad disks after the matching's re-solves (try another alpha)";
     else
       why += likelyCause(result);
-    why += rimAcrossTheField(surface.mesh, result);
+    why += rimAcrossTheField(surface, result);
   }
   const bool solved = result.matching && (result.matching->status == MatchingStatus::Optimal ||
                                           result.matching->status == MatchingStatus::NearOptimal);
