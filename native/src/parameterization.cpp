@@ -130,50 +130,49 @@ Row componentRow(const CornerExpr& e, int component, int nVertices) {
   return row;
 }
 
-/// Exact Gaussian elimination with dyadic coefficients (multiples of 1/kScale), so every
+/// Exact Gaussian elimination with dyadic coefficients (multiples of 1/scale), so every
 /// eliminated unknown is an exact combination of the free ones: snapping the free unknowns to
-/// multiples of kScale grid steps then satisfies every row bit for bit. Unit pivots are preferred;
+/// multiples of `scale` grid steps then satisfies every row bit for bit. Unit pivots are preferred;
 /// a pivot of 2 or 4 is needed where a rotation centre is forced (det(R^k - I) = 2 or 4).
 class DyadicElimination {
  public:
+  /// The first scale tried; kFineScale when that leaves a row without an exact pivot or an
+  /// expansion off the grid (chains of pivots 2 or 4: Joint at 60 degrees with its vertices and
+  /// faces in another order needed 1/32).
   static constexpr long long kScale = 16;
+  static constexpr long long kFineScale = 1024;
 
-  explicit DyadicElimination(int nVars) : expr_(size_t(nVars)), isPivot_(size_t(nVars), 0) {}
+  DyadicElimination(int nVars, long long scale) : scale_(scale), expr_(size_t(nVars)), isPivot_(size_t(nVars), 0) {}
+
+  long long scale() const { return scale_; }
 
   /// Reduces the integer row by the earlier pivots and eliminates one unknown. `preference` ranks
   /// candidate unknowns (lower is better; < 0 means never). Returns false when the row is not empty
   /// and no exact pivot exists (the constraint then is not enforced).
   template <class Preference>
   bool add(Row row, Preference preference) {
-    for (auto& [var, c] : row) c *= kScale;
+    for (auto& [var, c] : row) c *= scale_;
     if (!reduce(row)) return false;
     if (row.empty()) return true;  // redundant
-    // Best (rank, |pivot|): a vertex's own position with pivot 2 beats a unit translation, which keeps
-    // the expressions short (translations stay free) and the reduced system sparse.
-    int best = -1, bestRank = 1 << 30;
-    long long bestMagnitude = 0;
-    for (const auto& [var, c] : row) {
-      const long long magnitude = std::abs(c);
-      if (magnitude != kScale && magnitude != 2 * kScale && magnitude != 4 * kScale) continue;
-      const int rank = preference(var);
-      if (rank < 0 || rank > bestRank || (rank == bestRank && magnitude >= bestMagnitude)) continue;
-      bool divisible = true;  // every other coefficient must stay dyadic after the division
-      for (const auto& [other, d] : row)
-        if (other != var && (d * kScale) % magnitude != 0) divisible = false;
-      if (!divisible) continue;
-      best = var;
-      bestRank = rank;
-      bestMagnitude = magnitude;
+    int best = bestPivot(row, preference);
+    if (best < 0) {
+      // Every row is homogeneous, so it may be divided by its content: a reduced row of halves
+      // only (Fandisk at 30 degrees mirrored: fourteen unknowns, each 1/2) has unit pivots then.
+      long long content = 0;
+      for (const auto& [var, c] : row) content = std::gcd(content, std::abs(c));
+      if (content == scale_) return false;
+      for (auto& [var, c] : row) c = c / content * scale_;
+      best = bestPivot(row, preference);
+      if (best < 0) return false;
     }
-    if (best < 0) return false;
     long long pivot = 0;
     Row rest;
     for (const auto& [var, c] : row) {
       if (var == best) pivot = c;
       else rest.emplace_back(var, c);
     }
-    // p x_p + sum c_i x_i = 0  =>  x_p = sum (-c_i / p) x_i   (scaled: -c_i * kScale / p)
-    for (auto& [var, c] : rest) c = -c * kScale / pivot;
+    // p x_p + sum c_i x_i = 0  =>  x_p = sum (-c_i / p) x_i   (scaled: -c_i * scale / p)
+    for (auto& [var, c] : rest) c = -c * scale_ / pivot;
     expr_[best] = std::move(rest);
     isPivot_[best] = 1;
     order_.push_back(best);
@@ -183,7 +182,7 @@ class DyadicElimination {
   bool isPivot(int var) const { return isPivot_[var]; }
   size_t pivots() const { return order_.size(); }
 
-  /// Every unknown as a combination of free unknowns (coefficients scaled by kScale). Empty, with the
+  /// Every unknown as a combination of free unknowns (coefficients scaled by scale()). Empty, with the
   /// unknown in `inexact`, when a product leaves the dyadic grid: chains of pivots 2 or 4 (rotation
   /// centres forced through feature rows), on CAD meshes with thousands of sharp edges.
   /// `termBudget` bounds the total length of the expansions: when the rows couple the unknowns
@@ -194,17 +193,17 @@ class DyadicElimination {
     size_t terms = 0;
     std::vector<Row> full(expr_.size());
     for (size_t v = 0; v < expr_.size(); ++v)
-      if (!isPivot_[v]) full[v] = {{int(v), kScale}};
+      if (!isPivot_[v]) full[v] = {{int(v), scale_}};
     // A pivot's expression only holds unknowns that were not pivots yet: expand in reverse order.
     for (auto it = order_.rbegin(); it != order_.rend(); ++it) {
       Row out;
       for (const auto& [var, c] : expr_[*it])
         for (const auto& [free, d] : full[var]) {
-          if ((c * d) % kScale != 0) {
+          if ((c * d) % scale_ != 0) {
             inexact = *it;
             return {};
           }
-          out.emplace_back(free, c * d / kScale);
+          out.emplace_back(free, c * d / scale_);
         }
       normalize(out);
       terms += out.size();
@@ -215,6 +214,28 @@ class DyadicElimination {
   }
 
  private:
+  /// Best (rank, |pivot|): a vertex's own position with pivot 2 beats a unit translation, which keeps
+  /// the expressions short (translations stay free) and the reduced system sparse. -1: none exact.
+  template <class Preference>
+  int bestPivot(const Row& row, Preference preference) const {
+    int best = -1, bestRank = 1 << 30;
+    long long bestMagnitude = 0;
+    for (const auto& [var, c] : row) {
+      const long long magnitude = std::abs(c);
+      if (magnitude != scale_ && magnitude != 2 * scale_ && magnitude != 4 * scale_) continue;
+      const int rank = preference(var);
+      if (rank < 0 || rank > bestRank || (rank == bestRank && magnitude >= bestMagnitude)) continue;
+      bool divisible = true;  // every other coefficient must stay dyadic after the division
+      for (const auto& [other, d] : row)
+        if (other != var && (d * scale_) % magnitude != 0) divisible = false;
+      if (!divisible) continue;
+      best = var;
+      bestRank = rank;
+      bestMagnitude = magnitude;
+    }
+    return best;
+  }
+
   bool reduce(Row& row) {
     normalize(row);
     for (int guard = 0; guard < 1000000; ++guard) {
@@ -223,14 +244,15 @@ class DyadicElimination {
       const auto [var, c] = *it;
       row.erase(it);
       for (const auto& [other, d] : expr_[var]) {
-        if ((c * d) % kScale != 0) return false;
-        row.emplace_back(other, c * d / kScale);
+        if ((c * d) % scale_ != 0) return false;
+        row.emplace_back(other, c * d / scale_);
       }
       normalize(row);
     }
     throw SolverError("parameterization: constraint elimination did not terminate");
   }
 
+  long long scale_;
   std::vector<Row> expr_;
   std::vector<char> isPivot_;
   std::vector<int> order_;
@@ -620,49 +642,71 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
           grow();
         }
   }
-  DyadicElimination elimination(nVars);
   auto isTau = [&](int var) { return var >= 2 * nV; };
-  for (const Row& row : isolineRows)
-    if (!elimination.add(row, [&](int var) { return isTau(var) ? 10 : (singular[var / 2] ? 1 : 0); }))
-      ++param.nonExactConstraints;
-  std::vector<size_t> closureOrder(closureRows.size());
-  for (size_t i = 0; i < closureOrder.size(); ++i) closureOrder[i] = i;
-  std::stable_sort(closureOrder.begin(), closureOrder.end(),
-                   [&](size_t a, size_t b) { return depth[closureVertex[a]] > depth[closureVertex[b]]; });
-  for (size_t i : closureOrder) {
-    const int v = closureVertex[i];
-    const int parent = parentArc[v];
-    auto preference = [&](int var) {
-      if (isTau(var)) return (var - 2 * nV) / 2 == parent ? 2 : 3;
-      return var / 2 == v ? 0 : 5;
-    };
-    if (!elimination.add(closureRows[i], preference)) ++param.nonExactConstraints;
-  }
-  for (const auto& [a, c] : options.zeroTranslations) {
-    if (a < 0 || a >= nA || c < 0 || c > 1) throw SolverError("parameterization: a held translation names no arc");
-    if (elimination.add(Row{{2 * nV + 2 * a + c, 1}}, [&](int var) { return isTau(var) ? 0 : 5; })) ++param.alignedPeriods;
-    else ++param.nonExactConstraints;
-  }
-  std::vector<char> gauged(mesh.n_vertices(), 0);
-  for (auto v : mesh.vertices()) {
-    const int c = component[v.idx()];
-    if (gauged[c]) continue;
-    int gauge = -1;
-    for (auto w : mesh.vertices())  // a regular vertex whose position is still free, if any
-      if (component[w.idx()] == c && !singular[w.idx()] && !elimination.isPivot(2 * w.idx()) &&
-          !elimination.isPivot(2 * w.idx() + 1)) {
-        gauge = w.idx();
-        break;
-      }
-    if (gauge < 0) gauge = v.idx();
-    for (int k = 0; k < 2; ++k)
-      if (!elimination.add(Row{{2 * gauge + k, 1}}, [](int) { return 0; })) ++param.nonExactConstraints;
-    gauged[c] = 1;
-  }
-  int inexact = -1;
   // Typical meshes need a few terms per unknown; 64 per unknown (and 4M at least) is ample.
   const size_t termBudget = std::max<size_t>(64 * size_t(nVars), size_t(1) << 22);
-  const std::vector<Row> expansion = elimination.expansions(inexact, termBudget);
+  int inexact = -1;
+  std::vector<Row> expansion;
+  auto eliminate = [&](DyadicElimination& elimination) {
+    param.nonExactConstraints = param.alignedPeriods = 0;
+    for (const Row& row : isolineRows)
+      if (!elimination.add(row, [&](int var) { return isTau(var) ? 10 : (singular[var / 2] ? 1 : 0); }))
+        ++param.nonExactConstraints;
+    std::vector<size_t> closureOrder(closureRows.size());
+    for (size_t i = 0; i < closureOrder.size(); ++i) closureOrder[i] = i;
+    std::stable_sort(closureOrder.begin(), closureOrder.end(),
+                     [&](size_t a, size_t b) { return depth[closureVertex[a]] > depth[closureVertex[b]]; });
+    for (size_t i : closureOrder) {
+      const int v = closureVertex[i];
+      const int parent = parentArc[v];
+      auto preference = [&](int var) {
+        if (isTau(var)) return (var - 2 * nV) / 2 == parent ? 2 : 3;
+        return var / 2 == v ? 0 : 5;
+      };
+      if (!elimination.add(closureRows[i], preference)) ++param.nonExactConstraints;
+    }
+    for (const auto& [a, c] : options.zeroTranslations) {
+      if (a < 0 || a >= nA || c < 0 || c > 1) throw SolverError("parameterization: a held translation names no arc");
+      if (elimination.add(Row{{2 * nV + 2 * a + c, 1}}, [&](int var) { return isTau(var) ? 0 : 5; })) ++param.alignedPeriods;
+      else ++param.nonExactConstraints;
+    }
+    std::vector<char> gauged(mesh.n_vertices(), 0);
+    for (auto v : mesh.vertices()) {
+      const int c = component[v.idx()];
+      if (gauged[c]) continue;
+      int gauge = -1;
+      for (auto w : mesh.vertices())  // a regular vertex whose position is still free, if any
+        if (component[w.idx()] == c && !singular[w.idx()] && !elimination.isPivot(2 * w.idx()) &&
+            !elimination.isPivot(2 * w.idx() + 1)) {
+          gauge = w.idx();
+          break;
+        }
+      if (gauge < 0) gauge = v.idx();
+      for (int k = 0; k < 2; ++k)
+        if (!elimination.add(Row{{2 * gauge + k, 1}}, [](int) { return 0; })) ++param.nonExactConstraints;
+      gauged[c] = 1;
+    }
+    expansion = elimination.expansions(inexact, termBudget);
+  };
+  DyadicElimination elimination(nVars, DyadicElimination::kScale);
+  eliminate(elimination);
+  if (inexact >= 0 || param.nonExactConstraints > 0) {  // the same rows on the finer grid, if better
+    const auto rank = [&] { return std::make_pair(inexact >= 0, param.nonExactConstraints); };
+    const auto coarseRank = rank();
+    const size_t coarseAligned = param.alignedPeriods;
+    const int coarseInexact = inexact;
+    DyadicElimination fine(nVars, DyadicElimination::kFineScale);
+    std::vector<Row> coarseExpansion = std::move(expansion);
+    eliminate(fine);
+    if (rank() < coarseRank) {
+      elimination = std::move(fine);
+    } else {
+      expansion = std::move(coarseExpansion);
+      inexact = coarseInexact;
+      param.nonExactConstraints = coarseRank.second;
+      param.alignedPeriods = coarseAligned;
+    }
+  }
   auto tooDenselyCoupled = [&](const std::string& what) {
     return InputError("the sharp edges couple the parameterization's unknowns too densely (" + std::to_string(isolineRows.size()) +
                       " feature edges kept as isolines; " + what + "): mark fewer edges sharp (a larger sharp angle)");
@@ -676,6 +720,7 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
                      std::to_string(isolineRows.size()) + " feature edges kept as isolines; near vertex " + std::to_string(vertex) +
                      ", where feature curves and singularities meet): mark fewer edges sharp (a larger sharp angle)");
   }
+  param.exactGridDenominator = int(elimination.scale());
   std::vector<int> freeIndex(static_cast<size_t>(nVars), -1);
   int nFree = 0;
   for (int var = 0; var < nVars; ++var)
@@ -684,7 +729,7 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
 
   steps.end("constraints");
   // 5. Corner components (2 per halfedge) as combinations of the free unknowns (coefficients in
-  // units of 1/kScale), and for every free unknown the faces whose corners depend on it.
+  // units of 1/elimination.scale()), and for every free unknown the faces whose corners depend on it.
   const int nRows = 2 * int(mesh.n_halfedges());
   const int nF = int(mesh.n_faces());
   std::vector<Row> cornerFree(static_cast<size_t>(nRows));
@@ -709,7 +754,7 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
         for (int c = 0; c < 2; ++c)
           for (const auto& term : cornerFree[2 * h.idx() + c]) columnFaces[fill[term.first]++] = mesh.face_handle(h).idx();
   }
-  const double invScale = 1.0 / double(DyadicElimination::kScale);
+  const double invScale = 1.0 / double(elimination.scale());
   // The energy's Hessian has, per face and component, (terms of its three corners)^2 entries: where
   // the eliminated unknowns depend on hundreds of free ones (Wheel with its 30 degree edges split:
   // 2.3e9, 36 GB), the assembly would exhaust memory; it is refused while it is cheap to count.
@@ -976,16 +1021,20 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
     meanDiagonal = nFree ? meanDiagonal / nFree : 1.0;
     for (int i = 0; i < nFree; ++i) H.coeffRef(i, i) += 1e-10 * meanDiagonal;
     steps.end("global_hessian");
-    Eigen::CholmodSupernodalLLT<Eigen::SparseMatrix<double>, Eigen::Lower> solver;
-    useAmdOrdering(solver.cholmod());
-    {
-      const SerialOpenMPRegions serial;
-      solver.compute(H);
+    if (nFree > 0) {  // (none: the rows fix every unknown, e.g. an icosahedron's creases; all corners at 0)
+      Eigen::CholmodSupernodalLLT<Eigen::SparseMatrix<double>, Eigen::Lower> solver;
+      useAmdOrdering(solver.cholmod());
+      {
+        const SerialOpenMPRegions serial;
+        solver.compute(H);
+      }
+      if (solver.info() != Eigen::Success) throw SolverError("parameterization: factorization failed");
+      steps.end("global_factorization");
+      z = solver.solve(rhs);
+      if (!z.allFinite()) throw SolverError("parameterization: the solve produced non-finite values");
+    } else {
+      z = Eigen::VectorXd::Zero(0);
     }
-    if (solver.info() != Eigen::Success) throw SolverError("parameterization: factorization failed");
-    steps.end("global_factorization");
-    z = solver.solve(rhs);
-    if (!z.allFinite()) throw SolverError("parameterization: the solve produced non-finite values");
     for (int i = 0; i < nFree; ++i) H.coeffRef(i, i) = diagonal[i];  // the energy itself, for the local solves
     poissonLinear = std::move(rhs);
   }
@@ -1587,8 +1636,8 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
   param.gridBits = std::clamp(37 - int(std::ceil(std::log2(maxAbs + 1.0))), 8, 32);
   const double gridScale = std::ldexp(1.0, param.gridBits);
   std::vector<int64_t> q(static_cast<size_t>(nFree));
-  // Free unknowns on multiples of kScale grid steps, so the dyadic coefficients give integers.
-  const long long scale = DyadicElimination::kScale;
+  // Free unknowns on multiples of `scale` grid steps, so the dyadic coefficients give integers.
+  const long long scale = elimination.scale();
   for (int i = 0; i < nFree; ++i) q[i] = scale * std::llround(z[i] * gridScale / double(scale));
   auto evaluate = [&](const Row& row) {
     int64_t value = 0;

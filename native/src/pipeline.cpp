@@ -1148,6 +1148,7 @@ nlohmann::json layoutStats(const SurfaceMesh& surface, const LayoutResult& resul
                                  {"max_transition_error", p.maxTransitionError},
                                  {"isoline_constraint_error", p.isolineConstraintError},
                                  {"non_exact_constraints", p.nonExactConstraints},
+                                 {"exact_grid_denominator", p.exactGridDenominator},
                                  {"cut_edges", p.cutEdges},
                                  {"arcs", p.arcs},
                                  {"ports", result.ports ? result.ports->ports.size() : 0},

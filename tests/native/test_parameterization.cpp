@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <filesystem>
 #include <iostream>
+#include <numeric>
+#include <random>
 
 #include "quadmatch/given_parameterization.h"
 #include "quadmatch/intake.h"
@@ -369,4 +371,94 @@ TEST(ParameterizationSuite, LocalSolvesReadTheSystemsTheirFacesGive) {
     if (path.empty()) GTEST_SKIP() << "../shared/meshes not present";
     std::cout << name << ": largest relative difference " << check(readMeshFile(path), name) << "\n";
   }
+}
+
+namespace {
+
+/// The same surface with its vertices and faces in another order (a seeded shuffle; each face keeps
+/// its corners' cyclic order), as another exporter or an edit in Blender may leave it.
+MeshArrays reordered(const MeshArrays& in, unsigned seed) {
+  std::mt19937 random(seed);
+  std::vector<int> newIndex(in.vertices.size());
+  std::iota(newIndex.begin(), newIndex.end(), 0);
+  std::shuffle(newIndex.begin(), newIndex.end(), random);
+  MeshArrays out;
+  out.vertices.resize(in.vertices.size());
+  for (size_t v = 0; v < in.vertices.size(); ++v) out.vertices[newIndex[v]] = in.vertices[v];
+  std::vector<size_t> start(in.faceSizes.size() + 1, 0);
+  for (size_t f = 0; f < in.faceSizes.size(); ++f) start[f + 1] = start[f] + size_t(in.faceSizes[f]);
+  std::vector<size_t> faceOrder(in.faceSizes.size());
+  std::iota(faceOrder.begin(), faceOrder.end(), 0);
+  std::shuffle(faceOrder.begin(), faceOrder.end(), random);
+  for (size_t f : faceOrder) {
+    out.faceSizes.push_back(in.faceSizes[f]);
+    const int n = in.faceSizes[f], first = int(random() % unsigned(n));  // and another first corner
+    for (int k = 0; k < n; ++k) out.faceIndices.push_back(newIndex[in.faceIndices[start[f] + size_t((first + k) % n)]]);
+  }
+  return out;
+}
+
+/// Its mirror image (x negated, every face's corners reversed so that it still faces outwards), as
+/// Blender's Mirror modifier or a negative scale applied leaves it.
+MeshArrays mirrored(const MeshArrays& in) {
+  MeshArrays out = in;
+  for (auto& p : out.vertices) p[0] = -p[0];
+  size_t at = 0;
+  for (int32_t n : out.faceSizes) {
+    std::reverse(out.faceIndices.begin() + long(at), out.faceIndices.begin() + long(at + size_t(n)));
+    at += size_t(n);
+  }
+  return out;
+}
+
+/// The parameterization as runLayout prepares and solves it, with the edges above `sharpAngle`.
+Parameterization parameterizationWithCreases(const MeshArrays& arrays, double sharpAngle) {
+  LayoutOptions options;
+  options.features.sharpAngleDeg = sharpAngle;
+  options.stopAfter = Stage::Parameterization;
+  SurfaceMesh surface = intakeMesh(arrays);
+  prepareSurface(surface, {}, options);
+  LayoutResult result;
+  runLayout(surface, {}, options, Context{}, result);
+  return *result.parameterization;
+}
+
+}  // namespace
+
+// Every crease and closure row is kept exactly whatever the order of the vertices and faces, and in
+// the mirror image: the exact elimination chooses its pivots by index, and some orders give a row of
+// halves only (it is now divided by its content) or chains of pivots 2 whose product leaves the 1/16
+// grid (now solved again on a 1/1024 grid). Before: Joint at 60 degrees reordered had a crease row
+// not enforced, or was refused ("the sharp edges constrain the parameterization more than it can
+// keep exactly"); Fandisk at 30 mirrored had one not enforced, and its layout was not valid.
+TEST(ParameterizationSuite, CreasesAreExactInAnyVertexOrderAndMirrored) {
+  auto expectExact = [](const MeshArrays& arrays, double sharpAngle, const std::string& name) {
+    try {
+      const Parameterization param = parameterizationWithCreases(arrays, sharpAngle);
+      EXPECT_EQ(param.nonExactConstraints, 0u) << name;
+      EXPECT_EQ(param.maxTransitionError, 0.0) << name;
+      EXPECT_EQ(param.isolineConstraintError, 0.0) << name;
+    } catch (const InputError& e) {
+      ADD_FAILURE() << name << ": " << e.what();
+    }
+  };
+  // A square frame (genus 1) and a ring of ten voxels with a chimney, their creases above 30
+  // degrees, in 20 orders each and mirrored: before, 5 of the frame's 40 and 8 of the voxel ring's
+  // 40 had crease rows not enforced or were refused.
+  const std::vector<std::pair<std::string, Shape>> shapes = {
+      {"frame", makeFrame(res(6, true, 0.1))},
+      {"voxel ring", makeVoxelShape({{0, 0, 0}, {1, 0, 0}, {2, 0, 0}, {2, 1, 0}, {2, 2, 0}, {1, 2, 0}, {0, 2, 0},
+                                     {0, 1, 0}, {0, 0, 1}, {0, 0, 2}},
+                                    res(3, true, 0.05))}};
+  for (const auto& [name, shape] : shapes)
+    for (unsigned seed = 1; seed <= 20; ++seed) {
+      const MeshArrays order = reordered(shape.arrays, seed);
+      expectExact(order, 30, name + " reordered " + std::to_string(seed));
+      expectExact(mirrored(order), 30, name + " reordered " + std::to_string(seed) + " and mirrored");
+    }
+  const std::string joint = sharedMesh("joint.obj"), fandisk = sharedMesh("fandisk.off");
+  if (joint.empty() || fandisk.empty()) GTEST_SKIP() << "../shared/meshes not present";
+  for (unsigned seed : {1u, 2u, 3u}) expectExact(reordered(readMeshFile(joint), seed), 60, "joint reordered " + std::to_string(seed));
+  expectExact(mirrored(readMeshFile(fandisk)), 30, "fandisk mirrored");
+  for (unsigned seed : {1u, 2u}) expectExact(reordered(readMeshFile(fandisk), seed), 30, "fandisk reordered " + std::to_string(seed));
 }

@@ -1147,8 +1147,9 @@ TEST(PatchLayoutSuite, LongerIsolinesWhenEvenTheGraphWithoutSpiralStopHasNoMatch
 // Wheel with every edge above 30 degrees sharp (14,169 of its 83,835 edges, a tessellation's): the
 // system couples densely (a corner depends on hundreds of unknowns: the energy would need 2e9 terms,
 // 36 GB) and is refused up front; with the edges between sharp vertices split, the exact elimination
-// of the feature rows cannot keep them all (chains of forced rotation centres). Both were internal
-// failures (an OOM kill, exit 4); both are input errors that say what to do.
+// of the feature rows on the 1/16 grid cannot keep them all (chains of forced rotation centres), and
+// on the 1/1024 grid they couple as densely (3e9 terms). Both were internal failures (an OOM kill,
+// exit 4); both are input errors that say what to do.
 TEST(PatchLayoutSuite, TooManySharpEdgesForAnExactParameterizationIsAnInputError) {
   const std::optional<SurfaceMesh> shared = sharedSurface("wheel.off");
   if (!shared) GTEST_SKIP() << "../shared/meshes not present";
@@ -1162,7 +1163,8 @@ TEST(PatchLayoutSuite, TooManySharpEdgesForAnExactParameterizationIsAnInputError
   SurfaceMesh split = *shared;
   splitEdgesBetweenFeatures(split, {}, options.features);
   EXPECT_GT(split.info.featureSplitEdges, 0u);
-  EXPECT_INPUT_ERROR(runLayout(split, {}, options, Context{}, result), "more than it can keep exactly");
+  // (On the 1/16 grid its rows were not all exact; on the finer one they are, and far too dense.)
+  EXPECT_INPUT_ERROR(runLayout(split, {}, options, Context{}, result), "mark fewer edges sharp");
   // With its short regions split too (as prepareSurface does): refused as well.
   SurfaceMesh prepared = *shared;
   prepareSurface(prepared, {}, options);

@@ -78,6 +78,7 @@ struct Parameterization {
   size_t windingDefects = 0;
   size_t windingRepairs = 0;  ///< rings the winding repair brought to their cone (fan with the exact cone)
   size_t nonExactConstraints = 0;          ///< constraint rows without a unit pivot (should be 0)
+  int exactGridDenominator = 16;           ///< the free unknowns' grid: 16, or 1024 where 1/16 left rows inexact
   double maxTransitionError = 0.0;         ///< float check of the exact transitions (units)
   double isolineConstraintError = 0.0;     ///< largest deviation of a feature edge from its isoline (units)
   int stiffeningRounds = 0;
