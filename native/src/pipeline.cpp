@@ -376,8 +376,16 @@ void runLayoutWithRemedies(const SurfaceMesh& surface, const std::vector<int>& s
   // shorter one, Elk 356 -> 273 patches; then in a quarter of the time limit at most.)
   const double liftSeconds = second && valid(*second) ? 0.25 * options.timeLimit : options.timeLimit;
   liftSpiralStop(surface, options, second ? matchingSecondsOf(*second) : 0.0, liftSeconds, context, result);
-  if (second && !valid(result) && !valid(*second))
-    liftSpiralStop(surface, options, matchingSecondsOf(result), options.timeLimit, context, *second);
+  // The other guidance's graph is grown too when the first's grown one is valid, if the other's
+  // layout, invalid with its conflicts relaxed, has fewer patches: it may give the shorter valid one
+  // (Hand closed with its vertices in another order: 352 patches from the first guidance, the
+  // other's relaxed 126, grown 190; in the file's order the other's graph has a conflict-free
+  // matching with the spiral stop, 115). Not otherwise: on Sword (183 against 231) it took 4 s
+  // for nothing. Then in a quarter of the time limit at most.
+  const auto patchesOf = [](const LayoutResult& r) { return r.patches ? r.patches->patches : size_t(0); };
+  if (second && !valid(*second) && (!valid(result) || (second->patches && patchesOf(*second) < patchesOf(result))))
+    liftSpiralStop(surface, options, matchingSecondsOf(result), valid(result) ? 0.25 * options.timeLimit : options.timeLimit,
+                   context, *second);
   // 3. Neither valid and still provably no conflict-free matching: the first guidance's isolines to
   //    twice Lmax.
   if (!valid(result) && (!second || !valid(*second)))

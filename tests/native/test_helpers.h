@@ -3,7 +3,10 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <algorithm>
 #include <filesystem>
+#include <numeric>
+#include <random>
 #include <string>
 #include <vector>
 
@@ -42,6 +45,42 @@ inline quadmatch::ShapeOptions res(int n, bool randomDiagonals = false, double j
 inline void addTriangle(quadmatch::MeshArrays& a, int x, int y, int z) {
   a.faceSizes.push_back(3);
   a.faceIndices.insert(a.faceIndices.end(), {x, y, z});
+}
+
+/// The same surface with its vertices and faces in another order (a seeded shuffle; each face keeps
+/// its corners' cyclic order), as another exporter or an edit in Blender may leave it.
+inline quadmatch::MeshArrays reordered(const quadmatch::MeshArrays& in, unsigned seed) {
+  std::mt19937 random(seed);
+  std::vector<int> newIndex(in.vertices.size());
+  std::iota(newIndex.begin(), newIndex.end(), 0);
+  std::shuffle(newIndex.begin(), newIndex.end(), random);
+  quadmatch::MeshArrays out;
+  out.vertices.resize(in.vertices.size());
+  for (size_t v = 0; v < in.vertices.size(); ++v) out.vertices[newIndex[v]] = in.vertices[v];
+  std::vector<size_t> start(in.faceSizes.size() + 1, 0);
+  for (size_t f = 0; f < in.faceSizes.size(); ++f) start[f + 1] = start[f] + size_t(in.faceSizes[f]);
+  std::vector<size_t> faceOrder(in.faceSizes.size());
+  std::iota(faceOrder.begin(), faceOrder.end(), 0);
+  std::shuffle(faceOrder.begin(), faceOrder.end(), random);
+  for (size_t f : faceOrder) {
+    out.faceSizes.push_back(in.faceSizes[f]);
+    const int n = in.faceSizes[f], first = int(random() % unsigned(n));  // and another first corner
+    for (int k = 0; k < n; ++k) out.faceIndices.push_back(newIndex[in.faceIndices[start[f] + size_t((first + k) % n)]]);
+  }
+  return out;
+}
+
+/// Its mirror image (x negated, every face's corners reversed so that it still faces outwards), as
+/// Blender's Mirror modifier or a negative scale applied leaves it.
+inline quadmatch::MeshArrays mirrored(const quadmatch::MeshArrays& in) {
+  quadmatch::MeshArrays out = in;
+  for (auto& p : out.vertices) p[0] = -p[0];
+  size_t at = 0;
+  for (int32_t n : out.faceSizes) {
+    std::reverse(out.faceIndices.begin() + long(at), out.faceIndices.begin() + long(at + size_t(n)));
+    at += size_t(n);
+  }
+  return out;
 }
 
 // A UV sphere as Blender's "Add > UV Sphere" makes it: `segments` meridians, `rings` bands, a vertex

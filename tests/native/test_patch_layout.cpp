@@ -50,6 +50,24 @@ std::optional<SurfaceMesh> sharedSurface(const std::string& name) {
   return intakeMesh(readMeshFile(path));
 }
 
+/// runLayout with the CLI's defaults but a 20 s matching limit, and the given field guidance.
+LayoutResult layoutWithGuidance(const SurfaceMesh& surface, FieldGuidance guidance) {
+  LayoutOptions options;
+  options.timeLimit = 20;
+  options.field.guidance = guidance;
+  LayoutResult result;
+  runLayout(surface, {}, options, Context{}, result);
+  return result;
+}
+
+/// `kept` is a valid layout of quads, shorter than `other` (matching objective and patches).
+void expectValidAndShorter(const LayoutResult& kept, const LayoutResult& other) {
+  EXPECT_TRUE(kept.patches->valid);
+  EXPECT_EQ(kept.patches->corners, 4 * kept.patches->patches);
+  EXPECT_LT(kept.matching->objective, other.matching->objective);
+  EXPECT_LT(kept.patches->patches, other.patches->patches);
+}
+
 /// The edges the sharp angle marks (after its noise is left out): to give them as the user's.
 std::vector<int> edgesSharpByAngle(const TriMesh& mesh, double degrees) {
   FeatureOptions byAngle;
@@ -883,28 +901,43 @@ TEST(PatchLayoutSuite, FirstGuidancesGraphIsGrownWhenNeitherGuidanceHasAPerfectM
 TEST(PatchLayoutSuite, GrownGraphIsKeptOverTheOtherGuidanceWhenItsLayoutIsShorter) {
   const std::optional<SurfaceMesh> shared = sharedSurface("elk.off");
   if (!shared) GTEST_SKIP() << "../shared/meshes not present";
-  const SurfaceMesh& surface = *shared;
-  LayoutOptions options;
-  options.timeLimit = 20;
-  options.field.guidance = FieldGuidance::Surface;
-  LayoutResult own;
-  runLayout(surface, {}, options, Context{}, own);
+  const LayoutResult own = layoutWithGuidance(*shared, FieldGuidance::Surface);
   ASSERT_TRUE(own.patches && own.matching);
   EXPECT_TRUE(own.patches->valid);
   EXPECT_FALSE(own.spiralStopLifted);  // its graph has a perfect matching: nothing to lift
 
-  options.field.guidance = FieldGuidance::Auto;
-  LayoutResult result;
-  runLayout(surface, {}, options, Context{}, result);
+  const LayoutResult result = layoutWithGuidance(*shared, FieldGuidance::Auto);
   ASSERT_TRUE(result.field && result.patches && result.matching);
   EXPECT_TRUE(result.field->followsSmoothedCopy);
   EXPECT_TRUE(result.otherGuidanceTried);
   EXPECT_FALSE(result.otherGuidanceKept);
   EXPECT_TRUE(result.spiralStopLiftedKept);
-  EXPECT_TRUE(result.patches->valid);
-  EXPECT_EQ(result.patches->corners, 4 * result.patches->patches);
-  EXPECT_LT(result.matching->objective, own.matching->objective);
-  EXPECT_LT(result.patches->patches, own.patches->patches);
+  expectValidAndShorter(result, own);
+}
+
+// Hand closed (shared) with its vertices and faces in another order (seed 2) and mirrored: neither
+// guidance's graph with the spiral stop has a conflict-free perfect matching. The first's (the
+// smoothed copy's) grown without the stop is valid; the other's (the surface's) layout, invalid with
+// its conflicts relaxed, has fewer patches than that, so its graph is grown too, and its shorter
+// valid layout kept. Before, the other's graph was grown only when the first's grown one was not
+// valid (this order: 364 patches, now 136; the file's order, whose surface graph has a conflict-free
+// matching, 115).
+TEST(PatchLayoutSuite, OtherGuidancesGraphIsGrownWhenItsRelaxedLayoutIsShorter) {
+  const std::string path = sharedMesh("hand_closed.obj");
+  if (path.empty()) GTEST_SKIP() << "../shared/meshes not present";
+  const SurfaceMesh surface = intakeMesh(mirrored(reordered(readMeshFile(path), 2)));
+  const LayoutResult first = layoutWithGuidance(surface, FieldGuidance::SmoothedCopy);
+  ASSERT_TRUE(first.patches && first.matching);
+  EXPECT_TRUE(first.spiralStopLiftedKept);
+  EXPECT_TRUE(first.patches->valid);
+
+  const LayoutResult result = layoutWithGuidance(surface, FieldGuidance::Auto);
+  ASSERT_TRUE(result.field && result.patches && result.matching);
+  EXPECT_FALSE(result.field->followsSmoothedCopy);  // the other guidance's layout, kept
+  EXPECT_TRUE(result.otherGuidanceKept);
+  EXPECT_TRUE(result.spiralStopLiftedKept);
+  expectValidAndShorter(result, first);
+  std::cout << "first guidance grown: " << first.patches->patches << " patches; kept: " << result.patches->patches << "\n";
 }
 
 // Mech holes shark (shared; 116 singularities, 2,936 patches): with cliques of conflicts alone, CBC's
