@@ -405,7 +405,7 @@ TEST(ParameterizationSuite, CreasesAreExactInAnyVertexOrderAndMirrored) {
     }
   };
   // A square frame (genus 1) and a ring of ten voxels with a chimney, their creases above 30
-  // degrees, in 20 orders each and mirrored: before, 5 of the frame's 40 and 8 of the voxel ring's
+  // degrees, in 20 orders each and mirrored: before, 4 of the frame's 40 and 8 of the voxel ring's
   // 40 had crease rows not enforced or were refused.
   const std::vector<std::pair<std::string, Shape>> shapes = {
       {"frame", makeFrame(res(6, true, 0.1))},
