@@ -385,6 +385,18 @@ Parameterization parameterizationWithCreases(const MeshArrays& arrays, double sh
   return *result.parameterization;
 }
 
+/// Its crease and closure rows all kept exactly, and the transitions exact.
+void expectExact(const MeshArrays& arrays, double sharpAngle, const std::string& name) {
+  try {
+    const Parameterization param = parameterizationWithCreases(arrays, sharpAngle);
+    EXPECT_EQ(param.nonExactConstraints, 0u) << name;
+    EXPECT_EQ(param.maxTransitionError, 0.0) << name;
+    EXPECT_EQ(param.isolineConstraintError, 0.0) << name;
+  } catch (const InputError& e) {
+    ADD_FAILURE() << name << ": " << e.what();
+  }
+}
+
 }  // namespace
 
 // Every crease and closure row is kept exactly whatever the order of the vertices and faces, and in
@@ -394,16 +406,6 @@ Parameterization parameterizationWithCreases(const MeshArrays& arrays, double sh
 // not enforced, or was refused ("the sharp edges constrain the parameterization more than it can
 // keep exactly"); Fandisk at 30 mirrored had one not enforced, and its layout was not valid.
 TEST(ParameterizationSuite, CreasesAreExactInAnyVertexOrderAndMirrored) {
-  auto expectExact = [](const MeshArrays& arrays, double sharpAngle, const std::string& name) {
-    try {
-      const Parameterization param = parameterizationWithCreases(arrays, sharpAngle);
-      EXPECT_EQ(param.nonExactConstraints, 0u) << name;
-      EXPECT_EQ(param.maxTransitionError, 0.0) << name;
-      EXPECT_EQ(param.isolineConstraintError, 0.0) << name;
-    } catch (const InputError& e) {
-      ADD_FAILURE() << name << ": " << e.what();
-    }
-  };
   // A square frame (genus 1) and a ring of ten voxels with a chimney, their creases above 30
   // degrees, in 20 orders each and mirrored: before, 4 of the frame's 40 and 8 of the voxel ring's
   // 40 had crease rows not enforced or were refused.
@@ -418,6 +420,10 @@ TEST(ParameterizationSuite, CreasesAreExactInAnyVertexOrderAndMirrored) {
       expectExact(order, 30, name + " reordered " + std::to_string(seed));
       expectExact(mirrored(order), 30, name + " reordered " + std::to_string(seed) + " and mirrored");
     }
+}
+
+// The same on shared CAD meshes, where it was found.
+TEST(ParameterizationSuite, SharedCreasesAreExactInAnyVertexOrderAndMirrored) {
   const std::string joint = sharedMesh("joint.obj"), fandisk = sharedMesh("fandisk.off");
   if (joint.empty() || fandisk.empty()) GTEST_SKIP() << "../shared/meshes not present";
   for (unsigned seed : {1u, 2u, 3u}) expectExact(reordered(readMeshFile(joint), seed), 60, "joint reordered " + std::to_string(seed));
