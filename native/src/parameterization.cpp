@@ -645,17 +645,23 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
   auto isTau = [&](int var) { return var >= 2 * nV; };
   // Typical meshes need a few terms per unknown; 64 per unknown (and 4M at least) is ample.
   const size_t termBudget = std::max<size_t>(64 * size_t(nVars), size_t(1) << 22);
-  int inexact = -1;
-  std::vector<Row> expansion;
-  auto eliminate = [&](DyadicElimination& elimination) {
-    param.nonExactConstraints = param.alignedPeriods = 0;
+  std::vector<size_t> closureOrder(closureRows.size());
+  for (size_t i = 0; i < closureOrder.size(); ++i) closureOrder[i] = i;
+  std::stable_sort(closureOrder.begin(), closureOrder.end(),
+                   [&](size_t a, size_t b) { return depth[closureVertex[a]] > depth[closureVertex[b]]; });
+  // Every row eliminated on one grid, with what could not be kept exactly.
+  struct Eliminated {
+    DyadicElimination rows;
+    std::vector<Row> expansion;
+    int inexact = -1;  ///< the unknown whose expansion left the grid, or -1
+    size_t nonExact = 0, aligned = 0;
+    std::pair<bool, size_t> rank() const { return {inexact >= 0, nonExact}; }
+  };
+  auto eliminate = [&](long long scale) {
+    Eliminated e{DyadicElimination(nVars, scale)};
+    DyadicElimination& elimination = e.rows;
     for (const Row& row : isolineRows)
-      if (!elimination.add(row, [&](int var) { return isTau(var) ? 10 : (singular[var / 2] ? 1 : 0); }))
-        ++param.nonExactConstraints;
-    std::vector<size_t> closureOrder(closureRows.size());
-    for (size_t i = 0; i < closureOrder.size(); ++i) closureOrder[i] = i;
-    std::stable_sort(closureOrder.begin(), closureOrder.end(),
-                     [&](size_t a, size_t b) { return depth[closureVertex[a]] > depth[closureVertex[b]]; });
+      if (!elimination.add(row, [&](int var) { return isTau(var) ? 10 : (singular[var / 2] ? 1 : 0); })) ++e.nonExact;
     for (size_t i : closureOrder) {
       const int v = closureVertex[i];
       const int parent = parentArc[v];
@@ -663,12 +669,12 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
         if (isTau(var)) return (var - 2 * nV) / 2 == parent ? 2 : 3;
         return var / 2 == v ? 0 : 5;
       };
-      if (!elimination.add(closureRows[i], preference)) ++param.nonExactConstraints;
+      if (!elimination.add(closureRows[i], preference)) ++e.nonExact;
     }
     for (const auto& [a, c] : options.zeroTranslations) {
       if (a < 0 || a >= nA || c < 0 || c > 1) throw SolverError("parameterization: a held translation names no arc");
-      if (elimination.add(Row{{2 * nV + 2 * a + c, 1}}, [&](int var) { return isTau(var) ? 0 : 5; })) ++param.alignedPeriods;
-      else ++param.nonExactConstraints;
+      if (elimination.add(Row{{2 * nV + 2 * a + c, 1}}, [&](int var) { return isTau(var) ? 0 : 5; })) ++e.aligned;
+      else ++e.nonExact;
     }
     std::vector<char> gauged(mesh.n_vertices(), 0);
     for (auto v : mesh.vertices()) {
@@ -683,30 +689,22 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
         }
       if (gauge < 0) gauge = v.idx();
       for (int k = 0; k < 2; ++k)
-        if (!elimination.add(Row{{2 * gauge + k, 1}}, [](int) { return 0; })) ++param.nonExactConstraints;
+        if (!elimination.add(Row{{2 * gauge + k, 1}}, [](int) { return 0; })) ++e.nonExact;
       gauged[c] = 1;
     }
-    expansion = elimination.expansions(inexact, termBudget);
+    e.expansion = elimination.expansions(e.inexact, termBudget);
+    return e;
   };
-  DyadicElimination elimination(nVars, DyadicElimination::kScale);
-  eliminate(elimination);
-  if (inexact >= 0 || param.nonExactConstraints > 0) {  // the same rows on the finer grid, if better
-    const auto rank = [&] { return std::make_pair(inexact >= 0, param.nonExactConstraints); };
-    const auto coarseRank = rank();
-    const size_t coarseAligned = param.alignedPeriods;
-    const int coarseInexact = inexact;
-    DyadicElimination fine(nVars, DyadicElimination::kFineScale);
-    std::vector<Row> coarseExpansion = std::move(expansion);
-    eliminate(fine);
-    if (rank() < coarseRank) {
-      elimination = std::move(fine);
-    } else {
-      expansion = std::move(coarseExpansion);
-      inexact = coarseInexact;
-      param.nonExactConstraints = coarseRank.second;
-      param.alignedPeriods = coarseAligned;
-    }
+  Eliminated eliminated = eliminate(DyadicElimination::kScale);
+  if (eliminated.inexact >= 0 || eliminated.nonExact > 0) {  // the same rows on the finer grid, if better
+    Eliminated fine = eliminate(DyadicElimination::kFineScale);
+    if (fine.rank() < eliminated.rank()) eliminated = std::move(fine);
   }
+  const DyadicElimination& elimination = eliminated.rows;
+  const std::vector<Row>& expansion = eliminated.expansion;
+  const int inexact = eliminated.inexact;
+  param.nonExactConstraints = eliminated.nonExact;
+  param.alignedPeriods = eliminated.aligned;
   auto tooDenselyCoupled = [&](const std::string& what) {
     return InputError("the sharp edges couple the parameterization's unknowns too densely (" + std::to_string(isolineRows.size()) +
                       " feature edges kept as isolines; " + what + "): mark fewer edges sharp (a larger sharp angle)");
