@@ -1372,10 +1372,10 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
       if (flipped[f.idx()]) return true;
     return false;
   };
-  auto windingDefectCentres = [&]() {
+  auto windingDefectCentres = [&](bool withBranchPoints = false) {
     std::vector<int> centres;
     for (auto v : mesh.vertices())
-      if (singular[v.idx()] && !mesh.is_boundary(v) &&
+      if ((singular[v.idx()] || (withBranchPoints && !ringFlipped(v))) && !mesh.is_boundary(v) &&
           std::abs(ringTurn(v) - (4 - field.index4[v.idx()]) * M_PI / 2) > M_PI)
         centres.push_back(v.idx());
     return centres;
@@ -1589,7 +1589,6 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
   // the rounds mend anyway), it changed most of the corpus and broke Wheel's layout.
   if (!given) {
     measureAllFaces();
-    const std::vector<int> defects = windingDefectCentres();
     auto flippedOneRings = [&]() {
       size_t count = 0;
       for (auto v : mesh.vertices())
@@ -1597,7 +1596,8 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
       return count;
     };
     auto allFlips = [&]() { return (flipCount >> 32) + (flipCount & 0xffffffffu); };
-    if (!defects.empty()) {
+    // One try with fans at `centres`; false (and the map, fans and counters as they were) when not kept.
+    auto windingRepair = [&](const std::vector<int>& centres, size_t defectsBefore) {
       localWorkLimit = std::max(localWorkLimit, param.localHessianEntries + localWorkBudget / 4);
       const Eigen::VectorXd previous = z;
       const FanState previousFans = saveFans();
@@ -1605,25 +1605,36 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
       const int previousStiffeningRounds = param.stiffeningRounds;
       const size_t previousPositivityPasses = param.positivityPasses;
       const size_t ringsBefore = flippedOneRings(), flipsBefore = allFlips();
-      for (int v : defects) {
+      for (int v : centres) {
         dropFan(v);
         addFan(VertexHandle(v), fanWeight);
       }
-      const bool solved = solveRegion(defects, 3, false);
+      const bool solved = solveRegion(centres, 3, false);
       if (solved) repairFlips();
       measureAllFaces();  // the repairs end on their best map, not on the last one measured
       const size_t left = windingDefectCentres().size();
-      const size_t mended = defects.size() - std::min(defects.size(), left);
-      if (solved && left < defects.size() && flippedOneRings() <= ringsBefore &&
-          allFlips() <= flipsBefore + 4 * mended) {
+      const size_t mended = defectsBefore - std::min(defectsBefore, left);
+      if (solved && left < defectsBefore && flippedOneRings() <= ringsBefore && allFlips() <= flipsBefore + 4 * mended) {
         param.windingRepairs = mended;
-      } else {
-        z = previous;  // and the counters: the stats describe the map that is kept
-        restoreFans(previousFans);
-        stiffness = previousStiffness;
-        param.stiffeningRounds = previousStiffeningRounds;
-        param.positivityPasses = previousPositivityPasses;
+        return true;
       }
+      z = previous;  // and the counters: the stats describe the map that is kept
+      restoreFans(previousFans);
+      stiffness = previousStiffness;
+      param.stiffeningRounds = previousStiffeningRounds;
+      param.positivityPasses = previousPositivityPasses;
+      measureAllFaces();
+      return false;
+    };
+    // The rings alone first. When that is not kept, again with the branch points fanned too: regular
+    // vertices whose unflipped ring winds twice round them. A singular ring a turn short has its turn
+    // there, next to it (Fandisk 7k at 45 degrees in other vertex orders: two valence-5 rings at 90
+    // degrees, each beside a regular one at 720; their fans alone unwound them with 44 flips, with
+    // the branch points' fans 5).
+    const std::vector<int> defects = windingDefectCentres();
+    if (!defects.empty() && !windingRepair(defects, defects.size())) {
+      const std::vector<int> withBranchPoints = windingDefectCentres(true);
+      if (withBranchPoints.size() > defects.size()) windingRepair(withBranchPoints, defects.size());
     }
   }
   steps.end("local_rounds");

@@ -374,9 +374,11 @@ TEST(ParameterizationSuite, LocalSolvesReadTheSystemsTheirFacesGive) {
 namespace {
 
 /// The parameterization as runLayout prepares and solves it, with the edges above `sharpAngle`.
-Parameterization parameterizationWithCreases(const MeshArrays& arrays, double sharpAngle) {
+Parameterization parameterizationWithCreases(const MeshArrays& arrays, double sharpAngle,
+                                            FieldGuidance guidance = FieldGuidance::Auto) {
   LayoutOptions options;
   options.features.sharpAngleDeg = sharpAngle;
+  options.field.guidance = guidance;
   options.stopAfter = Stage::Parameterization;
   SurfaceMesh surface = intakeMesh(arrays);
   prepareSurface(surface, {}, options);
@@ -429,4 +431,22 @@ TEST(ParameterizationSuite, SharedCreasesAreExactInAnyVertexOrderAndMirrored) {
   for (unsigned seed : {1u, 2u, 3u}) expectExact(reordered(readMeshFile(joint), seed), 60, "joint reordered " + std::to_string(seed));
   expectExact(mirrored(readMeshFile(fandisk)), 30, "fandisk mirrored");
   for (unsigned seed : {1u, 2u}) expectExact(reordered(readMeshFile(fandisk), seed), 30, "fandisk reordered " + std::to_string(seed));
+}
+
+// A singular ring can wind a full turn short of its cone with every triangle positive: the turn it
+// misses is at a regular vertex next to it, whose ring winds twice (a branch point). Fans at the
+// singular rings alone unwound them only with too many flips elsewhere; the branch points' fans too
+// mend them. Fandisk 7k at 45 degrees: 16 of 200 orders had rings off their cones, 3 of them mended
+// so (before: two valence-5 rings at 90 degrees each, and 8-corner patches in the layout).
+TEST(ParameterizationSuite, SharedRingsOffTheirConesBesideBranchPointsAreMended) {
+  const std::string fandisk = sharedMesh("fandisk_7k.off");
+  if (fandisk.empty()) GTEST_SKIP() << "../shared/meshes not present";
+  const std::vector<std::pair<unsigned, FieldGuidance>> orders = {
+      {28u, FieldGuidance::Surface}, {66u, FieldGuidance::SmoothedCopy}, {84u, FieldGuidance::Surface}};
+  for (const auto& [seed, guidance] : orders) {
+    const Parameterization param = parameterizationWithCreases(reordered(readMeshFile(fandisk), seed), 45, guidance);
+    EXPECT_EQ(param.windingDefects, 0u) << "fandisk 7k reordered " << seed;
+    EXPECT_EQ(param.windingRepairs, 2u) << "fandisk 7k reordered " << seed;
+    EXPECT_EQ(param.flippedAtSingularities, 0u) << "fandisk 7k reordered " << seed;
+  }
 }
