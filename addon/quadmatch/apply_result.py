@@ -14,7 +14,7 @@ import numpy as np
 
 LAYOUT_SUFFIX = "_QuadLayout"
 LAYOUT_UV = "QuadLayout"
-FLAWED = "quad_patch_flawed"  # face attribute of an invalid layout: the faces of its non-quad patches
+FLAWED = "quad_patch_flawed"  # face attribute: the faces of non-quad patches and of patches with flipped UVs
 # Attributes the split mesh makes itself (or that Blender derives).
 _OWN = {"position", "material_index", "sharp_face", "sharp_edge", "quad_patch", "quad_patch_color", "quad_patch_flawed",
         ".edge_verts", ".corner_vert", ".corner_edge", ".select_vert", ".select_edge", ".select_poly"}
@@ -205,8 +205,11 @@ def build_layout_mesh(source, layout_mesh, name, uv_mode="PER_PATCH"):
     layout_uv.data.foreach_set("uv", per_loop(uv).astype(np.float32).ravel())
     mesh.uv_layers.active = layout_uv
     mesh.attributes.new("quad_patch", "INT", "FACE").data.foreach_set("value", polygon_patch)
-    flawed = np.asarray(layout_mesh.get("flawed_patches", []), dtype=np.int32)
-    if len(flawed):  # an invalid layout: its patches that are not quad disks, to be found and selected
+    # An invalid layout's patches that are not quad disks, and patches with flipped UV triangles, to be
+    # found and selected.
+    flawed = np.concatenate([np.asarray(layout_mesh.get(key, []), dtype=np.int32)
+                             for key in ("flawed_patches", "uv_flipped_patches")])
+    if len(flawed):
         mesh.attributes.new(FLAWED, "BOOLEAN", "FACE").data.foreach_set("value", np.isin(polygon_patch, flawed))
     colors = np.array(_patch_colors(int(patch.max()) + 1 if nf else 1), dtype=np.float32)
     corner_colors = np.ones((len(corner), 4), dtype=np.float32)

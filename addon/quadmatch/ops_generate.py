@@ -73,6 +73,9 @@ def _summary(stats):
                          f"{means[2]}, {means[3]}")
         if layout.get("uv_collapsed"):
             lines.append(f"UV: {layout['uv_collapsed']} faces squeezed to nearly nothing (left out of the means)")
+        if layout.get("uv_flipped"):
+            lines.append(f"UV: {layout['uv_flipped']} triangles flipped, in patches "
+                         f"{', '.join(map(str, layout.get('uv_flipped_patches', [])))} (marked flawed)")
     for name, seconds in stats.get("timings_s", {}).items():
         lines.append(f"{name}: {_number(seconds, '.3f')} s")
     return "\n".join(lines)
@@ -317,7 +320,14 @@ class QUADMATCH_OT_layout(bpy.types.Operator):
                 self._drop_source()
             patches = stats.get("layout", {})
             where = f"'{layout.name}'" + ("" if output == "IN_PLACE" else " (the original is unchanged)")
-            if patches.get("valid"):
+            flipped = patches.get("uv_flipped", 0)
+            if patches.get("valid") and flipped:
+                self.report({"WARNING"}, f"QuadMatch: {patches.get('patches')} quad patches in {where}, but "
+                                         f"{flipped} UV triangles are flipped in "
+                                         f"{len(patches.get('uv_flipped_patches', []))} patches (degenerate where "
+                                         "the parameterization folds, e.g. at a crease's tip); 'Select Flawed "
+                                         "Patches' selects them")
+            elif patches.get("valid"):
                 self.report({"INFO"}, f"QuadMatch: {patches.get('patches')} quad patches in {where}: seams, UV map "
                                       "'QuadLayout', attribute 'quad_patch'")
             else:
@@ -375,7 +385,7 @@ class QUADMATCH_OT_select_boundaries(bpy.types.Operator):
 
 
 class QUADMATCH_OT_select_flawed(bpy.types.Operator):
-    """Select the faces of the patches that are not quads (an invalid layout's), in edit mode"""
+    """Select the faces of the patches that are not quads (an invalid layout's) or have flipped UVs, in edit mode"""
 
     bl_idname = "mesh.quadmatch_select_flawed"
     bl_label = "Select Flawed Patches"

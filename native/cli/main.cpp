@@ -25,6 +25,13 @@ namespace qm = quadmatch;
 
 namespace {
 
+/// "3, 17, 40" (the first ten, then "..."): patch ids for the summary line.
+std::string patchList(const std::vector<int>& patches) {
+  std::string list;
+  for (size_t k = 0; k < patches.size() && k < 10; ++k) list += (k ? ", " : "") + std::to_string(patches[k]);
+  return patches.size() > 10 ? list + ", ..." : list;
+}
+
 void writeJson(const nlohmann::json& json, const std::string& path) {
   std::ofstream out(path);
   if (!out) throw qm::InputError("cannot write '" + path + "'");
@@ -133,7 +140,13 @@ int runLayoutCommand(const LayoutArgs& args, qm::LayoutOptions options) {
   }
   if (result.patches)
     std::cout << "layout: " << result.patches->patches << " patches, " << (result.patches->valid ? "valid" : "NOT valid")
-              << " (" << result.patches->nonQuadPatches << " non-quad)"
+              << " (" << result.patches->nonQuadPatches << " non-quad"
+              << (result.patches->uvFlipped == 0
+                      ? std::string()
+                      : "; " + std::to_string(result.patches->uvFlipped) + " flipped UV triangles in patch" +
+                            (result.patches->uvFlippedPatches.size() > 1 ? "es " : " ") +
+                            patchList(result.patches->uvFlippedPatches))
+              << ")"
               << (result.invalidBecause.empty() ? "" : ": " + result.invalidBecause) << "\n";
   return code;
 }

@@ -297,6 +297,7 @@ struct Session {
       py::dict mesh;
       mesh["patch_size"] = patchSize;
       mesh["flawed_patches"] = flawed;
+      mesh["uv_flipped_patches"] = toArray(pl.uvFlippedPatches);
       mesh["source_face"] = sourceFace;
       mesh["source_vertices"] = sourceVertices;
       mesh["source_weights"] = sourceWeights;

@@ -899,11 +899,16 @@ void computePatchUVs(const TriMesh& original, const Parameterization& param, Pat
     }
     return flipped;
   };
-  size_t flippedOf[2] = {0, 0};
+  std::vector<size_t> flippedInPatch(layout.patches, 0);  // (each thread writes its own patches')
   onTwoThreads([&](int part) {
-    for (size_t p = size_t(part); p < layout.patches; p += 2) flippedOf[part] += developPatch(p);
+    for (size_t p = size_t(part); p < layout.patches; p += 2) flippedInPatch[p] = developPatch(p);
   });
-  layout.uvFlipped += flippedOf[0] + flippedOf[1];
+  layout.uvFlippedPatches.clear();
+  for (size_t p = 0; p < layout.patches; ++p)
+    if (flippedInPatch[p] > 0) {
+      layout.uvFlipped += flippedInPatch[p];
+      layout.uvFlippedPatches.push_back(int(p));
+    }
 
   // Seamless integer sizes (paper section 7): opposite sides of a patch and the two sides of a shared
   // boundary get one length, the rounded mean of their parametric lengths (at least 1).

@@ -1235,6 +1235,7 @@ nlohmann::json layoutStats(const SurfaceMesh& surface, const LayoutResult& resul
                        {"split_broken_cuts", p.splitBrokenCuts},
                        {"rsd_angles_percent", p.rsdAnglesPercent},
                        {"uv_flipped", p.uvFlipped},
+                       {"uv_flipped_patches", p.uvFlippedPatches},
                        {"uv_angle_distortion", {{"mean", p.uvDistortion.angleMean}, {"p95", p.uvDistortion.angleP95}}},
                        {"uv_area_distortion", {{"mean", p.uvDistortion.areaMean}, {"p95", p.uvDistortion.areaP95}}},
                        {"uv_sized_angle_distortion",

@@ -24,6 +24,20 @@ def make_active(obj):
     obj.select_set(True)
 
 
+def object_from_off(path, name):
+    """An OFF file as a new active mesh object."""
+    lines = [line.split() for line in path.read_text().splitlines() if line.strip() and not line.startswith("#")]
+    nv, nf = int(lines[1][0]), int(lines[1][1])
+    vertices = [tuple(map(float, line[:3])) for line in lines[2:2 + nv]]
+    faces = [tuple(map(int, line[1:1 + int(line[0])])) for line in lines[2 + nv:2 + nv + nf]]
+    mesh = bpy.data.meshes.new(name)
+    mesh.from_pydata(vertices, [], faces)
+    obj = bpy.data.objects.new(name, mesh)
+    bpy.context.collection.objects.link(obj)
+    make_active(obj)
+    return obj
+
+
 def fingerprint(obj):
     from quadmatch.mesh_io import mesh_fingerprint
 
@@ -1008,16 +1022,8 @@ class AddonTests(unittest.TestCase):
         # left open and the layout is not valid; its non-quad patches' faces are marked and
         # selectable. (At an auto-sharp angle of 45 degrees instead, the creases at the folded
         # corners are let go and the layout is valid.)
-        lines = [line.split() for line in (SHARED / "mech_holes_shark.off").read_text().splitlines()
-                 if line.strip() and not line.startswith("#")]
-        nv, nf = int(lines[1][0]), int(lines[1][1])
-        vertices = [tuple(map(float, line[:3])) for line in lines[2:2 + nv]]
-        faces = [tuple(map(int, line[1:1 + int(line[0])])) for line in lines[2 + nv:2 + nv + nf]]
-        mesh = bpy.data.meshes.new("mech")
-        mesh.from_pydata(vertices, [], faces)
-        obj = bpy.data.objects.new("mech", mesh)
-        bpy.context.collection.objects.link(obj)
-        make_active(obj)
+        obj = object_from_off(SHARED / "mech_holes_shark.off", "mech")
+        mesh = obj.data
         self.assertEqual(run_operator(output="NEW_OBJECT", sharp_angle=45.0, time_limit=20), {"FINISHED"})
         stats = self.last_stats()
         self.assertTrue(stats["layout"]["valid"])
@@ -1042,7 +1048,8 @@ class AddonTests(unittest.TestCase):
         flags = [d.value for d in layout.data.attributes["quad_patch_flawed"].data]
         patch = [d.value for d in layout.data.attributes["quad_patch"].data]
         flawed_patches = {p for p, f in zip(patch, flags) if f}
-        self.assertEqual(flawed_patches, {b["patch"] for b in stats["layout"]["bad_patches"]})
+        self.assertEqual(flawed_patches, {b["patch"] for b in stats["layout"]["bad_patches"]} |
+                         set(stats["layout"]["uv_flipped_patches"]))
         self.assertTrue(all(f == (p in flawed_patches) for p, f in zip(patch, flags)))  # whole patches
         make_active(layout)
         self.assertEqual(bpy.ops.mesh.quadmatch_select_flawed(), {"FINISHED"})
@@ -1052,6 +1059,25 @@ class AddonTests(unittest.TestCase):
         cube = subdivided_cube()
         self.assertEqual(run_operator(), {"FINISHED"})
         self.assertNotIn("quad_patch_flawed", cube.data.attributes)
+
+    @unittest.skipUnless(SHARED and (SHARED / "screwdriver.off").exists(), "shared meshes not present")
+    def test_patches_with_flipped_uvs_of_a_valid_layout_are_marked_and_reported(self):
+        # Screwdriver at 45 degrees: a valid layout, but one patch beside a fold at a crease's tip has
+        # two corners at one uv, and 3 of its UV triangles flip. Its faces are marked flawed, and the
+        # summary says where.
+        obj = object_from_off(SHARED / "screwdriver.off", "screwdriver")
+        self.assertEqual(run_operator(output="NEW_OBJECT", sharp_angle=45.0, time_limit=20), {"FINISHED"})
+        stats = self.last_stats()
+        self.assertTrue(stats["layout"]["valid"])
+        flipped = stats["layout"]["uv_flipped_patches"]
+        self.assertGreater(stats["layout"]["uv_flipped"], 0)
+        self.assertGreater(len(flipped), 0)
+        self.assertIn("triangles flipped, in patches", bpy.context.scene.quadmatch_last_run.summary)
+        layout = bpy.data.objects["screwdriver_QuadLayout"]
+        flags = [d.value for d in layout.data.attributes["quad_patch_flawed"].data]
+        patch = [d.value for d in layout.data.attributes["quad_patch"].data]
+        self.assertTrue(all(f == (p in flipped) for p, f in zip(patch, flags)))
+        self.assertNotIn("quad_patch_flawed", obj.data.attributes)  # the original is unchanged
 
     def test_zz_disable_enable_twice_leaks_nothing(self):
         for _ in range(2):

@@ -109,6 +109,18 @@ class Contract(unittest.TestCase):
         self.assertTrue(stats["layout"]["valid"], stats["layout"].get("invalid_because"))
         self.assertEqual(stats["layout"]["uv_flipped"], 0)
 
+    def test_flipped_uvs_of_a_valid_layout_are_reported(self):
+        # Screwdriver at 45 degrees (shared): valid, but one patch beside a fold at a crease's tip has
+        # two corners at one uv, and its UV triangles flip. The stats name the patches, the summary
+        # line says so.
+        result, stats = layout_with_stats(self, SHARED / "screwdriver.off", "--sharp-angle", "45")
+        layout = stats["layout"]
+        self.assertTrue(layout["valid"])
+        self.assertGreater(layout["uv_flipped"], 0)
+        self.assertGreater(len(layout["uv_flipped_patches"]), 0)
+        self.assertTrue(all(0 <= p < layout["patches"] for p in layout["uv_flipped_patches"]))
+        self.assertIn(f"{layout['uv_flipped']} flipped UV triangles in patch", result.stdout)
+
     def test_constraints_at_odd_angles_that_break_the_combing(self):
         # A subdivided cube, poked, with every face its own random material and the material
         # boundaries as constraints (found by fuzzing the add-on): 212 of 324 edges, 65 faces with two

@@ -47,6 +47,9 @@ struct PatchLayout {
   std::vector<BadPatch> badPatches;
   std::vector<std::array<double, 2>> patchUV;  ///< per halfedge of `mesh`: per-patch unit-square UV (valid patches)
   size_t uvFlipped = 0;                  ///< faces whose per-patch UV triangle is not positively oriented
+  /// The quad patches with flipped UV triangles, in order (degenerate in the parameterization, e.g. two
+  /// corners at one uv beside a fold at a crease tip: Screwdriver at 45 degrees), for the user to find them.
+  std::vector<int> uvFlippedPatches;
   /// Per patch: integer side lengths (u along its first side, v along its second), shared by opposite
   /// sides and across every patch boundary: patchUV x patchSize is seamless in lengths. {0, 0} for
   /// patches that are not quads.
