@@ -74,8 +74,9 @@ def _summary(stats):
         if layout.get("uv_collapsed"):
             lines.append(f"UV: {layout['uv_collapsed']} faces squeezed to nearly nothing (left out of the means)")
         if layout.get("uv_flipped"):
-            lines.append(f"UV: {layout['uv_flipped']} triangles flipped, in patches "
-                         f"{', '.join(map(str, layout.get('uv_flipped_patches', [])))} (marked flawed)")
+            where = layout.get("uv_flipped_patches", [])
+            lines.append(f"UV: {layout['uv_flipped']} triangles flipped, in patch{'es' if len(where) > 1 else ''} "
+                         f"{', '.join(map(str, where))} (marked flawed)")
     for name, seconds in stats.get("timings_s", {}).items():
         lines.append(f"{name}: {_number(seconds, '.3f')} s")
     return "\n".join(lines)
@@ -322,11 +323,11 @@ class QUADMATCH_OT_layout(bpy.types.Operator):
             where = f"'{layout.name}'" + ("" if output == "IN_PLACE" else " (the original is unchanged)")
             flipped = patches.get("uv_flipped", 0)
             if patches.get("valid") and flipped:
+                count = len(patches.get("uv_flipped_patches", []))
                 self.report({"WARNING"}, f"QuadMatch: {patches.get('patches')} quad patches in {where}, but "
-                                         f"{flipped} UV triangles are flipped in "
-                                         f"{len(patches.get('uv_flipped_patches', []))} patches (degenerate where "
-                                         "the parameterization folds, e.g. at a crease's tip); 'Select Flawed "
-                                         "Patches' selects them")
+                                         f"{flipped} UV triangles are flipped in {count} "
+                                         f"patch{'es' if count > 1 else ''} (degenerate where the parameterization "
+                                         "folds, e.g. at a crease's tip); 'Select Flawed Patches' selects them")
             elif patches.get("valid"):
                 self.report({"INFO"}, f"QuadMatch: {patches.get('patches')} quad patches in {where}: seams, UV map "
                                       "'QuadLayout', attribute 'quad_patch'")

@@ -1072,7 +1072,7 @@ class AddonTests(unittest.TestCase):
         flipped = stats["layout"]["uv_flipped_patches"]
         self.assertGreater(stats["layout"]["uv_flipped"], 0)
         self.assertGreater(len(flipped), 0)
-        self.assertIn("triangles flipped, in patches", bpy.context.scene.quadmatch_last_run.summary)
+        self.assertIn("triangles flipped, in patch", bpy.context.scene.quadmatch_last_run.summary)
         layout = bpy.data.objects["screwdriver_QuadLayout"]
         flags = [d.value for d in layout.data.attributes["quad_patch_flawed"].data]
         patch = [d.value for d in layout.data.attributes["quad_patch"].data]
