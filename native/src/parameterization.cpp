@@ -1495,14 +1495,14 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
       // taken back and its proximal term made stiffer (a trust region); one that helps relaxes it. Kept
       // when it leaves fewer 1-rings flipped, by the same rule as the repair passes.
       int solveBudget = 400;  // local solves over all passes (a badly folded map would take many more)
-      auto positivityPass = [&](bool dropFans) {
+      auto positivityPass = [&](bool dropFans, bool anywhere = false) {
         const auto [before, allBefore] = ringFlips();
         const Eigen::VectorXd previous = z;
         std::vector<int> centres;
         for (int f = 0; f < nF; ++f)
           if (flipped[f])
             for (auto v : mesh.fv_range(FaceHandle(f)))
-              if (special(v)) centres.push_back(v.idx());
+              if (anywhere || special(v)) centres.push_back(v.idx());
         for (size_t i = 0, n = centres.size(); i < n; ++i)  // their rings share triangles
           for (auto w : mesh.vv_range(VertexHandle(centres[i])))
             if (special(w)) centres.push_back(w.idx());
@@ -1566,7 +1566,8 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
         z = best;
         for (int f : faces) measureFace(f);
         const auto [after, allAfter] = ringFlips();
-        if (after < before && allAfter - after <= allBefore - before + 2 * (before - after)) {
+        if (anywhere ? (after <= before && allAfter < allBefore)
+                     : (after < before && allAfter - after <= allBefore - before + 2 * (before - after))) {
           ++param.positivityPasses;
           return true;
         }
@@ -1577,6 +1578,16 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
       };
       for (int pass = 0; pass < 3 && solveBudget > 0 && ringFlips().first > 0; ++pass)
         if (!positivityPass(false) && !positivityPass(true)) break;
+      // With unfoldAnywhere (runLayout's remedy for a layout that is not valid), then the flips left
+      // anywhere (beside a singularity, not in its 1-ring, where the rounds and the repairs above
+      // stop): the same pass round every vertex of a flipped triangle, kept when it leaves fewer
+      // flipped triangles and no more flipped 1-rings. Fandisk 7k at 45 degrees in 14 other vertex
+      // orders: 30-57 flipped triangles beside its valence-5 singularities in 4 of them, 5- and
+      // 8-corner patches; Part in another order: 4, a strip whose two sides cross. A ring it leaves a
+      // turn short of its cone is the winding repair's, below: refusing such passes left 8 of those 14
+      // layouts not valid instead of 2.
+      for (int pass = 0; options.unfoldAnywhere && pass < 3 && solveBudget > 0 && ringFlips().second > 0; ++pass)
+        if (!positivityPass(false, true)) break;
     }
   };
   repairFlips();

@@ -105,6 +105,8 @@ void runLayoutOnce(const SurfaceMesh& surface, const std::vector<int>& sharpEdge
                    const Context& context, LayoutResult& result);
 void runLayoutWithRemedies(const SurfaceMesh& surface, const std::vector<int>& sharpEdges, const LayoutOptions& options,
                            const Context& context, LayoutResult& result);
+void runLayoutUnfolding(const SurfaceMesh& surface, const std::vector<int>& sharpEdges, const LayoutOptions& options,
+                        const Context& context, LayoutResult& result);
 void buildGraphAndSolve(const SurfaceMesh& surface, const LayoutOptions& options, const GraphOptions& graphOptions,
                         const Context& context, LayoutResult& result);
 /// Seconds spent in the matching so far (at most: a discarded attempt counts whole).
@@ -336,7 +338,7 @@ void runLayoutWithPairsKept(const SurfaceMesh& surface, const std::vector<int>& 
 void runLayoutWithRemedies(const SurfaceMesh& surface, const std::vector<int>& sharpEdges, const LayoutOptions& options,
                            const Context& context, LayoutResult& result) {
   const size_t givenTimings = result.timings.size();  // the caller's (e.g. "read")
-  runLayoutOnce(surface, sharpEdges, options, context, result);
+  runLayoutUnfolding(surface, sharpEdges, options, context, result);
   auto valid = [](const LayoutResult& r) { return r.patches && r.patches->valid; };
   if (options.stopAfter != Stage::Layout || valid(result)) return;
   // Not valid. Two remedies, in this order (the first changes less):
@@ -363,7 +365,7 @@ void runLayoutWithRemedies(const SurfaceMesh& surface, const std::vector<int>& s
     second->timings.assign(result.timings.begin(), result.timings.begin() + long(givenTimings));
     Stopwatch secondClock;
     try {
-      runLayoutOnce(surface, sharpEdges, other, retryContext, *second);
+      runLayoutUnfolding(surface, sharpEdges, other, retryContext, *second);
     } catch (const CancelledError&) {
       throw;
     } catch (const std::exception& e) {
@@ -404,6 +406,34 @@ void runLayoutWithRemedies(const SurfaceMesh& surface, const std::vector<int>& s
     result.timings.emplace_back("other_guidance",
                                 second ? runSeconds(second->timings, givenTimings) : failedSecondSeconds);
   }
+}
+
+// One run; when its layout is not valid and its map has flipped triangles outside the singularities'
+// 1-rings (where the parameterization's repairs stop), again with those unfolded too
+// (unfoldAnywhere), in the matching time left; the better is kept. Fandisk 7k at 45 degrees in 14
+// other vertex orders: 5 valid layouts before, 12 with it (30-57 flipped triangles beside its
+// valence-5 singularities, or rings a turn short that unfolding leaves to the winding repair); Part
+// in another order: a strip whose two sides crossed. Not on valid layouts: there it changed Block at
+// 45 degrees (7 flipped triangles, valid) into a graph without a conflict-free matching.
+void runLayoutUnfolding(const SurfaceMesh& surface, const std::vector<int>& sharpEdges, const LayoutOptions& options,
+                        const Context& context, LayoutResult& result) {
+  const size_t givenTimings = result.timings.size();  // the caller's (e.g. "read")
+  runLayoutOnce(surface, sharpEdges, options, context, result);
+  // (Not where singularity pairs were cancelled: the run with them kept comes first, and it gets this
+  // too. Bob at a dipole radius of 0.2 unfolded: 5 patches, RSD 49 %; with the pairs kept, 38.)
+  if (options.stopAfter != Stage::Layout || options.unfoldAnywhere || !options.givenUV.empty() ||
+      (result.patches && result.patches->valid) || !result.parameterization ||
+      result.parameterization->flippedTriangles == 0 ||
+      (result.field && result.field->cancelledDipoles + result.field->smoothedCopyCancelledDipoles > 0))
+    return;
+  LayoutOptions unfold = options;
+  unfold.unfoldAnywhere = true;
+  unfold.timeLimit = std::max(0.1 * options.timeLimit, options.timeLimit - matchingSecondsOf(result));
+  const bool kept = keepTheBetterRun(givenTimings, "unfolded_flips", result, [&](LayoutResult& retry) {
+    runLayoutOnce(surface, sharpEdges, unfold, context.forAttempt("flips unfolded"), retry);
+  });
+  result.unfoldTried = true;
+  result.unfoldKept = kept;
 }
 
 void runLayoutOnce(const SurfaceMesh& surface, const std::vector<int>& sharpEdges, const LayoutOptions& options,
@@ -454,6 +484,7 @@ void runLayoutOnce(const SurfaceMesh& surface, const std::vector<int>& sharpEdge
   ParameterizationOptions paramOptions;
   paramOptions.sizing = options.sizing;
   paramOptions.stiffeningIterations = options.stiffeningIterations;
+  paramOptions.unfoldAnywhere = options.unfoldAnywhere;
   if (given) {
     paramOptions.givenGradients = std::move(given->gradients);
     paramOptions.givenRotation = std::move(given->rotation);
@@ -1164,6 +1195,8 @@ nlohmann::json layoutStats(const SurfaceMesh& surface, const LayoutResult& resul
                                  {"port_count_mismatch_vertices", result.ports ? result.ports->mismatchedVertices : std::vector<int>{}},
                                  {"winding_defects", p.windingDefects},
                                  {"winding_repairs", p.windingRepairs},
+                                 {"unfold_tried", result.unfoldTried},
+                                 {"unfold_kept", result.unfoldKept},
                                  {"forced_vertex", result.ports ? result.ports->forcedVertex : -1},
                                  {"aligned_periods", p.alignedPeriods},
                                  {"forced_vertices", result.ports ? result.ports->forcedVertices : std::vector<int>{}},

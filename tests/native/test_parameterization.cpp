@@ -375,10 +375,11 @@ namespace {
 
 /// The parameterization as runLayout prepares and solves it, with the edges above `sharpAngle`.
 Parameterization parameterizationWithCreases(const MeshArrays& arrays, double sharpAngle,
-                                            FieldGuidance guidance = FieldGuidance::Auto) {
+                                            FieldGuidance guidance = FieldGuidance::Auto, bool unfoldAnywhere = false) {
   LayoutOptions options;
   options.features.sharpAngleDeg = sharpAngle;
   options.field.guidance = guidance;
+  options.unfoldAnywhere = unfoldAnywhere;
   options.stopAfter = Stage::Parameterization;
   SurfaceMesh surface = intakeMesh(arrays);
   prepareSurface(surface, {}, options);
@@ -448,5 +449,22 @@ TEST(ParameterizationSuite, SharedRingsOffTheirConesBesideBranchPointsAreMended)
     EXPECT_EQ(param.windingDefects, 0u) << "fandisk 7k reordered " << seed;
     EXPECT_EQ(param.windingRepairs, 2u) << "fandisk 7k reordered " << seed;
     EXPECT_EQ(param.flippedAtSingularities, 0u) << "fandisk 7k reordered " << seed;
+  }
+}
+
+// With unfoldAnywhere (runLayout's remedy for a layout that is not valid), flips left beside a
+// singularity but outside its 1-ring, where the rounds and the ring repairs stop, get the positivity
+// pass too. Fandisk 7k at 45 degrees, three vertex orders: 31, 28 and 32 flipped triangles beside its
+// valence-5 singularities without it (5-corner patches), at most one with it.
+TEST(ParameterizationSuite, SharedFlipsBesideSingularitiesAreUnfolded) {
+  const std::string fandisk = sharedMesh("fandisk_7k.off");
+  if (fandisk.empty()) GTEST_SKIP() << "../shared/meshes not present";
+  for (unsigned seed : {2u, 3u, 4u}) {
+    const MeshArrays order = reordered(readMeshFile(fandisk), seed);
+    const std::string name = "fandisk 7k reordered " + std::to_string(seed);
+    EXPECT_GT(parameterizationWithCreases(order, 45, FieldGuidance::Surface).flippedTriangles, 20u) << name;
+    const Parameterization param = parameterizationWithCreases(order, 45, FieldGuidance::Surface, true);
+    EXPECT_LE(param.flippedTriangles, 1u) << name;
+    EXPECT_EQ(param.flippedAtSingularities, 0u) << name;
   }
 }

@@ -940,6 +940,27 @@ TEST(PatchLayoutSuite, OtherGuidancesGraphIsGrownWhenItsRelaxedLayoutIsShorter) 
   std::cout << "first guidance grown: " << first.patches->patches << " patches; kept: " << result.patches->patches << "\n";
 }
 
+// A layout that is not valid, from a map with flipped triangles beside its singularities but
+// outside their 1-rings, is run again with those unfolded (unfoldAnywhere). Fandisk 7k at 45
+// degrees in this order (shared): 28 flipped triangles and 5-corner patches before, not valid.
+TEST(PatchLayoutSuite, FlipsBesideSingularitiesAreUnfoldedWhenTheLayoutIsNotValid) {
+  const std::string path = sharedMesh("fandisk_7k.off");
+  if (path.empty()) GTEST_SKIP() << "../shared/meshes not present";
+  LayoutOptions options;
+  options.timeLimit = 20;
+  options.features.sharpAngleDeg = 45;
+  SurfaceMesh surface = intakeMesh(reordered(readMeshFile(path), 7));
+  prepareSurface(surface, {}, options);
+  LayoutResult result;
+  runLayout(surface, {}, options, Context{}, result);
+  ASSERT_TRUE(result.patches && result.parameterization);
+  EXPECT_TRUE(result.unfoldTried);
+  EXPECT_TRUE(result.unfoldKept);
+  EXPECT_TRUE(result.patches->valid);
+  EXPECT_EQ(result.patches->corners, 4 * result.patches->patches);
+  EXPECT_EQ(result.patches->uvFlipped, 0u);
+}
+
 // Mech holes shark (shared; 116 singularities, 2,936 patches): with cliques of conflicts alone, CBC's
 // repaired blossom start and short search found no conflict-free perfect matching, and the local
 // search beside it had to (8 s in all). With the ports in the cliques, the linear relaxation is

@@ -56,6 +56,10 @@ struct ParameterizationOptions {
   /// A check for the tests: each local solve also assembles its region's faces anew, and the largest
   /// difference from the system it read from the kept energy goes to localSystemMismatch.
   bool checkLocalSystems = false;
+  /// Flips left outside the singularities' 1-rings also get the positivity pass (a remedy: runLayout
+  /// turns it on for a run whose layout is not valid; on the valid ones it changed Block at 45 degrees
+  /// from valid to no conflict-free matching).
+  bool unfoldAnywhere = false;
 };
 
 struct Parameterization {

@@ -42,6 +42,7 @@ struct LayoutOptions {
   FeatureOptions features;
   CrossFieldOptions field;
   int stiffeningIterations = 5;
+  bool unfoldAnywhere = false;  ///< ParameterizationOptions::unfoldAnywhere (set by the remedy in runLayout)
   /// Pure quad input: use the quads as field and parameterization (paper section 7) instead of
   /// solving for them on the triangulation.
   bool useQuadStructure = true;
@@ -125,6 +126,10 @@ struct LayoutResult {
   /// angle marked: those creases were let go (features.letGo) and the run tried again (and kept).
   bool creasesLetGoTried = false;
   bool creasesLetGoKept = false;
+  /// A run's layout was not valid and its map had flipped triangles outside the singularities'
+  /// 1-rings: the run was tried again with those unfolded (unfoldAnywhere), and kept when better.
+  bool unfoldTried = false;
+  bool unfoldKept = false;
   /// field.dipoleRadius was set but no field was solved, so no pair could be cancelled: why.
   std::string pairsNotCancelledBecause;
   /// Set when the last solve's first matching proved that the graph has no conflict-free perfect
