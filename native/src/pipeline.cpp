@@ -164,6 +164,7 @@ double runSeconds(const std::vector<std::pair<std::string, double>>& timings, si
   }
   return total;
 }
+bool validLayout(const LayoutResult& r) { return r.patches && r.patches->valid; }
 /// Which of two runs' layouts is better: valid first, then fewer bad patches (no layout is worst).
 std::pair<int, size_t> layoutBadness(const LayoutResult& r) {
   if (!r.patches) return std::make_pair(2, size_t(0));
@@ -285,7 +286,7 @@ void runLayoutWithCreasesLetGo(const SurfaceMesh& surface, const std::vector<int
   if (options.stopAfter != Stage::Layout || options.features.sharpAngleDeg <= 0) return;
   const std::set<int> userSharp(sharpEdges.begin(), sharpEdges.end());
   LayoutOptions letGo = options;
-  for (int round = 0; round < 2 && !(result.patches && result.patches->valid); ++round) {
+  for (int round = 0; round < 2 && !validLayout(result); ++round) {
     if (!result.ports || !result.features) return;
     const size_t before = letGo.features.letGo.size();
     auto letGoAt = [&](OpenMesh::VertexHandle v) {
@@ -320,7 +321,7 @@ void runLayoutWithPairsKept(const SurfaceMesh& surface, const std::vector<int>& 
                             const LayoutOptions& options, const Context& context, LayoutResult& result) {
   const size_t givenTimings = result.timings.size();  // the caller's (e.g. "read")
   runLayoutWithRemedies(surface, sharpEdges, options, context, result);
-  if (options.stopAfter != Stage::Layout || (result.patches && result.patches->valid) || !result.field ||
+  if (options.stopAfter != Stage::Layout || validLayout(result) || !result.field ||
       result.field->cancelledDipoles + result.field->smoothedCopyCancelledDipoles == 0)
     return;  // (no pair cancelled: the run with them kept would be the same)
   // 4. Singularity pairs cancelled (an option) and still not valid: the field that turns inside a
@@ -339,8 +340,7 @@ void runLayoutWithRemedies(const SurfaceMesh& surface, const std::vector<int>& s
                            const Context& context, LayoutResult& result) {
   const size_t givenTimings = result.timings.size();  // the caller's (e.g. "read")
   runLayoutUnfolding(surface, sharpEdges, options, context, result);
-  auto valid = [](const LayoutResult& r) { return r.patches && r.patches->valid; };
-  if (options.stopAfter != Stage::Layout || valid(result)) return;
+  if (options.stopAfter != Stage::Layout || validLayout(result)) return;
   // Not valid. Two remedies, in this order (the first changes less):
   // 1. The field's guidance (the surface's curvature or its smoothed copy's field) was chosen by how
   //    far the two disagree; neither choice gives a valid layout on every mesh. The other guidance
@@ -376,7 +376,7 @@ void runLayoutWithRemedies(const SurfaceMesh& surface, const std::vector<int>& s
   }
   // (Also when the other guidance's layout is valid: the first guidance's grown graph may give a
   // shorter one, Elk 356 -> 273 patches; then in a quarter of the time limit at most.)
-  const double liftSeconds = second && valid(*second) ? 0.25 * options.timeLimit : options.timeLimit;
+  const double liftSeconds = second && validLayout(*second) ? 0.25 * options.timeLimit : options.timeLimit;
   liftSpiralStop(surface, options, second ? matchingSecondsOf(*second) : 0.0, liftSeconds, context, result);
   // The other guidance's graph is grown too when the first's grown one is valid, if the other's
   // layout, invalid with its conflicts relaxed, has fewer patches: it may give the shorter valid one
@@ -385,12 +385,13 @@ void runLayoutWithRemedies(const SurfaceMesh& surface, const std::vector<int>& s
   // matching with the spiral stop, 115). Not otherwise: on Sword (183 against 231) it took 4 s
   // for nothing. Then in a quarter of the time limit at most.
   const auto patchesOf = [](const LayoutResult& r) { return r.patches ? r.patches->patches : size_t(0); };
-  if (second && !valid(*second) && (!valid(result) || (second->patches && patchesOf(*second) < patchesOf(result))))
-    liftSpiralStop(surface, options, matchingSecondsOf(result), valid(result) ? 0.25 * options.timeLimit : options.timeLimit,
-                   context, *second);
+  if (second && !validLayout(*second) &&
+      (!validLayout(result) || (second->patches && patchesOf(*second) < patchesOf(result))))
+    liftSpiralStop(surface, options, matchingSecondsOf(result),
+                   validLayout(result) ? 0.25 * options.timeLimit : options.timeLimit, context, *second);
   // 3. Neither valid and still provably no conflict-free matching: the first guidance's isolines to
   //    twice Lmax.
-  if (!valid(result) && (!second || !valid(*second)))
+  if (!validLayout(result) && (!second || !validLayout(*second)))
     lengthenIsolines(surface, options, second ? matchingSecondsOf(*second) : 0.0, context, result);
   const bool keepSecond = second && layoutRank(*second) < layoutRank(result);
   if (keepSecond) {
@@ -422,7 +423,7 @@ void runLayoutUnfolding(const SurfaceMesh& surface, const std::vector<int>& shar
   // (Not where singularity pairs were cancelled: the run with them kept comes first, and it gets this
   // too. Bob at a dipole radius of 0.2 unfolded: 5 patches, RSD 49 %; with the pairs kept, 38.)
   if (options.stopAfter != Stage::Layout || options.unfoldAnywhere || !options.givenUV.empty() ||
-      (result.patches && result.patches->valid) || !result.parameterization ||
+      validLayout(result) || !result.parameterization ||
       result.parameterization->flippedTriangles == 0 ||
       (result.field && result.field->cancelledDipoles + result.field->smoothedCopyCancelledDipoles > 0))
     return;

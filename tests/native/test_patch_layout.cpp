@@ -946,13 +946,8 @@ TEST(PatchLayoutSuite, OtherGuidancesGraphIsGrownWhenItsRelaxedLayoutIsShorter) 
 TEST(PatchLayoutSuite, FlipsBesideSingularitiesAreUnfoldedWhenTheLayoutIsNotValid) {
   const std::string path = sharedMesh("fandisk_7k.off");
   if (path.empty()) GTEST_SKIP() << "../shared/meshes not present";
-  LayoutOptions options;
-  options.timeLimit = 20;
-  options.features.sharpAngleDeg = 45;
   SurfaceMesh surface = intakeMesh(reordered(readMeshFile(path), 7));
-  prepareSurface(surface, {}, options);
-  LayoutResult result;
-  runLayout(surface, {}, options, Context{}, result);
+  const LayoutResult result = layoutWithSharpAngle(surface, 45);
   ASSERT_TRUE(result.patches && result.parameterization);
   EXPECT_TRUE(result.unfoldTried);
   EXPECT_TRUE(result.unfoldKept);
