@@ -114,6 +114,23 @@ std::vector<int> vertexComponents(const TriMesh& mesh, int* count) {
   return component;
 }
 
+std::vector<double> componentDiagonals(const TriMesh& mesh, const std::vector<int>& componentOf, int count) {
+  std::vector<Vec3> lo(static_cast<size_t>(count)), hi(static_cast<size_t>(count));
+  std::vector<char> seen(size_t(count), 0);
+  for (auto v : mesh.vertices()) {
+    const int c = componentOf[v.idx()];
+    if (c < 0) continue;
+    if (!seen[c]) lo[c] = hi[c] = mesh.point(v);
+    seen[c] = 1;
+    lo[c].minimize(mesh.point(v));
+    hi[c].maximize(mesh.point(v));
+  }
+  std::vector<double> diagonal(size_t(count), 0.0);
+  for (int c = 0; c < count; ++c)
+    if (seen[c]) diagonal[c] = (hi[c] - lo[c]).norm();
+  return diagonal;
+}
+
 namespace {
 
 /// Corners per face (vertex and the edge opposite it).

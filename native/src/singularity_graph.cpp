@@ -10,6 +10,7 @@
 #include <unordered_map>
 
 #include "quadmatch/errors.h"
+#include "quadmatch/geometry.h"
 #include "quadmatch/two_threads.h"
 
 namespace quadmatch {
@@ -61,6 +62,7 @@ struct Isoline {
   int face = -1;
   HalfedgeHandle entry;  ///< halfedge of `face` through which the line entered (invalid at the start)
   int64_t progress = 0;  ///< at the entry point
+  int64_t lmax = 0;      ///< Lmax on the isoline's connected component (grid steps)
   int stalledSteps = 0;  ///< faces crossed in a row without progress
   IsolineStop stop = IsolineStop::Running;
   bool onFeature = true;
@@ -139,7 +141,20 @@ SingularityGraph buildSingularityGraph(const TriMesh& mesh, const Features& feat
                                        const PortSet& portSet, const GraphOptions& options, const Context& context) {
   SingularityGraph result;
   const double unit = std::ldexp(1.0, param.gridBits);
-  const int64_t lmax = int64_t(options.lmaxFactor * options.diagonal / param.h * unit);
+  // Lmax per connected component: lmaxFactor diagonals of the part the isoline runs on. With the
+  // mesh's diagonal, the isolines round a small separate part (a tetrahedron a thousandth of the
+  // model across) wound round it thousands of times, each lap crossing all the others: 134 million
+  // intersections and 10 GB once the spiral stop was lifted.
+  int componentCount = 0;
+  const std::vector<int> componentOf = vertexComponents(mesh, &componentCount);
+  std::vector<double> componentDiagonal(size_t(componentCount), options.diagonal);
+  if (componentCount > 1) {  // (one part: the mesh's own, exactly as before)
+    componentDiagonal = componentDiagonals(mesh, componentOf, componentCount);
+    for (double& d : componentDiagonal) d = std::min(d, options.diagonal);
+  }
+  auto lmaxAt = [&](int vertex) {
+    return int64_t(options.lmaxFactor * componentDiagonal[componentOf[vertex]] / param.h * unit);
+  };
   const int nPorts = int(portSet.ports.size());
 
   // Port -> its vertex's port range (for the b +- 1 neighbours).
@@ -172,6 +187,7 @@ SingularityGraph buildSingularityGraph(const TriMesh& mesh, const Features& feat
     Isoline& iso = isolines[p];
     iso.port = p;
     iso.vertex = port.vertex;
+    iso.lmax = lmaxAt(port.vertex);
     iso.face = mesh.face_handle(HalfedgeHandle(port.halfedge)).idx();
     const GridUV d = kAxes[port.direction];
     iso.line.k = d[0] != 0 ? 1 : 0;  // moving along u keeps v constant
@@ -237,7 +253,7 @@ SingularityGraph buildSingularityGraph(const TriMesh& mesh, const Features& feat
     heap.pop();
     Isoline& iso = isolines[id];
     if (iso.stop != IsolineStop::Running) continue;
-    if (++steps > guardSteps) {
+    if (++steps > guardSteps || hits.size() > options.maxIntersections) {  // (a memory bound too)
       iso.stop = IsolineStop::Guard;
       continue;
     }
@@ -439,7 +455,7 @@ SingularityGraph buildSingularityGraph(const TriMesh& mesh, const Features& feat
     // Not along a feature curve (a rim, a crease) all the way so far: such a line is a fixed curve of
     // every layout and ends at the next port on it, however long (Blender's open cylinder of 32 quads
     // round, laid out from its quads: its rim, 32 units round against an Lmax of 9, had no separatrix).
-    if (iso.progress >= lmax && !iso.onFeature) {
+    if (iso.progress >= iso.lmax && !iso.onFeature) {
       iso.stop = IsolineStop::Lmax;
       continue;
     }
@@ -623,10 +639,19 @@ SingularityGraph buildSingularityGraph(const TriMesh& mesh, const Features& feat
       const int o3 = orient(b.p, b.q, a.p), o4 = orient(b.p, b.q, a.q);
       return o1 * o2 < 0 && o3 * o4 < 0;
     };
-    // Every other intersection on each core (they are independent), each with its own list.
+    // Every other intersection on each core (they are independent), each with its own list. A pair
+    // is found again at every intersection inside both triangles: the lists are made unique whenever
+    // they have doubled (a flattened cup: 7 million conflicts, found so often that the lists grew
+    // past 7 GB).
     std::vector<std::pair<int, int>> found[2];
     onTwoThreads([&](int part) {
+      size_t uniqueAt = size_t(1) << 22;
       for (size_t h = size_t(part); h < hits.size(); h += 2) {
+        if (found[part].size() > uniqueAt) {
+          std::sort(found[part].begin(), found[part].end());
+          found[part].erase(std::unique(found[part].begin(), found[part].end()), found[part].end());
+          uniqueAt = std::max(uniqueAt, 2 * found[part].size());
+        }
         const Hit& hit = hits[h];
         if (legs[hit.i].empty() || legs[hit.j].empty()) continue;
         const int64_t ySj = hit.jLeftOfI ? hit.lj : -hit.lj;

@@ -132,6 +132,51 @@ TEST(SingularityGraphSuite, SpiralRuleStopsIsolinesBeforeLmax) {
   for (const auto& t : s.graph.traces) EXPECT_GE(t.length, 3.0 * s.surface.info.bboxDiagonal / s.param.h - 1.0);
 }
 
+// A small separate part beside a model (a bolt, a stray piece): its isolines stop at Lmax of their
+// own part, 3 of its diagonals, not of the whole mesh's. With the mesh's, those round a part 1/20 of
+// the model across wound round it 20 times as often as they need to, each lap crossing all the
+// others (a spot with a tetrahedron a thousandth of it across: 134 million intersections, 10 GB).
+TEST(SingularityGraphSuite, IsolinesStopAtLmaxOfTheirOwnComponent) {
+  Shape shape = makeTorus(2.0, 0.7, res(8));
+  const Shape small = makeTorus(2.0, 0.7, res(8));
+  const int offset = int(shape.arrays.vertices.size());
+  for (auto p : small.arrays.vertices) shape.arrays.vertices.push_back({p[0] / 20 + 10, p[1] / 20, p[2] / 20});
+  for (int32_t size : small.arrays.faceSizes) shape.arrays.faceSizes.push_back(size);
+  for (int32_t i : small.arrays.faceIndices) shape.arrays.faceIndices.push_back(i + offset);
+  GraphOptions unlimited;
+  unlimited.rho = 0;  // off: every isoline to Lmax
+  GraphRun r = build(shape, false, unlimited);
+  const double bigDiagonal = intakeMesh(small.arrays).info.bboxDiagonal;  // (the same torus, 20 times larger)
+  const std::array<double, 2> diagonal{bigDiagonal, bigDiagonal / 20};
+  std::array<int, 2> onComponent{0, 0};
+  for (const auto& t : r.graph.traces) {
+    if (t.stop != IsolineStop::Lmax) continue;
+    const int c = r.surface.mesh.point(OpenMesh::VertexHandle(r.ports.ports[t.port].vertex))[0] > 5 ? 1 : 0;
+    ++onComponent[c];
+    const double lmax = 3.0 * diagonal[c] / r.param.h;
+    EXPECT_GE(t.length, lmax - 1.0) << "component " << c;
+    EXPECT_LE(t.length, lmax + 1.0) << "component " << c;
+  }
+  EXPECT_GT(onComponent[0], 0);
+  EXPECT_GT(onComponent[1], 0);
+}
+
+// The intersections are bounded (GraphOptions::maxIntersections): beyond the bound every isoline
+// stops, and the graph is built from what was found.
+TEST(SingularityGraphSuite, IntersectionsStopAtTheirBound) {
+  Shape torus = makeTorus(2.0, 0.7, res(8));
+  GraphOptions unlimited;
+  unlimited.rho = 0;
+  const GraphRun full = build(torus, false, unlimited);
+  ASSERT_GT(full.graph.intersections, 20u);
+  GraphOptions bounded = unlimited;
+  bounded.maxIntersections = full.graph.intersections / 4;
+  const GraphRun r = build(torus, false, bounded);
+  EXPECT_LT(r.graph.intersections, full.graph.intersections / 2);
+  EXPECT_EQ(r.graph.stoppedByGuard, r.graph.traces.size());
+  for (const auto& t : r.graph.traces) EXPECT_LT(t.length, 3.0 * r.surface.info.bboxDiagonal / r.param.h - 1.0);
+}
+
 TEST(SingularityGraphSuite, SharedMeshesWhenPresent) {
   const std::string path = sharedMesh("rockerarm_2500.obj");
   if (path.empty()) GTEST_SKIP() << "../shared/meshes not present";

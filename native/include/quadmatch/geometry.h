@@ -72,6 +72,10 @@ double boundingDiagonal(const TriMesh& mesh);
 /// `count` gets the number of components when given.
 std::vector<int> vertexComponents(const TriMesh& mesh, int* count = nullptr);
 
+/// The bounding-box diagonal of each of `count` components (`componentOf`: one per vertex, -1 for
+/// none); 0 for a component without vertices.
+std::vector<double> componentDiagonals(const TriMesh& mesh, const std::vector<int>& componentOf, int count);
+
 /// A copy of the mesh (same connectivity) smoothed by implicit mean curvature flow for `time` (a
 /// squared length), in `steps` backward-Euler steps with the cotan Laplacian (negative weights
 /// clamped to 0) and lumped mass of each step's surface.

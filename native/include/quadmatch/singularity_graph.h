@@ -13,8 +13,13 @@ namespace quadmatch {
 
 struct GraphOptions {
   double rho = 10.0;         ///< spiral stop ratio (paper eq. 2-3); <= 0 disables it
-  double lmaxFactor = 3.0;   ///< Lmax = lmaxFactor x bounding diagonal / h
+  double lmaxFactor = 3.0;   ///< Lmax = lmaxFactor x bounding diagonal / h (of the isoline's connected component)
   double diagonal = 1.0;     ///< bounding diagonal of the mesh (world units)
+  /// Beyond this many intersections the isolines stop (a memory bound: 32 bytes each, and the
+  /// candidates' pass needs as much again). The largest graph of the shared meshes has 2.5 million
+  /// (Cheese, 4846 singularities); isolines trapped in a small region would cross each other without
+  /// end once the spiral stop is lifted.
+  size_t maxIntersections = size_t(1) << 24;
 };
 
 enum class IsolineStop { Running, Boundary, Singularity, Spiral, Lmax, Guard };
@@ -49,7 +54,7 @@ struct SingularityGraph {
   std::vector<SeparatrixTrace> traces; ///< one per real port
   size_t virtualPorts = 0, fixedEdges = 0, intersections = 0;
   size_t stoppedBySpiral = 0, stoppedByLmax = 0, stoppedAtBoundary = 0, stoppedAtSingularity = 0;
-  size_t stoppedByGuard = 0;  ///< isolines that stopped advancing (degenerate faces in uv) or hit the step guard
+  size_t stoppedByGuard = 0;  ///< isolines that stopped advancing (degenerate faces in uv) or hit the step or intersection budget
   size_t loopSeparatrices = 0;  ///< isolines back into the port they left (left out of the graph)
   double averageSeparatrixLength = 0.0;
   double conflictsTimeS = 0.0;
