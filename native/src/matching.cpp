@@ -749,16 +749,22 @@ MatchingResult solveMatching(const MatchingGraph& graph, const MatchingOptions& 
   std::vector<char> incumbent;
   double incumbentObjective = 0.0;
   auto addCliques = [&](const std::vector<std::array<int, 2>>& pairs) {
-    for (auto [a, b] : pairs)
+    for (auto [a, b] : pairs) {
+      if (since(start) > options.timeLimit) return;  // (a dense graph: see addNeighbourhoods)
       if (addedPair.insert(std::minmax(a, b)).second) cliques.push_back(conflicts.clique(a, b));
+    }
   };
   // The whole conflict neighbourhood of each edge in a violated pair: fewer rounds (each one a full
-  // CBC solve) for a somewhat larger program.
+  // CBC solve) for a somewhat larger program. Only within the time limit: on a dense graph (a
+  // flattened cup: 10,760 edges with 7 million conflicts, 1,300 per edge) these cliques alone took
+  // minutes.
   auto addNeighbourhoods = [&](const std::vector<std::array<int, 2>>& pairs) {
     for (auto [a, b] : pairs)
       for (int e : {a, b})
-        for (int n : conflicts.neighbours[e])
+        for (int n : conflicts.neighbours[e]) {
+          if (since(start) > options.timeLimit) return;
           if (addedPair.insert(std::minmax(e, n)).second) cliques.push_back(conflicts.clique(std::min(e, n), std::max(e, n)));
+        }
   };
   addCliques(violated);
   addNeighbourhoods(violated);
@@ -796,7 +802,8 @@ MatchingResult solveMatching(const MatchingGraph& graph, const MatchingOptions& 
   }
   {
     auto pairs = violated;
-    for (int iteration = 0; iteration < 30 && !pairs.empty() && incumbent.empty(); ++iteration) {
+    for (int iteration = 0; iteration < 30 && !pairs.empty() && incumbent.empty() && since(start) < options.timeLimit;
+         ++iteration) {
       for (auto [a, b] : pairs) {
         int drop = weights[a] >= weights[b] ? a : b;
         if (graph.edges[drop].fixed) drop = drop == a ? b : a;
@@ -928,6 +935,7 @@ MatchingResult solveMatching(const MatchingGraph& graph, const MatchingOptions& 
       if (x[a] <= 0.5) continue;
       for (int b : conflicts.neighbours[a])
         if (x[a] + x[b] > 1.0 + 1e-6 && (x[b] <= 0.5 || int(a) < b)) {
+          if (!rows.empty() && since(start) > options.timeLimit) break;  // (the search stops at the limit)
           const int lo = std::min(int(a), b), hi = std::max(int(a), b);
           rows.push_back({conflicts.clique(lo, hi), 1.0});
           addCliques({{lo, hi}});

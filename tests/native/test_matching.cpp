@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <atomic>
+#include <chrono>
 #include <cmath>
 #include <functional>
 #include <nlohmann/json.hpp>
@@ -481,6 +482,34 @@ TEST(MatchingSuite, TimeLimitReturnsAFeasibleSolutionWhenKnown) {
   MatchingResult a = solveMatching(g, generous, Context{}), b = solveMatching(g, generous, Context{});
   EXPECT_EQ(a.chosen, b.chosen);
   EXPECT_EQ(a.status, b.status);
+}
+
+// A dense graph (as a folded parameterization gives: a flattened cup had 10,760 edges and 7 million
+// conflicts, 1,300 per edge) within its time limit: the cliques grown round every violated pair's
+// conflict neighbourhood, and those of CBC's separation, stop at the limit; before, their cliques
+// alone took minutes.
+TEST(MatchingSuite, DenseConflictsStayWithinTheTimeLimit) {
+  MatchingGraph g;
+  const int ports = 400;
+  g.ports.resize(ports);
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> length(1.0, 10.0);
+  for (int p = 0; p < ports; ++p)
+    for (int k = 1; k <= 12; ++k) g.edges.push_back(edge(p, (p + k * 7 + 1) % ports, length(rng), length(rng)));
+  std::uniform_int_distribution<int> pick(0, int(g.edges.size()) - 1);
+  for (int k = 0; k < 1500000; ++k) {
+    const int a = pick(rng), b = pick(rng);
+    if (a != b) g.conflicts.push_back({std::min(a, b), std::max(a, b)});
+  }
+  std::sort(g.conflicts.begin(), g.conflicts.end());
+  g.conflicts.erase(std::unique(g.conflicts.begin(), g.conflicts.end()), g.conflicts.end());
+  MatchingOptions options;
+  options.timeLimit = 2.0;
+  const auto start = std::chrono::steady_clock::now();
+  const MatchingResult r = solveMatching(g, options, Context{});
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  EXPECT_LT(seconds, 8.0) << matchingStatusName(r.status) << ": " << r.message;
+  if (!r.chosen.empty()) EXPECT_EQ(checkMatching(g, r.chosen), "");
 }
 
 TEST(MatchingSuite, NearOptimalStopKeepsItsGapToTheProvenBound) {
