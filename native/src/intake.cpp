@@ -5,6 +5,7 @@
 #include <OpenMesh/Core/IO/importer/BaseImporter.hh>
 #include <OpenMesh/Core/System/omstream.hh>
 
+#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cstdio>
 #include <cctype>
@@ -23,6 +24,7 @@
 #include <unordered_set>
 
 #include "quadmatch/errors.h"
+#include "quadmatch/geometry.h"
 #include "quadmatch/polygon_triangulation.h"
 
 namespace quadmatch {
@@ -564,6 +566,81 @@ MeshArrays readMeshFile(const std::string& path) {
   return arrays;
 }
 
+namespace {
+/// A component collapsed below single precision (its spread under 1e-7 of its size, where Blender's
+/// float coordinates cannot tell its points apart) along one direction when it is closed, or along
+/// two: a closed one scaled to nearly 0 along one axis has its two sides lying on each other, and its
+/// field and parameterization fold at its rim (a flattened cup: 1,715 flipped triangles, a graph
+/// of 10,760 candidates with 7 million conflicts, minutes to no layout); a sheet squeezed onto a
+/// line has no surface. Refused, with the direction. (Exactly collapsed, such faces have zero area
+/// and are refused as such.)
+void rejectCollapsedComponents(const SurfaceMesh& out, const std::vector<long>& boundaryLoops, size_t components) {
+  std::vector<Eigen::Vector3d> sum(components, Eigen::Vector3d::Zero());
+  std::vector<Eigen::Matrix3d> moments(components, Eigen::Matrix3d::Zero());
+  std::vector<size_t> count(components, 0), faces(components, 0);
+  std::vector<int> componentOfVertex(out.mesh.n_vertices(), -1);
+  for (auto f : out.mesh.faces()) {
+    ++faces[out.componentOfFace[f.idx()]];
+    for (auto v : out.mesh.fv_range(f)) componentOfVertex[v.idx()] = out.componentOfFace[f.idx()];
+  }
+  auto position = [&](OpenMesh::VertexHandle v) {
+    const auto& q = out.mesh.point(v);
+    return Eigen::Vector3d(q[0], q[1], q[2]);
+  };
+  // Moments about each component's first vertex (about the origin they cancel: a triangle 1e-3
+  // across at 2e12).
+  std::vector<Eigen::Vector3d> reference(components);
+  for (auto v : out.mesh.vertices()) {
+    const int c = componentOfVertex[v.idx()];
+    if (c < 0) continue;
+    if (count[c] == 0) reference[c] = position(v);
+    const Eigen::Vector3d x = position(v) - reference[c];
+    sum[c] += x;
+    moments[c] += x * x.transpose();
+    ++count[c];
+  }
+  const std::vector<double> diagonals = componentDiagonals(out.mesh, componentOfVertex, int(components));
+  // Each component's principal directions (smallest spread first, their components below 1e-6 shown
+  // as 0), then its spread along them, in one pass over the vertices.
+  std::vector<Eigen::Matrix3d> axes(components, Eigen::Matrix3d::Identity());
+  const Eigen::Vector3d far = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
+  std::vector<Eigen::Vector3d> centre(components), lo(components, far), hi(components, -far);
+  for (size_t c = 0; c < components; ++c) {
+    if (count[c] == 0) continue;
+    const Eigen::Vector3d mean = sum[c] / double(count[c]);
+    centre[c] = reference[c] + mean;
+    const Eigen::Matrix3d covariance = moments[c] / double(count[c]) - mean * mean.transpose();
+    axes[c] = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(covariance).eigenvectors().unaryExpr(
+        [](double a) { return std::abs(a) < 1e-6 ? 0.0 : a; });
+  }
+  for (auto v : out.mesh.vertices()) {
+    const int c = componentOfVertex[v.idx()];
+    if (c < 0) continue;
+    const Eigen::Vector3d along = axes[c].transpose() * (position(v) - centre[c]);
+    lo[c] = lo[c].cwiseMin(along);
+    hi[c] = hi[c].cwiseMax(along);
+  }
+  for (size_t c = 0; c < components; ++c) {
+    if (count[c] < 3) continue;
+    const double size = diagonals[c];
+    const Eigen::Vector3d spread = hi[c] - lo[c];
+    const bool line = spread[1] < 1e-7 * size, flat = boundaryLoops[c] == 0 && spread[0] < 1e-7 * size;
+    if (!line && !flat) continue;
+    const int k = line ? 1 : 0;
+    std::ostringstream s;
+    s.precision(3);
+    s << (components > 1 ? "component " + std::to_string(c) + " of the mesh (" + std::to_string(faces[c]) + " triangles)"
+                         : std::string("the mesh"))
+      << (line ? " is collapsed onto a line: its width across (" : " is closed but flat: its thickness along (")
+      << axes[c](0, k) << ", " << axes[c](1, k) << ", " << axes[c](2, k) << ") is " << spread[k] << " against a size of " << size
+      << (line ? ", so it has no surface to lay out: undo the scale that collapsed it, or delete it"
+               : ", so its two sides lie on each other and no layout can tell them apart: undo the flattening "
+                 "scale, or delete one side and lay out the open sheet");
+    throw InputError(s.str());
+  }
+}
+}  // namespace
+
 SurfaceMesh intakeMesh(const MeshArrays& in, const IntakeOptions& options) {
   const size_t nv = in.vertices.size();
   const size_t nf = in.faceSizes.size();
@@ -996,6 +1073,7 @@ SurfaceMesh intakeMesh(const MeshArrays& in, const IntakeOptions& options) {
     long chi = compV[c] - compE[c] + compF[c];
     info.genus += (2 - compB[c] - chi) / 2;
   }
+  rejectCollapsedComponents(out, compB, info.components);
   if (info.components > 1)
     warnings.push_back("the mesh has " + std::to_string(info.components) +
                        " connected components; each is laid out on its own");

@@ -309,8 +309,12 @@ void combField(const TriMesh& mesh, const FaceFrames& frames, const CrossField& 
 }
 
 /// Cut edges: interior edges not crossed by the dual tree, then leaves that are neither singular nor
-/// on the boundary are retracted.
-std::vector<char> buildCut(const TriMesh& mesh, const std::vector<char>& inTree, const std::vector<char>& singular) {
+/// on the boundary are retracted. Not a leaf edge across which the combed field jumps: its end is a
+/// cone of the combing that the field's index rounding did not see (the tip of a needle 100 times
+/// the model's size, its angle sum nearly 0), and retracting the edge left the jump on no arc (the
+/// rotation then changed along an arc through its other end: an internal error).
+std::vector<char> buildCut(const TriMesh& mesh, const std::vector<char>& inTree, const std::vector<char>& singular,
+                           const std::vector<int>& mismatch) {
   std::vector<char> cut(mesh.n_edges(), 0);
   std::vector<int> degree(mesh.n_vertices(), 0);
   for (auto e : mesh.edges())
@@ -328,6 +332,7 @@ std::vector<char> buildCut(const TriMesh& mesh, const std::vector<char>& inTree,
     if (degree[v] != 1) continue;
     for (auto e : mesh.ve_range(VertexHandle(v)))
       if (cut[e.idx()]) {
+        if (mismatch[e.h0().idx()] != 0) break;
         cut[e.idx()] = 0;
         --degree[v];
         const int w = e.v0().idx() == v ? e.v1().idx() : e.v0().idx();
@@ -507,7 +512,7 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
         mismatch[h.idx()] =
             ((givenTurn[h.opp().face().idx()] - givenTurn[h.face().idx()] - options.givenRotation[h.idx()]) % 4 + 4) % 4;
   }
-  param.isCutEdge = buildCut(mesh, inTree, singular);
+  param.isCutEdge = buildCut(mesh, inTree, singular, mismatch);
   std::vector<int> arcOfEdge;
   const std::vector<Arc> arcs = splitIntoArcs(mesh, param.isCutEdge, singular, mismatch, arcOfEdge);
   param.arcs = arcs.size();

@@ -250,14 +250,14 @@ class AddonTests(unittest.TestCase):
                 assert_uvs_valid(self, obj.data)
 
     def test_layout_without_corner_angles_is_summarized(self):
-        # A right triangle poked off its centroid (Blender: Poke Faces on it; float coordinates as
-        # Blender keeps them): its one patch is folded, its corners have no angle in uv, and the RSD
-        # is null in the stats. The summary failed on it ("unsupported format string passed to
-        # NoneType.__format__", a Python error instead of the result).
+        # A right triangle poked near its right angle (float coordinates as Blender keeps them): its
+        # one patch is folded, its corners have no angle in uv, and the RSD is null in the stats. The
+        # summary failed on it ("unsupported format string passed to NoneType.__format__", a Python
+        # error instead of the result).
         from quadmatch.ops_generate import _summary
 
         mesh = bpy.data.meshes.new("poked")
-        c = 0.3535533845424652
+        c = 0.11999999731779099  # (a float: the file poked_right_triangle.obj has the same point)
         mesh.from_pydata([(0, 0, 0), (1, 0, 0), (0, 0, -1), (c, 0, -c)], [], [(0, 1, 3), (1, 2, 3), (2, 0, 3)])
         obj = bpy.data.objects.new("poked", mesh)
         bpy.context.collection.objects.link(obj)

@@ -47,7 +47,7 @@ class Contract(unittest.TestCase):
             "out_of_range.obj": "refers to vertex", "out_of_range.off": "refers to vertex",
             "nonmanifold.obj": "non-manifold edge", "bowtie.obj": "non-manifold vertex", "empty.obj": "empty",
             "inconsistent.obj": "oriented inconsistently", "duplicate.obj": "duplicates",
-            "zero_area.obj": "zero area", "garbage.ply": "cannot parse", "missing.obj": "cannot open",
+            "zero_area.obj": "zero area", "flat_closed.obj": "is closed but flat", "garbage.ply": "cannot parse", "missing.obj": "cannot open",
             "degenerate_face.obj": "more than once", "two_corner_face.obj": "a face needs at least 3",
             "points_only.obj": "no faces (points or edges only)",
             "faces_first.ply": "its vertex element comes after another",
@@ -130,9 +130,11 @@ class Contract(unittest.TestCase):
                             "where the constraint edges meet at angles no cross field can follow: 65 faces")
 
     def test_folded_patch_has_no_corner_angle_rsd(self):
-        # A right triangle poked off its centroid: its one patch is folded in uv, one corner collapsed
-        # and the others averaging 0 degrees, so the RSD of its corner angles is null, on purpose (it
-        # was a NaN that the JSON writer turned into null, and the add-on's summary failed on it).
+        # A right triangle poked near its right angle (0.12 along each leg): its one patch is folded
+        # in uv, one corner collapsed and the others averaging 0 degrees, so the RSD of its corner
+        # angles is null, on purpose (it was a NaN that the JSON writer turned into null, and the
+        # add-on's summary failed on it). (Poked at (0.354, -0.354) it folded so too until the cut
+        # kept the edges across which the combing jumps at a cone the field's index did not see.)
         with tempfile.TemporaryDirectory() as tmp:
             stats = Path(tmp) / "stats.json"
             result = run("layout", DATA / "poked_right_triangle.obj", "--stats", stats)

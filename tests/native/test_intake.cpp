@@ -309,6 +309,38 @@ TEST(IntakeSuite, EveryDefectHasItsMessage) {
 // from the origin 0.78 cm wide: OBJ and OFF text and PLY double coordinates (ASCII, and binary of both
 // byte orders, here with other vertex properties between and after them) are read again in double
 // precision.
+// A closed mesh scaled to nearly 0 along one direction (its thickness below single precision, 1e-7
+// of its size) has its two sides on each other: refused, with the direction, in any orientation. A
+// thin one (1e-5) and a flat open sheet are not; a sheet squeezed onto a line is.
+TEST(IntakeSuite, ClosedMeshesFlattenedOntoThemselvesAreRefused) {
+  EXPECT_INPUT_ERROR(intakeMesh(readMeshFile(testData("flat_closed.obj"))),
+                     "the mesh is closed but flat: its thickness along (0, 0, 1) is 1e-09 against a size of 2.83");
+  auto box = [](double thickness, double angle) {
+    MeshArrays a = readMeshFile(testData("flat_closed.obj"));
+    for (auto& p : a.vertices) {
+      p[2] = p[2] > 0 ? thickness / 2 : -thickness / 2;
+      const double y = p[1], z = p[2];  // turned about the x axis
+      p[1] = std::cos(angle) * y - std::sin(angle) * z;
+      p[2] = std::sin(angle) * y + std::cos(angle) * z;
+    }
+    return a;
+  };
+  EXPECT_INPUT_ERROR(intakeMesh(box(1e-8, 0.7)), "is closed but flat");
+  EXPECT_NO_THROW(intakeMesh(box(1e-5, 0.7)));
+  MeshArrays far = box(1e-5, 0.7);  // (its moments taken about the origin would cancel)
+  for (auto& p : far.vertices) p[0] += 1e9;
+  EXPECT_NO_THROW(intakeMesh(far));
+  MeshArrays twoParts = box(1e-5, 0.0), flat = box(1e-9, 0.0);
+  for (auto p : flat.vertices) twoParts.vertices.push_back({p[0] + 5, p[1], p[2]});
+  for (int32_t n : flat.faceSizes) twoParts.faceSizes.push_back(n);
+  for (int32_t i : flat.faceIndices) twoParts.faceIndices.push_back(i + 8);
+  EXPECT_INPUT_ERROR(intakeMesh(twoParts), "component 1 of the mesh (12 triangles) is closed but flat");
+  EXPECT_NO_THROW(intakeMesh(makeSquare(res(2)).arrays));  // flat, with a boundary
+  MeshArrays strip = makeSquare(res(4)).arrays;  // squeezed onto a line
+  for (auto& p : strip.vertices) p[1] *= 1e-12;
+  EXPECT_INPUT_ERROR(intakeMesh(strip), "the mesh is collapsed onto a line: its width across (0, 1, 0) is 1e-12");
+}
+
 TEST(IntakeSuite, CoordinatesFarFromTheOriginKeepDoublePrecision) {
   for (const char* name : {"far_square.obj", "far_square.off", "far_square.ply", "far_square_le.ply", "far_square_be.ply"}) {
     const MeshArrays a = readMeshFile(testData(name));

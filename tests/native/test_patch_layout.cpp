@@ -1199,6 +1199,28 @@ TEST(PatchLayoutSuite, LongerIsolinesWhenEvenTheGraphWithoutSpiralStopHasNoMatch
 // of the feature rows on the 1/16 grid cannot keep them all (chains of forced rotation centres), and
 // on the 1/1024 grid they couple as densely (3e9 terms). Both were internal failures (an OOM kill,
 // exit 4); both are input errors that say what to do.
+// A cube with one vertex pulled 100 times its size out (a needle), at 60 degrees: the needle's tip,
+// its angle sum nearly 0, is a cone of the combed field that the field's index rounding does not
+// see. The cut graph retracted the edge across which the combing jumps there, and the rotation then
+// changed along the arc through its other end: an internal error (exit 4). That edge stays in the
+// cut now, and the layout is valid (19 patches).
+TEST(PatchLayoutSuite, ANeedlesTipKeepsTheCutEdgeItsCombingJumpsAcross) {
+  Shape cube = makeCube(res(4));
+  int moved = 0;
+  for (auto& p : cube.arrays.vertices)
+    if (std::abs(p[0] - 0.75) + std::abs(p[1] - 0.75) + std::abs(p[2]) < 1e-12) {
+      p[0] += 100;
+      ++moved;
+    }
+  ASSERT_EQ(moved, 1);
+  SurfaceMesh surface = intakeMesh(cube.arrays);
+  LayoutResult r;
+  ASSERT_NO_THROW(r = layoutWithSharpAngle(surface, 60));
+  ASSERT_TRUE(r.parameterization && r.patches) << r.failure;
+  EXPECT_EQ(r.parameterization->maxTransitionError, 0.0);
+  EXPECT_TRUE(r.patches->valid) << r.invalidBecause;
+}
+
 TEST(PatchLayoutSuite, TooManySharpEdgesForAnExactParameterizationIsAnInputError) {
   const std::optional<SurfaceMesh> shared = sharedSurface("wheel.off");
   if (!shared) GTEST_SKIP() << "../shared/meshes not present";
