@@ -88,7 +88,14 @@ std::vector<qm::VertexPair> pairsFromPython(const py::object& obj) {
   if (a.size() == 0) return pairs;
   if (a.ndim() != 2 || a.shape(1) != 2) throw py::value_error("sharp_edges must have shape (K, 2)");
   auto ai = py::array_t<int64_t, py::array::c_style | py::array::forcecast>::ensure(a);
-  for (py::ssize_t i = 0; i < ai.shape(0); ++i) pairs.push_back({int32_t(ai.at(i, 0)), int32_t(ai.at(i, 1))});
+  for (py::ssize_t i = 0; i < ai.shape(0); ++i) {
+    // (A cast alone wrapped 2^32 + 1 to vertex 1: a wrong edge marked sharp without a word.)
+    for (int c = 0; c < 2; ++c)
+      if (ai.at(i, c) < INT32_MIN || ai.at(i, c) > INT32_MAX)
+        throw py::value_error("sharp_edges entry (" + std::to_string(i) + ", " + std::to_string(c) + ") = " +
+                              std::to_string(ai.at(i, c)) + " is no vertex index (it does not fit in int32)");
+    pairs.push_back({int32_t(ai.at(i, 0)), int32_t(ai.at(i, 1))});
+  }
   return pairs;
 }
 

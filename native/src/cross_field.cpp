@@ -690,7 +690,9 @@ std::vector<Complex> powerFieldFromDirections(const TriMesh& mesh, const FaceFra
   for (auto f : mesh.faces()) {
     const int input = triangleToInputFace[f.idx()];
     const auto& d = directions[input];
-    const Vec3 w(d[0], d[1], d[2]);
+    // Scaled to its largest component first: 1e200 squared overflowed and read as "zero".
+    const double largest = std::max({std::abs(d[0]), std::abs(d[1]), std::abs(d[2])});
+    const Vec3 w = largest > 0 ? Vec3(d[0] / largest, d[1] / largest, d[2] / largest) : Vec3(0, 0, 0);
     const Complex z = frames.coordinate(f.idx(), w);
     if (!(std::abs(z) > 1e-9 * std::max(1e-300, w.norm())))
       throw InputError("the field direction of face " + std::to_string(input) +

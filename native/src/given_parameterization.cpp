@@ -11,6 +11,11 @@ namespace quadmatch {
 
 namespace {
 
+// Bounds of a given uv: its coordinates, and its units across the bounding diagonal (the finest
+// --sizing, 1e-6, gives 1e6 of them). Beyond them the integer grid of the layout overflows.
+constexpr double kMaxGivenUV = 1e12;
+constexpr double kMaxUnitsAcross = 1e6;
+
 /// A 1-based (or negative, relative) OBJ index to 0-based; -1 when out of range.
 long objIndex(long index, size_t count) {
   if (index > 0) return index <= long(count) ? index - 1 : -1;
@@ -122,6 +127,7 @@ GivenParameterization analyzeGivenUV(const SurfaceMesh& surface, const FaceFrame
   given.gradients.resize(mesh.n_faces());
   given.power.resize(mesh.n_faces());
   double worldLength = 0.0, uvLength = 0.0;
+  size_t turnedOver = 0;
   for (auto f : mesh.faces()) {
     const FaceGradient fg = faceGradient(mesh, frames, f);
     CornerUV c[3];
@@ -131,7 +137,12 @@ GivenParameterization analyzeGivenUV(const SurfaceMesh& surface, const FaceFrame
         throw InputError("the given uv of face " + std::to_string(surface.triangleToInputFace[f.idx()]) +
                          " is not finite");
     }
+    if (std::max({std::abs(c[0][0]), std::abs(c[0][1]), std::abs(c[1][0]), std::abs(c[1][1]), std::abs(c[2][0]),
+                  std::abs(c[2][1])}) > kMaxGivenUV)
+      throw InputError("the given uv of face " + std::to_string(surface.triangleToInputFace[f.idx()]) +
+                       " is beyond 1e12: the parameterization's integer grid has no room for it; scale the uv down");
     const double area2 = (c[1][0] - c[0][0]) * (c[2][1] - c[0][1]) - (c[1][1] - c[0][1]) * (c[2][0] - c[0][0]);
+    if (area2 < 0) ++turnedOver;
     const double scale2 = std::max({length({c[1][0] - c[0][0], c[1][1] - c[0][1]}),
                                     length({c[2][0] - c[1][0], c[2][1] - c[1][1]}),
                                     length({c[0][0] - c[2][0], c[0][1] - c[2][1]})});
@@ -152,6 +163,16 @@ GivenParameterization analyzeGivenUV(const SurfaceMesh& surface, const FaceFrame
     }
   }
   given.unit = uvLength > 0 ? worldLength / uvLength : 1.0;
+  // A mirrored map turns every face over, and every vertex became a cone of index 8 (a cube's 384
+  // ports with no perfect matching): said as what it is.
+  if (2 * turnedOver > mesh.n_faces())
+    throw InputError("the given uv is mirrored: " + std::to_string(turnedOver) + " of " +
+                     std::to_string(mesh.n_faces()) + " triangles are turned over (clockwise) in uv; negate u or "
+                     "swap u and v");
+  const double unitsAcross = surface.info.bboxDiagonal / given.unit;
+  if (!(unitsAcross <= kMaxUnitsAcross))
+    throw InputError("the given uv is " + numberText(unitsAcross) + " units across the mesh's bounding diagonal, "
+                     "beyond the 1e6 the parameterization resolves; scale the uv down");
 
   // Index of every vertex: its uv cone angle (signed corner angles, so flips count right) is
   // (4 - index4) quarter turns inside, (2 - index4) on the boundary.

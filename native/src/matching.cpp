@@ -43,6 +43,9 @@ void MatchingGraph::validate() const {
     if (edge.u == edge.v) throw InputError("graph edge " + std::to_string(e) + " is a loop at port " + std::to_string(edge.u));
     if (!std::isfinite(edge.lBase) || !std::isfinite(edge.lHeight) || !std::isfinite(edge.weight))
       throw InputError("graph edge " + std::to_string(e) + " has a non-finite length or weight");
+    // (CBC's simplex asserts its costs are below 1e25; far below that, sums of weights lose all digits.)
+    if (std::max({std::abs(edge.weight), std::abs(edge.lBase), std::abs(edge.lHeight)}) > 1e15)
+      throw InputError("graph edge " + std::to_string(e) + " has a length or weight beyond 1e15");
   }
   for (size_t c = 0; c < conflicts.size(); ++c) {
     auto [a, b] = conflicts[c];
@@ -675,6 +678,8 @@ MatchingResult solveMatching(const MatchingGraph& graph, const MatchingOptions& 
   const auto start = Clock::now();
   graph.validate();
   if (!(options.timeLimit > 0)) throw InputError("matching time limit must be positive");
+  if (!(options.alpha >= 0) || !(options.alpha <= MatchingOptions::kMaxAlpha))
+    throw InputError("alpha must be in [0, 1e6], got " + numberText(options.alpha));
   MatchingResult result;
   std::set<std::pair<int, int>> addedPair;  // conflict pairs whose rows are in the integer program
   auto finish = [&](MatchingStatus status) {

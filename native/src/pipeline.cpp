@@ -36,7 +36,7 @@ class Stopwatch {
 
 void requirePositive(double value, const char* name) {
   if (!(value > 0) || !std::isfinite(value))
-    throw InputError(std::string("option ") + name + " must be a positive number, got " + std::to_string(value));
+    throw InputError(std::string("option ") + name + " must be a positive number, got " + numberText(value));
 }
 
 /// The straight separatrix of every triangle candidate, traced once: one whose line meets a
@@ -203,18 +203,23 @@ FieldGuidance parseFieldGuidance(const std::string& name) {
 }
 
 void LayoutOptions::validate() const {
-  if (!(alpha >= 0) || !std::isfinite(alpha)) throw InputError("option alpha must be >= 0, got " + std::to_string(alpha));
-  if (!(rho > 1)) throw InputError("option rho must be > 1, got " + std::to_string(rho));
+  if (!(alpha >= 0) || !(alpha <= MatchingOptions::kMaxAlpha))
+    throw InputError("option alpha must be in [0, 1e6], got " + numberText(alpha));
+  if (!(rho > 1) || !std::isfinite(rho)) throw InputError("option rho must be a number > 1, got " + numberText(rho));
   requirePositive(sizing, "sizing");
   if (sizing > 1) throw InputError("option sizing is relative to the bounding diagonal and must be <= 1");
+  if (sizing < 1e-6)  // (at 1e-15 the separatrices' lengths overflowed the integer grid)
+    throw InputError("option sizing must be at least 1e-6 of the bounding diagonal, got " + numberText(sizing));
   requirePositive(lmaxFactor, "lmax-factor");
   requirePositive(timeLimit, "time-limit");
   if (!(mipGap >= 0) || mipGap >= 1) throw InputError("option mip-gap is a relative gap and must be in [0, 1)");
   if (!(maxIrregularFraction >= 0) || maxIrregularFraction > 1)
     throw InputError("option max-irregular is a fraction of the vertices and must be in [0, 1]");
-  if (features.sharpAngleDeg < 0 || features.sharpAngleDeg >= 180)
+  if (!(features.sharpAngleDeg >= 0) || features.sharpAngleDeg >= 180)
     throw InputError("option sharp-angle must be in [0, 180) degrees (0 = off)");
-  if (field.curvatureAlignment < 0) throw InputError("option curvature-alignment must be >= 0");
+  // (NaN here gave a field of NaNs and a layout of 23 patches on a torus that has none.)
+  if (!(field.curvatureAlignment >= 0) || !std::isfinite(field.curvatureAlignment))
+    throw InputError("option curvature-alignment must be a number >= 0");
   if (!(field.smoothedAlignment >= 0) || !std::isfinite(field.smoothedAlignment))
     throw InputError("option smoothed-alignment must be >= 0");
   if (!(field.dipoleRadius >= 0) || field.dipoleRadius > 1)

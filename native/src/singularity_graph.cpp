@@ -153,7 +153,9 @@ SingularityGraph buildSingularityGraph(const TriMesh& mesh, const Features& feat
     for (double& d : componentDiagonal) d = std::min(d, options.diagonal);
   }
   auto lmaxAt = [&](int vertex) {
-    return int64_t(options.lmaxFactor * componentDiagonal[componentOf[vertex]] / param.h * unit);
+    // (Clamped: a huge lmax-factor overflowed to a negative Lmax, every isoline stopped at once.)
+    const double steps = options.lmaxFactor * componentDiagonal[componentOf[vertex]] / param.h * unit;
+    return steps < 0x1p60 ? int64_t(steps) : int64_t(1) << 60;
   };
   const int nPorts = int(portSet.ports.size());
 

@@ -71,6 +71,18 @@ class Contract(unittest.TestCase):
         self.assertBadInput(run("layout", DATA / "tetra.obj", "--max-irregular", "1.5"), "max-irregular")
         self.assertBadInput(run("solve", DATA / "tetra.obj", "--mip-gap", "-0.1"), "mip-gap")
         self.assertBadInput(run("layout", DATA / "tetra.obj", "--sharp-edges", DATA / "missing.txt"))
+        # Numbers out of range or not numbers: one line each (alpha 1e308 had aborted in CBC's
+        # simplex; a NaN curvature alignment gave a layout of a field of NaNs).
+        for options, fragment in [(["--alpha", "1e308"], "alpha must be in [0, 1e6], got 1e+308"),
+                                  (["--curvature-alignment", "nan"], "curvature-alignment"),
+                                  (["--sharp-angle", "nan"], "sharp-angle"), (["--rho", "inf"], "rho"),
+                                  (["--sizing", "1e-9"], "sizing must be at least 1e-6")]:
+            with self.subTest(options=options):
+                self.assertBadInput(run("layout", DATA / "icosahedron.obj", *options), fragment)
+        with tempfile.TemporaryDirectory() as tmp:
+            graph = Path(tmp) / "graph.json"
+            self.assertEqual(run("layout", DATA / "icosahedron.obj", "--stop-after", "graph", "--graph-out", graph).returncode, 0)
+            self.assertBadInput(run("solve", graph, "--alpha", "1e308"), "alpha must be in [0, 1e6]")
         self.assertBadInput(run("frobnicate"))
         self.assertBadInput(run("generate", "cube", "-o", "/tmp/cube.off"), "generate writes OBJ")
 
@@ -167,6 +179,11 @@ class Contract(unittest.TestCase):
             result = run("layout", DATA / "tetra.obj", "--field-in", field, "--stop-after", "field", "--stats", stats)
             self.assertEqual(result.returncode, 0, result.stderr)
             self.assertEqual(json.loads(stats.read_text())["field"]["index_sum4"], 8)
+            # Any scale of a direction is the direction (1e200 had overflowed and read as zero).
+            field.write_text("1e200 2e199 1e199\n" * 4)
+            result = run("layout", DATA / "tetra.obj", "--field-in", field, "--stop-after", "field", "--stats", stats)
+            self.assertEqual(result.returncode, 0, result.stderr)
+            self.assertEqual(json.loads(stats.read_text())["field"]["index_sum4"], 8)
 
     def test_pair_radius_without_a_solved_field_says_so(self):
         # --dipole-radius changes a solved field; a field the quads or a file fix cannot change, and
@@ -253,6 +270,22 @@ class Contract(unittest.TestCase):
             broken[vt[0]] = "vt 0.123 9.87"
             uv.write_text("\n".join(broken) + "\n")
             self.assertBadInput(run("layout", DATA / "tetra.obj", "--uv-in", uv), "not a periodic parameterization")
+            # Mirrored (u and v swapped: before, every vertex a cone of index 8 and no perfect matching),
+            # and scaled past what the integer grid holds: each said as what it is.
+            def rewritten(change):
+                return "\n".join("vt %r %r" % change(*map(float, line.split()[1:3])) if line.startswith("vt ")
+                                 else line for line in lines) + "\n"
+            for change, fragment in [(lambda u, v: (v, u), "the given uv is mirrored: 4 of 4 triangles"),
+                                     (lambda u, v: (u * 1e6, v * 1e6), "units across the mesh's bounding diagonal"),
+                                     (lambda u, v: (u * 1e13, v * 1e13), "is beyond 1e12")]:
+                with self.subTest(fragment=fragment):
+                    uv.write_text(rewritten(change))
+                    self.assertBadInput(run("layout", DATA / "tetra.obj", "--uv-in", uv, "--no-feature-split"), fragment)
+            uv.write_text(rewritten(lambda u, v: (u * 1000 + 0.25, v * 1000 - 7.0)))  # any scale in range
+            result = run("layout", DATA / "tetra.obj", "--uv-in", uv, "--no-feature-split", "--stop-after",
+                         "parameterization", "--stats", stats)
+            self.assertEqual(result.returncode, 0, result.stderr)
+            self.assertEqual(json.loads(stats.read_text())["field"]["index_sum4"], 8)
             uv.write_text("\n".join(line for line in lines if not line.startswith("f ")) + "\n")
             self.assertBadInput(run("layout", DATA / "tetra.obj", "--uv-in", uv), "uv for 0 faces but the mesh has 4")
             self.assertBadInput(run("layout", DATA / "tetra.obj", "--uv-in", DATA / "tetra.obj"), "no texture coordinate")

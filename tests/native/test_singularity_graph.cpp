@@ -177,6 +177,21 @@ TEST(SingularityGraphSuite, IntersectionsStopAtTheirBound) {
   for (const auto& t : r.graph.traces) EXPECT_LT(t.length, 3.0 * r.surface.info.bboxDiagonal / r.param.h - 1.0);
 }
 
+// A huge lmax-factor is no Lmax at all, not an overflow: it had wrapped to a negative Lmax that
+// stopped every isoline at its port (a sphere's 24 ports then had no perfect matching).
+TEST(SingularityGraphSuite, AHugeLmaxFactorDoesNotOverflow) {
+  const Shape sphere = makeSphere(res(6));
+  GraphOptions usual;
+  const GraphRun reference = build(sphere, false, usual);
+  GraphOptions huge = usual;
+  huge.lmaxFactor = 1e12;
+  const GraphRun r = build(sphere, false, huge);
+  EXPECT_EQ(r.graph.stoppedByLmax, 0u);
+  ASSERT_EQ(r.graph.traces.size(), reference.graph.traces.size());
+  for (size_t i = 0; i < r.graph.traces.size(); ++i) EXPECT_GE(r.graph.traces[i].length, reference.graph.traces[i].length * 0.999);
+  EXPECT_GE(r.graph.graph.edges.size(), reference.graph.graph.edges.size());
+}
+
 TEST(SingularityGraphSuite, SharedMeshesWhenPresent) {
   const std::string path = sharedMesh("rockerarm_2500.obj");
   if (path.empty()) GTEST_SKIP() << "../shared/meshes not present";

@@ -44,6 +44,8 @@ class ShapesAndDtypes(unittest.TestCase):
             qm.mesh_info(v, (sizes.reshape(-1, 1), idx))
         with self.assertRaises(ValueError):
             qm.run_layout(v, idx.reshape(-1, 3), sharp_edges=np.zeros((3, 3), dtype=np.int32))
+        with self.assertRaisesRegex(ValueError, "sharp_edges entry \\(0, 1\\) = 4294967297 is no vertex index"):
+            qm.run_layout(v, idx.reshape(-1, 3), sharp_edges=np.array([[0, 2**32 + 1]], dtype=np.int64))
         with self.assertRaises(ValueError):
             qm.run_layout(v, idx.reshape(-1, 3), options={"no_such_option": 1})
 

@@ -1,6 +1,7 @@
 // Error types shared by every stage. The CLI maps InputError to exit code 2,
 // NotImplementedError to exit 3; the Python module maps them to exceptions.
 #pragma once
+#include <sstream>
 #include <stdexcept>
 #include <string>
 
@@ -11,6 +12,13 @@ class InputError : public std::invalid_argument {
  public:
   using std::invalid_argument::invalid_argument;
 };
+
+/// A number as a message shows it: 6 significant digits (1e+308, not std::to_string's 309 digits).
+inline std::string numberText(double value) {
+  std::ostringstream text;
+  text << value;
+  return text.str();
+}
 
 /// A pipeline stage that does not exist yet was requested.
 class NotImplementedError : public std::logic_error {

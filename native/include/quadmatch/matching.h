@@ -50,6 +50,9 @@ struct MatchingGraph {
 
 struct MatchingOptions {
   double alpha = 5.0;
+  /// The largest alpha taken: it keeps the weights far below the 1e25 that CBC's simplex asserts
+  /// (alpha 1e308 aborted in it); beyond 1e6 the base lengths no longer count anyway.
+  static constexpr double kMaxAlpha = 1e6;
   double timeLimit = 60.0;  ///< wall-clock seconds for the whole solve
   /// Conflict pairs whose rows go into the integer program from the start (a previous solve's
   /// `conflictRowPairs`: a re-solve of the same graph then skips re-discovering them round by round).
