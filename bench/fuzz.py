@@ -7,6 +7,7 @@ mesh is kept in OUTDIR.
     python3 bench/fuzz.py OUTDIR [--runs 200] [--seed 1] [--cli build/bin/quadmatch] [--run-timeout 300]
 
 The meshes: the CLI's analytic shapes, and some small shared meshes when ../shared/meshes is there.
+The options: some at the edges of their ranges, and random sharp-edge and field files.
 """
 
 import argparse
@@ -125,6 +126,38 @@ KINDS = ["delete", "flip", "duplicate_face", "weld", "coincide", "noise", "colla
          "copy", "needle", "hole"]
 
 
+# Edge values of the options (every one in range: a run must still end in a layout or one error line).
+OPTION_VALUES = {
+    "--alpha": ["0", "1e-9", "1e6"], "--rho": ["1.0001", "1e6"], "--sizing": ["1e-6", "0.5", "1"],
+    "--lmax-factor": ["1e-3", "1e6"], "--time-limit": ["0.01", "1"], "--mip-gap": ["0", "0.99"],
+    "--field-smoothing": ["0", "0.2", "1"], "--curvature-alignment": ["0", "1e6"],
+    "--smoothed-alignment": ["0", "1e6"], "--spike-defect": ["0.01", "179.9"], "--max-irregular": ["0", "1"],
+    "--field-guidance": ["surface", "smoothed"],
+}
+FLAGS = ["--no-feature-split", "--keep-spiral-stop", "--no-quad-structure"]
+
+
+def side_files(rng, v, f, out, n):
+    """Random sharp-edge and field files for the mesh (some of their lines broken)."""
+    options = []
+    if rng.random() < 0.15:
+        edges = sorted({tuple(sorted((t[k], t[(k + 1) % len(t)]))) for t in f for k in range(len(t))})
+        lines = [f"{a} {b}" for a, b in rng.sample(edges, min(len(edges), rng.randint(1, 60)))]
+        if rng.random() < 0.3:
+            lines.append(rng.choice([f"{len(v) + 5} 0", "0 0", "-1 2", "1", "x y", f"{lines[0] if lines else '0 1'}"]))
+        path = out / f"case{n}.sharp"
+        path.write_text("\n".join(lines) + "\n")
+        options += ["--sharp-edges", str(path)]
+    if rng.random() < 0.1:
+        lines = [" ".join(repr(rng.gauss(0, 1) * rng.choice([1, 1e-150, 1e150])) for _ in range(3)) for _ in f]
+        if rng.random() < 0.3 and lines:
+            lines[rng.randrange(len(lines))] = rng.choice(["0 0 0", "nan 1 0", "1 0", "1 0 0 0"])
+        path = out / f"case{n}.field"
+        path.write_text("\n".join(lines) + "\n")
+        options += ["--field-in", str(path)]
+    return options
+
+
 def write_obj(path, v, f):
     with open(path, "w") as out:
         out.writelines("v %r %r %r\n" % tuple(x) for x in v)
@@ -166,6 +199,10 @@ def main():
             options += ["--dipole-radius", str(rng.choice([0.03, 0.1]))]
         if rng.random() < 0.2:
             options += ["--alpha", str(rng.choice([0, 1, 20]))]
+        for name in rng.sample(sorted(OPTION_VALUES), rng.choice([0, 0, 1, 2])):
+            options += [name, rng.choice(OPTION_VALUES[name])]
+        options += [flag for flag in FLAGS if rng.random() < 0.07]
+        options += side_files(rng, v, f, args.out, n)
         command = [str(args.cli), "layout", str(mesh), "--time-limit", "10", "-o", str(args.out / f"case{n}_out.obj"),
                    "--stats", str(stats)] + options
         try:
@@ -182,7 +219,8 @@ def main():
               f"{errors[-1][:160] if errors else ''}", flush=True)
         bad += wrong
         if not wrong:
-            for path in (mesh, stats, args.out / f"case{n}_out.obj"):
+            for path in (mesh, stats, args.out / f"case{n}_out.obj", args.out / f"case{n}.sharp",
+                         args.out / f"case{n}.field"):
                 path.unlink(missing_ok=True)
     print(f"{bad} of {args.runs} runs BAD")
     sys.exit(1 if bad else 0)
