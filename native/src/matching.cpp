@@ -899,7 +899,9 @@ MatchingResult solveMatching(const MatchingGraph& graph, const MatchingOptions& 
     for (int round = 0; round < maxLinearRounds && since(start) < options.timeLimit; ++round) {
       relaxation.addCliques({cliques.begin() + long(rowsInRelaxation), cliques.end()});
       rowsInRelaxation = cliques.size();
-      const auto status = relaxation.solve(x, objective, context.cancel);
+      // (With its deadline: on a flattened mesh's dense graph one simplex ran for minutes.)
+      const auto deadline = start + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(options.timeLimit));
+      const auto status = relaxation.solve(x, objective, context.cancel, deadline);
       ++result.linearRounds;
       context.checkCancelled();
       if (status == detail::MatchingRelaxation::Status::Infeasible) {

@@ -245,9 +245,10 @@ void MatchingRelaxation::addRow(const std::vector<int>& edges, double upper) {
 }
 
 MatchingRelaxation::Status MatchingRelaxation::solve(std::vector<double>& x, double& objective,
-                                                     const std::atomic<bool>* cancel) {
+                                                     const std::atomic<bool>* cancel,
+                                                     std::chrono::steady_clock::time_point deadline) {
   OsiClpSolverInterface& solver = program_->solver;
-  const StopSimplex stopOnCancel(cancel);
+  const StopSimplex stopOnCancel(cancel, nullptr, deadline);
   solver.getModelPtr()->passInEventHandler(&stopOnCancel);  // copied
   if (program_->solvedOnce) solver.resolve();  // dual simplex from the last basis
   else solver.initialSolve();

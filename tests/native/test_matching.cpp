@@ -234,6 +234,26 @@ TEST(MatchingSuite, RelaxationStopsAtCancel) {
   EXPECT_EQ(x.size(), g.edges.size());
 }
 
+// ... and at its deadline, the matching's time limit: on a flattened cup's dense graph one simplex
+// of the relaxation had run for minutes past a 10 s limit.
+TEST(MatchingSuite, RelaxationStopsAtItsDeadline) {
+  std::mt19937 rng(7);
+  MatchingGraph g = randomGraph(rng, 60);
+  for (auto& port : g.ports) port.isVirtual = false;
+  for (auto& e : g.edges) e.fixed = false;
+  std::vector<double> weights(g.edges.size());
+  for (size_t e = 0; e < g.edges.size(); ++e) weights[e] = g.edgeWeight(e, 5.0);
+  std::vector<double> x;
+  double objective = 0.0;
+  detail::MatchingRelaxation relaxation(g, weights);
+  const auto past = std::chrono::steady_clock::now() - std::chrono::seconds(1);
+  EXPECT_EQ(relaxation.solve(x, objective, nullptr, past), detail::MatchingRelaxation::Status::Failed);
+  EXPECT_TRUE(x.empty());
+  const auto later = std::chrono::steady_clock::now() + std::chrono::hours(1);
+  EXPECT_EQ(relaxation.solve(x, objective, nullptr, later), detail::MatchingRelaxation::Status::Optimal);
+  EXPECT_EQ(x.size(), g.edges.size());
+}
+
 // Inside CBC's search too a simplex stops at a cancel, not only between nodes (on Wheel at 60 degrees
 // one re-solve inside the search ran over 20 minutes of a 60 s limit, and a cancel waited as long).
 // A search stopped so has pruned nodes it never solved: it must not claim optimality, infeasibility

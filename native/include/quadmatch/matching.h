@@ -157,9 +157,10 @@ class MatchingRelaxation {
   void addCliques(const std::vector<std::vector<int>>& cliques);
   /// Row sum x <= upper over the edges.
   void addRow(const std::vector<int>& edges, double upper);
-  /// On Optimal: x per edge and the objective. Failed also when `cancel` (may be null) was set before
-  /// the simplex finished.
-  Status solve(std::vector<double>& x, double& objective, const std::atomic<bool>* cancel = nullptr);
+  /// On Optimal: x per edge and the objective. Failed also when `cancel` (may be null) was set, or
+  /// the deadline passed, before the simplex finished.
+  Status solve(std::vector<double>& x, double& objective, const std::atomic<bool>* cancel = nullptr,
+               std::chrono::steady_clock::time_point deadline = std::chrono::steady_clock::time_point::max());
   /// A row sum x <= upper over the edges.
   struct Row {
     std::vector<int> edges;
