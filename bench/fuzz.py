@@ -129,7 +129,7 @@ KINDS = ["delete", "flip", "duplicate_face", "weld", "coincide", "noise", "colla
 # Edge values of the options (every one in range: a run must still end in a layout or one error line).
 OPTION_VALUES = {
     "--alpha": ["0", "1e-9", "1e6"], "--rho": ["1.0001", "1e6"], "--sizing": ["1e-6", "0.5", "1"],
-    "--lmax-factor": ["1e-3", "1e6"], "--time-limit": ["0.01", "1"], "--mip-gap": ["0", "0.99"],
+    "--lmax-factor": ["1e-3", "1e6"], "--mip-gap": ["0", "0.99"],
     "--field-smoothing": ["0", "0.2", "1"], "--curvature-alignment": ["0", "1e6"],
     "--smoothed-alignment": ["0", "1e6"], "--spike-defect": ["0.01", "179.9"], "--max-irregular": ["0", "1"],
     "--field-guidance": ["surface", "smoothed"],
@@ -203,7 +203,8 @@ def main():
             options += [name, rng.choice(OPTION_VALUES[name])]
         options += [flag for flag in FLAGS if rng.random() < 0.07]
         options += side_files(rng, v, f, args.out, n)
-        command = [str(args.cli), "layout", str(mesh), "--time-limit", "10", "-o", str(args.out / f"case{n}_out.obj"),
+        limit = rng.choice(["10", "10", "10", "1", "0.01"])
+        command = [str(args.cli), "layout", str(mesh), "--time-limit", limit, "-o", str(args.out / f"case{n}_out.obj"),
                    "--stats", str(stats)] + options
         try:
             run = subprocess.run(command, capture_output=True, text=True, timeout=args.run_timeout)
