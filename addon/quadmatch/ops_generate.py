@@ -104,7 +104,7 @@ class QUADMATCH_OT_layout(bpy.types.Operator):
     bl_options = {"REGISTER", "UNDO"}
 
     alpha: bpy.props.FloatProperty(
-        name="Alpha", default=5.0, min=0.0, soft_max=100.0,
+        name="Alpha", default=5.0, min=0.0, max=1e6, soft_max=100.0,
         description="Balance between coarse layouts (small) and well-aligned, square patches (large)")
     rho: bpy.props.FloatProperty(
         name="Rho", default=10.0, min=1.01, soft_max=100.0,

@@ -109,8 +109,9 @@ qm::LayoutOptions optionsFromDict(const py::dict& d) {
     const std::string key = py::str(item.first);
     py::handle value = item.second;
     auto number = [&]() {
-      if (!py::isinstance<py::int_>(value) && !py::isinstance<py::float_>(value))
-        throw py::type_error("option '" + key + "' must be a number");
+      // (Python's True is an int: it would have passed as 1.)
+      if ((!py::isinstance<py::int_>(value) && !py::isinstance<py::float_>(value)) || py::isinstance<py::bool_>(value))
+        throw py::type_error("option '" + key + "' must be a number, got " + std::string(py::str(value.get_type().attr("__name__"))));
       return value.cast<double>();
     };
     if (key == "alpha") o.alpha = number();

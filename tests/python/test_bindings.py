@@ -33,6 +33,8 @@ class ShapesAndDtypes(unittest.TestCase):
             qm.mesh_info(None, idx.reshape(-1, 3))
         with self.assertRaises(TypeError):
             qm.run_layout(v, idx.reshape(-1, 3), options={"alpha": "five"})
+        with self.assertRaisesRegex(TypeError, "option 'time_limit' must be a number, got bool"):
+            qm.run_layout(v, idx.reshape(-1, 3), options={"time_limit": True})
 
     def test_bad_shapes_are_value_errors(self):
         v, (sizes, idx), _ = cube()
