@@ -36,6 +36,7 @@ void writeJson(const nlohmann::json& json, const std::string& path) {
   std::ofstream out(path);
   if (!out) throw qm::InputError("cannot write '" + path + "'");
   out << json.dump(2) << "\n";
+  qm::closeWritten(out, path);
 }
 
 void printInfo(const qm::MeshInfo& info, bool asJson) {
@@ -59,7 +60,41 @@ struct LayoutArgs {
   std::string mesh, output, stats, sharpEdgesFile, fieldIn, uvIn, stopAfter = "layout", fieldGuidance = "auto", fieldOut, uvOut, graphOut, separatricesOut, curvesOut;
 };
 
+/// The output files, before any work: none may be an input (`-o mesh.obj` on mesh.obj overwrote the
+/// user's mesh) or another output (one overwrote the other), and the OBJ outputs may not be named as
+/// another mesh format (an OBJ in a '.off' file).
+void checkOutputFiles(const LayoutArgs& args) {
+  namespace fs = std::filesystem;
+  auto same = [](const std::string& a, const std::string& b) {
+    std::error_code error;
+    return fs::weakly_canonical(a, error) == fs::weakly_canonical(b, error);
+  };
+  const std::vector<std::pair<const char*, const std::string*>> inputs{
+      {"the mesh", &args.mesh}, {"--sharp-edges", &args.sharpEdgesFile}, {"--field-in", &args.fieldIn}, {"--uv-in", &args.uvIn}};
+  const std::vector<std::pair<const char*, const std::string*>> outputs{
+      {"-o", &args.output}, {"--stats", &args.stats}, {"--field-out", &args.fieldOut}, {"--uv-out", &args.uvOut},
+      {"--graph-out", &args.graphOut}, {"--separatrices-out", &args.separatricesOut}, {"--curves", &args.curvesOut}};
+  for (size_t i = 0; i < outputs.size(); ++i) {
+    const auto& [name, path] = outputs[i];
+    if (path->empty() || *path == "/dev/null") continue;
+    for (const auto& [inputName, input] : inputs)
+      if (!input->empty() && same(*path, *input))
+        throw qm::InputError(std::string(name) + " '" + *path + "' is " + inputName +
+                             " read: it would be overwritten; write the output elsewhere");
+    for (size_t j = 0; j < i; ++j)
+      if (!outputs[j].second->empty() && same(*path, *outputs[j].second))
+        throw qm::InputError(std::string(outputs[j].first) + " and " + name + " name the same file '" + *path +
+                             "': give each output its own");
+    std::string extension = fs::path(*path).extension().string();
+    for (char& c : extension) c = char(std::tolower(static_cast<unsigned char>(c)));
+    const bool json = outputs[i].second == &args.stats || outputs[i].second == &args.graphOut;
+    if (!json && (extension == ".off" || extension == ".ply" || extension == ".stl" || extension == ".json"))
+      throw qm::InputError(std::string(name) + " writes OBJ: name the output '.obj', not '" + *path + "'");
+  }
+}
+
 int runLayoutCommand(const LayoutArgs& args, qm::LayoutOptions options) {
+  checkOutputFiles(args);
   options.stopAfter = qm::parseStage(args.stopAfter);
   options.field.guidance = qm::parseFieldGuidance(args.fieldGuidance);
   options.validate();

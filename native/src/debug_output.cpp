@@ -43,6 +43,11 @@ class TextBuffer {
 
 }  // namespace
 
+void closeWritten(std::ofstream& out, const std::string& path) {
+  out.close();
+  if (!out) throw InputError("could not write all of '" + path + "' (disk full?)");
+}
+
 void writeFieldObj(const TriMesh& mesh, const CrossField& field, const std::string& path) {
   std::ofstream out(path);
   if (!out) throw InputError("cannot write '" + path + "'");
@@ -65,6 +70,7 @@ void writeFieldObj(const TriMesh& mesh, const CrossField& field, const std::stri
     const Vec3 p = mesh.point(OpenMesh::VertexHandle(s.vertex));
     out << "v " << p[0] << " " << p[1] << " " << p[2] << "\np " << next++ << "\n";
   }
+  closeWritten(out, path);
 }
 
 void writeParameterizationObj(const TriMesh& mesh, const Parameterization& param, const std::string& path,
@@ -90,6 +96,7 @@ void writeParameterizationObj(const TriMesh& mesh, const Parameterization& param
     for (auto h : f.halfedges()) out << " " << h.to().idx() + 1 << "/" << vtIndex[h.idx()];
     out << "\n";
   }
+  closeWritten(out, path);
 }
 
 namespace {
@@ -107,6 +114,7 @@ void writePolylines(const std::string& path, const std::string& header,
     for (size_t k = 0; k + 1 < points->size(); ++k) out << "l " << next + k << " " << next + k + 1 << "\n";
     next += points->size();
   }
+  closeWritten(out, path);
 }
 }  // namespace
 
@@ -189,11 +197,13 @@ void writeShape(const Shape& shape, const std::string& objPath, const std::strin
     for (int32_t i = 0; i < n; ++i) out << " " << shape.arrays.faceIndices[k++] + 1;
     out << "\n";
   }
+  closeWritten(out, objPath);
   if (sharpPath.empty()) return;
   std::ofstream sharp(sharpPath);
   if (!sharp) throw InputError("cannot write '" + sharpPath + "'");
   sharp << "# sharp edges: two 0-based vertex indices per line\n";
   for (const auto& e : shape.sharpEdges) sharp << e[0] << " " << e[1] << "\n";
+  closeWritten(sharp, sharpPath);
 }
 
 }  // namespace quadmatch

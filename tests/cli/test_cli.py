@@ -86,6 +86,27 @@ class Contract(unittest.TestCase):
         self.assertBadInput(run("frobnicate"))
         self.assertBadInput(run("generate", "cube", "-o", "/tmp/cube.off"), "generate writes OBJ")
 
+    def test_outputs_never_overwrite_inputs_or_each_other(self):
+        # `-o mesh.obj` on mesh.obj had overwritten the user's mesh; two outputs on one file, one the
+        # other; an OBJ went into a '.off' file; and a full disk passed silently for the stats, the
+        # curves and the graph (exit 0).
+        with tempfile.TemporaryDirectory() as tmp:
+            mesh = Path(tmp) / "mesh.obj"
+            mesh.write_bytes((DATA / "icosahedron.obj").read_bytes())
+            before = mesh.read_bytes()
+            for options, fragment in [(["-o", mesh], "is the mesh read: it would be overwritten"),
+                                      (["--uv-out", Path(tmp) / "." / "mesh.obj"], "is the mesh read"),
+                                      (["-o", Path(tmp) / "a.obj", "--stats", Path(tmp) / "a.obj"],
+                                       "-o and --stats name the same file"),
+                                      (["-o", Path(tmp) / "a.off"], "-o writes OBJ: name the output '.obj'")]:
+                with self.subTest(options=options):
+                    self.assertBadInput(run("layout", mesh, *options), fragment)
+            self.assertEqual(mesh.read_bytes(), before)
+            if Path("/dev/full").exists():
+                for option in ("--stats", "--curves", "--graph-out", "-o"):
+                    with self.subTest(option=option):
+                        self.assertBadInput(run("layout", mesh, option, "/dev/full"), "could not write all of '/dev/full'")
+
     def test_cracks_of_zero_width(self):
         # A vertex duplicated for one triangle: laid out as a boundary, with a warning that names it;
         # where the parameterization fails at one (inside a cube's face), a bad-input error names it.

@@ -1,5 +1,6 @@
 // Debug pictures as files (never a hand-off between stages).
 #pragma once
+#include <fstream>
 #include <string>
 
 #include "quadmatch/cross_field.h"
@@ -11,6 +12,9 @@
 #include "quadmatch/singularity_graph.h"
 
 namespace quadmatch {
+
+/// Closes a written file; throws InputError when not all of it was written (a full disk).
+void closeWritten(std::ofstream& out, const std::string& path);
 
 /// The cross field as OBJ line segments: two crossing segments per face centre, with singular
 /// vertices written as points ("p"). Open in Blender, MeshLab, or any OBJ viewer.
