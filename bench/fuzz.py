@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Mutation fuzz of the CLI (standard library only): broken copies of small meshes, laid out with
-random options. Every run must end with exit 0 (a layout, valid or reported not valid) or 2 with one
-`error: ...` line, within its time-out and without a signal; the others are printed as BAD and their
+random options. Every run must end with exit 0 (a layout, valid or reported not valid), or 1 (no layout) or 2 (bad
+input) with one `error: ...` line, within its time-out and without a signal; the others are printed as BAD and their
 mesh is kept in OUTDIR.
 
     python3 bench/fuzz.py OUTDIR [--runs 200] [--seed 1] [--cli build/bin/quadmatch] [--run-timeout 300]
@@ -211,7 +211,8 @@ def main():
             code, errors = run.returncode, run.stderr.strip().splitlines()
         except subprocess.TimeoutExpired:
             code, errors = "timeout", []
-        wrong = code not in (0, 2) or (code == 2 and (len(errors) != 1 or not errors[0].startswith("error: ")))
+        # (Exit 1, no layout found, is an answer too, with its reason on one line.)
+        wrong = code not in (0, 1, 2) or (code in (1, 2) and (len(errors) != 1 or not errors[0].startswith("error: ")))
         summary = ""
         if code == 0 and stats.exists():
             layout = json.loads(stats.read_text()).get("layout") or {}

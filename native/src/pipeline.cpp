@@ -710,6 +710,13 @@ std::string vertexList(const std::set<int>& vertices) {
 /// singularity no quad layout can surround, else singularities whose ports are wrong because the
 /// parameterization folds or wraps round them.
 std::string likelyCause(const LayoutResult& result) {
+  // (An lmax-factor of 1e-3: all 80 isolines of a cup stopped at once, and nothing could be matched.
+  // Not on a graph grown without the spiral stop, whose isolines all run to Lmax.)
+  if (result.graph && !result.spiralStopLiftedKept && !result.graph->traces.empty() &&
+      2 * result.graph->stoppedByLmax >= result.graph->traces.size())
+    return "; " + std::to_string(result.graph->stoppedByLmax) + " of " + std::to_string(result.graph->traces.size()) +
+           " isolines stopped at their longest length, Lmax, before they met enough other ports: raise the "
+           "lmax-factor (CLI: --lmax-factor; the default is 3)";
   if (result.field)
     for (const Singularity& s : result.field->singularities)
       if (!s.boundary && s.index4 >= 3)

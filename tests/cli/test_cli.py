@@ -86,6 +86,17 @@ class Contract(unittest.TestCase):
         self.assertBadInput(run("frobnicate"))
         self.assertBadInput(run("generate", "cube", "-o", "/tmp/cube.off"), "generate writes OBJ")
 
+    def test_isolines_too_short_to_meet_say_so(self):
+        # An lmax-factor so small that every isoline stops at once: ports left open, a layout that is
+        # not valid, and the reason names the option (before: only "the graph has no perfect matching").
+        _, stats = layout_with_stats(self, DATA / "icosahedron.obj", "--lmax-factor", "1e-3")
+        self.assertFalse(stats["layout"]["valid"])
+        self.assertIn("32 of 32 isolines stopped at their longest length, Lmax", stats["layout"]["invalid_because"])
+        self.assertIn("--lmax-factor", stats["layout"]["invalid_because"])
+        # With the default, the same mesh is valid.
+        _, stats = layout_with_stats(self, DATA / "icosahedron.obj")
+        self.assertTrue(stats["layout"]["valid"])
+
     def test_outputs_never_overwrite_inputs_or_each_other(self):
         # `-o mesh.obj` on mesh.obj had overwritten the user's mesh; two outputs on one file, one the
         # other; an OBJ went into a '.off' file; and a full disk passed silently for the stats, the
