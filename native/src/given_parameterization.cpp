@@ -11,10 +11,12 @@ namespace quadmatch {
 
 namespace {
 
-// Bounds of a given uv: its coordinates, and its units across the bounding diagonal (the finest
-// --sizing, 1e-6, gives 1e6 of them). Beyond them the integer grid of the layout overflows.
-constexpr double kMaxGivenUV = 1e12;
-constexpr double kMaxUnitsAcross = 1e6;
+// Bounds of a given uv (only its gradients are used, so its scale hardly matters): coordinates beyond
+// about 1e13 overflow the layout's integer grid (a cube's uv scaled by 1e15: no perfect matching; by
+// 1e12, to 1.2e13, still its 6 patches), and below 1e-6 units across the mesh its tolerances see
+// nothing (scaled by 1e-9: 20 patches, not valid; by 1e-12: no ports; by 1e-6: 6 patches).
+constexpr double kMaxGivenUV = 1e13;
+constexpr double kMinUnitsAcross = 1e-6;
 
 /// A 1-based (or negative, relative) OBJ index to 0-based; -1 when out of range.
 long objIndex(long index, size_t count) {
@@ -140,7 +142,7 @@ GivenParameterization analyzeGivenUV(const SurfaceMesh& surface, const FaceFrame
     if (std::max({std::abs(c[0][0]), std::abs(c[0][1]), std::abs(c[1][0]), std::abs(c[1][1]), std::abs(c[2][0]),
                   std::abs(c[2][1])}) > kMaxGivenUV)
       throw InputError("the given uv of face " + std::to_string(surface.triangleToInputFace[f.idx()]) +
-                       " is beyond 1e12: the parameterization's integer grid has no room for it; scale the uv down");
+                       " is beyond 1e13: the parameterization's integer grid has no room for it; scale the uv down");
     const double area2 = (c[1][0] - c[0][0]) * (c[2][1] - c[0][1]) - (c[1][1] - c[0][1]) * (c[2][0] - c[0][0]);
     if (area2 < 0) ++turnedOver;
     const double scale2 = std::max({length({c[1][0] - c[0][0], c[1][1] - c[0][1]}),
@@ -170,9 +172,9 @@ GivenParameterization analyzeGivenUV(const SurfaceMesh& surface, const FaceFrame
                      std::to_string(mesh.n_faces()) + " triangles are turned over (clockwise) in uv; negate u or "
                      "swap u and v");
   const double unitsAcross = surface.info.bboxDiagonal / given.unit;
-  if (!(unitsAcross <= kMaxUnitsAcross))
-    throw InputError("the given uv is " + numberText(unitsAcross) + " units across the mesh's bounding diagonal, "
-                     "beyond the 1e6 the parameterization resolves; scale the uv down");
+  if (!(unitsAcross >= kMinUnitsAcross))
+    throw InputError("the given uv is only " + numberText(unitsAcross) + " units across the mesh's bounding diagonal, "
+                     "below the 1e-6 the parameterization resolves; scale the uv up");
 
   // Index of every vertex: its uv cone angle (signed corner angles, so flips count right) is
   // (4 - index4) quarter turns inside, (2 - index4) on the boundary.

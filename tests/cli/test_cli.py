@@ -308,12 +308,12 @@ class Contract(unittest.TestCase):
                 return "\n".join("vt %r %r" % change(*map(float, line.split()[1:3])) if line.startswith("vt ")
                                  else line for line in lines) + "\n"
             for change, fragment in [(lambda u, v: (v, u), "the given uv is mirrored: 4 of 4 triangles"),
-                                     (lambda u, v: (u * 1e6, v * 1e6), "units across the mesh's bounding diagonal"),
-                                     (lambda u, v: (u * 1e13, v * 1e13), "is beyond 1e12")]:
+                                     (lambda u, v: (u * 1e-12, v * 1e-12), "units across the mesh's bounding diagonal, below"),
+                                     (lambda u, v: (u * 1e14, v * 1e14), "is beyond 1e13")]:
                 with self.subTest(fragment=fragment):
                     uv.write_text(rewritten(change))
                     self.assertBadInput(run("layout", DATA / "tetra.obj", "--uv-in", uv, "--no-feature-split"), fragment)
-            uv.write_text(rewritten(lambda u, v: (u * 1000 + 0.25, v * 1000 - 7.0)))  # any scale in range
+            uv.write_text(rewritten(lambda u, v: (u * 1e5 + 0.25, v * 1e5 - 7.0)))  # any scale in range
             result = run("layout", DATA / "tetra.obj", "--uv-in", uv, "--no-feature-split", "--stop-after",
                          "parameterization", "--stats", stats)
             self.assertEqual(result.returncode, 0, result.stderr)
