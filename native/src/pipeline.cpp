@@ -521,6 +521,31 @@ void runLayoutOnce(const SurfaceMesh& surface, const std::vector<int>& sharpEdge
                   std::to_string(result.field->conflictingConstraintFaces) +
                   " faces have two constraint edges neither parallel nor at right angles; mark fewer edges sharp (a "
                   "larger sharp angle; in Blender also fewer seams, material or face-set boundaries as constraints)";
+        // Triangles all but collapsed (a sphere thinned to 1e-4 with a region squeezed to a point: areas
+        // 6e-11 of the largest; their energy's weights, about 1e10, left the system indefinite).
+        if (where.empty()) {
+          const TriMesh& mesh = surface.mesh;
+          double thinnest = 1.0;
+          OpenMesh::FaceHandle face;
+          for (auto f : mesh.faces()) {
+            double longest = 0;
+            for (auto h : mesh.fh_range(f)) longest = std::max(longest, double(mesh.calc_edge_sqr_length(h)));
+            const double ratio = longest > 0 ? 2 * mesh.calc_face_area(f) / longest : 0.0;  // height / longest side
+            if (ratio < thinnest) thinnest = ratio, face = f;
+          }
+          if (face.is_valid() && thinnest < 1e-6) {
+            std::string corners;
+            for (auto v : mesh.fv_range(face)) {
+              const int input = size_t(v.idx()) < surface.vertexToInput.size() ? surface.vertexToInput[v.idx()] : -1;
+              corners += (corners.empty() ? "" : ", ") + (input >= 0 ? std::to_string(input) : std::string("a new one"));
+            }
+            where = " at triangles too thin for it: the thinnest, of face " +
+                    std::to_string(surface.triangleToInputFace[face.idx()]) + " (vertices " + corners + "), is " +
+                    numberText(thinnest) + " times as high as its longest side; dissolve such triangles (Blender: "
+                    "Mesh > Clean Up > Degenerate Dissolve with a larger merge distance, or Repair Mesh for Layout "
+                    "in the QuadMatch panel)";
+          }
+        }
         if (where.empty()) throw;
         throw InputError("the parameterization failed (" + std::string(e.what()) + ")" + where);
       }

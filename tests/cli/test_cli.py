@@ -86,6 +86,13 @@ class Contract(unittest.TestCase):
         self.assertBadInput(run("frobnicate"))
         self.assertBadInput(run("generate", "cube", "-o", "/tmp/cube.off"), "generate writes OBJ")
 
+    def test_parameterization_of_collapsed_triangles_names_the_thinnest(self):
+        # A sphere thinned to 1e-4 with a region squeezed towards a point (from the fuzz): triangles
+        # 1e-10 as high as long leave the parameterization's system indefinite. Bad input that names
+        # the thinnest and what to do, not an internal error (exit 4).
+        self.assertBadInput(run("layout", DATA / "thin_collapsed_sphere.obj"),
+                            "at triangles too thin for it: the thinnest, of face 65 (vertices 37, 45, 38)")
+
     def test_isolines_too_short_to_meet_say_so(self):
         # An lmax-factor so small that every isoline stops at once: ports left open, a layout that is
         # not valid, and the reason names the option (before: only "the graph has no perfect matching").
