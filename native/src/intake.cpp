@@ -383,6 +383,168 @@ void checkPlyLayout(const std::string& path, const PlyHeader& header) {
   }
 }
 
+/// The whole PLY file walked before OpenMesh's reader sees it, which on malformed files crashes
+/// (a mangled 'element' line: a segmentation fault), hangs (an ascii int '0nan': its stream loops) or
+/// allocates without end (an element count '.'), printing 'Unsupported entry type' millions of times.
+/// A strict header (known keywords and types, numeric counts, x, y, z in the vertex element), then
+/// every record: in ascii each value a number of its property's kind, in binary every byte inside the
+/// file. Only the layout is checked here; the values are the reader's and the intake's.
+void checkPlyStructure(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  const std::string file((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  auto fail = [&](const std::string& what) { throw InputError("cannot parse '" + path + "' as .ply: " + what); };
+  static const std::map<std::string, int> kSize{
+      {"char", 1}, {"uchar", 1}, {"int8", 1}, {"uint8", 1}, {"short", 2}, {"ushort", 2}, {"int16", 2}, {"uint16", 2},
+      {"int", 4}, {"uint", 4}, {"int32", 4}, {"uint32", 4}, {"float", 4}, {"float32", 4}, {"double", 8}, {"float64", 8}};
+  auto isInteger = [](const std::string& type) { return type.find("float") == std::string::npos && type != "double"; };
+  struct Property { std::string type, countType, name; };  // countType set: a list
+  struct Element { std::string name; size_t count = 0; std::vector<Property> properties; };
+  std::vector<Element> elements;
+  std::string format;
+  size_t pos = 0, lineNumber = 0;
+  bool ended = false;
+  while (!ended && pos < file.size() && lineNumber < 10000) {
+    size_t end = file.find('\n', pos);
+    if (end == std::string::npos) end = file.size();
+    std::string line = file.substr(pos, end - pos);
+    pos = std::min(file.size(), end + 1);
+    ++lineNumber;
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    std::istringstream words(line);
+    std::vector<std::string> w;
+    for (std::string word; words >> word;) w.push_back(word);
+    std::string shown = line.substr(0, 60);
+    for (char& c : shown)
+      if (!std::isprint(static_cast<unsigned char>(c))) c = '?';  // (a binary byte in a one-line message)
+    const std::string at = "header line " + std::to_string(lineNumber) + " ('" + shown + "')";
+    if (lineNumber == 1) {
+      if (line != "ply") fail("it does not start with 'ply'");
+      continue;
+    }
+    if (w.empty()) fail(at + " is empty");
+    if (w[0] == "comment" || w[0] == "obj_info") continue;
+    if (format.empty()) {  // (the first line that is no comment)
+      if (w.size() != 3 || w[0] != "format" ||
+          (w[1] != "ascii" && w[1] != "binary_little_endian" && w[1] != "binary_big_endian"))
+        fail(at + " is no 'format ascii|binary_little_endian|binary_big_endian 1.0'");
+      format = w[1];
+      continue;
+    }
+    if (w[0] == "end_header" && w.size() == 1) {
+      ended = true;
+    } else if (w[0] == "element" && w.size() == 3) {
+      if (w[2].find_first_not_of("0123456789") != std::string::npos || w[2].size() > 10 ||
+          std::stoull(w[2]) > size_t(std::numeric_limits<int32_t>::max()))
+        fail(at + ": the element count is no number below 2^31");
+      elements.push_back({w[1], size_t(std::stoull(w[2])), {}});
+    } else if (w[0] == "property" && !elements.empty() &&
+               ((w.size() == 3 && kSize.count(w[1])) ||
+                (w.size() == 5 && w[1] == "list" && kSize.count(w[2]) && isInteger(w[2]) && kSize.count(w[3])))) {
+      elements.back().properties.push_back(w.size() == 3 ? Property{w[1], "", w[2]} : Property{w[3], w[2], w[4]});
+    } else {
+      fail(at + " is no comment, element, property (of a known type, after an element) or end_header");
+    }
+  }
+  if (!ended) fail("its header has no 'end_header' line");
+  const Element* vertex = nullptr;
+  for (const auto& e : elements)
+    if (e.name == "vertex") vertex = &e;
+  if (!vertex) fail("it has no vertex element");
+  for (const char* axis : {"x", "y", "z"})
+    if (std::none_of(vertex->properties.begin(), vertex->properties.end(), [&](const Property& p) { return p.name == axis; }))
+      fail(std::string("its vertex element has no '") + axis + "' property");
+  const bool bigEndian = format == "binary_big_endian";
+  auto where = [&](const Element& e, size_t record) {
+    return "record " + std::to_string(record) + " of its " + e.name + " element (of " + std::to_string(e.count) + ")";
+  };
+  if (format == "ascii") {
+    TokenScanner scan(std::string_view(file).substr(pos), false);
+    for (const auto& e : elements)
+      for (size_t r = 0; r < e.count; ++r)
+        for (const auto& p : e.properties) {
+          auto value = [&](const std::string& type) {
+            const std::string_view token = scan.next();
+            if (token.empty()) fail("the file ends in " + where(e, r) + ": it is truncated");
+            const std::string text(token);
+            char* stop = nullptr;
+            if (isInteger(type)) {
+              const long long v = std::strtoll(text.c_str(), &stop, 10);
+              if (*stop != '\0') fail(where(e, r) + " has '" + text + "' where its " + type + " '" + p.name + "' is");
+              return v;
+            }
+            std::strtod(text.c_str(), &stop);
+            if (*stop != '\0') fail(where(e, r) + " has '" + text + "' where its " + type + " '" + p.name + "' is");
+            return 0LL;
+          };
+          if (p.countType.empty()) {
+            value(p.type);
+          } else {
+            const long long n = value(p.countType);
+            if (n < 0) fail(where(e, r) + " has a list of " + std::to_string(n) + " entries");
+            for (long long k = 0; k < n; ++k) value(p.type);
+          }
+        }
+    return;
+  }
+  size_t at = pos;
+  for (const auto& e : elements)
+    for (size_t r = 0; r < e.count; ++r)
+      for (const auto& p : e.properties) {
+        if (!p.countType.empty()) {
+          const int size = kSize.at(p.countType);
+          if (at + size_t(size) > file.size()) fail("the file ends in " + where(e, r) + ": it is truncated");
+          uint64_t n = 0;
+          for (int b = 0; b < size; ++b) {
+            const uint64_t byte = static_cast<unsigned char>(file[at + size_t(bigEndian ? b : size - 1 - b)]);
+            n = (n << 8) | byte;
+          }
+          if (size < 8 && !(p.countType[0] == 'u') && (n >> (8 * size - 1)))
+            fail(where(e, r) + " has a list of a negative number of entries");
+          at += size_t(size) + n * size_t(kSize.at(p.type));
+        } else {
+          at += size_t(kSize.at(p.type));
+        }
+        if (at > file.size()) fail("the file ends in " + where(e, r) + ": it is truncated");
+      }
+}
+
+/// A text OFF file's counts and numbers, before OpenMesh's reader, which hangs on a header without
+/// its counts ("OFF", "4": a fuzzed copy of tetra.off). Every value a number, the counts whole
+/// numbers, and at least 3 numbers per vertex and one per face after them. (Binary OFF is the
+/// reader's.)
+void checkOffStructure(const std::string& path, const std::string& text) {
+  auto fail = [&](const std::string& what) { throw InputError("cannot parse '" + path + "' as .off: " + what); };
+  TokenScanner scan(text, true);
+  const std::string_view keyword = scan.next();
+  if (keyword.size() < 3 || keyword.substr(keyword.size() - 3) != "OFF") fail("it does not start with 'OFF'");
+  std::vector<std::string_view> tokens;
+  for (std::string_view t = scan.next(); !t.empty(); t = scan.next()) {
+    if (tokens.empty() && t == "BINARY") return;
+    tokens.push_back(t);
+  }
+  if (keyword.find('n') != std::string_view::npos && !tokens.empty()) tokens.erase(tokens.begin());  // nOFF: dimension
+  if (tokens.size() < 3) fail("its header has no vertex, face and edge counts");
+  std::array<long long, 3> counts{};
+  for (int k = 0; k < 3; ++k) {
+    const std::string word(tokens[size_t(k)]);
+    char* stop = nullptr;
+    counts[size_t(k)] = std::strtoll(word.c_str(), &stop, 10);
+    if (*stop != '\0' || counts[size_t(k)] < 0 || counts[size_t(k)] > std::numeric_limits<int32_t>::max())
+      fail("its header's " + std::string(k == 0 ? "vertex" : k == 1 ? "face" : "edge") + " count '" + word +
+           "' is no whole number below 2^31");
+  }
+  for (size_t k = 3; k < tokens.size(); ++k) {
+    const std::string word(tokens[k]);
+    char* stop = nullptr;
+    std::strtod(word.c_str(), &stop);
+    if (*stop != '\0') fail("'" + word.substr(0, 40) + "' after its header is no number");
+  }
+  const unsigned long long needed = 3ULL * counts[0] + counts[1], held = tokens.size() - 3;
+  if (held < needed)
+    fail("it declares " + std::to_string(counts[0]) + " vertices and " + std::to_string(counts[1]) +
+         " faces but holds only " + std::to_string(held) + " numbers after its header: it is truncated");
+}
+
 /// After the reader, by the PLY file's header: a vertex count the reader fell short of is named (with the
 /// vertex element after the faces it read none, and intake called the mesh empty), and double
 /// coordinates, which the reader keeps in single precision, are read again from the file
@@ -542,8 +704,12 @@ MeshArrays readMeshFile(const std::string& path) {
     std::ifstream in(path, std::ios::binary);
     text.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
   }
+  if (ext == "off") checkOffStructure(path, text);
   const PlyHeader ply = ext == "ply" ? readPlyHeader(path) : PlyHeader{};  // for the checks before and after the reader
-  if (ext == "ply") checkPlyLayout(path, ply);
+  if (ext == "ply") {
+    checkPlyLayout(path, ply);
+    checkPlyStructure(path);
+  }
   MeshArrays arrays;
   arrays.fromStl = (ext == "stl");
   ArrayImporter importer(arrays);

@@ -61,6 +61,35 @@ class Contract(unittest.TestCase):
         for command in ("info", "layout"):  # a folder given as the mesh
             self.assertBadInput(run(command, DATA), "is a directory, not a mesh file")
 
+    def test_mangled_ply_and_off_files_exit_2_with_one_line(self):
+        # Byte-level fuzz of the test files: OpenMesh's readers crashed (a mangled 'element' line),
+        # hung (an ascii int '0nan'; an OFF without its counts) or allocated without end (an element
+        # count '.') on these, printing "Unsupported entry type" millions of times. Each is now named
+        # before the reader sees it.
+        ply = (DATA / "tetra.ply").read_text()
+        binary = (DATA / "far_square_le.ply").read_bytes()
+        cases = [("a.ply", ply.replace("0 1 0\n", "0 1nan 0\n", 1), "has '1nan' where its float 'y' is"),
+                 ("b.ply", ply.replace("element vertex", "e.ement vertex"), "header line 3 ('e.ement vertex 4') is no"),
+                 ("c.ply", ply.replace("element face 4", "element face ."), "the element count is no number"),
+                 ("d.ply", ply.split("end_header")[0], "no 'end_header' line"),
+                 ("e.ply", ply.replace("property float y", "property flaot y"), "header line 5 ('property flaot y')"),
+                 ("f.ply", ply.rsplit("\n", 3)[0] + "\n", "the file ends in record 2 of its face element (of 4)"),
+                 ("g.ply", binary[:len(binary) - 7], "it is truncated"),
+                 ("a.off", "OFF\n4", "its header has no vertex, face and edge counts"),
+                 ("b.off", "OFF\n4 x 0\n", "its header's face count 'x' is no whole number"),
+                 ("c.off", (DATA / "tetra.off").read_text().replace("1 0 0", "1 0o 0", 1), "'0o' after its header is no number"),
+                 ("d.off", "OFF\n4 4 0\n0 0 0\n1 0 0\n", "declares 4 vertices and 4 faces but holds only 6 numbers")]
+        with tempfile.TemporaryDirectory() as tmp:
+            for name, text, fragment in cases:
+                path = Path(tmp) / name
+                if isinstance(text, bytes):
+                    path.write_bytes(text)
+                else:
+                    path.write_text(text)
+                for command in ("info", "layout"):
+                    with self.subTest(file=name, command=command):
+                        self.assertBadInput(run(command, path), fragment)
+
     def test_bad_options_exit_2(self):
         self.assertBadInput(run("layout", DATA / "tetra.obj", "--alpha", "-1"), "alpha")
         self.assertBadInput(run("layout", DATA / "tetra.obj", "--stop-after", "nothing"), "unknown stage")
