@@ -383,6 +383,15 @@ void checkPlyLayout(const std::string& path, const PlyHeader& header) {
   }
 }
 
+/// Text from a file as a one-line message shows it: at most 60 characters, bytes that are not
+/// printable as '?' (a control byte such as 0x1c reads as a line break).
+std::string shownText(std::string_view text) {
+  std::string shown(text.substr(0, 60));
+  for (char& c : shown)
+    if (!std::isprint(static_cast<unsigned char>(c))) c = '?';
+  return shown;
+}
+
 /// The whole PLY file walked before OpenMesh's reader sees it, which on malformed files crashes
 /// (a mangled 'element' line: a segmentation fault), hangs (an ascii int '0nan': its stream loops) or
 /// allocates without end (an element count '.'), printing 'Unsupported entry type' millions of times.
@@ -413,10 +422,7 @@ void checkPlyStructure(const std::string& path) {
     std::istringstream words(line);
     std::vector<std::string> w;
     for (std::string word; words >> word;) w.push_back(word);
-    std::string shown = line.substr(0, 60);
-    for (char& c : shown)
-      if (!std::isprint(static_cast<unsigned char>(c))) c = '?';  // (a binary byte in a one-line message)
-    const std::string at = "header line " + std::to_string(lineNumber) + " ('" + shown + "')";
+    const std::string at = "header line " + std::to_string(lineNumber) + " ('" + shownText(line) + "')";
     if (lineNumber == 1) {
       if (line != "ply") fail("it does not start with 'ply'");
       continue;
@@ -455,7 +461,7 @@ void checkPlyStructure(const std::string& path) {
       fail(std::string("its vertex element has no '") + axis + "' property");
   const bool bigEndian = format == "binary_big_endian";
   auto where = [&](const Element& e, size_t record) {
-    return "record " + std::to_string(record) + " of its " + e.name + " element (of " + std::to_string(e.count) + ")";
+    return "record " + std::to_string(record) + " of its " + shownText(e.name) + " element (of " + std::to_string(e.count) + ")";
   };
   if (format == "ascii") {
     TokenScanner scan(std::string_view(file).substr(pos), false);
@@ -469,11 +475,11 @@ void checkPlyStructure(const std::string& path) {
             char* stop = nullptr;
             if (isInteger(type)) {
               const long long v = std::strtoll(text.c_str(), &stop, 10);
-              if (*stop != '\0') fail(where(e, r) + " has '" + text + "' where its " + type + " '" + p.name + "' is");
+              if (*stop != '\0') fail(where(e, r) + " has '" + shownText(text) + "' where its " + type + " '" + shownText(p.name) + "' is");
               return v;
             }
             std::strtod(text.c_str(), &stop);
-            if (*stop != '\0') fail(where(e, r) + " has '" + text + "' where its " + type + " '" + p.name + "' is");
+            if (*stop != '\0') fail(where(e, r) + " has '" + shownText(text) + "' where its " + type + " '" + shownText(p.name) + "' is");
             return 0LL;
           };
           if (p.countType.empty()) {
@@ -530,14 +536,14 @@ void checkOffStructure(const std::string& path, const std::string& text) {
     char* stop = nullptr;
     counts[size_t(k)] = std::strtoll(word.c_str(), &stop, 10);
     if (*stop != '\0' || counts[size_t(k)] < 0 || counts[size_t(k)] > std::numeric_limits<int32_t>::max())
-      fail("its header's " + std::string(k == 0 ? "vertex" : k == 1 ? "face" : "edge") + " count '" + word +
+      fail("its header's " + std::string(k == 0 ? "vertex" : k == 1 ? "face" : "edge") + " count '" + shownText(word) +
            "' is no whole number below 2^31");
   }
   for (size_t k = 3; k < tokens.size(); ++k) {
     const std::string word(tokens[k]);
     char* stop = nullptr;
     std::strtod(word.c_str(), &stop);
-    if (*stop != '\0') fail("'" + word.substr(0, 40) + "' after its header is no number");
+    if (*stop != '\0') fail("'" + shownText(word) + "' after its header is no number");
   }
   const unsigned long long needed = 3ULL * counts[0] + counts[1], held = tokens.size() - 3;
   if (held < needed)
