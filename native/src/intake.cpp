@@ -514,41 +514,76 @@ void checkPlyStructure(const std::string& path) {
       }
 }
 
-/// A text OFF file's counts and numbers, before OpenMesh's reader, which hangs on a header without
-/// its counts ("OFF", "4": a fuzzed copy of tetra.off). Every value a number, the counts whole
-/// numbers, and at least 3 numbers per vertex and one per face after them. (Binary OFF is the
-/// reader's.)
+/// A text OFF file's counts and lines, before OpenMesh's reader, which reads it line by line and
+/// hangs on a header without its counts ("OFF", "4": a fuzzed copy of tetra.off) or allocates
+/// without end when a line is missing (a vertex line cut to "0": the lines after it shift, and one
+/// became a face of -4e38 corners). The counts whole numbers; each vertex line at least 3 numbers;
+/// each face a corner count and as many vertex indices, whole numbers. (Binary OFF is the reader's.)
 void checkOffStructure(const std::string& path, const std::string& text) {
   auto fail = [&](const std::string& what) { throw InputError("cannot parse '" + path + "' as .off: " + what); };
   TokenScanner scan(text, true);
   const std::string_view keyword = scan.next();
   if (keyword.size() < 3 || keyword.substr(keyword.size() - 3) != "OFF") fail("it does not start with 'OFF'");
-  std::vector<std::string_view> tokens;
-  for (std::string_view t = scan.next(); !t.empty(); t = scan.next()) {
-    if (tokens.empty() && t == "BINARY") return;
-    tokens.push_back(t);
-  }
-  if (keyword.find('n') != std::string_view::npos && !tokens.empty()) tokens.erase(tokens.begin());  // nOFF: dimension
-  if (tokens.size() < 3) fail("its header has no vertex, face and edge counts");
-  std::array<long long, 3> counts{};
-  for (int k = 0; k < 3; ++k) {
-    const std::string word(tokens[size_t(k)]);
+  std::string_view first = scan.next();
+  if (first == "BINARY") return;
+  if (keyword.find('n') != std::string_view::npos) first = scan.next();  // nOFF: the dimension first
+  auto isWhole = [](std::string_view token, long long& value) {
+    const std::string word(token);
     char* stop = nullptr;
-    counts[size_t(k)] = std::strtoll(word.c_str(), &stop, 10);
-    if (*stop != '\0' || counts[size_t(k)] < 0 || counts[size_t(k)] > std::numeric_limits<int32_t>::max())
-      fail("its header's " + std::string(k == 0 ? "vertex" : k == 1 ? "face" : "edge") + " count '" + shownText(word) +
-           "' is no whole number below 2^31");
-  }
-  for (size_t k = 3; k < tokens.size(); ++k) {
-    const std::string word(tokens[k]);
+    value = std::strtoll(word.c_str(), &stop, 10);
+    return !word.empty() && *stop == '\0';
+  };
+  auto isNumber = [](std::string_view token) {
+    const std::string word(token);
     char* stop = nullptr;
     std::strtod(word.c_str(), &stop);
-    if (*stop != '\0') fail("'" + shownText(word) + "' after its header is no number");
+    return !word.empty() && *stop == '\0';
+  };
+  std::array<long long, 3> counts{};
+  for (int k = 0; k < 3; ++k) {
+    const std::string_view token = k == 0 ? first : scan.next();
+    if (token.empty()) fail("its header has no vertex, face and edge counts");
+    if (!isWhole(token, counts[size_t(k)]) || counts[size_t(k)] < 0 || counts[size_t(k)] > std::numeric_limits<int32_t>::max())
+      fail("its header's " + std::string(k == 0 ? "vertex" : k == 1 ? "face" : "edge") + " count '" +
+           shownText(token) + "' is no whole number below 2^31");
   }
-  const unsigned long long needed = 3ULL * counts[0] + counts[1], held = tokens.size() - 3;
-  if (held < needed)
-    fail("it declares " + std::to_string(counts[0]) + " vertices and " + std::to_string(counts[1]) +
-         " faces but holds only " + std::to_string(held) + " numbers after its header: it is truncated");
+  scan.nextLine();
+  // The next line with anything on it (comments and blank lines skipped), as its tokens.
+  auto nextLine = [&]() {
+    std::vector<std::string_view> tokens;
+    for (;;) {
+      for (std::string_view t = scan.nextOnLine(); !t.empty(); t = scan.nextOnLine()) tokens.push_back(t);
+      const bool more = scan.nextLine();
+      if (!tokens.empty() || !more) return tokens;
+    }
+  };
+  for (long long v = 0; v < counts[0]; ++v) {
+    const auto tokens = nextLine();
+    if (tokens.empty())
+      fail("it declares " + std::to_string(counts[0]) + " vertices but ends after " + std::to_string(v) + ": it is truncated");
+    if (tokens.size() < 3 || !std::all_of(tokens.begin(), tokens.end(), isNumber))
+      fail("vertex " + std::to_string(v) + " ('" + shownText(tokens[0]) + (tokens.size() > 1 ? " ..." : "") +
+           "') is not a line of 3 or more numbers");
+  }
+  // A face's indices may run on over lines (inspired_mesh_quads_conjugate.off), as the reader takes
+  // them; what follows them on their last line (a colour) is skipped.
+  for (long long f = 0; f < counts[1]; ++f) {
+    const std::string_view count = scan.next();
+    long long corners = 0, index = 0;
+    if (count.empty())
+      fail("it declares " + std::to_string(counts[1]) + " faces but ends after " + std::to_string(f) + ": it is truncated");
+    if (!isWhole(count, corners) || corners < 0 || corners > counts[0])
+      fail("face " + std::to_string(f) + " starts with '" + shownText(count) +
+           "', not its number of corners (a whole number up to the vertex count): it is malformed");
+    for (long long k = 0; k < corners; ++k) {
+      const std::string_view token = scan.next();
+      if (token.empty()) fail("face " + std::to_string(f) + " ends after " + std::to_string(k) + " of its " +
+                              std::to_string(corners) + " corners: it is truncated");
+      if (!isWhole(token, index))
+        fail("face " + std::to_string(f) + " has '" + shownText(token) + "' where a vertex index is");
+    }
+    scan.nextLine();
+  }
 }
 
 /// After the reader, by the PLY file's header: a vertex count the reader fell short of is named (with the

@@ -77,8 +77,14 @@ class Contract(unittest.TestCase):
                  ("g.ply", binary[:len(binary) - 7], "it is truncated"),
                  ("a.off", "OFF\n4", "its header has no vertex, face and edge counts"),
                  ("b.off", "OFF\n4 x 0\n", "its header's face count 'x' is no whole number"),
-                 ("c.off", (DATA / "tetra.off").read_text().replace("1 0 0", "1 0o 0", 1), "'0o' after its header is no number"),
-                 ("d.off", "OFF\n4 4 0\n0 0 0\n1 0 0\n", "declares 4 vertices and 4 faces but holds only 6 numbers")]
+                 ("c.off", (DATA / "tetra.off").read_text().replace("1 0 0", "1 0o 0", 1),
+                  "vertex 1 ('1 ...') is not a line of 3 or more numbers"),
+                 ("d.off", "OFF\n4 4 0\n0 0 0\n1 0 0\n", "it declares 4 vertices but ends after 2: it is truncated"),
+                 # A vertex line cut short: the lines after it shift, and one became a face of -4e38 corners
+                 # (the reader allocated until the machine killed it).
+                 ("e.off", "OFF\n4 4 0\n0 0 0\n1 0 0\n0\n3 0 1 3\n0 -4e38 0\n0 0 1\n3 0 2 1\n3 0 1 3\n3 1 2 3\n3 0 3 2\n",
+                  "vertex 2 ('0') is not a line of 3 or more numbers"),
+                 ("f.off", "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n-4 0 1 2\n", "face 0 starts with '-4', not its number of corners")]
         with tempfile.TemporaryDirectory() as tmp:
             for name, text, fragment in cases:
                 path = Path(tmp) / name
