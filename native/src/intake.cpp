@@ -430,7 +430,7 @@ void checkPlyStructure(const std::string& path) {
     if (w.empty()) fail(at + " is empty");
     if (w[0] == "comment" || w[0] == "obj_info") continue;
     if (format.empty()) {  // (the first line that is no comment)
-      if (w.size() != 3 || w[0] != "format" ||
+      if (w.size() != 3 || w[0] != "format" || w[2] != "1.0" ||  // (a mangled version: the reader hung)
           (w[1] != "ascii" && w[1] != "binary_little_endian" && w[1] != "binary_big_endian"))
         fail(at + " is no 'format ascii|binary_little_endian|binary_big_endian 1.0'");
       format = w[1];
@@ -584,6 +584,38 @@ void checkOffStructure(const std::string& path, const std::string& text) {
     }
     scan.nextLine();
   }
+}
+
+/// An OBJ file's face corners, before OpenMesh's reader, which aborts on a corner without a vertex
+/// index ("f /4 1 5": an assertion, a signal): each corner a vertex index, then optionally '/' and a
+/// texture index, and '/' and a normal index.
+void checkObjFaces(const std::string& path, const std::string& text) {
+  auto isIndex = [](std::string_view t) {
+    if (!t.empty() && t[0] == '-') t.remove_prefix(1);
+    return !t.empty() && std::all_of(t.begin(), t.end(), [](char c) { return c >= '0' && c <= '9'; });
+  };
+  size_t lineNumber = 0;
+  TokenScanner scan(text, true);
+  do {
+    ++lineNumber;
+    const std::string_view keyword = scan.nextOnLine();
+    if (keyword != "f" && keyword != "fo") continue;
+    for (std::string_view corner = scan.nextOnLine(); !corner.empty(); corner = scan.nextOnLine()) {
+      const size_t slash = corner.find('/');
+      bool ok = isIndex(corner.substr(0, slash));
+      if (ok && slash != std::string_view::npos) {
+        const std::string_view rest = corner.substr(slash + 1);
+        const size_t second = rest.find('/');
+        const std::string_view texture = rest.substr(0, second);
+        ok = (texture.empty() || isIndex(texture)) &&
+             (second == std::string_view::npos || isIndex(rest.substr(second + 1)) ||
+              (rest.substr(second + 1).empty() && !texture.empty()));
+      }
+      if (!ok)
+        throw InputError("cannot parse '" + path + "' as .obj: line " + std::to_string(lineNumber) + ": face corner '" +
+                         shownText(corner) + "' is not v, v/vt, v//vn or v/vt/vn with whole-number indices");
+    }
+  } while (scan.nextLine());
 }
 
 /// After the reader, by the PLY file's header: a vertex count the reader fell short of is named (with the
@@ -746,6 +778,7 @@ MeshArrays readMeshFile(const std::string& path) {
     text.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
   }
   if (ext == "off") checkOffStructure(path, text);
+  if (ext == "obj") checkObjFaces(path, text);
   const PlyHeader ply = ext == "ply" ? readPlyHeader(path) : PlyHeader{};  // for the checks before and after the reader
   if (ext == "ply") {
     checkPlyLayout(path, ply);

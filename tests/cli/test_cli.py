@@ -61,7 +61,7 @@ class Contract(unittest.TestCase):
         for command in ("info", "layout"):  # a folder given as the mesh
             self.assertBadInput(run(command, DATA), "is a directory, not a mesh file")
 
-    def test_mangled_ply_and_off_files_exit_2_with_one_line(self):
+    def test_mangled_ply_off_and_obj_files_exit_2_with_one_line(self):
         # Byte-level fuzz of the test files: OpenMesh's readers crashed (a mangled 'element' line),
         # hung (an ascii int '0nan'; an OFF without its counts) or allocated without end (an element
         # count '.') on these, printing "Unsupported entry type" millions of times. Each is now named
@@ -84,7 +84,11 @@ class Contract(unittest.TestCase):
                  # (the reader allocated until the machine killed it).
                  ("e.off", "OFF\n4 4 0\n0 0 0\n1 0 0\n0\n3 0 1 3\n0 -4e38 0\n0 0 1\n3 0 2 1\n3 0 1 3\n3 1 2 3\n3 0 3 2\n",
                   "vertex 2 ('0') is not a line of 3 or more numbers"),
-                 ("f.off", "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n-4 0 1 2\n", "face 0 starts with '-4', not its number of corners")]
+                 ("f.off", "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n-4 0 1 2\n", "face 0 starts with '-4', not its number of corners"),
+                 ("h.ply", ply.replace("format ascii 1.0", "format ascii \x01.0"), "header line 2 ('format ascii ?.0') is no"),
+                 # A corner without its vertex index: the OBJ reader's assertion (a signal).
+                 ("a.obj", (DATA / "tetra.obj").read_text().replace("f 1", "f /1", 1),
+                  "face corner '/1' is not v, v/vt, v//vn or v/vt/vn")]
         with tempfile.TemporaryDirectory() as tmp:
             for name, text, fragment in cases:
                 path = Path(tmp) / name
