@@ -8,13 +8,13 @@ file is kept in OUTDIR.
     python3 bench/bytefuzz.py OUTDIR [--runs 500] [--seed 1] [--cli build/bin/quadmatch] [--run-timeout 60]
 """
 
-import argparse
 import random
 import subprocess
 import sys
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from fuzz import ROOT, fuzz_arguments  # noqa: E402
 INSERTS = [b"-", b"9999999999", b"nan", b" ", b"\n", b"e308", b"0", b"1e-320", b"\x00", b"/", b"#"]
 
 
@@ -39,14 +39,7 @@ def mutated(rng, data):
 
 
 def main():
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("out", type=Path)
-    parser.add_argument("--runs", type=int, default=500)
-    parser.add_argument("--seed", type=int, default=1)
-    parser.add_argument("--cli", type=Path, default=ROOT / "build" / "bin" / "quadmatch")
-    parser.add_argument("--run-timeout", type=float, default=60)
-    args = parser.parse_args()
-    args.out.mkdir(parents=True, exist_ok=True)
+    args = fuzz_arguments(__doc__, 500, 60)
     rng = random.Random(args.seed)
     files = sorted(p for p in (ROOT / "tests" / "data").iterdir()
                    if p.suffix in (".obj", ".off", ".ply", ".stl") and p.stat().st_size < 200_000)

@@ -164,15 +164,21 @@ def write_obj(path, v, f):
         out.writelines("f " + " ".join(str(i + 1) for i in t) + "\n" for t in f)
 
 
-def main():
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def fuzz_arguments(doc, runs, run_timeout):
+    """The fuzzers' command line (this one's and bytefuzz.py's), parsed; OUTDIR made."""
+    parser = argparse.ArgumentParser(description=doc.splitlines()[0])
     parser.add_argument("out", type=Path)
-    parser.add_argument("--runs", type=int, default=200)
+    parser.add_argument("--runs", type=int, default=runs)
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--cli", type=Path, default=ROOT / "build" / "bin" / "quadmatch")
-    parser.add_argument("--run-timeout", type=float, default=300)
+    parser.add_argument("--run-timeout", type=float, default=run_timeout)
     args = parser.parse_args()
     args.out.mkdir(parents=True, exist_ok=True)
+    return args
+
+
+def main():
+    args = fuzz_arguments(__doc__, 200, 300)
     rng = random.Random(args.seed)
     bases = []
     for shape, resolution in [("sphere", 6), ("torus", 6), ("cube", 4), ("lshape", 4), ("frame", 4), ("square", 4),

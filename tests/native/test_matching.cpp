@@ -215,15 +215,21 @@ TEST(MatchingSuite, PortCliquesCloseTheRelaxation) {
   EXPECT_NE(r.message.find("linear relaxation"), std::string::npos) << r.message;
 }
 
-// The relaxation's simplex stops at a cancel (Cheese's first solve took seconds, and a cancel had
-// to wait for it) and then reports Failed instead of a point; without one it solves.
-TEST(MatchingSuite, RelaxationStopsAtCancel) {
+// A random graph of 60 real ports without fixed edges, and its weights at alpha 5.
+std::pair<MatchingGraph, std::vector<double>> freeRandomGraph() {
   std::mt19937 rng(7);
   MatchingGraph g = randomGraph(rng, 60);
   for (auto& port : g.ports) port.isVirtual = false;
   for (auto& e : g.edges) e.fixed = false;
   std::vector<double> weights(g.edges.size());
   for (size_t e = 0; e < g.edges.size(); ++e) weights[e] = g.edgeWeight(e, 5.0);
+  return {g, weights};
+}
+
+// The relaxation's simplex stops at a cancel (Cheese's first solve took seconds, and a cancel had
+// to wait for it) and then reports Failed instead of a point; without one it solves.
+TEST(MatchingSuite, RelaxationStopsAtCancel) {
+  const auto [g, weights] = freeRandomGraph();
   std::vector<double> x;
   double objective = 0.0;
   detail::MatchingRelaxation relaxation(g, weights);
@@ -237,12 +243,7 @@ TEST(MatchingSuite, RelaxationStopsAtCancel) {
 // ... and at its deadline, the matching's time limit: on a flattened cup's dense graph one simplex
 // of the relaxation had run for minutes past a 10 s limit.
 TEST(MatchingSuite, RelaxationStopsAtItsDeadline) {
-  std::mt19937 rng(7);
-  MatchingGraph g = randomGraph(rng, 60);
-  for (auto& port : g.ports) port.isVirtual = false;
-  for (auto& e : g.edges) e.fixed = false;
-  std::vector<double> weights(g.edges.size());
-  for (size_t e = 0; e < g.edges.size(); ++e) weights[e] = g.edgeWeight(e, 5.0);
+  const auto [g, weights] = freeRandomGraph();
   std::vector<double> x;
   double objective = 0.0;
   detail::MatchingRelaxation relaxation(g, weights);
