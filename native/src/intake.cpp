@@ -392,6 +392,21 @@ std::string shownText(std::string_view text) {
   return shown;
 }
 
+/// Whether a token is a number as the readers take it (strtod: also "nan" and "inf", which the
+/// intake names later), and whether it is a whole one (its value in `value`).
+bool isNumberToken(std::string_view token) {
+  const std::string word(token);
+  char* stop = nullptr;
+  std::strtod(word.c_str(), &stop);
+  return !word.empty() && *stop == '\0';
+}
+bool isWholeToken(std::string_view token, long long& value) {
+  const std::string word(token);
+  char* stop = nullptr;
+  value = std::strtoll(word.c_str(), &stop, 10);
+  return !word.empty() && *stop == '\0';
+}
+
 /// The whole PLY file walked before OpenMesh's reader sees it, which on malformed files crashes
 /// (a mangled 'element' line: a segmentation fault), hangs (an ascii int '0nan': its stream loops) or
 /// allocates without end (an element count '.'), printing 'Unsupported entry type' millions of times.
@@ -471,16 +486,10 @@ void checkPlyStructure(const std::string& path) {
           auto value = [&](const std::string& type) {
             const std::string_view token = scan.next();
             if (token.empty()) fail("the file ends in " + where(e, r) + ": it is truncated");
-            const std::string text(token);
-            char* stop = nullptr;
-            if (isInteger(type)) {
-              const long long v = std::strtoll(text.c_str(), &stop, 10);
-              if (*stop != '\0') fail(where(e, r) + " has '" + shownText(text) + "' where its " + type + " '" + shownText(p.name) + "' is");
-              return v;
-            }
-            std::strtod(text.c_str(), &stop);
-            if (*stop != '\0') fail(where(e, r) + " has '" + shownText(text) + "' where its " + type + " '" + shownText(p.name) + "' is");
-            return 0LL;
+            long long whole = 0;
+            if (isInteger(type) ? !isWholeToken(token, whole) : !isNumberToken(token))
+              fail(where(e, r) + " has '" + shownText(token) + "' where its " + type + " '" + shownText(p.name) + "' is");
+            return whole;
           };
           if (p.countType.empty()) {
             value(p.type);
@@ -527,23 +536,11 @@ void checkOffStructure(const std::string& path, const std::string& text) {
   std::string_view first = scan.next();
   if (first == "BINARY") return;
   if (keyword.find('n') != std::string_view::npos) first = scan.next();  // nOFF: the dimension first
-  auto isWhole = [](std::string_view token, long long& value) {
-    const std::string word(token);
-    char* stop = nullptr;
-    value = std::strtoll(word.c_str(), &stop, 10);
-    return !word.empty() && *stop == '\0';
-  };
-  auto isNumber = [](std::string_view token) {
-    const std::string word(token);
-    char* stop = nullptr;
-    std::strtod(word.c_str(), &stop);
-    return !word.empty() && *stop == '\0';
-  };
   std::array<long long, 3> counts{};
   for (int k = 0; k < 3; ++k) {
     const std::string_view token = k == 0 ? first : scan.next();
     if (token.empty()) fail("its header has no vertex, face and edge counts");
-    if (!isWhole(token, counts[size_t(k)]) || counts[size_t(k)] < 0 || counts[size_t(k)] > std::numeric_limits<int32_t>::max())
+    if (!isWholeToken(token, counts[size_t(k)]) || counts[size_t(k)] < 0 || counts[size_t(k)] > std::numeric_limits<int32_t>::max())
       fail("its header's " + std::string(k == 0 ? "vertex" : k == 1 ? "face" : "edge") + " count '" +
            shownText(token) + "' is no whole number below 2^31");
   }
@@ -561,7 +558,7 @@ void checkOffStructure(const std::string& path, const std::string& text) {
     const auto tokens = nextLine();
     if (tokens.empty())
       fail("it declares " + std::to_string(counts[0]) + " vertices but ends after " + std::to_string(v) + ": it is truncated");
-    if (tokens.size() < 3 || !std::all_of(tokens.begin(), tokens.end(), isNumber))
+    if (tokens.size() < 3 || !std::all_of(tokens.begin(), tokens.end(), isNumberToken))
       fail("vertex " + std::to_string(v) + " ('" + shownText(tokens[0]) + (tokens.size() > 1 ? " ..." : "") +
            "') is not a line of 3 or more numbers");
   }
@@ -572,14 +569,14 @@ void checkOffStructure(const std::string& path, const std::string& text) {
     long long corners = 0, index = 0;
     if (count.empty())
       fail("it declares " + std::to_string(counts[1]) + " faces but ends after " + std::to_string(f) + ": it is truncated");
-    if (!isWhole(count, corners) || corners < 0 || corners > counts[0])
+    if (!isWholeToken(count, corners) || corners < 0 || corners > counts[0])
       fail("face " + std::to_string(f) + " starts with '" + shownText(count) +
            "', not its number of corners (a whole number up to the vertex count): it is malformed");
     for (long long k = 0; k < corners; ++k) {
       const std::string_view token = scan.next();
       if (token.empty()) fail("face " + std::to_string(f) + " ends after " + std::to_string(k) + " of its " +
                               std::to_string(corners) + " corners: it is truncated");
-      if (!isWhole(token, index))
+      if (!isWholeToken(token, index))
         fail("face " + std::to_string(f) + " has '" + shownText(token) + "' where a vertex index is");
     }
     scan.nextLine();
