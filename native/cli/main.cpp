@@ -277,7 +277,9 @@ int main(int argc, char** argv) {
                    "are the inner edges of a region between creases with too few vertices for its singularities");
   layout->add_option("--stop-after", args.stopAfter, "read|field|parameterization|graph|matching|layout")
       ->capture_default_str();
-  layout->add_option("--time-limit", options.timeLimit, "seconds for the matching solve")->capture_default_str();
+  layout->add_option("--time-limit", options.timeLimit,
+                     "seconds for the matching solve; a layout that is not valid is tried again in other ways (the "
+                     "remedies) only within twice this")->capture_default_str();
   layout->add_option("--mip-gap", options.mipGap,
                      "after 5 s the matching stops at a solution within this relative gap of its lower bound "
                      "(0 = search to the proven optimum or the time limit)")

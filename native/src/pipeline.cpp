@@ -259,11 +259,42 @@ bool keepTheBetterRun(size_t givenTimings, const char* timing, LayoutResult& res
   result.timings.emplace_back(timing, runSeconds(other.timings, givenTimings));
   return keep;
 }
+
+/// Whether the remedy `what` may start: before runLayout's remedy deadline. If not, it is recorded
+/// (once) as not started.
+bool remedyMayStart(const Context& context, const std::string& what) {
+  RemedyDeadline* deadline = context.remedyDeadline.get();
+  if (!deadline || std::chrono::steady_clock::now() < deadline->until) return true;
+  if (std::find(deadline->notStarted.begin(), deadline->notStarted.end(), what) == deadline->notStarted.end())
+    deadline->notStarted.push_back(what);
+  return false;
+}
 }  // namespace
 
 void runLayout(const SurfaceMesh& surface, const std::vector<int>& sharpEdges, const LayoutOptions& options,
                const Context& context, LayoutResult& result) {
-  runLayoutWithCreasesLetGo(surface, sharpEdges, options, context, result);
+  options.validate();
+  // The remedies start only within kRemedyStartLimits time limits (capped: a limit of 1e300 s).
+  const double remedyWindow = std::min(1e9, LayoutOptions::kRemedyStartLimits * options.timeLimit);
+  Context bounded = context;
+  bounded.remedyDeadline = std::make_shared<RemedyDeadline>();
+  bounded.remedyDeadline->until =
+      std::chrono::steady_clock::now() +
+      std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(remedyWindow));
+  runLayoutWithCreasesLetGo(surface, sharpEdges, options, bounded, result);
+  result.remediesNotStarted = bounded.remedyDeadline->notStarted;
+  result.remedyStartDeadlineS = remedyWindow;
+  if (!result.remediesNotStarted.empty() && !validLayout(result)) {
+    std::string names;
+    for (const std::string& name : result.remediesNotStarted) names += (names.empty() ? "" : ", ") + name;
+    const std::string notTried = "; not tried for want of time: " + names + " (a remedy starts only within " +
+                                 numberText(LayoutOptions::kRemedyStartLimits) + " x the time limit, " +
+                                 numberText(remedyWindow) + " s: raise the time limit, CLI --time-limit)";
+    if (!result.failure.empty())
+      result.failure += notTried;
+    else if (result.patches)
+      result.invalidBecause += notTried;
+  }
   // The remedies' runs solve with what is left of the time limit, and the kept run's solves are
   // filed under those limits. They are filed again under the caller's, so that an alpha re-solve
   // with it (the add-on's redo panel going back to this alpha) finds them: before, it found them
@@ -302,7 +333,7 @@ void runLayoutWithCreasesLetGo(const SurfaceMesh& surface, const std::vector<int
     if (letGo.features.letGo.size() == before)  // none at them: their neighbours' (ABC 8 at 45 degrees)
       for (int v : result.ports->mismatchedVertices)
         for (auto w : surface.mesh.vv_range(OpenMesh::VertexHandle(v))) letGoAt(w);
-    if (letGo.features.letGo.size() == before) return;
+    if (letGo.features.letGo.size() == before || !remedyMayStart(context, "creases let go")) return;
     Stopwatch retryClock;
     bool keepRetry = false;
     try {
@@ -329,6 +360,7 @@ void runLayoutWithPairsKept(const SurfaceMesh& surface, const std::vector<int>& 
   if (options.stopAfter != Stage::Layout || validLayout(result) || !result.field ||
       result.field->cancelledDipoles + result.field->smoothedCopyCancelledDipoles == 0)
     return;  // (no pair cancelled: the run with them kept would be the same)
+  if (!remedyMayStart(context, "singularity pairs kept")) return;
   // 4. Singularity pairs cancelled (an option) and still not valid: the field that turns inside a
   //    former pair can leave patches no re-solve makes quads (Bob at 0.2, Dragon at 0.2). The run with
   //    the pairs kept is tried, and the better layout kept.
@@ -361,7 +393,8 @@ void runLayoutWithRemedies(const SurfaceMesh& surface, const std::vector<int>& s
   std::optional<LayoutResult> second;  // the other guidance's run
   std::string secondError;
   double failedSecondSeconds = 0;
-  if (options.field.guidance == FieldGuidance::Auto && result.field && result.field->curvatureDisagreementDeg >= 0) {
+  if (options.field.guidance == FieldGuidance::Auto && result.field && result.field->curvatureDisagreementDeg >= 0 &&
+      remedyMayStart(context, "other field guidance")) {
     LayoutOptions other = options;
     other.field.guidance = result.field->followsSmoothedCopy ? FieldGuidance::Surface : FieldGuidance::SmoothedCopy;
     other.timeLimit = std::max(0.1 * options.timeLimit, options.timeLimit - matchingSecondsOf(result));
@@ -430,7 +463,8 @@ void runLayoutUnfolding(const SurfaceMesh& surface, const std::vector<int>& shar
   if (options.stopAfter != Stage::Layout || options.unfoldAnywhere || !options.givenUV.empty() ||
       validLayout(result) || !result.parameterization ||
       result.parameterization->flippedTriangles == 0 ||
-      (result.field && result.field->cancelledDipoles + result.field->smoothedCopyCancelledDipoles > 0))
+      (result.field && result.field->cancelledDipoles + result.field->smoothedCopyCancelledDipoles > 0) ||
+      !remedyMayStart(context, "flips unfolded"))
     return;
   LayoutOptions unfold = options;
   unfold.unfoldAnywhere = true;
@@ -1147,6 +1181,8 @@ nlohmann::json layoutStats(const SurfaceMesh& surface, const LayoutResult& resul
   stats["completed_stage"] = stageName(result.completed);
   if (!result.notImplemented.empty()) stats["not_implemented"] = result.notImplemented;
   if (!result.failure.empty()) stats["failure"] = result.failure;
+  stats["remedies"] = {{"start_deadline_s", result.remedyStartDeadlineS},
+                       {"not_started_for_time", result.remediesNotStarted}};
   // The total is wall time (runSeconds). A name given more than once (a discarded attempt's time,
   // added at each attempt) is shown summed.
   const double total = runSeconds(result.timings);

@@ -857,6 +857,50 @@ TEST(PatchLayoutSuite, GraphIsGrownWithoutTheSpiralStopWhenItHasNoPerfectMatchin
   EXPECT_TRUE(result.patches->valid);
 }
 
+// The remedies start only within LayoutOptions::kRemedyStartLimits time limits. The poked right
+// triangle's layout is not valid (one patch with 3 corners), so at the default limit its run is
+// tried again with its flips unfolded and with the other field guidance; at a limit of 1e-4 s the
+// first run alone takes longer than the 2e-4 s, so neither starts, and the stats and the reason say
+// so. (Bunny at a sharp angle of 20 degrees and a 10 s limit ran 16 whole runs in 4 minutes; 52 s now.)
+TEST(PatchLayoutSuite, RemediesStartOnlyWithinTwiceTheTimeLimit) {
+  SurfaceMesh surface = intakeMesh(readMeshFile(testData("poked_right_triangle.obj")));
+  LayoutOptions options;
+  prepareSurface(surface, {}, options);
+  auto run = [&](double timeLimit, std::vector<std::string>& stages) {
+    options.timeLimit = timeLimit;
+    Context context;
+    context.progress = [&](const std::string& stage, double) { stages.push_back(stage); };
+    LayoutResult result;
+    runLayout(surface, {}, options, context, result);
+    return result;
+  };
+  std::vector<std::string> stagesInTime, stagesLate;
+  const LayoutResult inTime = run(60, stagesInTime);
+  ASSERT_TRUE(inTime.patches);
+  EXPECT_FALSE(inTime.patches->valid);
+  EXPECT_TRUE(inTime.otherGuidanceTried);
+  EXPECT_TRUE(inTime.unfoldTried);
+  EXPECT_TRUE(inTime.remediesNotStarted.empty());
+  EXPECT_EQ(inTime.remedyStartDeadlineS, 120.0);
+  EXPECT_NE(std::find(stagesInTime.begin(), stagesInTime.end(), "field (other field guidance)"), stagesInTime.end());
+  EXPECT_EQ(inTime.invalidBecause.find("want of time"), std::string::npos) << inTime.invalidBecause;
+
+  const LayoutResult late = run(1e-4, stagesLate);
+  ASSERT_TRUE(late.patches);
+  EXPECT_FALSE(late.patches->valid);
+  EXPECT_FALSE(late.otherGuidanceTried);
+  EXPECT_FALSE(late.unfoldTried);
+  EXPECT_EQ(late.remediesNotStarted, (std::vector<std::string>{"flips unfolded", "other field guidance"}));
+  for (const std::string& stage : stagesLate) EXPECT_EQ(stage.find('('), std::string::npos) << stage;
+  EXPECT_NE(late.invalidBecause.find("not tried for want of time: flips unfolded, other field guidance (a remedy "
+                                     "starts only within 2 x the time limit, 0.0002 s"),
+            std::string::npos)
+      << late.invalidBecause;
+  const nlohmann::json stats = layoutStats(surface, late);
+  EXPECT_EQ(stats["remedies"]["not_started_for_time"].size(), 2u);
+  EXPECT_DOUBLE_EQ(stats["remedies"]["start_deadline_s"].get<double>(), 2e-4);
+}
+
 // Sword (quad-dominant, 58 singularities in the smoothed copy's field, which Automatic picks): a
 // close 3-5 pair on the handle leaves a port with a single candidate, which conflicts with every
 // candidate of another port, and the other guidance's graph has no perfect matching either. The

@@ -3,6 +3,7 @@
 #include <atomic>
 #include <chrono>
 #include <functional>
+#include <memory>
 #include <string>
 #include <utility>
 #include <vector>
@@ -11,11 +12,20 @@
 
 namespace quadmatch {
 
+/// When the pipeline's remedies (whole runs again, another way, after a layout that is not valid)
+/// may still start, and which were not started because that time had passed.
+struct RemedyDeadline {
+  std::chrono::steady_clock::time_point until;
+  std::vector<std::string> notStarted;
+};
+
 struct Context {
   /// Called with the stage name and the fraction of the whole run done (0..1). May be empty.
   std::function<void(const std::string& stage, double fraction)> progress;
   /// Set from another thread to cancel; stages poll it through checkCancelled(). May be null.
   const std::atomic<bool>* cancel = nullptr;
+  /// Set by runLayout for its remedies, shared by every attempt's context. May be null (no bound).
+  std::shared_ptr<RemedyDeadline> remedyDeadline;
 
   void checkCancelled() const {
     if (cancel && cancel->load(std::memory_order_relaxed)) throw CancelledError();

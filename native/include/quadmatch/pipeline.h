@@ -36,6 +36,12 @@ struct LayoutOptions {
   double sizing = 0.01;      ///< parametric unit h as a fraction of the bounding diagonal
   double lmaxFactor = 3.0;   ///< Lmax = lmaxFactor x diagonal / h
   double timeLimit = 60.0;   ///< seconds for the matching solve
+  /// A layout that is not valid is tried again in other ways (the remedies in runLayout, each a whole
+  /// run: another field guidance, flips unfolded, singularity pairs kept, creases let go), but a
+  /// remedy starts only within this many time limits of the start (the runs it nests are bounded
+  /// each, their number was not: bunny at a sharp angle of 20 degrees, 16 runs, 4 minutes at a
+  /// 10 s limit).
+  static constexpr double kRemedyStartLimits = 2.0;
   /// After 5 s the matching takes an incumbent within this relative gap of its bound
   /// (MatchingOptions::nearOptimalGap; 0 = search to the proof or the time limit).
   double mipGap = 0.01;
@@ -146,6 +152,10 @@ struct LayoutResult {
   bool isolinesLengthened = false;
   bool isolinesLengthenedKept = false;
   std::string lengthenedBecause;
+  /// The remedies not started because kRemedyStartLimits x the time limit had passed (by name, each
+  /// once), and that time in seconds.
+  std::vector<std::string> remediesNotStarted;
+  double remedyStartDeadlineS = 0;
 };
 
 /// Prepares the intake's surface for runLayout, in place: with options.splitFeatureEdges (and no
