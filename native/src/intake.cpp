@@ -323,45 +323,6 @@ struct PlyHeader {
   std::streampos body = 0;                 // where the records start, after "end_header"
 };
 
-/// Reads the PLY file's header.
-PlyHeader readPlyHeader(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  PlyHeader header;
-  std::string line;
-  bool inVertex = false;
-  int elements = 0;
-  for (int n = 0; n < 1000 && std::getline(in, line); ++n) {
-    if (!line.empty() && line.back() == '\r') line.pop_back();
-    if (line == "end_header") {
-      header.body = in.tellg();
-      break;
-    }
-    std::istringstream words(line);
-    std::string keyword, a, b;
-    words >> keyword >> a >> b;
-    if (keyword == "format") header.format = a;
-    if (keyword == "element") {
-      ++elements;
-      inVertex = a == "vertex" && !header.vertexSeen;
-      if (inVertex) {
-        header.vertexSeen = true;
-        header.vertexFirst = elements == 1;
-        header.count = size_t(std::atoll(b.c_str()));
-      }
-    }
-    if (keyword == "property" && inVertex) {
-      if (a == "list" && header.listProperty.empty()) words >> b >> header.listProperty;  // list <count> <item> <name>
-      for (int c = 0; c < 3; ++c)
-        if (a != "list" && b == std::string(1, char('x' + c))) {
-          header.column[size_t(c)] = int(header.types.size());
-          if (a == "double" || a == "float64") header.doubleCoordinates = true;
-        }
-      header.types.push_back(a);
-    }
-  }
-  return header;
-}
-
 /// PLY layouts OpenMesh's reader misreads, named before it reads (it would also print its own
 /// complaints): a list among the vertex properties, which it takes for scalars (every vertex after
 /// it and the faces misread: "face 0 refers to vertex 5", "face 0 has 0 vertices"), and binary
@@ -412,8 +373,9 @@ bool isWholeToken(std::string_view token, long long& value) {
 /// allocates without end (an element count '.'), printing 'Unsupported entry type' millions of times.
 /// A strict header (known keywords and types, numeric counts, x, y, z in the vertex element), then
 /// every record: in ascii each value a number of its property's kind, in binary every byte inside the
-/// file. Only the layout is checked here; the values are the reader's and the intake's.
-void checkPlyStructure(const std::string& path) {
+/// file. Only the layout is checked here; the values are the reader's and the intake's. Returns what
+/// the header says of the vertex element, for the checks before and after the reader.
+PlyHeader checkPlyStructure(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   const std::string file((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
   auto fail = [&](const std::string& what) { throw InputError("cannot parse '" + path + "' as .ply: " + what); };
@@ -467,13 +429,27 @@ void checkPlyStructure(const std::string& path) {
     }
   }
   if (!ended) fail("its header has no 'end_header' line");
-  const Element* vertex = nullptr;
-  for (const auto& e : elements)
-    if (e.name == "vertex") vertex = &e;
-  if (!vertex) fail("it has no vertex element");
+  const auto vertex = std::find_if(elements.begin(), elements.end(), [](const Element& e) { return e.name == "vertex"; });
+  if (vertex == elements.end()) fail("it has no vertex element");
   for (const char* axis : {"x", "y", "z"})
     if (std::none_of(vertex->properties.begin(), vertex->properties.end(), [&](const Property& p) { return p.name == axis; }))
       fail(std::string("its vertex element has no '") + axis + "' property");
+  PlyHeader header;
+  header.format = format;
+  header.vertexSeen = true;
+  header.vertexFirst = vertex == elements.begin();
+  header.count = vertex->count;
+  header.body = std::streampos(std::streamoff(pos));
+  for (const Property& p : vertex->properties) {
+    const bool list = !p.countType.empty();
+    if (list && header.listProperty.empty()) header.listProperty = p.name;
+    for (int c = 0; c < 3; ++c)
+      if (!list && p.name == std::string(1, char('x' + c))) {
+        header.column[size_t(c)] = int(header.types.size());
+        if (p.type == "double" || p.type == "float64") header.doubleCoordinates = true;
+      }
+    header.types.push_back(list ? "list" : p.type);
+  }
   const bool bigEndian = format == "binary_big_endian";
   auto where = [&](const Element& e, size_t record) {
     return "record " + std::to_string(record) + " of its " + shownText(e.name) + " element (of " + std::to_string(e.count) + ")";
@@ -499,7 +475,7 @@ void checkPlyStructure(const std::string& path) {
             for (long long k = 0; k < n; ++k) value(p.type);
           }
         }
-    return;
+    return header;
   }
   size_t at = pos;
   for (const auto& e : elements)
@@ -521,6 +497,7 @@ void checkPlyStructure(const std::string& path) {
         }
         if (at > file.size()) fail("the file ends in " + where(e, r) + ": it is truncated");
       }
+  return header;
 }
 
 /// A text OFF file's counts and lines, before OpenMesh's reader, which reads it line by line and
@@ -776,11 +753,8 @@ MeshArrays readMeshFile(const std::string& path) {
   }
   if (ext == "off") checkOffStructure(path, text);
   if (ext == "obj") checkObjFaces(path, text);
-  const PlyHeader ply = ext == "ply" ? readPlyHeader(path) : PlyHeader{};  // for the checks before and after the reader
-  if (ext == "ply") {
-    checkPlyLayout(path, ply);
-    checkPlyStructure(path);
-  }
+  const PlyHeader ply = ext == "ply" ? checkPlyStructure(path) : PlyHeader{};
+  if (ext == "ply") checkPlyLayout(path, ply);
   MeshArrays arrays;
   arrays.fromStl = (ext == "stl");
   ArrayImporter importer(arrays);

@@ -663,7 +663,7 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
     std::pair<bool, size_t> rank() const { return {inexact >= 0, nonExact}; }
   };
   auto eliminate = [&](long long scale) {
-    Eliminated e{DyadicElimination(nVars, scale)};
+    Eliminated e{DyadicElimination(nVars, scale), {}};
     DyadicElimination& elimination = e.rows;
     for (const Row& row : isolineRows)
       if (!elimination.add(row, [&](int var) { return isTau(var) ? 10 : (singular[var / 2] ? 1 : 0); })) ++e.nonExact;
