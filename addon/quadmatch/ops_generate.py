@@ -118,7 +118,7 @@ class QUADMATCH_OT_layout(bpy.types.Operator):
     time_limit: bpy.props.FloatProperty(
         name="Time limit (s)", default=60.0, min=0.1, soft_max=600.0,
         description="Time allowed for the matching solve. A layout that is not valid is tried again in other "
-                    "ways only within twice this time")
+                    "ways only within twice this time of its run's start")
     field_guidance: bpy.props.EnumProperty(
         name="Field follows", default="AUTO",
         items=(("AUTO", "Automatic", "The smoothed surface where the surface's own curvature is noise (a scan or "

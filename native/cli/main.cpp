@@ -279,7 +279,7 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   layout->add_option("--time-limit", options.timeLimit,
                      "seconds for the matching solve; a layout that is not valid is tried again in other ways (the "
-                     "remedies) only within twice this")->capture_default_str();
+                     "remedies) only within twice this of its run's start")->capture_default_str();
   layout->add_option("--mip-gap", options.mipGap,
                      "after 5 s the matching stops at a solution within this relative gap of its lower bound "
                      "(0 = search to the proven optimum or the time limit)")

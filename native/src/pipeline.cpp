@@ -260,7 +260,14 @@ bool keepTheBetterRun(size_t givenTimings, const char* timing, LayoutResult& res
   return keep;
 }
 
-/// Whether the remedy `what` may start: before runLayout's remedy deadline. If not, it is recorded
+/// The remedies of the run that starts now may start for the window runLayout set (none set: no bound).
+void openRemedyWindow(const Context& context) {
+  if (RemedyDeadline* deadline = context.remedyDeadline.get())
+    deadline->until = std::chrono::steady_clock::now() + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                                                             std::chrono::duration<double>(deadline->windowSeconds));
+}
+
+/// Whether the remedy `what` may start: within its run's remedy window. If not, it is recorded
 /// (once) as not started.
 bool remedyMayStart(const Context& context, const std::string& what) {
   RemedyDeadline* deadline = context.remedyDeadline.get();
@@ -274,13 +281,12 @@ bool remedyMayStart(const Context& context, const std::string& what) {
 void runLayout(const SurfaceMesh& surface, const std::vector<int>& sharpEdges, const LayoutOptions& options,
                const Context& context, LayoutResult& result) {
   options.validate();
-  // The remedies start only within kRemedyStartLimits time limits (capped: a limit of 1e300 s).
+  // The remedies start only within kRemedyStartLimits time limits of their run's start (capped: a
+  // limit of 1e300 s).
   const double remedyWindow = std::min(1e9, LayoutOptions::kRemedyStartLimits * options.timeLimit);
   Context bounded = context;
   bounded.remedyDeadline = std::make_shared<RemedyDeadline>();
-  bounded.remedyDeadline->until =
-      std::chrono::steady_clock::now() +
-      std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(remedyWindow));
+  bounded.remedyDeadline->windowSeconds = remedyWindow;
   runLayoutWithCreasesLetGo(surface, sharpEdges, options, bounded, result);
   result.remediesNotStarted = bounded.remedyDeadline->notStarted;
   result.remedyStartDeadlineS = remedyWindow;
@@ -289,7 +295,8 @@ void runLayout(const SurfaceMesh& surface, const std::vector<int>& sharpEdges, c
     for (const std::string& name : result.remediesNotStarted) names += (names.empty() ? "" : ", ") + name;
     const std::string notTried = "; not tried for want of time: " + names + " (a remedy starts only within " +
                                  numberText(LayoutOptions::kRemedyStartLimits) + " x the time limit, " +
-                                 numberText(remedyWindow) + " s: raise the time limit, CLI --time-limit)";
+                                 numberText(remedyWindow) + " s, of its run's start: raise the time limit, CLI "
+                                 "--time-limit)";
     if (!result.failure.empty())
       result.failure += notTried;
     else if (result.patches)
@@ -312,6 +319,7 @@ namespace {
 void runLayoutWithCreasesLetGo(const SurfaceMesh& surface, const std::vector<int>& sharpEdges,
                                const LayoutOptions& options, const Context& context, LayoutResult& result) {
   const size_t givenTimings = result.timings.size();  // the caller's (e.g. "read")
+  openRemedyWindow(context);
   runLayoutWithPairsKept(surface, sharpEdges, options, context, result);
   // 5. Still not valid, and singularities have the wrong number of ports at vertices of creases the
   //    sharp angle marked: the parameterization cannot follow those creases there (Chassis at 45
@@ -333,7 +341,10 @@ void runLayoutWithCreasesLetGo(const SurfaceMesh& surface, const std::vector<int
     if (letGo.features.letGo.size() == before)  // none at them: their neighbours' (ABC 8 at 45 degrees)
       for (int v : result.ports->mismatchedVertices)
         for (auto w : surface.mesh.vv_range(OpenMesh::VertexHandle(v))) letGoAt(w);
-    if (letGo.features.letGo.size() == before || !remedyMayStart(context, "creases let go")) return;
+    if (letGo.features.letGo.size() == before) return;
+    // (Not bounded by the window: a cure for what the run diagnosed, at most twice. Bunny at 20 degrees
+    // and Wheel at 60 were valid only with them, after the other remedies, which the window now cuts.)
+    openRemedyWindow(context);
     Stopwatch retryClock;
     bool keepRetry = false;
     try {

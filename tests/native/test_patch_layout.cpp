@@ -893,7 +893,7 @@ TEST(PatchLayoutSuite, RemediesStartOnlyWithinTwiceTheTimeLimit) {
   EXPECT_EQ(late.remediesNotStarted, (std::vector<std::string>{"flips unfolded", "other field guidance"}));
   for (const std::string& stage : stagesLate) EXPECT_EQ(stage.find('('), std::string::npos) << stage;
   EXPECT_NE(late.invalidBecause.find("not tried for want of time: flips unfolded, other field guidance (a remedy "
-                                     "starts only within 2 x the time limit, 0.0002 s"),
+                                     "starts only within 2 x the time limit, 0.0002 s, of its run's start"),
             std::string::npos)
       << late.invalidBecause;
   const nlohmann::json stats = layoutStats(surface, late);

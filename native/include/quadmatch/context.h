@@ -15,6 +15,7 @@ namespace quadmatch {
 /// When the pipeline's remedies (whole runs again, another way, after a layout that is not valid)
 /// may still start, and which were not started because that time had passed.
 struct RemedyDeadline {
+  double windowSeconds = 0;  ///< how long after a run's start its remedies may start
   std::chrono::steady_clock::time_point until;
   std::vector<std::string> notStarted;
 };

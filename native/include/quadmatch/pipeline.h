@@ -37,10 +37,11 @@ struct LayoutOptions {
   double lmaxFactor = 3.0;   ///< Lmax = lmaxFactor x diagonal / h
   double timeLimit = 60.0;   ///< seconds for the matching solve
   /// A layout that is not valid is tried again in other ways (the remedies in runLayout, each a whole
-  /// run: another field guidance, flips unfolded, singularity pairs kept, creases let go), but a
-  /// remedy starts only within this many time limits of the start (the runs it nests are bounded
-  /// each, their number was not: bunny at a sharp angle of 20 degrees, 16 runs, 4 minutes at a
-  /// 10 s limit).
+  /// run: flips unfolded, another field guidance, singularity pairs kept), but such a remedy starts
+  /// only within this many time limits of its run's start. The runs were bounded each, their number
+  /// was not (bunny at a sharp angle of 20 degrees, 16 runs, 4 minutes at a 10 s limit). Creases let
+  /// go (at most two rounds, for a cause the run diagnosed) always start, each a run with a window
+  /// of its own.
   static constexpr double kRemedyStartLimits = 2.0;
   /// After 5 s the matching takes an incumbent within this relative gap of its bound
   /// (MatchingOptions::nearOptimalGap; 0 = search to the proof or the time limit).
