@@ -153,8 +153,8 @@ struct LayoutResult {
   bool isolinesLengthened = false;
   bool isolinesLengthenedKept = false;
   std::string lengthenedBecause;
-  /// The remedies not started because kRemedyStartLimits x the time limit had passed (by name, each
-  /// once), and that time in seconds.
+  /// The remedies not started because kRemedyStartLimits x the time limit had passed since their
+  /// run's start (by name, each once, from any of the runs), and that window in seconds.
   std::vector<std::string> remediesNotStarted;
   double remedyStartDeadlineS = 0;
 };
