@@ -1,5 +1,6 @@
 #include <cstdlib>
 #include <cstring>
+#include <sys/resource.h>
 #include <unistd.h>
 // quadmatch command line: `info` prints intake statistics, `layout` runs the pipeline.
 // Exit codes: 0 success, 2 bad input (one line "error: ..." on stderr), 3 stage not implemented yet,
@@ -15,6 +16,7 @@
 
 #include "quadmatch/debug_output.h"
 #include "quadmatch/errors.h"
+#include "quadmatch/geometry.h"
 #include "quadmatch/given_parameterization.h"
 #include "quadmatch/intake.h"
 #include "quadmatch/matching.h"
@@ -213,6 +215,17 @@ void tuneProcessEnvironment(char** argv) {
   execv("/proc/self/exe", argv);
 }
 
+/// Under an address-space limit (ulimit -v) too small for the solvers' buffers, why not ("" when it is
+/// large enough or there is none). At 250 MB even an icosahedron hung inside OpenBLAS, which retries a
+/// failed buffer allocation forever; 300 MB ran it. The floor leaves room above that.
+std::string addressSpaceTooSmall() {
+  constexpr rlim_t kFloor = rlim_t(512) << 20;
+  rlimit limit{};
+  if (getrlimit(RLIMIT_AS, &limit) != 0 || limit.rlim_cur == RLIM_INFINITY || limit.rlim_cur >= kFloor) return "";
+  return "the address-space limit (ulimit -v) is " + std::to_string(limit.rlim_cur >> 20) +
+         " MB, below the 512 MB a layout needs at the least (the linear algebra reserves a 128 MB buffer): raise "
+         "it (ulimit -v unlimited, or 4194304 for 4 GB)";
+}
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -352,6 +365,11 @@ int main(int argc, char** argv) {
       qm::writeShape(qm::makeShape(shapeName, shapeOptions), shapeOut, shapeSharpOut);
       return 0;
     }
+    if (const std::string why = addressSpaceTooSmall(); !why.empty()) {
+      std::cerr << "error: " << why << "\n";
+      return 4;
+    }
+    qm::reserveSolverWorkspace();
     return runLayoutCommand(args, options);
   } catch (const qm::InputError& e) {
     std::cerr << "error: " << e.what() << "\n";

@@ -227,6 +227,14 @@ VertexDiffusion diffuseVertexQuantity(const TriMesh& mesh, const std::vector<dou
   return result;
 }
 
+void reserveSolverWorkspace() {
+  Eigen::SparseMatrix<double> one(1, 1);
+  one.insert(0, 0) = 1.0;
+  Eigen::CholmodSupernodalLLT<Eigen::SparseMatrix<double>, Eigen::Lower> solver;
+  const SerialOpenMPRegions serial;
+  solver.compute(one);
+}
+
 TriMesh meanCurvatureFlowCopy(const TriMesh& mesh, double time, int steps, OrderingCache* orderings) {
   const int nv = int(mesh.n_vertices());
   const double dt = time / std::max(steps, 1);

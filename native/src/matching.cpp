@@ -16,6 +16,7 @@
 #include <map>
 #include <set>
 #include <sstream>
+#include <system_error>
 #include <thread>
 #include <tuple>
 
@@ -559,17 +560,21 @@ namespace {
 /// empty result: this is a heuristic beside the solve, never a reason for it to fail.
 class BackgroundRepair {
  public:
-  explicit BackgroundRepair(std::function<std::vector<int>(const Context&)> work)
-      : thread_([this, work = std::move(work)] {
-          try {
-            Context helper;
-            helper.cancel = &stop_;
-            result_ = work(helper);
-            if (!result_.empty()) found_ = true;
-          } catch (...) {
-            result_.clear();
-          }
-        }) {}
+  explicit BackgroundRepair(std::function<std::vector<int>(const Context&)> work) {
+    try {
+      thread_ = std::thread([this, work = std::move(work)] {
+        try {
+          Context helper;
+          helper.cancel = &stop_;
+          result_ = work(helper);
+          if (!result_.empty()) found_ = true;
+        } catch (...) {
+          result_.clear();
+        }
+      });
+    } catch (const std::system_error&) {  // no thread to be had: no repair (found() stays false)
+    }
+  }
   ~BackgroundRepair() { stop(); }
   /// Set once the work has returned a non-empty result.
   const std::atomic<bool>* found() const { return &found_; }
@@ -589,7 +594,7 @@ class BackgroundRepair {
   }
   std::atomic<bool> stop_{false}, found_{false};
   std::vector<int> result_;
-  std::thread thread_;  // last: it starts once the members it uses exist
+  std::thread thread_;  // started in the constructor's body, once the members it uses exist
 };
 
 /// A row x(E(S)) <= (|S| - 1) / 2 for every connected component S of the fractional edges with an

@@ -143,6 +143,28 @@ class Contract(unittest.TestCase):
         _, stats = layout_with_stats(self, DATA / "icosahedron.obj")
         self.assertTrue(stats["layout"]["valid"])
 
+    def test_address_space_limit_is_said_not_hung(self):
+        # Under ulimit -v 250 MB even an icosahedron hung inside OpenBLAS (it retries a failed buffer
+        # allocation forever): now one line naming the limit, exit 4. With room for the buffer, which is
+        # reserved before the run, it runs (at 350 MB a 112k-triangle mesh hung; it now either runs or
+        # is out of memory).
+        import resource
+
+        def limited(megabytes):
+            def apply():
+                resource.setrlimit(resource.RLIMIT_AS, (megabytes << 20, resource.RLIM_INFINITY))
+            return subprocess.run([CLI, "layout", str(DATA / "icosahedron.obj")], capture_output=True, text=True,
+                                  timeout=120, preexec_fn=apply)
+
+        small = limited(256)
+        self.assertEqual(small.returncode, 4, small.stderr)
+        lines = small.stderr.strip().splitlines()
+        self.assertEqual(len(lines), 1, small.stderr)
+        self.assertTrue(lines[0].startswith("error: the address-space limit (ulimit -v) is 256 MB, below the 512 MB"),
+                        lines[0])
+        roomy = limited(1024)
+        self.assertEqual(roomy.returncode, 0, roomy.stderr)
+
     def test_outputs_never_overwrite_inputs_or_each_other(self):
         # `-o mesh.obj` on mesh.obj had overwritten the user's mesh; two outputs on one file, one the
         # other; an OBJ went into a '.off' file; and a full disk passed silently for the stats, the

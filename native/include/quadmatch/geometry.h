@@ -81,6 +81,12 @@ std::vector<double> componentDiagonals(const TriMesh& mesh, const std::vector<in
 /// clamped to 0) and lumped mass of each step's surface.
 TriMesh meanCurvatureFlowCopy(const TriMesh& mesh, double time, int steps, OrderingCache* orderings = nullptr);
 
+/// Makes the BLAS behind CHOLMOD reserve its work buffer now, with a factorization of a 1 x 1 matrix.
+/// OpenBLAS reserves about 128 MB at its first factorization and, when that allocation fails, retries
+/// forever: under a tight address-space limit (ulimit -v) a run hung where it should have run out of
+/// memory. Reserved first, while the address space is free, a later shortage is a plain bad_alloc.
+void reserveSolverWorkspace();
+
 struct VertexDiffusion {
   std::vector<double> spread;    ///< #V: the amount after the diffusion (the same total)
   std::vector<double> edgeFlow;  ///< #E: the amount that went along the edge, along its halfedge 0
