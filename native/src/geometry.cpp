@@ -230,9 +230,8 @@ VertexDiffusion diffuseVertexQuantity(const TriMesh& mesh, const std::vector<dou
 void reserveSolverWorkspace() {
   Eigen::SparseMatrix<double> one(1, 1);
   one.insert(0, 0) = 1.0;
-  Eigen::CholmodSupernodalLLT<Eigen::SparseMatrix<double>, Eigen::Lower> solver;
-  const SerialOpenMPRegions serial;
-  solver.compute(one);
+  CholmodLLT<double> solver;
+  solver.compute(one, nullptr);
 }
 
 TriMesh meanCurvatureFlowCopy(const TriMesh& mesh, double time, int steps, OrderingCache* orderings) {

@@ -1025,13 +1025,8 @@ Parameterization computeParameterization(const TriMesh& mesh, const FaceFrames& 
     for (int i = 0; i < nFree; ++i) H.coeffRef(i, i) += 1e-10 * meanDiagonal;
     steps.end("global_hessian");
     if (nFree > 0) {  // (none: the rows fix every unknown, e.g. an icosahedron's creases; all corners at 0)
-      Eigen::CholmodSupernodalLLT<Eigen::SparseMatrix<double>, Eigen::Lower> solver;
-      useAmdOrdering(solver.cholmod());
-      {
-        const SerialOpenMPRegions serial;
-        solver.compute(H);
-      }
-      if (solver.info() != Eigen::Success) throw SolverError("parameterization: factorization failed");
+      CholmodLLT<double> solver;
+      if (!solver.compute(H, nullptr)) throw SolverError("parameterization: factorization failed");
       steps.end("global_factorization");
       z = solver.solve(rhs);
       if (!z.allFinite()) throw SolverError("parameterization: the solve produced non-finite values");

@@ -150,11 +150,11 @@ class Contract(unittest.TestCase):
         # is out of memory).
         import resource
 
-        def limited(megabytes):
+        def limited(megabytes, mesh=DATA / "icosahedron.obj"):
             def apply():
                 resource.setrlimit(resource.RLIMIT_AS, (megabytes << 20, resource.RLIM_INFINITY))
-            return subprocess.run([CLI, "layout", str(DATA / "icosahedron.obj")], capture_output=True, text=True,
-                                  timeout=120, preexec_fn=apply)
+            return subprocess.run([CLI, "layout", str(mesh)], capture_output=True, text=True, timeout=120,
+                                  preexec_fn=apply)
 
         small = limited(256)
         self.assertEqual(small.returncode, 4, small.stderr)
@@ -164,6 +164,16 @@ class Contract(unittest.TestCase):
                         lines[0])
         roomy = limited(1024)
         self.assertEqual(roomy.returncode, 0, roomy.stderr)
+        # Out of memory inside CHOLMOD: one line on stderr, exit 4, and nothing of CHOLMOD's own on
+        # stdout (it printed 'CHOLMOD error: out of memory' there; Eigen's wrapper then read its null
+        # factor, and 447k triangles at 600 MB crashed in 1 of 3 runs).
+        with tempfile.TemporaryDirectory() as tmp:
+            sphere = Path(tmp) / "sphere.obj"
+            self.assertEqual(run("generate", "sphere", "--resolution", "150", "-o", sphere).returncode, 0)
+            short = limited(700, sphere)
+            self.assertEqual(short.returncode, 4, short.stderr)
+            self.assertEqual(short.stderr.strip(), "error: out of memory")
+            self.assertEqual(short.stdout, "")
 
     def test_outputs_never_overwrite_inputs_or_each_other(self):
         # `-o mesh.obj` on mesh.obj had overwritten the user's mesh; two outputs on one file, one the

@@ -3,7 +3,10 @@
 #include <Eigen/CholmodSupport>
 #include <Eigen/Sparse>
 #include <cholmod.h>
+#include <new>
 #include <vector>
+
+#include "quadmatch/errors.h"
 
 #include "quadmatch/serial_openmp.h"
 
@@ -59,20 +62,38 @@ class OrderingCache {
   std::vector<Entry> entries_;
 };
 
+/// CHOLMOD out of memory (its common status) as std::bad_alloc, which the callers report as such.
+/// Its calls then return null or leave the factor as it was, and Eigen's wrapper read the null factor
+/// anyway: 447k triangles under a 600 MB address-space limit crashed (a segmentation fault).
+inline void throwIfOutOfMemory(const cholmod_common& common) {
+  if (common.status == CHOLMOD_OUT_OF_MEMORY || common.status == CHOLMOD_TOO_LARGE) throw std::bad_alloc();
+}
+
 /// CHOLMOD's supernodal Cholesky of the lower triangle with AMD, whose analysis takes the ordering
-/// from `orderings` when that has one for the pattern (and leaves its own there otherwise).
+/// from `orderings` when that has one for the pattern (and leaves its own there otherwise). Unlike
+/// Eigen's wrapper it checks what CHOLMOD returns: out of memory throws std::bad_alloc, a failed
+/// analysis or solve is info() != Success (the solve: SolverError).
 template <typename Scalar>
 class CholmodLLT : public Eigen::CholmodSupernodalLLT<Eigen::SparseMatrix<Scalar>, Eigen::Lower> {
   using Base = Eigen::CholmodSupernodalLLT<Eigen::SparseMatrix<Scalar>, Eigen::Lower>;
 
  public:
-  CholmodLLT() { useAmdOrdering(this->cholmod()); }
+  CholmodLLT() {
+    useAmdOrdering(this->cholmod());
+    this->cholmod().print = 0;  // its errors are reported by the caller (it printed them on stdout)
+  }
 
   void analyzePattern(const Eigen::SparseMatrix<Scalar>& A, OrderingCache* orderings) {
     const std::vector<int>* given = orderings ? orderings->find(A) : nullptr;
     if (!given) {
       Base::analyzePattern(A);
-      if (orderings && this->m_cholmodFactor && this->m_cholmodFactor->Perm)
+      throwIfOutOfMemory(this->cholmod());
+      if (!this->m_cholmodFactor) {
+        this->m_info = Eigen::NumericalIssue;
+        this->m_analysisIsOk = false;
+        return;
+      }
+      if (orderings && this->m_cholmodFactor->Perm)
         orderings->add(A, static_cast<const int*>(this->m_cholmodFactor->Perm));
       return;
     }
@@ -85,18 +106,36 @@ class CholmodLLT : public Eigen::CholmodSupernodalLLT<Eigen::SparseMatrix<Scalar
     common.method[0].ordering = CHOLMOD_GIVEN;
     this->m_cholmodFactor = cholmod_analyze_p(&view, const_cast<int*>(given->data()), nullptr, 0, &common);
     common.method[0].ordering = CHOLMOD_AMD;
+    throwIfOutOfMemory(common);
     this->m_isInitialized = true;
     this->m_info = this->m_cholmodFactor ? Eigen::Success : Eigen::NumericalIssue;
     this->m_analysisIsOk = this->m_cholmodFactor != nullptr;
     this->m_factorizationIsOk = false;
+  }
+  /// The numeric factorization of a matrix of the analysed pattern (none analysed: info() fails).
+  void factorize(const Eigen::SparseMatrix<Scalar>& A) {
+    if (!this->m_analysisIsOk || !this->m_cholmodFactor) {
+      this->m_info = Eigen::NumericalIssue;
+      return;
+    }
+    Base::factorize(A);
+    throwIfOutOfMemory(this->cholmod());
   }
   /// Analysis (see above) and factorization; false when either fails.
   bool compute(const Eigen::SparseMatrix<Scalar>& A, OrderingCache* orderings) {
     const SerialOpenMPRegions serial;
     analyzePattern(A, orderings);
     if (!this->m_analysisIsOk) return false;
-    this->factorize(A);
+    factorize(A);
     return this->info() == Eigen::Success;
+  }
+  /// x with A x = b for the factorized A (Eigen's solve leaves x as it was when CHOLMOD fails).
+  template <typename Rhs>
+  Eigen::Matrix<Scalar, Eigen::Dynamic, Rhs::ColsAtCompileTime> solve(const Eigen::MatrixBase<Rhs>& b) {
+    Eigen::Matrix<Scalar, Eigen::Dynamic, Rhs::ColsAtCompileTime> x = Base::solve(b);
+    throwIfOutOfMemory(this->cholmod());
+    if (this->info() != Eigen::Success) throw SolverError("sparse Cholesky: the solve failed");
+    return x;
   }
 };
 
