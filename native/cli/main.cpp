@@ -4,7 +4,8 @@
 #include <unistd.h>
 // quadmatch command line: `info` prints intake statistics, `layout` runs the pipeline.
 // Exit codes: 0 success, 2 bad input (one line "error: ..." on stderr), 3 stage not implemented yet,
-// 4 internal/solver failure; 1 when no layout was found (`solve`: the matching program is infeasible).
+// 4 internal/solver failure or out of memory (also: an address-space limit below 512 MB); 1 when no
+// layout was found (`solve`: the matching program is infeasible).
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <cctype>
