@@ -487,6 +487,55 @@ void runLayoutUnfolding(const SurfaceMesh& surface, const std::vector<int>& shar
   result.unfoldKept = kept;
 }
 
+/// Where a parameterization whose system could not be solved likely failed, for a bad-input message
+/// (" where ...; what to do"), or "" when none of the known causes holds (an internal error): a crack
+/// of zero width or a mesh far from the origin (the intake's warnings), constraint edges at odd
+/// angles, or triangles all but collapsed.
+std::string whyTheParameterizationFailed(const SurfaceMesh& surface, const LayoutResult& result) {
+  std::string where;
+  if (!surface.info.zeroWidthCrack.empty())
+    where = " where the surface is cracked: " + surface.info.zeroWidthCrack +
+            "; merge the crack's vertices (Blender: Mesh > Clean Up > Merge by Distance)";
+  else if (!surface.info.farFromOrigin.empty())
+    where = ": " + surface.info.farFromOrigin +
+            "; move the mesh near the origin (Blender: Object > Set Origin > Origin to Geometry, then clear "
+            "the location)";
+  // Constraint edges at odd angles to each other (a poked grid with every face's own material:
+  // 212 of 324 edges constraints, 65 faces with two of them at 45 degrees) leave ties the
+  // combing cannot resolve consistently.
+  else if (result.field->conflictingConstraintFaces > 0)
+    where = " where the constraint edges meet at angles no cross field can follow: " +
+            std::to_string(result.field->conflictingConstraintFaces) +
+            " faces have two constraint edges neither parallel nor at right angles; mark fewer edges sharp (a "
+            "larger sharp angle; in Blender also fewer seams, material or face-set boundaries as constraints)";
+  // Triangles all but collapsed (a sphere thinned to 1e-4 with a region squeezed to a point: areas
+  // 6e-11 of the largest; their energy's weights, about 1e10, left the system indefinite).
+  if (where.empty()) {
+    const TriMesh& mesh = surface.mesh;
+    double thinnest = 1.0;
+    OpenMesh::FaceHandle face;
+    for (auto f : mesh.faces()) {
+      double longest = 0;
+      for (auto h : mesh.fh_range(f)) longest = std::max(longest, double(mesh.calc_edge_sqr_length(h)));
+      const double ratio = longest > 0 ? 2 * mesh.calc_face_area(f) / longest : 0.0;  // height / longest side
+      if (ratio < thinnest) thinnest = ratio, face = f;
+    }
+    if (face.is_valid() && thinnest < 1e-6) {
+      std::string corners;
+      for (auto v : mesh.fv_range(face)) {
+        const int input = size_t(v.idx()) < surface.vertexToInput.size() ? surface.vertexToInput[v.idx()] : -1;
+        corners += (corners.empty() ? "" : ", ") + (input >= 0 ? std::to_string(input) : std::string("a new one"));
+      }
+      where = " at triangles too thin for it: the thinnest, of face " +
+              std::to_string(surface.triangleToInputFace[face.idx()]) + " (vertices " + corners + "), is " +
+              numberText(thinnest) + " times as high as its longest side; dissolve such triangles (Blender: "
+              "Mesh > Clean Up > Degenerate Dissolve with a larger merge distance, or Repair Mesh for Layout "
+              "in the QuadMatch panel)";
+    }
+  }
+  return where;
+}
+
 void runLayoutOnce(const SurfaceMesh& surface, const std::vector<int>& sharpEdges, const LayoutOptions& options,
                    const Context& context, LayoutResult& result) {
   options.validate();
@@ -550,47 +599,7 @@ void runLayoutOnce(const SurfaceMesh& surface, const std::vector<int>& sharpEdge
       try {
         return computeParameterization(surface.mesh, frames, *result.features, *result.field, paramOptions, context);
       } catch (const SolverError& e) {
-        std::string where;  // (empty: none of the causes, an internal error)
-        if (!surface.info.zeroWidthCrack.empty())
-          where = " where the surface is cracked: " + surface.info.zeroWidthCrack +
-                  "; merge the crack's vertices (Blender: Mesh > Clean Up > Merge by Distance)";
-        else if (!surface.info.farFromOrigin.empty())
-          where = ": " + surface.info.farFromOrigin +
-                  "; move the mesh near the origin (Blender: Object > Set Origin > Origin to Geometry, then clear "
-                  "the location)";
-        // Constraint edges at odd angles to each other (a poked grid with every face's own material:
-        // 212 of 324 edges constraints, 65 faces with two of them at 45 degrees) leave ties the
-        // combing cannot resolve consistently.
-        else if (result.field->conflictingConstraintFaces > 0)
-          where = " where the constraint edges meet at angles no cross field can follow: " +
-                  std::to_string(result.field->conflictingConstraintFaces) +
-                  " faces have two constraint edges neither parallel nor at right angles; mark fewer edges sharp (a "
-                  "larger sharp angle; in Blender also fewer seams, material or face-set boundaries as constraints)";
-        // Triangles all but collapsed (a sphere thinned to 1e-4 with a region squeezed to a point: areas
-        // 6e-11 of the largest; their energy's weights, about 1e10, left the system indefinite).
-        if (where.empty()) {
-          const TriMesh& mesh = surface.mesh;
-          double thinnest = 1.0;
-          OpenMesh::FaceHandle face;
-          for (auto f : mesh.faces()) {
-            double longest = 0;
-            for (auto h : mesh.fh_range(f)) longest = std::max(longest, double(mesh.calc_edge_sqr_length(h)));
-            const double ratio = longest > 0 ? 2 * mesh.calc_face_area(f) / longest : 0.0;  // height / longest side
-            if (ratio < thinnest) thinnest = ratio, face = f;
-          }
-          if (face.is_valid() && thinnest < 1e-6) {
-            std::string corners;
-            for (auto v : mesh.fv_range(face)) {
-              const int input = size_t(v.idx()) < surface.vertexToInput.size() ? surface.vertexToInput[v.idx()] : -1;
-              corners += (corners.empty() ? "" : ", ") + (input >= 0 ? std::to_string(input) : std::string("a new one"));
-            }
-            where = " at triangles too thin for it: the thinnest, of face " +
-                    std::to_string(surface.triangleToInputFace[face.idx()]) + " (vertices " + corners + "), is " +
-                    numberText(thinnest) + " times as high as its longest side; dissolve such triangles (Blender: "
-                    "Mesh > Clean Up > Degenerate Dissolve with a larger merge distance, or Repair Mesh for Layout "
-                    "in the QuadMatch panel)";
-          }
-        }
+        const std::string where = whyTheParameterizationFailed(surface, result);
         if (where.empty()) throw;
         throw InputError("the parameterization failed (" + std::string(e.what()) + ")" + where);
       }

@@ -7,7 +7,6 @@
 #include <vector>
 
 #include "quadmatch/errors.h"
-
 #include "quadmatch/serial_openmp.h"
 
 namespace quadmatch {
