@@ -13,6 +13,7 @@
 
 #include "CbcModel.hpp"
 #include "ClpEventHandler.hpp"
+#include "ClpPrimalColumnDantzig.hpp"
 #include "CbcCutGenerator.hpp"
 #include "CbcEventHandler.hpp"
 #include "CbcSolver.hpp"
@@ -134,9 +135,8 @@ class StopSearch : public CbcEventHandler {
 
 /// Stops Clp's simplex at the end of an iteration once the cancel flag (Blender's Cancel) or the
 /// interrupt flag is set, or the deadline has passed, and says so in `fired`.
-/// - The linear relaxation's solves pass the cancel flag only: not the time limit, since a re-solve
-///   after rejected separatrices has what is left of it, often nothing, and its relaxation is what
-///   it needs.
+/// - The linear relaxation's solves pass the cancel flag and the matching's deadline (on a flattened
+///   cup's dense graph one simplex ran for minutes past a 10 s limit).
 /// - CBC's search passes all of them: CBC's own limits act between nodes only, and one re-solve can
 ///   run for minutes (on Wheel at 60 degrees the one CBC makes before its search,
 ///   OsiClpSolverInterface::computeLargestAway, took over 20 minutes of a 60 s limit, and Blender's
@@ -291,8 +291,17 @@ IntegerProgramResult MatchingRelaxation::solveInteger(const std::vector<char>* w
                           std::chrono::duration_cast<std::chrono::steady_clock::duration>(
                               std::chrono::duration<double>(std::max(0.05, seconds) * 1.1 + 1.0));
   const StopSimplex stopSimplex(cancel, interrupt, lpDeadline, &lpStopped);
-  if (auto* clp = dynamic_cast<OsiClpSolverInterface*>(model.solver()))
+  if (auto* clp = dynamic_cast<OsiClpSolverInterface*>(model.solver())) {
     clp->getModelPtr()->passInEventHandler(&stopSimplex);  // copied, and copied with the solver
+    // Dantzig's pricing in the primal simplex that CBC re-solves some nodes with (after strong
+    // branching fixed columns, say). Debian's Clp is built with its debug checks, and steepest edge
+    // (the default) checks that the column it chose has a reduced cost of the right sign: on Elk
+    // with a needle at 20 degrees one did not, and the process aborted (ClpPrimalColumnSteepest.cpp:729,
+    // 5 of 5 runs). Dantzig chooses by that sign itself. It costs Dragon's matching 0.52 -> 0.62 s;
+    // on the relaxation (not changed) it cost Dragon quad 6 -> 14 s.
+    ClpPrimalColumnDantzig dantzig;
+    clp->getModelPtr()->setPrimalColumnPivotAlgorithm(dantzig);  // copied too
+  }
   CbcSolverUsefulData data;
   data.noPrinting_ = true;
   CbcMain0(model, data);

@@ -175,6 +175,30 @@ class Contract(unittest.TestCase):
             self.assertEqual(short.stderr.strip(), "error: out of memory")
             self.assertEqual(short.stdout, "")
 
+    def test_integer_search_primal_simplex_does_not_abort(self):
+        # Elk (shared) with one vertex pulled out into a needle (fuzz seed 11), creases at 20 degrees,
+        # a 10 s limit: a later round of CBC's search re-solved a node with Clp's primal simplex, whose
+        # steepest-edge pricing failed an assertion (ClpPrimalColumnSteepest.cpp:729) and Debian's Clp
+        # aborted the process (SIGABRT, 5 of 5 runs). Now a layout or a reason, never a signal.
+        mesh = SHARED / "elk.off"
+        if not mesh.exists():
+            self.skipTest("../shared/meshes not present")
+        tokens = mesh.read_text().split()
+        n_vertices, n_faces = int(tokens[1]), int(tokens[2])
+        vertices = [tokens[4 + 3 * k:7 + 3 * k] for k in range(n_vertices)]
+        vertices[1386][0] = "243.436196"  # was 83.809097
+        faces, at = [], 4 + 3 * n_vertices
+        for _ in range(n_faces):
+            count = int(tokens[at])
+            faces.append(tokens[at + 1:at + 1 + count])
+            at += 1 + count
+        with tempfile.TemporaryDirectory() as tmp:
+            needle = Path(tmp) / "elk_needle.obj"
+            needle.write_text("".join(f"v {' '.join(v)}\n" for v in vertices) +
+                              "".join(f"f {' '.join(str(int(i) + 1) for i in f)}\n" for f in faces))
+            result = run("layout", needle, "--sharp-angle", "20", "--time-limit", "10", "-o", Path(tmp) / "out.obj")
+            self.assertIn(result.returncode, (0, 1), result.stderr[-500:])
+
     def test_outputs_never_overwrite_inputs_or_each_other(self):
         # `-o mesh.obj` on mesh.obj had overwritten the user's mesh; two outputs on one file, one the
         # other; an OBJ went into a '.off' file; and a full disk passed silently for the stats, the
