@@ -23,9 +23,12 @@ if(QUADMATCH_BUILD_PYTHON)
   set_tests_properties(python_bindings PROPERTIES ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python")
 endif()
 
-# CLI exit-code contract on broken files and every shared mesh.
+# CLI exit-code contract on broken files and every shared mesh. (The probe library fails an
+# assertion when loaded: the CLI's own __assert_fail must turn it into one line and exit 4.)
+add_library(assert_probe SHARED native/assert_probe.cpp)
 add_test(NAME cli_contract
   COMMAND ${Python_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_cli.py $<TARGET_FILE:quadmatch>)
+set_tests_properties(cli_contract PROPERTIES ENVIRONMENT "QUADMATCH_ASSERT_PROBE_LIBRARY=$<TARGET_FILE:assert_probe>")
 
 # Every shared mesh intake accepts, laid out with the defaults: valid, pure quads, no flipped UVs
 # (about 1.5 minutes on two cores; prints "skipped" without ../shared/meshes).

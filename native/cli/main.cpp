@@ -1,3 +1,4 @@
+#include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <sys/resource.h>
@@ -25,6 +26,26 @@
 #include "quadmatch/shapes.h"
 
 namespace qm = quadmatch;
+
+/// A failed assertion inside a library ends the run as any internal error does: one line on stderr,
+/// exit 4, not SIGABRT. Debian builds COIN-OR (Clp, CBC, CGL) with its debug checks on, and one of
+/// them aborted the CLI on a fuzzed Elk (ClpPrimalColumnSteepest.cpp:729; the pricing that failed it is
+/// no longer used). The executable's definition takes the place of glibc's for every library it loads:
+/// the dynamic linker looks in the executable first. (The Python module cannot do this in Blender.)
+extern "C" [[noreturn]] void __assert_fail(const char* assertion, const char* file, unsigned int line,
+                                           const char* /*function*/) noexcept {
+  char message[1024];
+  const int length = std::snprintf(message, sizeof(message),
+                                   "error: internal: a check inside a library failed (%s:%u: %s); please report "
+                                   "it with the input file and options\n",
+                                   file, line, assertion);
+  if (length > 0) {
+    if (size_t(length) >= sizeof(message)) message[sizeof(message) - 2] = '\n';  // (cut short: still one line)
+    const ssize_t written = write(STDERR_FILENO, message, std::strlen(message));
+    (void)written;
+  }
+  _exit(4);
+}
 
 namespace {
 

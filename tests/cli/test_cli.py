@@ -199,6 +199,30 @@ class Contract(unittest.TestCase):
             result = run("layout", needle, "--sharp-angle", "20", "--time-limit", "10", "-o", Path(tmp) / "out.obj")
             self.assertIn(result.returncode, (0, 1), result.stderr[-500:])
 
+    def test_a_failed_check_inside_a_library_is_one_line_not_a_signal(self):
+        # Debian builds COIN-OR with its assertions on: one that fails (a probe library preloaded
+        # into the CLI stands for it) ends the run with one line and exit 4, not SIGABRT.
+        probe = os.environ.get("QUADMATCH_ASSERT_PROBE_LIBRARY")
+        if not probe:
+            self.skipTest("QUADMATCH_ASSERT_PROBE_LIBRARY not set (ctest sets it)")
+        mesh = DATA / "icosahedron.obj"
+        for fail in (False, True):
+            with self.subTest(fail=fail):
+                env = dict(os.environ, LD_PRELOAD=probe)
+                env.pop("QUADMATCH_ASSERT_PROBE", None)
+                if fail:
+                    env["QUADMATCH_ASSERT_PROBE"] = "1"
+                result = subprocess.run([CLI, "info", mesh], env=env, capture_output=True, text=True, timeout=60)
+                if not fail:
+                    self.assertEqual(result.returncode, 0, result.stderr)
+                    continue
+                self.assertEqual(result.returncode, 4, f"exit {result.returncode}: {result.stderr}")
+                lines = result.stderr.strip().splitlines()
+                self.assertEqual(len(lines), 1, result.stderr)
+                self.assertTrue(lines[0].startswith("error: internal: a check inside a library failed ("), lines[0])
+                self.assertIn("assert_probe.cpp", lines[0])
+                self.assertEqual(result.stdout, "")
+
     def test_outputs_never_overwrite_inputs_or_each_other(self):
         # `-o mesh.obj` on mesh.obj had overwritten the user's mesh; two outputs on one file, one the
         # other; an OBJ went into a '.off' file; and a full disk passed silently for the stats, the
