@@ -209,6 +209,7 @@ struct Session {
     options = optionsFromDict(scalarOptions);
     const qm::Context context = makeContext(progress, cancel);
     py::gil_scoped_release release;
+    const qm::OneBlasThread oneBlasThread;  // as the CLI: the same rounding, and Blender keeps a core
     auto start = std::chrono::steady_clock::now();
     surface = qm::intakeMesh(arrays);
     std::vector<int> sharp = qm::sharpEdgesToMeshEdges(surface, pairs);
@@ -230,6 +231,7 @@ struct Session {
     options.alpha = alpha;
     const qm::Context context = makeContext(progress, cancel);
     py::gil_scoped_release release;
+    const qm::OneBlasThread oneBlasThread;
     qm::solveLayout(surface, options, context, result);
   }
 

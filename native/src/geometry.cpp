@@ -1,5 +1,7 @@
 #include "quadmatch/geometry.h"
 
+#include <dlfcn.h>
+
 #include <Eigen/CholmodSupport>
 #include <Eigen/Sparse>
 #include <algorithm>
@@ -232,6 +234,40 @@ void reserveSolverWorkspace() {
   one.insert(0, 0) = 1.0;
   CholmodLLT<double> solver;
   solver.compute(one, nullptr);
+}
+
+namespace {
+// OpenBLAS's thread-count calls, when OpenBLAS is the BLAS this process has loaded (it is found, not
+// linked: another BLAS leaves both null).
+struct OpenBlasThreads {
+  int (*get)() = nullptr;
+  void (*set)(int) = nullptr;
+  OpenBlasThreads() {
+    void* library = dlopen("libopenblas.so.0", RTLD_LAZY | RTLD_NOLOAD);
+    if (!library) return;
+    get = reinterpret_cast<int (*)()>(dlsym(library, "openblas_get_num_threads"));
+    set = reinterpret_cast<void (*)(int)>(dlsym(library, "openblas_set_num_threads"));
+    if (!get || !set) get = nullptr, set = nullptr;
+    dlclose(library);  // (it stays loaded: CHOLMOD needs it)
+  }
+};
+const OpenBlasThreads& openBlasThreads() {
+  static const OpenBlasThreads threads;
+  return threads;
+}
+}  // namespace
+
+OneBlasThread::OneBlasThread() {
+  const OpenBlasThreads& blas = openBlasThreads();
+  if (!blas.get) return;
+  const int threads = blas.get();
+  if (threads <= 1) return;
+  previous_ = threads;
+  blas.set(1);
+}
+
+OneBlasThread::~OneBlasThread() {
+  if (previous_ > 1) openBlasThreads().set(previous_);
 }
 
 TriMesh meanCurvatureFlowCopy(const TriMesh& mesh, double time, int steps, OrderingCache* orderings) {

@@ -297,8 +297,9 @@ IntegerProgramResult MatchingRelaxation::solveInteger(const std::vector<char>* w
     // branching fixed columns, say). Debian's Clp is built with its debug checks, and steepest edge
     // (the default) checks that the column it chose has a reduced cost of the right sign: on Elk
     // with a needle at 20 degrees one did not, and the process aborted (ClpPrimalColumnSteepest.cpp:729,
-    // 5 of 5 runs). Dantzig chooses by that sign itself. It costs Dragon's matching 0.52 -> 0.62 s;
-    // on the relaxation (not changed) it cost Dragon quad 6 -> 14 s.
+    // 5 of 5 runs). Dantzig chooses by that sign itself. It costs time where strong branching
+    // re-solves much: Dragon's matching 0.52 -> 0.62 s, Sharp sphere's at 45 degrees 3.1 -> 15.8 s
+    // (the same optima); on the relaxation (not changed) it cost Dragon quad 6 -> 14 s.
     ClpPrimalColumnDantzig dantzig;
     clp->getModelPtr()->setPrimalColumnPivotAlgorithm(dantzig);  // copied too
   }

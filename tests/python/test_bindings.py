@@ -1,5 +1,6 @@
 """Binding tests for the native module (run by CTest with PYTHONPATH=build/python)."""
 
+import ctypes
 import threading
 import time
 import unittest
@@ -265,3 +266,26 @@ class Session(unittest.TestCase):
         self.assertEqual(back["matching"]["objective"], first["matching"]["objective"])
         self.assertEqual(back["layout"]["patches"], first["layout"]["patches"])
         self.assertEqual(list(back["layout_mesh"]["patch"]), list(first["layout_mesh"]["patch"]))
+
+    def test_openblas_runs_one_thread_during_a_run_and_gets_its_count_back(self):
+        # As the CLI runs it: its idle workers would spin on Blender's other core, and the rounding
+        # of a folded map's factorizations would differ from the CLI's.
+        try:
+            blas = ctypes.CDLL("libopenblas.so.0", mode=ctypes.RTLD_GLOBAL)
+        except OSError:
+            self.skipTest("OpenBLAS is not this machine's BLAS")
+        blas.openblas_set_num_threads(2)
+        self.assertEqual(blas.openblas_get_num_threads(), 2)
+        during = []
+        shape = qm.make_shape("frame", resolution=3)
+        args = (shape["vertices"], (shape["face_sizes"], shape["face_indices"]), shape["sharp_edges"])
+        session = qm.LayoutSession(*args, {"alpha": 5.0},
+                                   progress=lambda stage, f: during.append(blas.openblas_get_num_threads()))
+        self.assertTrue(during)
+        self.assertEqual(set(during), {1})
+        self.assertEqual(blas.openblas_get_num_threads(), 2)
+        during.clear()
+        session.resolve(1.0, progress=lambda stage, f: during.append(blas.openblas_get_num_threads()))
+        self.assertTrue(during)
+        self.assertEqual(set(during), {1})
+        self.assertEqual(blas.openblas_get_num_threads(), 2)

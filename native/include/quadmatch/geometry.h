@@ -87,6 +87,21 @@ TriMesh meanCurvatureFlowCopy(const TriMesh& mesh, double time, int steps, Order
 /// memory. Reserved first, while the address space is free, a later shortage is a plain bad_alloc.
 void reserveSolverWorkspace();
 
+/// OpenBLAS (behind CHOLMOD) on one thread while this lives, as the CLI runs it (it sets
+/// OPENBLAS_NUM_THREADS=1 before OpenBLAS starts): between the small dense blocks of a sparse
+/// factorization its idle workers spin, so a second one is no faster and keeps another core busy (in
+/// Blender, the one the interface has). The count it found is put back. Nothing without OpenBLAS.
+class OneBlasThread {
+ public:
+  OneBlasThread();
+  ~OneBlasThread();
+  OneBlasThread(const OneBlasThread&) = delete;
+  OneBlasThread& operator=(const OneBlasThread&) = delete;
+
+ private:
+  int previous_ = 0;  ///< 0: nothing was changed
+};
+
 struct VertexDiffusion {
   std::vector<double> spread;    ///< #V: the amount after the diffusion (the same total)
   std::vector<double> edgeFlow;  ///< #E: the amount that went along the edge, along its halfedge 0
