@@ -241,12 +241,14 @@ void tuneProcessEnvironment(char** argv) {
 /// large enough or there is none). At 250 MB even an icosahedron hung inside OpenBLAS, which retries a
 /// failed buffer allocation forever; 300 MB ran it. The floor leaves room above that.
 std::string addressSpaceTooSmall() {
-  constexpr rlim_t kFloor = rlim_t(512) << 20;
+  constexpr rlim_t kFloorMB = 512;
   rlimit limit{};
-  if (getrlimit(RLIMIT_AS, &limit) != 0 || limit.rlim_cur == RLIM_INFINITY || limit.rlim_cur >= kFloor) return "";
-  return "the address-space limit (ulimit -v) is " + std::to_string(limit.rlim_cur >> 20) +
-         " MB, below the 512 MB a layout needs at the least (the linear algebra reserves a 128 MB buffer): raise "
-         "it (ulimit -v unlimited, or 4194304 for 4 GB)";
+  if (getrlimit(RLIMIT_AS, &limit) != 0 || limit.rlim_cur == RLIM_INFINITY || limit.rlim_cur >= (kFloorMB << 20))
+    return "";
+  return "the address-space limit (ulimit -v) is " + std::to_string(limit.rlim_cur >> 20) + " MB, below the " +
+         std::to_string(kFloorMB) +
+         " MB a layout needs at the least (the linear algebra reserves a 128 MB buffer): raise it (ulimit -v "
+         "unlimited, or 4194304 for 4 GB)";
 }
 }  // namespace
 

@@ -247,7 +247,10 @@ struct OpenBlasThreads {
     if (!library) return;
     get = reinterpret_cast<int (*)()>(dlsym(library, "openblas_get_num_threads"));
     set = reinterpret_cast<void (*)(int)>(dlsym(library, "openblas_set_num_threads"));
-    if (!get || !set) get = nullptr, set = nullptr;
+    if (!get || !set) {
+      get = nullptr;
+      set = nullptr;
+    }
     dlclose(library);  // (it stays loaded: CHOLMOD needs it)
   }
 };

@@ -515,9 +515,9 @@ std::string whyTheParameterizationFailed(const SurfaceMesh& surface, const Layou
     double thinnest = 1.0;
     OpenMesh::FaceHandle face;
     for (auto f : mesh.faces()) {
-      double longest = 0;
-      for (auto h : mesh.fh_range(f)) longest = std::max(longest, double(mesh.calc_edge_sqr_length(h)));
-      const double ratio = longest > 0 ? 2 * mesh.calc_face_area(f) / longest : 0.0;  // height / longest side
+      double longestSquared = 0;
+      for (auto h : mesh.fh_range(f)) longestSquared = std::max(longestSquared, double(mesh.calc_edge_sqr_length(h)));
+      const double ratio = longestSquared > 0 ? 2 * mesh.calc_face_area(f) / longestSquared : 0.0;  // height / longest side
       if (ratio < thinnest) thinnest = ratio, face = f;
     }
     if (face.is_valid() && thinnest < 1e-6) {
