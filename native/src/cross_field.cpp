@@ -44,19 +44,6 @@ double armResidual(const FaceFrames& frames, const std::vector<Complex>& power, 
   return psi - std::round(psi / (M_PI / 2)) * (M_PI / 2);
 }
 
-/// The 4-field's turn (4 x the arms') crossing from face(h) to face(opp h), beyond the transport.
-/// Measured on the edge's first halfedge and negated on the other, so that a half turn (opposite
-/// power values: the arms 45 degrees apart, a tie) counts as +pi one way and -pi the other, and the
-/// indices of the edge's two ends still sum as Poincare-Hopf says (a lone right triangle's field,
-/// held along its three sides, had its ties counted +pi both ways: index sum 2 for a disc).
-double fieldTurnAcross(const TriMesh& mesh, const FaceFrames& frames, const std::vector<Complex>& power,
-                       OpenMesh::HalfedgeHandle h) {
-  const OpenMesh::HalfedgeHandle first = mesh.halfedge_handle(mesh.edge_handle(h), 0);
-  const Complex zf = power[mesh.face_handle(first).idx()], zg = power[mesh.opposite_face_handle(first).idx()];
-  const double turn = std::arg(zg / (pow4(frames.transport[first.idx()]) * zf));
-  return h == first ? turn : -turn;
-}
-
 /// Hard constraints: every face with a feature edge gets one cross arm along it. Faces whose feature
 /// edges disagree (not a multiple of 90 degrees apart) stay free.
 void constrainFeatureFaces(const TriMesh& mesh, const FaceFrames& frames, const Features& features, CrossField& field) {
@@ -628,6 +615,14 @@ void cancelDipoles(const TriMesh& mesh, const FaceFrames& frames, const Features
 }
 
 }  // namespace
+
+double fieldTurnAcross(const TriMesh& mesh, const FaceFrames& frames, const std::vector<Complex>& power,
+                       OpenMesh::HalfedgeHandle h) {
+  const OpenMesh::HalfedgeHandle first = mesh.halfedge_handle(mesh.edge_handle(h), 0);
+  const Complex zf = power[mesh.face_handle(first).idx()], zg = power[mesh.opposite_face_handle(first).idx()];
+  const double turn = std::arg(zg / (pow4(frames.transport[first.idx()]) * zf));
+  return h == first ? turn : -turn;
+}
 
 std::vector<int> computeIndices(const TriMesh& mesh, const FaceFrames& frames, const std::vector<Complex>& power,
                                 double* maxResidual) {

@@ -264,14 +264,27 @@ struct Arc {
   int start = -1, end = -1;             ///< node vertices
 };
 
-/// Combs the field along a BFS dual spanning tree and returns the mismatch per halfedge:
-/// u_{opp} ~ i^p r u_f across halfedge h (p = 0 on tree edges).
+/// The quarter turns p of the combed field across halfedge h: combed[opp] = i^p e^{i theta} r combed[f],
+/// with theta the field's own turn there (fieldTurnAcross / 4, in (-45, 45] degrees). Read against
+/// theta, not rounded from the whole angle: at a tie (the arms 45 degrees apart) rounding picked a
+/// side by the last bit, so a dual-tree edge could get a jump and the vertex indices, which sum theta,
+/// disagreed with the parameterization's jumps (a cube with holes: the rotation changed along an arc).
+int combedJump(const TriMesh& mesh, const FaceFrames& frames, const CrossField& field, const std::vector<Complex>& combed,
+               OpenMesh::HalfedgeHandle h) {
+  const Complex ratio = combed[mesh.opposite_face_handle(h).idx()] / (frames.transport[h.idx()] * combed[mesh.face_handle(h).idx()]);
+  const double rest = std::arg(ratio) - fieldTurnAcross(mesh, frames, field.power, h) / 4.0;
+  return ((int(std::lround(rest / (M_PI / 2))) % 4) + 4) % 4;
+}
+
+/// Combs the field along a BFS dual spanning tree and returns the jump per halfedge (combedJump;
+/// 0 on tree edges).
 void combField(const TriMesh& mesh, const FaceFrames& frames, const CrossField& field, std::vector<Complex>& combed,
                std::vector<char>& inTree, std::vector<int>& mismatch) {
   const size_t nf = mesh.n_faces();
   combed = field.direction;
   inTree.assign(mesh.n_edges(), 0);
   std::vector<char> seen(nf, 0);
+  const Complex quarter(0, 1);
   for (size_t root = 0; root < nf; ++root) {
     if (seen[root]) continue;
     seen[root] = 1;
@@ -285,27 +298,14 @@ void combField(const TriMesh& mesh, const FaceFrames& frames, const CrossField& 
         if (seen[g]) continue;
         seen[g] = 1;
         inTree[mesh.edge_handle(h).idx()] = 1;
-        const Complex transported = frames.transport[h.idx()] * combed[f];
-        int best = 0;
-        double bestDot = -2;
-        for (int k = 0; k < 4; ++k) {
-          const double d = std::real(std::conj(transported) * combed[g] * std::pow(Complex(0, 1), k));
-          if (d > bestDot) {
-            bestDot = d;
-            best = k;
-          }
-        }
-        combed[g] *= std::pow(Complex(0, 1), best);
+        combed[g] *= std::pow(quarter, (4 - combedJump(mesh, frames, field, combed, h)) % 4);
         queue.push_back(g);
       }
     }
   }
   mismatch.assign(mesh.n_halfedges(), 0);
-  for (auto h : mesh.halfedges()) {
-    if (h.edge().is_boundary()) continue;
-    const Complex ratio = combed[h.opp().face().idx()] / (frames.transport[h.idx()] * combed[h.face().idx()]);
-    mismatch[h.idx()] = ((int(std::lround(std::arg(ratio) / (M_PI / 2))) % 4) + 4) % 4;
-  }
+  for (auto h : mesh.halfedges())
+    if (!h.edge().is_boundary() && !inTree[h.edge().idx()]) mismatch[h.idx()] = combedJump(mesh, frames, field, combed, h);
 }
 
 /// Cut edges: interior edges not crossed by the dual tree, then leaves that are neither singular nor

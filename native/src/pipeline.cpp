@@ -811,11 +811,14 @@ std::string likelyCause(const LayoutResult& result) {
                       ": the parameterization folds or wraps wrongly round them, " +
                       std::to_string(result.parameterization->flippedTriangles) + " flipped triangles)";
   const size_t sharp = features.userSharp + features.angleSharp;
-  return cause + (sharp > 0 ? ": the " + std::to_string(sharp) +
-                                  " sharp edges constrain it more than it can follow; mark fewer edges sharp (a "
-                                  "larger sharp angle)"
-                            : ": try a more even triangulation or a curvature alignment of 0 (CLI: "
-                              "--curvature-alignment 0)");
+  if (sharp == 0) return cause + ": try a more even triangulation or a curvature alignment of 0 (CLI: --curvature-alignment 0)";
+  // Constraint edges at odd angles to each other (a poked grid with every face's own material):
+  // no cross field follows both edges of such a face.
+  const size_t odd = result.field ? result.field->conflictingConstraintFaces : 0;
+  return cause + ": the " + std::to_string(sharp) + " sharp edges constrain it more than it can follow" +
+         (odd > 0 ? " (" + std::to_string(odd) + " faces have two of them neither parallel nor at right angles)" : "") +
+         "; mark fewer edges sharp (a larger sharp angle" +
+         (odd > 0 ? "; in Blender also fewer seams, material or face-set boundaries as constraints)" : ")");
 }
 
 void solveLayoutWith(const SurfaceMesh& surface, const LayoutOptions& options, const Context& context,

@@ -245,13 +245,17 @@ class Contract(unittest.TestCase):
                         self.assertBadInput(run("layout", mesh, option, "/dev/full"), "could not write all of '/dev/full'")
 
     def test_cracks_of_zero_width(self):
-        # A vertex duplicated for one triangle: laid out as a boundary, with a warning that names it;
-        # where the parameterization fails at one (inside a cube's face), a bad-input error names it.
+        # A vertex duplicated for one triangle: laid out as a boundary, with a warning that names it.
         result = run("layout", DATA / "crack.obj")
         self.assertEqual(result.returncode, 0, result.stderr)
         self.assertIn("warning: boundary vertex 5 at (1, 1, 0) is the tip of a crack of zero width", result.stdout)
-        self.assertBadInput(run("layout", DATA / "cube_crack.obj"),
-                            "where the surface is cracked: boundary vertex 2 at (0, 0.166667, 0.166667) is the tip")
+        # Inside a cube's face the combing broke its 45-degree ties unlike the field's indices and the
+        # parameterization failed (a bad-input error that named the crack); since the jumps are read
+        # against the field's own turns it is laid out, a valid layout round the crack.
+        result = run("layout", DATA / "cube_crack.obj")
+        self.assertEqual(result.returncode, 0, result.stderr)
+        self.assertIn("warning: boundary vertex 2 at (0, 0.166667, 0.166667) is the tip of a crack", result.stdout)
+        self.assertIn("valid (0 non-quad)", result.stdout)
 
     def test_creases_that_fix_every_corner(self):
         # An icosahedron (Blender's ico sphere, 1 subdivision) with every edge above 30 degrees sharp.
@@ -291,13 +295,18 @@ class Contract(unittest.TestCase):
         self.assertTrue(all(0 <= p < layout["patches"] for p in layout["uv_flipped_patches"]))
         self.assertIn(f"{layout['uv_flipped']} flipped UV triangles in patch", result.stdout)
 
-    def test_constraints_at_odd_angles_that_break_the_combing(self):
+    def test_constraints_at_odd_angles_are_reported_with_the_cause(self):
         # A subdivided cube, poked, with every face its own random material and the material
         # boundaries as constraints (found by fuzzing the add-on): 212 of 324 edges, 65 faces with two
-        # of them at 45 degrees. The combing fails; a bad-input error says why (was internal, exit 4).
-        self.assertBadInput(run("layout", DATA / "poked_cube_material_jumble.obj", "--sharp-edges",
-                                DATA / "poked_cube_material_jumble.sharp"),
-                            "where the constraint edges meet at angles no cross field can follow: 65 faces")
+        # of them at 45 degrees. The combing failed on its ties (internal, exit 4; then a bad-input
+        # error); now the parameterization is made, folded where the constraints disagree, and the
+        # layout is reported not valid with the cause and what to do.
+        result = run("layout", DATA / "poked_cube_material_jumble.obj", "--sharp-edges",
+                     DATA / "poked_cube_material_jumble.sharp")
+        self.assertEqual(result.returncode, 0, result.stderr)
+        self.assertIn("NOT valid", result.stdout)
+        self.assertIn("the 212 sharp edges constrain it more than it can follow (65 faces have two of them neither "
+                      "parallel nor at right angles); mark fewer edges sharp", result.stdout)
 
     def test_folded_patch_has_no_corner_angle_rsd(self):
         # A right triangle poked near its right angle (0.12 along each leg): its one patch is folded

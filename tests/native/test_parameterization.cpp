@@ -117,6 +117,23 @@ TEST(ParameterizationSuite, AnalyticMeshesAreExact) {
   }
 }
 
+/// A 4 x 4 cube with 4 triangles deleted (3 boundary loops; fuzz seed 14), whose field turns by
+/// exactly 45 degrees across dozens of edges: the combing's jumps break each tie as the vertex
+/// indices do, so the transitions are exact and compose round each vertex to its index. (Rounding the
+/// whole angle gave tree edges jumps; the rotation then changed along a cut arc: an internal error.)
+TEST(ParameterizationSuite, FieldTiesAtFortyFiveDegreesAreCombedAsTheIndicesCountThem) {
+  StageRun r = run(readMeshFile(testData("cube_three_holes_ties.obj")));
+  const auto& mesh = r.surface.mesh;
+  size_t ties = 0;
+  for (auto e : mesh.edges())
+    if (!e.is_boundary() && std::abs(std::abs(fieldTurnAcross(mesh, r.frames, r.field.power, e.h0())) - M_PI) < 1e-9)
+      ++ties;
+  EXPECT_GE(ties, 10u) << "the mesh no longer has the ties this test is about";
+  expectExactTransitions(r, "cube with holes");
+  expectHolonomy(r, "cube with holes");
+  expectPorts(r, "cube with holes");
+}
+
 /// A parameterization given as input: our own (sphere, torus, cube with sharp edges, L-shape), fed
 /// back as per-corner uv, is validated, gives the same cones, and is reproduced with exact
 /// transitions; a uv map turned by 30 degrees in one face is rejected with a specific error.

@@ -100,6 +100,16 @@ RimSteps findRimSteps(const TriMesh& mesh, const std::vector<int>& index4);
 /// Sets the indices (x 4, #V) and with them the singularities and their sum.
 void setIndices(const TriMesh& mesh, std::vector<int> index4, CrossField& field);
 
+/// The 4-field's turn (4 x the arms') crossing from face(h) to face(opp h), beyond the transport, in
+/// (-pi, pi]. Measured on the edge's first halfedge and negated on the other, so that a half turn
+/// (opposite power values: the arms 45 degrees apart, a tie) counts as +pi one way and -pi the other,
+/// and the indices of the edge's two ends still sum as Poincare-Hopf says (a lone right triangle's
+/// field, held along its three sides, had its ties counted +pi both ways: index sum 2 for a disc).
+/// The indices sum these turns; the parameterization's jumps are read against them, so that both
+/// break a tie the same way.
+double fieldTurnAcross(const TriMesh& mesh, const FaceFrames& frames, const std::vector<Complex>& power,
+                       OpenMesh::HalfedgeHandle h);
+
 /// Index x 4 of every vertex for a power-4 field (used by the solve and by tests).
 std::vector<int> computeIndices(const TriMesh& mesh, const FaceFrames& frames, const std::vector<Complex>& power,
                                 double* maxResidual = nullptr);
