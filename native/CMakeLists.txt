@@ -16,6 +16,7 @@ add_library(quadmatch_core STATIC
   src/output_polygons.cpp
   src/matching.cpp
   src/matching_cbc.cpp
+  src/library_checks.cpp
   src/quad_input.cpp
   src/pipeline.cpp
   src/debug_output.cpp)

@@ -20,12 +20,18 @@ gtest_discover_tests(quadmatch_tests DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT
 if(QUADMATCH_BUILD_PYTHON)
   add_test(NAME python_bindings
     COMMAND ${Python_EXECUTABLE} -m unittest discover -s ${CMAKE_CURRENT_SOURCE_DIR}/python -v)
-  set_tests_properties(python_bindings PROPERTIES ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python")
+  set_tests_properties(python_bindings PROPERTIES ENVIRONMENT
+    "PYTHONPATH=${CMAKE_BINARY_DIR}/python;QUADMATCH_ASSERT_PROBE_LIBRARY=$<TARGET_FILE:assert_probe>")
 endif()
 
 # CLI exit-code contract on broken files and every shared mesh. (The probe library fails an
-# assertion when loaded: the CLI's own __assert_fail must turn it into one line and exit 4.)
+# assertion when loaded, in CBC's search or in Clp's simplex: the CLI's own __assert_fail must turn
+# the first into one line and exit 4, and the matching must go on without the others.)
 add_library(assert_probe SHARED native/assert_probe.cpp)
+# Linked to CBC even though it calls it only through dlsym (not as needed): so that CBC is loaded
+# with the probe, where the probe's dlsym(RTLD_NEXT) finds it (the Python module loads its own copy
+# locally, out of the probe's sight).
+target_link_libraries(assert_probe PRIVATE -Wl,--no-as-needed PkgConfig::CBC ${CMAKE_DL_LIBS})
 add_test(NAME cli_contract
   COMMAND ${Python_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_cli.py $<TARGET_FILE:quadmatch>)
 set_tests_properties(cli_contract PROPERTIES ENVIRONMENT "QUADMATCH_ASSERT_PROBE_LIBRARY=$<TARGET_FILE:assert_probe>")

@@ -60,6 +60,8 @@ def _summary(stats):
             if matching.get("local_search_found") else ""
         near = f" ({matching['message'].split(';')[0]})" if matching["status"] == "near_optimal" else ""
         lines.append(f"Matching: {matching['status']}{near}, {matching['chosen_edges']} separatrices{searched}")
+        if matching.get("failed_library_check"):  # the solver's own debug check failed; the run went on without it
+            lines.append(f"Warning: {matching['message']} (not proven optimal; please report it with the mesh)")
     if stats.get("layout"):
         layout = stats["layout"]
         lines.append(f"Patches: {layout['patches']} ({'valid' if layout['valid'] else 'NOT valid'}), "

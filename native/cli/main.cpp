@@ -21,24 +21,30 @@
 #include "quadmatch/geometry.h"
 #include "quadmatch/given_parameterization.h"
 #include "quadmatch/intake.h"
+#include "quadmatch/library_checks.h"
 #include "quadmatch/matching.h"
 #include "quadmatch/pipeline.h"
 #include "quadmatch/shapes.h"
 
 namespace qm = quadmatch;
 
-/// A failed assertion inside a library ends the run as any internal error does: one line on stderr,
-/// exit 4, not SIGABRT. Debian builds COIN-OR (Clp, CBC, CGL) with its debug checks on, and one of
-/// them aborted the CLI on a fuzzed Elk (ClpPrimalColumnSteepest.cpp:729; the pricing that failed it is
-/// no longer used). The executable's definition takes the place of glibc's for every library it loads:
-/// the dynamic linker looks in the executable first. (The Python module cannot do this in Blender.)
+/// A failed assertion inside a library: inside a guarded solver call (the matching's Clp and CBC
+/// solves) that call is left and the run goes on without it; elsewhere the run ends as on any
+/// internal error: one line on stderr, exit 4, not SIGABRT. Debian builds COIN-OR (Clp, CBC, CGL)
+/// with its debug checks on, and one of them aborted the CLI on a fuzzed Elk
+/// (ClpPrimalColumnSteepest.cpp:729; the pricing that failed it is no longer used). The executable's
+/// definition takes the place of glibc's for every library it loads: the dynamic linker looks in the
+/// executable first. (The Python module cannot; there glibc's abort() is caught inside the guarded calls.)
 extern "C" [[noreturn]] void __assert_fail(const char* assertion, const char* file, unsigned int line,
                                            const char* /*function*/) noexcept {
+  char check[768];
+  std::snprintf(check, sizeof(check), "%s:%u: %s", file, line, assertion);
+  qm::leaveGuardedCall(check);  // (returns only outside the guarded calls)
   char message[1024];
   const int length = std::snprintf(message, sizeof(message),
-                                   "error: internal: a check inside a library failed (%s:%u: %s); please report "
+                                   "error: internal: a check inside a library failed (%s); please report "
                                    "it with the input file and options\n",
-                                   file, line, assertion);
+                                   check);
   if (length > 0) {
     if (size_t(length) >= sizeof(message)) message[sizeof(message) - 2] = '\n';  // (cut short: still one line)
     const ssize_t written = write(STDERR_FILENO, message, std::strlen(message));
@@ -190,6 +196,9 @@ int runLayoutCommand(const LayoutArgs& args, qm::LayoutOptions options) {
   if (result.matching)
     std::cout << "matching: " << qm::matchingStatusName(result.matching->status) << ", "
               << result.matching->chosen.size() << " separatrices, objective " << result.matching->objective << "\n";
+  if (result.matching && !result.matching->failedLibraryCheck.empty())
+    std::cout << "warning: " << result.matching->message << " (not proven optimal); please report it with the input "
+              << "file and options\n";
   if (result.field)
     std::cout << "singularities: " << result.field->singularities.size()
               << " (index sum x4 = " << result.field->indexSum4 << ")\n";

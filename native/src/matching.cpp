@@ -969,6 +969,38 @@ MatchingResult solveMatching(const MatchingGraph& graph, const MatchingOptions& 
   nearOptimal.gap = options.nearOptimalGap;
   nearOptimal.from = start + std::chrono::duration_cast<Clock::duration>(
                                  std::chrono::duration<double>(std::max(0.0, options.nearOptimalAfterSeconds)));
+  auto startLocalSearch = [&]() {
+    // Still no conflict-free start: on the second core while CBC searches on, the Lagrangian
+    // heuristic's matchings, each time one violates fewer pairs, go to the local search, which
+    // goes on as long as it gains (Stanford Bunny, Armadillo: CBC alone found none in 20 s; this
+    // finds one in 0.1-7 s), and CBC is started again from what it finds. Run before CBC
+    // instead, it took time that CBC needs on others (Hand: 13-25 s to its optimum).
+    const double seconds = options.timeLimit - since(start);
+    std::vector<int> hint = options.hint;
+    std::sort(hint.begin(), hint.end());
+    if (!structurallyPerfect(graph, hint)) hint.clear();  // e.g. an edge of it is forbidden now
+    background = std::make_unique<BackgroundRepair>([&graph, &conflicts, &weights, seconds, hint,
+                                                     alpha = options.alpha](const Context& helper) {
+      const auto begin = Clock::now();
+      std::vector<int> repaired;
+      // A re-solve's hint (the last solution, e.g. before a no-good was added) is the nearest start.
+      if (!hint.empty()) repaired = repairConflictsWith(graph, conflicts, weights, hint, 1.0, helper);
+      if (!repaired.empty()) return repaired;
+      const FewestConflicts best =
+          fewestConflicts(graph, conflicts, weights, alpha, seconds, helper, [&](const std::vector<int>& from) {
+            // Each search goes on while it gains (but stops 1 s after its last gain).
+            repaired = repairConflictsWith(graph, conflicts, weights, from, seconds - since(begin), helper,
+                                           12345u, 1.0);
+            return !repaired.empty();
+          });
+      // The heuristic's iterations are over: new searches, each from its best matching with
+      // other random choices, until one succeeds or the time is up.
+      for (unsigned seed = 1; repaired.empty() && !best.chosen.empty() && since(begin) < seconds; ++seed)
+        repaired = repairConflictsWith(graph, conflicts, weights, best.chosen, seconds - since(begin), helper, seed,
+                                       2.0);
+      return repaired;
+    });
+  };
   while (true) {
     const double remaining = options.timeLimit - since(start);
     if (remaining <= 0) break;
@@ -979,6 +1011,14 @@ MatchingResult solveMatching(const MatchingGraph& graph, const MatchingOptions& 
         relaxation.solveInteger(incumbent.empty() ? nullptr : &incumbent, seconds, separateConflicts, strongBranching,
                                 context.cancel, background ? background->found() : nullptr, &nearOptimal);
     ++result.rounds;
+    if (!round.failedCheck.empty()) {
+      // A check inside COIN-OR failed (in this search or in the relaxation before it): COIN-OR is
+      // not called again, and the local search's matching (started now if it was not running)
+      // stands for the search's.
+      result.failedLibraryCheck = round.failedCheck;
+      if (incumbent.empty() && !background) startLocalSearch();
+      break;
+    }
     if (round.lpStopped) ++result.roundsWithLpStopped;
     result.conflictRows = int(cliques.size());
     context.checkCancelled();
@@ -1028,38 +1068,7 @@ MatchingResult solveMatching(const MatchingGraph& graph, const MatchingOptions& 
         incumbent = round.x;
         incumbentObjective = round.objective;
       }
-      if (incumbent.empty() && !background) {
-        // Still no conflict-free start: on the second core while CBC searches on, the Lagrangian
-        // heuristic's matchings, each time one violates fewer pairs, go to the local search, which
-        // goes on as long as it gains (Stanford Bunny, Armadillo: CBC alone found none in 20 s; this
-        // finds one in 0.1-7 s), and CBC is started again from what it finds. Run before CBC
-        // instead, it took time that CBC needs on others (Hand: 13-25 s to its optimum).
-        const double seconds = options.timeLimit - since(start);
-        std::vector<int> hint = options.hint;
-        std::sort(hint.begin(), hint.end());
-        if (!structurallyPerfect(graph, hint)) hint.clear();  // e.g. an edge of it is forbidden now
-        background = std::make_unique<BackgroundRepair>([&graph, &conflicts, &weights, seconds, hint,
-                                                         alpha = options.alpha](const Context& helper) {
-          const auto begin = Clock::now();
-          std::vector<int> repaired;
-          // A re-solve's hint (the last solution, e.g. before a no-good was added) is the nearest start.
-          if (!hint.empty()) repaired = repairConflictsWith(graph, conflicts, weights, hint, 1.0, helper);
-          if (!repaired.empty()) return repaired;
-          const FewestConflicts best =
-              fewestConflicts(graph, conflicts, weights, alpha, seconds, helper, [&](const std::vector<int>& from) {
-                // Each search goes on while it gains (but stops 1 s after its last gain).
-                repaired = repairConflictsWith(graph, conflicts, weights, from, seconds - since(begin), helper,
-                                               12345u, 1.0);
-                return !repaired.empty();
-              });
-          // The heuristic's iterations are over: new searches, each from its best matching with
-          // other random choices, until one succeeds or the time is up.
-          for (unsigned seed = 1; repaired.empty() && !best.chosen.empty() && since(begin) < seconds; ++seed)
-            repaired = repairConflictsWith(graph, conflicts, weights, best.chosen, seconds - since(begin), helper, seed,
-                                           2.0);
-          return repaired;
-        });
-      }
+      if (incumbent.empty() && !background) startLocalSearch();
       continue;
     }
     if (!round.solved) break;
@@ -1091,12 +1100,16 @@ MatchingResult solveMatching(const MatchingGraph& graph, const MatchingOptions& 
       result.localSearchFound = true;
     }
   }
+  const std::string failed = result.failedLibraryCheck.empty() ? std::string() :
+      "a check inside the integer-program solver (COIN-OR) failed (" + result.failedLibraryCheck + "); ";
   if (!incumbent.empty()) {
     result.chosen = chosenFrom(incumbent);
-    result.message = "time limit reached; best conflict-free solution returned";
+    result.message = failed.empty() ? "time limit reached; best conflict-free solution returned"
+                                    : failed + "the best conflict-free matching found without it is returned";
     return finish(MatchingStatus::TimeLimit);
   }
-  result.message = "time limit reached before a conflict-free perfect matching was found";
+  result.message = failed.empty() ? "time limit reached before a conflict-free perfect matching was found"
+                                  : failed + "no conflict-free perfect matching was found without it";
   return finish(MatchingStatus::TimeLimit);
 }
 
@@ -1202,6 +1215,7 @@ nlohmann::json matchingStats(const MatchingResult& result) {
           {"linear_rounds", result.linearRounds},
           {"conflict_rows", result.conflictRows},
           {"local_search_found", result.localSearchFound},
+          {"failed_library_check", result.failedLibraryCheck},
           {"rounds_with_lp_stopped", result.roundsWithLpStopped},
           {"heuristic_steps", result.heuristicSteps},
           {"unmatchable_ports", result.unmatchablePorts},

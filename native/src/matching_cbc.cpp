@@ -22,6 +22,7 @@
 #include "CoinPackedMatrix.hpp"
 #include "CoinPackedVector.hpp"
 #include "OsiClpSolverInterface.hpp"
+#include "quadmatch/library_checks.h"
 #include "quadmatch/matching.h"
 
 namespace quadmatch::detail {
@@ -226,6 +227,7 @@ MatchingRelaxation::MatchingRelaxation(const MatchingGraph& graph, const std::ve
 MatchingRelaxation::~MatchingRelaxation() = default;
 
 void MatchingRelaxation::addCliques(const std::vector<std::vector<int>>& cliques) {
+  if (!failedCheck_.empty()) return;  // (the program is left as the failed check left it)
   // All rows in one call: one at a time, Clp re-sized its matrix per row (Cheese's first 8,386: 8 s).
   std::vector<CoinPackedVector> rows(cliques.size());
   std::vector<const CoinPackedVectorBase*> pointers(cliques.size());
@@ -239,6 +241,7 @@ void MatchingRelaxation::addCliques(const std::vector<std::vector<int>>& cliques
 }
 
 void MatchingRelaxation::addRow(const std::vector<int>& edges, double upper) {
+  if (!failedCheck_.empty()) return;
   CoinPackedVector row;
   for (int e : edges) row.insert(e, 1.0);
   program_->solver.addRow(row, 0.0, upper);
@@ -247,11 +250,18 @@ void MatchingRelaxation::addRow(const std::vector<int>& edges, double upper) {
 MatchingRelaxation::Status MatchingRelaxation::solve(std::vector<double>& x, double& objective,
                                                      const std::atomic<bool>* cancel,
                                                      std::chrono::steady_clock::time_point deadline) {
+  if (!failedCheck_.empty()) return Status::Failed;
   OsiClpSolverInterface& solver = program_->solver;
   const StopSimplex stopOnCancel(cancel, nullptr, deadline);
   solver.getModelPtr()->passInEventHandler(&stopOnCancel);  // copied
-  if (program_->solvedOnce) solver.resolve();  // dual simplex from the last basis
-  else solver.initialSolve();
+  failedCheck_ = callGuardingLibraryChecks([&] {
+    if (program_->solvedOnce) solver.resolve();  // dual simplex from the last basis
+    else solver.initialSolve();
+  });
+  if (!failedCheck_.empty()) {
+    (void)program_.release();  // left mid-solve: not destroyed either (its event handler is gone with this frame)
+    return Status::Failed;
+  }
   program_->solvedOnce = true;
   const bool stopped = solver.getModelPtr()->status() == 5;  // by the event handler
   const ClpEventHandler none;
@@ -270,11 +280,19 @@ IntegerProgramResult MatchingRelaxation::solveInteger(const std::vector<char>* w
                                                       const std::atomic<bool>* cancel,
                                                       const std::atomic<bool>* interrupt,
                                                       const NearOptimalStop* nearOptimal) const {
+  IntegerProgramResult result;
+  if (!failedCheck_.empty()) {
+    result.failedCheck = failedCheck_;
+    return result;
+  }
   OsiClpSolverInterface solver(program_->solver);
   const int nCols = solver.getNumCols();
   for (int e = 0; e < nCols; ++e) solver.setInteger(e);
 
-  CbcModel model(solver);
+  // On the heap: a search left by a failed check is not destroyed (its state is whatever the check
+  // found), only leaked.
+  auto searched = std::make_unique<CbcModel>(solver);
+  CbcModel& model = *searched;
   model.setUseElapsedTime(true);
   LazyRows lazyRows(&separate, nCols);
   model.addCutGenerator(&lazyRows, 1, "conflicts", true, true);
@@ -325,11 +343,16 @@ IntegerProgramResult MatchingRelaxation::solveInteger(const std::vector<char>* w
                         "-preprocess", "off", "-cuts", "off",   "-clique",           "on",          "-gomory",
                         "on",        "-strong", strongBranching ? "5" : "0", "-solve", "-quit"};
   {
-    SilenceStdout quiet;
-    CbcMain1(int(sizeof(argv) / sizeof(argv[0])), argv, model, noCallback, data);
+    SilenceStdout quiet;  // (restored after a failed check too: it lives outside the guarded call)
+    failedCheck_ = callGuardingLibraryChecks(
+        [&] { CbcMain1(int(sizeof(argv) / sizeof(argv[0])), argv, model, noCallback, data); });
+  }
+  if (!failedCheck_.empty()) {
+    (void)searched.release();
+    result.failedCheck = failedCheck_;
+    return result;
   }
 
-  IntegerProgramResult result;
   // A search whose simplex was stopped has pruned nodes it never solved: nothing it proved holds.
   result.lpStopped = lpStopped.load();
   result.provenOptimal = model.isProvenOptimal() && !result.lpStopped;

@@ -363,6 +363,20 @@ class AddonTests(unittest.TestCase):
         self.assertIn("Feature edges: 651\n", _summary(stats) + "\n")
         self.assertNotIn("left out", _summary(stats))
 
+    def test_summary_warns_of_a_failed_check_inside_the_solver(self):
+        # A check inside COIN-OR that fails no longer ends Blender: the matching goes on without the
+        # solver, and the summary says so (the stats as the module gives them, tests/python has the run).
+        from quadmatch.ops_generate import _summary
+
+        message = ("a check inside the integer-program solver (COIN-OR) failed (ClpPrimalColumnSteepest.cpp:729: x); "
+                   "the best conflict-free matching found without it is returned")
+        stats = {"input": {"faces": 4, "face_type": "tri", "genus": 0},
+                 "matching": {"status": "time_limit", "chosen_edges": 6, "message": message,
+                              "failed_library_check": "ClpPrimalColumnSteepest.cpp:729: x"}}
+        self.assertIn(f"Warning: {message} (not proven optimal; please report it with the mesh)", _summary(stats))
+        stats["matching"]["failed_library_check"] = ""
+        self.assertNotIn("Warning:", _summary(stats))
+
     def test_summary_notes_jagged_rims(self):
         # A strip whose top rim is a comb of one-cell teeth (tests/data/comb_rim.obj, built here): the
         # summary names its jagged rim and suggests Fill Holes; the layout is made all the same.

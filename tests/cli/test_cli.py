@@ -223,6 +223,36 @@ class Contract(unittest.TestCase):
                 self.assertIn("assert_probe.cpp", lines[0])
                 self.assertEqual(result.stdout, "")
 
+    def test_a_failed_check_inside_the_matching_solver_is_left_and_the_run_goes_on(self):
+        # Inside the matching's solver calls (CBC's search, the relaxation's simplex) a failed check
+        # leaves the call: the local search's matching stands for the search's, with a warning, and
+        # the layout is made (the probe library preloaded fails one there; tetra needs CBC).
+        probe = os.environ.get("QUADMATCH_ASSERT_PROBE_LIBRARY")
+        if not probe:
+            self.skipTest("QUADMATCH_ASSERT_PROBE_LIBRARY not set (ctest sets it)")
+        for where in ("cbc", "clp", None):
+            with self.subTest(where=where), tempfile.TemporaryDirectory() as tmp:
+                env = dict(os.environ, LD_PRELOAD=probe)
+                env.pop("QUADMATCH_ASSERT_PROBE", None)
+                if where:
+                    env["QUADMATCH_ASSERT_PROBE"] = where
+                stats = Path(tmp) / "stats.json"
+                result = subprocess.run([CLI, "layout", DATA / "tetra.obj", "--stats", stats], env=env,
+                                        capture_output=True, text=True, timeout=120)
+                self.assertEqual(result.returncode, 0, result.stderr)
+                self.assertIn("valid (0 non-quad)", result.stdout)
+                matching = json.loads(stats.read_text())["matching"]
+                if not where:
+                    self.assertEqual(matching["status"], "optimal")
+                    self.assertEqual(matching["failed_library_check"], "")
+                    self.assertNotIn("warning:", result.stdout)
+                    continue
+                self.assertEqual(matching["status"], "time_limit")
+                self.assertIn("assert_probe.cpp", matching["failed_library_check"])
+                self.assertIn("warning: a check inside the integer-program solver (COIN-OR) failed (", result.stdout)
+                self.assertIn("the best conflict-free matching found without it is returned", result.stdout)
+                self.assertEqual(result.stderr, "")
+
     def test_outputs_never_overwrite_inputs_or_each_other(self):
         # `-o mesh.obj` on mesh.obj had overwritten the user's mesh; two outputs on one file, one the
         # other; an OBJ went into a '.off' file; and a full disk passed silently for the stats, the

@@ -1,6 +1,11 @@
 """Binding tests for the native module (run by CTest with PYTHONPATH=build/python)."""
 
 import ctypes
+import json
+import os
+import subprocess
+import sys
+import textwrap
 import threading
 import time
 import unittest
@@ -289,3 +294,46 @@ class Session(unittest.TestCase):
         self.assertTrue(during)
         self.assertEqual(set(during), {1})
         self.assertEqual(blas.openblas_get_num_threads(), 2)
+
+    def test_a_failed_check_inside_coin_or_is_left_and_the_process_lives(self):
+        # Debian builds COIN-OR with its assertions on; one that failed called abort(), which inside
+        # Blender would end Blender. A probe library preloaded into a Python with the module fails
+        # one in CBC's search or in the relaxation's simplex: the guarded call is left, the matching
+        # goes on with the local search, and SIGABRT outside the solver calls still ends the process.
+        probe = os.environ.get("QUADMATCH_ASSERT_PROBE_LIBRARY")
+        if not probe:
+            self.skipTest("QUADMATCH_ASSERT_PROBE_LIBRARY not set (ctest sets it)")
+        script = textwrap.dedent("""
+            import json, os, sys
+            import _native as qm
+            mesh = qm.read_mesh(sys.argv[1])
+            for attempt in range(2):
+                stats = qm.run_layout(mesh["vertices"], (mesh["face_sizes"], mesh["face_indices"]), None, {})
+                print(json.dumps({"matching": stats["matching"], "valid": stats["layout"]["valid"]}), flush=True)
+            if sys.argv[2] == "abort":
+                os.abort()
+            """)
+        tetra = os.path.join(os.path.dirname(__file__), "..", "data", "tetra.obj")
+        for where in ("cbc", "clp", None):
+            with self.subTest(where=where):
+                env = dict(os.environ, LD_PRELOAD=probe)
+                env.pop("QUADMATCH_ASSERT_PROBE", None)
+                if where:
+                    env["QUADMATCH_ASSERT_PROBE"] = where
+                done = subprocess.run([sys.executable, "-c", script, tetra, "abort" if where == "cbc" else "stay"],
+                                      env=env, capture_output=True, text=True, timeout=120)
+                runs = [json.loads(line) for line in done.stdout.splitlines()]
+                self.assertEqual(len(runs), 2, done.stderr[-800:])
+                for run in runs:
+                    self.assertTrue(run["valid"])
+                    if where:
+                        self.assertEqual(run["matching"]["status"], "time_limit")
+                        self.assertTrue(run["matching"]["failed_library_check"])
+                        self.assertIn("a check inside the integer-program solver (COIN-OR) failed",
+                                      run["matching"]["message"])
+                    else:
+                        self.assertEqual(run["matching"]["status"], "optimal")
+                        self.assertEqual(run["matching"]["failed_library_check"], "")
+                if where:
+                    self.assertIn("the probe's check", done.stderr)  # glibc's message, on the standard error
+                self.assertEqual(done.returncode, -6 if where == "cbc" else 0, done.stderr[-800:])

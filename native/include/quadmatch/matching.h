@@ -84,6 +84,7 @@ struct MatchingResult {
   std::vector<std::array<int, 2>> conflictRowPairs;  ///< the pairs those rows came from
   std::vector<int> unmatchablePorts;  ///< when infeasible: ports that some maximum matching leaves uncovered
   bool localSearchFound = false;  ///< CBC found no conflict-free start; the local search beside it did
+  std::string failedLibraryCheck;  ///< a check inside COIN-OR failed (what); the rest of the solve did without it
   int heuristicSteps = 0;         ///< blossom solves of the Lagrangian heuristic, when it gave the result
   std::string message;            ///< diagnosis for a user
   double timeS = 0.0;
@@ -140,6 +141,7 @@ struct IntegerProgramResult {
   bool interrupted = false;   ///< stopped early by the interrupt flag
   bool nearOptimal = false;   ///< stopped with an incumbent within the gap of the bound (`nearOptimal` of solveInteger)
   bool lpStopped = false;     ///< a simplex inside the search was stopped (deadline, cancel, interrupt): nothing proven
+  std::string failedCheck;    ///< a check inside COIN-OR failed (what): nothing found or proven; see MatchingRelaxation
   std::vector<char> x;        ///< per edge
   double objective = 0.0;
   double bound = 0.0;
@@ -187,10 +189,15 @@ class MatchingRelaxation {
                                     bool strongBranching, const std::atomic<bool>* cancel = nullptr,
                                     const std::atomic<bool>* interrupt = nullptr,
                                     const NearOptimalStop* nearOptimal = nullptr) const;
+  /// What failed when a check inside Clp or CBC failed in one of the solves (Debian builds COIN-OR
+  /// with its assertions on), else "". From then on COIN-OR is not called again for this program:
+  /// solve returns Failed, solveInteger an unsolved result with failedCheck, and rows are not added.
+  const std::string& failedCheck() const { return failedCheck_; }
 
  private:
   struct Program;
   std::unique_ptr<Program> program_;
+  mutable std::string failedCheck_;
 };
 
 }  // namespace detail
