@@ -178,9 +178,11 @@ std::string coordinateProblem(std::string_view token) {
 class TokenScanner {
  public:
   TokenScanner(std::string_view text, bool hashComments) : text_(text), hashComments_(hashComments) {}
-  /// The next token on the current line, or an empty view at the end of the line.
+  /// The next token on the current line, or an empty view at the end of the line. Every white space
+  /// but the line's end separates tokens (a form feed or vertical tab was taken for an empty token
+  /// that never advanced: a fuzzed PLY hung `info`).
   std::string_view nextOnLine() {
-    while (pos_ < text_.size() && (text_[pos_] == ' ' || text_[pos_] == '\t' || text_[pos_] == '\r')) ++pos_;
+    while (pos_ < text_.size() && text_[pos_] != '\n' && std::isspace(static_cast<unsigned char>(text_[pos_]))) ++pos_;
     if (pos_ >= text_.size() || text_[pos_] == '\n') return {};
     if (hashComments_ && text_[pos_] == '#') {
       while (pos_ < text_.size() && text_[pos_] != '\n') ++pos_;

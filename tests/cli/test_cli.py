@@ -100,6 +100,22 @@ class Contract(unittest.TestCase):
                     with self.subTest(file=name, command=command):
                         self.assertBadInput(run(command, path), fragment)
 
+    def test_form_feeds_and_vertical_tabs_separate_numbers(self):
+        # Byte-level fuzz: a form feed at the end of an ascii PLY face line hung `info` (the structure
+        # check took it for an empty token and never moved on); in an OFF vertex line it was refused.
+        # Both are white space, as for the readers: the tetrahedron is read.
+        ply = (DATA / "tetra.ply").read_text().replace("1 0 0\n", "1\f0\v0\n", 1).replace("3 0 1 3\n", "3 0 1 3 \f\n", 1)
+        off = (DATA / "tetra.off").read_text().replace("1 0 0", "1\f0\v0", 1)
+        with tempfile.TemporaryDirectory() as tmp:
+            for name, text in (("ff.ply", ply), ("ff.off", off)):
+                with self.subTest(file=name):
+                    path = Path(tmp) / name
+                    path.write_text(text)
+                    result = subprocess.run([CLI, "info", path], capture_output=True, text=True, timeout=30)
+                    self.assertEqual(result.returncode, 0, result.stderr)
+                    self.assertRegex(result.stdout, r"vertices:\s+4\n")
+                    self.assertRegex(result.stdout, r"faces:\s+4 \(tri\)")
+
     def test_bad_options_exit_2(self):
         self.assertBadInput(run("layout", DATA / "tetra.obj", "--alpha", "-1"), "alpha")
         self.assertBadInput(run("layout", DATA / "tetra.obj", "--stop-after", "nothing"), "unknown stage")
