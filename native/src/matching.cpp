@@ -1011,6 +1011,7 @@ MatchingResult solveMatching(const MatchingGraph& graph, const MatchingOptions& 
         relaxation.solveInteger(incumbent.empty() ? nullptr : &incumbent, seconds, separateConflicts, strongBranching,
                                 context.cancel, background ? background->found() : nullptr, &nearOptimal);
     ++result.rounds;
+    if (!round.retriedAfterCheck.empty()) result.retriedLibraryCheck = round.retriedAfterCheck;
     if (!round.failedCheck.empty()) {
       // A check inside COIN-OR failed (in this search or in the relaxation before it): COIN-OR is
       // not called again, and the local search's matching (started now if it was not running)
@@ -1216,6 +1217,7 @@ nlohmann::json matchingStats(const MatchingResult& result) {
           {"conflict_rows", result.conflictRows},
           {"local_search_found", result.localSearchFound},
           {"failed_library_check", result.failedLibraryCheck},
+          {"retried_library_check", result.retriedLibraryCheck},
           {"rounds_with_lp_stopped", result.roundsWithLpStopped},
           {"heuristic_steps", result.heuristicSteps},
           {"unmatchable_ports", result.unmatchablePorts},

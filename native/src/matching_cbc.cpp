@@ -275,17 +275,15 @@ MatchingRelaxation::Status MatchingRelaxation::solve(std::vector<double>& x, dou
   return Status::Optimal;
 }
 
-IntegerProgramResult MatchingRelaxation::solveInteger(const std::vector<char>* warmStart, double seconds,
-                                                      const RowSeparator& separate, bool strongBranching,
-                                                      const std::atomic<bool>* cancel,
-                                                      const std::atomic<bool>* interrupt,
-                                                      const NearOptimalStop* nearOptimal) const {
+namespace {
+/// One CBC search of solveInteger on a copy of `relaxation`; pricing its primal simplex with
+/// Dantzig's rule or (the default) with steepest edge.
+IntegerProgramResult searchOnce(const OsiClpSolverInterface& relaxation, const std::vector<char>* warmStart,
+                                double seconds, const MatchingRelaxation::RowSeparator& separate, bool strongBranching,
+                                const std::atomic<bool>* cancel, const std::atomic<bool>* interrupt,
+                                const MatchingRelaxation::NearOptimalStop* nearOptimal, bool dantzigPricing) {
   IntegerProgramResult result;
-  if (!failedCheck_.empty()) {
-    result.failedCheck = failedCheck_;
-    return result;
-  }
-  OsiClpSolverInterface solver(program_->solver);
+  OsiClpSolverInterface solver(relaxation);
   const int nCols = solver.getNumCols();
   for (int e = 0; e < nCols; ++e) solver.setInteger(e);
 
@@ -311,15 +309,10 @@ IntegerProgramResult MatchingRelaxation::solveInteger(const std::vector<char>* w
   const StopSimplex stopSimplex(cancel, interrupt, lpDeadline, &lpStopped);
   if (auto* clp = dynamic_cast<OsiClpSolverInterface*>(model.solver())) {
     clp->getModelPtr()->passInEventHandler(&stopSimplex);  // copied, and copied with the solver
-    // Dantzig's pricing in the primal simplex that CBC re-solves some nodes with (after strong
-    // branching fixed columns, say). Debian's Clp is built with its debug checks, and steepest edge
-    // (the default) checks that the column it chose has a reduced cost of the right sign: on Elk
-    // with a needle at 20 degrees one did not, and the process aborted (ClpPrimalColumnSteepest.cpp:729,
-    // 5 of 5 runs). Dantzig chooses by that sign itself. It costs time where strong branching
-    // re-solves much: Dragon's matching 0.52 -> 0.62 s, Sharp sphere's at 45 degrees 3.1 -> 15.8 s
-    // (the same optima); on the relaxation (not changed) it cost Dragon quad 6 -> 14 s.
-    ClpPrimalColumnDantzig dantzig;
-    clp->getModelPtr()->setPrimalColumnPivotAlgorithm(dantzig);  // copied too
+    if (dantzigPricing) {
+      ClpPrimalColumnDantzig dantzig;
+      clp->getModelPtr()->setPrimalColumnPivotAlgorithm(dantzig);  // copied too
+    }
   }
   CbcSolverUsefulData data;
   data.noPrinting_ = true;
@@ -344,12 +337,11 @@ IntegerProgramResult MatchingRelaxation::solveInteger(const std::vector<char>* w
                         "on",        "-strong", strongBranching ? "5" : "0", "-solve", "-quit"};
   {
     SilenceStdout quiet;  // (restored after a failed check too: it lives outside the guarded call)
-    failedCheck_ = callGuardingLibraryChecks(
+    result.failedCheck = callGuardingLibraryChecks(
         [&] { CbcMain1(int(sizeof(argv) / sizeof(argv[0])), argv, model, noCallback, data); });
   }
-  if (!failedCheck_.empty()) {
+  if (!result.failedCheck.empty()) {
     (void)searched.release();
-    result.failedCheck = failedCheck_;
     return result;
   }
 
@@ -371,6 +363,39 @@ IntegerProgramResult MatchingRelaxation::solveInteger(const std::vector<char>* w
     for (int e = 0; e < nCols; ++e) result.x[e] = x[e] > 0.5;
     result.objective = model.getObjValue();
   }
+  return result;
+}
+
+}  // namespace
+
+IntegerProgramResult MatchingRelaxation::solveInteger(const std::vector<char>* warmStart, double seconds,
+                                                      const RowSeparator& separate, bool strongBranching,
+                                                      const std::atomic<bool>* cancel,
+                                                      const std::atomic<bool>* interrupt,
+                                                      const NearOptimalStop* nearOptimal) const {
+  if (!failedCheck_.empty()) {
+    IntegerProgramResult result;
+    result.failedCheck = failedCheck_;
+    return result;
+  }
+  const auto begin = std::chrono::steady_clock::now();
+  IntegerProgramResult result = searchOnce(program_->solver, warmStart, seconds, separate, strongBranching, cancel,
+                                           interrupt, nearOptimal, dantzigPricing_);
+  // Steepest-edge pricing is the faster, but Debian's Clp checks (an assertion) that the column it
+  // chose has a reduced cost of the right sign, and on Elk with a needle at 20 degrees one did not
+  // (ClpPrimalColumnSteepest.cpp:729, in a primal re-solve of strong branching; 5 of 5 runs). The
+  // search is then made again, with this and later rounds priced by Dantzig's rule, which chooses
+  // by that sign itself. Dantzig's in every search cost time where strong branching re-solves much
+  // (Sharp sphere's matching at 45 degrees 3.1 -> 15.8 s, Dragon's 0.52 -> 0.62 s; same optima).
+  if (!result.failedCheck.empty() && !dantzigPricing_) {
+    dantzigPricing_ = true;
+    const std::string failed = result.failedCheck;
+    const double spent = std::chrono::duration<double>(std::chrono::steady_clock::now() - begin).count();
+    result = searchOnce(program_->solver, warmStart, std::max(0.05, seconds - spent), separate, strongBranching,
+                        cancel, interrupt, nearOptimal, true);
+    result.retriedAfterCheck = failed;
+  }
+  if (!result.failedCheck.empty()) failedCheck_ = result.failedCheck;
   return result;
 }
 

@@ -664,9 +664,12 @@ bool regrowGraph(const SurfaceMesh& surface, const LayoutOptions& options, const
   grown.spiralStopLifted = result.spiralStopLifted;
   grown.spiralStopLiftedKept = result.spiralStopLiftedKept;
   grown.spiralStopMatching = result.spiralStopMatching;
-  for (const auto& t : result.timings)
-    if (t.first == "other_guidance" || t.first == "lifted_spiral_stop" || t.first == "longer_isolines")
-      grown.timings.push_back(t);
+  // After the first graph's own entries, the remedies' (discarded runs' seconds: flips unfolded,
+  // the other guidance, earlier regrown graphs) stay counted. Only the three regrown graphs' names
+  // were kept, and a kept regrown graph lost the unfolded run's seconds: Sharp sphere at 30 degrees
+  // reported 54 s of a 70 s run.
+  for (auto t = graphEntry; t != result.timings.end(); ++t)
+    if (!partOfLayoutStage(t->first) && t->first != "layout_stage") grown.timings.push_back(*t);
   auto giveBack = [&] {
     result.features = std::move(grown.features);
     result.field = std::move(grown.field);

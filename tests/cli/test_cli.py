@@ -7,6 +7,7 @@ import os
 import subprocess
 import sys
 import tempfile
+import time
 import unittest
 from pathlib import Path
 
@@ -99,6 +100,20 @@ class Contract(unittest.TestCase):
                 for command in ("info", "layout"):
                     with self.subTest(file=name, command=command):
                         self.assertBadInput(run(command, path), fragment)
+
+    def test_stats_total_counts_every_remedy(self):
+        # Block at 45 degrees: flips unfolded (discarded), the other guidance, then regrown graphs
+        # (kept). A kept regrown graph took over the run's timings but for three names, and the
+        # discarded unfolded run's seconds went missing: total 4.2 s of a 6.2 s run (Sharp sphere at
+        # 30 degrees: 54 of 70).
+        start = time.monotonic()
+        _, stats = layout_with_stats(self, SHARED / "block.off", "--sharp-angle", "45", "--time-limit", "30")
+        wall = time.monotonic() - start
+        timings = stats["timings_s"]
+        self.assertTrue(stats["graph"]["spiral_stop_lifted_kept"] or stats["graph"].get("longer_isolines_kept"))
+        self.assertIn("unfolded_flips", timings)
+        self.assertGreater(timings["total"], 0.9 * wall - 0.3, timings)
+        self.assertLessEqual(timings["total"], wall)
 
     def test_form_feeds_and_vertical_tabs_separate_numbers(self):
         # Byte-level fuzz: a form feed at the end of an ascii PLY face line hung `info` (the structure
@@ -241,12 +256,13 @@ class Contract(unittest.TestCase):
 
     def test_a_failed_check_inside_the_matching_solver_is_left_and_the_run_goes_on(self):
         # Inside the matching's solver calls (CBC's search, the relaxation's simplex) a failed check
-        # leaves the call: the local search's matching stands for the search's, with a warning, and
+        # leaves the call. A search is made again with Dantzig's pricing; when that fails too, or the
+        # relaxation did, the local search's matching stands for the search's, with a warning, and
         # the layout is made (the probe library preloaded fails one there; tetra needs CBC).
         probe = os.environ.get("QUADMATCH_ASSERT_PROBE_LIBRARY")
         if not probe:
             self.skipTest("QUADMATCH_ASSERT_PROBE_LIBRARY not set (ctest sets it)")
-        for where in ("cbc", "clp", None):
+        for where in ("cbc", "clp", "cbc-once", None):
             with self.subTest(where=where), tempfile.TemporaryDirectory() as tmp:
                 env = dict(os.environ, LD_PRELOAD=probe)
                 env.pop("QUADMATCH_ASSERT_PROBE", None)
@@ -258,9 +274,11 @@ class Contract(unittest.TestCase):
                 self.assertEqual(result.returncode, 0, result.stderr)
                 self.assertIn("valid (0 non-quad)", result.stdout)
                 matching = json.loads(stats.read_text())["matching"]
-                if not where:
+                if where in (None, "cbc-once"):
+                    # Once: the search is made again with Dantzig's pricing, and solves the program.
                     self.assertEqual(matching["status"], "optimal")
                     self.assertEqual(matching["failed_library_check"], "")
+                    self.assertEqual("assert_probe.cpp" in matching["retried_library_check"], where is not None)
                     self.assertNotIn("warning:", result.stdout)
                     continue
                 self.assertEqual(matching["status"], "time_limit")

@@ -27,11 +27,16 @@ def lay_out(cli, path, folder):
     return path.name, result, data, seconds
 
 
-def problems_of(name, result, data):
+def problems_of(name, result, data, seconds):
     if result.returncode != 0:
         return [f"exit {result.returncode}: {result.stderr.strip()[-300:]}"]
     layout = data.get("layout") or {}
     found = []
+    # The stats' total is the run's wall time: a remedy's discarded seconds had gone uncounted
+    # (Sharp sphere at 30 degrees: 54 s of 70). The rest is starting and ending the process.
+    total = (data.get("timings_s") or {}).get("total", 0.0)
+    if seconds - total > 0.15 * seconds + 1.0:
+        found.append(f"the stats' total is {total:.1f} s of a {seconds:.1f} s run")
     if not layout.get("valid"):
         found.append(f"not valid: {layout.get('invalid_because', '?')}")
     if layout.get("non_quad_patches", 1) != 0:
@@ -52,7 +57,7 @@ def main():
     failures = []
     with tempfile.TemporaryDirectory() as folder, ThreadPoolExecutor(max_workers=2) as pool:
         for name, result, data, seconds in pool.map(lambda p: lay_out(cli, p, folder), meshes):
-            found = problems_of(name, result, data)
+            found = problems_of(name, result, data, seconds)
             layout = data.get("layout") or {}
             print(f"{name}: {layout.get('patches')} patches, {'valid' if not found else '; '.join(found)}, "
                   f"{seconds:.1f} s", flush=True)

@@ -2,11 +2,13 @@
 // on. Preloaded (LD_PRELOAD) into the CLI or into Python with the module, it fails where
 // QUADMATCH_ASSERT_PROBE says:
 // - "cbc": in CBC's search (it takes the place of CbcMain1, which it calls otherwise);
+// - "cbc-once": in the process's first CBC search only;
 // - "clp": in the linear relaxation's first simplex (OsiClpSolverInterface::initialSolve);
 // - anything else: as it is loaded.
 #undef NDEBUG
 #include <dlfcn.h>
 
+#include <atomic>
 #include <cassert>
 #include <cstdlib>
 #include <cstring>
@@ -40,7 +42,7 @@ RealInitialSolve realInitialSolve = nullptr;
 struct OnLoad {
   OnLoad() {
     const char* probe = std::getenv("QUADMATCH_ASSERT_PROBE");
-    if (probe && !failAt("cbc") && !failAt("clp")) assert(!"the probe's check");
+    if (probe && !failAt("cbc") && !failAt("cbc-once") && !failAt("clp")) assert(!"the probe's check");
     realCbcMain1 = next<RealCbcMain1>("_Z8CbcMain1iPPKcR8CbcModelPFiPS2_iER19CbcSolverUsefulData");
     realInitialSolve = next<RealInitialSolve>("_ZN21OsiClpSolverInterface12initialSolveEv");
   }
@@ -49,7 +51,10 @@ struct OnLoad {
 }  // namespace
 
 int CbcMain1(int argc, const char* argv[], CbcModel& model, int callBack(CbcModel*, int), CbcSolverUsefulData& data) {
+  static std::atomic<int> searches{0};
+  const bool first = searches.fetch_add(1) == 0;
   assert(!failAt("cbc") && "the probe's check in CBC's search");
+  assert(!(failAt("cbc-once") && first) && "the probe's check in CBC's first search");
   return realCbcMain1(argc, argv, model, callBack, data);
 }
 

@@ -314,7 +314,7 @@ class Session(unittest.TestCase):
                 os.abort()
             """)
         tetra = os.path.join(os.path.dirname(__file__), "..", "data", "tetra.obj")
-        for where in ("cbc", "clp", None):
+        for where in ("cbc", "clp", "cbc-once", None):
             with self.subTest(where=where):
                 env = dict(os.environ, LD_PRELOAD=probe)
                 env.pop("QUADMATCH_ASSERT_PROBE", None)
@@ -324,9 +324,13 @@ class Session(unittest.TestCase):
                                       env=env, capture_output=True, text=True, timeout=120)
                 runs = [json.loads(line) for line in done.stdout.splitlines()]
                 self.assertEqual(len(runs), 2, done.stderr[-800:])
-                for run in runs:
+                for attempt, run in enumerate(runs):
                     self.assertTrue(run["valid"])
-                    if where:
+                    if where == "cbc-once":  # searched again with Dantzig's pricing; the second run is plain
+                        self.assertEqual(run["matching"]["status"], "optimal")
+                        self.assertEqual(bool(run["matching"]["retried_library_check"]), attempt == 0)
+                        self.assertEqual(run["matching"]["failed_library_check"], "")
+                    elif where:
                         self.assertEqual(run["matching"]["status"], "time_limit")
                         self.assertTrue(run["matching"]["failed_library_check"])
                         self.assertIn("a check inside the integer-program solver (COIN-OR) failed",

@@ -85,6 +85,7 @@ struct MatchingResult {
   std::vector<int> unmatchablePorts;  ///< when infeasible: ports that some maximum matching leaves uncovered
   bool localSearchFound = false;  ///< CBC found no conflict-free start; the local search beside it did
   std::string failedLibraryCheck;  ///< a check inside COIN-OR failed (what); the rest of the solve did without it
+  std::string retriedLibraryCheck;  ///< a check failed in a CBC search with its faster pricing (what); searched again with Dantzig's
   int heuristicSteps = 0;         ///< blossom solves of the Lagrangian heuristic, when it gave the result
   std::string message;            ///< diagnosis for a user
   double timeS = 0.0;
@@ -142,6 +143,7 @@ struct IntegerProgramResult {
   bool nearOptimal = false;   ///< stopped with an incumbent within the gap of the bound (`nearOptimal` of solveInteger)
   bool lpStopped = false;     ///< a simplex inside the search was stopped (deadline, cancel, interrupt): nothing proven
   std::string failedCheck;    ///< a check inside COIN-OR failed (what): nothing found or proven; see MatchingRelaxation
+  std::string retriedAfterCheck;  ///< a check failed in the search with steepest-edge pricing (what); this is the one again with Dantzig's
   std::vector<char> x;        ///< per edge
   double objective = 0.0;
   double bound = 0.0;
@@ -190,14 +192,17 @@ class MatchingRelaxation {
                                     const std::atomic<bool>* interrupt = nullptr,
                                     const NearOptimalStop* nearOptimal = nullptr) const;
   /// What failed when a check inside Clp or CBC failed in one of the solves (Debian builds COIN-OR
-  /// with its assertions on), else "". From then on COIN-OR is not called again for this program:
-  /// solve returns Failed, solveInteger an unsolved result with failedCheck, and rows are not added.
+  /// with its assertions on), else "". A CBC search whose check failed with steepest-edge pricing
+  /// is made again with Dantzig's (retriedAfterCheck); when that fails too, or a relaxation solve
+  /// failed, COIN-OR is not called again for this program: solve returns Failed, solveInteger an
+  /// unsolved result with failedCheck, and rows are not added.
   const std::string& failedCheck() const { return failedCheck_; }
 
  private:
   struct Program;
   std::unique_ptr<Program> program_;
   mutable std::string failedCheck_;
+  mutable bool dantzigPricing_ = false;  ///< CBC's primal simplex priced by Dantzig's rule (after a failed check)
 };
 
 }  // namespace detail
