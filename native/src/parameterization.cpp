@@ -264,14 +264,16 @@ struct Arc {
   int start = -1, end = -1;             ///< node vertices
 };
 
-/// The quarter turns p of the combed field across halfedge h: combed[opp] = i^p e^{i theta} r combed[f],
-/// with theta the field's own turn there (fieldTurnAcross / 4, in (-45, 45] degrees). Read against
-/// theta, not rounded from the whole angle: at a tie (the arms 45 degrees apart) rounding picked a
-/// side by the last bit, so a dual-tree edge could get a jump and the vertex indices, which sum theta,
-/// disagreed with the parameterization's jumps (a cube with holes: the rotation changed along an arc).
-int combedJump(const TriMesh& mesh, const FaceFrames& frames, const CrossField& field, const std::vector<Complex>& combed,
-               OpenMesh::HalfedgeHandle h) {
-  const Complex ratio = combed[mesh.opposite_face_handle(h).idx()] / (frames.transport[h.idx()] * combed[mesh.face_handle(h).idx()]);
+/// The quarter turns p of the combed field across halfedge h: combed[opp] = i^p e^{i theta} r
+/// combed[f], with theta the field's own turn there (fieldTurnAcross / 4, in (-45, 45] degrees).
+/// Read against theta, not rounded from the whole angle: at a tie (the arms 45 degrees apart)
+/// rounding picked a side by the last bit, so a dual-tree edge could get a jump and the vertex
+/// indices, which sum theta, disagreed with the parameterization's jumps (a cube with holes: the
+/// rotation changed along an arc).
+int combedJump(const TriMesh& mesh, const FaceFrames& frames, const CrossField& field,
+               const std::vector<Complex>& combed, OpenMesh::HalfedgeHandle h) {
+  const Complex transported = frames.transport[h.idx()] * combed[mesh.face_handle(h).idx()];
+  const Complex ratio = combed[mesh.opposite_face_handle(h).idx()] / transported;
   const double rest = std::arg(ratio) - fieldTurnAcross(mesh, frames, field.power, h) / 4.0;
   return ((int(std::lround(rest / (M_PI / 2))) % 4) + 4) % 4;
 }
@@ -305,7 +307,8 @@ void combField(const TriMesh& mesh, const FaceFrames& frames, const CrossField& 
   }
   mismatch.assign(mesh.n_halfedges(), 0);
   for (auto h : mesh.halfedges())
-    if (!h.edge().is_boundary() && !inTree[h.edge().idx()]) mismatch[h.idx()] = combedJump(mesh, frames, field, combed, h);
+    if (!h.edge().is_boundary() && !inTree[h.edge().idx()])
+      mismatch[h.idx()] = combedJump(mesh, frames, field, combed, h);
 }
 
 /// Cut edges: interior edges not crossed by the dual tree, then leaves that are neither singular nor
