@@ -57,6 +57,12 @@ elseif(BLENDER_EXECUTABLE)
     COMMAND ${Python_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/blender/run_in_blender.py
             ${CMAKE_CURRENT_SOURCE_DIR}/blender/test_addon.py ${CMAKE_SOURCE_DIR}/dist/quadmatch.zip
             ${CMAKE_SOURCE_DIR}/../shared/meshes)
+  # A failed check inside CBC (the probe library preloaded fails every one): Blender lives on.
+  add_test(NAME blender_failed_check
+    COMMAND ${Python_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/blender/run_in_blender.py
+            ${CMAKE_CURRENT_SOURCE_DIR}/blender/test_failed_check.py ${CMAKE_SOURCE_DIR}/dist/quadmatch.zip)
+  set_tests_properties(blender_failed_check PROPERTIES
+    ENVIRONMENT "LD_PRELOAD=$<TARGET_FILE:assert_probe>;QUADMATCH_ASSERT_PROBE=cbc" TIMEOUT 300)
   # Undo needs a real window: Blender under Xvfb.
   find_program(XVFB_RUN xvfb-run)
   if(XVFB_RUN)

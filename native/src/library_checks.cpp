@@ -59,7 +59,7 @@ void setFailedCheck(const char* what) {
 std::string callGuardingLibraryChecks(const std::function<void()>& call) {
   installHandler();
   Guard guard;
-  setFailedCheck("a check inside the library failed (its message is on the standard error)");
+  setFailedCheck("its message is on the standard error");  // (glibc's __assert_fail wrote it there)
   Guard* const outer = innermostGuard;
   ++guardedCalls;
   if (sigsetjmp(guard.jump, 1) != 0) {
