@@ -182,7 +182,8 @@ class TokenScanner {
   /// but the line's end separates tokens (a form feed or vertical tab was taken for an empty token
   /// that never advanced: a fuzzed PLY hung `info`).
   std::string_view nextOnLine() {
-    while (pos_ < text_.size() && text_[pos_] != '\n' && std::isspace(static_cast<unsigned char>(text_[pos_]))) ++pos_;
+    while (pos_ < text_.size() && text_[pos_] != '\n' && std::isspace(static_cast<unsigned char>(text_[pos_])))
+      ++pos_;
     if (pos_ >= text_.size() || text_[pos_] == '\n') return {};
     if (hashComments_ && text_[pos_] == '#') {
       while (pos_ < text_.size() && text_[pos_] != '\n') ++pos_;

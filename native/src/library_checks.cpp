@@ -10,13 +10,10 @@
 namespace quadmatch {
 namespace {
 
-struct Guard {
-  sigjmp_buf jump;
-};
-
-// Initial-exec: the handler reads it, and a dynamic TLS block (the Python module is loaded with
-// dlopen) could be allocated on its first read, with malloc, inside the signal handler.
-__attribute__((tls_model("initial-exec"))) thread_local Guard* innermostGuard = nullptr;
+// The innermost guarded call's landing point on this thread. Initial-exec: the handler reads it, and
+// a dynamic TLS block (the Python module is loaded with dlopen) could be allocated on its first
+// read, with malloc, inside the signal handler.
+__attribute__((tls_model("initial-exec"))) thread_local sigjmp_buf* innermostJump = nullptr;
 // What failed, for the guarded call left (static storage: a local changed before the jump back
 // would be indeterminate after it).
 __attribute__((tls_model("initial-exec"))) thread_local char failedCheck[512];
@@ -24,13 +21,11 @@ std::atomic<int> guardedCalls{0};
 std::mutex handlerMutex;
 struct sigaction previousAction;  // what SIGABRT did before ours (under handlerMutex)
 
-extern "C" void leaveOnAbort(int signal, siginfo_t* info, void* context) {
-  if (guardedCalls.load() > 0 && innermostGuard) siglongjmp(innermostGuard->jump, 1);
+extern "C" void leaveOnAbort(int signal, siginfo_t*, void*) {
+  if (guardedCalls.load() > 0 && innermostJump) siglongjmp(*innermostJump, 1);
   // Not in a guarded call: what SIGABRT did before (abort() raises it once more if this returns).
   struct sigaction previous = previousAction;
   sigaction(SIGABRT, &previous, nullptr);
-  (void)info;
-  (void)context;
   raise(signal);
 }
 
@@ -46,7 +41,7 @@ void installHandler() {
   ours.sa_sigaction = leaveOnAbort;
   ours.sa_flags = SA_SIGINFO | SA_NODEFER;  // (the jump out restores the signal mask anyway)
   sigemptyset(&ours.sa_mask);
-  if (sigaction(SIGABRT, &ours, &previousAction) != 0) return;
+  sigaction(SIGABRT, &ours, &previousAction);
 }
 
 void setFailedCheck(const char* what) {
@@ -58,32 +53,27 @@ void setFailedCheck(const char* what) {
 
 std::string callGuardingLibraryChecks(const std::function<void()>& call) {
   installHandler();
-  Guard guard;
   setFailedCheck("its message is on the standard error");  // (glibc's __assert_fail wrote it there)
-  Guard* const outer = innermostGuard;
-  ++guardedCalls;
-  if (sigsetjmp(guard.jump, 1) != 0) {
-    innermostGuard = outer;
-    --guardedCalls;
-    return failedCheck;
-  }
-  innermostGuard = &guard;
-  try {
-    call();
-  } catch (...) {
-    innermostGuard = outer;
-    --guardedCalls;
-    throw;
-  }
-  innermostGuard = outer;
-  --guardedCalls;
+  sigjmp_buf jump;
+  // Left on every way out: a return, an exception, or the jump back, which lands in this frame.
+  struct Entered {
+    sigjmp_buf* outer = innermostJump;
+    Entered() { ++guardedCalls; }
+    ~Entered() {
+      innermostJump = outer;
+      --guardedCalls;
+    }
+  } entered;
+  if (sigsetjmp(jump, 1) != 0) return failedCheck;
+  innermostJump = &jump;
+  call();
   return "";
 }
 
 void leaveGuardedCall(const char* what) noexcept {
-  if (!innermostGuard) return;
+  if (!innermostJump) return;
   setFailedCheck(what);
-  siglongjmp(innermostGuard->jump, 1);
+  siglongjmp(*innermostJump, 1);
 }
 
 }  // namespace quadmatch

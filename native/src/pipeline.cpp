@@ -487,6 +487,10 @@ void runLayoutUnfolding(const SurfaceMesh& surface, const std::vector<int>& shar
   result.unfoldKept = kept;
 }
 
+/// The add-on's other constraints, for the advice where constraint edges meet at odd angles.
+const std::string kFewerConstraintsInBlender = "; in Blender also fewer seams, material or face-set boundaries as "
+                                               "constraints";
+
 /// Where a parameterization whose system could not be solved likely failed, for a bad-input message
 /// (" where ...; what to do"), or "" when none of the known causes holds (an internal error): a crack
 /// of zero width or a mesh far from the origin (the intake's warnings), constraint edges at odd
@@ -507,7 +511,7 @@ std::string whyTheParameterizationFailed(const SurfaceMesh& surface, const Layou
     where = " where the constraint edges meet at angles no cross field can follow: " +
             std::to_string(result.field->conflictingConstraintFaces) +
             " faces have two constraint edges neither parallel nor at right angles; mark fewer edges sharp (a "
-            "larger sharp angle; in Blender also fewer seams, material or face-set boundaries as constraints)";
+            "larger sharp angle" + kFewerConstraintsInBlender + ")";
   // Triangles all but collapsed (a sphere thinned to 1e-4 with a region squeezed to a point: areas
   // 6e-11 of the largest; their energy's weights, about 1e10, left the system indefinite).
   if (where.empty()) {
@@ -814,14 +818,15 @@ std::string likelyCause(const LayoutResult& result) {
                       ": the parameterization folds or wraps wrongly round them, " +
                       std::to_string(result.parameterization->flippedTriangles) + " flipped triangles)";
   const size_t sharp = features.userSharp + features.angleSharp;
-  if (sharp == 0) return cause + ": try a more even triangulation or a curvature alignment of 0 (CLI: --curvature-alignment 0)";
+  if (sharp == 0)
+    return cause + ": try a more even triangulation or a curvature alignment of 0 (CLI: --curvature-alignment 0)";
   // Constraint edges at odd angles to each other (a poked grid with every face's own material):
   // no cross field follows both edges of such a face.
   const size_t odd = result.field ? result.field->conflictingConstraintFaces : 0;
   return cause + ": the " + std::to_string(sharp) + " sharp edges constrain it more than it can follow" +
          (odd > 0 ? " (" + std::to_string(odd) + " faces have two of them neither parallel nor at right angles)" : "") +
          "; mark fewer edges sharp (a larger sharp angle" +
-         (odd > 0 ? "; in Blender also fewer seams, material or face-set boundaries as constraints)" : ")");
+         (odd > 0 ? kFewerConstraintsInBlender : "") + ")";
 }
 
 void solveLayoutWith(const SurfaceMesh& surface, const LayoutOptions& options, const Context& context,
