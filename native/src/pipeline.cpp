@@ -464,7 +464,11 @@ void runLayoutWithRemedies(const SurfaceMesh& surface, const std::vector<int>& s
 // other vertex orders: 5 valid layouts before, 12 with it (30-57 flipped triangles beside its
 // valence-5 singularities, or rings a turn short that unfolding leaves to the winding repair); Part
 // in another order: a strip whose two sides crossed. Not on valid layouts: there it changed Block at
-// 45 degrees (7 flipped triangles, valid) into a graph without a conflict-free matching.
+// 45 degrees (7 flipped triangles, valid) into a graph without a conflict-free matching. Not where
+// the matching itself failed (conflicts relaxed, ports left open, no layout): the flips did not make
+// those patches, and the other remedies are for it. On the CAD parts at 30, 45 and 60 degrees such
+// unfolded runs made one layout valid in 84 runs (Anchor at 60: 189 patches, 223 without) and cost
+// 137 of 528 s (Chassis at 30 degrees: 37 -> 22 s, four unfolded runs of 4 s).
 void runLayoutUnfolding(const SurfaceMesh& surface, const std::vector<int>& sharpEdges, const LayoutOptions& options,
                         const Context& context, LayoutResult& result) {
   const size_t givenTimings = result.timings.size();  // the caller's (e.g. "read")
@@ -472,8 +476,8 @@ void runLayoutUnfolding(const SurfaceMesh& surface, const std::vector<int>& shar
   // (Not where singularity pairs were cancelled: the run with them kept comes first, and it gets this
   // too. Bob at a dipole radius of 0.2 unfolded: 5 patches, RSD 49 %; with the pairs kept, 38.)
   if (options.stopAfter != Stage::Layout || options.unfoldAnywhere || !options.givenUV.empty() ||
-      validLayout(result) || !result.parameterization ||
-      result.parameterization->flippedTriangles == 0 ||
+      !result.patches || validLayout(result) || !result.parameterization ||
+      result.parameterization->flippedTriangles == 0 || result.conflictsRelaxed || !result.portsLeftOpen.empty() ||
       (result.field && result.field->cancelledDipoles + result.field->smoothedCopyCancelledDipoles > 0) ||
       !remedyMayStart(context, "flips unfolded"))
     return;

@@ -102,16 +102,19 @@ class Contract(unittest.TestCase):
                         self.assertBadInput(run(command, path), fragment)
 
     def test_stats_total_counts_every_remedy(self):
-        # Block at 45 degrees: flips unfolded (discarded), the other guidance, then regrown graphs
-        # (kept). A kept regrown graph took over the run's timings but for three names, and the
-        # discarded unfolded run's seconds went missing: total 4.2 s of a 6.2 s run (Sharp sphere at
-        # 30 degrees: 54 of 70).
+        # Block at 45 degrees: the other guidance (discarded), then regrown graphs (kept). A kept
+        # regrown graph took over the run's timings but for three names, and a discarded unfolded
+        # run's seconds went missing: total 4.2 s of a 6.2 s run (Sharp sphere at 30 degrees: 54 of
+        # 70). Its first run's matching relaxes conflicts, which no unfolding of its flips mends: that
+        # run is not unfolded any more (it took 1.3 s of 6.6 for nothing).
         start = time.monotonic()
         _, stats = layout_with_stats(self, SHARED / "block.off", "--sharp-angle", "45", "--time-limit", "30")
         wall = time.monotonic() - start
         timings = stats["timings_s"]
         self.assertTrue(stats["graph"]["spiral_stop_lifted_kept"] or stats["graph"].get("longer_isolines_kept"))
-        self.assertIn("unfolded_flips", timings)
+        self.assertIn("other_guidance", timings)
+        self.assertFalse(stats["field"]["other_guidance_kept"])
+        self.assertNotIn("unfolded_flips", timings)
         self.assertGreater(timings["total"], 0.9 * wall - 0.3, timings)
         self.assertLessEqual(timings["total"], wall)
 
