@@ -9,6 +9,7 @@ import textwrap
 import threading
 import time
 import unittest
+from pathlib import Path
 
 import numpy as np
 
@@ -241,6 +242,32 @@ class Pipeline(unittest.TestCase):
         self.assertGreater(end - start, 0.05, "the call was too short to test anything")
         # With the GIL held the counter would not tick at all during the call.
         self.assertGreater(len(during), 0.25 * (end - start) / 0.0011)
+
+    def test_flips_are_unfolded_only_where_the_matching_succeeded(self):
+        # The unfolding remedy runs again with the flips unfolded where the patches came out wrong on
+        # a conflict-free perfect matching. Where the matching itself failed, the flips did not make
+        # the patches: the poked cube with a material jumble (conflicts relaxed, ports left open, 186
+        # flipped triangles) ran two unfolded runs for nothing (Chassis at 30 degrees: four, 16 of 38 s).
+        data = Path(__file__).resolve().parents[1] / "data"
+
+        def stages_of(name, options, sharp=None):
+            mesh = qm.read_mesh(str(data / name))
+            stages = set()
+            stats = qm.run_layout(mesh["vertices"], (mesh["face_sizes"], mesh["face_indices"]), sharp, options,
+                                  progress=lambda stage, f: stages.add(stage))
+            return stats, [s for s in stages if "flips unfolded" in s]
+
+        sharp = np.loadtxt(data / "poked_cube_material_jumble.sharp", dtype=np.int64).reshape(-1, 2)
+        stats, unfolded = stages_of("poked_cube_material_jumble.obj", {}, sharp)
+        self.assertFalse(stats["layout"]["valid"])
+        self.assertTrue(stats["matching"]["conflicts_relaxed"])
+        self.assertGreater(stats["parameterization"]["flipped_triangles"], 0)
+        self.assertEqual(unfolded, [])
+        # The cube with three holes at 30 degrees: one 5-corner patch on a conflict-free matching, 1
+        # flipped triangle: unfolded (the other guidance's layout is kept, valid).
+        stats, unfolded = stages_of("cube_three_holes_ties.obj", {"sharp_angle": 30})
+        self.assertTrue(stats["layout"]["valid"])
+        self.assertNotEqual(unfolded, [])
 
 
 if __name__ == "__main__":
