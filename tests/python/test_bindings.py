@@ -263,7 +263,7 @@ class Pipeline(unittest.TestCase):
         self.assertTrue(stats["matching"]["conflicts_relaxed"])
         self.assertGreater(stats["parameterization"]["flipped_triangles"], 0)
         self.assertEqual(unfolded, [])
-        # The cube with three holes at 30 degrees: one 5-corner patch on a conflict-free matching, 1
+        # The cube with three holes at 30 degrees: one patch not a quad disk on a conflict-free matching, 1
         # flipped triangle: unfolded (the other guidance's layout is kept, valid).
         stats, unfolded = stages_of("cube_three_holes_ties.obj", {"sharp_angle": 30})
         self.assertTrue(stats["layout"]["valid"])
