@@ -85,7 +85,8 @@ struct MatchingResult {
   std::vector<int> unmatchablePorts;  ///< when infeasible: ports that some maximum matching leaves uncovered
   bool localSearchFound = false;  ///< CBC found no conflict-free start; the local search beside it did
   std::string failedLibraryCheck;  ///< a check inside COIN-OR failed (what); the rest of the solve did without it
-  std::string retriedLibraryCheck;  ///< a check failed in a CBC search with its faster pricing (what); searched again with Dantzig's
+  /// A check failed in a CBC search with its faster pricing (what); searched again with Dantzig's.
+  std::string retriedLibraryCheck;
   int heuristicSteps = 0;         ///< blossom solves of the Lagrangian heuristic, when it gave the result
   std::string message;            ///< diagnosis for a user
   double timeS = 0.0;
@@ -143,7 +144,8 @@ struct IntegerProgramResult {
   bool nearOptimal = false;   ///< stopped with an incumbent within the gap of the bound (`nearOptimal` of solveInteger)
   bool lpStopped = false;     ///< a simplex inside the search was stopped (deadline, cancel, interrupt): nothing proven
   std::string failedCheck;    ///< a check inside COIN-OR failed (what): nothing found or proven; see MatchingRelaxation
-  std::string retriedAfterCheck;  ///< a check failed in the search with steepest-edge pricing (what); this is the one again with Dantzig's
+  /// A check failed in the search with steepest-edge pricing (what); this is the one again with Dantzig's.
+  std::string retriedAfterCheck;
   std::vector<char> x;        ///< per edge
   double objective = 0.0;
   double bound = 0.0;
