@@ -154,7 +154,7 @@ bool partOfLayoutStage(const std::string& name) {
 /// Wall seconds of the timings from `first` on: the layout stage's parts overlap (the candidate
 /// check runs beside the first matching solve), so where the stage's own clock is given it counts
 /// instead of them.
-double runSeconds(const std::vector<std::pair<std::string, double>>& timings, size_t first = 0) {
+double runSeconds(const Timings& timings, size_t first = 0) {
   const bool stageClocked = std::any_of(timings.begin() + long(first), timings.end(),
                                         [](const auto& t) { return t.first == "layout_stage"; });
   double total = 0.0;
@@ -177,6 +177,19 @@ std::tuple<int, size_t, double> layoutRank(const LayoutResult& r) {
   return {invalid, bad, r.matching ? r.matching->objective : 0.0};
 }
 }  // namespace
+
+Timings timingsCarriedToRegrownGraph(const Timings& timings) {
+  const auto graphEntry =
+      std::find_if(timings.begin(), timings.end(), [](const auto& t) { return t.first == "graph"; });
+  Timings carried(timings.begin(), graphEntry);
+  // After the first graph's own entries, every remedy's stays (discarded runs' seconds: flips
+  // unfolded, the other guidance, creases let go, earlier regrown graphs). Only the three regrown
+  // graphs' names were kept once, and a kept regrown graph lost the unfolded run's seconds: Sharp
+  // sphere at 30 degrees reported 54 s of a 70 s run.
+  for (auto t = graphEntry; t != timings.end(); ++t)
+    if (!partOfLayoutStage(t->first) && t->first != "layout_stage") carried.push_back(*t);
+  return carried;
+}
 
 const char* stageName(Stage stage) {
   switch (stage) {
@@ -651,8 +664,6 @@ double matchingSecondsOf(const LayoutResult& result) {
 bool regrowGraph(const SurfaceMesh& surface, const LayoutOptions& options, const GraphOptions& graphOptions,
                  const std::string& what, const char* timing, double matchingSpentElsewhere, double maxSeconds,
                  const Context& context, LayoutResult& result, std::string& failure) {
-  const auto graphEntry = std::find_if(result.timings.begin(), result.timings.end(),
-                                       [](const auto& t) { return t.first == "graph"; });
   double firstSeconds = 0;  // the first graph, to its layout
   for (const auto& [name, seconds] : result.timings)
     if (name == "layout_stage") firstSeconds += seconds;
@@ -665,19 +676,13 @@ bool regrowGraph(const SurfaceMesh& surface, const LayoutOptions& options, const
   grown.quadStructure = std::move(result.quadStructure);
   grown.parameterization = std::move(result.parameterization);
   grown.ports = std::move(result.ports);
-  grown.timings.assign(result.timings.begin(), graphEntry);
+  grown.timings = timingsCarriedToRegrownGraph(result.timings);
   grown.otherGuidanceTried = result.otherGuidanceTried;
   grown.otherGuidanceKept = result.otherGuidanceKept;
   grown.otherGuidanceError = result.otherGuidanceError;
   grown.spiralStopLifted = result.spiralStopLifted;
   grown.spiralStopLiftedKept = result.spiralStopLiftedKept;
   grown.spiralStopMatching = result.spiralStopMatching;
-  // After the first graph's own entries, the remedies' (discarded runs' seconds: flips unfolded,
-  // the other guidance, earlier regrown graphs) stay counted. Only the three regrown graphs' names
-  // were kept, and a kept regrown graph lost the unfolded run's seconds: Sharp sphere at 30 degrees
-  // reported 54 s of a 70 s run.
-  for (auto t = graphEntry; t != result.timings.end(); ++t)
-    if (!partOfLayoutStage(t->first) && t->first != "layout_stage") grown.timings.push_back(*t);
   auto giveBack = [&] {
     result.features = std::move(grown.features);
     result.field = std::move(grown.field);

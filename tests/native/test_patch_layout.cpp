@@ -901,6 +901,27 @@ TEST(PatchLayoutSuite, RemediesStartOnlyWithinTwiceTheTimeLimit) {
   EXPECT_DOUBLE_EQ(stats["remedies"]["start_deadline_s"].get<double>(), 2e-4);
 }
 
+// A graph grown again (the spiral stop lifted, isolines to twice Lmax) starts its run's timings
+// from the first run's: the stages before the graph, and every remedy's seconds after it (the runs
+// it discarded), but not the first graph's own stage entries, which its own replace. Stop 47 found
+// only three regrown graphs' names kept: a kept regrown graph lost a discarded unfolded run's and
+// the creases' seconds (Sharp sphere at 30 degrees: a total of 54 s for a 70 s run). No mesh
+// without ../shared takes that path, so the rule is checked here on its own.
+TEST(PatchLayoutSuite, RegrownGraphKeepsEveryRemedysSeconds) {
+  const Timings first = {{"read", 0.1},         {"field", 0.2},          {"parameterization", 0.3},
+                         {"graph", 0.4},        {"conflicts", 0.05},     {"separatrix_check", 0.02},
+                         {"matching", 0.6},     {"layout", 0.07},        {"layout_stage", 1.1},
+                         {"unfolded_flips", 2}, {"other_guidance", 3},   {"creases_let_go", 4},
+                         {"lifted_spiral_stop", 5}};
+  const Timings expected = {{"read", 0.1},           {"field", 0.2},          {"parameterization", 0.3},
+                            {"unfolded_flips", 2},   {"other_guidance", 3},   {"creases_let_go", 4},
+                            {"lifted_spiral_stop", 5}};
+  EXPECT_EQ(timingsCarriedToRegrownGraph(first), expected);
+  // Without a graph entry (no graph was built) every entry is carried.
+  const Timings noGraph(first.begin(), first.begin() + 3);
+  EXPECT_EQ(timingsCarriedToRegrownGraph(noGraph), noGraph);
+}
+
 // Sword (quad-dominant, 58 singularities in the smoothed copy's field, which Automatic picks): a
 // close 3-5 pair on the handle leaves a port with a single candidate, which conflicts with every
 // candidate of another port, and the other guidance's graph has no perfect matching either. The

@@ -90,6 +90,9 @@ struct SolvedLayout {
   long sequence = 0;  ///< when it was solved (the oldest is dropped first)
 };
 
+/// Stage (or remedy) name and its seconds, in the order they ran.
+using Timings = std::vector<std::pair<std::string, double>>;
+
 struct LayoutResult {
   std::optional<Features> features;
   std::optional<QuadStructure> quadStructure;      ///< set when the quads were used (pure quad input)
@@ -116,7 +119,7 @@ struct LayoutResult {
   Stage completed = Stage::Read;
   /// Set when the run stopped because the next stage does not exist yet.
   std::string notImplemented;
-  std::vector<std::pair<std::string, double>> timings;  ///< stage name, seconds
+  Timings timings;  ///< stage name, seconds
   StepSeconds layoutSteps;  ///< the layout stage's time: tracing, split + patches, UVs (all rounds)
   /// Optimal solves of this graph by (alpha, time limit), the latest few; `reusedSolve` is set when
   /// the last solveLayout took its result from there.
@@ -174,6 +177,11 @@ void runLayout(const SurfaceMesh& surface, const std::vector<int>& sharpEdges, c
 /// apply): the interactive re-solve, without rebuilding the field, parameterization or graph.
 void solveLayout(const SurfaceMesh& surface, const LayoutOptions& options, const Context& context,
                  LayoutResult& result);
+
+/// The timings a run whose graph is grown again (from the same field and parameterization) starts
+/// with: the entries before the first graph's, then every remedy's after it, without the first
+/// graph's own layout-stage entries (the new graph's replace them). The total counts them all.
+Timings timingsCarriedToRegrownGraph(const Timings& timings);
 
 /// Stats JSON: {"input": ..., "field": ..., "timings_s": ..., "peak_memory_mb": ...}.
 nlohmann::json layoutStats(const SurfaceMesh& surface, const LayoutResult& result);
