@@ -12,15 +12,14 @@ a new object."""
 import bpy
 import numpy as np
 
+from .mesh_io import ATTRIBUTE_FIELDS, read_attribute
+
 LAYOUT_SUFFIX = "_QuadLayout"
 LAYOUT_UV = "QuadLayout"
 FLAWED = "quad_patch_flawed"  # face attribute: the faces of non-quad patches and of patches with flipped UVs
 # Attributes the split mesh makes itself (or that Blender derives).
 _OWN = {"position", "material_index", "sharp_face", "sharp_edge", "quad_patch", "quad_patch_color", "quad_patch_flawed",
         ".edge_verts", ".corner_vert", ".corner_edge", ".select_vert", ".select_edge", ".select_poly"}
-_FIELD = {"FLOAT": ("value", 1), "INT": ("value", 1), "INT8": ("value", 1), "BOOLEAN": ("value", 1),
-          "FLOAT_VECTOR": ("vector", 3), "FLOAT2": ("vector", 2), "FLOAT_COLOR": ("color", 4),
-          "BYTE_COLOR": ("color", 4)}
 
 
 def _remove_previous(obj):
@@ -89,15 +88,6 @@ def _interpolate(values, index, weights, data_type):
     return values[heaviest]
 
 
-def _read_attribute(attribute, count):
-    field, width = _FIELD[attribute.data_type]
-    dtype = bool if attribute.data_type == "BOOLEAN" else (np.int32 if attribute.data_type in ("INT", "INT8")
-                                                           else np.float32)
-    values = np.empty(count * width, dtype=dtype)
-    attribute.data.foreach_get(field, values)
-    return values.reshape(count, width)
-
-
 def _carry_attributes(source, mesh, layout_mesh, corner_loops, corner_vertices, per_loop, polygon_triangle):
     """Generic attributes of the source (point, corner, face domains) onto the split mesh (its loops
     and polygons from the triangle corners by per_loop and polygon_triangle)."""
@@ -108,12 +98,12 @@ def _carry_attributes(source, mesh, layout_mesh, corner_loops, corner_vertices, 
     carried = []
     for attribute in list(source.attributes):
         name = attribute.name
-        if name in _OWN or name.startswith(".") or name in uv_names or attribute.data_type not in _FIELD:
+        if name in _OWN or name.startswith(".") or name in uv_names or attribute.data_type not in ATTRIBUTE_FIELDS:
             continue
         if attribute.domain not in ("POINT", "CORNER", "FACE"):
             continue
         count = {"POINT": len(source.vertices), "CORNER": len(source.loops), "FACE": len(source.polygons)}
-        values = _read_attribute(attribute, count[attribute.domain])
+        values = read_attribute(attribute, count[attribute.domain])
         if attribute.domain == "FACE":
             out = values[source_face[polygon_triangle]]
             target_domain = "FACE"
@@ -127,7 +117,7 @@ def _carry_attributes(source, mesh, layout_mesh, corner_loops, corner_vertices, 
                 out = per_loop(per_corner)
             target_domain = attribute.domain
         target = mesh.attributes.new(name, attribute.data_type, target_domain)
-        field, _ = _FIELD[attribute.data_type]
+        field, _ = ATTRIBUTE_FIELDS[attribute.data_type]
         target.data.foreach_set(field, out.astype(values.dtype).ravel())
         carried.append(name)
     return carried
@@ -304,13 +294,13 @@ def _carry_edge_data(source, mesh, src_edge):
         mesh.edges.foreach_set(name, out)
     for attribute in list(source.attributes):
         if attribute.domain != "EDGE" or attribute.name in _OWN or attribute.name.startswith(".") or \
-                attribute.data_type not in _FIELD:
+                attribute.data_type not in ATTRIBUTE_FIELDS:
             continue
-        values = _read_attribute(attribute, len(source.edges))
+        values = read_attribute(attribute, len(source.edges))
         out = values[index]
         out[inside] = 0
         target = mesh.attributes.get(attribute.name) or mesh.attributes.new(attribute.name, attribute.data_type, "EDGE")
-        field, _ = _FIELD[attribute.data_type]
+        field, _ = ATTRIBUTE_FIELDS[attribute.data_type]
         target.data.foreach_set(field, out.astype(values.dtype).ravel())
 
 

@@ -4,6 +4,20 @@ import numpy as np
 
 # Face-set attribute names: Blender 3.x and 4.x.
 FACE_SET_NAMES = (".sculpt_face_set", "sculpt_face_set")
+# The attribute types read and written as arrays: foreach_get field and values per element.
+ATTRIBUTE_FIELDS = {"FLOAT": ("value", 1), "INT": ("value", 1), "INT8": ("value", 1), "BOOLEAN": ("value", 1),
+                    "FLOAT_VECTOR": ("vector", 3), "FLOAT2": ("vector", 2), "FLOAT_COLOR": ("color", 4),
+                    "BYTE_COLOR": ("color", 4)}
+
+
+def read_attribute(attribute, count):
+    """A generic attribute's values, (count, width), in the dtype of its type."""
+    field, width = ATTRIBUTE_FIELDS[attribute.data_type]
+    dtype = bool if attribute.data_type == "BOOLEAN" else (np.int32 if attribute.data_type in ("INT", "INT8")
+                                                           else np.float32)
+    values = np.empty(count * width, dtype=dtype)
+    attribute.data.foreach_get(field, values)
+    return values.reshape(count, width)
 
 
 def _edge_vertices(mesh):

@@ -7,7 +7,7 @@ import time
 import bpy
 import numpy as np
 
-from . import apply_result, mesh_io, native, ops_repair
+from . import apply_result, beautify, mesh_io, native, ops_repair
 from .core.job import LayoutJob
 
 # The last run's native session, keyed by everything but alpha: changing alpha (e.g. in the redo
@@ -24,6 +24,8 @@ def _summary(stats):
     field = stats.get("field", {})
     lines = [f"Faces: {stats['input']['faces']} ({stats['input']['face_type']}), genus {stats['input']['genus']}"]
     lines += [f"Warning: {warning}" for warning in stats["input"].get("warnings", [])]  # e.g. loose vertices dropped
+    if stats.get("beautified_edges"):
+        lines.append(f"Beautified: {stats['beautified_edges']} edges between flat triangles rotated first")
     quad = stats.get("quad", {})
     if quad.get("used"):
         lines.append(f"Follows the quads: {quad['irregular_vertices']} irregular vertices, base complex "
@@ -161,6 +163,12 @@ class QUADMATCH_OT_layout(bpy.types.Operator):
     use_modifiers: bpy.props.BoolProperty(
         name="Use modifiers", default=False,
         description="Lay out the mesh with its modifiers applied (the result then goes into a new object)")
+    beautify_flat: bpy.props.BoolProperty(
+        name="Beautify flat triangles", default=False,
+        description="First rotate the edges between triangles in one plane as Beautify Faces does, where that "
+                    "moves no material, seam, mark, UV or other attribute: long slivers (text converted to a mesh, "
+                    "CAD exports) give jagged patch boundaries and extra singularities. The shape does not change; "
+                    "the triangulation of those flat parts does, also where no layout curve cuts them")
     parameterization_uv: bpy.props.StringProperty(
         name="Parameterization UV map", default="",
         description="Use this UV map as the parameterization instead of computing one. It must be periodic: "
@@ -187,19 +195,30 @@ class QUADMATCH_OT_layout(bpy.types.Operator):
     _fingerprint = None
     _source_name = None
     _linear = None  # the object's shape-changing linear part, or None
+    _beautified_edges = 0  # edges beautify_flat rotated in the mesh laid out
 
     @classmethod
     def poll(cls, context):
         return active_mesh_in_object_mode(cls, context)
 
     def _source_mesh(self, context, obj):
-        """The mesh to lay out: the object's own, or a copy of the evaluated one (modifiers applied)."""
-        if not self.use_modifiers:
-            return obj.data
-        evaluated = obj.evaluated_get(context.evaluated_depsgraph_get())
-        mesh = bpy.data.meshes.new_from_object(evaluated)
-        mesh.name = "QuadMatchEvaluated"
-        self._source_name = mesh.name
+        """The mesh to lay out: the object's own, or a copy of the evaluated one (modifiers applied);
+        with beautify_flat a copy whose flat triangles were beautified, when any were."""
+        self._beautified_edges = 0
+        if self.use_modifiers:
+            evaluated = obj.evaluated_get(context.evaluated_depsgraph_get())
+            mesh = bpy.data.meshes.new_from_object(evaluated)
+            mesh.name = "QuadMatchEvaluated"
+            self._source_name = mesh.name
+        else:
+            mesh = obj.data
+        candidates = beautify.flippable_edges(mesh) if self.beautify_flat else ()
+        if len(candidates):
+            if mesh is obj.data:
+                mesh = obj.data.copy()  # (the same edge order)
+                mesh.name = "QuadMatchBeautified"
+                self._source_name = mesh.name
+            self._beautified_edges = beautify.beautify_flat_triangles(mesh, candidates)
         return mesh
 
     def _drop_source(self):
@@ -228,9 +247,9 @@ class QUADMATCH_OT_layout(bpy.types.Operator):
         if self.parameterization_uv:
             options["given_uv"] = mesh_io.read_uv_map(source, self.parameterization_uv)
         key = (obj.name, mesh_io.mesh_fingerprint(source), self.use_sharp, self.use_seams,
-               self.use_material_boundaries, self.use_face_sets, self.use_modifiers, self.rho, self.sizing,
-               self.lmax_factor, self.time_limit, self.sharp_angle, self.field_guidance, self.field_smoothing,
-               self.dipole_radius, self.use_quad_structure, self.parameterization_uv,
+               self.use_material_boundaries, self.use_face_sets, self.use_modifiers, self.beautify_flat, self.rho,
+               self.sizing, self.lmax_factor, self.time_limit, self.sharp_angle, self.field_guidance,
+               self.field_smoothing, self.dipole_radius, self.use_quad_structure, self.parameterization_uv,
                None if self._linear is None else self._linear.tobytes(),
                hash(options["given_uv"].tobytes()) if "given_uv" in options else None)
         session = _session_cache["session"] if _session_cache["key"] == key else None
@@ -297,6 +316,7 @@ class QUADMATCH_OT_layout(bpy.types.Operator):
             self._drop_source()
             return {"CANCELLED"}
         stats = job.result
+        stats["beautified_edges"] = self._beautified_edges
         _session_cache["key"], _session_cache["session"] = self._cache_key, job.session
         last = context.scene.quadmatch_last_run
         last.summary = _summary(stats)

@@ -1093,6 +1093,95 @@ class AddonTests(unittest.TestCase):
         self.assertTrue(all(f == (p in flipped) for p, f in zip(patch, flags)))
         self.assertNotIn("quad_patch_flawed", obj.data.attributes)  # the original is unchanged
 
+    def test_beautify_flat_triangles_of_a_text(self):
+        # Text converted to a mesh (Blender's manual shows Beautify Faces on one): each letter's caps
+        # are slivers from rim to rim, which give jagged patch boundaries and extra singularities.
+        # "Beautify flat triangles" rotates their edges first: "QM" merged by distance, 106 -> 60
+        # patches, 50 -> 38 singularities (measured). The shape stays (the same area), the original
+        # is unchanged and the beautified copy is gone.
+        bpy.ops.object.text_add()
+        bpy.context.active_object.data.body = "QM"
+        bpy.context.active_object.data.extrude = 0.1
+        bpy.ops.object.convert(target="MESH")
+        obj = bpy.context.active_object
+        bpy.ops.object.mode_set(mode="EDIT")
+        bpy.ops.mesh.select_all(action="SELECT")
+        bpy.ops.mesh.remove_doubles()
+        bpy.ops.object.mode_set(mode="OBJECT")
+        before = fingerprint(obj)
+        area = sum(polygon.area for polygon in obj.data.polygons)
+        self.assertEqual(run_operator(output="NEW_OBJECT"), {"FINISHED"})
+        plain = self.last_stats()
+        self.assertEqual(plain["beautified_edges"], 0)
+        meshes = set(bpy.data.meshes.keys())
+        self.assertEqual(run_operator(output="NEW_OBJECT", beautify_flat=True), {"FINISHED"})
+        stats = self.last_stats()
+        self.assertGreater(stats["beautified_edges"], 0)
+        self.assertIn("Beautified:", bpy.context.scene.quadmatch_last_run.summary)
+        self.assertTrue(plain["layout"]["valid"])
+        self.assertTrue(stats["layout"]["valid"])
+        self.assertEqual(stats["layout"]["uv_flipped"], 0)
+        self.assertLess(stats["layout"]["patches"], 0.8 * plain["layout"]["patches"])
+        self.assertLess(stats["field"]["count"], plain["field"]["count"])
+        self.assertEqual(fingerprint(obj), before)
+        layout = bpy.data.objects[obj.name + "_QuadLayout"]
+        self.assertAlmostEqual(sum(polygon.area for polygon in layout.data.polygons), area, delta=1e-5 * area)
+        self.assertEqual(set(bpy.data.meshes.keys()), meshes)  # (the previous layout's mesh was replaced)
+
+    def test_beautify_rotates_only_edges_that_carry_nothing(self):
+        # A thin rhombus cut along its long diagonal: two slivers in one plane, whose short diagonal
+        # is the better one. A mark, material, smooth flag, attribute or UV that differs across the
+        # long one, or a bend (also one only in a shape key), keeps it where it is.
+        from quadmatch.beautify import beautify_flat_triangles, flippable_edges
+
+        def rhombus(name):
+            mesh = bpy.data.meshes.new(name)
+            mesh.from_pydata([(-1, 0, 0), (1, 0, 0), (0, 0.1, 0), (0, -0.1, 0)], [], [(0, 1, 2), (1, 0, 3)])
+            return mesh
+
+        def diagonal(mesh):
+            return next(edge.index for edge in mesh.edges if set(edge.vertices) == {0, 1})
+
+        plain = rhombus("plain")
+        self.assertEqual(list(flippable_edges(plain)), [diagonal(plain)])
+        cases = {name: rhombus(name) for name in ("seam", "sharp", "crease", "material", "smooth", "face attribute",
+                                                  "edge attribute", "uv", "corner colour", "custom normal", "bent",
+                                                  "shape key")}
+        cases["seam"].edges[diagonal(cases["seam"])].use_seam = True
+        cases["sharp"].edges[diagonal(cases["sharp"])].use_edge_sharp = True
+        crease = cases["crease"]
+        if "crease" in bpy.types.MeshEdge.bl_rna.properties:  # 3.x (4.x: the attribute)
+            crease.edges[diagonal(crease)].crease = 1.0
+        else:
+            crease.attributes.new("crease_edge", "FLOAT", "EDGE").data[diagonal(crease)].value = 1.0
+        cases["material"].polygons[1].material_index = 1
+        cases["smooth"].polygons[1].use_smooth = not cases["smooth"].polygons[0].use_smooth
+        cases["face attribute"].attributes.new("region", "INT", "FACE").data[1].value = 2
+        weighted = cases["edge attribute"]
+        weighted.attributes.new("weight", "FLOAT", "EDGE").data[diagonal(weighted)].value = 0.5
+        uv = cases["uv"].uv_layers.new(name="UVMap")
+        for loop in cases["uv"].loops:  # the vertices' own x, y; the second face's corner at vertex 0 shifted
+            uv.data[loop.index].uv = cases["uv"].vertices[loop.vertex_index].co.xy
+        uv.data[4].uv.x += 0.5
+        colour = cases["corner colour"].attributes.new("tint", "FLOAT_COLOR", "CORNER")
+        colour.data[3].color = (1, 0, 0, 1)  # the second face's corner at vertex 1, which the first has white
+        custom = cases["custom normal"]
+        if hasattr(custom, "use_auto_smooth"):  # 3.x keeps custom normals only with it
+            custom.use_auto_smooth = True
+        custom.normals_split_custom_set([(0, 0, 1), (0, 0, 1), (0, 0, 1), (0, 0.6, 0.8), (0, 0, 1), (0, 0, 1)])
+        cases["bent"].vertices[3].co.z = 0.01
+        shaped = bpy.data.objects.new("shaped", cases["shape key"])
+        bpy.context.collection.objects.link(shaped)
+        shaped.shape_key_add(name="Basis")
+        shaped.shape_key_add(name="Bend").data[3].co.z = 0.01
+        for name, mesh in cases.items():
+            with self.subTest(case=name):
+                self.assertEqual(len(flippable_edges(mesh)), 0)
+        self.assertEqual(beautify_flat_triangles(plain), 1)
+        self.assertEqual({frozenset(edge.vertices) for edge in plain.edges},
+                         {frozenset(pair) for pair in ((0, 2), (2, 1), (1, 3), (3, 0), (2, 3))})
+        self.assertEqual(beautify_flat_triangles(cases["uv"]), 0)
+
     def test_zz_disable_enable_twice_leaks_nothing(self):
         for _ in range(2):
             bpy.ops.preferences.addon_disable(module="quadmatch")
