@@ -1127,6 +1127,12 @@ class AddonTests(unittest.TestCase):
         layout = bpy.data.objects[obj.name + "_QuadLayout"]
         self.assertAlmostEqual(sum(polygon.area for polygon in layout.data.polygons), area, delta=1e-5 * area)
         self.assertEqual(set(bpy.data.meshes.keys()), meshes)  # (the previous layout's mesh was replaced)
+        # In place: the split of the beautified copy replaces the mesh, and the copy is gone too.
+        self.assertEqual(run_operator(beautify_flat=True), {"FINISHED"})
+        self.assertEqual(self.last_stats()["layout"]["patches"], stats["layout"]["patches"])
+        self.assertEqual(len(set(patch_ids(obj.data))), stats["layout"]["patches"])
+        self.assertAlmostEqual(sum(polygon.area for polygon in obj.data.polygons), area, delta=1e-5 * area)
+        self.assertFalse(any(name.startswith("QuadMatch") for name in bpy.data.meshes.keys()))
 
     def test_beautify_rotates_only_edges_that_carry_nothing(self):
         # A thin rhombus cut along its long diagonal: two slivers in one plane, whose short diagonal
