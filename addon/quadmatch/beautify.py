@@ -59,8 +59,8 @@ def _triangle_normals(points, corners):
 
 
 def flippable_edges(mesh):
-    """Indices of the edges Beautify may rotate: an edge of exactly two triangles in one plane (and
-    oriented alike) in the mesh and in every shape key, with the same material, smooth flag and face
+    """Indices of the edges Beautify may rotate: an edge of exactly two triangles, oriented alike, in
+    one plane in the mesh and in every shape key, with the same material, smooth flag and face
     attributes; not marked (seam, sharp, crease, bevel weight, any edge attribute off its default);
     and with every corner value (UV maps, colours, custom normals) the same on both sides at both ends."""
     n_edges, n_loops = len(mesh.edges), len(mesh.loops)
@@ -82,9 +82,10 @@ def flippable_edges(mesh):
     # The next corner in each triangle: a loop's edge runs from its vertex to the next loop's.
     def following(loop, face):
         return starts[face] + (loop - starts[face] + 1) % 3
-    n1, n2 = following(l1, f1), following(l2, f2)  # (l1 and n2 at one end, n1 and l2 at the other)
-    # One plane, in the mesh and in every shape key (which also leaves out two faces oriented
-    # against each other: their normals are opposite).
+    n1, n2 = following(l1, f1), following(l2, f2)
+    # Oriented alike (l1 and n2 at one end, n1 and l2 at the other): not a face and its duplicate.
+    keep &= (loop_vertex[l1] == loop_vertex[n2]) & (loop_vertex[n1] == loop_vertex[l2])
+    # One plane, in the mesh and in every shape key.
     triangles = np.flatnonzero(totals == 3)
     corners = np.zeros((len(mesh.polygons), 3), dtype=np.int64)
     corners[triangles] = loop_vertex[starts[triangles][:, None] + np.arange(3)]

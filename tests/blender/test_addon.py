@@ -1180,6 +1180,8 @@ class AddonTests(unittest.TestCase):
         bpy.context.collection.objects.link(shaped)
         shaped.shape_key_add(name="Basis")
         shaped.shape_key_add(name="Bend").data[3].co.z = 0.01
+        cases["duplicate"] = bpy.data.meshes.new("duplicate")  # a triangle and its copy: every edge twice
+        cases["duplicate"].from_pydata([(-1, 0, 0), (1, 0, 0), (0, 0.1, 0)], [], [(0, 1, 2), (0, 1, 2)])
         for name, mesh in cases.items():
             with self.subTest(case=name):
                 self.assertEqual(len(flippable_edges(mesh)), 0)
