@@ -130,7 +130,7 @@ def beautify_flat_triangles(mesh, candidates=None):
         bm.from_mesh(mesh)
         bm.edges.ensure_lookup_table()
         edges = [bm.edges[int(i)] for i in candidates]
-        faces = list({face for edge in edges for face in edge.link_faces})
+        faces = sorted({face for edge in edges for face in edge.link_faces}, key=lambda face: face.index)
         result = bmesh.ops.beautify_fill(bm, faces=faces, edges=edges)
         rotated = sum(isinstance(element, bmesh.types.BMEdge) for element in result["geom"])
         if rotated:
