@@ -34,7 +34,13 @@ add_library(assert_probe SHARED native/assert_probe.cpp)
 target_link_libraries(assert_probe PRIVATE -Wl,--no-as-needed PkgConfig::CBC ${CMAKE_DL_LIBS})
 add_test(NAME cli_contract
   COMMAND ${Python_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_cli.py $<TARGET_FILE:quadmatch>)
-set_tests_properties(cli_contract PROPERTIES ENVIRONMENT "QUADMATCH_ASSERT_PROBE_LIBRARY=$<TARGET_FILE:assert_probe>")
+if(QUADMATCH_SANITIZE)
+  # The sanitizers' runtime must be the first library loaded, so no probe is preloaded (those tests
+  # skip), and their shadow memory needs more address space than the limits tested (that test skips).
+  set_tests_properties(cli_contract PROPERTIES ENVIRONMENT "QUADMATCH_SANITIZED=1")
+else()
+  set_tests_properties(cli_contract PROPERTIES ENVIRONMENT "QUADMATCH_ASSERT_PROBE_LIBRARY=$<TARGET_FILE:assert_probe>")
+endif()
 
 # Every shared mesh intake accepts, laid out with the defaults: valid, pure quads, no flipped UVs
 # (about 1.5 minutes on two cores; prints "skipped" without ../shared/meshes).

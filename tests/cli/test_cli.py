@@ -15,10 +15,12 @@ CLI = None
 DATA = Path(__file__).resolve().parent.parent / "data"
 SHARED = Path(__file__).resolve().parents[3] / "shared" / "meshes"
 KNOWN_DEFECTIVE = {"beetle_coarse.obj": "non-manifold edge", "buddha.off": "non-manifold vertex"}
+# A CLI built with the sanitizers (README, "Sanitizers"; ctest sets it) runs several times slower.
+SANITIZED = bool(os.environ.get("QUADMATCH_SANITIZED"))
 
 
 def run(*args):
-    return subprocess.run([CLI, *map(str, args)], capture_output=True, text=True, timeout=300)
+    return subprocess.run([CLI, *map(str, args)], capture_output=True, text=True, timeout=3000 if SANITIZED else 300)
 
 
 def layout_with_stats(test, mesh, *options):
@@ -184,6 +186,9 @@ class Contract(unittest.TestCase):
         # is out of memory).
         import resource
 
+        if SANITIZED:
+            self.skipTest("the sanitizers' shadow memory needs more address space than these limits")
+
         def limited(megabytes, mesh=DATA / "icosahedron.obj"):
             def apply():
                 resource.setrlimit(resource.RLIMIT_AS, (megabytes << 20, resource.RLIM_INFINITY))
@@ -238,7 +243,7 @@ class Contract(unittest.TestCase):
         # into the CLI stands for it) ends the run with one line and exit 4, not SIGABRT.
         probe = os.environ.get("QUADMATCH_ASSERT_PROBE_LIBRARY")
         if not probe:
-            self.skipTest("QUADMATCH_ASSERT_PROBE_LIBRARY not set (ctest sets it)")
+            self.skipTest("QUADMATCH_ASSERT_PROBE_LIBRARY not set (ctest sets it, but for a sanitizer build)")
         mesh = DATA / "icosahedron.obj"
         for fail in (False, True):
             with self.subTest(fail=fail):
@@ -264,7 +269,7 @@ class Contract(unittest.TestCase):
         # the layout is made (the probe library preloaded fails one there; tetra needs CBC).
         probe = os.environ.get("QUADMATCH_ASSERT_PROBE_LIBRARY")
         if not probe:
-            self.skipTest("QUADMATCH_ASSERT_PROBE_LIBRARY not set (ctest sets it)")
+            self.skipTest("QUADMATCH_ASSERT_PROBE_LIBRARY not set (ctest sets it, but for a sanitizer build)")
         for where in ("cbc", "clp", "cbc-once", None):
             with self.subTest(where=where), tempfile.TemporaryDirectory() as tmp:
                 env = dict(os.environ, LD_PRELOAD=probe)
