@@ -7,6 +7,7 @@
 
 #include <Eigen/Eigenvalues>
 #include <algorithm>
+#include <array>
 #include <cstdio>
 #include <cctype>
 #include <charconv>
@@ -21,6 +22,7 @@
 #include <sstream>
 #include <string_view>
 #include <unordered_map>
+#include <tuple>
 #include <unordered_set>
 
 #include "quadmatch/errors.h"
@@ -853,6 +855,43 @@ void rejectCollapsedComponents(const SurfaceMesh& out, const std::vector<long>& 
     throw InputError(s.str());
   }
 }
+
+/// Where components touch without being joined: boundary vertices at exactly the position of a
+/// boundary vertex of another component (Blender's text converted to a mesh: each letter's caps and
+/// sides are pieces of their own). Each piece is laid out on its own, its seams taken as
+/// boundaries. Empty when there are none, else what the components warning adds.
+std::string unjoinedPieces(const SurfaceMesh& out) {
+  struct BoundaryVertex {
+    std::array<double, 3> position;
+    int component, vertex;
+  };
+  std::vector<BoundaryVertex> rim;
+  for (auto v : out.mesh.vertices()) {
+    if (!out.mesh.is_boundary(v)) continue;
+    const auto h = out.mesh.halfedge_handle(v);  // boundary: its face is across it
+    const auto face = out.mesh.face_handle(out.mesh.opposite_halfedge_handle(h));
+    if (!face.is_valid()) continue;
+    const auto& p = out.mesh.point(v);
+    rim.push_back({{p[0], p[1], p[2]}, out.componentOfFace[size_t(face.idx())], out.vertexToInput[size_t(v.idx())]});
+  }
+  std::sort(rim.begin(), rim.end(), [](const BoundaryVertex& a, const BoundaryVertex& b) {
+    return std::tie(a.position, a.component, a.vertex) < std::tie(b.position, b.component, b.vertex);
+  });
+  size_t shared = 0;
+  const BoundaryVertex* first[2] = {nullptr, nullptr};
+  for (size_t i = 0, j = 0; i < rim.size(); i = j) {
+    while (j < rim.size() && rim[j].position == rim[i].position) ++j;
+    if (rim[j - 1].component == rim[i].component) continue;  // (sorted by component within a position)
+    shared += j - i;
+    if (!first[0]) first[0] = &rim[i], first[1] = &rim[j - 1];
+  }
+  if (!shared) return "";
+  return "; " + std::to_string(shared) + " of their boundary vertices lie at the positions of another "
+         "component's (the first: vertices " + std::to_string(first[0]->vertex) + " and " +
+         std::to_string(first[1]->vertex) + " at " + fmt(first[0]->position) +
+         "), so pieces that touch there are laid out apart, their seams as boundaries; if they are meant to be "
+         "one surface, merge them (Blender: Mesh > Clean Up > Merge by Distance)";
+}
 }  // namespace
 
 SurfaceMesh intakeMesh(const MeshArrays& in, const IntakeOptions& options) {
@@ -1290,7 +1329,7 @@ SurfaceMesh intakeMesh(const MeshArrays& in, const IntakeOptions& options) {
   rejectCollapsedComponents(out, compB, info.components);
   if (info.components > 1)
     warnings.push_back("the mesh has " + std::to_string(info.components) +
-                       " connected components; each is laid out on its own");
+                       " connected components; each is laid out on its own" + unjoinedPieces(out));
   info.warnings = std::move(warnings);
   return out;
 }

@@ -275,6 +275,27 @@ TEST(IntakeSuite, EveryDefectHasItsMessage) {
     EXPECT_TRUE(opened.info.zeroWidthCrack.empty());
     EXPECT_EQ(opened.info.boundaryLoops, 2u);
   }
+  // Pieces that touch without being joined (Blender's text converted to a mesh: a letter's caps and
+  // sides): the components warning says where, and what to do. Two squares side by side, the shared
+  // side's vertices duplicated; moved apart, or not touching, it says nothing of it.
+  {
+    MeshArrays pieces;
+    pieces.vertices = {{0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {0, 1, 0}, {1, 0, 0}, {2, 0, 0}, {2, 1, 0}, {1, 1, 0}};
+    pieces.faceSizes = {4, 4};
+    pieces.faceIndices = {0, 1, 2, 3, 4, 5, 6, 7};
+    const SurfaceMesh touching = intakeMesh(pieces);
+    ASSERT_EQ(touching.info.warnings.size(), 1u);
+    EXPECT_EQ(touching.info.warnings[0],
+              "the mesh has 2 connected components; each is laid out on its own; 4 of their boundary vertices lie "
+              "at the positions of another component's (the first: vertices 1 and 4 at (1, 0, 0)), so pieces that "
+              "touch there are laid out apart, their seams as boundaries; if they are meant to be one surface, "
+              "merge them (Blender: Mesh > Clean Up > Merge by Distance)");
+    for (auto& p : pieces.vertices)
+      if (&p - pieces.vertices.data() >= 4) p[0] += 0.5;  // the second square moved away
+    const SurfaceMesh apart = intakeMesh(pieces);
+    ASSERT_EQ(apart.info.warnings.size(), 1u);
+    EXPECT_EQ(apart.info.warnings[0], "the mesh has 2 connected components; each is laid out on its own");
+  }
   // Far from the origin against its size: a warning that says how little of the shape a double
   // resolves there (1e12 out, a sphere 4 across: 5e-5 of it); 1e5 out, a square 1 cm across, is fine.
   {
