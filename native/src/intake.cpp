@@ -21,8 +21,8 @@
 #include <numeric>
 #include <sstream>
 #include <string_view>
-#include <unordered_map>
 #include <tuple>
+#include <unordered_map>
 #include <unordered_set>
 
 #include "quadmatch/errors.h"
