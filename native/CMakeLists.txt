@@ -14,6 +14,7 @@ add_library(quadmatch_core STATIC
   src/separatrices.cpp
   src/patch_layout.cpp
   src/output_polygons.cpp
+  src/quad_mesh.cpp
   src/matching.cpp
   src/matching_cbc.cpp
   src/library_checks.cpp

@@ -6,7 +6,8 @@ add_executable(quadmatch_tests
   native/test_parameterization.cpp
   native/test_singularity_graph.cpp
   native/test_patch_layout.cpp
-  native/test_quad_input.cpp)
+  native/test_quad_input.cpp
+  native/test_quad_mesh.cpp)
 target_link_libraries(quadmatch_tests PRIVATE quadmatch_core GTest::gtest_main)
 target_compile_definitions(quadmatch_tests PRIVATE
   QUADMATCH_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data"

@@ -11,10 +11,12 @@
 #include <algorithm>
 #include <cctype>
 #include <chrono>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <nlohmann/json.hpp>
+#include <optional>
 
 #include "quadmatch/debug_output.h"
 #include "quadmatch/errors.h"
@@ -24,6 +26,7 @@
 #include "quadmatch/library_checks.h"
 #include "quadmatch/matching.h"
 #include "quadmatch/pipeline.h"
+#include "quadmatch/quad_mesh.h"
 #include "quadmatch/shapes.h"
 
 namespace qm = quadmatch;
@@ -87,7 +90,8 @@ void printInfo(const qm::MeshInfo& info, bool asJson) {
 }
 
 struct LayoutArgs {
-  std::string mesh, output, stats, sharpEdgesFile, fieldIn, uvIn, stopAfter = "layout", fieldGuidance = "auto", fieldOut, uvOut, graphOut, separatricesOut, curvesOut;
+  std::string mesh, output, stats, sharpEdgesFile, fieldIn, uvIn, stopAfter = "layout", fieldGuidance = "auto", fieldOut, uvOut, graphOut, separatricesOut, curvesOut, quadsOut;
+  qm::QuadMeshOptions quadMesh;
 };
 
 /// The output files, before any work: none may be an input (`-o mesh.obj` on mesh.obj overwrote the
@@ -103,7 +107,8 @@ void checkOutputFiles(const LayoutArgs& args) {
       {"the mesh", &args.mesh}, {"--sharp-edges", &args.sharpEdgesFile}, {"--field-in", &args.fieldIn}, {"--uv-in", &args.uvIn}};
   const std::vector<std::pair<const char*, const std::string*>> outputs{
       {"-o", &args.output}, {"--stats", &args.stats}, {"--field-out", &args.fieldOut}, {"--uv-out", &args.uvOut},
-      {"--graph-out", &args.graphOut}, {"--separatrices-out", &args.separatricesOut}, {"--curves", &args.curvesOut}};
+      {"--graph-out", &args.graphOut}, {"--separatrices-out", &args.separatricesOut}, {"--curves", &args.curvesOut},
+      {"--quads", &args.quadsOut}};
   for (size_t i = 0; i < outputs.size(); ++i) {
     const auto& [name, path] = outputs[i];
     if (path->empty() || *path == "/dev/null") continue;
@@ -125,6 +130,8 @@ void checkOutputFiles(const LayoutArgs& args) {
 
 int runLayoutCommand(const LayoutArgs& args, qm::LayoutOptions options) {
   checkOutputFiles(args);
+  if (!(args.quadMesh.quadSize > 0) || !std::isfinite(args.quadMesh.quadSize))
+    throw qm::InputError("option quad-size must be a positive number of parametric units (1 = the layout's unit)");
   options.stopAfter = qm::parseStage(args.stopAfter);
   options.field.guidance = qm::parseFieldGuidance(args.fieldGuidance);
   options.validate();
@@ -160,11 +167,20 @@ int runLayoutCommand(const LayoutArgs& args, qm::LayoutOptions options) {
                                          qm::computeSourceCorners(surface.mesh, layout, surface.intakeTriangle));
     qm::writeLayoutObj(layout, args.output, &polygons);
   }
+  std::optional<qm::QuadMesh> quadMesh;
+  if (!args.quadsOut.empty() && result.patches && result.patches->valid) {
+    quadMesh = qm::extractQuadMesh(*result.patches, args.quadMesh);
+    qm::writeQuadMeshObj(*quadMesh, args.quadsOut);
+  }
   if (!args.uvOut.empty() && result.parameterization)
     qm::writeParameterizationObj(surface.mesh, *result.parameterization, args.uvOut);
   nlohmann::json stats = qm::layoutStats(surface, result);
   if (!args.output.empty() && result.patches)
     stats["output"] = {{"faces", polygons.loopTotal.size()}, {"whole_input_polygons", polygons.wholeInputPolygons}};
+  if (quadMesh) {
+    stats["quad_mesh"] = qm::quadMeshStats(*quadMesh, args.quadMesh);
+    stats["timings_s"]["quad_mesh"] = quadMesh->timeS;
+  }
   // The output files' time, beside the pipeline's total (which ends before them).
   stats["timings_s"]["write"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - writeStart).count();
   if (!args.stats.empty()) writeJson(stats, args.stats);
@@ -216,6 +232,20 @@ int runLayoutCommand(const LayoutArgs& args, qm::LayoutOptions options) {
                             patchList(result.patches->uvFlippedPatches))
               << ")"
               << (result.invalidBecause.empty() ? "" : ": " + result.invalidBecause) << "\n";
+  if (quadMesh)
+    std::cout << "quad mesh: " << quadMesh->quads.size() << " quads, " << quadMesh->points.size() << " vertices, "
+              << quadMesh->irregularVertices << " irregular\n";
+  if (!quadMesh && !args.quadsOut.empty())
+    std::cout << "warning: no quad mesh written to '" << args.quadsOut << "': "
+              << (result.patches ? "the layout is not valid" : "no layout") << "\n";
+  if (quadMesh && quadMesh->nonManifoldEdges > 0)
+    std::cout << "warning: the quad mesh is not manifold at " << quadMesh->nonManifoldEdges
+              << " edges (where two layout curves between the same two corners are one quad wide, they become one "
+                 "edge): choose a smaller --quad-size\n";
+  if (quadMesh && quadMesh->degenerateQuads > 0)
+    std::cout << "warning: the quad mesh leaves out " << quadMesh->degenerateQuads
+              << " quads whose corners fold onto each other (where a patch meets itself round a corner of the "
+                 "layout): it has holes there\n";
   return code;
 }
 
@@ -335,6 +365,11 @@ int main(int argc, char** argv) {
   layout->add_option("--graph-out", args.graphOut, "write the graph G with its conflicts (quadmatch-graph-1 JSON)");
   layout->add_option("--separatrices-out", args.separatricesOut, "write the open separatrices as OBJ polylines");
   layout->add_option("--curves", args.curvesOut, "write the layout curves (chosen separatrices) as OBJ polylines");
+  layout->add_option("--quads", args.quadsOut,
+                     "write a quad mesh of the layout (OBJ): each patch a grid of quads, conforming across patches");
+  layout->add_option("--quad-size", args.quadMesh.quadSize,
+                     "quad edge length for --quads in parametric units (--sizing x diagonal; 2 = about a quarter of "
+                     "the quads)")->capture_default_str();
 
   std::string graphPath, solveStats;
   qm::MatchingOptions matchingOptions;

@@ -935,11 +935,13 @@ void computePatchUVs(const TriMesh& original, const Parameterization& param, Pat
     }
   layout.sideOfHalfedge = sideOfHalfedge;
   layout.patchSize.assign(layout.patches, {0, 0});
+  layout.patchChainLength.assign(layout.patches, {0.0, 0.0});
   for (size_t p = 0; p < layout.patches; ++p) {
     if (!sideUsed[4 * p]) continue;  // not a quad: no UVs
     for (int k = 0; k < 2; ++k) {
       const int r = root(int(4 * p + k));
-      layout.patchSize[p][k] = std::max(1, int(std::lround(sum[r] / std::max(1.0, count[r]))));
+      layout.patchChainLength[p][k] = sum[r] / std::max(1.0, count[r]);
+      layout.patchSize[p][k] = std::max(1, int(std::lround(layout.patchChainLength[p][k])));
     }
   }
   // The per-patch map's distortion against each patch's own rectangle (the means of its opposite

@@ -617,6 +617,42 @@ class Contract(unittest.TestCase):
             self.assertEqual(json.loads(stats.read_text())["output"]["whole_input_polygons"], 0)
             self.assertTrue(all(len(face) == 3 for face in faces_of(out)[0]))
 
+    def test_quad_mesh_output(self):
+        # The frame (genus 1): --quads writes a closed quad mesh of its topology, one group per
+        # patch, with the stats' counts; --quad-size 2 has about a quarter of the quads. A quad size
+        # that is not positive is bad input before any work; one far too small after the layout.
+        with tempfile.TemporaryDirectory() as tmp:
+            mesh, sharp = Path(tmp) / "frame.obj", Path(tmp) / "frame.sharp"
+            quads, stats = Path(tmp) / "quads.obj", Path(tmp) / "stats.json"
+            self.assertEqual(run("generate", "frame", "-o", mesh, "--sharp-out", sharp, "--resolution", 3).returncode, 0)
+            counts = {}
+            for size in (1, 2):
+                result = run("layout", mesh, "--sharp-edges", sharp, "--quads", quads, "--quad-size", size,
+                             "--stats", stats)
+                self.assertEqual(result.returncode, 0, result.stderr)
+                data = json.loads(stats.read_text())
+                q = data["quad_mesh"]
+                self.assertIn(f"quad mesh: {q['quads']} quads, {q['vertices']} vertices, {q['irregular_vertices']} "
+                              "irregular", result.stdout)
+                self.assertEqual((q["euler_characteristic"], q["boundary_edges"], q["non_manifold_edges"],
+                                  q["flipped_quads"], q["degenerate_quads"]), (0, 0, 0, 0, 0))
+                self.assertIn("quad_mesh", data["timings_s"])
+                text = quads.read_text().splitlines()
+                faces = [line.split()[1:] for line in text if line.startswith("f ")]
+                self.assertEqual(len(faces), q["quads"])
+                self.assertTrue(all(len(face) == 4 for face in faces))
+                self.assertEqual(sum(line.startswith("v ") for line in text), q["vertices"])
+                self.assertEqual(sum(line.startswith("g patch_") for line in text), data["layout"]["patches"])
+                edges = {frozenset((f[k].split("/")[0], f[(k + 1) % 4].split("/")[0])) for f in faces for k in range(4)}
+                self.assertEqual(q["vertices"] - len(edges) + q["quads"], 0)
+                counts[size] = q["quads"]
+            self.assertLess(abs(counts[2] / counts[1] - 0.25), 0.05)
+            self.assertBadInput(run("layout", mesh, "--quads", quads, "--quad-size", 0),
+                                "option quad-size must be a positive number")
+            self.assertBadInput(run("layout", mesh, "--sharp-edges", sharp, "--quads", quads, "--quad-size", 1e-5),
+                                "choose a larger quad size")
+            self.assertBadInput(run("layout", mesh, "--quads", mesh), "is the mesh read: it would be overwritten")
+
     def test_keep_spiral_stop(self):
         # ABC 3 (shared), its field following its own curvature: with the spiral stop 47 ports have
         # no partner; the default grows the graph without it and gets a valid layout,

@@ -7,6 +7,7 @@
 #include "quadmatch/output_polygons.h"
 #include "quadmatch/parameterization.h"
 #include "quadmatch/patch_layout.h"
+#include "quadmatch/quad_mesh.h"
 #include "quadmatch/separatrices.h"
 #include "quadmatch/shapes.h"
 #include "quadmatch/singularity_graph.h"
@@ -34,6 +35,9 @@ void writeCurvesObj(const SeparatrixGeometry& geometry, const std::string& path)
 /// The split mesh with one group "g patch_K" per patch and its per-patch UVs as vt; its faces are
 /// `polygons` (uncut input polygons whole, see output_polygons.h) when given, else the triangles.
 void writeLayoutObj(const PatchLayout& layout, const std::string& path, const OutputPolygons* polygons = nullptr);
+
+/// The quad mesh with one group "g patch_K" per layout patch and each quad's patch uv as vt.
+void writeQuadMeshObj(const QuadMesh& quads, const std::string& path);
 
 /// Polygon arrays as OBJ; the shape's sharp edges (if any) as two-index lines in `sharpPath`.
 void writeShape(const Shape& shape, const std::string& objPath, const std::string& sharpPath);

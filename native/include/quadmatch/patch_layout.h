@@ -54,6 +54,9 @@ struct PatchLayout {
   /// sides and across every patch boundary: patchUV x patchSize is seamless in lengths. {0, 0} for
   /// patches that are not quads.
   std::vector<std::array<int, 2>> patchSize;
+  /// Per patch: the unrounded lengths behind patchSize, in parametric units (the mean length of the
+  /// chain of sides each direction belongs to; 0 for patches that are not quads), for other grids.
+  std::vector<std::array<double, 2>> patchChainLength;
   std::vector<int> sideOfHalfedge;       ///< per halfedge on a quad patch's boundary: 4 x patch + side (0-3), else -1
   /// UV quality of the quad patches' faces, from the singular values s1 >= s2 of each face's map
   /// from its 3D triangle (in parametric units, world / h) to patchUV scaled to a rectangle:
