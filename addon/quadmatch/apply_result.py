@@ -15,6 +15,7 @@ import numpy as np
 from .mesh_io import ATTRIBUTE_FIELDS, read_attribute
 
 LAYOUT_SUFFIX = "_QuadLayout"
+QUAD_MESH_SUFFIX = "_QuadMesh"
 LAYOUT_UV = "QuadLayout"
 FLAWED = "quad_patch_flawed"  # face attribute: the faces of non-quad patches and of patches with flipped UVs
 # Attributes the split mesh makes itself (or that Blender derives).
@@ -22,9 +23,10 @@ _OWN = {"position", "material_index", "sharp_face", "sharp_edge", "quad_patch", 
         ".edge_verts", ".corner_vert", ".corner_edge", ".select_vert", ".select_edge", ".select_poly"}
 
 
-def _remove_previous(obj):
-    """Delete the layout object an earlier run made for `obj` (only ours); returns the name to use."""
-    name = obj.name + LAYOUT_SUFFIX
+def _remove_previous(obj, suffix=LAYOUT_SUFFIX):
+    """Delete the layout (or quad mesh) object an earlier run made for `obj` (only ours); returns the
+    name to use."""
+    name = obj.name + suffix
     old = bpy.data.objects.get(name)
     if old is not None and old.get("quadmatch_layout_of") == obj.name:
         data = old.data
@@ -399,3 +401,44 @@ def apply_layout(obj, layout_mesh, output="IN_PLACE", uv_mode="PER_PATCH", sourc
     _write_group_weights(layout, names, dense, layout_mesh)
     _write_shape_keys(layout, keys, layout_mesh)
     return layout
+
+
+def apply_quad_mesh(obj, quad_mesh):
+    """Makes `<name>_QuadMesh` beside `obj` (replacing the one an earlier run made): the layout's quad
+    mesh, each patch a grid of quads, with the UV map "QuadLayout" (each patch's unit square), the
+    face attribute "quad_patch", a corner colour per patch and seams on the patch boundaries."""
+    name = _remove_previous(obj, QUAD_MESH_SUFFIX)
+    vertices = np.asarray(quad_mesh["vertices"], dtype=np.float64)
+    quads = np.asarray(quad_mesh["quads"], dtype=np.int32).reshape(-1, 4)
+    patch = np.asarray(quad_mesh["patch"], dtype=np.int32)
+    mesh = bpy.data.meshes.new(name)
+    mesh.vertices.add(len(vertices))
+    mesh.vertices.foreach_set("co", vertices.astype(np.float32).ravel())
+    mesh.loops.add(4 * len(quads))
+    mesh.loops.foreach_set("vertex_index", quads.ravel())
+    mesh.polygons.add(len(quads))
+    mesh.polygons.foreach_set("loop_start", np.arange(0, 4 * len(quads), 4, dtype=np.int32))
+    mesh.polygons.foreach_set("loop_total", np.full(len(quads), 4, dtype=np.int32))
+    mesh.update(calc_edges=True)
+    uv = mesh.uv_layers.new(name=LAYOUT_UV)
+    uv.data.foreach_set("uv", np.asarray(quad_mesh["uv"], dtype=np.float32).ravel())
+    mesh.attributes.new("quad_patch", "INT", "FACE").data.foreach_set("value", patch)
+    colors = np.array(_patch_colors(int(patch.max()) + 1 if len(patch) else 1), dtype=np.float32)
+    corner_colors = np.ones((4 * len(quads), 4), dtype=np.float32)
+    corner_colors[:, :3] = colors[np.repeat(patch, 4)]
+    mesh.attributes.new("quad_patch_color", "FLOAT_COLOR", "CORNER").data.foreach_set("color", corner_colors.ravel())
+    # Seams where the two quads of an edge lie in different patches.
+    edge_of_loop = np.empty(4 * len(quads), dtype=np.int64)
+    mesh.loops.foreach_get("edge_index", edge_of_loop)
+    lowest = np.full(len(mesh.edges), np.iinfo(np.int32).max, dtype=np.int64)
+    highest = np.full(len(mesh.edges), -1, dtype=np.int64)
+    np.minimum.at(lowest, edge_of_loop, np.repeat(patch, 4))
+    np.maximum.at(highest, edge_of_loop, np.repeat(patch, 4))
+    mesh.edges.foreach_set("use_seam", lowest != highest)
+    mesh.validate(clean_customdata=False)
+    quad_object = bpy.data.objects.new(name, mesh)
+    quad_object["quadmatch_layout_of"] = obj.name
+    quad_object.matrix_world = obj.matrix_world.copy()
+    for collection in obj.users_collection:
+        collection.objects.link(quad_object)
+    return quad_object

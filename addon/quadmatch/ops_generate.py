@@ -81,6 +81,18 @@ def _summary(stats):
             where = layout.get("uv_flipped_patches", [])
             lines.append(f"UV: {layout['uv_flipped']} triangles flipped, in patch{'es' if len(where) > 1 else ''} "
                          f"{', '.join(map(str, where))} (marked flawed)")
+    if stats.get("quad_mesh"):
+        quads = stats["quad_mesh"]
+        lines.append(f"Quad mesh: {quads['quads']} quads, {quads['vertices']} vertices, {quads['irregular_vertices']} "
+                     f"irregular; corner angles off 90 by {_number(quads['angle_deviation_deg']['mean'], '.1f')} "
+                     "degrees on average")
+        flaws = [f"{quads[key]} {text}" for key, text in (
+            ("flipped_quads", "quads flipped"), ("degenerate_quads", "quads left out (folded onto a corner)"),
+            ("non_manifold_edges", "non-manifold edges (choose a smaller Quad size)")) if quads.get(key)]
+        if flaws:
+            lines.append(f"Quad mesh: {', '.join(flaws)}")
+    elif stats.get("quad_mesh_error"):
+        lines.append(f"No quad mesh: {stats['quad_mesh_error']}")
     for name, seconds in stats.get("timings_s", {}).items():
         lines.append(f"{name}: {_number(seconds, '.3f')} s")
     return "\n".join(lines)
@@ -186,6 +198,15 @@ class QUADMATCH_OT_layout(bpy.types.Operator):
                                                 "across every patch boundary (seamless texel density)"),
                ("ATLAS", "Packed atlas", "The integer rectangles packed into one texture, without overlap")),
         description="How the per-patch UVs of the map 'QuadLayout' are arranged")
+    quad_mesh: bpy.props.BoolProperty(
+        name="Quad mesh", default=False,
+        description="Also make a quad mesh of a valid layout, in a new object '<name>_QuadMesh': each patch a "
+                    "grid of quads, the grids meeting point for point along the patch boundaries, every vertex "
+                    "on the surface")
+    quad_size: bpy.props.FloatProperty(
+        name="Quad size", default=1.0, min=0.05, soft_max=20.0,
+        description="Quad edge length of the quad mesh, in units of Sizing x the bounding-box diagonal (1: the "
+                    "integer rectangles' grid; 2: about a quarter of the quads)")
 
     _job = None
     _timer = None
@@ -254,7 +275,8 @@ class QUADMATCH_OT_layout(bpy.types.Operator):
                hash(options["given_uv"].tobytes()) if "given_uv" in options else None)
         session = _session_cache["session"] if _session_cache["key"] == key else None
         self._cache_key = key
-        return LayoutJob(module, vertices, faces, sharp, options, session=session)
+        return LayoutJob(module, vertices, faces, sharp, options, session=session,
+                         quad_size=self.quad_size if self.quad_mesh else None)
 
     def execute(self, context):
         try:
@@ -317,6 +339,9 @@ class QUADMATCH_OT_layout(bpy.types.Operator):
             return {"CANCELLED"}
         stats = job.result
         stats["beautified_edges"] = self._beautified_edges
+        quad_mesh = stats.pop("quad_mesh", None)  # the arrays; their stats stay
+        if quad_mesh is not None:
+            stats["quad_mesh"] = quad_mesh.pop("stats")
         _session_cache["key"], _session_cache["session"] = self._cache_key, job.session
         last = context.scene.quadmatch_last_run
         last.summary = _summary(stats)
@@ -324,6 +349,7 @@ class QUADMATCH_OT_layout(bpy.types.Operator):
         last.seconds = time.perf_counter() - self._started
         stats.pop("curves", None)
         layout_mesh = stats.pop("layout_mesh", None)
+
         last.stats_json = json.dumps(stats)
         missing = stats.get("not_implemented")
         obj = bpy.data.objects.get(self._object_name or "")
@@ -342,6 +368,14 @@ class QUADMATCH_OT_layout(bpy.types.Operator):
                 layout = apply_result.apply_layout(obj, layout_mesh, output, self.uv_mode, source)
             finally:
                 self._drop_source()
+            quads = ""
+            if quad_mesh is not None:
+                if self._linear is not None:
+                    quad_mesh["vertices"] = np.asarray(quad_mesh["vertices"]) @ np.linalg.inv(self._linear).T
+                quad_object = apply_result.apply_quad_mesh(obj, quad_mesh)
+                quads = f"; quad mesh '{quad_object.name}': {len(quad_object.data.polygons)} quads"
+            elif stats.get("quad_mesh_error"):
+                quads = f"; no quad mesh: {stats['quad_mesh_error']}"
             patches = stats.get("layout", {})
             where = f"'{layout.name}'" + ("" if output == "IN_PLACE" else " (the original is unchanged)")
             flipped = patches.get("uv_flipped", 0)
@@ -353,7 +387,7 @@ class QUADMATCH_OT_layout(bpy.types.Operator):
                                          "folds, e.g. at a crease's tip); 'Select Flawed Patches' selects them")
             elif patches.get("valid"):
                 self.report({"INFO"}, f"QuadMatch: {patches.get('patches')} quad patches in {where}: seams, UV map "
-                                      "'QuadLayout', attribute 'quad_patch'")
+                                      f"'QuadLayout', attribute 'quad_patch'{quads}")
             else:
                 why = patches.get("invalid_because") or "try another alpha"
                 self.report({"WARNING"}, f"QuadMatch: the layout in {where} is NOT a valid quad layout: "

@@ -15,6 +15,7 @@
 #include "quadmatch/intake.h"
 #include "quadmatch/output_polygons.h"
 #include "quadmatch/pipeline.h"
+#include "quadmatch/quad_mesh.h"
 #include "quadmatch/shapes.h"
 
 namespace py = pybind11;
@@ -235,6 +236,42 @@ struct Session {
     qm::solveLayout(surface, options, context, result);
   }
 
+  /// The quad mesh of the kept layout (quad_mesh.h): vertices (N, 3), quads (Q, 4), patch (Q,), uv
+  /// (Q, 4, 2) per quad corner, and its stats.
+  py::dict quadMesh(double quadSize) const {
+    if (!result.patches) throw qm::InputError("no quad mesh: this session has no layout");
+    qm::QuadMeshOptions options;
+    options.quadSize = quadSize;
+    qm::QuadMesh quads;
+    {
+      py::gil_scoped_release release;
+      quads = qm::extractQuadMesh(*result.patches, options);
+    }
+    py::array_t<double> v({py::ssize_t(quads.points.size()), py::ssize_t(3)});
+    auto vm = v.mutable_unchecked<2>();
+    for (size_t i = 0; i < quads.points.size(); ++i)
+      for (int c = 0; c < 3; ++c) vm(py::ssize_t(i), c) = quads.points[i][c];
+    const py::ssize_t nq = py::ssize_t(quads.quads.size());
+    py::array_t<int32_t> q({nq, py::ssize_t(4)}), patch(nq);
+    py::array_t<float> uv({nq, py::ssize_t(4), py::ssize_t(2)});
+    auto qm_ = q.mutable_unchecked<2>();
+    auto um = uv.mutable_unchecked<3>();
+    for (py::ssize_t k = 0; k < nq; ++k) {
+      patch.mutable_data()[k] = quads.patchOfQuad[size_t(k)];
+      for (int c = 0; c < 4; ++c) {
+        qm_(k, c) = quads.quads[size_t(k)][c];
+        for (int d = 0; d < 2; ++d) um(k, c, d) = float(quads.quadUV[4 * size_t(k) + size_t(c)][d]);
+      }
+    }
+    py::dict out;
+    out["vertices"] = v;
+    out["quads"] = q;
+    out["patch"] = patch;
+    out["uv"] = uv;
+    out["stats"] = jsonToPython(qm::quadMeshStats(quads, options));
+    return out;
+  }
+
   py::dict toPython() const {
     py::dict out = jsonToPython(qm::layoutStats(surface, result));
     if (result.separatrices && !result.separatrices->curves.empty()) {
@@ -414,7 +451,11 @@ PYBIND11_MODULE(_native, m) {
             return session.toPython();
           },
           py::arg("alpha"), py::arg("progress") = py::none(), py::arg("cancel") = nullptr,
-          "Matching and layout again with a new alpha, on the kept graph (no field/parameterization/graph).");
+          "Matching and layout again with a new alpha, on the kept graph (no field/parameterization/graph).")
+      .def("quad_mesh", &Session::quadMesh, py::arg("quad_size") = 1.0,
+           "The quad mesh of the kept (valid) layout: each patch a grid of quads of about quad_size parametric "
+           "units, conforming across patches; dict of vertices (N,3), quads (Q,4), patch (Q,), uv (Q,4,2), stats. "
+           "Raises InputError when the layout is not valid or the quad size gives too many quads.");
 
   m.def(
       "make_shape",

@@ -846,6 +846,74 @@ class AddonTests(unittest.TestCase):
         self.assertEqual(run_operator(output="NEW_OBJECT"), {"FINISHED"})
         self.assertNotEqual(self.last_stats()["layout"]["patches"], stats_scaled["layout"]["patches"])
 
+    def test_quad_mesh_goes_into_an_object_of_its_own(self):
+        # The cube with its edges marked sharp, its quads left to the cross field: 6 grids of 14 x 14
+        # quads at quad size 4 (a face is 57.7 units), closed, on the cube, seams on its 12 edges; the
+        # cube itself is unchanged.
+        import numpy as np
+
+        obj = subdivided_cube()
+        before = fingerprint(obj)
+        self.assertEqual(run_operator(output="NEW_OBJECT", use_quad_structure=False, quad_mesh=True, quad_size=4.0),
+                         {"FINISHED"})
+        self.assertEqual(fingerprint(obj), before)
+        quads = bpy.data.objects[obj.name + "_QuadMesh"]
+        mesh = quads.data
+        self.assertEqual(len(mesh.polygons), 6 * 14 * 14)
+        self.assertTrue(all(len(p.vertices) == 4 for p in mesh.polygons))
+        self.assertEqual(len(mesh.vertices) - len(mesh.edges) + len(mesh.polygons), 2)
+        bm = bmesh.new()
+        bm.from_mesh(mesh)
+        self.assertTrue(all(len(e.link_faces) == 2 for e in bm.edges))
+        bm.free()
+        co = np.array([v.co for v in mesh.vertices])
+        self.assertLess(np.abs(np.abs(co).max(axis=1) - 1).max(), 1e-5)  # on the cube's surface
+        seams = [e for e in mesh.edges if e.use_seam]
+        self.assertEqual(len(seams), 12 * 14)
+        self.assertTrue(all(on_cube_edge(edge_midpoint(mesh, e)) for e in seams))
+        self.assertEqual(len(set(patch_ids(mesh))), 6)
+        assert_uvs_valid(self, mesh)
+        stats = self.last_stats()["quad_mesh"]
+        self.assertEqual((stats["quads"], stats["irregular_vertices"], stats["flipped_quads"]), (1176, 8, 0))
+        self.assertIn("Quad mesh: 1176 quads, 1178 vertices, 8 irregular", bpy.context.scene.quadmatch_last_run.summary)
+        # Again with another alpha (the kept graph) and another quad size: the quad mesh is replaced.
+        make_active(obj)
+        self.assertEqual(run_operator(output="NEW_OBJECT", use_quad_structure=False, alpha=1.0, quad_mesh=True,
+                                      quad_size=8.0), {"FINISHED"})
+        self.assertTrue(self.last_stats()["reused_graph"])
+        self.assertEqual(sum(o.name.startswith(obj.name + "_QuadMesh") for o in bpy.data.objects), 1)
+        self.assertEqual(len(bpy.data.objects[obj.name + "_QuadMesh"].data.polygons), 6 * 7 * 7)
+        # Laid out along its own quads, the unit is one of them (4 a side): quad size 0.5 halves each.
+        make_active(obj)
+        self.assertEqual(run_operator(output="NEW_OBJECT", quad_mesh=True, quad_size=0.5), {"FINISHED"})
+        self.assertTrue(self.last_stats()["quad"]["used"])
+        quads = bpy.data.objects[obj.name + "_QuadMesh"].data
+        self.assertEqual(len(quads.polygons), 6 * 8 * 8)
+        grid = {tuple(np.round(v.co, 5)) for v in quads.vertices}
+        self.assertTrue(all(tuple(np.round(v.co, 5)) in grid for v in obj.data.vertices))  # a refinement of them
+        # Without the option none is made.
+        make_active(obj)
+        self.assertEqual(run_operator(output="NEW_OBJECT"), {"FINISHED"})
+        self.assertNotIn("quad_mesh", self.last_stats())
+
+    def test_quad_mesh_of_an_unevenly_scaled_object_lies_on_what_the_user_sees(self):
+        # Scale (3, 1, 1) on a UV sphere: the quad mesh is in the object's own coordinates, with its
+        # matrix, so that in the world it lies on the ellipsoid (within the sphere's facets).
+        import numpy as np
+
+        bpy.ops.mesh.primitive_uv_sphere_add()
+        sphere = bpy.context.active_object
+        sphere.scale = (3.0, 1.0, 1.0)
+        self.assertEqual(run_operator(output="NEW_OBJECT", quad_mesh=True, quad_size=2.0), {"FINISHED"})
+        self.assertTrue(self.last_stats()["layout"]["valid"])
+        quads = bpy.data.objects[sphere.name + "_QuadMesh"]
+        self.assertEqual(tuple(quads.scale), (3.0, 1.0, 1.0))
+        local = np.array([v.co for v in quads.data.vertices])
+        self.assertGreater(len(local), 100)
+        radius = np.linalg.norm(local, axis=1)  # the unit sphere in the object's coordinates
+        self.assertLess(np.abs(radius - 1).max(), 0.01)
+        self.assertEqual(len(quads.data.vertices) - len(quads.data.edges) + len(quads.data.polygons), 2)
+
     def test_atlas_uvs_pack_patches_without_overlap(self):
         obj = subdivided_cube()
         self.assertEqual(run_operator(uv_mode="ATLAS"), {"FINISHED"})

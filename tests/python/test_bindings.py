@@ -299,6 +299,34 @@ class Session(unittest.TestCase):
         self.assertEqual(back["layout"]["patches"], first["layout"]["patches"])
         self.assertEqual(list(back["layout_mesh"]["patch"]), list(first["layout_mesh"]["patch"]))
 
+    def test_quad_mesh_of_the_kept_layout(self):
+        # The frame (genus 1, creases sharp): a closed quad mesh of its topology, every quad in a patch
+        # of the layout, after a re-solve too; a quad size too small is an InputError (a ValueError).
+        shape = qm.make_shape("frame", resolution=3)
+        args = (shape["vertices"], (shape["face_sizes"], shape["face_indices"]), shape["sharp_edges"])
+        session = qm.LayoutSession(*args, {"alpha": 5.0})
+        for alpha in (5.0, 0.5):
+            result = session.resolve(alpha) if alpha != 5.0 else session.result()
+            self.assertTrue(result["layout"]["valid"])
+            quads = session.quad_mesh(2.0)
+            stats = quads["stats"]
+            self.assertEqual(quads["quads"].shape, (stats["quads"], 4))
+            self.assertEqual(quads["vertices"].shape, (stats["vertices"], 3))
+            self.assertEqual(quads["uv"].shape, (stats["quads"], 4, 2))
+            self.assertEqual(stats["euler_characteristic"], 0)
+            self.assertEqual((stats["boundary_edges"], stats["non_manifold_edges"], stats["flipped_quads"]), (0, 0, 0))
+            edges = {tuple(sorted((int(q[k]), int(q[(k + 1) % 4])))) for q in quads["quads"] for k in range(4)}
+            self.assertEqual(len(quads["vertices"]) - len(edges) + len(quads["quads"]), 0)
+            self.assertEqual(set(quads["patch"].tolist()), set(range(result["layout"]["patches"])))
+            self.assertGreaterEqual(quads["uv"].min(), 0.0)
+            self.assertLessEqual(quads["uv"].max(), 1.0)
+        finer = session.quad_mesh(1.0)["stats"]["quads"]
+        self.assertGreater(finer, 3 * stats["quads"])  # about 4x
+        with self.assertRaisesRegex(ValueError, "choose a larger quad size"):
+            session.quad_mesh(1e-4)
+        with self.assertRaisesRegex(ValueError, "quad size must be a positive number"):
+            session.quad_mesh(0.0)
+
     def test_openblas_runs_one_thread_during_a_run_and_gets_its_count_back(self):
         # As the CLI runs it: its idle workers would spin on Blender's other core, and the rounding
         # of a folded map's factorizations would differ from the CLI's.

@@ -8,8 +8,9 @@ import threading
 
 
 class LayoutJob:
-    def __init__(self, native, vertices, faces, sharp_edges, options, session=None):
+    def __init__(self, native, vertices, faces, sharp_edges, options, session=None, quad_size=None):
         self._native = native
+        self._quad_size = quad_size  # also make the layout's quad mesh (result["quad_mesh"]) with it
         self._args = (vertices, faces, sharp_edges, options)
         self.session = session
         self.reused_graph = session is not None
@@ -49,5 +50,10 @@ class LayoutJob:
                                                           cancel=self.cancel_token)
                 self.result = self.session.result()
             self.result["reused_graph"] = self.reused_graph
+            if self._quad_size is not None and self.result.get("layout", {}).get("valid"):
+                try:
+                    self.result["quad_mesh"] = self.session.quad_mesh(self._quad_size)
+                except self._native.InputError as exc:  # e.g. far too many quads: the layout stands
+                    self.result["quad_mesh_error"] = str(exc)
         except Exception as exc:  # reported on the main thread
             self.error = exc
