@@ -19,6 +19,9 @@ into bench/results.md (+ bench/results.csv for the corpus):
     python3 bench/run.py matched    [--radii 0.02,...] [--alignments 0.02,...] [--jobs 2] [--only ...]
                                       (the issue's nine paper models at the singularity count closest to
                                       the paper's fields': the paper's band there and with the defaults)
+    python3 bench/run.py quadmesh   [--quad-size 1] [--jobs 2] [--only ...]
+                                      (every readable shared mesh's quad mesh, --quads: its counts,
+                                      topology against the input's, flaws, corner angles)
     python3 bench/run.py all
 
 --cli PATH uses another quadmatch binary (default build/bin/quadmatch); --out DIR writes the
@@ -240,6 +243,36 @@ class Bench:
             rows.append(row)
             print(json.dumps(row), flush=True)
         self.results["pairs"] = {"time_limit": self.time_limit, "radius": radius, "rows": rows}
+        self.save()
+
+    def quadmesh(self, only, quad_size, jobs):
+        """Every readable shared mesh's quad mesh (--quads at `quad_size`): counts, whether its Euler
+        characteristic and boundary are the input's, its flaws and corner angles."""
+        names = only or sorted(p.name for p in self.meshes.iterdir()
+                               if p.suffix in (".obj", ".off", ".ply", ".stl") and p.name not in UNREADABLE)
+
+        def run(name):
+            with tempfile.TemporaryDirectory() as tmp:
+                stats, code, wall, error = self.layout(self.meshes / name, ["--quads", str(Path(tmp) / "quads.obj"),
+                                                                            "--quad-size", f"{quad_size:g}"])
+            lay, quads, inp = ((stats or {}).get(k) or {} for k in ("layout", "quad_mesh", "input"))
+            row = {"model": name, "patches": lay.get("patches"), "valid": bool(lay.get("valid")), "exit": code,
+                   "singularities": ((stats or {}).get("field") or {}).get("count")}
+            if quads:
+                row.update({k: quads[k] for k in ("quads", "vertices", "irregular_vertices", "non_manifold_edges",
+                                                   "degenerate_quads", "flipped_quads", "points_not_covered")})
+                row.update(topology=quads["euler_characteristic"] == inp.get("euler_characteristic") and
+                           (quads["boundary_edges"] > 0) == (inp.get("boundary_edges", 0) > 0),
+                           angle_mean=round(quads["angle_deviation_deg"]["mean"], 1),
+                           angle_p95=round(quads["angle_deviation_deg"]["p95"], 1),
+                           min_angle=round(quads["min_angle_deg"], 1), time_s=round(quads["time_s"], 3))
+            return row
+
+        with concurrent.futures.ThreadPoolExecutor(max_workers=max(1, jobs)) as pool:
+            rows = list(pool.map(run, names))
+        for row in rows:
+            print(json.dumps(row), flush=True)
+        self.results["quadmesh"] = {"time_limit": self.time_limit, "quad_size": quad_size, "rows": rows}
         self.save()
 
     def matched(self, only, radii, alignments, jobs):
@@ -677,6 +710,27 @@ def render(results, out):
         band0 = sum(in_band(r["default"], PAPER[r["model"]]) for r in ma["rows"])
         lines += ["", f"In the band: {band} of {len(ma['rows'])} at the paper's singularity count, "
                       f"{band0} with the defaults.", ""]
+    qm = results.get("quadmesh")
+    if qm:
+        lines += table_section(
+            f"Quad meshes (`--quads`, quad size {qm['quad_size']:g}, matching limit {qm['time_limit']:g} s)",
+            "Each valid layout made into a quad mesh, every patch a grid of quads (README, \"Quad mesh\"). "
+            "*topology* = its Euler characteristic and boundary are the input's; *irregular* = inner vertices "
+            "of valence other than 4; *angle* = mean and p95 of |corner angle - 90| degrees, and the smallest.",
+            ["model", "patches", "singularities", "quads", "vertices", "irregular", "topology", "non-manifold edges",
+             "degenerate", "flipped", "angle mean / p95 / min", "s"])
+        made = [r for r in qm["rows"] if r.get("quads") is not None]
+        for r in made:
+            lines.append(f"| {r['model']} | {r['patches']} | {r['singularities']} | {r['quads']} | {r['vertices']} | "
+                         f"{r['irregular_vertices']} | {r['topology']} | {r['non_manifold_edges']} | "
+                         f"{r['degenerate_quads']} | {r['flipped_quads']} | {r['angle_mean']} / {r['angle_p95']} / "
+                         f"{r['min_angle']} | {r['time_s']} |")
+        flawless = sum(r["topology"] and not (r["non_manifold_edges"] or r["degenerate_quads"] or r["flipped_quads"])
+                       for r in made)
+        missing = " (the others' layouts are not valid)" if len(made) < len(qm["rows"]) else ""
+        lines += ["", f"Quad meshes: {len(made)} of {len(qm['rows'])} meshes{missing}; "
+                      f"{sum(r['topology'] for r in made)} with the input's topology, {flawless} without any flaw; "
+                      f"{sum(r['quads'] for r in made)} quads in all.", ""]
     ga = results.get("gallery")
     if ga:
         lines += ["## Gallery", "", "Pictures in `docs/gallery/` (made by `python3 bench/run.py gallery`).", ""]
@@ -690,7 +744,7 @@ def render(results, out):
 def main():
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("section", choices=["corpus", "scaling", "alpha", "quadriflow", "gallery", "targets", "cad",
-                                            "pairs", "matched", "all"])
+                                            "pairs", "matched", "quadmesh", "all"])
     parser.add_argument("--meshes", default=str(SHARED))
     parser.add_argument("--only", default="")
     parser.add_argument("--time-limit", type=float, default=30)
@@ -707,6 +761,7 @@ def main():
     parser.add_argument("--radius", type=float, default=0.03, help="pairs: the --dipole-radius")
     parser.add_argument("--radii", default="0.02,0.03,0.04,0.05,0.06,0.08,0.1,0.12,0.14,0.16,0.2",
                         help="matched: the --dipole-radius values tried")
+    parser.add_argument("--quad-size", type=float, default=1.0, help="quadmesh: the --quad-size")
     parser.add_argument("--alignments", default="0.02,0.03,0.05,0.08,0.12",
                         help="matched: the --curvature-alignment values tried")
     args = parser.parse_args()
@@ -728,6 +783,8 @@ def main():
         bench.cad(only, [float(a) for a in args.angles.split(",") if a], args.run_timeout, args.jobs)
     if args.section in ("pairs", "all"):
         bench.pairs(only, args.radius, args.jobs)
+    if args.section in ("quadmesh", "all"):
+        bench.quadmesh(only, args.quad_size, args.jobs)
     if args.section in ("matched", "all"):
         bench.matched(only, [float(r) for r in args.radii.split(",") if r],
                       [float(c) for c in args.alignments.split(",") if c], args.jobs)

@@ -1,7 +1,8 @@
 """Headless demo, run by `python3 build_addon.py demo` inside Blender:
     blender --background --factory-startup --python scripts/blender_demo.py -- dist/quadmatch.zip out/demo
 Installs the add-on into the (temporary) user dirs, builds the embedded demo mesh (a block with a
-hole: genus 1, sharp creases), runs the operator and writes demo.blend, demo.obj, stats.json, demo.png."""
+hole: genus 1, sharp creases), runs the operator and writes demo.blend, demo.obj, stats.json, demo.png,
+and the layout's quad mesh: demo_quads.obj, demo_quads.png."""
 
 import json
 import sys
@@ -38,7 +39,7 @@ bpy.context.scene.collection.objects.link(obj)
 bpy.context.view_layer.objects.active = obj
 obj.select_set(True)
 
-result = bpy.ops.mesh.quadmatch_layout(output="NEW_OBJECT")
+result = bpy.ops.mesh.quadmatch_layout(output="NEW_OBJECT", quad_mesh=True, quad_size=2.0)
 last = bpy.context.scene.quadmatch_last_run
 stats = json.loads(last.stats_json) if last.stats_json else {}
 (out_dir / "stats.json").write_text(json.dumps(stats, indent=2))
@@ -80,12 +81,30 @@ scene.render.resolution_x = scene.render.resolution_y = 640
 scene.render.filepath = str(out_dir / "demo.png")
 bpy.ops.render.render(write_still=True)
 
-bpy.ops.object.select_all(action="DESELECT")
-shown.select_set(True)
-bpy.context.view_layer.objects.active = shown
-if hasattr(bpy.ops.wm, "obj_export"):
-    bpy.ops.wm.obj_export(filepath=str(out_dir / "demo.obj"), export_selected_objects=True, export_materials=False,
-                          export_uv=True)
+
+
+def export_obj(selected, path):
+    bpy.ops.object.select_all(action="DESELECT")
+    selected.select_set(True)
+    bpy.context.view_layer.objects.active = selected
+    if hasattr(bpy.ops.wm, "obj_export"):
+        bpy.ops.wm.obj_export(filepath=str(path), export_selected_objects=True, export_materials=False, export_uv=True)
+
+
+export_obj(shown, out_dir / "demo.obj")
+# The quad mesh: its patches in colours, its edges drawn by a wireframe modifier for the picture.
+quads = bpy.data.objects.get(obj.name + "_QuadMesh")
+if quads is not None:
+    export_obj(quads, out_dir / "demo_quads.obj")
+    shown.hide_render = True
+    wire = quads.modifiers.new("edges", "WIREFRAME")
+    wire.thickness, wire.use_replace, wire.use_even_offset = 0.012, False, False
+    if "quad_patch_color" in quads.data.color_attributes:
+        quads.data.color_attributes.active_color = quads.data.color_attributes["quad_patch_color"]
+    scene.render.filepath = str(out_dir / "demo_quads.png")
+    bpy.ops.render.render(write_still=True)
+    quads.modifiers.remove(wire)
+    shown.hide_render = False
 bpy.ops.wm.save_as_mainfile(filepath=str(out_dir / "demo.blend"))
 
 field = stats.get("field", {})
@@ -105,4 +124,8 @@ if stats.get("layout"):
 if stats.get("not_implemented"):
     print(f"  NOT IMPLEMENTED YET: '{stats['not_implemented']}'")
 print(f"  result object: '{shown.name}' (seams, UV map 'QuadLayout', face attribute 'quad_patch')")
-print(f"  wrote {out_dir}/demo.png, demo.blend, demo.obj, stats.json")
+if stats.get("quad_mesh"):
+    q = stats["quad_mesh"]
+    print(f"  quad mesh '{quads.name}': {q['quads']} quads, {q['vertices']} vertices, {q['irregular_vertices']} "
+          f"irregular, Euler characteristic {q['euler_characteristic']}, {q['flipped_quads']} flipped")
+print(f"  wrote {out_dir}/demo.png, demo.blend, demo.obj, stats.json" + (", demo_quads.png, demo_quads.obj" if quads else ""))
