@@ -43,6 +43,14 @@ def _patch_colors(count):
     return [colorsys.hsv_to_rgb((0.618033988749895 * k) % 1.0, 0.6, 0.9) for k in range(count)]
 
 
+def _add_patch_colors(mesh, corner_patch):
+    """The corner colour attribute "quad_patch_color": each corner its patch's colour."""
+    colors = np.array(_patch_colors(int(corner_patch.max()) + 1 if len(corner_patch) else 1), dtype=np.float32)
+    corner_colors = np.ones((len(corner_patch), 4), dtype=np.float32)
+    corner_colors[:, :3] = colors[corner_patch]
+    mesh.attributes.new("quad_patch_color", "FLOAT_COLOR", "CORNER").data.foreach_set("color", corner_colors.ravel())
+
+
 def atlas_uvs(patch, uv, sizes):
     """Per-patch rectangles of their seamless integer sizes (w x h), shelf-packed largest first with
     a margin into [0,1]^2: one texel density for every patch."""
@@ -203,10 +211,7 @@ def build_layout_mesh(source, layout_mesh, name, uv_mode="PER_PATCH"):
                              for key in ("flawed_patches", "uv_flipped_patches")])
     if len(flawed):
         mesh.attributes.new(FLAWED, "BOOLEAN", "FACE").data.foreach_set("value", np.isin(polygon_patch, flawed))
-    colors = np.array(_patch_colors(int(patch.max()) + 1 if nf else 1), dtype=np.float32)
-    corner_colors = np.ones((len(corner), 4), dtype=np.float32)
-    corner_colors[:, :3] = colors[np.repeat(polygon_patch, loop_total)]
-    mesh.attributes.new("quad_patch_color", "FLOAT_COLOR", "CORNER").data.foreach_set("color", corner_colors.ravel())
+    _add_patch_colors(mesh, np.repeat(polygon_patch, loop_total))
 
     edge_vertices = np.empty(2 * len(mesh.edges), dtype=np.int64)
     mesh.edges.foreach_get("vertices", edge_vertices)
@@ -392,12 +397,7 @@ def apply_layout(obj, layout_mesh, output="IN_PLACE", uv_mode="PER_PATCH", sourc
         _write_shape_keys(obj, keys, layout_mesh)
         return obj
     name = _remove_previous(obj)
-    mesh = build_layout_mesh(source, layout_mesh, name, uv_mode)
-    layout = bpy.data.objects.new(name, mesh)
-    layout["quadmatch_layout_of"] = obj.name
-    layout.matrix_world = obj.matrix_world.copy()
-    for collection in obj.users_collection:
-        collection.objects.link(layout)
+    layout = _object_beside(obj, name, build_layout_mesh(source, layout_mesh, name, uv_mode))
     _write_group_weights(layout, names, dense, layout_mesh)
     _write_shape_keys(layout, keys, layout_mesh)
     return layout
@@ -423,10 +423,7 @@ def apply_quad_mesh(obj, quad_mesh):
     uv = mesh.uv_layers.new(name=LAYOUT_UV)
     uv.data.foreach_set("uv", np.asarray(quad_mesh["uv"], dtype=np.float32).ravel())
     mesh.attributes.new("quad_patch", "INT", "FACE").data.foreach_set("value", patch)
-    colors = np.array(_patch_colors(int(patch.max()) + 1 if len(patch) else 1), dtype=np.float32)
-    corner_colors = np.ones((4 * len(quads), 4), dtype=np.float32)
-    corner_colors[:, :3] = colors[np.repeat(patch, 4)]
-    mesh.attributes.new("quad_patch_color", "FLOAT_COLOR", "CORNER").data.foreach_set("color", corner_colors.ravel())
+    _add_patch_colors(mesh, np.repeat(patch, 4))
     # Seams where the two quads of an edge lie in different patches.
     edge_of_loop = np.empty(4 * len(quads), dtype=np.int64)
     mesh.loops.foreach_get("edge_index", edge_of_loop)
@@ -436,9 +433,15 @@ def apply_quad_mesh(obj, quad_mesh):
     np.maximum.at(highest, edge_of_loop, np.repeat(patch, 4))
     mesh.edges.foreach_set("use_seam", lowest != highest)
     mesh.validate(clean_customdata=False)
-    quad_object = bpy.data.objects.new(name, mesh)
-    quad_object["quadmatch_layout_of"] = obj.name
-    quad_object.matrix_world = obj.matrix_world.copy()
+    return _object_beside(obj, name, mesh)
+
+
+def _object_beside(obj, name, mesh):
+    """A new object `name` of `mesh` where `obj` is (its matrix, its collections), marked as ours for
+    _remove_previous."""
+    made = bpy.data.objects.new(name, mesh)
+    made["quadmatch_layout_of"] = obj.name
+    made.matrix_world = obj.matrix_world.copy()
     for collection in obj.users_collection:
-        collection.objects.link(quad_object)
-    return quad_object
+        collection.objects.link(made)
+    return made
