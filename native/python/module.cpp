@@ -260,7 +260,7 @@ struct Session {
       patch.mutable_data()[k] = quads.patchOfQuad[size_t(k)];
       for (int c = 0; c < 4; ++c) {
         qm_(k, c) = quads.quads[size_t(k)][c];
-        for (int d = 0; d < 2; ++d) um(k, c, d) = float(quads.quadUV[4 * size_t(k) + size_t(c)][d]);
+        for (int d = 0; d < 2; ++d) um(k, c, d) = float(quads.uv[size_t(quads.quadUV[size_t(k)][c])][d]);
       }
     }
     py::dict out;

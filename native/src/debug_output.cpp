@@ -190,12 +190,12 @@ void writeQuadMeshObj(const QuadMesh& quads, const std::string& path) {
   TextBuffer out;
   out << "# QuadMatch quad mesh: " << quads.quads.size() << " quads in " << quads.gridSize.size() << " patches\n";
   for (const Vec3& p : quads.points) out << "v " << p[0] << " " << p[1] << " " << p[2] << "\n";
-  for (const auto& uv : quads.quadUV) out << "vt " << uv[0] << " " << uv[1] << "\n";
+  for (const auto& uv : quads.uv) out << "vt " << uv[0] << " " << uv[1] << "\n";
   int patch = -1;
   for (size_t q = 0; q < quads.quads.size(); ++q) {
     if (quads.patchOfQuad[q] != patch) out << "g patch_" << (patch = quads.patchOfQuad[q]) << "\n";
     out << "f";
-    for (size_t k = 0; k < 4; ++k) out << " " << quads.quads[q][k] + 1 << "/" << 4 * q + k + 1;
+    for (size_t k = 0; k < 4; ++k) out << " " << quads.quads[q][k] + 1 << "/" << quads.quadUV[q][k] + 1;
     out << "\n";
   }
   out.write(path);

@@ -8,8 +8,8 @@
 #include <map>
 #include <numeric>
 #include <set>
+#include <sstream>
 #include <string>
-#include <unordered_map>
 
 #include "quadmatch/errors.h"
 
@@ -160,10 +160,13 @@ QuadMesh extractQuadMesh(const PatchLayout& layout, const QuadMeshOptions& optio
       quads.gridSize[p][k] = int(std::max(1.0, std::min(1e9, std::round(layout.patchChainLength[p][k] / options.quadSize))));
     total += double(quads.gridSize[p][0]) * quads.gridSize[p][1];
   }
-  if (total > double(options.maxQuads))
-    throw InputError("a quad size of " + std::to_string(options.quadSize) + " gives " +
+  if (total > double(options.maxQuads)) {
+    std::ostringstream size;
+    size << options.quadSize;
+    throw InputError("a quad size of " + size.str() + " gives " +
                      std::to_string(uint64_t(total)) + " quads, more than " + std::to_string(options.maxQuads) +
                      ": choose a larger quad size");
+  }
   std::vector<std::vector<int>> facesOfPatch(layout.patches);
   for (auto f : layout.mesh.faces()) facesOfPatch[size_t(layout.patchOfFace[f.idx()])].push_back(f.idx());
 
@@ -265,11 +268,17 @@ QuadMesh extractQuadMesh(const PatchLayout& layout, const QuadMeshOptions& optio
         }
         quads.quads.push_back({numbered(corner[0]), numbered(corner[1]), numbered(corner[2]), numbered(corner[3])});
         quads.patchOfQuad.push_back(int(p));
-        for (const auto& [u, v] : {std::array<int, 2>{i, j}, {i + 1, j}, {i + 1, j + 1}, {i, j + 1}})
-          quads.quadUV.push_back({double(u) / nu, double(v) / nv});
+        quads.quadUV.push_back(corner);  // (grid point indices: uv is per grid point)
       }
   }
   quads.points = std::move(kept);
+  quads.uv.resize(size_t(firstPoint.back()));
+  for (size_t p = 0; p < layout.patches; ++p) {
+    const auto [nu, nv] = quads.gridSize[p];
+    for (int j = 0; j <= nv && nu > 0; ++j)
+      for (int i = 0; i <= nu; ++i)
+        quads.uv[size_t(firstPoint[p] + j * (nu + 1) + i)] = {double(i) / nu, double(j) / nv};
+  }
   if (!deviations.empty()) {
     double sum = 0;
     for (double d : deviations) sum += d;
@@ -279,31 +288,33 @@ QuadMesh extractQuadMesh(const PatchLayout& layout, const QuadMeshOptions& optio
     quads.angleDeviationP95Deg = deviations[rank];
   }
 
-  // Checks: each directed edge once, each undirected edge in at most two quads; valences.
-  std::unordered_map<uint64_t, int> directed;
-  directed.reserve(4 * quads.quads.size());
+  // Checks: each directed edge once, each undirected edge in at most two quads; valences. (A sorted
+  // list of the directed edges: a hash map of them took more memory than the quads themselves.)
   const auto key = [](int a, int b) { return (uint64_t(uint32_t(a)) << 32) | uint32_t(b); };
+  std::vector<uint64_t> directed;
+  directed.reserve(4 * quads.quads.size());
   for (const auto& q : quads.quads)
-    for (int k = 0; k < 4; ++k) ++directed[key(q[k], q[(k + 1) % 4])];
+    for (int k = 0; k < 4; ++k) directed.push_back(key(q[k], q[(k + 1) % 4]));
+  std::sort(directed.begin(), directed.end());
   std::vector<int> valence(quads.points.size(), 0);
   std::vector<char> onBoundary(quads.points.size(), 0);
   size_t edges = 0;
-  for (const auto& [edge, count] : directed) {
-    const int a = int(edge >> 32), b = int(edge & 0xffffffffu);
-    const auto back = directed.find(key(b, a));
-    const int reverse = back == directed.end() ? 0 : back->second;
-    if (count > 1) ++quads.nonManifoldEdges;
-    if (reverse == 0) {  // a boundary edge: counted once
-      ++edges;
-      ++quads.boundaryEdges;
-      ++valence[size_t(a)];
-      ++valence[size_t(b)];
-      onBoundary[size_t(a)] = onBoundary[size_t(b)] = 1;
-    } else if (a < b) {
+  for (size_t at = 0; at < directed.size();) {
+    size_t end = at + 1;
+    while (end < directed.size() && directed[end] == directed[at]) ++end;
+    const int a = int(directed[at] >> 32), b = int(directed[at] & 0xffffffffu);
+    if (end - at > 1) ++quads.nonManifoldEdges;
+    const bool reverse = std::binary_search(directed.begin(), directed.end(), key(b, a));
+    if (!reverse || a < b) {  // (a boundary edge, or an inner one counted once)
       ++edges;
       ++valence[size_t(a)];
       ++valence[size_t(b)];
     }
+    if (!reverse) {
+      ++quads.boundaryEdges;
+      onBoundary[size_t(a)] = onBoundary[size_t(b)] = 1;
+    }
+    at = end;
   }
   for (size_t v = 0; v < valence.size(); ++v)
     if (!onBoundary[v] && valence[v] != 4) ++quads.irregularVertices;

@@ -22,15 +22,19 @@ struct QuadMeshOptions {
   /// Quad edge length in parametric units (the layout's h, --sizing of the bounding diagonal):
   /// 1 gives the grids of PatchLayout::patchSize; 2 about a quarter of the quads.
   double quadSize = 1.0;
-  /// More quads than this are refused (InputError): a quad size far too small for the mesh.
-  size_t maxQuads = 20'000'000;
+  /// More quads than this are refused (InputError): a quad size far too small for the mesh (the CLI
+  /// with 2M quads on Fertility peaks at 1.1 GB).
+  size_t maxQuads = 2'000'000;
 };
 
 struct QuadMesh {
   std::vector<Vec3> points;
   std::vector<std::array<int, 4>> quads;     ///< counter-clockwise seen from outside, like the input's faces
   std::vector<int> patchOfQuad;              ///< the layout patch each quad lies in
-  std::vector<std::array<double, 2>> quadUV;  ///< per quad corner (4 q + k): its patch's unit-square uv
+  /// Per-patch uv: the patches' grid points in their unit squares ((i / nu, j / nv), one per point of
+  /// each patch's grid, so a point on a side has one per patch), and per quad its corners' ones.
+  std::vector<std::array<double, 2>> uv;
+  std::vector<std::array<int, 4>> quadUV;
   std::vector<std::array<int, 2>> gridSize;  ///< per layout patch: nu, nv ({0, 0} for one that is not a quad)
   /// Inner grid points that no UV triangle of their patch covers (beside a side that is not straight
   /// in uv, where the patch kept its projective map; or flipped UVs): put on the nearest triangle.
