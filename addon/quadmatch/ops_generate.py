@@ -205,8 +205,9 @@ class QUADMATCH_OT_layout(bpy.types.Operator):
                     "on the surface")
     quad_size: bpy.props.FloatProperty(
         name="Quad size", default=1.0, min=0.05, soft_max=20.0,
-        description="Quad edge length of the quad mesh, in units of Sizing x the bounding-box diagonal (1: the "
-                    "integer rectangles' grid; 2: about a quarter of the quads)")
+        description="Quad edge length of the quad mesh, in units of Sizing x the bounding-box diagonal (on a quad "
+                    "mesh laid out along its quads: its quads). 1: the integer rectangles' grid; 2: about a quarter "
+                    "of the quads")
 
     _job = None
     _timer = None
@@ -349,7 +350,6 @@ class QUADMATCH_OT_layout(bpy.types.Operator):
         last.seconds = time.perf_counter() - self._started
         stats.pop("curves", None)
         layout_mesh = stats.pop("layout_mesh", None)
-
         last.stats_json = json.dumps(stats)
         missing = stats.get("not_implemented")
         obj = bpy.data.objects.get(self._object_name or "")

@@ -254,12 +254,12 @@ struct Session {
     const py::ssize_t nq = py::ssize_t(quads.quads.size());
     py::array_t<int32_t> q({nq, py::ssize_t(4)}), patch(nq);
     py::array_t<float> uv({nq, py::ssize_t(4), py::ssize_t(2)});
-    auto qm_ = q.mutable_unchecked<2>();
+    auto qv = q.mutable_unchecked<2>();
     auto um = uv.mutable_unchecked<3>();
     for (py::ssize_t k = 0; k < nq; ++k) {
       patch.mutable_data()[k] = quads.patchOfQuad[size_t(k)];
       for (int c = 0; c < 4; ++c) {
-        qm_(k, c) = quads.quads[size_t(k)][c];
+        qv(k, c) = quads.quads[size_t(k)][c];
         for (int d = 0; d < 2; ++d) um(k, c, d) = float(quads.uv[size_t(quads.quadUV[size_t(k)][c])][d]);
       }
     }
