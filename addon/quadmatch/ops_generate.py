@@ -392,7 +392,7 @@ class QUADMATCH_OT_layout(bpy.types.Operator):
                 why = patches.get("invalid_because") or "try another alpha"
                 self.report({"WARNING"}, f"QuadMatch: the layout in {where} is NOT a valid quad layout: "
                                          f"{patches.get('non_quad_patches')} of {patches.get('patches')} patches are "
-                                         f"not quads ({why}); 'Select Flawed Patches' selects them")
+                                         f"not quads ({why}); 'Select Flawed Patches' selects them{quads}")
             return {"FINISHED"}
         self._drop_source()
         if missing:

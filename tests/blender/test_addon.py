@@ -1119,12 +1119,15 @@ class AddonTests(unittest.TestCase):
         bm.to_mesh(mesh)
         bm.free()
         make_active(obj)
-        self.assertEqual(run_operator(output="NEW_OBJECT", time_limit=20), {"FINISHED"})
+        self.assertEqual(run_operator(output="NEW_OBJECT", time_limit=20, quad_mesh=True), {"FINISHED"})
         stats = self.last_stats()
         self.assertFalse(stats["field"]["creases_let_go_tried"])  # the user's sharp edges stay
         self.assertFalse(stats["layout"]["valid"])
         self.assertGreater(stats["matching"]["ports_left_open"], 0)
         self.assertIn("Not valid because", bpy.context.scene.quadmatch_last_run.summary)
+        # No quad mesh of a layout that is not valid, and the summary says why.
+        self.assertIn("No quad mesh: the layout is not valid", bpy.context.scene.quadmatch_last_run.summary)
+        self.assertNotIn("mech_QuadMesh", bpy.data.objects)
         layout = bpy.data.objects["mech" + "_QuadLayout"]
         self.assertNotIn("quad_patch_flawed", obj.data.attributes)  # the original is unchanged
         flags = [d.value for d in layout.data.attributes["quad_patch_flawed"].data]

@@ -50,10 +50,10 @@ class LayoutJob:
                                                           cancel=self.cancel_token)
                 self.result = self.session.result()
             self.result["reused_graph"] = self.reused_graph
-            if self._quad_size is not None and self.result.get("layout", {}).get("valid"):
+            if self._quad_size is not None:
                 try:
                     self.result["quad_mesh"] = self.session.quad_mesh(self._quad_size)
-                except self._native.InputError as exc:  # e.g. far too many quads: the layout stands
-                    self.result["quad_mesh_error"] = str(exc)
+                except self._native.InputError as exc:  # not valid, or far too many quads: the layout stands
+                    self.result["quad_mesh_error"] = str(exc).removeprefix("no quad mesh: ")
         except Exception as exc:  # reported on the main thread
             self.error = exc
