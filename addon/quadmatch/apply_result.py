@@ -43,6 +43,17 @@ def _patch_colors(count):
     return [colorsys.hsv_to_rgb((0.618033988749895 * k) % 1.0, 0.6, 0.9) for k in range(count)]
 
 
+def _add_polygons(mesh, loop_total):
+    """Polygons over the mesh's loops in order, of loop_total corners each, and their edges. (Blender
+    3.6 and later derive each polygon's loop_total from the next one's loop_start, and it is read-only.)"""
+    loop_total = np.asarray(loop_total, dtype=np.int32)
+    mesh.polygons.add(len(loop_total))
+    mesh.polygons.foreach_set("loop_start", (np.cumsum(loop_total) - loop_total).astype(np.int32))
+    if not bpy.types.MeshPolygon.bl_rna.properties["loop_total"].is_readonly:
+        mesh.polygons.foreach_set("loop_total", loop_total)
+    mesh.update(calc_edges=True)
+
+
 def _add_patch_colors(mesh, corner_patch):
     """The corner colour attribute "quad_patch_color": each corner its patch's colour."""
     colors = np.array(_patch_colors(int(corner_patch.max()) + 1 if len(corner_patch) else 1), dtype=np.float32)
@@ -159,10 +170,7 @@ def build_layout_mesh(source, layout_mesh, name, uv_mode="PER_PATCH"):
     mesh.vertices.foreach_set("co", vertices.astype(np.float32).ravel())
     mesh.loops.add(len(corner))
     mesh.loops.foreach_set("vertex_index", triangles.ravel()[corner])
-    mesh.polygons.add(len(loop_total))
-    mesh.polygons.foreach_set("loop_start", (np.cumsum(loop_total) - loop_total).astype(np.int32))
-    mesh.polygons.foreach_set("loop_total", loop_total)
-    mesh.update(calc_edges=True)
+    _add_polygons(mesh, loop_total)
     polygon_patch = patch[polygon_triangle]
 
     def per_loop(per_triangle_corner):
@@ -416,10 +424,7 @@ def apply_quad_mesh(obj, quad_mesh):
     mesh.vertices.foreach_set("co", vertices.astype(np.float32).ravel())
     mesh.loops.add(4 * len(quads))
     mesh.loops.foreach_set("vertex_index", quads.ravel())
-    mesh.polygons.add(len(quads))
-    mesh.polygons.foreach_set("loop_start", np.arange(0, 4 * len(quads), 4, dtype=np.int32))
-    mesh.polygons.foreach_set("loop_total", np.full(len(quads), 4, dtype=np.int32))
-    mesh.update(calc_edges=True)
+    _add_polygons(mesh, np.full(len(quads), 4, dtype=np.int32))
     uv = mesh.uv_layers.new(name=LAYOUT_UV)
     uv.data.foreach_set("uv", np.asarray(quad_mesh["uv"], dtype=np.float32).ravel())
     mesh.attributes.new("quad_patch", "INT", "FACE").data.foreach_set("value", patch)
