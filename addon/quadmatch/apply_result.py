@@ -411,10 +411,13 @@ def apply_layout(obj, layout_mesh, output="IN_PLACE", uv_mode="PER_PATCH", sourc
     return layout
 
 
-def apply_quad_mesh(obj, quad_mesh):
+def apply_quad_mesh(obj, quad_mesh, source_mesh=None):
     """Makes `<name>_QuadMesh` beside `obj` (replacing the one an earlier run made): the layout's quad
     mesh, each patch a grid of quads, with the UV map "QuadLayout" (each patch's unit square), the
-    face attribute "quad_patch", a corner colour per patch and seams on the patch boundaries."""
+    face attribute "quad_patch", a corner colour per patch and seams on the patch boundaries. Each
+    quad takes the material and smooth flag of the face of `source_mesh` (the mesh laid out; obj's
+    own by default) under its centre."""
+    source = source_mesh if source_mesh is not None else obj.data
     name = _remove_previous(obj, QUAD_MESH_SUFFIX)
     vertices = np.asarray(quad_mesh["vertices"], dtype=np.float64)
     quads = np.asarray(quad_mesh["quads"], dtype=np.int32).reshape(-1, 4)
@@ -429,6 +432,15 @@ def apply_quad_mesh(obj, quad_mesh):
     uv.data.foreach_set("uv", np.asarray(quad_mesh["uv"], dtype=np.float32).ravel())
     mesh.attributes.new("quad_patch", "INT", "FACE").data.foreach_set("value", patch)
     _add_patch_colors(mesh, np.repeat(patch, 4))
+    source_face = np.asarray(quad_mesh.get("source_face", np.full(len(quads), -1)), dtype=np.int64)
+    for material in source.materials:
+        mesh.materials.append(material)
+    if len(source.polygons) and len(quads):
+        under = np.clip(source_face, 0, len(source.polygons) - 1)  # (-1: no face under it, none on a sound mesh)
+        for name_, dtype in (("material_index", np.int32), ("use_smooth", bool)):
+            values = np.empty(len(source.polygons), dtype=dtype)
+            source.polygons.foreach_get(name_, values)
+            mesh.polygons.foreach_set(name_, values[under])
     # Seams where the two quads of an edge lie in different patches.
     edge_of_loop = np.empty(4 * len(quads), dtype=np.int64)
     mesh.loops.foreach_get("edge_index", edge_of_loop)

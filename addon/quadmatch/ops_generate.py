@@ -364,17 +364,17 @@ class QUADMATCH_OT_layout(bpy.types.Operator):
             if self._linear is not None:  # back into the object's own coordinates
                 layout_mesh["vertices"] = np.asarray(layout_mesh["vertices"]) @ np.linalg.inv(self._linear).T
             source = bpy.data.meshes.get(self._source_name) if self._source_name else None
+            quads = ""
             try:
+                if quad_mesh is not None:  # (first: in place, the layout replaces the faces it reads)
+                    if self._linear is not None:
+                        quad_mesh["vertices"] = np.asarray(quad_mesh["vertices"]) @ np.linalg.inv(self._linear).T
+                    quad_object = apply_result.apply_quad_mesh(obj, quad_mesh, source)
+                    quads = f"; quad mesh '{quad_object.name}': {len(quad_object.data.polygons)} quads"
                 layout = apply_result.apply_layout(obj, layout_mesh, output, self.uv_mode, source)
             finally:
                 self._drop_source()
-            quads = ""
-            if quad_mesh is not None:
-                if self._linear is not None:
-                    quad_mesh["vertices"] = np.asarray(quad_mesh["vertices"]) @ np.linalg.inv(self._linear).T
-                quad_object = apply_result.apply_quad_mesh(obj, quad_mesh)
-                quads = f"; quad mesh '{quad_object.name}': {len(quad_object.data.polygons)} quads"
-            elif stats.get("quad_mesh_error"):
+            if quad_mesh is None and stats.get("quad_mesh_error"):
                 quads = f"; no quad mesh: {stats['quad_mesh_error']}"
             patches = stats.get("layout", {})
             where = f"'{layout.name}'" + ("" if output == "IN_PLACE" else " (the original is unchanged)")

@@ -237,7 +237,8 @@ struct Session {
   }
 
   /// The quad mesh of the kept layout (quad_mesh.h): vertices (N, 3), quads (Q, 4), patch (Q,), uv
-  /// (Q, 4, 2) per quad corner, and its stats.
+  /// (Q, 4, 2) per quad corner, source_face (Q,): the input polygon under each quad's centre, and
+  /// its stats.
   py::dict quadMesh(double quadSize) const {
     if (!result.patches) throw qm::InputError("no quad mesh: this session has no layout");
     qm::QuadMeshOptions options;
@@ -252,12 +253,14 @@ struct Session {
     for (size_t i = 0; i < quads.points.size(); ++i)
       for (int c = 0; c < 3; ++c) vm(py::ssize_t(i), c) = quads.points[i][c];
     const py::ssize_t nq = py::ssize_t(quads.quads.size());
-    py::array_t<int32_t> q({nq, py::ssize_t(4)}), patch(nq);
+    py::array_t<int32_t> q({nq, py::ssize_t(4)}), patch(nq), sourceFace(nq);
     py::array_t<float> uv({nq, py::ssize_t(4), py::ssize_t(2)});
     auto qv = q.mutable_unchecked<2>();
     auto um = uv.mutable_unchecked<3>();
     for (py::ssize_t k = 0; k < nq; ++k) {
       patch.mutable_data()[k] = quads.patchOfQuad[size_t(k)];
+      const int f = quads.faceOfQuad[size_t(k)];  // the input polygon under the quad's centre
+      sourceFace.mutable_data()[k] = f < 0 ? -1 : surface.triangleToInputFace[result.patches->originalFace[size_t(f)]];
       for (int c = 0; c < 4; ++c) {
         qv(k, c) = quads.quads[size_t(k)][c];
         for (int d = 0; d < 2; ++d) um(k, c, d) = float(quads.uv[size_t(quads.quadUV[size_t(k)][c])][d]);
@@ -268,6 +271,7 @@ struct Session {
     out["quads"] = q;
     out["patch"] = patch;
     out["uv"] = uv;
+    out["source_face"] = sourceFace;
     out["stats"] = jsonToPython(qm::quadMeshStats(quads, options));
     return out;
   }
@@ -454,7 +458,8 @@ PYBIND11_MODULE(_native, m) {
           "Matching and layout again with a new alpha, on the kept graph (no field/parameterization/graph).")
       .def("quad_mesh", &Session::quadMesh, py::arg("quad_size") = 1.0,
            "The quad mesh of the kept (valid) layout: each patch a grid of quads of about quad_size parametric "
-           "units, conforming across patches; dict of vertices (N,3), quads (Q,4), patch (Q,), uv (Q,4,2), stats. "
+           "units, conforming across patches; dict of vertices (N,3), quads (Q,4), patch (Q,), uv (Q,4,2), "
+           "source_face (Q,) (the input polygon under each quad's centre), stats. "
            "Raises InputError when the layout is not valid or the quad size gives too many quads.");
 
   m.def(

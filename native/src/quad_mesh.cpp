@@ -19,45 +19,51 @@ namespace {
 using OpenMesh::FaceHandle;
 using OpenMesh::HalfedgeHandle;
 
-/// One patch's grid: per point (i, j) at index j (nu + 1) + i, the best covering triangle's
-/// smallest barycentric weight (>= 0 inside it), the point it gives and the triangle's normal.
+/// Points of one patch's uv square scaled to [0, nu] x [0, nv]: (i + offset, j + offset) for i below
+/// `columns` and j below `rows`, at index j columns + i (its grid points: offset 0, nu + 1 columns;
+/// its quads' centres: offset 1/2, nu columns). Per point: the best covering triangle's smallest
+/// barycentric weight (>= 0 inside it), the point it gives, the triangle's normal and index.
 struct PatchGrid {
-  int nu = 0, nv = 0;
+  int nu = 0, nv = 0, columns = 0, rows = 0;
+  double offset = 0;
   std::vector<double> cover;
   std::vector<Vec3> point;
   std::vector<Vec3> normal;
+  std::vector<int> face;
 };
 
-/// Puts the grid points that the patch's UV triangles cover (scaled to [0, nu] x [0, nv]) on the
-/// surface. A point on an edge or a vertex is covered by several triangles, which give the same point
-/// up to rounding; the one it lies deepest in is kept. A point that no triangle covers (beside a side
-/// that is not straight in uv, where the patch kept its projective map) takes the nearest triangle
-/// whose box holds it, its weights clamped to it; points outside every box keep cover -inf.
+/// Puts the points that the patch's UV triangles cover on the surface. A point on an edge or a vertex
+/// is covered by several triangles, which give the same point up to rounding; the one it lies deepest
+/// in is kept. A point that no triangle covers (beside a side that is not straight in uv, where the
+/// patch kept its projective map) takes the nearest triangle whose box holds it, its weights clamped
+/// to it; points outside every box keep cover -inf and face -1.
 void rasterizePatch(const PatchLayout& layout, const std::vector<int>& faces, PatchGrid& grid) {
   const auto& mesh = layout.mesh;
-  const size_t width = size_t(grid.nu) + 1;
-  grid.cover.assign(width * (size_t(grid.nv) + 1), -std::numeric_limits<double>::infinity());
+  const size_t width = size_t(grid.columns);
+  grid.cover.assign(width * size_t(grid.rows), -std::numeric_limits<double>::infinity());
   grid.point.assign(grid.cover.size(), Vec3(0, 0, 0));
   grid.normal.assign(grid.cover.size(), Vec3(0, 0, 0));
+  grid.face.assign(grid.cover.size(), -1);
   constexpr double kMargin = 1.0;  // grid spacings round each triangle's box
   for (int f : faces) {
     std::array<std::array<double, 2>, 3> uv;
     std::array<Vec3, 3> xyz;
     int k = 0;
     for (auto h : mesh.fh_range(FaceHandle(f))) {
-      uv[k] = {layout.patchUV[h.idx()][0] * grid.nu, layout.patchUV[h.idx()][1] * grid.nv};
+      uv[k] = {layout.patchUV[h.idx()][0] * grid.nu - grid.offset, layout.patchUV[h.idx()][1] * grid.nv - grid.offset};
       xyz[k] = mesh.point(mesh.to_vertex_handle(h));
       ++k;
     }
     const double area = (uv[1][0] - uv[0][0]) * (uv[2][1] - uv[0][1]) - (uv[1][1] - uv[0][1]) * (uv[2][0] - uv[0][0]);
     if (!(std::abs(area) > 0)) continue;  // (collapsed in uv: covers nothing)
     const Vec3 normal = OpenMesh::cross(xyz[1] - xyz[0], xyz[2] - xyz[0]).normalize_cond();
-    const auto range = [&](int c, int limit) {
+    const auto range = [&](int c, int count) {
       const double lo = std::min({uv[0][c], uv[1][c], uv[2][c]}), hi = std::max({uv[0][c], uv[1][c], uv[2][c]});
-      return std::array<int, 2>{std::max(0, int(std::ceil(lo - kMargin))), std::min(limit, int(std::floor(hi + kMargin)))};
+      return std::array<int, 2>{std::max(0, int(std::ceil(lo - kMargin))),
+                                std::min(count - 1, int(std::floor(hi + kMargin)))};
     };
-    const auto [i0, i1] = range(0, grid.nu);
-    const auto [j0, j1] = range(1, grid.nv);
+    const auto [i0, i1] = range(0, grid.columns);
+    const auto [j0, j1] = range(1, grid.rows);
     for (int j = j0; j <= j1; ++j)
       for (int i = i0; i <= i1; ++i) {
         std::array<double, 3> b;
@@ -77,6 +83,7 @@ void rasterizePatch(const PatchLayout& layout, const std::vector<int>& faces, Pa
         }
         grid.point[at] = b[0] * xyz[0] + b[1] * xyz[1] + b[2] * xyz[2];
         grid.normal[at] = normal;
+        grid.face[at] = f;
       }
   }
 }
@@ -187,12 +194,22 @@ QuadMesh extractQuadMesh(const PatchLayout& layout, const QuadMeshOptions& optio
   // Points on a patch's sides are put by arc length along the side itself, as its neighbour across
   // it puts them (the two meet point for point); the others where the patch's UVs put them.
   const std::vector<SidePolyline> sides = sidePolylines(layout);
+  std::vector<int> centreFace;  // per patch's quad (j nu + i), in patch order: the face under its centre
+  centreFace.reserve(size_t(total));
   for (size_t p = 0; p < layout.patches; ++p) {
     PatchGrid grid;
     grid.nu = quads.gridSize[p][0];
     grid.nv = quads.gridSize[p][1];
     if (grid.nu == 0) continue;
+    grid.columns = grid.nu + 1;
+    grid.rows = grid.nv + 1;
     rasterizePatch(layout, facesOfPatch[p], grid);
+    PatchGrid centres = grid;  // (its sizes)
+    centres.columns = grid.nu;
+    centres.rows = grid.nv;
+    centres.offset = 0.5;
+    rasterizePatch(layout, facesOfPatch[p], centres);
+    centreFace.insert(centreFace.end(), centres.face.begin(), centres.face.end());
     const auto& side = [&](int k) -> const SidePolyline& { return sides[4 * p + size_t(k)]; };
     for (int j = 0; j <= grid.nv; ++j)
       for (int i = 0; i <= grid.nu; ++i) {
@@ -241,11 +258,12 @@ QuadMesh extractQuadMesh(const PatchLayout& layout, const QuadMeshOptions& optio
   std::vector<double> deviations;
   deviations.reserve(4 * size_t(total));
   quads.minAngleDeg = 180;
+  size_t centre = 0;
   for (size_t p = 0; p < layout.patches; ++p) {
     const auto [nu, nv] = quads.gridSize[p];
     const auto at = [&, nu = nu](int i, int j) { return firstPoint[p] + j * (nu + 1) + i; };
     for (int j = 0; j < nv; ++j)
-      for (int i = 0; i < nu; ++i) {
+      for (int i = 0; i < nu; ++i, ++centre) {
         const std::array<int, 4> corner{at(i, j), at(i + 1, j), at(i + 1, j + 1), at(i, j + 1)};
         std::array<int, 4> welded;
         for (int k = 0; k < 4; ++k) welded[k] = representative[size_t(corner[k])];
@@ -268,6 +286,7 @@ QuadMesh extractQuadMesh(const PatchLayout& layout, const QuadMeshOptions& optio
         }
         quads.quads.push_back({numbered(corner[0]), numbered(corner[1]), numbered(corner[2]), numbered(corner[3])});
         quads.patchOfQuad.push_back(int(p));
+        quads.faceOfQuad.push_back(centreFace[centre]);
         quads.quadUV.push_back(corner);  // (grid point indices: uv is per grid point)
       }
   }

@@ -896,6 +896,32 @@ class AddonTests(unittest.TestCase):
         self.assertEqual(run_operator(output="NEW_OBJECT"), {"FINISHED"})
         self.assertNotIn("quad_mesh", self.last_stats())
 
+    def test_quad_mesh_takes_the_materials_of_the_faces_it_lies_on(self):
+        # A UV sphere's upper half in a second material and smooth: so are the quads on it (those
+        # within a ring of the equator aside), in place too: the quad mesh reads the faces before the
+        # layout replaces them with the split mesh, whose polygons are others (curves cut the sphere's).
+        import numpy as np
+
+        bpy.ops.mesh.primitive_uv_sphere_add()
+        obj = bpy.context.active_object
+        for name in ("Lower", "Upper"):
+            obj.data.materials.append(bpy.data.materials.new(name))
+        for poly in obj.data.polygons:
+            poly.material_index = int(poly.center.z > 0)
+            poly.use_smooth = poly.center.z > 0
+        for output in ("NEW_OBJECT", "IN_PLACE"):
+            make_active(obj)
+            self.assertEqual(run_operator(output=output, quad_mesh=True, quad_size=2.0), {"FINISHED"})
+            mesh = bpy.data.objects[obj.name + "_QuadMesh"].data
+            self.assertEqual([m.name for m in mesh.materials], ["Lower", "Upper"], output)
+            z = np.array([p.center.z for p in mesh.polygons])
+            material = np.array([p.material_index for p in mesh.polygons])
+            smooth = np.array([p.use_smooth for p in mesh.polygons])
+            clear = np.abs(z) > 0.1  # (a quad across the equator takes the face under its centre)
+            self.assertGreater(clear.sum(), 0.8 * len(z), output)
+            self.assertTrue(np.array_equal(material[clear], (z[clear] > 0).astype(int)), output)
+            self.assertTrue(np.array_equal(smooth[clear], z[clear] > 0), output)
+
     def test_quad_mesh_of_an_unevenly_scaled_object_lies_on_what_the_user_sees(self):
         # Scale (3, 1, 1) on a UV sphere: the quad mesh is in the object's own coordinates, with its
         # matrix, so that in the world it lies on the ellipsoid (within the sphere's facets).

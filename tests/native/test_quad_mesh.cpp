@@ -83,7 +83,17 @@ TEST(QuadMeshSuite, CubeBecomesSixGridsOfSquaresOnItsFaces) {
     }
     EXPECT_EQ(three, 8u);
     EXPECT_EQ(q.irregularVertices, 8u);
-    // Every quad faces outwards, as the input's triangles do.
+    // Every quad lies over a face of its own patch, on the same side of the cube (the face under its
+    // centre, for carrying the input's per-face data over), and faces outwards as they do.
+    ASSERT_EQ(q.faceOfQuad.size(), q.quads.size());
+    for (size_t k = 0; k < q.quads.size(); ++k) {
+      const int f = q.faceOfQuad[k];
+      ASSERT_GE(f, 0);
+      EXPECT_EQ(r.patches->patchOfFace[size_t(f)], q.patchOfQuad[k]);
+      const auto& c = q.quads[k];
+      const Vec3 n = cross(q.points[size_t(c[2])] - q.points[size_t(c[0])], q.points[size_t(c[3])] - q.points[size_t(c[1])]);
+      EXPECT_GT(dot(n.normalized(), r.patches->mesh.calc_face_normal(OpenMesh::FaceHandle(f))), 1 - 1e-9);
+    }
     for (const auto& quad : q.quads) {
       const Vec3 centre = 0.25 * (q.points[size_t(quad[0])] + q.points[size_t(quad[1])] + q.points[size_t(quad[2])] +
                                   q.points[size_t(quad[3])]);
