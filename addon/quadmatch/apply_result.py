@@ -437,10 +437,10 @@ def apply_quad_mesh(obj, quad_mesh, source_mesh=None):
         mesh.materials.append(material)
     if len(source.polygons) and len(quads):
         under = np.clip(source_face, 0, len(source.polygons) - 1)  # (-1: no face under it, none on a sound mesh)
-        for name_, dtype in (("material_index", np.int32), ("use_smooth", bool)):
+        for field, dtype in (("material_index", np.int32), ("use_smooth", bool)):
             values = np.empty(len(source.polygons), dtype=dtype)
-            source.polygons.foreach_get(name_, values)
-            mesh.polygons.foreach_set(name_, values[under])
+            source.polygons.foreach_get(field, values)
+            mesh.polygons.foreach_set(field, values[under])
     # Seams where the two quads of an edge lie in different patches.
     edge_of_loop = np.empty(4 * len(quads), dtype=np.int64)
     mesh.loops.foreach_get("edge_index", edge_of_loop)
