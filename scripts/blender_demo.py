@@ -54,6 +54,9 @@ for s in stats.get("field", {}).get("singularities", []):
     markers.append(marker)
 obj.color = (0.8, 0.8, 0.75, 1)
 layout = bpy.data.objects.get(obj.name + "_QuadLayout")
+quads = bpy.data.objects.get(obj.name + "_QuadMesh")
+if quads is not None:  # (its own picture below: it lies on the layout)
+    quads.hide_render = True
 shown = obj
 if layout is not None and layout.type == "MESH":
     # Show the layout: patches in colours (corner colour attribute), the original hidden.
@@ -93,10 +96,10 @@ def export_obj(selected, path):
 
 export_obj(shown, out_dir / "demo.obj")
 # The quad mesh: its patches in colours, its edges drawn by a wireframe modifier for the picture.
-quads = bpy.data.objects.get(obj.name + "_QuadMesh")
 if quads is not None:
     export_obj(quads, out_dir / "demo_quads.obj")
     shown.hide_render = True
+    quads.hide_render = False
     wire = quads.modifiers.new("edges", "WIREFRAME")
     wire.thickness, wire.use_replace, wire.use_even_offset = 0.012, False, False
     if "quad_patch_color" in quads.data.color_attributes:
