@@ -332,16 +332,24 @@ def _read_group_weights(obj, mesh):
     return names, (dense if dense.any() else None)
 
 
-def _write_group_weights(obj, names, dense, layout_mesh):
-    """The weights interpolated onto the split vertices of obj's (new) mesh, groups by name."""
+def _layout_vertex_sources(layout_mesh):
+    """Per vertex of the split mesh: the input triangle it lies in (its 3 input vertices) and its
+    barycentric weights there, from the per-corner ones the native side reports."""
+    triangles = np.asarray(layout_mesh["triangles"]).ravel()
+    count = len(layout_mesh["vertices"])
+    vertices, weights = np.zeros((count, 3), dtype=np.int64), np.zeros((count, 3))
+    vertices[triangles] = np.repeat(np.asarray(layout_mesh["source_vertices"]), 3, axis=0)
+    weights[triangles] = np.asarray(layout_mesh["source_weights"]).reshape(-1, 3)
+    return vertices, weights
+
+
+def _write_group_weights(obj, names, dense, sources):
+    """The weights interpolated onto the vertices of obj's (new) mesh, groups by name; `sources`:
+    per vertex the input triangle it lies in and its weights there."""
     if dense is None:
         return
-    weights = np.asarray(layout_mesh["source_weights"])
-    source_vertices = np.asarray(layout_mesh["source_vertices"])
-    triangles = np.asarray(layout_mesh["triangles"])
-    per_corner = np.einsum("fkj,fjg->fkg", weights, dense[source_vertices])
-    per_vertex = np.zeros((len(layout_mesh["vertices"]), len(names)))
-    per_vertex[triangles.ravel()] = per_corner.reshape(-1, len(names))
+    vertices, weights = (np.asarray(a) for a in sources)
+    per_vertex = np.einsum("vk,vkg->vg", weights, dense[vertices])
     for i, name in enumerate(names):
         group = obj.vertex_groups.get(name) or obj.vertex_groups.new(name=name)
         for v in np.nonzero(per_vertex[:, i] > 0)[0].tolist():
@@ -364,19 +372,15 @@ def _read_shape_keys(mesh):
     return read
 
 
-def _write_shape_keys(obj, keys, layout_mesh):
-    """The shape keys onto obj's (new) mesh: every split vertex lies in a source triangle, and a key
-    moves it as it moves the triangle's corners (the barycentric weights the split reports)."""
+def _write_shape_keys(obj, keys, sources):
+    """The shape keys onto obj's (new) mesh: every vertex lies in a source triangle (`sources`: per
+    vertex its input vertices and weights), and a key moves it as it moves the triangle's corners."""
     if not keys:
         return
-    weights = np.asarray(layout_mesh["source_weights"])
-    source_vertices = np.asarray(layout_mesh["source_vertices"])
-    corners = np.asarray(layout_mesh["triangles"]).ravel()
+    vertices, weights = (np.asarray(a) for a in sources)
     blocks = []
     for settings, positions in keys:
-        per_corner = np.einsum("fkj,fjc->fkc", weights, positions[source_vertices]).reshape(-1, 3)
-        moved = np.zeros((len(layout_mesh["vertices"]), 3))
-        moved[corners] = per_corner
+        moved = np.einsum("vk,vkc->vc", weights, positions[vertices])
         block = obj.shape_key_add(name=settings["name"], from_mix=False)
         block.data.foreach_set("co", moved.astype(np.float32).ravel())
         blocks.append(block)
@@ -401,13 +405,15 @@ def apply_layout(obj, layout_mesh, output="IN_PLACE", uv_mode="PER_PATCH", sourc
         if old.users == 0 and not old.use_fake_user:
             bpy.data.meshes.remove(old)
             mesh.name = old_name
-        _write_group_weights(obj, names, dense, layout_mesh)
-        _write_shape_keys(obj, keys, layout_mesh)
+        sources = _layout_vertex_sources(layout_mesh)
+        _write_group_weights(obj, names, dense, sources)
+        _write_shape_keys(obj, keys, sources)
         return obj
     name = _remove_previous(obj)
     layout = _object_beside(obj, name, build_layout_mesh(source, layout_mesh, name, uv_mode))
-    _write_group_weights(layout, names, dense, layout_mesh)
-    _write_shape_keys(layout, keys, layout_mesh)
+    sources = _layout_vertex_sources(layout_mesh)
+    _write_group_weights(layout, names, dense, sources)
+    _write_shape_keys(layout, keys, sources)
     return layout
 
 
@@ -416,7 +422,8 @@ def apply_quad_mesh(obj, quad_mesh, source_mesh=None):
     mesh, each patch a grid of quads, with the UV map "QuadLayout" (each patch's unit square), the
     face attribute "quad_patch", a corner colour per patch and seams on the patch boundaries. Each
     quad takes the material and smooth flag of the face of `source_mesh` (the mesh laid out; obj's
-    own by default) under its centre."""
+    own by default) under its centre, and its vertices the vertex groups and shape keys interpolated
+    in the source triangles they lie in."""
     source = source_mesh if source_mesh is not None else obj.data
     name = _remove_previous(obj, QUAD_MESH_SUFFIX)
     vertices = np.asarray(quad_mesh["vertices"], dtype=np.float64)
@@ -450,7 +457,12 @@ def apply_quad_mesh(obj, quad_mesh, source_mesh=None):
     np.maximum.at(highest, edge_of_loop, np.repeat(patch, 4))
     mesh.edges.foreach_set("use_seam", lowest != highest)
     mesh.validate(clean_customdata=False)
-    return _object_beside(obj, name, mesh)
+    made = _object_beside(obj, name, mesh)
+    sources = (quad_mesh["source_vertices"], quad_mesh["source_weights"])
+    names, dense = _read_group_weights(obj, source)
+    _write_group_weights(made, names, dense, sources)
+    _write_shape_keys(made, _read_shape_keys(source), sources)
+    return made
 
 
 def _object_beside(obj, name, mesh):

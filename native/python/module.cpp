@@ -237,8 +237,9 @@ struct Session {
   }
 
   /// The quad mesh of the kept layout (quad_mesh.h): vertices (N, 3), quads (Q, 4), patch (Q,), uv
-  /// (Q, 4, 2) per quad corner, source_face (Q,): the input polygon under each quad's centre, and
-  /// its stats.
+  /// (Q, 4, 2) per quad corner, source_face (Q,): the input polygon under each quad's centre,
+  /// source_vertices and source_weights (N, 3): the input triangle each vertex lies in and its
+  /// barycentric weights there, and its stats.
   py::dict quadMesh(double quadSize) const {
     if (!result.patches) throw qm::InputError("no quad mesh: this session has no layout");
     qm::QuadMeshOptions options;
@@ -266,9 +267,28 @@ struct Session {
         for (int d = 0; d < 2; ++d) um(k, c, d) = float(quads.uv[size_t(quads.quadUV[size_t(k)][c])][d]);
       }
     }
+    // Per vertex: the input vertices of the triangle it lies in and its weights there, for carrying
+    // the user's per-vertex data (vertex groups, shape keys) over.
+    const py::ssize_t nv = py::ssize_t(quads.points.size());
+    py::array_t<int32_t> sourceVertices({nv, py::ssize_t(3)});
+    py::array_t<double> sourceWeights({nv, py::ssize_t(3)});
+    auto svm = sourceVertices.mutable_unchecked<2>();
+    auto swm = sourceWeights.mutable_unchecked<2>();
+    for (py::ssize_t i = 0; i < nv; ++i) {
+      const int f = quads.faceOfPoint[size_t(i)];
+      const qm::SourcePoint at = f < 0 ? qm::SourcePoint{}
+                                       : qm::sourcePointIn(surface.mesh, *result.patches, surface.intakeTriangle, f,
+                                                           quads.points[size_t(i)]);
+      for (int k = 0; k < 3; ++k) {
+        svm(i, k) = f < 0 ? 0 : surface.vertexToInput[size_t(at.triangleVertices[k])];
+        swm(i, k) = f < 0 ? (k == 0 ? 1.0 : 0.0) : at.weights[k];
+      }
+    }
     py::dict out;
     out["vertices"] = v;
     out["quads"] = q;
+    out["source_vertices"] = sourceVertices;
+    out["source_weights"] = sourceWeights;
     out["patch"] = patch;
     out["uv"] = uv;
     out["source_face"] = sourceFace;
@@ -459,7 +479,8 @@ PYBIND11_MODULE(_native, m) {
       .def("quad_mesh", &Session::quadMesh, py::arg("quad_size") = 1.0,
            "The quad mesh of the kept (valid) layout: each patch a grid of quads of about quad_size parametric "
            "units, conforming across patches; dict of vertices (N,3), quads (Q,4), patch (Q,), uv (Q,4,2), "
-           "source_face (Q,) (the input polygon under each quad's centre), stats. "
+           "source_face (Q,) (the input polygon under each quad's centre), source_vertices and source_weights "
+           "(N,3) (each vertex's input triangle and weights in it), stats. "
            "Raises InputError when the layout is not valid or the quad size gives too many quads.");
 
   m.def(

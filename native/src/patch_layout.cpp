@@ -1019,6 +1019,28 @@ PatchLayout::UVDistortion measureUVDistortion(const Parameterization& param, con
   return {angleMean, angleP95, areaMean, areaP95, collapsed};
 }
 
+SourcePoint sourcePointIn(const TriMesh& original, const PatchLayout& layout,
+                          const std::vector<std::array<int32_t, 3>>& intakeTriangle, int face, const Vec3& point) {
+  const FaceHandle of(layout.originalFace[size_t(face)]);
+  SourcePoint source;
+  int k = 0;
+  if (!intakeTriangle.empty()) source.triangleVertices = intakeTriangle[of.idx()];  // (split edges)
+  else
+    for (auto v : original.fv_range(of)) source.triangleVertices[k++] = v.idx();
+  std::array<Vec3, 3> p;
+  for (k = 0; k < 3; ++k) p[k] = original.point(OpenMesh::VertexHandle(source.triangleVertices[k]));
+  // Barycentric weights by areas in the triangle's plane (split vertices lie on it).
+  const Vec3 e1 = p[1] - p[0], e2 = p[2] - p[0];
+  const double d11 = dot(e1, e1), d12 = dot(e1, e2), d22 = dot(e2, e2), det = d11 * d22 - d12 * d12;
+  const Vec3 x = point - p[0];
+  const double a = dot(x, e1), b = dot(x, e2);
+  double w1 = det > 0 ? (d22 * a - d12 * b) / det : 0.0, w2 = det > 0 ? (d11 * b - d12 * a) / det : 0.0;
+  w1 = std::clamp(w1, 0.0, 1.0);
+  w2 = std::clamp(w2, 0.0, 1.0 - w1);
+  source.weights = {1.0 - w1 - w2, w1, w2};
+  return source;
+}
+
 SourceCorners computeSourceCorners(const TriMesh& original, const PatchLayout& layout,
                                    const std::vector<std::array<int32_t, 3>>& intakeTriangle) {
   const auto& mesh = layout.mesh;
@@ -1026,24 +1048,11 @@ SourceCorners computeSourceCorners(const TriMesh& original, const PatchLayout& l
   source.triangleVertices.resize(mesh.n_faces());
   source.weights.resize(mesh.n_faces());
   for (auto f : mesh.faces()) {
-    const FaceHandle of(layout.originalFace[f.idx()]);
-    std::array<Vec3, 3> p;
     int k = 0;
-    if (!intakeTriangle.empty()) source.triangleVertices[f.idx()] = intakeTriangle[of.idx()];  // (split edges)
-    else
-      for (auto v : original.fv_range(of)) source.triangleVertices[f.idx()][k++] = v.idx();
-    for (k = 0; k < 3; ++k) p[k] = original.point(OpenMesh::VertexHandle(source.triangleVertices[f.idx()][k]));
-    // Barycentric weights by areas in the triangle's plane (split vertices lie on it).
-    const Vec3 e1 = p[1] - p[0], e2 = p[2] - p[0];
-    const double d11 = dot(e1, e1), d12 = dot(e1, e2), d22 = dot(e2, e2), det = d11 * d22 - d12 * d12;
-    k = 0;
     for (auto v : mesh.fv_range(f)) {
-      const Vec3 x = mesh.point(v) - p[0];
-      const double a = dot(x, e1), b = dot(x, e2);
-      double w1 = det > 0 ? (d22 * a - d12 * b) / det : 0.0, w2 = det > 0 ? (d11 * b - d12 * a) / det : 0.0;
-      w1 = std::clamp(w1, 0.0, 1.0);
-      w2 = std::clamp(w2, 0.0, 1.0 - w1);
-      source.weights[f.idx()][k++] = {1.0 - w1 - w2, w1, w2};
+      const SourcePoint corner = sourcePointIn(original, layout, intakeTriangle, f.idx(), mesh.point(v));
+      source.triangleVertices[f.idx()] = corner.triangleVertices;
+      source.weights[f.idx()][k++] = corner.weights;
     }
   }
   return source;

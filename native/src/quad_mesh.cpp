@@ -102,6 +102,7 @@ HalfedgeHandle nextOnBoundary(const PatchLayout& layout, HalfedgeHandle h) {
 struct SidePolyline {
   std::vector<Vec3> points;
   std::vector<double> arc;
+  std::vector<int> faces;                 ///< per segment (points k to k + 1): the face of the patch along it
   int firstVertex = -1, lastVertex = -1;  ///< its corners: vertices of the split mesh
   int across = -1;                        ///< the side id across it (-1: the surface's boundary)
 };
@@ -126,6 +127,7 @@ std::vector<SidePolyline> sidePolylines(const PatchLayout& layout) {
       const auto& a = layout.cornerUV[mesh.prev_halfedge_handle(h).idx()];  // from(h), in h's face's chart
       const auto& b = layout.cornerUV[h.idx()];
       side.points.push_back(mesh.point(mesh.to_vertex_handle(h)));
+      side.faces.push_back(mesh.face_handle(h).idx());
       side.arc.push_back(side.arc.back() + std::hypot(b[0] - a[0], b[1] - a[1]));
       side.lastVertex = mesh.to_vertex_handle(h).idx();
       if (layout.cornerOfHalfedge[h.idx()]) break;
@@ -135,15 +137,18 @@ std::vector<SidePolyline> sidePolylines(const PatchLayout& layout) {
   return sides;
 }
 
-/// The point at fraction t of a side's arc length.
-Vec3 pointAlong(const SidePolyline& side, double t) {
+/// The point at fraction t of a side's arc length, and (`face`) a face of the patch it lies on.
+Vec3 pointAlong(const SidePolyline& side, double t, int& face) {
+  face = side.faces.empty() ? -1 : side.faces.front();
   if (side.points.empty()) return Vec3(0, 0, 0);
   if (t <= 0) return side.points.front();
+  if (!side.faces.empty()) face = side.faces.back();
   if (t >= 1) return side.points.back();
   const double s = t * side.arc.back();
   const size_t k = size_t(std::upper_bound(side.arc.begin(), side.arc.end(), s) - side.arc.begin());
   if (k == 0) return side.points.front();
   if (k >= side.arc.size()) return side.points.back();
+  face = side.faces[k - 1];
   const double span = side.arc[k] - side.arc[k - 1];
   const double w = span > 0 ? (s - side.arc[k - 1]) / span : 0.0;
   return (1 - w) * side.points[k - 1] + w * side.points[k];
@@ -189,6 +194,7 @@ QuadMesh extractQuadMesh(const PatchLayout& layout, const QuadMeshOptions& optio
   }
   quads.points.resize(size_t(firstPoint.back()));
   std::vector<Vec3> surfaceNormal(quads.points.size());
+  std::vector<int> faceOfGridPoint(quads.points.size(), -1);
   std::vector<int> representative(quads.points.size());
   std::iota(representative.begin(), representative.end(), 0);
   // Points on a patch's sides are put by arc length along the side itself, as its neighbour across
@@ -228,11 +234,12 @@ QuadMesh extractQuadMesh(const PatchLayout& layout, const QuadMeshOptions& optio
           k = 3, m = grid.nv - j, n = grid.nv;
         if (k < 0) {
           quads.points[index] = grid.point[local];
+          faceOfGridPoint[index] = grid.face[local];
           if (!(grid.cover[local] >= -1e-6)) ++quads.pointsNotCovered;
           continue;
         }
         const SidePolyline& along = side(k);
-        quads.points[index] = pointAlong(along, double(m) / n);
+        quads.points[index] = pointAlong(along, double(m) / n, faceOfGridPoint[index]);
         const int id = int(4 * p) + k;
         std::array<int, 3> key{id, n, m};
         if (m == 0 || m == n)
@@ -251,6 +258,7 @@ QuadMesh extractQuadMesh(const PatchLayout& layout, const QuadMeshOptions& optio
     if (number[size_t(r)] < 0) {
       number[size_t(r)] = int(kept.size());
       kept.push_back(quads.points[size_t(r)]);
+      quads.faceOfPoint.push_back(faceOfGridPoint[size_t(r)]);
     }
     return number[size_t(r)];
   };

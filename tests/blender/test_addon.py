@@ -922,6 +922,32 @@ class AddonTests(unittest.TestCase):
             self.assertTrue(np.array_equal(material[clear], (z[clear] > 0).astype(int)), output)
             self.assertTrue(np.array_equal(smooth[clear], z[clear] > 0), output)
 
+    def test_quad_mesh_takes_the_vertex_groups_and_shape_keys(self):
+        # A UV sphere with a vertex group weighted (z + 1) / 2 and a shape key that lifts it by 1: on
+        # the quad mesh the group's weight is (z + 1) / 2 and the key lifts each vertex by 1 (both are
+        # linear, so interpolating them in the flat source triangles is exact).
+        import numpy as np
+
+        bpy.ops.mesh.primitive_uv_sphere_add()
+        obj = bpy.context.active_object
+        group = obj.vertex_groups.new(name="Height")
+        for v in obj.data.vertices:
+            group.add([v.index], (v.co.z + 1) / 2, "REPLACE")
+        obj.shape_key_add(name="Basis", from_mix=False)
+        lift = obj.shape_key_add(name="Lift", from_mix=False)
+        for point in lift.data:
+            point.co.z += 1
+        self.assertEqual(run_operator(output="NEW_OBJECT", quad_mesh=True, quad_size=2.0), {"FINISHED"})
+        quads = bpy.data.objects[obj.name + "_QuadMesh"]
+        mesh = quads.data
+        co = np.array([v.co for v in mesh.vertices])
+        index = quads.vertex_groups["Height"].index
+        weights = np.array([next((g.weight for g in v.groups if g.group == index), 0.0) for v in mesh.vertices])
+        self.assertLess(np.abs(weights - (co[:, 2] + 1) / 2).max(), 1e-5)
+        self.assertEqual([k.name for k in mesh.shape_keys.key_blocks], ["Basis", "Lift"])
+        lifted = np.array([p.co for p in mesh.shape_keys.key_blocks["Lift"].data])
+        self.assertLess(np.abs(lifted - co - (0, 0, 1)).max(), 1e-5)
+
     def test_quad_mesh_of_an_unevenly_scaled_object_lies_on_what_the_user_sees(self):
         # Scale (3, 1, 1) on a UV sphere: the quad mesh is in the object's own coordinates, with its
         # matrix, so that in the world it lies on the ellipsoid (within the sphere's facets).

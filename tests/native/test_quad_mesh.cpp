@@ -42,6 +42,25 @@ std::vector<int> valences(const QuadMesh& q) {
   return valence;
 }
 
+/// How far each point lies from the face of the split mesh it names (0: on it, in it): the largest
+/// distance to the face's plane plus how far outside its corners' barycentric weights go.
+double farthestFromItsFace(const QuadMesh& q, const PatchLayout& layout) {
+  double worst = 0;
+  for (size_t v = 0; v < q.points.size(); ++v) {
+    if (q.faceOfPoint[v] < 0) return 1e300;
+    std::array<Vec3, 3> c;
+    int k = 0;
+    for (auto w : layout.mesh.fv_range(OpenMesh::FaceHandle(q.faceOfPoint[v]))) c[k++] = layout.mesh.point(w);
+    const Vec3 n = cross(c[1] - c[0], c[2] - c[0]);
+    const double area = n.norm();
+    double outside = std::abs(dot(q.points[v] - c[0], n / area));
+    for (int i = 0; i < 3; ++i)
+      outside += std::max(0.0, -dot(cross(c[(i + 2) % 3] - c[(i + 1) % 3], q.points[v] - c[(i + 1) % 3]), n) / (area * area));
+    worst = std::max(worst, outside);
+  }
+  return worst;
+}
+
 double quadArea(const QuadMesh& q, size_t k) {
   const auto& c = q.quads[k];
   return 0.5 * cross(q.points[size_t(c[2])] - q.points[size_t(c[0])], q.points[size_t(c[3])] - q.points[size_t(c[1])]).norm();
@@ -83,6 +102,9 @@ TEST(QuadMeshSuite, CubeBecomesSixGridsOfSquaresOnItsFaces) {
     }
     EXPECT_EQ(three, 8u);
     EXPECT_EQ(q.irregularVertices, 8u);
+    // Every point names a face it lies on (for carrying the input's per-vertex data over).
+    ASSERT_EQ(q.faceOfPoint.size(), q.points.size());
+    EXPECT_LT(farthestFromItsFace(q, *r.patches), 1e-9) << size;
     // Every quad lies over a face of its own patch, on the same side of the cube (the face under its
     // centre, for carrying the input's per-face data over), and faces outwards as they do.
     ASSERT_EQ(q.faceOfQuad.size(), q.quads.size());
@@ -138,6 +160,7 @@ TEST(QuadMeshSuite, StretchedSphereGivesAClosedQuadMesh) {
     EXPECT_EQ(q.degenerateQuads, 0u) << size;
     EXPECT_EQ(q.flippedQuads, 0u) << size;
     EXPECT_EQ(q.irregularVertices, 8u) << size;
+    EXPECT_LT(farthestFromItsFace(q, *r.patches), 1e-9) << size;
   }
 }
 

@@ -320,6 +320,15 @@ class Session(unittest.TestCase):
             self.assertEqual(set(quads["patch"].tolist()), set(range(result["layout"]["patches"])))
             self.assertGreaterEqual(quads["uv"].min(), 0.0)
             self.assertLessEqual(quads["uv"].max(), 1.0)
+            # Each vertex in an input triangle: its weights there give it back (the frame's faces are flat).
+            weights, corners = quads["source_weights"], quads["source_vertices"]
+            self.assertEqual(weights.shape, (stats["vertices"], 3))
+            self.assertGreaterEqual(weights.min(), 0.0)
+            self.assertLess(abs(weights.sum(axis=1) - 1).max(), 1e-12)
+            rebuilt = np.einsum("vk,vkc->vc", weights, shape["vertices"][corners])
+            self.assertLess(abs(rebuilt - quads["vertices"]).max(), 1e-9)
+            self.assertEqual(quads["source_face"].shape, (stats["quads"],))
+            self.assertGreaterEqual(quads["source_face"].min(), 0)
         finer = session.quad_mesh(1.0)["stats"]["quads"]
         self.assertGreater(finer, 3 * stats["quads"])  # about 4x
         with self.assertRaisesRegex(ValueError, "choose a larger quad size"):

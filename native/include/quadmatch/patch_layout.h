@@ -106,4 +106,14 @@ struct SourceCorners {
 SourceCorners computeSourceCorners(const TriMesh& original, const PatchLayout& layout,
                                    const std::vector<std::array<int32_t, 3>>& intakeTriangle = {});
 
+/// Where a point of face `face` of the split mesh lies in the original triangle it came from, as
+/// computeSourceCorners has it for the face's corners: that triangle's vertices, and the point's
+/// barycentric weights (by areas in the triangle's plane, clamped into it).
+struct SourcePoint {
+  std::array<int, 3> triangleVertices{};
+  std::array<double, 3> weights{};
+};
+SourcePoint sourcePointIn(const TriMesh& original, const PatchLayout& layout,
+                          const std::vector<std::array<int32_t, 3>>& intakeTriangle, int face, const Vec3& point);
+
 }  // namespace quadmatch

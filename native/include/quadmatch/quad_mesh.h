@@ -32,6 +32,7 @@ struct QuadMesh {
   std::vector<std::array<int, 4>> quads;     ///< counter-clockwise seen from outside, like the input's faces
   std::vector<int> patchOfQuad;              ///< the layout patch each quad lies in
   std::vector<int> faceOfQuad;               ///< the face of the split mesh under each quad's centre (-1: none)
+  std::vector<int> faceOfPoint;              ///< per point: a face of the split mesh it lies on (-1: none)
   /// Per-patch uv: the patches' grid points in their unit squares ((i / nu, j / nv), one per point of
   /// each patch's grid, so a point on a side has one per patch), and per quad its corners' ones.
   std::vector<std::array<double, 2>> uv;
