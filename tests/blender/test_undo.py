@@ -2,8 +2,9 @@
 Run under Xvfb by CTest:
     xvfb-run -a blender --factory-startup --python tests/blender/test_undo.py -- dist/quadmatch.zip
 Driven from bpy.app.timers: prepare the default cube (subdivided, edges marked sharp), invoke the
-operator (modal, threaded, as a user's click does), wait for it, undo once, and check that the mesh
-is exactly the original again. Exits 0 on success, 1 with a message otherwise."""
+operator (modal, threaded, as a user's click does, with a quad mesh), wait for it, undo once, and
+check that the mesh is exactly the original again and the quad mesh is gone. Exits 0 on success, 1
+with a message otherwise."""
 
 import os
 import sys
@@ -62,7 +63,7 @@ def step():
                     edge.use_edge_sharp = sum(abs(abs(c) - 1) < 1e-6 for c in (a + b) / 2) >= 2
                 bpy.ops.ed.undo_push(message="prepared cube")
                 STATE["before"] = fingerprint(cube.data)
-                result = bpy.ops.mesh.quadmatch_layout("INVOKE_DEFAULT")
+                result = bpy.ops.mesh.quadmatch_layout("INVOKE_DEFAULT", quad_mesh=True, quad_size=2.0)
             if result != {"RUNNING_MODAL"}:
                 finish(1, f"invoke returned {result}, expected RUNNING_MODAL (a threaded run)")
             STATE["phase"] = "running"
@@ -73,6 +74,8 @@ def step():
                 return 0.2  # the modal operator is still working (Blender stays responsive meanwhile)
             if not bpy.context.scene.quadmatch_last_run.stats_json:
                 finish(1, "the mesh changed but no stats were recorded")
+            if "Cube_QuadMesh" not in bpy.data.objects:
+                finish(1, "no quad mesh object 'Cube_QuadMesh' was made")
             with override():
                 bpy.ops.ed.undo()
             STATE["phase"] = "check"
@@ -81,7 +84,9 @@ def step():
             after = fingerprint(bpy.data.objects["Cube"].data)
             if after != STATE["before"]:
                 finish(1, f"undo did not restore the mesh: {after} != {STATE['before']}")
-            finish(0, f"one undo restored the original mesh {after[:3]}")
+            if "Cube_QuadMesh" in bpy.data.objects:
+                finish(1, "undo left the quad mesh object 'Cube_QuadMesh'")
+            finish(0, f"one undo restored the original mesh {after[:3]} and removed the quad mesh")
     except Exception:  # any error fails the test instead of leaving Blender open
         traceback.print_exc()
         finish(1, "exception")
