@@ -139,18 +139,17 @@ std::vector<SidePolyline> sidePolylines(const PatchLayout& layout) {
 
 /// The point at fraction t of a side's arc length, and (`face`) a face of the patch it lies on.
 Vec3 pointAlong(const SidePolyline& side, double t, int& face) {
-  face = side.faces.empty() ? -1 : side.faces.front();
-  if (side.points.empty()) return Vec3(0, 0, 0);
-  if (t <= 0) return side.points.front();
-  if (!side.faces.empty()) face = side.faces.back();
-  if (t >= 1) return side.points.back();
-  const double s = t * side.arc.back();
-  const size_t k = size_t(std::upper_bound(side.arc.begin(), side.arc.end(), s) - side.arc.begin());
-  if (k == 0) return side.points.front();
-  if (k >= side.arc.size()) return side.points.back();
+  face = -1;
+  if (side.faces.empty()) return side.points.empty() ? Vec3(0, 0, 0) : side.points.front();
+  // The segment (points k - 1 to k) holding that arc length: the first or the last at the ends.
+  const double s = std::clamp(t, 0.0, 1.0) * side.arc.back();
+  const size_t after = size_t(std::upper_bound(side.arc.begin(), side.arc.end(), s) - side.arc.begin());
+  const size_t k = std::clamp<size_t>(after, 1, side.faces.size());
   face = side.faces[k - 1];
+  if (t <= 0) return side.points.front();
+  if (t >= 1) return side.points.back();
   const double span = side.arc[k] - side.arc[k - 1];
-  const double w = span > 0 ? (s - side.arc[k - 1]) / span : 0.0;
+  const double w = span > 0 ? std::clamp((s - side.arc[k - 1]) / span, 0.0, 1.0) : 0.0;
   return (1 - w) * side.points[k - 1] + w * side.points[k];
 }
 
@@ -210,7 +209,9 @@ QuadMesh extractQuadMesh(const PatchLayout& layout, const QuadMeshOptions& optio
     grid.columns = grid.nu + 1;
     grid.rows = grid.nv + 1;
     rasterizePatch(layout, facesOfPatch[p], grid);
-    PatchGrid centres = grid;  // (its sizes)
+    PatchGrid centres;
+    centres.nu = grid.nu;
+    centres.nv = grid.nv;
     centres.columns = grid.nu;
     centres.rows = grid.nv;
     centres.offset = 0.5;
