@@ -169,6 +169,11 @@ class Bench:
             stats = json.loads(stats_path.read_text()) if stats_path.exists() else None
             return stats, code, wall, error
 
+    def readable_meshes(self):
+        """The shared meshes the intake takes, by name."""
+        return sorted(p.name for p in self.meshes.iterdir()
+                      if p.suffix in (".obj", ".off", ".ply", ".stl") and p.name not in UNREADABLE)
+
     # --- sections -------------------------------------------------------------------------------
     def corpus(self, only):
         names = only or [n for n in DEFAULT_CORPUS if (self.meshes / n).exists()]
@@ -222,8 +227,7 @@ class Bench:
 
     def pairs(self, only, radius, jobs):
         """Every readable shared mesh with the defaults and with --dipole-radius `radius`."""
-        names = only or sorted(p.name for p in self.meshes.iterdir()
-                               if p.suffix in (".obj", ".off", ".ply", ".stl") and p.name not in UNREADABLE)
+        names = only or self.readable_meshes()
 
         def run(task):
             name, extra = task
@@ -248,8 +252,7 @@ class Bench:
     def quadmesh(self, only, quad_size, jobs):
         """Every readable shared mesh's quad mesh (--quads at `quad_size`): counts, whether its Euler
         characteristic and boundary are the input's, its flaws and corner angles."""
-        names = only or sorted(p.name for p in self.meshes.iterdir()
-                               if p.suffix in (".obj", ".off", ".ply", ".stl") and p.name not in UNREADABLE)
+        names = only or self.readable_meshes()
 
         def run(name):
             with tempfile.TemporaryDirectory() as tmp:
